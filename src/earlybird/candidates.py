@@ -1,0 +1,176 @@
+"""Candidate tours (paper Sec. V-B): contiguous pieces of one order per drone.
+
+For each drone u a visiting order s = <v_1, ..., v_m> over the targets is
+computed (:func:`drone_orders`), and the candidates are the subtours
+<d_u, v_i, ..., v_j, d_u> whose energy fits the battery b_u. They are kept as
+arrays: a start and an end position on the drone's order (inclusive), with
+the energy, length and hover time of each.
+
+Only inclusion-maximal windows are kept (:func:`maximal_subtours`). This
+loses nothing for weighted coverage: if a plan flies window p in some round
+and p is contained in a feasible window p' of the same drone, flying p'
+instead lowers (or keeps) the first inspection round tau_i of every target,
+and since w is non-increasing, W(N) = sum_i value_i w(tau_i) cannot
+decrease. So the optimum over the maximal windows equals the optimum over
+all windows (Problem 2 keeps its value), and the greedy argmax of
+Algorithm 1 (line 4) is always attained by a maximal window: a superset
+never has a smaller marginal gain. Feasibility is monotone along an order
+because energy models are non-decreasing in metres and hover seconds and
+shortcutting never lengthens a Euclidean tour, so window [i, j] fits when
+[i, j + 1] does; each start i therefore has one longest window, found by
+a vectorised bisection over all starts at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from earlybird.scenario import Scenario
+from earlybird.tsp import cyclic_tour
+
+ORDER_METHODS = ("2opt", "christofides", "christofides-per-drone")
+
+
+def drone_orders(scenario: Scenario, method: str = "2opt") -> list[NDArray[np.intp]]:
+    """One visiting order over all targets for each drone.
+
+    ``"2opt"`` and ``"christofides"`` build a single cyclic tour (over the
+    targets, resp. the targets and all depots) and read it, for each drone,
+    from its own depot: the cycle is cut at the edge where inserting the depot
+    costs least (resp. at the depot, other depots shortcut).
+    ``"christofides-per-drone"`` is the paper to the letter: one Christofides
+    tour over Psi and d_u for each drone (|U| times slower).
+    """
+    if method not in ORDER_METHODS:
+        raise ValueError(
+            f"unknown order method {method!r} (known: {', '.join(ORDER_METHODS)})"
+        )
+    xy, depots = scenario.target_xy, scenario.depot_xy
+    n = scenario.num_targets
+    if method == "christofides-per-drone":
+        orders = []
+        for u in range(scenario.num_drones):
+            cycle = cyclic_tour(np.vstack([xy, depots[u : u + 1]]), "christofides")
+            orders.append(_read_from(cycle, n))
+        return orders
+    if method == "christofides":
+        cycle = cyclic_tour(np.vstack([xy, depots]), "christofides")
+        orders = []
+        for u in range(scenario.num_drones):
+            order = _read_from(cycle, n + u)
+            orders.append(order[order < n])
+        return orders
+    cycle = cyclic_tour(xy, "2opt")
+    nxt = np.roll(cycle, -1)
+    edge = np.hypot(*(xy[cycle] - xy[nxt]).T)
+    orders = []
+    for u in range(scenario.num_drones):
+        to_depot = scenario.depot_distance_m[u]
+        insertion = to_depot[cycle] + to_depot[nxt] - edge
+        cut = int(np.argmin(insertion))  # depot goes between cycle[cut] and cycle[cut+1]
+        orders.append(np.roll(cycle, -(cut + 1)))
+    return orders
+
+
+def _read_from(cycle: NDArray[np.intp], start: int) -> NDArray[np.intp]:
+    at = int(np.flatnonzero(cycle == start)[0])
+    return np.concatenate([cycle[at + 1 :], cycle[:at]])
+
+
+@dataclass(frozen=True)
+class DroneCandidates:
+    """The candidate windows of one drone on its order (arrays of equal length)."""
+
+    order: NDArray[np.intp]
+    start: NDArray[np.intp]
+    end: NDArray[np.intp]
+    """Inclusive end position: the window visits order[start : end + 1]."""
+    distance_m: NDArray[np.float64]
+    hover_s: NDArray[np.float64]
+    energy: NDArray[np.float64]
+
+    def __len__(self) -> int:
+        return len(self.start)
+
+    def targets(self, c: int) -> NDArray[np.intp]:
+        """Target indices of candidate ``c`` in visiting order."""
+        return self.order[self.start[c] : self.end[c] + 1]
+
+
+@dataclass(frozen=True)
+class CandidateSet:
+    """Candidates for all drones, plus the flat view the solvers vectorise over."""
+
+    per_drone: tuple[DroneCandidates, ...]
+
+    @property
+    def size(self) -> int:
+        return sum(len(c) for c in self.per_drone)
+
+    def flights(self, drone: int) -> list[NDArray[np.intp]]:
+        return [self.per_drone[drone].targets(c) for c in range(len(self.per_drone[drone]))]
+
+
+def window_stats(
+    scenario: Scenario, drone: int, order: NDArray[np.intp],
+    start: NDArray[np.intp], end: NDArray[np.intp],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Metres flown and seconds hovered by the windows [start, end] of ``order``."""
+    xy = scenario.target_xy[order]
+    legs = np.hypot(*np.diff(xy, axis=0).T)
+    along = np.concatenate(([0.0], np.cumsum(legs)))  # along[k]: v_1 .. v_k+1
+    hover = np.concatenate(([0.0], np.cumsum(scenario.hover_s[order])))
+    to_depot = scenario.depot_distance_m[drone][order]
+    distance = to_depot[start] + along[end] - along[start] + to_depot[end]
+    return distance, hover[end + 1] - hover[start]
+
+
+def longest_windows(scenario: Scenario, drone: int, order: NDArray[np.intp]) -> NDArray[np.intp]:
+    """For each start i, the last end j with window [i, j] within battery (i-1: none).
+
+    Bisection over all starts at once: O(m log m) energy evaluations.
+    """
+    m = len(order)
+    spec = scenario.drones[drone]
+    starts = np.arange(m)
+    lo = starts - 1  # largest end known feasible (i - 1: the empty window)
+    hi = np.full(m, m)  # smallest end known infeasible (m: past the order)
+    while True:
+        open_ = hi - lo > 1
+        if not open_.any():
+            return lo
+        mid = (lo + hi) // 2
+        idx = np.flatnonzero(open_)
+        distance, hover = window_stats(scenario, drone, order, starts[idx], mid[idx])
+        fits = scenario.energy.tour_energy(distance, hover, spec) <= spec.battery
+        lo[idx] = np.where(fits, mid[idx], lo[idx])
+        hi[idx] = np.where(fits, hi[idx], mid[idx])
+
+
+def maximal_subtours(scenario: Scenario, drone: int, order: NDArray[np.intp]) -> DroneCandidates:
+    """The inclusion-maximal battery-feasible windows of ``order`` for ``drone``.
+
+    A window [i, j*(i)] is maximal unless the window of start i-1 contains
+    it, that is unless j*(i) <= j*(i-1). Windows are sorted by start.
+    """
+    order = np.asarray(order, dtype=np.intp)
+    last = longest_windows(scenario, drone, order)
+    starts = np.arange(len(order))
+    previous = np.concatenate(([-1], last[:-1]))
+    keep = (last >= starts) & (last > previous)
+    start, end = starts[keep], last[keep]
+    distance, hover = window_stats(scenario, drone, order, start, end)
+    energy = scenario.energy.tour_energy(distance, hover, scenario.drones[drone])
+    return DroneCandidates(order=order, start=start, end=end,
+                           distance_m=distance, hover_s=hover, energy=energy)
+
+
+def candidate_tours(scenario: Scenario, order: str = "2opt") -> CandidateSet:
+    """Inclusion-maximal contiguous subtours of each drone's order (Sec. V-B)."""
+    orders = drone_orders(scenario, order)
+    return CandidateSet(tuple(
+        maximal_subtours(scenario, u, orders[u]) for u in range(scenario.num_drones)
+    ))

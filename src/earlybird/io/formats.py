@@ -1,0 +1,268 @@
+"""Read and write ``earlybird.scenario/1`` and ``earlybird.plan/1`` JSON.
+
+See ``shared/spec/formats.md``. Readers raise :class:`InputError` with one
+line naming the file, the field and the bad value.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from earlybird.energy import energy_model_from_dict
+from earlybird.errors import InputError
+from earlybird.plan import Plan
+from earlybird.scenario import Drone, Scenario, Target
+
+SCENARIO_FORMAT = "earlybird.scenario/1"
+PLAN_FORMAT = "earlybird.plan/1"
+
+_MISSING = object()
+
+
+def _load_json(path: str | os.PathLike[str]) -> Any:
+    try:
+        with open(path, encoding="utf-8") as handle:
+            return json.load(handle)
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(
+            f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
+        ) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read ({exc})") from None
+
+
+class _Reader:
+    """Typed access to a JSON document with field paths in every error."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, where: str, message: str) -> InputError:
+        return InputError(f"{self.source}: {where}: {message}")
+
+    def get(self, obj: Mapping[str, Any], key: str, where: str, default: Any = _MISSING) -> Any:
+        if key not in obj:
+            if default is _MISSING:
+                raise self.fail(where, f"missing key {key!r}")
+            return default
+        return obj[key]
+
+    def number(self, value: Any, where: str) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(where, f"expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise self.fail(where, f"expected a finite number, got {value!r}")
+        return float(value)
+
+    def point(self, value: Any, where: str) -> tuple[float, float]:
+        if not isinstance(value, list) or len(value) != 2:
+            raise self.fail(where, f"expected [x, y], got {value!r}")
+        return (self.number(value[0], f"{where}[0]"), self.number(value[1], f"{where}[1]"))
+
+    def string(self, value: Any, where: str) -> str:
+        if not isinstance(value, str) or not value:
+            raise self.fail(where, f"expected a non-empty string, got {value!r}")
+        return value
+
+    def obj(self, value: Any, where: str) -> Mapping[str, Any]:
+        if not isinstance(value, dict):
+            raise self.fail(where, f"expected an object, got {value!r}")
+        return value
+
+    def array(self, value: Any, where: str) -> list[Any]:
+        if not isinstance(value, list):
+            raise self.fail(where, f"expected a list, got {value!r}")
+        return value
+
+
+def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
+    """Build a :class:`Scenario` from its JSON object, checking every field."""
+    r = _Reader(source)
+    data = r.obj(data, "scenario")
+    fmt = r.get(data, "format", "format")
+    if fmt != SCENARIO_FORMAT:
+        raise r.fail("format", f"expected {SCENARIO_FORMAT!r}, got {fmt!r}")
+    rounds = r.get(data, "rounds", "rounds")
+    if isinstance(rounds, bool) or not isinstance(rounds, int):
+        raise r.fail("rounds", f"expected an integer, got {rounds!r}")
+    weights = r.get(data, "weights", "weights", "ac")
+    if isinstance(weights, list):
+        weights = tuple(r.number(w, f"weights[{k}]") for k, w in enumerate(weights))
+    elif not isinstance(weights, str):
+        raise r.fail("weights", f"expected 'ac', 'tc' or a list, got {weights!r}")
+    drones = []
+    for k, item in enumerate(r.array(r.get(data, "drones", "drones"), "drones")):
+        where = f"drones[{k}]"
+        item = r.obj(item, where)
+        drones.append(_build(r, where, lambda item=item, where=where: Drone(
+            id=r.string(r.get(item, "id", where), f"{where}.id"),
+            depot=r.point(r.get(item, "depot", where), f"{where}.depot"),
+            battery=r.number(r.get(item, "battery", where), f"{where}.battery"),
+            speed_mps=r.number(r.get(item, "speed_mps", where), f"{where}.speed_mps"),
+        )))
+    targets = []
+    for k, item in enumerate(r.array(r.get(data, "targets", "targets"), "targets")):
+        where = f"targets[{k}]"
+        item = r.obj(item, where)
+        targets.append(_build(r, where, lambda item=item, where=where: Target(
+            id=r.string(r.get(item, "id", where), f"{where}.id"),
+            xy=r.point(r.get(item, "xy", where), f"{where}.xy"),
+            hover_s=r.number(r.get(item, "hover_s", where, 0.0), f"{where}.hover_s"),
+            value=r.number(r.get(item, "value", where, 1.0), f"{where}.value"),
+        )))
+    try:
+        energy = energy_model_from_dict(data.get("energy"))
+    except ValueError as exc:
+        raise InputError(f"{source}: {exc}") from None
+    recharge = r.number(r.get(data, "recharge_s", "recharge_s", 0.0), "recharge_s")
+    name = data.get("name", "")
+    if not isinstance(name, str):
+        raise r.fail("name", f"expected a string, got {name!r}")
+    try:
+        return Scenario(
+            drones=tuple(drones),
+            targets=tuple(targets),
+            rounds=rounds,
+            weights=weights,
+            energy=energy,
+            recharge_s=recharge,
+            name=name,
+        )
+    except ValueError as exc:
+        raise InputError(f"{source}: {exc}") from None
+
+
+def _build(r: _Reader, where: str, make: Any) -> Any:
+    try:
+        return make()
+    except InputError:
+        raise
+    except ValueError as exc:
+        raise InputError(f"{r.source}: {where}: {exc}") from None
+
+
+def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
+    """The ``earlybird.scenario/1`` JSON object of a scenario."""
+    weights = scenario.weights
+    return {
+        "format": SCENARIO_FORMAT,
+        "name": scenario.name,
+        "rounds": scenario.rounds,
+        "weights": weights if isinstance(weights, str) else list(weights),
+        "energy": scenario.energy.to_dict(),
+        "recharge_s": scenario.recharge_s,
+        "drones": [
+            {"id": d.id, "depot": list(d.depot), "battery": d.battery,
+             "speed_mps": d.speed_mps}
+            for d in scenario.drones
+        ],
+        "targets": [
+            {"id": t.id, "xy": list(t.xy), "hover_s": t.hover_s, "value": t.value}
+            for t in scenario.targets
+        ],
+    }
+
+
+def read_scenario(path: str | os.PathLike[str]) -> Scenario:
+    """Read an ``earlybird.scenario/1`` file."""
+    return scenario_from_dict(_load_json(path), source=str(path))
+
+
+def write_json(data: Any, path: str | os.PathLike[str]) -> None:
+    """Write JSON atomically (a crash never leaves half a file)."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_name(f".{target.name}.tmp")
+    with open(tmp, "w", encoding="utf-8") as handle:
+        json.dump(data, handle, indent=1)
+        handle.write("\n")
+    os.replace(tmp, target)
+
+
+def write_scenario(scenario: Scenario, path: str | os.PathLike[str]) -> None:
+    write_json(scenario_to_dict(scenario), path)
+
+
+def plan_to_dict(plan: Plan, scenario: Scenario) -> dict[str, Any]:
+    """The ``earlybird.plan/1`` JSON object of a plan (ids, not indices)."""
+    target_ids = [t.id for t in scenario.targets]
+    out: dict[str, Any] = {
+        "format": PLAN_FORMAT,
+        "scenario": scenario.name,
+        "algorithm": plan.algorithm,
+        "tours": [
+            {"drone": drone.id,
+             "rounds": [[target_ids[i] for i in flight] for flight in plan.tours[u]]}
+            for u, drone in enumerate(scenario.drones)
+        ],
+        "metrics": plan.metrics.to_dict(),
+        "runtime_s": dict(plan.runtime_s),
+    }
+    out.update(plan.extras)
+    return out
+
+
+def write_plan(plan: Plan, scenario: Scenario, path: str | os.PathLike[str]) -> None:
+    write_json(plan_to_dict(plan, scenario), path)
+
+
+def read_plan_dict(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a plan file and check its shape (ids are checked by the checker)."""
+    data = _load_json(path)
+    r = _Reader(str(path))
+    data = dict(r.obj(data, "plan"))
+    fmt = r.get(data, "format", "format")
+    if fmt != PLAN_FORMAT:
+        raise r.fail("format", f"expected {PLAN_FORMAT!r}, got {fmt!r}")
+    for k, tour in enumerate(r.array(r.get(data, "tours", "tours"), "tours")):
+        where = f"tours[{k}]"
+        tour = r.obj(tour, where)
+        r.string(r.get(tour, "drone", where), f"{where}.drone")
+        for n, flight in enumerate(r.array(r.get(tour, "rounds", where), f"{where}.rounds")):
+            for j, target in enumerate(r.array(flight, f"{where}.rounds[{n}]")):
+                r.string(target, f"{where}.rounds[{n}][{j}]")
+    if "metrics" in data:
+        r.obj(data["metrics"], "metrics")
+    return data
+
+
+def plan_from_dict(data: Mapping[str, Any], scenario: Scenario, source: str = "<plan>") -> Plan:
+    """Map a plan's ids onto the scenario's indices.
+
+    Raises
+    ------
+    InputError
+        If the plan names a drone or target the scenario does not have.
+    """
+    drone_index = {d.id: u for u, d in enumerate(scenario.drones)}
+    target_index = {t.id: i for i, t in enumerate(scenario.targets)}
+    tours: list[list[list[int]]] = [[] for _ in scenario.drones]
+    for k, tour in enumerate(data["tours"]):
+        if tour["drone"] not in drone_index:
+            raise InputError(f"{source}: tours[{k}].drone: unknown drone {tour['drone']!r}")
+        flights = []
+        for n, flight in enumerate(tour["rounds"]):
+            ids = []
+            for j, tid in enumerate(flight):
+                if tid not in target_index:
+                    raise InputError(
+                        f"{source}: tours[{k}].rounds[{n}][{j}]: unknown target {tid!r}"
+                    )
+                ids.append(target_index[tid])
+            flights.append(ids)
+        tours[drone_index[tour["drone"]]] = flights
+    known = {"format", "scenario", "algorithm", "tours", "metrics", "runtime_s"}
+    return Plan.from_tours(
+        scenario,
+        tours,
+        algorithm=str(data.get("algorithm", "")),
+        runtime_s=data.get("runtime_s", {}),
+        extras={k: v for k, v in data.items() if k not in known},
+    )

@@ -1,0 +1,99 @@
+"""A plan (which drone flies which targets in which round) and solver results."""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from earlybird.metrics import Metrics, compute_metrics
+from earlybird.scenario import Scenario
+
+PlanTours = tuple[tuple[tuple[int, ...], ...], ...]
+
+
+def normalise_tours(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]]) -> PlanTours:
+    """Tuples of ints, one entry per drone, trailing empty rounds dropped."""
+    out = []
+    for u in range(scenario.num_drones):
+        rounds = [tuple(int(i) for i in flight) for flight in tours[u]] if u < len(tours) else []
+        while rounds and not rounds[-1]:
+            rounds.pop()
+        out.append(tuple(rounds))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Flights by drone and round, as target indices, with their metrics.
+
+    ``tours[u][k]`` is drone u's flight in round k+1 (empty: no flight).
+    """
+
+    tours: PlanTours
+    algorithm: str
+    metrics: Metrics
+    runtime_s: Mapping[str, float] = field(default_factory=dict)
+    extras: Mapping[str, Any] = field(default_factory=dict)
+    """Optional plan keys beyond ``formats.md`` (status, bound, unreachable...)."""
+
+    @classmethod
+    def from_tours(
+        cls,
+        scenario: Scenario,
+        tours: Sequence[Sequence[Sequence[int]]],
+        algorithm: str,
+        runtime_s: Mapping[str, float] | None = None,
+        extras: Mapping[str, Any] | None = None,
+    ) -> Plan:
+        normal = normalise_tours(scenario, tours)
+        return cls(
+            tours=normal,
+            algorithm=algorithm,
+            metrics=compute_metrics(scenario, normal),
+            runtime_s=dict(runtime_s or {}),
+            extras=dict(extras or {}),
+        )
+
+    def flights(self) -> list[tuple[int, int, tuple[int, ...]]]:
+        """(drone, round index from 0, flight) for every non-empty flight."""
+        return [
+            (u, k, flight)
+            for u, rounds in enumerate(self.tours)
+            for k, flight in enumerate(rounds)
+            if flight
+        ]
+
+
+class Status(enum.Enum):
+    """How a solver ended (python-mip style)."""
+
+    OPTIMAL = "optimal"
+    """Proven best over the solver's search space."""
+    FEASIBLE = "feasible"
+    """A valid plan without an optimality proof (every heuristic)."""
+    TIME_LIMIT = "time_limit"
+    """Stopped by the time limit; the plan is the best found."""
+    INTERRUPTED = "interrupted"
+    """Stopped by the user; the plan is the best found."""
+    INFEASIBLE = "infeasible"
+    """No plan exists."""
+
+
+@dataclass(frozen=True)
+class Result:
+    """What every solver returns."""
+
+    plan: Plan
+    objective: float
+    """Weighted coverage W(N) of the plan under the scenario's weights."""
+    status: Status
+    solver: str
+    params: Mapping[str, Any] = field(default_factory=dict)
+    bound: float | None = None
+    """An upper bound on the objective, where the solver proves one."""
+
+    @property
+    def runtime_s(self) -> Mapping[str, float]:
+        return self.plan.runtime_s

@@ -1,0 +1,238 @@
+"""The problem: drones with depots and batteries, targets, rounds, weights.
+
+Everything is checked once, when built; a bad value raises ``ValueError``
+naming the field and the value. Solvers refer to drones and targets by their
+index in :attr:`Scenario.drones` and :attr:`Scenario.targets`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import NDArray
+
+from earlybird.energy import EnergyModel, LinearEnergy
+
+Weights = str | tuple[float, ...]
+
+
+def _finite(value: object) -> bool:
+    return (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+    )
+
+
+def _check_point(owner: str, name: str, point: tuple[float, float]) -> None:
+    if len(point) != 2 or not all(_finite(c) for c in point):
+        raise ValueError(f"{owner}: {name} must be two finite numbers, got {list(point)!r}")
+
+
+@dataclass(frozen=True)
+class Drone:
+    """One drone: its home depot (metres), battery per flight, cruise speed."""
+
+    id: str
+    depot: tuple[float, float]
+    battery: float
+    speed_mps: float
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.id, str) or not self.id:
+            raise ValueError(f"drone id must be a non-empty string, got {self.id!r}")
+        owner = f"drone {self.id!r}"
+        _check_point(owner, "depot", self.depot)
+        for name in ("battery", "speed_mps"):
+            value = getattr(self, name)
+            if not _finite(value) or value <= 0:
+                raise ValueError(f"{owner}: {name} must be > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Target:
+    """One target point (metres), its hover (inspection) time and its value."""
+
+    id: str
+    xy: tuple[float, float]
+    hover_s: float = 0.0
+    value: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.id, str) or not self.id:
+            raise ValueError(f"target id must be a non-empty string, got {self.id!r}")
+        owner = f"target {self.id!r}"
+        _check_point(owner, "xy", self.xy)
+        for name in ("hover_s", "value"):
+            value = getattr(self, name)
+            if not _finite(value) or value < 0:
+                raise ValueError(f"{owner}: {name} must be >= 0, got {value!r}")
+
+
+def round_weights(weights: Weights, rounds: int) -> NDArray[np.float64]:
+    """The weights w(1..N) of Eq. (1) as an array of length ``rounds``.
+
+    ``"ac"`` is accumulative coverage, w(k) = N - k + 1 (Obs. II.1, Eq. 3);
+    ``"tc"`` is total coverage, w(k) = 1 (Eq. 2).
+    """
+    if weights == "ac":
+        return np.arange(rounds, 0, -1, dtype=float)
+    if weights == "tc":
+        return np.ones(rounds)
+    return np.asarray(weights, dtype=float)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete multi-round inspection problem (paper Sec. II and V-A).
+
+    Parameters
+    ----------
+    drones, targets
+        The squad and the target points; ids unique within each.
+    rounds
+        N, the number of consecutive flights each drone may make.
+    weights
+        ``"ac"``, ``"tc"`` or N non-negative, non-increasing numbers.
+    energy
+        The energy model every solver and the checker use.
+    recharge_s
+        Ground time between two flights of one drone.
+    name
+        Carried into plans so a plan names the scenario it answers.
+    """
+
+    drones: tuple[Drone, ...]
+    targets: tuple[Target, ...]
+    rounds: int
+    weights: Weights = "ac"
+    energy: EnergyModel = field(default_factory=LinearEnergy)
+    recharge_s: float = 0.0
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "drones", tuple(self.drones))
+        object.__setattr__(self, "targets", tuple(self.targets))
+        if isinstance(self.rounds, bool) or not isinstance(self.rounds, int):
+            raise ValueError(f"rounds: must be an integer >= 1, got {self.rounds!r}")
+        if self.rounds < 1:
+            raise ValueError(f"rounds: must be an integer >= 1, got {self.rounds!r}")
+        if not self.drones:
+            raise ValueError("drones: a scenario needs at least one drone, got none")
+        if not self.targets:
+            raise ValueError("targets: a scenario needs at least one target, got none")
+        for kind, items in (("drone", self.drones), ("target", self.targets)):
+            seen: set[str] = set()
+            for item in items:
+                if item.id in seen:
+                    raise ValueError(f"{kind}s: duplicate id {item.id!r}")
+                seen.add(item.id)
+        if not _finite(self.recharge_s) or self.recharge_s < 0:
+            raise ValueError(f"recharge_s: must be >= 0, got {self.recharge_s!r}")
+        if not isinstance(self.energy, EnergyModel):
+            raise ValueError(f"energy: not an energy model, got {self.energy!r}")
+        self._check_weights()
+
+    def _check_weights(self) -> None:
+        weights = self.weights
+        if isinstance(weights, str):
+            if weights not in ("ac", "tc"):
+                raise ValueError(
+                    f"weights: must be 'ac', 'tc' or a list of numbers, got {weights!r}"
+                )
+            return
+        if not isinstance(weights, Sequence):
+            raise ValueError(f"weights: must be 'ac', 'tc' or a list, got {weights!r}")
+        weights = tuple(weights)
+        object.__setattr__(self, "weights", weights)
+        if len(weights) != self.rounds:
+            raise ValueError(
+                f"weights: needs one weight per round ({self.rounds}), "
+                f"got {len(weights)}"
+            )
+        for k, w in enumerate(weights):
+            if not _finite(w) or w < 0:
+                raise ValueError(f"weights[{k}]: must be a number >= 0, got {w!r}")
+            if k and w > weights[k - 1]:
+                raise ValueError(
+                    f"weights[{k}]: weights must be non-increasing, got {w!r} "
+                    f"after {weights[k - 1]!r}"
+                )
+
+    # Hot data, computed once (the dataclass is frozen, so caching is safe).
+
+    @property
+    def num_drones(self) -> int:
+        return len(self.drones)
+
+    @property
+    def num_targets(self) -> int:
+        return len(self.targets)
+
+    @cached_property
+    def target_xy(self) -> NDArray[np.float64]:
+        """Target coordinates, shape (|Psi|, 2), read-only."""
+        return _frozen(np.array([t.xy for t in self.targets], dtype=float))
+
+    @cached_property
+    def depot_xy(self) -> NDArray[np.float64]:
+        """Depot coordinates, shape (|U|, 2), read-only."""
+        return _frozen(np.array([d.depot for d in self.drones], dtype=float))
+
+    @cached_property
+    def hover_s(self) -> NDArray[np.float64]:
+        return _frozen(np.array([t.hover_s for t in self.targets], dtype=float))
+
+    @cached_property
+    def values(self) -> NDArray[np.float64]:
+        return _frozen(np.array([t.value for t in self.targets], dtype=float))
+
+    @cached_property
+    def batteries(self) -> NDArray[np.float64]:
+        return _frozen(np.array([d.battery for d in self.drones], dtype=float))
+
+    @cached_property
+    def round_weights(self) -> NDArray[np.float64]:
+        """w(1), ..., w(N) (Eq. 1)."""
+        return _frozen(round_weights(self.weights, self.rounds))
+
+    @cached_property
+    def depot_distance_m(self) -> NDArray[np.float64]:
+        """Distance from each depot to each target, shape (|U|, |Psi|)."""
+        diff = self.depot_xy[:, None, :] - self.target_xy[None, :, :]
+        return _frozen(np.hypot(diff[..., 0], diff[..., 1]))
+
+    @cached_property
+    def distance_m(self) -> NDArray[np.float64]:
+        """Target-to-target distances, shape (|Psi|, |Psi|), computed on first use.
+
+        Only the exact and small-instance methods need the full matrix; the
+        default pipeline works from neighbour lists and distances along orders.
+        """
+        diff = self.target_xy[:, None, :] - self.target_xy[None, :, :]
+        return _frozen(np.hypot(diff[..., 0], diff[..., 1]))
+
+    @cached_property
+    def reachable(self) -> NDArray[np.bool_]:
+        """reachable[u, i]: drone u can fly depot -> i -> depot within its battery."""
+        out = np.empty((self.num_drones, self.num_targets), dtype=bool)
+        for u, drone in enumerate(self.drones):
+            energy = self.energy.tour_energy(
+                2.0 * self.depot_distance_m[u], self.hover_s, drone
+            )
+            out[u] = energy <= drone.battery
+        return _frozen(out)
+
+    @cached_property
+    def unreachable_targets(self) -> NDArray[np.intp]:
+        """Indices of targets no drone can visit and return from in one flight."""
+        return _frozen(np.flatnonzero(~self.reachable.any(axis=0)))
+
+
+def _frozen(array: NDArray) -> NDArray:
+    array.setflags(write=False)
+    return array

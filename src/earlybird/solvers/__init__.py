@@ -1,0 +1,42 @@
+"""Solvers, registered by name: ``solve(scenario, method=...)``.
+
+Every solver has the signature
+``solver(scenario, *, time_limit=None, seed=0, **params) -> Result``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from earlybird.plan import Result
+from earlybird.scenario import Scenario
+from earlybird.solvers.gap import greedy_selection, prune, solve_gap
+
+Solver = Callable[..., Result]
+
+SOLVERS: dict[str, Solver] = {"gap": solve_gap}
+"""Registered solvers by method name."""
+
+
+def solve(
+    scenario: Scenario,
+    method: str = "gap",
+    *,
+    time_limit: float | None = None,
+    seed: int = 0,
+    **params: Any,
+) -> Result:
+    """Plan ``scenario`` with the solver registered as ``method``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown method, listing the known ones.
+    """
+    if method not in SOLVERS:
+        raise ValueError(f"unknown method {method!r} (known: {', '.join(sorted(SOLVERS))})")
+    return SOLVERS[method](scenario, time_limit=time_limit, seed=seed, **params)
+
+
+__all__ = ["SOLVERS", "Solver", "greedy_selection", "prune", "solve", "solve_gap"]

@@ -1,0 +1,151 @@
+"""Greedy-and-Prune (GaP), Algorithm 1 of the paper."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from earlybird.candidates import CandidateSet, candidate_tours
+from earlybird.plan import Plan, Result, Status
+from earlybird.scenario import Scenario
+
+
+def greedy_selection(
+    scenario: Scenario, candidates: CandidateSet
+) -> list[list[NDArray[np.intp]]]:
+    """Lines 1-8 of Algorithm 1: the greedy assignment of candidates to rounds.
+
+    At each step, among the drones u with rounds left (r_u <= N) and their
+    candidates p, pick the argmax of w(r_u) * (value of the targets of p not
+    yet visited by any selected flight) and give p to u as its round r_u.
+    Stop when no drone has rounds left or the best score is zero.
+
+    Ties are broken by the lowest drone index, then by the candidate that
+    starts earliest on that drone's order (``numpy.argmax`` over the
+    candidates laid out drone by drone, sorted by start).
+
+    Returns, for each drone, its selected flights in round order.
+
+    Complexity: at most N |U| steps; with prefix sums of the unvisited value
+    along each drone's order, a step scores all candidates at once in
+    O(|U| |Psi| + |X|), instead of the O(|X| |Psi|) of Thm. IV.4.
+    """
+    weights = scenario.round_weights
+    n_rounds, n_drones = scenario.rounds, scenario.num_drones
+    per_drone = candidates.per_drone
+    orders = np.stack([c.order for c in per_drone])  # (|U|, |Psi|)
+    drone_of = np.concatenate(
+        [np.full(len(c), u, dtype=np.intp) for u, c in enumerate(per_drone)]
+    )
+    start = np.concatenate([c.start for c in per_drone])
+    end = np.concatenate([c.end for c in per_drone])
+    value_left = np.array(scenario.values, dtype=float)  # 0 once visited (the set V)
+    rounds_used = np.zeros(n_drones, dtype=np.intp)
+    selected: list[list[NDArray[np.intp]]] = [[] for _ in range(n_drones)]
+    # A gain below this is float noise from prefix differences, not a target.
+    tiny = 1e-9 * max(float(scenario.values.max()), 1e-300)
+    if len(start) == 0:
+        return selected
+    along = np.zeros((n_drones, orders.shape[1] + 1))
+    while (rounds_used < n_rounds).any():
+        np.cumsum(value_left[orders], axis=1, out=along[:, 1:])
+        gain = along[drone_of, end + 1] - along[drone_of, start]
+        round_weight = weights[np.minimum(rounds_used, n_rounds - 1)]
+        round_weight = np.where(rounds_used < n_rounds, round_weight, -np.inf)
+        score = np.where(gain > tiny, round_weight[drone_of] * gain, 0.0)
+        best = int(np.argmax(score))
+        if not score[best] > 0:
+            break
+        u = int(drone_of[best])
+        flight = orders[u, start[best] : end[best] + 1]
+        selected[u].append(flight)
+        rounds_used[u] += 1
+        value_left[flight] = 0.0
+    return selected
+
+
+def prune(
+    scenario: Scenario,
+    selected: Sequence[Sequence[Sequence[int]]],
+) -> list[list[list[int]]]:
+    """Line 9 of Algorithm 1: keep each target only in its first flight.
+
+    Flights are scanned round by round and, within a round, by drone index:
+    of several flights that visit a target in the same round, the drone
+    with the lowest index keeps it. A target already kept in an earlier round, or
+    earlier in the same round, is removed and the flight shortcuts it, flying
+    the rest in the same order: the flight's energy never grows (triangle
+    inequality, monotone energy model) and no target's first round changes,
+    so weighted coverage is unchanged.
+    """
+    n_drones = len(selected)
+    seen = np.zeros(scenario.num_targets, dtype=bool)
+    out: list[list[list[int]]] = [[[] for _ in rounds] for rounds in selected]
+    depth = max((len(r) for r in selected), default=0)
+    for k in range(depth):
+        for u in range(n_drones):
+            if k >= len(selected[u]):
+                continue
+            flight = np.asarray(selected[u][k], dtype=np.intp)
+            keep = flight[~seen[flight]]
+            # A target listed twice in one flight keeps its first visit.
+            _, first = np.unique(keep, return_index=True)
+            keep = keep[np.sort(first)]
+            seen[keep] = True
+            out[u][k] = keep.tolist()
+    return out
+
+
+def solve_gap(
+    scenario: Scenario,
+    *,
+    time_limit: float | None = None,
+    seed: int = 0,
+    order: str = "2opt",
+    candidates: CandidateSet | None = None,
+) -> Result:
+    """Greedy-and-Prune for any non-increasing weights (AC-GaP, TC-GaP, ...).
+
+    Source: Algorithm 1 of "On task assignment for early target inspection in
+    squads of aerial drones" (Sec. IV-D). Guarantee: a 1/2-approximation of
+    Problem 2 over the candidate tours (Corollary IV.1: a monotone
+    submodular objective on a partition matroid, Thm. IV.2). Complexity: the
+    candidates in O(|U| |Psi| log |Psi|) after the order, the greedy in
+    O(N |U| (|U| |Psi| + |X|)).
+
+    ``order`` names how each drone's visiting order is computed (see
+    :func:`earlybird.candidates.drone_orders`). ``time_limit`` and ``seed``
+    are accepted for the common solver signature; GaP is deterministic and
+    runs to completion.
+    """
+    t0 = time.perf_counter()
+    if candidates is None:
+        candidates = candidate_tours(scenario, order)
+    t1 = time.perf_counter()
+    selected = greedy_selection(scenario, candidates)
+    tours = prune(scenario, selected)
+    t2 = time.perf_counter()
+    label = scenario.weights if isinstance(scenario.weights, str) else "custom"
+    algorithm = f"{label}-gap"
+    plan = Plan.from_tours(
+        scenario, tours, algorithm=algorithm,
+        runtime_s={"candidates": t1 - t0, "solve": t2 - t1, "total": t2 - t0},
+        extras=_unreachable_extras(scenario),
+    )
+    return Result(
+        plan=plan,
+        objective=plan.metrics.weighted_coverage,
+        status=Status.FEASIBLE,
+        solver="gap",
+        params={"order": order, "candidates": candidates.size},
+    )
+
+
+def _unreachable_extras(scenario: Scenario) -> dict[str, object]:
+    unreachable = scenario.unreachable_targets
+    if len(unreachable) == 0:
+        return {}
+    return {"unreachable": [scenario.targets[i].id for i in unreachable]}

@@ -1,0 +1,231 @@
+"""Visiting orders (cyclic TSP tours) over points in the plane.
+
+Two methods:
+
+``"2opt"`` (default)
+    Greedy-edge construction on k-nearest-neighbour candidate edges, then
+    2-opt and Or-opt (segments of 1-3 points, both orientations) with
+    neighbour lists and a work queue ("don't-look bits"), to a local optimum.
+    Bentley, "Fast algorithms for geometric traveling salesman problems",
+    ORSA J. Computing 4(4), 1992, DOI 10.1287/ijoc.4.4.387. No guarantee;
+    typically 4-6 % above optimal on uniform points. About
+    O(n log n + moves * n) time, O(k n) memory. Deterministic.
+``"christofides"``
+    Christofides' 3/2-approximation as networkx implements it
+    (``networkx.algorithms.approximation.christofides``), faithful to the
+    paper (Sec. V-B). O(n^3) time and O(n^2) memory: about 13 s on 651 points.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+TSP_METHODS = ("2opt", "christofides")
+
+_EPS = 1e-9
+
+
+def cyclic_tour(xy: NDArray[np.float64], method: str = "2opt") -> NDArray[np.intp]:
+    """A cyclic visiting order of the points ``xy`` (shape (n, 2)).
+
+    Returns a permutation of ``range(n)``; the tour closes from its last
+    point back to its first.
+    """
+    xy = np.asarray(xy, dtype=float)
+    n = len(xy)
+    if method not in TSP_METHODS:
+        raise ValueError(f"unknown TSP method {method!r} (known: {', '.join(TSP_METHODS)})")
+    if n <= 3:
+        return np.arange(n, dtype=np.intp)
+    if method == "christofides":
+        return _christofides(xy)
+    neighbours = _neighbour_lists(xy, k=10)
+    tour = _greedy_edge_tour(xy, neighbours)
+    return np.asarray(_two_opt_or_opt(xy, tour, neighbours), dtype=np.intp)
+
+
+def tour_length(xy: NDArray[np.float64], order: NDArray[np.intp]) -> float:
+    """Length of the closed tour through ``xy`` in ``order``."""
+    pts = xy[np.append(order, order[:1])]
+    return float(np.hypot(*np.diff(pts, axis=0).T).sum())
+
+
+def _christofides(xy: NDArray[np.float64]) -> NDArray[np.intp]:
+    import networkx as nx
+
+    diff = xy[:, None, :] - xy[None, :, :]
+    graph = nx.from_numpy_array(np.hypot(diff[..., 0], diff[..., 1]))
+    cycle = nx.approximation.christofides(graph, weight="weight")
+    return np.asarray(cycle[:-1], dtype=np.intp)
+
+
+def _neighbour_lists(xy: NDArray[np.float64], k: int) -> list[list[int]]:
+    k = min(k + 1, len(xy))
+    _, idx = cKDTree(xy).query(xy, k=k)
+    return [row[row != i].tolist() for i, row in enumerate(idx)]
+
+
+def _greedy_edge_tour(xy: NDArray[np.float64], neighbours: list[list[int]]) -> list[int]:
+    """Greedy matching: shortest candidate edges first, no degree 3, no subcycle."""
+    n = len(xy)
+    a = np.repeat(np.arange(n), [len(row) for row in neighbours])
+    b = np.concatenate([np.asarray(row, dtype=np.intp) for row in neighbours])
+    keep = a < b
+    a, b = a[keep], b[keep]
+    length = np.hypot(*(xy[a] - xy[b]).T)
+    order = np.lexsort((b, a, length))
+    parent = list(range(n))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    degree = [0] * n
+    adjacent: list[list[int]] = [[] for _ in range(n)]
+    for i, j in zip(a[order].tolist(), b[order].tolist(), strict=True):
+        if degree[i] < 2 and degree[j] < 2:
+            ri, rj = find(i), find(j)
+            if ri != rj:
+                parent[ri] = rj
+                degree[i] += 1
+                degree[j] += 1
+                adjacent[i].append(j)
+                adjacent[j].append(i)
+    # Paths (fragments) from the greedy matching, then chain them by always
+    # jumping to the nearest free fragment end.
+    seen = [False] * n
+    fragments = []
+    for start in range(n):
+        if seen[start] or degree[start] == 2:
+            continue
+        path = [start]
+        seen[start] = True
+        prev, cur = -1, start
+        while True:
+            nxt = [v for v in adjacent[cur] if v != prev]
+            if not nxt or seen[nxt[0]]:
+                break
+            prev, cur = cur, nxt[0]
+            seen[cur] = True
+            path.append(cur)
+        fragments.append(path)
+    if not fragments:  # the greedy edges closed one Hamiltonian path? cannot: no cycle
+        fragments = [[0]]
+    ends = np.array([[f[0], f[-1]] for f in fragments], dtype=np.intp)
+    used = np.zeros(len(fragments), dtype=bool)
+    tour = list(fragments[0])
+    used[0] = True
+    for _ in range(len(fragments) - 1):
+        tail = xy[tour[-1]]
+        d = np.hypot(*(xy[ends] - tail).transpose(2, 0, 1))  # (f, 2)
+        d[used] = np.inf
+        f, side = divmod(int(np.argmin(d)), 2)
+        used[f] = True
+        tour.extend(fragments[f] if side == 0 else fragments[f][::-1])
+    return tour
+
+
+def _two_opt_or_opt(
+    xy: NDArray[np.float64], tour: list[int], neighbours: list[list[int]]
+) -> list[int]:
+    n = len(tour)
+    X, Y = xy[:, 0].tolist(), xy[:, 1].tolist()
+    hypot = math.hypot
+
+    def dist(a: int, b: int) -> float:
+        return hypot(X[a] - X[b], Y[a] - Y[b])
+
+    pos = [0] * n
+    for p, c in enumerate(tour):
+        pos[c] = p
+
+    def reindex(lo: int, hi: int) -> None:
+        for p in range(lo, hi + 1):
+            pos[tour[p]] = p
+
+    def reverse_path(first: int, last: int) -> None:
+        # Reverse the forward path first..last, or (same cycle) its complement.
+        i, j = pos[first], pos[last]
+        if i > j:
+            i, j = j + 1, i - 1
+        if i < j:
+            tour[i : j + 1] = tour[i : j + 1][::-1]
+            reindex(i, j)
+
+    queue = deque(tour)
+    queued = [True] * n
+
+    def wake(*nodes: int) -> None:
+        for v in nodes:
+            if not queued[v]:
+                queued[v] = True
+                queue.append(v)
+
+    def two_opt(a: int) -> bool:
+        pa = pos[a]
+        for forward in (True, False):
+            b = tour[(pa + 1) % n] if forward else tour[pa - 1]
+            d_ab = dist(a, b)
+            for c in neighbours[a]:
+                d_ac = dist(a, c)
+                if d_ac >= d_ab:
+                    break
+                pc = pos[c]
+                d = tour[(pc + 1) % n] if forward else tour[pc - 1]
+                if c == b or d == a:
+                    continue
+                if d_ac + dist(b, d) - d_ab - dist(c, d) < -_EPS:
+                    if forward:
+                        reverse_path(b, c)  # ... a c ... b d ...
+                    else:
+                        reverse_path(a, d)  # ... b d ... a c ...
+                    wake(a, b, c, d)
+                    return True
+        return False
+
+    def or_opt(a: int) -> bool:
+        p = pos[a]
+        for seg_len in (1, 2, 3):
+            if p + seg_len > n or n < seg_len + 3:
+                break
+            segment = tour[p : p + seg_len]
+            first, last = segment[0], segment[-1]
+            prev, nxt = tour[p - 1], tour[(p + seg_len) % n]
+            gain = dist(prev, first) + dist(last, nxt) - dist(prev, nxt)
+            if gain <= _EPS:
+                continue
+            for end in (first, last):
+                for c in neighbours[end]:
+                    if dist(end, c) >= gain:
+                        break
+                    if c in segment:
+                        continue
+                    pc = pos[c]
+                    for x, y in ((c, tour[(pc + 1) % n]), (tour[pc - 1], c)):
+                        if x in segment or y in segment:
+                            continue
+                        d_xy = dist(x, y)
+                        plain = dist(x, first) + dist(last, y) - d_xy
+                        flipped = dist(x, last) + dist(first, y) - d_xy
+                        if min(plain, flipped) - gain < -_EPS:
+                            del tour[p : p + seg_len]
+                            q = tour.index(x, max(0, pos[x] - seg_len), pos[x] + 1)
+                            tour[q + 1 : q + 1] = segment if plain <= flipped else segment[::-1]
+                            reindex(min(p, q), max(p + seg_len, q + seg_len + 1) - 1)
+                            wake(prev, nxt, x, y, first, last)
+                            return True
+        return False
+
+    while queue:
+        a = queue.popleft()
+        queued[a] = False
+        if two_opt(a) or or_opt(a):
+            wake(a)
+    return tour
