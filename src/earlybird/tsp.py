@@ -56,12 +56,36 @@ def tour_length(xy: NDArray[np.float64], order: NDArray[np.intp]) -> float:
 
 
 def _christofides(xy: NDArray[np.float64]) -> NDArray[np.intp]:
+    # Christofides, step by step as networkx's christofides() does it, but
+    # with the spanning tree from scipy and the matching graph built only on
+    # the odd-degree vertices (networkx copies the complete graph first).
     import networkx as nx
+    from scipy.sparse.csgraph import minimum_spanning_tree
 
     diff = xy[:, None, :] - xy[None, :, :]
-    graph = nx.from_numpy_array(np.hypot(diff[..., 0], diff[..., 1]))
-    cycle = nx.approximation.christofides(graph, weight="weight")
-    return np.asarray(cycle[:-1], dtype=np.intp)
+    dist = np.hypot(diff[..., 0], diff[..., 1])
+    # scipy reads 0 as "no edge": keep coincident points connected.
+    tree = minimum_spanning_tree(np.where(dist > 0, dist, 1e-12)).tocoo()
+    degree = np.bincount(np.concatenate([tree.row, tree.col]), minlength=len(xy))
+    odd = np.flatnonzero(degree % 2)
+    complete = nx.Graph()
+    iu, ju = np.triu_indices(len(odd), k=1)
+    complete.add_weighted_edges_from(
+        zip(odd[iu].tolist(), odd[ju].tolist(), dist[odd[iu], odd[ju]].tolist(),
+            strict=True)
+    )
+    matching = nx.min_weight_matching(complete)
+    multigraph = nx.MultiGraph()
+    multigraph.add_nodes_from(range(len(xy)))
+    multigraph.add_edges_from(zip(tree.row.tolist(), tree.col.tolist(), strict=True))
+    multigraph.add_edges_from(matching)
+    seen: set[int] = set()
+    order = []
+    for u, _ in nx.eulerian_circuit(multigraph, source=0):
+        if u not in seen:  # shortcut repeated vertices
+            seen.add(u)
+            order.append(u)
+    return np.asarray(order, dtype=np.intp)
 
 
 def _neighbour_lists(xy: NDArray[np.float64], k: int) -> list[list[int]]:

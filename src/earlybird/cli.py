@@ -1,0 +1,195 @@
+"""The ``earlybird`` command line.
+
+Bad input ends with one line on stderr naming the file, field and value,
+and exit code 2; a plan with violations makes ``check`` exit with 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import fields, replace
+
+from earlybird import __version__
+from earlybird.candidates import ORDER_METHODS
+from earlybird.errors import InputError
+from earlybird.generate import PRESETS, ScenarioParams, generate_scenario
+from earlybird.io.formats import (
+    plan_from_dict,
+    read_plan_dict,
+    read_scenario,
+    write_plan,
+    write_scenario,
+)
+from earlybird.plan import Plan
+from earlybird.scenario import Scenario
+
+EXIT_BAD_INPUT = 2
+EXIT_VIOLATIONS = 1
+
+
+def _parser() -> argparse.ArgumentParser:
+    from earlybird.solvers import SOLVERS
+
+    parser = argparse.ArgumentParser(
+        prog="earlybird",
+        description="Plan multi-round drone inspection flights that see targets early.",
+    )
+    parser.add_argument("--version", action="version", version=f"earlybird {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    gen = sub.add_parser("generate", help="write a random scenario (paper presets)")
+    gen.add_argument("--preset", choices=sorted(PRESETS), default="paper")
+    gen.add_argument("--seed", type=int, default=0)
+    for f in fields(ScenarioParams):
+        kind = str if f.name == "weights" else (int if f.type in ("int", int) else float)
+        gen.add_argument(f"--{f.name.replace('_', '-')}", dest=f.name, type=kind,
+                         default=None, help=f"default: the preset's ({f.default})")
+    gen.add_argument("-o", "--output", required=True, help="scenario JSON to write")
+
+    plan = sub.add_parser("plan", help="plan a scenario and write the plan JSON")
+    plan.add_argument("scenario")
+    plan.add_argument("-a", "--algorithm", default="gap", choices=sorted(SOLVERS))
+    plan.add_argument("--objective", choices=["ac", "tc"], default=None,
+                      help="override the scenario's weights (default: keep them)")
+    plan.add_argument("--tsp", choices=ORDER_METHODS, default="2opt",
+                      help="visiting order of the candidate tours (default 2opt)")
+    plan.add_argument("--seed", type=int, default=0)
+    plan.add_argument("--time-limit", type=float, default=None, metavar="S")
+    plan.add_argument("-o", "--output", required=True, help="plan JSON to write")
+    plan.add_argument("--plot", metavar="PNG", help="also draw the plan")
+
+    check = sub.add_parser("check", help="verify a plan and recompute its metrics")
+    check.add_argument("scenario")
+    check.add_argument("plan")
+
+    plot = sub.add_parser("plot", help="draw a plan's flights and coverage curve")
+    plot.add_argument("scenario")
+    plot.add_argument("plan")
+    plot.add_argument("-o", "--output", required=True, help="PNG to write")
+    return parser
+
+
+def _summary(scenario: Scenario, plan: Plan, params: dict[str, object]) -> str:
+    m = plan.metrics
+    n = scenario.num_targets
+    lines = [
+        f"{plan.algorithm} on {scenario.name or 'scenario'}: {n} targets, "
+        f"{scenario.num_drones} drones, N = {scenario.rounds}",
+        f"  new per round      {m.new_per_round}",
+        f"  covered            {m.total_coverage}/{n} "
+        f"({100.0 * m.total_coverage / n:.1f} %) by round {m.completion_round}",
+        f"  weighted coverage  {m.weighted_coverage:.6g}",
+        f"  accumulative cov.  {m.accumulative_coverage} (max {n * scenario.rounds})",
+        f"  avg delay          {m.avg_delay_rounds:.3f} rounds, {m.avg_delay_s:.1f} s",
+        f"  energy / flight    {m.energy_total:.6g} / {m.flight_time_s:.1f} s",
+    ]
+    unreachable = plan.extras.get("unreachable", [])
+    if unreachable:
+        lines.append(f"  unreachable        {len(unreachable)} targets no drone can "
+                     "reach and return from")
+    if "candidates" in params:
+        lines.append(f"  candidates         {params['candidates']} maximal subtours")
+    phases = ", ".join(f"{k} {v:.3f} s" for k, v in plan.runtime_s.items())
+    lines.append(f"  time               {phases}")
+    return "\n".join(lines)
+
+
+def _cmd_generate(args: argparse.Namespace) -> int:
+    overrides = {f.name: getattr(args, f.name) for f in fields(ScenarioParams)}
+    try:
+        scenario = generate_scenario(args.preset, seed=args.seed, **overrides)
+    except ValueError as exc:
+        raise InputError(f"generate: {exc}") from None
+    write_scenario(scenario, args.output)
+    print(f"wrote {args.output}: {scenario.num_targets} targets, "
+          f"{scenario.num_drones} drones, N = {scenario.rounds}")
+    return 0
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from earlybird.check import check_plan
+    from earlybird.solvers import solve
+
+    started = time.perf_counter()
+    scenario = read_scenario(args.scenario)
+    if args.objective is not None:
+        scenario = replace(scenario, weights=args.objective)
+    read_s = time.perf_counter() - started
+    result = solve(scenario, args.algorithm, time_limit=args.time_limit, seed=args.seed,
+                   order=args.tsp)
+    plan = result.plan
+    runtime = {"read": read_s, **plan.runtime_s}
+    plan = replace(plan, runtime_s=runtime, extras={**plan.extras,
+                                                    "status": result.status.value})
+    report = check_plan(scenario, plan)
+    if not report.ok:  # a solver bug, never bad input: refuse to write the plan
+        for line in report.violations + report.mismatches:
+            print(f"earlybird: internal error: {line}", file=sys.stderr)
+        return 3
+    write_plan(plan, scenario, args.output)
+    print(_summary(scenario, plan, dict(result.params)))
+    print(f"wrote {args.output}")
+    if args.plot:
+        from earlybird.plotting import save_plan_figure
+
+        save_plan_figure(scenario, plan, args.plot)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _load_plan(scenario: Scenario, path: str) -> Plan:
+    return plan_from_dict(read_plan_dict(path), scenario, source=path)
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from earlybird.check import check_plan
+
+    scenario = read_scenario(args.scenario)
+    data = read_plan_dict(args.plan)
+    report = check_plan(scenario, data)
+    for line in report.violations:
+        print(f"violation: {line}")
+    for line in report.mismatches:
+        print(f"mismatch: {line}")
+    m = report.metrics
+    assert m is not None
+    status = "OK" if report.ok else (
+        f"FAILED ({len(report.violations)} violations, {len(report.mismatches)} "
+        "metric mismatches)")
+    print(f"{args.plan}: {status}; recomputed: covered {m.total_coverage}/"
+          f"{scenario.num_targets}, AC {m.accumulative_coverage}, W {m.weighted_coverage:.6g}, "
+          f"new per round {m.new_per_round}")
+    return 0 if report.ok else EXIT_VIOLATIONS
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from earlybird.plotting import save_plan_figure
+
+    scenario = read_scenario(args.scenario)
+    plan = _load_plan(scenario, args.plan)
+    save_plan_figure(scenario, plan, args.output)
+    print(f"wrote {args.output}")
+    return 0
+
+
+COMMANDS = {"generate": _cmd_generate, "plan": _cmd_plan, "check": _cmd_check,
+            "plot": _cmd_plot}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except InputError as exc:
+        print(f"earlybird: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("earlybird: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,91 @@
+"""Random scenarios in the settings of the paper's evaluation (Sec. V-D)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+
+from earlybird.energy import LinearEnergy
+from earlybird.scenario import Drone, Scenario, Target
+
+
+@dataclass(frozen=True)
+class ScenarioParams:
+    """Everything :func:`generate_scenario` varies; every field is overridable.
+
+    Targets are uniform in a ``side_m`` x ``side_m`` square with its lower
+    left corner at the origin; depots are evenly spaced along the bottom side,
+    ``depot_offset_m`` below it (0: on the border).
+    """
+
+    targets: int = 650
+    drones: int = 5
+    side_m: float = 2000.0
+    depot_offset_m: float = 100.0
+    hover_s: float = 5.0
+    rounds: int = 20
+    speed_mps: float = 8.0
+    battery: float = 7200.0
+    hover_cost: float = 1.0
+    distance_cost: float = 1.0
+    weights: str = "ac"
+    recharge_s: float = 0.0
+
+
+PRESETS: dict[str, ScenarioParams] = {
+    # Sec. V-D defaults: 5 drones, 2000 m square, depots 100 m outside one
+    # side, hover 5 s, N = 20, 8 m/s, battery for 7200 m of flight.
+    "paper": ScenarioParams(),
+    # Figs. 1-3: 600 m square, 3 drones on the bottom border, 50 targets,
+    # a battery for about 2000 m of flight.
+    "fig1": ScenarioParams(targets=50, drones=3, side_m=600.0, depot_offset_m=0.0,
+                           battery=2000.0),
+    # Fig. 12: 10 drones, otherwise the defaults (50 to 300 targets).
+    "fig12": ScenarioParams(targets=100, drones=10),
+}
+
+
+def preset_params(preset: str, **overrides: Any) -> ScenarioParams:
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r} (known: {', '.join(PRESETS)})")
+    known = {f.name for f in fields(ScenarioParams)}
+    unknown = set(overrides) - known
+    if unknown:
+        raise ValueError(f"unknown scenario parameter(s): {', '.join(sorted(unknown))}")
+    return replace(PRESETS[preset], **{k: v for k, v in overrides.items() if v is not None})
+
+
+def generate_scenario(preset: str = "paper", seed: int = 0, **overrides: Any) -> Scenario:
+    """A random scenario of ``preset`` with ``overrides`` (same seed, same scenario)."""
+    p = preset_params(preset, **overrides)
+    if p.targets < 1 or p.drones < 1:
+        raise ValueError(f"targets and drones must be >= 1, got {p.targets}, {p.drones}")
+    if not p.side_m > 0:
+        raise ValueError(f"side_m: must be > 0, got {p.side_m}")
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(0.0, p.side_m, size=(p.targets, 2))
+    drones = tuple(
+        Drone(
+            id=f"u{k + 1}",
+            depot=(float(p.side_m * (k + 0.5) / p.drones), -float(p.depot_offset_m)),
+            battery=float(p.battery),
+            speed_mps=float(p.speed_mps),
+        )
+        for k in range(p.drones)
+    )
+    targets = tuple(
+        Target(id=f"t{i + 1}", xy=(float(x), float(y)), hover_s=float(p.hover_s))
+        for i, (x, y) in enumerate(xy.round(3))
+    )
+    return Scenario(
+        drones=drones,
+        targets=targets,
+        rounds=int(p.rounds),
+        weights=p.weights,
+        energy=LinearEnergy(hover_cost=float(p.hover_cost),
+                            distance_cost=float(p.distance_cost)),
+        recharge_s=float(p.recharge_s),
+        name=f"{preset}-{p.targets}-seed{seed}",
+    )

@@ -1,0 +1,93 @@
+"""Pictures of a plan: flights round by round (paper Figs. 1-3) and coverage (Fig. 4)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from earlybird.plan import Plan
+from earlybird.scenario import Scenario
+
+_ROUND_STYLES = ["-", "--", ":", "-."]
+
+
+def plot_flights(scenario: Scenario, plan: Plan, ax: Any = None,
+                 rounds: list[int] | None = None) -> Any:
+    """Draw the flights on ``ax``: one colour per drone, one line style per round.
+
+    Depots are squares, inspected targets dots in their drone's colour,
+    uncovered targets grey crosses. ``rounds`` (1-based) limits the rounds drawn.
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 7))
+    colours = plt.get_cmap("tab10" if scenario.num_drones <= 10 else "tab20")
+    covered = np.zeros(scenario.num_targets, dtype=bool)
+    for u, k, flight in plan.flights():
+        if rounds is not None and k + 1 not in rounds:
+            covered[list(flight)] = True
+            continue
+        colour = colours(u % colours.N)
+        pts = np.vstack([scenario.depot_xy[u], scenario.target_xy[list(flight)],
+                         scenario.depot_xy[u]])
+        ax.plot(pts[:, 0], pts[:, 1], _ROUND_STYLES[k % 4], color=colour,
+                lw=1.4 if k == 0 else 1.0, alpha=max(0.35, 1.0 - 0.12 * k))
+        ax.scatter(*scenario.target_xy[list(flight)].T, s=10, color=colour, zorder=3)
+        far = pts[1 + int(np.argmax(np.hypot(*(pts[1:-1] - pts[0]).T)))]
+        ax.annotate(f"r{k + 1}", far, fontsize=7, color=colour,
+                    xytext=(3, 3), textcoords="offset points")
+        covered[list(flight)] = True
+    if (~covered).any():
+        ax.scatter(*scenario.target_xy[~covered].T, marker="x", s=18, color="0.45",
+                   label=f"not inspected ({int((~covered).sum())})", zorder=3)
+    for u, drone in enumerate(scenario.drones):
+        ax.scatter(*drone.depot, marker="s", s=60, color=colours(u % colours.N),
+                   edgecolor="black", zorder=4, label=f"{drone.id} depot")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"{plan.algorithm}: flights by drone (colour) and round (r1, r2, ...)")
+    ax.legend(fontsize=7, loc="upper right", framealpha=0.8)
+    return ax
+
+
+def plot_coverage(scenario: Scenario, plans: list[Plan], ax: Any = None) -> Any:
+    """Progressive total coverage (%) per round for one or more plans (Fig. 4)."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 4))
+    rounds = np.arange(1, scenario.rounds + 1)
+    for plan in plans:
+        new = np.zeros(scenario.rounds)
+        per_round = plan.metrics.new_per_round
+        new[: len(per_round)] = per_round
+        ax.plot(rounds, 100.0 * np.cumsum(new) / scenario.num_targets, marker="o",
+                ms=3, label=f"{plan.algorithm} (AC {plan.metrics.accumulative_coverage})")
+    ax.set_xlabel("round")
+    ax.set_ylabel("targets inspected (%)")
+    ax.set_ylim(0, 102)
+    ax.set_xticks(rounds[:: max(1, scenario.rounds // 10)])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title("progressive coverage")
+    return ax
+
+
+def save_plan_figure(scenario: Scenario, plan: Plan, path: str) -> None:
+    """Flights and coverage curve side by side, written to ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(14, 6.5),
+                                      gridspec_kw={"width_ratios": [1.25, 1]})
+    plot_flights(scenario, plan, ax=left)
+    plot_coverage(scenario, [plan], ax=right)
+    fig.suptitle(scenario.name or "earlybird plan")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
