@@ -82,27 +82,38 @@ def _read_from(cycle: NDArray[np.intp], start: int) -> NDArray[np.intp]:
 
 @dataclass(frozen=True)
 class DroneCandidates:
-    """The candidate windows of one drone on its order (arrays of equal length)."""
+    """The candidate windows of one drone on its order (arrays of equal length).
+
+    With ``cyclic`` orders a window may run past the end of the order and
+    continue from its start: positions then index the order repeated twice
+    (``end < start + len(order)``).
+    """
 
     order: NDArray[np.intp]
     start: NDArray[np.intp]
     end: NDArray[np.intp]
-    """Inclusive end position: the window visits order[start : end + 1]."""
+    """Inclusive end position: the window visits positions start .. end."""
     distance_m: NDArray[np.float64]
     hover_s: NDArray[np.float64]
     energy: NDArray[np.float64]
+    cyclic: bool = False
 
     def __len__(self) -> int:
         return len(self.start)
 
     def targets(self, c: int) -> NDArray[np.intp]:
         """Target indices of candidate ``c`` in visiting order."""
-        return self.order[self.start[c] : self.end[c] + 1]
+        return np.take(self.order, np.arange(self.start[c], self.end[c] + 1), mode="wrap")
+
+    @property
+    def positions(self) -> NDArray[np.intp]:
+        """The order as windows index it: repeated twice when cyclic."""
+        return np.concatenate([self.order, self.order]) if self.cyclic else self.order
 
 
 @dataclass(frozen=True)
 class CandidateSet:
-    """Candidates for all drones, plus the flat view the solvers vectorise over."""
+    """Candidates for all drones."""
 
     per_drone: tuple[DroneCandidates, ...]
 
@@ -110,67 +121,86 @@ class CandidateSet:
     def size(self) -> int:
         return sum(len(c) for c in self.per_drone)
 
-    def flights(self, drone: int) -> list[NDArray[np.intp]]:
-        return [self.per_drone[drone].targets(c) for c in range(len(self.per_drone[drone]))]
-
 
 def window_stats(
-    scenario: Scenario, drone: int, order: NDArray[np.intp],
+    scenario: Scenario, drone: int, positions: NDArray[np.intp],
     start: NDArray[np.intp], end: NDArray[np.intp],
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Metres flown and seconds hovered by the windows [start, end] of ``order``."""
-    xy = scenario.target_xy[order]
+    """Metres flown and seconds hovered by the windows [start, end] of ``positions``."""
+    xy = scenario.target_xy[positions]
     legs = np.hypot(*np.diff(xy, axis=0).T)
-    along = np.concatenate(([0.0], np.cumsum(legs)))  # along[k]: v_1 .. v_k+1
-    hover = np.concatenate(([0.0], np.cumsum(scenario.hover_s[order])))
-    to_depot = scenario.depot_distance_m[drone][order]
+    along = np.concatenate(([0.0], np.cumsum(legs)))  # along[k]: from position 0 to k
+    hover = np.concatenate(([0.0], np.cumsum(scenario.hover_s[positions])))
+    to_depot = scenario.depot_distance_m[drone][positions]
     distance = to_depot[start] + along[end] - along[start] + to_depot[end]
     return distance, hover[end + 1] - hover[start]
 
 
-def longest_windows(scenario: Scenario, drone: int, order: NDArray[np.intp]) -> NDArray[np.intp]:
+def longest_windows(scenario: Scenario, drone: int, order: NDArray[np.intp],
+                    cyclic: bool = False) -> NDArray[np.intp]:
     """For each start i, the last end j with window [i, j] within battery (i-1: none).
 
     Bisection over all starts at once: O(m log m) energy evaluations.
     """
     m = len(order)
+    positions = np.concatenate([order, order]) if cyclic else order
     spec = scenario.drones[drone]
     starts = np.arange(m)
     lo = starts - 1  # largest end known feasible (i - 1: the empty window)
-    hi = np.full(m, m)  # smallest end known infeasible (m: past the order)
+    hi = starts + m if cyclic else np.full(m, m)  # smallest end known infeasible
     while True:
         open_ = hi - lo > 1
         if not open_.any():
             return lo
         mid = (lo + hi) // 2
         idx = np.flatnonzero(open_)
-        distance, hover = window_stats(scenario, drone, order, starts[idx], mid[idx])
+        distance, hover = window_stats(scenario, drone, positions, starts[idx], mid[idx])
         fits = scenario.energy.tour_energy(distance, hover, spec) <= spec.battery
         lo[idx] = np.where(fits, mid[idx], lo[idx])
         hi[idx] = np.where(fits, hi[idx], mid[idx])
 
 
-def maximal_subtours(scenario: Scenario, drone: int, order: NDArray[np.intp]) -> DroneCandidates:
+def maximal_subtours(scenario: Scenario, drone: int, order: NDArray[np.intp],
+                     cyclic: bool = False) -> DroneCandidates:
     """The inclusion-maximal battery-feasible windows of ``order`` for ``drone``.
 
     A window [i, j*(i)] is maximal unless the window of start i-1 contains
-    it, that is unless j*(i) <= j*(i-1). Windows are sorted by start.
+    it, that is unless j*(i) <= j*(i-1) (cyclically, start 0 follows start
+    m-1). Windows are sorted by start.
     """
     order = np.asarray(order, dtype=np.intp)
-    last = longest_windows(scenario, drone, order)
-    starts = np.arange(len(order))
-    previous = np.concatenate(([-1], last[:-1]))
+    m = len(order)
+    last = longest_windows(scenario, drone, order, cyclic)
+    starts = np.arange(m)
+    if cyclic:
+        previous = np.concatenate(([last[-1] - m], last[:-1]))
+    else:
+        previous = np.concatenate(([-1], last[:-1]))
     keep = (last >= starts) & (last > previous)
+    full = last - starts + 1 >= m
+    if full.any():  # the whole order fits: one window, not m rotations of it
+        keep = starts == np.flatnonzero(full)[0]
+        last = np.where(keep, starts + m - 1, last)
     start, end = starts[keep], last[keep]
-    distance, hover = window_stats(scenario, drone, order, start, end)
+    positions = np.concatenate([order, order]) if cyclic else order
+    distance, hover = window_stats(scenario, drone, positions, start, end)
     energy = scenario.energy.tour_energy(distance, hover, scenario.drones[drone])
-    return DroneCandidates(order=order, start=start, end=end,
-                           distance_m=distance, hover_s=hover, energy=energy)
+    return DroneCandidates(order=order, start=start, end=end, distance_m=distance,
+                           hover_s=hover, energy=energy, cyclic=cyclic)
 
 
 def candidate_tours(scenario: Scenario, order: str = "2opt") -> CandidateSet:
-    """Inclusion-maximal contiguous subtours of each drone's order (Sec. V-B)."""
+    """Inclusion-maximal contiguous subtours of each drone's order (Sec. V-B).
+
+    ``"christofides-per-drone"`` keeps the paper's windows exactly: pieces of
+    the order read from the depot, never across it. The shared-cycle orders
+    (``"2opt"``, ``"christofides"``) take every piece of the cycle, also those
+    across the point where the drone's order was cut: a superset of the
+    linear windows of the same cycle, so never a worse optimum.
+    """
     orders = drone_orders(scenario, order)
+    cyclic = order != "christofides-per-drone"
     return CandidateSet(tuple(
-        maximal_subtours(scenario, u, orders[u]) for u in range(scenario.num_drones)
+        maximal_subtours(scenario, u, orders[u], cyclic)
+        for u in range(scenario.num_drones)
     ))

@@ -162,6 +162,9 @@ def _cmd_check(args: argparse.Namespace) -> int:
     print(f"{args.plan}: {status}; recomputed: covered {m.total_coverage}/"
           f"{scenario.num_targets}, AC {m.accumulative_coverage}, W {m.weighted_coverage:.6g}, "
           f"new per round {m.new_per_round}")
+    if any(line.startswith("unknown ") or ": unknown target" in line
+           for line in report.violations):
+        return EXIT_BAD_INPUT  # the plan is not about this scenario
     return 0 if report.ok else EXIT_VIOLATIONS
 
 

@@ -36,7 +36,7 @@ def greedy_selection(
     weights = scenario.round_weights
     n_rounds, n_drones = scenario.rounds, scenario.num_drones
     per_drone = candidates.per_drone
-    orders = np.stack([c.order for c in per_drone])  # (|U|, |Psi|)
+    orders = np.stack([c.positions for c in per_drone])  # (|U|, |Psi| or 2 |Psi|)
     drone_of = np.concatenate(
         [np.full(len(c), u, dtype=np.intp) for u, c in enumerate(per_drone)]
     )
@@ -53,8 +53,8 @@ def greedy_selection(
     while (rounds_used < n_rounds).any():
         np.cumsum(value_left[orders], axis=1, out=along[:, 1:])
         gain = along[drone_of, end + 1] - along[drone_of, start]
-        round_weight = weights[np.minimum(rounds_used, n_rounds - 1)]
-        round_weight = np.where(rounds_used < n_rounds, round_weight, -np.inf)
+        round_weight = np.where(rounds_used < n_rounds,
+                                weights[np.minimum(rounds_used, n_rounds - 1)], 0.0)
         score = np.where(gain > tiny, round_weight[drone_of] * gain, 0.0)
         best = int(np.argmax(score))
         if not score[best] > 0:

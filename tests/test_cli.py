@@ -1,0 +1,124 @@
+"""The command line end to end: generate, plan, check, plot, and bad input."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from earlybird.cli import main
+from earlybird.io.formats import read_scenario
+
+
+def run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.mark.parametrize("preset", ["paper", "fig1", "fig12"])
+def test_generate_plan_check_plot_on_every_preset(tmp_path, capsys, preset):
+    scn, plan, png = tmp_path / "s.json", tmp_path / "p.json", tmp_path / "p.png"
+    code, out, _ = run(capsys, "generate", "--preset", preset, "--targets", 60,
+                       "--seed", 4, "-o", scn)
+    assert code == 0 and read_scenario(scn).num_targets == 60
+    code, out, _ = run(capsys, "plan", scn, "-a", "gap", "-o", plan, "--plot", png)
+    assert code == 0
+    assert "new per round" in out and "accumulative cov." in out and "time" in out
+    code, out, _ = run(capsys, "check", scn, plan)
+    assert code == 0 and ": OK;" in out
+    png.unlink()
+    code, _, _ = run(capsys, "plot", scn, plan, "-o", png)
+    assert code == 0 and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_generate_overrides_every_parameter(tmp_path, capsys):
+    scn = tmp_path / "s.json"
+    run(capsys, "generate", "--preset", "fig1", "--targets", 7, "--drones", 2,
+        "--battery", 999, "--rounds", 4, "--speed-mps", 3, "--hover-s", 1.5,
+        "--side-m", 50, "--depot-offset-m", 7, "--weights", "tc", "--recharge-s", 60,
+        "-o", scn)
+    s = read_scenario(scn)
+    assert (s.num_targets, s.num_drones, s.rounds, s.weights, s.recharge_s) == (7, 2, 4, "tc", 60)
+    assert s.drones[0].battery == 999 and s.drones[0].speed_mps == 3
+    assert s.drones[0].depot == (12.5, -7.0) and s.targets[0].hover_s == 1.5
+    assert s.target_xy.max() <= 50
+
+
+def test_same_seed_same_scenario_and_plan(tmp_path, capsys):
+    for k in (1, 2):
+        run(capsys, "generate", "--targets", 80, "--seed", 9, "-o", tmp_path / f"s{k}.json")
+        run(capsys, "plan", tmp_path / f"s{k}.json", "-o", tmp_path / f"p{k}.json")
+    assert (tmp_path / "s1.json").read_text() == (tmp_path / "s2.json").read_text()
+    tours = [json.loads((tmp_path / f"p{k}.json").read_text())["tours"] for k in (1, 2)]
+    assert tours[0] == tours[1]
+
+
+def test_objective_and_tsp_flags(tmp_path, capsys):
+    scn = tmp_path / "s.json"
+    run(capsys, "generate", "--preset", "fig1", "--seed", 1, "-o", scn)
+    for objective in ("ac", "tc"):
+        for tsp in ("2opt", "christofides"):
+            out_path = tmp_path / f"{objective}-{tsp}.json"
+            code, out, _ = run(capsys, "plan", scn, "--objective", objective, "--tsp", tsp,
+                               "-o", out_path)
+            assert code == 0
+            assert json.loads(out_path.read_text())["algorithm"] == f"{objective}-gap"
+
+
+def test_unreachable_targets_are_counted_by_plan(tmp_path, capsys, write_json):
+    scn = write_json("s.json", {
+        "format": "earlybird.scenario/1", "rounds": 2,
+        "drones": [{"id": "u1", "depot": [0, 0], "battery": 50, "speed_mps": 5}],
+        "targets": [{"id": "a", "xy": [10, 0]}, {"id": "far", "xy": [1000, 0]}]})
+    code, out, _ = run(capsys, "plan", scn, "-o", tmp_path / "p.json")
+    assert code == 0 and "unreachable        1 targets" in out
+    assert json.loads((tmp_path / "p.json").read_text())["unreachable"] == ["far"]
+
+
+def test_check_exits_1_on_a_tampered_plan(tmp_path, capsys):
+    scn, plan = tmp_path / "s.json", tmp_path / "p.json"
+    run(capsys, "generate", "--preset", "fig1", "-o", scn)
+    run(capsys, "plan", scn, "-o", plan)
+    data = json.loads(plan.read_text())
+    data["metrics"]["accumulative_coverage"] += 1
+    plan.write_text(json.dumps(data))
+    code, out, _ = run(capsys, "check", scn, plan)
+    assert code == 1 and "mismatch: metrics.accumulative_coverage" in out
+
+
+def test_check_exits_2_on_unknown_ids(tmp_path, capsys, write_json):
+    scn = tmp_path / "s.json"
+    run(capsys, "generate", "--preset", "fig1", "-o", scn)
+    plan = write_json("p.json", {"format": "earlybird.plan/1",
+                                 "tours": [{"drone": "zz", "rounds": [["t1"]]}]})
+    code, out, _ = run(capsys, "check", scn, plan)
+    assert code == 2 and "unknown drone 'zz'" in out
+
+
+def test_plot_rejects_unknown_target_in_one_line(tmp_path, capsys, write_json):
+    scn = tmp_path / "s.json"
+    run(capsys, "generate", "--preset", "fig1", "-o", scn)
+    plan = write_json("p.json", {"format": "earlybird.plan/1",
+                                 "tours": [{"drone": "u1", "rounds": [["nope"]]}]})
+    code, _, err = run(capsys, "plot", scn, plan, "-o", tmp_path / "x.png")
+    assert code == 2 and err.count("\n") == 1
+    assert f"{plan}: tours[0].rounds[0][0]: unknown target 'nope'" in err
+
+
+def test_bad_scenario_through_the_real_entry_point_has_no_traceback(tmp_path, write_json):
+    scn = write_json("bad.json", {
+        "format": "earlybird.scenario/1", "rounds": 3,
+        "drones": [{"id": "u1", "depot": [0, 0], "battery": -5, "speed_mps": 5}],
+        "targets": [{"id": "a", "xy": [10, 0]}]})
+    proc = subprocess.run([sys.executable, "-m", "earlybird.cli", "plan", str(scn), "-o",
+                           str(tmp_path / "p.json")], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == (f"earlybird: error: {scn}: drones[0]: drone 'u1': "
+                                   "battery must be > 0, got -5.0")
+    assert not (tmp_path / "p.json").exists()
+
+
+def test_missing_file_is_one_line(capsys, tmp_path):
+    code, _, err = run(capsys, "plan", tmp_path / "none.json", "-o", tmp_path / "p.json")
+    assert code == 2 and err.strip().endswith("none.json: no such file")

@@ -1,0 +1,38 @@
+"""Every registered solver: checked plan, reproducible, input untouched, honest objective."""
+
+import copy
+
+import pytest
+from tests.conftest import random_scenario
+
+from earlybird.check import check_plan
+from earlybird.io.formats import plan_to_dict, scenario_to_dict
+from earlybird.plan import Status
+from earlybird.solvers import SOLVERS, solve
+
+CASES = [
+    dict(seed=0),
+    dict(seed=1, weights="tc"),
+    dict(seed=2, weights=(4.0, 4.0, 1.0), values=True, heterogeneous=True),
+    dict(seed=3, drones=3, targets=25, heterogeneous=True),
+]
+
+
+@pytest.mark.parametrize("method", sorted(SOLVERS))
+@pytest.mark.parametrize("case", CASES, ids=lambda c: str(c["seed"]))
+def test_solver_conformance(method, case):
+    s = random_scenario(**case)
+    before = copy.deepcopy(scenario_to_dict(s))
+    result = solve(s, method, seed=5, time_limit=10)
+    report = check_plan(s, result.plan)
+    assert report.ok, report.violations + report.mismatches
+    assert result.objective == pytest.approx(report.metrics.weighted_coverage)
+    assert result.status in Status
+    assert scenario_to_dict(s) == before
+    again = solve(s, method, seed=5, time_limit=10)
+    assert plan_to_dict(again.plan, s)["tours"] == plan_to_dict(result.plan, s)["tours"]
+
+
+def test_unknown_method_lists_known_ones():
+    with pytest.raises(ValueError, match="unknown method 'magic' \\(known: gap"):
+        solve(random_scenario(0), "magic")
