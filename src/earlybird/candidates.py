@@ -189,16 +189,20 @@ def maximal_subtours(scenario: Scenario, drone: int, order: NDArray[np.intp],
                            hover_s=hover, energy=energy, cyclic=cyclic)
 
 
-def candidate_tours(scenario: Scenario, order: str = "2opt") -> CandidateSet:
+def candidate_tours(
+    scenario: Scenario, order: str = "2opt", orders: list[NDArray[np.intp]] | None = None
+) -> CandidateSet:
     """Inclusion-maximal contiguous subtours of each drone's order (Sec. V-B).
 
     ``"christofides-per-drone"`` keeps the paper's windows exactly: pieces of
     the order read from the depot, never across it. The shared-cycle orders
     (``"2opt"``, ``"christofides"``) take every piece of the cycle, also those
     across the point where the drone's order was cut: a superset of the
-    linear windows of the same cycle, so never a worse optimum.
+    linear windows of the same cycle, so never a worse optimum. ``orders``,
+    when given, are the result of ``drone_orders(scenario, order)``.
     """
-    orders = drone_orders(scenario, order)
+    if orders is None:
+        orders = drone_orders(scenario, order)
     cyclic = order != "christofides-per-drone"
     return CandidateSet(tuple(
         maximal_subtours(scenario, u, orders[u], cyclic)

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from earlybird.candidates import CandidateSet, candidate_tours
+from earlybird.candidates import CandidateSet, candidate_tours, drone_orders
 from earlybird.plan import Plan, Result, Status
 from earlybird.scenario import Scenario
 
@@ -122,9 +122,13 @@ def solve_gap(
     runs to completion.
     """
     t0 = time.perf_counter()
+    runtime: dict[str, float] = {}
     if candidates is None:
-        candidates = candidate_tours(scenario, order)
+        orders = drone_orders(scenario, order)
+        runtime["order"] = time.perf_counter() - t0
+        candidates = candidate_tours(scenario, order, orders)
     t1 = time.perf_counter()
+    runtime["candidates"] = t1 - t0 - runtime.get("order", 0.0)
     selected = greedy_selection(scenario, candidates)
     tours = prune(scenario, selected)
     t2 = time.perf_counter()
@@ -132,7 +136,7 @@ def solve_gap(
     algorithm = f"{label}-gap"
     plan = Plan.from_tours(
         scenario, tours, algorithm=algorithm,
-        runtime_s={"candidates": t1 - t0, "solve": t2 - t1, "total": t2 - t0},
+        runtime_s={**runtime, "solve": t2 - t1, "total": t2 - t0},
         extras=_unreachable_extras(scenario),
     )
     return Result(
