@@ -108,7 +108,8 @@ def _compare(reported: Any, metrics: Metrics) -> list[str]:
             same = (
                 isinstance(value, (int, float))
                 and not isinstance(value, bool)
-                and math.isclose(value, true, rel_tol=METRIC_RTOL, abs_tol=1e-6)
+                and math.isclose(value, float(true),  # type: ignore[arg-type]
+                                 rel_tol=METRIC_RTOL, abs_tol=1e-6)
             )
         if not same:
             out.append(f"metrics.{key}: reported {value!r}, recomputed {true!r}")

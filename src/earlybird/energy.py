@@ -34,7 +34,10 @@ class EnergyModel(Protocol):
     ``hover_s``, and serialise to the scenario's ``energy`` object.
     """
 
-    name: str
+    @property
+    def name(self) -> str:
+        """The scenario's ``energy.model`` value."""
+        ...
 
     def tour_energy(
         self, distance_m: ArrayLike, hover_s: ArrayLike, drone: Drone
@@ -61,7 +64,10 @@ class LinearEnergy:
 
     hover_cost: float = 1.0
     distance_cost: float = 1.0
-    name: str = "linear"
+
+    @property
+    def name(self) -> str:
+        return "linear"
 
     def __post_init__(self) -> None:
         for field in ("hover_cost", "distance_cost"):

@@ -138,7 +138,7 @@ class Scenario:
         self._check_weights()
 
     def _check_weights(self) -> None:
-        weights = self.weights
+        weights: object = self.weights
         if isinstance(weights, str):
             if weights not in ("ac", "tc"):
                 raise ValueError(
@@ -147,21 +147,20 @@ class Scenario:
             return
         if not isinstance(weights, Sequence):
             raise ValueError(f"weights: must be 'ac', 'tc' or a list, got {weights!r}")
-        weights = tuple(weights)
-        object.__setattr__(self, "weights", weights)
-        if len(weights) != self.rounds:
+        items = tuple(weights)
+        if len(items) != self.rounds:
             raise ValueError(
-                f"weights: needs one weight per round ({self.rounds}), "
-                f"got {len(weights)}"
+                f"weights: needs one weight per round ({self.rounds}), got {len(items)}"
             )
-        for k, w in enumerate(weights):
+        for k, w in enumerate(items):
             if not _finite(w) or w < 0:
                 raise ValueError(f"weights[{k}]: must be a number >= 0, got {w!r}")
-            if k and w > weights[k - 1]:
+            if k and w > items[k - 1]:
                 raise ValueError(
                     f"weights[{k}]: weights must be non-increasing, got {w!r} "
-                    f"after {weights[k - 1]!r}"
+                    f"after {items[k - 1]!r}"
                 )
+        object.__setattr__(self, "weights", tuple(float(w) for w in items))
 
     # Hot data, computed once (the dataclass is frozen, so caching is safe).
 

@@ -69,7 +69,7 @@ def greedy_selection(
 
 def prune(
     scenario: Scenario,
-    selected: Sequence[Sequence[Sequence[int]]],
+    selected: Sequence[Sequence[Sequence[int] | NDArray[np.intp]]],
 ) -> list[list[list[int]]]:
     """Line 9 of Algorithm 1: keep each target only in its first flight.
 
