@@ -64,15 +64,18 @@ def _reference_greedy(s):
 def test_vectorised_greedy_equals_literal_algorithm_1(seed, weights):
     s = random_scenario(seed, targets=13, drones=2, rounds=3, weights=weights,
                         values=seed % 2 == 1, heterogeneous=seed % 3 == 0)
-    fast = [[f.tolist() for f in flights]
-            for flights in greedy_selection(s, candidate_tours(s))]
+    cands = candidate_tours(s)
+    fast = [[cands.per_drone[u].targets(c).tolist() for c in chosen]
+            for u, chosen in enumerate(greedy_selection(s, cands))]
     assert fast == _reference_greedy(s)
 
 
 @pytest.mark.parametrize("seed", range(8))
 def test_pruning_keeps_weighted_coverage_and_never_raises_energy(seed):
     s = random_scenario(seed, targets=16, drones=3, rounds=3)
-    selected = [[f.tolist() for f in fl] for fl in greedy_selection(s, candidate_tours(s))]
+    cands = candidate_tours(s)
+    selected = [[cands.per_drone[u].targets(c).tolist() for c in chosen]
+                for u, chosen in enumerate(greedy_selection(s, cands))]
     pruned = prune(s, selected)
     flat = [t for fl in pruned for f in fl for t in f]
     assert len(flat) == len(set(flat))  # each target once

@@ -13,9 +13,7 @@ from earlybird.plan import Plan, Result, Status
 from earlybird.scenario import Scenario
 
 
-def greedy_selection(
-    scenario: Scenario, candidates: CandidateSet
-) -> list[list[NDArray[np.intp]]]:
+def greedy_selection(scenario: Scenario, candidates: CandidateSet) -> list[list[int]]:
     """Lines 1-8 of Algorithm 1: the greedy assignment of candidates to rounds.
 
     At each step, among the drones u with rounds left (r_u <= N) and their
@@ -27,7 +25,8 @@ def greedy_selection(
     starts earliest on that drone's order (``numpy.argmax`` over the
     candidates laid out drone by drone, sorted by start).
 
-    Returns, for each drone, its selected flights in round order.
+    Returns, for each drone, the indices of its selected candidates (into
+    ``candidates.per_drone[u]``) in round order.
 
     Complexity: at most N |U| steps; with prefix sums of the unvisited value
     along each drone's order, a step scores all candidates at once in
@@ -44,7 +43,8 @@ def greedy_selection(
     end = np.concatenate([c.end for c in per_drone])
     value_left = np.array(scenario.values, dtype=float)  # 0 once visited (the set V)
     rounds_used = np.zeros(n_drones, dtype=np.intp)
-    selected: list[list[NDArray[np.intp]]] = [[] for _ in range(n_drones)]
+    offset = np.cumsum([0] + [len(c) for c in per_drone])
+    selected: list[list[int]] = [[] for _ in range(n_drones)]
     # A gain below this is float noise from prefix differences, not a target.
     tiny = 1e-9 * max(float(scenario.values.max()), 1e-300)
     if len(start) == 0:
@@ -61,7 +61,7 @@ def greedy_selection(
             break
         u = int(drone_of[best])
         flight = orders[u, start[best] : end[best] + 1]
-        selected[u].append(flight)
+        selected[u].append(best - int(offset[u]))
         rounds_used[u] += 1
         value_left[flight] = 0.0
     return selected
@@ -129,7 +129,8 @@ def solve_gap(
         candidates = candidate_tours(scenario, order, orders)
     t1 = time.perf_counter()
     runtime["candidates"] = t1 - t0 - runtime.get("order", 0.0)
-    selected = greedy_selection(scenario, candidates)
+    chosen = greedy_selection(scenario, candidates)
+    selected = [[candidates.per_drone[u].targets(c) for c in cs] for u, cs in enumerate(chosen)]
     tours = prune(scenario, selected)
     t2 = time.perf_counter()
     label = scenario.weights if isinstance(scenario.weights, str) else "custom"
