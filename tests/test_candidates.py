@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from tests.conftest import make_scenario, random_scenario
 
 from earlybird.candidates import (
     ORDER_METHODS,
@@ -12,6 +11,7 @@ from earlybird.candidates import (
     window_stats,
 )
 from earlybird.metrics import flight_stats
+from tests.conftest import make_scenario, random_scenario
 
 
 def _fits(s, u, order, i, j):

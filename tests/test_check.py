@@ -4,11 +4,11 @@ import copy
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tests.conftest import make_scenario, random_scenario
 
 from earlybird.check import check_plan
 from earlybird.io.formats import plan_to_dict
 from earlybird.solvers import solve
+from tests.conftest import make_scenario, random_scenario
 
 
 def _valid_plan(seed=0):

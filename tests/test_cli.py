@@ -122,3 +122,30 @@ def test_bad_scenario_through_the_real_entry_point_has_no_traceback(tmp_path, wr
 def test_missing_file_is_one_line(capsys, tmp_path):
     code, _, err = run(capsys, "plan", tmp_path / "none.json", "-o", tmp_path / "p.json")
     assert code == 2 and err.strip().endswith("none.json: no such file")
+
+
+def test_plan_opt_with_bounds_and_the_bound_command(tmp_path, capsys):
+    scn, plan = tmp_path / "s.json", tmp_path / "p.json"
+    run(capsys, "generate", "--preset", "fig1", "--targets", 30, "--battery", 900,
+        "--seed", 2, "-o", scn)
+    code, out, _ = run(capsys, "plan", scn, "-a", "opt", "--time-limit", 30, "--bounds",
+                       "-o", plan)
+    assert code == 0 and "status             optimal" in out
+    assert "bound over these candidates" in out and "bound over all tours" in out
+    data = json.loads(plan.read_text())
+    assert data["status"] == "optimal" and data["algorithm"] == "ac-opt"
+    assert data["bound"] >= data["metrics"]["weighted_coverage"]
+    assert data["all_tours_bound"] >= data["candidate_lp_bound"] - 1e-6
+    code, out, _ = run(capsys, "check", scn, plan)
+    assert code == 0
+    code, out, _ = run(capsys, "bound", scn, plan, "--candidates")
+    assert code == 0 and out.count("certified gap") == 2
+
+
+def test_gap_flag_is_for_opt_only(tmp_path, capsys):
+    scn = tmp_path / "s.json"
+    run(capsys, "generate", "--preset", "fig1", "-o", scn)
+    code, _, err = run(capsys, "plan", scn, "-a", "gap", "--gap", 0.1, "-o", tmp_path / "p")
+    assert code == 2 and "--gap: applies to -a opt only" in err
+    code, _, err = run(capsys, "plan", scn, "-a", "opt", "--time-limit", -1, "-o", tmp_path / "p")
+    assert code == 2 and "--time-limit: must be > 0, got -1.0" in err

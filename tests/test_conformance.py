@@ -3,12 +3,12 @@
 import copy
 
 import pytest
-from tests.conftest import random_scenario
 
 from earlybird.check import check_plan
 from earlybird.io.formats import plan_to_dict, scenario_to_dict
 from earlybird.plan import Status
 from earlybird.solvers import SOLVERS, solve
+from tests.conftest import random_scenario
 
 CASES = [
     dict(seed=0),

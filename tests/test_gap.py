@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
-from tests.conftest import make_scenario, random_scenario
 
 from earlybird.candidates import candidate_tours, drone_orders
 from earlybird.metrics import flight_stats, inspection_rounds, weighted_coverage
 from earlybird.solvers.gap import greedy_selection, prune, solve_gap
+from tests.conftest import make_scenario, random_scenario
 
 
 def _brute_force_maximal_windows(s, u, order):

@@ -5,7 +5,6 @@ import json
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tests.conftest import random_scenario
 
 from earlybird.errors import InputError
 from earlybird.io.formats import (
@@ -19,6 +18,7 @@ from earlybird.io.formats import (
     write_scenario,
 )
 from earlybird.solvers import solve
+from tests.conftest import random_scenario
 
 
 def _scenario_dict():

@@ -5,9 +5,9 @@ import math
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tests.conftest import make_scenario
 
 from earlybird.metrics import compute_metrics, flight_stats, inspection_rounds
+from tests.conftest import make_scenario
 
 
 def test_hand_computed_metrics_with_recharge():

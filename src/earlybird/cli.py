@@ -57,13 +57,25 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--tsp", choices=ORDER_METHODS, default="2opt",
                       help="visiting order of the candidate tours (default 2opt)")
     plan.add_argument("--seed", type=int, default=0)
-    plan.add_argument("--time-limit", type=float, default=None, metavar="S")
+    plan.add_argument("--time-limit", type=float, default=None, metavar="S",
+                      help="stop the solver after S seconds with the best plan so far")
+    plan.add_argument("--gap", type=float, default=None, metavar="G",
+                      help="-a opt: stop at a relative gap G (default 0: proven optimal)")
+    plan.add_argument("--bounds", action="store_true",
+                      help="also compute the candidate LP bound and the all-tours bound")
     plan.add_argument("-o", "--output", required=True, help="plan JSON to write")
     plan.add_argument("--plot", metavar="PNG", help="also draw the plan")
 
     check = sub.add_parser("check", help="verify a plan and recompute its metrics")
     check.add_argument("scenario")
     check.add_argument("plan")
+
+    bound = sub.add_parser("bound", help="upper bounds on weighted coverage; a plan's gap")
+    bound.add_argument("scenario")
+    bound.add_argument("plan", nargs="?")
+    bound.add_argument("--candidates", action="store_true",
+                       help="also the LP bound over the candidate tours (--tsp order)")
+    bound.add_argument("--tsp", choices=ORDER_METHODS, default="2opt")
 
     plot = sub.add_parser("plot", help="draw a plan's flights and coverage curve")
     plot.add_argument("scenario")
@@ -86,6 +98,15 @@ def _summary(scenario: Scenario, plan: Plan, params: dict[str, object]) -> str:
         f"  avg delay          {m.avg_delay_rounds:.3f} rounds, {m.avg_delay_s:.1f} s",
         f"  energy / flight    {m.energy_total:.6g} / {m.flight_time_s:.1f} s",
     ]
+    if "bound" in plan.extras:
+        lines.append(f"  status             {plan.extras.get('status')}, bound "
+                     f"{plan.extras['bound']:.6g}, gap {100 * plan.extras['gap']:.3f} %")
+    for key, label in (("candidate_lp_bound", "over these candidates"),
+                       ("all_tours_bound", "over all tours")):
+        if key in plan.extras:
+            value = plan.extras[key]
+            gap = 0.0 if value <= 0 else 100 * (value - m.weighted_coverage) / value
+            lines.append(f"  bound {label:<21} {value:.6g} (plan within {gap:.2f} %)")
     unreachable = plan.extras.get("unreachable", [])
     if unreachable:
         lines.append(f"  unreachable        {len(unreachable)} targets no drone can "
@@ -118,12 +139,23 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.objective is not None:
         scenario = replace(scenario, weights=args.objective)
     read_s = time.perf_counter() - started
+    params: dict[str, object] = {"order": args.tsp}
+    if args.gap is not None:
+        if args.algorithm != "opt":
+            raise InputError(f"--gap: applies to -a opt only, got -a {args.algorithm}")
+        if not 0 <= args.gap < 1:
+            raise InputError(f"--gap: must be in [0, 1), got {args.gap}")
+        params["gap"] = args.gap
+    if args.time_limit is not None and not args.time_limit > 0:
+        raise InputError(f"--time-limit: must be > 0, got {args.time_limit}")
     result = solve(scenario, args.algorithm, time_limit=args.time_limit, seed=args.seed,
-                   order=args.tsp)
+                   **params)
     plan = result.plan
     runtime = {"read": read_s, **plan.runtime_s}
-    plan = replace(plan, runtime_s=runtime, extras={**plan.extras,
-                                                    "status": result.status.value})
+    extras = {**plan.extras, "status": result.status.value}
+    if args.bounds:
+        extras.update(_bounds(scenario, args.tsp))
+    plan = replace(plan, runtime_s=runtime, extras=extras)
     report = check_plan(scenario, plan)
     if not report.ok:  # a solver bug, never bad input: refuse to write the plan
         for line in report.violations + report.mismatches:
@@ -137,6 +169,41 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
         save_plan_figure(scenario, plan, args.plot)
         print(f"wrote {args.plot}")
+    return 0
+
+
+def _bounds(scenario: Scenario, order: str, candidates: bool = True) -> dict[str, float]:
+    from earlybird.bounds import all_tours_bound
+    from earlybird.solvers.opt import candidate_lp_bound
+
+    out: dict[str, float] = {}
+    if candidates:
+        from earlybird.candidates import candidate_tours
+
+        out["candidate_lp_bound"] = candidate_lp_bound(scenario,
+                                                       candidate_tours(scenario, order))
+    try:
+        out["all_tours_bound"] = all_tours_bound(scenario).value
+    except ValueError as exc:
+        print(f"earlybird: note: no all-tours bound: {exc}", file=sys.stderr)
+    return out
+
+
+def _cmd_bound(args: argparse.Namespace) -> int:
+    scenario = read_scenario(args.scenario)
+    bounds = _bounds(scenario, args.tsp, candidates=args.candidates)
+    labels = {"candidate_lp_bound": f"LP over the candidate tours ({args.tsp})",
+              "all_tours_bound": "all tours (knapsack LP, see earlybird.bounds)"}
+    plan = _load_plan(scenario, args.plan) if args.plan else None
+    for key, value in bounds.items():
+        line = f"{labels[key]:<48} W <= {value:.6g}"
+        if plan is not None:
+            w = plan.metrics.weighted_coverage
+            gap = 0.0 if value <= 0 else 100 * (value - w) / value
+            line += f"   plan W = {w:.6g}, certified gap {gap:.2f} %"
+        print(line)
+    if not bounds:
+        return EXIT_BAD_INPUT
     return 0
 
 
@@ -179,7 +246,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 COMMANDS = {"generate": _cmd_generate, "plan": _cmd_plan, "check": _cmd_check,
-            "plot": _cmd_plot}
+            "plot": _cmd_plot, "bound": _cmd_bound}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -12,10 +12,11 @@ from typing import Any
 from earlybird.plan import Result
 from earlybird.scenario import Scenario
 from earlybird.solvers.gap import greedy_selection, prune, solve_gap
+from earlybird.solvers.opt import solve_opt
 
 Solver = Callable[..., Result]
 
-SOLVERS: dict[str, Solver] = {"gap": solve_gap}
+SOLVERS: dict[str, Solver] = {"gap": solve_gap, "opt": solve_opt}
 """Registered solvers by method name."""
 
 
@@ -39,4 +40,4 @@ def solve(
     return SOLVERS[method](scenario, time_limit=time_limit, seed=seed, **params)
 
 
-__all__ = ["SOLVERS", "Solver", "greedy_selection", "prune", "solve", "solve_gap"]
+__all__ = ["SOLVERS", "Solver", "greedy_selection", "prune", "solve", "solve_gap", "solve_opt"]

@@ -1,0 +1,292 @@
+"""Exact weighted-coverage optimisation over candidate tours (Problem 2), with HiGHS.
+
+The model
+---------
+For drone u, round n = 1..N' and candidate flight p of u, a binary
+z[u,n,p] says that u flies p in round n; a continuous y[i,n] in [0, 1] says
+that target i is first inspected in round n::
+
+    max   sum_i value_i sum_n w(n) y[i,n]
+    s.t.  sum_p z[u,n,p] <= 1                       (one flight per drone and round)
+          y[i,n] <= sum_{(u,p): i in p} z[u,n,p]    (inspected only if flown over)
+          sum_n y[i,n] <= 1                         (counted once)
+          sum_p z[u,n+1,p] <= sum_p z[u,n,p]        (a drone's rounds used in order)
+
+Exactness. For fixed binary z the problem in y separates by target: y[i,.]
+may put its unit mass on any round in which some chosen flight covers i,
+and the weights are non-increasing, so an optimal y puts it on the first
+such round tau_i (y is integral at an optimum without being declared so).
+The optimum is therefore max_z sum_i value_i w(tau_i), which is W(N) of
+Eq. (7) (Lemma IV.2); the paper's big-M constraints (b1)/(b2) are not
+needed. The ordering constraint only removes symmetric copies: moving a
+drone's flights to its earliest rounds keeps each target's first round or
+makes it earlier. Only inclusion-maximal candidates are used: they lose
+nothing (see :mod:`earlybird.candidates`). Rounds with w(n) = 0 are dropped
+(N' = the last round with a positive weight): no flight there adds value.
+
+The LP relaxation (z in [0, 1]) bounds every plan over the same candidates
+(:func:`candidate_lp_bound`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from earlybird.candidates import CandidateSet, candidate_tours, drone_orders
+from earlybird.metrics import compute_metrics
+from earlybird.plan import Plan, Result, Status
+from earlybird.scenario import Scenario
+from earlybird.solvers._highs import import_highspy, new_highs, pass_model
+from earlybird.solvers.gap import greedy_selection, prune
+
+Flights = Sequence[Sequence[NDArray[np.intp]]]
+"""flights[u][p]: target indices of drone u's candidate p."""
+
+
+@dataclass(frozen=True)
+class CoverageModel:
+    """Column layout of the model: z[n, c] then y[n, i] (c: candidate over all drones)."""
+
+    drone_of: NDArray[np.intp]
+    local_index: NDArray[np.intp]
+    rounds: int
+    num_targets: int
+
+    @property
+    def num_candidates(self) -> int:
+        return len(self.drone_of)
+
+    def z(self, n: int, c: int | NDArray[np.intp]) -> Any:
+        return n * self.num_candidates + c
+
+    def y(self, n: int, i: int | NDArray[np.intp]) -> Any:
+        return self.rounds * self.num_candidates + n * self.num_targets + i
+
+
+def effective_rounds(scenario: Scenario) -> int:
+    """N' = the last round with a positive weight (later rounds add nothing)."""
+    positive = np.flatnonzero(scenario.round_weights > 0)
+    return int(positive[-1]) + 1 if len(positive) else 0
+
+
+def candidate_flights(candidates: CandidateSet) -> list[list[NDArray[np.intp]]]:
+    return [[c.targets(k) for k in range(len(c))] for c in candidates.per_drone]
+
+
+def objective_scale(scenario: Scenario) -> float:
+    """The model maximises W / scale, so that its largest coefficient is 1.
+
+    HiGHS's absolute tolerances then mean the same for any weights and values.
+    """
+    scale = float(scenario.round_weights.max(initial=0.0) * scenario.values.max(initial=0.0))
+    return scale if scale > 0 else 1.0
+
+
+def build_model(h: Any, scenario: Scenario, flights: Flights, integral: bool) -> CoverageModel:
+    """Load the model above into the HiGHS instance ``h``."""
+    n_rounds = effective_rounds(scenario)
+    n_targets = scenario.num_targets
+    sizes = [len(f) for f in flights]
+    drone_of = np.repeat(np.arange(len(flights)), sizes)
+    local = np.concatenate([np.arange(k) for k in sizes]) if sizes else np.zeros(0, int)
+    n_cand = len(drone_of)
+    layout = CoverageModel(drone_of=drone_of, local_index=local.astype(np.intp),
+                           rounds=n_rounds, num_targets=n_targets)
+    members = [f for per in flights for f in per]
+    lengths = np.array([len(f) for f in members], dtype=np.intp)
+    cols = np.repeat(np.arange(n_cand), lengths)
+    rows = np.concatenate(members) if members else np.zeros(0, np.intp)
+    member = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n_targets, n_cand))
+    drone = sp.csr_matrix((np.ones(n_cand), (drone_of, np.arange(n_cand))),
+                          shape=(len(flights), n_cand))
+    eye_n = sp.identity(n_rounds, format="csr")
+    zeros_y = sp.csr_matrix((0, n_rounds * n_targets))
+    blocks = [
+        # one flight per drone and round
+        sp.hstack([sp.kron(eye_n, drone), sp.csr_matrix((n_rounds * len(flights),
+                                                          n_rounds * n_targets))]),
+        # y[i,n] - sum_{p ∋ i} z[u,n,p] <= 0
+        sp.hstack([-sp.kron(eye_n, member), sp.identity(n_rounds * n_targets)]),
+        # sum_n y[i,n] <= 1
+        sp.hstack([sp.csr_matrix((n_targets, n_rounds * n_cand)),
+                   sp.kron(np.ones((1, n_rounds)), sp.identity(n_targets))]),
+    ]
+    if n_rounds > 1:
+        step = sp.diags([-np.ones(n_rounds - 1), np.ones(n_rounds - 1)], [0, 1],
+                        shape=(n_rounds - 1, n_rounds))
+        blocks.append(sp.hstack([sp.kron(step, drone),
+                                 sp.csr_matrix(((n_rounds - 1) * len(flights),
+                                                n_rounds * n_targets))]))
+    del zeros_y
+    matrix = sp.vstack(blocks, format="csr")
+    n_rows = matrix.shape[0]
+    row_upper = np.zeros(n_rows)
+    row_upper[: n_rounds * len(flights)] = 1.0
+    start_c = n_rounds * len(flights) + n_rounds * n_targets
+    row_upper[start_c : start_c + n_targets] = 1.0
+    weights = scenario.round_weights[:n_rounds]
+    cost = np.concatenate([np.zeros(n_rounds * n_cand),
+                           np.outer(weights, scenario.values).ravel() / objective_scale(scenario)])
+    n_cols = len(cost)
+    # A target no candidate covers can never be inspected: fix its y to 0.
+    covered = np.asarray(member.sum(axis=1)).ravel() > 0
+    upper = np.ones(n_cols)
+    upper[n_rounds * n_cand :] = np.tile(covered.astype(float), n_rounds)
+    integer = None
+    if integral:
+        integer = np.concatenate([np.ones(n_rounds * n_cand, bool),
+                                  np.zeros(n_rounds * n_targets, bool)])
+    pass_model(h, cost, np.zeros(n_cols), upper, matrix, np.full(n_rows, -np.inf),
+               row_upper, integer)
+    return layout
+
+
+def _start_vector(scenario: Scenario, layout: CoverageModel,
+                  chosen: Sequence[Sequence[int]], flights: Flights) -> NDArray[np.float64]:
+    x = np.zeros(layout.rounds * (layout.num_candidates + layout.num_targets))
+    offset = np.concatenate(([0], np.cumsum([len(f) for f in flights])))
+    first = np.full(scenario.num_targets, -1)
+    for n in range(layout.rounds):
+        for u, cs in enumerate(chosen):
+            if n < len(cs):
+                x[layout.z(n, int(offset[u]) + cs[n])] = 1.0
+                targets = np.asarray(flights[u][cs[n]], dtype=np.intp)
+                new = targets[first[targets] < 0]
+                first[new] = n
+    for i in np.flatnonzero(first >= 0):
+        x[layout.y(int(first[i]), int(i))] = 1.0
+    return x
+
+
+def candidate_lp_bound(scenario: Scenario, candidates: CandidateSet | None = None,
+                       flights: Flights | None = None, time_limit: float | None = None) -> float:
+    """The LP relaxation of the model: no plan over these candidates does better."""
+    if flights is None:
+        flights = candidate_flights(candidates or candidate_tours(scenario))
+    if effective_rounds(scenario) == 0:
+        return 0.0
+    h = new_highs(time_limit)
+    build_model(h, scenario, flights, integral=False)
+    h.run()
+    highspy = import_highspy()
+    if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+        raise RuntimeError(f"LP bound not proven: {h.modelStatusToString(h.getModelStatus())}")
+    value = float(h.getInfo().objective_function_value) * objective_scale(scenario)
+    return value * (1 + 1e-7) + 1e-7  # never below the true LP value by round-off
+
+
+def solve_opt(
+    scenario: Scenario,
+    *,
+    time_limit: float | None = None,
+    seed: int = 0,
+    order: str = "2opt",
+    gap: float = 0.0,
+    candidates: CandidateSet | None = None,
+    flights: Flights | None = None,
+    warm_start: bool = True,
+    verbose: bool = False,
+) -> Result:
+    """TC-OPT / AC-OPT: the best plan over the candidate tours (Problem 2).
+
+    Exact ILP (see the module docstring) solved by HiGHS branch-and-cut,
+    warm-started from Greedy-and-Prune. Status OPTIMAL when the relative gap
+    between plan and bound is <= ``gap`` (0: proven optimal); TIME_LIMIT
+    when ``time_limit`` seconds ran out (the plan is the best found, the bound
+    and gap are reported); INTERRUPTED on Ctrl-C, likewise. NP-hard
+    (Thm. IV.1); the model has N' (|X| + |Psi|) columns.
+
+    ``flights`` replaces the candidate windows by any per-drone list of
+    battery-feasible flights (for example every subset, in tests).
+    """
+    t0 = time.perf_counter()
+    runtime: dict[str, float] = {}
+    if flights is None:
+        if candidates is None:
+            orders = drone_orders(scenario, order)
+            runtime["order"] = time.perf_counter() - t0
+            candidates = candidate_tours(scenario, order, orders)
+        flights = candidate_flights(candidates)
+    runtime["candidates"] = time.perf_counter() - t0 - runtime.get("order", 0.0)
+    label = scenario.weights if isinstance(scenario.weights, str) else "custom"
+    algorithm = f"{label}-opt"
+    t1 = time.perf_counter()
+    # Warm start: GaP when the flights are candidate windows, else nothing.
+    chosen: list[list[int]] = [[] for _ in flights]
+    if warm_start and candidates is not None:
+        chosen = greedy_selection(scenario, candidates)
+    start_tours = [[flights[u][c] for c in cs] for u, cs in enumerate(chosen)]
+    start_plan = Plan.from_tours(scenario, prune(scenario, start_tours), algorithm)
+    incumbent = start_plan.metrics.weighted_coverage
+    coverable = np.zeros(scenario.num_targets, bool)
+    for per in flights:
+        for f in per:
+            coverable[np.asarray(f, dtype=np.intp)] = True
+    # Everything coverable in round 1 is an upper bound; GaP often reaches it.
+    trivial = float(scenario.values[coverable].sum() * (scenario.round_weights[0]
+                                                       if scenario.rounds else 0.0))
+    status, bound, tours = Status.OPTIMAL, trivial, prune(scenario, start_tours)
+    if incumbent < trivial - 1e-9 and effective_rounds(scenario) > 0:
+        h = new_highs(None if time_limit is None else time_limit - (time.perf_counter() - t0),
+                      quiet=not verbose, seed=seed)
+        h.setOptionValue("mip_rel_gap", float(gap))
+        h.setOptionValue("mip_abs_gap", 1e-7)
+        layout = build_model(h, scenario, flights, integral=True)
+        runtime["model"] = time.perf_counter() - t1
+        if any(chosen):
+            highspy = import_highspy()
+            solution = highspy.HighsSolution()
+            solution.col_value = _start_vector(scenario, layout, chosen, flights)
+            h.setSolution(solution)
+        h.HandleKeyboardInterrupt = True
+        h.solve()
+        status, bound, tours = _read_solution(h, scenario, layout, flights, tours)
+    t2 = time.perf_counter()
+    plan = Plan.from_tours(scenario, tours, algorithm,
+                           runtime_s={**runtime, "solve": t2 - t1, "total": t2 - t0})
+    value = plan.metrics.weighted_coverage
+    bound = max(bound, value)
+    extras = {"status": status.value, "bound": bound,
+              "gap": 0.0 if bound <= 0 else (bound - value) / bound}
+    plan = Plan(tours=plan.tours, algorithm=plan.algorithm, metrics=plan.metrics,
+                runtime_s=plan.runtime_s, extras=extras)
+    return Result(plan=plan, objective=value, status=status, solver="opt",
+                  params={"order": order, "gap": gap,
+                          "candidates": sum(len(per) for per in flights)},
+                  bound=bound)
+
+
+def _read_solution(h: Any, scenario: Scenario, layout: CoverageModel, flights: Flights,
+                   fallback: list[list[list[int]]]) -> tuple[Status, float, list[list[list[int]]]]:
+    highspy = import_highspy()
+    model_status = h.getModelStatus()
+    info = h.getInfo()
+    statuses = {
+        highspy.HighsModelStatus.kOptimal: Status.OPTIMAL,
+        highspy.HighsModelStatus.kTimeLimit: Status.TIME_LIMIT,
+        highspy.HighsModelStatus.kInterrupt: Status.INTERRUPTED,
+        highspy.HighsModelStatus.kHighsInterrupt: Status.INTERRUPTED,
+    }
+    status = statuses.get(model_status, Status.FEASIBLE)
+    bound = float(info.mip_dual_bound) * objective_scale(scenario)
+    if info.primal_solution_status == 0:  # no solution: keep the warm start
+        return status, bound, fallback
+    x = np.asarray(h.getSolution().col_value)
+    z = x[: layout.rounds * layout.num_candidates].reshape(layout.rounds, -1) > 0.5
+    tours: list[list[list[int]]] = [[[] for _ in range(layout.rounds)] for _ in flights]
+    for n, c in zip(*np.nonzero(z), strict=True):
+        u, p = int(layout.drone_of[c]), int(layout.local_index[c])
+        tours[u][int(n)] = np.asarray(flights[u][p]).tolist()
+    tours = prune(scenario, tours)
+    # Never return less than the warm start (HiGHS may stop on its tolerances).
+    if (compute_metrics(scenario, tours).weighted_coverage
+            < compute_metrics(scenario, fallback).weighted_coverage):
+        tours = fallback
+    return status, bound, tours
