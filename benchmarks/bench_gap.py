@@ -29,28 +29,16 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _measure import run_child  # noqa: E402
+
 REPO = Path(__file__).resolve().parents[1]
 PEER = REPO.parent / "shared" / "peers" / "pyvrp_rounds.py"
 EARLYBIRD = [sys.executable, "-m", "earlybird.cli"]
 
 
 def run_measured(cmd: list[str]) -> tuple[float, float, str]:
-    """Wall seconds, peak RSS (MiB) and stdout of a child process."""
-    start = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    out, err = proc.communicate()
-    wall = time.perf_counter() - start
-    if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed: {err.strip()}")
-    return wall, _last_child_maxrss_mib(), out
-
-
-def _last_child_maxrss_mib() -> float:
-    import resource
-
-    # ru_maxrss of RUSAGE_CHILDREN is the largest of all children so far; we
-    # run the largest job first in part 2 so the figure is that job's.
-    return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+    return run_child(cmd)
 
 
 def generate(tmp: Path, name: str, *args: object) -> Path:
@@ -99,7 +87,6 @@ def main() -> None:
     ]
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
-        # Part 2 first, so that RUSAGE_CHILDREN's maximum is this job's.
         big = generate(tmp, "big", "--preset", "paper", "--targets", 5000, "--drones", 20,
                        "--seed", 1)
         wall, rss, data = plan(tmp, big, "-a", "gap")
