@@ -56,6 +56,11 @@ def _parser() -> argparse.ArgumentParser:
                       help="override the scenario's weights (default: keep them)")
     plan.add_argument("--tsp", choices=ORDER_METHODS, default="2opt",
                       help="visiting order of the candidate tours (default 2opt)")
+    plan.add_argument("--round-order", choices=["most-targets", "built"],
+                      default="most-targets",
+                      help="-a tctpa: order of a drone's clone flights (default most-targets)")
+    plan.add_argument("--split", action="store_true",
+                      help="-a tctpa: fly what exceeds the battery in later rounds")
     plan.add_argument("--seed", type=int, default=0)
     plan.add_argument("--time-limit", type=float, default=None, metavar="S",
                       help="stop the solver after S seconds with the best plan so far")
@@ -107,6 +112,9 @@ def _summary(scenario: Scenario, plan: Plan, params: dict[str, object]) -> str:
             value = plan.extras[key]
             gap = 0.0 if value <= 0 else 100 * (value - m.weighted_coverage) / value
             lines.append(f"  bound {label:<21} {value:.6g} (plan within {gap:.2f} %)")
+    if plan.extras.get("dropped"):
+        lines.append(f"  dropped            {plan.extras['dropped']} targets left out: their "
+                     "tree's flight exceeded the battery (try --split)")
     unreachable = plan.extras.get("unreachable", [])
     if unreachable:
         lines.append(f"  unreachable        {len(unreachable)} targets no drone can "
@@ -139,7 +147,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.objective is not None:
         scenario = replace(scenario, weights=args.objective)
     read_s = time.perf_counter() - started
-    params: dict[str, object] = {"order": args.tsp}
+    params: dict[str, object] = (
+        {"round_order": args.round_order, "split": args.split}
+        if args.algorithm == "tctpa" else {"order": args.tsp})
     if args.gap is not None:
         if args.algorithm != "opt":
             raise InputError(f"--gap: applies to -a opt only, got -a {args.algorithm}")

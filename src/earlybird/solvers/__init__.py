@@ -13,10 +13,11 @@ from earlybird.plan import Result
 from earlybird.scenario import Scenario
 from earlybird.solvers.gap import greedy_selection, prune, solve_gap
 from earlybird.solvers.opt import solve_opt
+from earlybird.solvers.tctpa import solve_tctpa
 
 Solver = Callable[..., Result]
 
-SOLVERS: dict[str, Solver] = {"gap": solve_gap, "opt": solve_opt}
+SOLVERS: dict[str, Solver] = {"gap": solve_gap, "opt": solve_opt, "tctpa": solve_tctpa}
 """Registered solvers by method name."""
 
 
@@ -40,4 +41,4 @@ def solve(
     return SOLVERS[method](scenario, time_limit=time_limit, seed=seed, **params)
 
 
-__all__ = ["SOLVERS", "Solver", "greedy_selection", "prune", "solve", "solve_gap", "solve_opt"]
+__all__ = ["SOLVERS", "Solver", "greedy_selection", "prune", "solve", "solve_gap", "solve_opt", "solve_tctpa"]
