@@ -41,4 +41,13 @@ def solve(
     return SOLVERS[method](scenario, time_limit=time_limit, seed=seed, **params)
 
 
-__all__ = ["SOLVERS", "Solver", "greedy_selection", "prune", "solve", "solve_gap", "solve_opt", "solve_tctpa"]
+__all__ = [
+    "SOLVERS",
+    "Solver",
+    "greedy_selection",
+    "prune",
+    "solve",
+    "solve_gap",
+    "solve_opt",
+    "solve_tctpa",
+]

@@ -181,8 +181,8 @@ def rooted_tree_cover(edge_w: NDArray[np.float64], node_w: NDArray[np.float64],
     if len(pieces) > k:
         return None
     # 5. Match pieces to roots within distance B of them.
-    targets = [[v for v in _component(r, children, alive) if v < n] for r in range(n, n + k)]
-    edges = [[(a, b) for a in _component(r, children, alive) for b in children[a] if alive[b]]
+    tree_targets = [[v for v in _component(r, children, alive) if v < n] for r in range(n, n + k)]
+    tree_edges: list[list[Edge]] = [[(a, b) for a in _component(r, children, alive) for b in children[a] if alive[b]]
              for r in range(n, n + k)]
     weights = np.array([sub[r] for r in range(n, n + k)])
     if pieces:
@@ -192,7 +192,7 @@ def rooted_tree_cover(edge_w: NDArray[np.float64], node_w: NDArray[np.float64],
         for j, (members, piece_edges, _) in enumerate(pieces):
             verts = sorted({x for e in piece_edges for x in e} | set(members))
             real = [x if x < n else int(roots[x - n]) for x in verts]
-            d = edge_w[np.ix_(roots, real)]  # (k, |verts|)
+            d = edge_w[np.ix_(roots, np.asarray(real, dtype=np.intp))]  # (k, |verts|)
             distance[j] = d.min(axis=1)
             reach[j] = distance[j] <= bound
             attach[j] = np.asarray(verts)[np.argmin(d, axis=1)]
@@ -210,14 +210,14 @@ def rooted_tree_cover(edge_w: NDArray[np.float64], node_w: NDArray[np.float64],
             members, piece_edges, piece_w = pieces[j]
             own = set(_component(n + r, children, alive))
             hub = {x for e in piece_edges for x in e} - set(members)
-            targets[r] += [v for v in members if v < n]
-            edges[r] += piece_edges
+            tree_targets[r] += [v for v in members if v < n]
+            tree_edges[r] += piece_edges
             weights[r] += piece_w
             if not hub & own:  # a piece cut from r's own tree is attached already
                 a = int(attach[j, r])
-                edges[r].append((n + r, a))
+                tree_edges[r].append((n + r, a))
                 weights[r] += weight(n + r, a)
-    return TreeCover(bound=bound, targets=targets, edges=edges, weights=weights)
+    return TreeCover(bound=bound, targets=tree_targets, edges=tree_edges, weights=weights)
 
 
 def _prim_from_contracted_roots(target_w: NDArray[np.float64], root_w: NDArray[np.float64],
