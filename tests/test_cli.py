@@ -149,3 +149,22 @@ def test_gap_flag_is_for_opt_only(tmp_path, capsys):
     assert code == 2 and "--gap: applies to -a opt only" in err
     code, _, err = run(capsys, "plan", scn, "-a", "opt", "--time-limit", -1, "-o", tmp_path / "p")
     assert code == 2 and "--time-limit: must be > 0, got -1.0" in err
+
+
+def test_ctrl_c_stops_opt_with_the_best_plan_so_far(tmp_path):
+    """SIGINT during the MIP: exit 0, a checked plan, status interrupted, finite bound."""
+    import signal
+    import time
+
+    scn, plan = tmp_path / "s.json", tmp_path / "p.json"
+    main(["generate", "--targets", "650", "--seed", "2", "-o", str(scn)])
+    proc = subprocess.Popen([sys.executable, "-m", "earlybird.cli", "plan", str(scn), "-a", "opt",
+                             "-o", str(plan)], stdout=subprocess.PIPE, text=True)
+    time.sleep(4.0)  # this instance needs about a minute to prove optimality
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 0, out
+    data = json.loads(plan.read_text())
+    assert data["status"] in ("interrupted", "optimal")
+    assert data["bound"] >= data["metrics"]["weighted_coverage"]
+    assert main(["check", str(scn), str(plan)]) == 0

@@ -248,6 +248,8 @@ def solve_opt(
         h.HandleKeyboardInterrupt = True
         h.solve()
         status, bound, tours = _read_solution(h, scenario, layout, flights, tours)
+        if not np.isfinite(bound):  # stopped before the root LP: keep the trivial bound
+            bound = trivial
     t2 = time.perf_counter()
     plan = Plan.from_tours(scenario, tours, algorithm,
                            runtime_s={**runtime, "solve": t2 - t1, "total": t2 - t0})
