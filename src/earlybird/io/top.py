@@ -1,0 +1,69 @@
+"""Team Orienteering Problem instances (Chao, Golden and Wasil 1996 format).
+
+File: ``n N``, ``m M``, ``tmax T``, then N lines ``x y score``; the first and
+the last point are the depot (start and end). As a scenario: one round,
+weights ``tc``, target values = scores, hover 0, energy = metres flown
+(hover_cost 0, distance_cost 1), M drones at the depot with battery T.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+from earlybird.energy import LinearEnergy
+from earlybird.errors import InputError
+from earlybird.scenario import Drone, Scenario, Target
+
+
+def read_top(path: str | os.PathLike[str]) -> Scenario:
+    """Read a TOP instance as a one-round ``tc`` scenario."""
+    source = str(path)
+    try:
+        lines = [ln.split() for ln in Path(path).read_text().splitlines() if ln.strip()]
+    except OSError as exc:
+        raise InputError(f"{source}: cannot read ({exc.strerror or exc})") from None
+    header: dict[str, float] = {}
+    for k, key in enumerate(("n", "m", "tmax")):
+        if k >= len(lines) or len(lines[k]) != 2 or lines[k][0] != key:
+            raise InputError(f"{source}: line {k + 1}: expected '{key} VALUE', got "
+                             f"{' '.join(lines[k]) if k < len(lines) else 'end of file'!r}")
+        header[key] = _number(source, k + 1, key, lines[k][1])
+    n, m, tmax = int(header["n"]), int(header["m"]), header["tmax"]
+    rows = lines[3:]
+    if len(rows) != n or n < 3:
+        raise InputError(f"{source}: n: the header says {n} points, the file has {len(rows)}")
+    points = []
+    for k, row in enumerate(rows, start=4):
+        if len(row) != 3:
+            raise InputError(f"{source}: line {k}: expected 'x y score', got {' '.join(row)!r}")
+        points.append(tuple(_number(source, k, name, v) for name, v in zip("xys", row,
+                                                                            strict=True)))
+    start, end = points[0][:2], points[-1][:2]
+    if start != end:
+        raise InputError(f"{source}: line 4: start {start} and end {end} differ; earlybird "
+                         "flights return to their depot")
+    try:
+        return Scenario(
+            drones=tuple(Drone(f"v{j + 1}", (float(start[0]), float(start[1])), float(tmax),
+                               1.0) for j in range(m)),
+            targets=tuple(Target(f"c{i}", (float(x), float(y)), 0.0, float(score))
+                          for i, (x, y, score) in enumerate(points[1:-1], start=1)),
+            rounds=1,
+            weights="tc",
+            energy=LinearEnergy(hover_cost=0.0, distance_cost=1.0),
+            name=Path(path).stem.removesuffix(".txt"),
+        )
+    except ValueError as exc:
+        raise InputError(f"{source}: {exc}") from None
+
+
+def _number(source: str, line: int, field: str, text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"{source}: line {line}: {field}: expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise InputError(f"{source}: line {line}: {field}: expected a finite number, got {text!r}")
+    return value

@@ -1,0 +1,362 @@
+"""Compiled kernels of the ``ils`` solver (numba, ``earlybird[fast]``).
+
+State: one route per (drone u, round n), r = u * N + n, stored as
+``nodes[r, :length[r]]`` (target indices in visiting order, depot implicit
+at both ends), with its metres ``rdist[r]`` and hover seconds ``rhover[r]``;
+``where[i]`` is the route of target i or -1. Energy of route r is
+``a[u] * rhover[r] + b[u] * rdist[r]`` (the energy model's linear form).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _d(x1: float, y1: float, x2: float, y2: float) -> float:
+    return math.sqrt((x1 - x2) ** 2 + (y1 - y2) ** 2)
+
+
+@njit(cache=True)
+def _px(nodes, length, r, k, X, Y, dx, dy):
+    """Coordinates of position k of route r (-1 and length: the depot)."""
+    if k < 0 or k >= length[r]:
+        return dx, dy
+    t = nodes[r, k]
+    return X[t], Y[t]
+
+
+@njit(cache=True)
+def route_distance(nodes, length, r, X, Y, dx, dy):
+    total = 0.0
+    px, py = dx, dy
+    for k in range(length[r]):
+        t = nodes[r, k]
+        total += _d(px, py, X[t], Y[t])
+        px, py = X[t], Y[t]
+    return total + _d(px, py, dx, dy)
+
+
+@njit(cache=True)
+def best_position(nodes, length, r, i, X, Y, dx, dy):
+    """Cheapest insertion position of target i in route r and its added metres."""
+    best, best_p = np.inf, -1
+    px, py = dx, dy
+    xi, yi = X[i], Y[i]
+    for p in range(length[r] + 1):
+        if p < length[r]:
+            t = nodes[r, p]
+            nx, ny = X[t], Y[t]
+        else:
+            nx, ny = dx, dy
+        delta = _d(px, py, xi, yi) + _d(xi, yi, nx, ny) - _d(px, py, nx, ny)
+        if delta < best:
+            best, best_p = delta, p
+        px, py = nx, ny
+    return best, best_p
+
+
+@njit(cache=True)
+def insert_at(nodes, length, rdist, rhover, where, r, p, i, delta, H):
+    n = length[r]
+    for k in range(n, p, -1):
+        nodes[r, k] = nodes[r, k - 1]
+    nodes[r, p] = i
+    length[r] = n + 1
+    rdist[r] += delta
+    rhover[r] += H[i]
+    where[i] = r
+
+
+@njit(cache=True)
+def remove_span(nodes, length, rdist, rhover, where, r, p, q, X, Y, dx, dy, H):
+    """Remove positions p..q-1 of route r (the route then shortcuts them)."""
+    ax, ay = _px(nodes, length, r, p - 1, X, Y, dx, dy)
+    bx, by = _px(nodes, length, r, q, X, Y, dx, dy)
+    removed = 0.0
+    px, py = ax, ay
+    for k in range(p, q):
+        t = nodes[r, k]
+        removed += _d(px, py, X[t], Y[t])
+        px, py = X[t], Y[t]
+        rhover[r] -= H[t]
+        where[t] = -1
+    removed += _d(px, py, bx, by)
+    rdist[r] += _d(ax, ay, bx, by) - removed
+    n = length[r]
+    width = q - p
+    for k in range(p, n - width):
+        nodes[r, k] = nodes[r, k + width]
+    length[r] = n - width
+
+
+@njit(cache=True)
+def two_opt(nodes, length, rdist, r, X, Y, dx, dy):
+    """First-improvement 2-opt on route r (depot fixed at both ends)."""
+    n = length[r]
+    improved = True
+    while improved:
+        improved = False
+        for i in range(-1, n - 1):
+            ax, ay = _px(nodes, length, r, i, X, Y, dx, dy)
+            bx, by = _px(nodes, length, r, i + 1, X, Y, dx, dy)
+            d_ab = _d(ax, ay, bx, by)
+            for j in range(i + 2, n):
+                cx, cy = _px(nodes, length, r, j, X, Y, dx, dy)
+                ex, ey = _px(nodes, length, r, j + 1, X, Y, dx, dy)
+                delta = _d(ax, ay, cx, cy) + _d(bx, by, ex, ey) - d_ab - _d(cx, cy, ex, ey)
+                if delta < -1e-9:
+                    lo, hi = i + 1, j
+                    while lo < hi:
+                        tmp = nodes[r, lo]
+                        nodes[r, lo] = nodes[r, hi]
+                        nodes[r, hi] = tmp
+                        lo += 1
+                        hi -= 1
+                    rdist[r] += delta
+                    improved = True
+                    bx, by = _px(nodes, length, r, i + 1, X, Y, dx, dy)
+                    d_ab = _d(ax, ay, bx, by)
+    rdist[r] = route_distance(nodes, length, r, X, Y, dx, dy)
+
+
+@njit(cache=True)
+def or_opt(nodes, length, rdist, r, X, Y, dx, dy):
+    """Move segments of 1-3 targets elsewhere in route r, both orientations."""
+    improved = True
+    while improved:
+        improved = False
+        n = length[r]
+        for seg in range(1, 4):
+            if improved:
+                break
+            for p in range(0, n - seg + 1):
+                q = p + seg - 1
+                ax, ay = _px(nodes, length, r, p - 1, X, Y, dx, dy)
+                fx, fy = _px(nodes, length, r, p, X, Y, dx, dy)
+                lx, ly = _px(nodes, length, r, q, X, Y, dx, dy)
+                bx, by = _px(nodes, length, r, q + 1, X, Y, dx, dy)
+                gain = _d(ax, ay, fx, fy) + _d(lx, ly, bx, by) - _d(ax, ay, bx, by)
+                if gain <= 1e-9:
+                    continue
+                best, best_k, best_flip = -1e-9, -2, False
+                for k in range(-1, n):
+                    if k >= p - 1 and k <= q:
+                        continue
+                    cx, cy = _px(nodes, length, r, k, X, Y, dx, dy)
+                    ex, ey = _px(nodes, length, r, k + 1, X, Y, dx, dy)
+                    base = _d(cx, cy, ex, ey)
+                    plain = _d(cx, cy, fx, fy) + _d(lx, ly, ex, ey) - base - gain
+                    flip = _d(cx, cy, lx, ly) + _d(fx, fy, ex, ey) - base - gain
+                    if plain < best:
+                        best, best_k, best_flip = plain, k, False
+                    if flip < best:
+                        best, best_k, best_flip = flip, k, True
+                if best_k == -2:
+                    continue
+                segment = nodes[r, p : q + 1].copy()
+                if best_flip:
+                    segment = segment[::-1].copy()
+                # remove, then insert after position best_k (in the old numbering)
+                for k in range(p, n - seg):
+                    nodes[r, k] = nodes[r, k + seg]
+                at = best_k + 1 if best_k < p else best_k + 1 - seg
+                for k in range(n - 1, at + seg - 1, -1):
+                    nodes[r, k] = nodes[r, k - seg]
+                for k in range(seg):
+                    nodes[r, at + k] = segment[k]
+                rdist[r] += best
+                improved = True
+                break
+    rdist[r] = route_distance(nodes, length, r, X, Y, dx, dy)
+
+
+@njit(cache=True)
+def objective(length, rdist, rhover, nodes, values, weights, n_rounds, A, Bc):
+    """(W(N), total energy) of the state."""
+    covered, energy = 0.0, 0.0
+    for r in range(length.shape[0]):
+        u = r // n_rounds
+        w = weights[r % n_rounds]
+        for k in range(length[r]):
+            covered += values[nodes[r, k]] * w
+        if length[r] > 0:
+            energy += A[u] * rhover[r] + Bc[u] * rdist[r]
+    return covered, energy
+
+
+@njit(cache=True)
+def _save(r, saved, saved_list, n_saved, nodes, length, rdist, rhover, s_nodes, s_length,
+          s_rdist, s_rhover):
+    if saved[r]:
+        return n_saved
+    saved[r] = True
+    saved_list[n_saved] = r
+    n = length[r]
+    s_length[r] = n
+    s_rdist[r] = rdist[r]
+    s_rhover[r] = rhover[r]
+    for k in range(n):
+        s_nodes[r, k] = nodes[r, k]
+    return n_saved + 1
+
+
+@njit(cache=True)
+def search(nodes, length, rdist, rhover, where, b_nodes, b_length, b_rdist, b_rhover, b_where,
+           X, Y, DX, DY, H, values, A, Bc, battery, n_rounds, weights, neighbours,
+           it_from, it_to, total, seed, energy_price, t_start, t_end, best_w, best_e,
+           max_strings, max_string_len, polish):
+    """Iterations ``it_from .. it_to - 1`` (of ``total``) of ruin and recreate.
+
+    SISR-style (Christiaens and Vanden Berghe, Transportation Science 54(2),
+    2020): remove strings of consecutive targets from routes near a random
+    seed, reinsert them and the seed's unvisited neighbours greedily (with
+    blinks), 2-opt the routes touched, accept by simulated annealing on
+    W(N) - energy_price * energy. The state is modified in place; ``b_*``
+    holds the best state, best by W(N) and then by least energy. Returns
+    the best (W, energy).
+    """
+    np.random.seed(seed + it_from)
+    n_routes, cap = nodes.shape
+    n_targets = X.shape[0]
+    s_nodes = np.empty_like(nodes)
+    s_length, s_rdist, s_rhover = length.copy(), rdist.copy(), rhover.copy()
+    saved = np.zeros(n_routes, dtype=np.bool_)
+    saved_list = np.empty(n_routes, dtype=np.int64)
+    touched = np.zeros(n_routes, dtype=np.bool_)
+    removed = np.empty(n_targets + neighbours.shape[1], dtype=np.int64)
+    cur_w, cur_e = objective(length, rdist, rhover, nodes, values, weights, n_rounds, A, Bc)
+    current = cur_w - energy_price * cur_e
+    for it in range(it_from, it_to):
+        temperature = t_start * (t_end / t_start) ** (it / max(1, total - 1))
+        n_saved = 0
+        touched[:] = False
+        # ruin: strings near a random seed target
+        seed_t = np.random.randint(n_targets)
+        n_removed = 0
+        strings = np.random.randint(1, max_strings + 1)
+        ruined = 0
+        for k in range(neighbours.shape[1]):
+            if ruined >= strings:
+                break
+            t = neighbours[seed_t, k]
+            r = where[t]
+            if r < 0 or touched[r]:
+                continue
+            touched[r] = True
+            n_saved = _save(r, saved, saved_list, n_saved, nodes, length, rdist, rhover,
+                            s_nodes, s_length, s_rdist, s_rhover)
+            ruined += 1
+            size = np.random.randint(1, min(max_string_len, length[r]) + 1)
+            pos = 0
+            for q in range(length[r]):
+                if nodes[r, q] == t:
+                    pos = q
+                    break
+            start = max(0, pos - np.random.randint(0, size))
+            stop = min(start + size, length[r])
+            for q in range(start, stop):
+                removed[n_removed] = nodes[r, q]
+                n_removed += 1
+            u = r // n_rounds
+            remove_span(nodes, length, rdist, rhover, where, r, start, stop, X, Y, DX[u],
+                        DY[u], H)
+        # recreate: the removed targets and the seed's unvisited neighbours
+        extra = 0
+        for k in range(neighbours.shape[1]):
+            t = neighbours[seed_t, k]
+            if where[t] < 0:
+                removed[n_removed + extra] = t
+                extra += 1
+        order = removed[: n_removed + extra].copy()
+        mode = np.random.randint(3)
+        if mode == 0:
+            np.random.shuffle(order)
+        elif mode == 1:  # most valuable first
+            keys = -values[order] + 1e-9 * np.random.random(order.shape[0])
+            order = order[np.argsort(keys)]
+        # mode 2: the seed's neighbour order (closest first) as collected
+        n_saved = recreate(order, nodes, length, rdist, rhover, where, X, Y, DX, DY,
+                                   H, A, Bc, battery, n_rounds, weights, 0.01, touched, saved,
+                                   saved_list, n_saved, s_nodes, s_length, s_rdist, s_rhover)
+        cand_w, cand_e = objective(length, rdist, rhover, nodes, values, weights, n_rounds, A,
+                                   Bc)
+        if polish or cand_w >= best_w - 1e-9:
+            # A contender for the best: polish the flights it changed (2-opt only
+            # shortens them, so it stays acceptable).
+            for j in range(n_saved):
+                r = saved_list[j]
+                if length[r] > 2:
+                    u = r // n_rounds
+                    two_opt(nodes, length, rdist, r, X, Y, DX[u], DY[u])
+                    if polish:
+                        or_opt(nodes, length, rdist, r, X, Y, DX[u], DY[u])
+            cand_w, cand_e = objective(length, rdist, rhover, nodes, values, weights,
+                                       n_rounds, A, Bc)
+        candidate = cand_w - energy_price * cand_e
+        accept = candidate >= current
+        if not accept:
+            accept = np.random.random() < math.exp((candidate - current)
+                                                   / max(temperature, 1e-12))
+        if accept:
+            current = candidate
+            if cand_w > best_w + 1e-9 or (cand_w > best_w - 1e-9 and cand_e < best_e - 1e-9):
+                best_w, best_e = cand_w, cand_e
+                for r in range(n_routes):
+                    n = length[r]
+                    b_length[r] = n
+                    b_rdist[r] = rdist[r]
+                    b_rhover[r] = rhover[r]
+                    for k in range(n):
+                        b_nodes[r, k] = nodes[r, k]
+                b_where[:] = where
+        else:
+            for t in order:
+                where[t] = -1
+            for j in range(n_saved):
+                r = saved_list[j]
+                n = s_length[r]
+                length[r] = n
+                rdist[r] = s_rdist[r]
+                rhover[r] = s_rhover[r]
+                for k in range(n):
+                    nodes[r, k] = s_nodes[r, k]
+                    where[nodes[r, k]] = r
+        for j in range(n_saved):
+            saved[saved_list[j]] = False
+    return best_w, best_e
+
+
+@njit(cache=True)
+def recreate(order, nodes, length, rdist, rhover, where, X, Y, DX, DY, H, A, Bc,
+                     battery, n_rounds, weights, blink, touched, saved, saved_list, n_saved,
+                     s_nodes, s_length, s_rdist, s_rhover):
+    n_routes = length.shape[0]
+    for idx in range(order.shape[0]):
+        i = order[idx]
+        if where[i] >= 0:
+            continue
+        best_w, best_e, best_r, best_p, best_delta = 0.0, np.inf, -1, -1, 0.0
+        for r in range(n_routes):
+            w = weights[r % n_rounds]
+            if w <= 0.0 or w < best_w:
+                continue
+            if blink > 0.0 and np.random.random() < blink:
+                continue
+            u = r // n_rounds
+            delta, p = best_position(nodes, length, r, i, X, Y, DX[u], DY[u])
+            energy = A[u] * (rhover[r] + H[i]) + Bc[u] * (rdist[r] + delta)
+            if energy > battery[u]:
+                continue
+            added = A[u] * H[i] + Bc[u] * delta
+            if w > best_w or added < best_e:
+                best_w, best_e, best_r, best_p, best_delta = w, added, r, p, delta
+        if best_r >= 0:
+            n_saved = _save(best_r, saved, saved_list, n_saved, nodes, length, rdist, rhover,
+                            s_nodes, s_length, s_rdist, s_rhover)
+            insert_at(nodes, length, rdist, rhover, where, best_r, best_p, i, best_delta, H)
+            touched[best_r] = True
+    return n_saved

@@ -1,0 +1,222 @@
+"""``ils``: ruin-and-recreate local search over the whole multi-round plan.
+
+Why: GaP (and the exact ILP) only fly contiguous pieces of one visiting
+order per drone. This solver drops that restriction and searches over
+flights directly, as vehicle-routing heuristics do.
+
+Method. Start from the Greedy-and-Prune plan (so the result is never worse
+than AC-GaP on the same weights), shorten every flight with 2-opt and
+Or-opt, insert every target not yet inspected where it earns the most
+(earliest round with battery left, then least added energy). Then iterate
+SISR-style ruin and recreate (Christiaens and Vanden Berghe, "Slack
+induction by string removals for vehicle routing problems", Transportation
+Science 54(2), 2020, DOI 10.1287/trsc.2019.0914): remove short strings of
+consecutive targets from the flights near a random target, reinsert them
+and that target's uninspected neighbours greedily (random, most-valuable
+or nearest-first order, with blinks), 2-opt the flights touched, and accept
+by simulated annealing on W(N) - price * energy; the best plan by W(N),
+then by least energy, is kept. Targets move between drones and rounds
+freely, so late targets migrate into earlier flights that have battery
+left. Hot loops are compiled with numba.
+
+Guarantees: no approximation ratio; W(N) never below GaP's; the result is
+a function of (scenario, seed, iterations) alone, so the same seed gives
+the same plan, and with more iterations the best plan can only improve.
+``time_limit`` caps the wall time as a safety net (status TIME_LIMIT when it
+cuts the search; the plan is then the best so far, and it depends on
+the machine's speed); Ctrl-C stops likewise (status INTERRUPTED).
+Complexity per iteration: O(|X| (|Psi| + N |U|) + L^2) for the reinsertion of
+|X| targets and the 2-opt of flights of length L.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from earlybird.energy import LinearEnergy
+from earlybird.plan import Plan, Result, Status
+from earlybird.scenario import Scenario
+from earlybird.solvers.gap import solve_gap
+
+
+def _kernels() -> Any:
+    try:
+        from earlybird.solvers import _ils_kernels
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError("the ils solver needs numba: pip install 'earlybird[fast]'") from exc
+    return _ils_kernels
+
+
+def linear_form(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """Per-drone (a, b) with energy = a * hover_s + b * metres, exactly."""
+    energy = scenario.energy
+    coefficients = getattr(energy, "linear_coefficients", None)
+    if coefficients is not None:
+        pairs = [coefficients(d) for d in scenario.drones]
+        return np.array([p[0] for p in pairs], float), np.array([p[1] for p in pairs], float)
+    if isinstance(energy, LinearEnergy):
+        n = scenario.num_drones
+        return np.full(n, energy.hover_cost), np.full(n, energy.distance_cost)
+    raise ValueError(
+        f"energy.model: the ils solver needs an energy model linear in hover seconds and "
+        f"metres (with linear_coefficients), got {energy.name!r}"
+    )
+
+
+def default_iterations(scenario: Scenario) -> int:
+    """Iterations when none are given: more for larger instances, bounded."""
+    return int(np.clip(40 * scenario.num_targets, 4000, 60000))
+
+
+def solve_ils(
+    scenario: Scenario,
+    *,
+    time_limit: float | None = None,
+    seed: int = 0,
+    iterations: int | None = None,
+    order: str = "2opt",
+    energy_price: float | None = None,
+    polish: bool | None = None,
+    max_strings: int = 3,
+    max_string_len: int | None = None,
+    restarts: int = 1,
+) -> Result:
+    """Ruin-and-recreate search for weighted coverage (module docstring)."""
+    kernels = _kernels()
+    t0 = time.perf_counter()
+    deadline = None if time_limit is None else t0 + time_limit
+    hover_cost, distance_cost = linear_form(scenario)
+    gap = solve_gap(scenario, order=order)
+    n_rounds = int(np.flatnonzero(scenario.round_weights > 0)[-1]) + 1 if (
+        scenario.round_weights > 0).any() else 0
+    runtime: dict[str, float] = {"start": time.perf_counter() - t0}
+    if n_rounds == 0:
+        return _result(scenario, gap.plan.tours, gap, runtime, t0, Status.FEASIBLE, 0, seed)
+    n, n_drones = scenario.num_targets, scenario.num_drones
+    n_routes = n_drones * n_rounds
+    X = np.ascontiguousarray(scenario.target_xy[:, 0])
+    Y = np.ascontiguousarray(scenario.target_xy[:, 1])
+    DX = np.ascontiguousarray(scenario.depot_xy[:, 0])
+    DY = np.ascontiguousarray(scenario.depot_xy[:, 1])
+    H = np.ascontiguousarray(scenario.hover_s, dtype=float)
+    values = np.ascontiguousarray(scenario.values, dtype=float)
+    weights = np.ascontiguousarray(scenario.round_weights[:n_rounds], dtype=float)
+    battery = np.ascontiguousarray(scenario.batteries, dtype=float)
+    nodes = np.zeros((n_routes, n + 1), dtype=np.int64)
+    length = np.zeros(n_routes, dtype=np.int64)
+    rdist = np.zeros(n_routes)
+    rhover = np.zeros(n_routes)
+    where = np.full(n, -1, dtype=np.int64)
+    for u, rounds in enumerate(gap.plan.tours):
+        for k, flight in enumerate(rounds[:n_rounds]):
+            r = u * n_rounds + k
+            length[r] = len(flight)
+            nodes[r, : len(flight)] = flight
+            where[list(flight)] = r
+    for r in range(n_routes):
+        u = r // n_rounds
+        rdist[r] = kernels.route_distance(nodes, length, r, X, Y, DX[u], DY[u])
+        rhover[r] = H[nodes[r, : length[r]]].sum()
+        if length[r] > 2:
+            kernels.two_opt(nodes, length, rdist, r, X, Y, DX[u], DY[u])
+            kernels.or_opt(nodes, length, rdist, r, X, Y, DX[u], DY[u])
+    # Insert what GaP left out, most valuable first, nearest to a depot first.
+    left = np.flatnonzero(where < 0)
+    near = scenario.depot_distance_m.min(axis=0)[left]
+    order_left = left[np.lexsort((near, -values[left]))].astype(np.int64)
+    _recreate(kernels, order_left, nodes, length, rdist, rhover, where, X, Y, DX, DY, H,
+              hover_cost, distance_cost, battery, n_rounds, weights)
+    k_neigh = min(40, n)
+    _, neighbours = cKDTree(scenario.target_xy).query(scenario.target_xy, k=k_neigh)
+    neighbours = np.ascontiguousarray(np.asarray(neighbours).reshape(n, k_neigh), np.int64)
+    scale = float(weights.max() * values.mean()) or 1.0
+    insertion = float(np.mean(hover_cost) * H.mean() + np.mean(distance_cost) * 2.0 * np.mean(
+        cKDTree(scenario.target_xy).query(scenario.target_xy, k=min(2, n))[0][:, -1]))
+    if energy_price is None:
+        energy_price = 0.1 * scale / max(insertion, 1e-9)
+    t_start, t_end = 0.5 * scale, 0.005 * scale
+    total = default_iterations(scenario) if iterations is None else int(iterations)
+    if max_string_len is None:  # SISR's 10, longer when flights are long
+        flying = length[length > 0]
+        string_len = int(np.clip(flying.mean() / 2 if len(flying) else 10, 10, 60))
+    else:
+        string_len = max_string_len
+    if polish is None:  # polish every candidate on small instances, contenders on large
+        polish = False
+    start_state = (nodes, length, rdist, rhover, where)
+    best_state = tuple(a.copy() for a in start_state)
+    start_w, start_e = kernels.objective(length, rdist, rhover, nodes, values, weights,
+                                         n_rounds, hover_cost, distance_cost)
+    best_w, best_e = start_w, start_e
+    runtime["construct"] = time.perf_counter() - t0 - runtime["start"]
+    status, done = Status.FEASIBLE, 0
+    # Restarts: independent searches from the same start (seeds seed, seed+1,
+    # ...; string lengths cycling auto, 10, 2 * auto), the best one kept.
+    lengths = [string_len, 10, 2 * string_len]
+    try:
+        for restart in range(max(1, restarts)):
+            state = tuple(a.copy() for a in start_state)
+            run_best = tuple(a.copy() for a in start_state)
+            run_w, run_e = start_w, start_e
+            it = 0
+            while it < total:
+                if deadline is not None and time.perf_counter() >= deadline:
+                    status = Status.TIME_LIMIT
+                    break
+                stop = min(total, it + 256)
+                run_w, run_e = kernels.search(
+                    *state, *run_best, X, Y, DX, DY, H, values, hover_cost, distance_cost,
+                    battery, n_rounds, weights, neighbours, it, stop, total,
+                    (int(seed) + restart) * 1_000_003, float(energy_price), t_start, t_end,
+                    run_w, run_e, int(max_strings), int(lengths[restart % 3]), bool(polish))
+                done += stop - it
+                it = stop
+            if run_w > best_w + 1e-9 or (run_w > best_w - 1e-9 and run_e < best_e - 1e-9):
+                best_w, best_e, best_state = run_w, run_e, run_best
+            if status is Status.TIME_LIMIT:
+                break
+    except KeyboardInterrupt:
+        status = Status.INTERRUPTED
+    b_nodes, b_length = best_state[0], best_state[1]
+    runtime["search"] = time.perf_counter() - t0 - runtime["start"] - runtime["construct"]
+    tours = [[b_nodes[u * n_rounds + k, : b_length[u * n_rounds + k]].tolist()
+              for k in range(n_rounds)] for u in range(n_drones)]
+    return _result(scenario, tours, gap, runtime, t0, status, done, seed)
+
+
+def _recreate(kernels: Any, order: np.ndarray, nodes: np.ndarray, length: np.ndarray,
+              rdist: np.ndarray, rhover: np.ndarray, where: np.ndarray, *args: Any) -> None:
+    n_routes = len(length)
+    saved = np.zeros(n_routes, dtype=np.bool_)
+    kernels.recreate(order, nodes, length, rdist, rhover, where, *args, 0.0,
+                     np.zeros(n_routes, dtype=np.bool_), saved, np.empty(n_routes, np.int64),
+                     0, np.empty_like(nodes), length.copy(), rdist.copy(), rhover.copy())
+
+
+def _result(scenario: Scenario, tours: Any, gap: Result, runtime: dict[str, float], t0: float,
+            status: Status, iterations: int, seed: int) -> Result:
+    from earlybird.metrics import compute_metrics, flight_stats
+
+    tours = [[_repair(scenario, u, f, flight_stats) for f in rounds] for u, rounds in
+             enumerate(tours)]
+    label = scenario.weights if isinstance(scenario.weights, str) else "custom"
+    if compute_metrics(scenario, tours).weighted_coverage < gap.objective:
+        tours = [list(r) for r in gap.plan.tours]  # never worse than GaP
+    runtime["total"] = time.perf_counter() - t0
+    extras = {k: v for k, v in gap.plan.extras.items() if k == "unreachable"}
+    plan = Plan.from_tours(scenario, tours, f"{label}-ils", runtime_s=runtime, extras=extras)
+    return Result(plan=plan, objective=plan.metrics.weighted_coverage, status=status,
+                  solver="ils", params={"seed": seed, "iterations": iterations})
+
+
+def _repair(scenario: Scenario, drone: int, flight: list[int], flight_stats: Any) -> list[int]:
+    # Incremental sums can drift by round-off: drop targets from the end of a
+    # flight that the exact recomputation finds over the battery (never seen).
+    flight = list(flight)
+    while flight and flight_stats(scenario, drone, flight).energy > scenario.drones[drone].battery:
+        flight.pop()
+    return flight
