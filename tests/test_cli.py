@@ -60,8 +60,8 @@ def test_objective_and_tsp_flags(tmp_path, capsys):
     for objective in ("ac", "tc"):
         for tsp in ("2opt", "christofides"):
             out_path = tmp_path / f"{objective}-{tsp}.json"
-            code, out, _ = run(capsys, "plan", scn, "--objective", objective, "--tsp", tsp,
-                               "-o", out_path)
+            code, out, _ = run(capsys, "plan", scn, "-a", "gap", "--objective", objective,
+                               "--tsp", tsp, "-o", out_path)
             assert code == 0
             assert json.loads(out_path.read_text())["algorithm"] == f"{objective}-gap"
 

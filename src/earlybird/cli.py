@@ -51,11 +51,16 @@ def _parser() -> argparse.ArgumentParser:
 
     plan = sub.add_parser("plan", help="plan a scenario and write the plan JSON")
     plan.add_argument("scenario")
-    plan.add_argument("-a", "--algorithm", default="gap", choices=sorted(SOLVERS))
+    plan.add_argument("-a", "--algorithm", default="ils", choices=sorted(SOLVERS),
+                      help="ils (default: ruin-and-recreate search), gap, opt or tctpa")
     plan.add_argument("--objective", choices=["ac", "tc"], default=None,
                       help="override the scenario's weights (default: keep them)")
     plan.add_argument("--tsp", choices=ORDER_METHODS, default="2opt",
                       help="visiting order of the candidate tours (default 2opt)")
+    plan.add_argument("--iterations", type=int, default=None, metavar="K",
+                      help="-a ils: search iterations (default: by instance size)")
+    plan.add_argument("--restarts", type=int, default=1, metavar="R",
+                      help="-a ils: independent searches, the best kept (default 1)")
     plan.add_argument("--round-order", choices=["most-targets", "built"],
                       default="most-targets",
                       help="-a tctpa: order of a drone's clone flights (default most-targets)")
@@ -150,6 +155,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     params: dict[str, object] = (
         {"round_order": args.round_order, "split": args.split}
         if args.algorithm == "tctpa" else {"order": args.tsp})
+    if args.algorithm == "ils":
+        if args.iterations is not None and args.iterations < 0:
+            raise InputError(f"--iterations: must be >= 0, got {args.iterations}")
+        if args.restarts < 1:
+            raise InputError(f"--restarts: must be >= 1, got {args.restarts}")
+        params.update(iterations=args.iterations, restarts=args.restarts)
     if args.gap is not None:
         if args.algorithm != "opt":
             raise InputError(f"--gap: applies to -a opt only, got -a {args.algorithm}")

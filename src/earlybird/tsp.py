@@ -23,7 +23,7 @@ from collections import deque
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
+from earlybird.neighbours import nearest_neighbours
 
 TSP_METHODS = ("2opt", "christofides")
 
@@ -89,8 +89,7 @@ def _christofides(xy: NDArray[np.float64]) -> NDArray[np.intp]:
 
 
 def _neighbour_lists(xy: NDArray[np.float64], k: int) -> list[list[int]]:
-    k = min(k + 1, len(xy))
-    _, idx = cKDTree(xy).query(xy, k=k)
+    _, idx = nearest_neighbours(xy, k + 1)
     return [row[row != i].tolist() for i, row in enumerate(idx)]
 
 

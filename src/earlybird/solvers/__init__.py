@@ -12,12 +12,39 @@ from typing import Any
 from earlybird.plan import Result
 from earlybird.scenario import Scenario
 from earlybird.solvers.gap import greedy_selection, prune, solve_gap
-from earlybird.solvers.opt import solve_opt
-from earlybird.solvers.tctpa import solve_tctpa
 
 Solver = Callable[..., Result]
 
-SOLVERS: dict[str, Solver] = {"gap": solve_gap, "opt": solve_opt, "tctpa": solve_tctpa}
+
+# The other solvers import their heavy dependencies (HiGHS, numba, scipy's
+# optimisers) only when they are called.
+def solve_ils(scenario: Scenario, **kwargs: Any) -> Result:
+    """See :func:`earlybird.solvers.ils.solve_ils`."""
+    from earlybird.solvers.ils import solve_ils as run
+
+    return run(scenario, **kwargs)
+
+
+def solve_opt(scenario: Scenario, **kwargs: Any) -> Result:
+    """See :func:`earlybird.solvers.opt.solve_opt`."""
+    from earlybird.solvers.opt import solve_opt as run
+
+    return run(scenario, **kwargs)
+
+
+def solve_tctpa(scenario: Scenario, **kwargs: Any) -> Result:
+    """See :func:`earlybird.solvers.tctpa.solve_tctpa`."""
+    from earlybird.solvers.tctpa import solve_tctpa as run
+
+    return run(scenario, **kwargs)
+
+
+SOLVERS: dict[str, Solver] = {
+    "ils": solve_ils,
+    "gap": solve_gap,
+    "opt": solve_opt,
+    "tctpa": solve_tctpa,
+}
 """Registered solvers by method name."""
 
 
@@ -48,6 +75,7 @@ __all__ = [
     "prune",
     "solve",
     "solve_gap",
+    "solve_ils",
     "solve_opt",
     "solve_tctpa",
 ]

@@ -284,7 +284,7 @@ def search(nodes, length, rdist, rhover, where, b_nodes, b_length, b_rdist, b_rh
                                    saved_list, n_saved, s_nodes, s_length, s_rdist, s_rhover)
         cand_w, cand_e = objective(length, rdist, rhover, nodes, values, weights, n_rounds, A,
                                    Bc)
-        if polish or cand_w >= best_w - 1e-9:
+        if polish or cand_w > best_w + 1e-9:
             # A contender for the best: polish the flights it changed (2-opt only
             # shortens them, so it stays acceptable).
             for j in range(n_saved):
@@ -347,9 +347,11 @@ def recreate(order, nodes, length, rdist, rhover, where, X, Y, DX, DY, H, A, Bc,
             if blink > 0.0 and np.random.random() < blink:
                 continue
             u = r // n_rounds
+            slack = battery[u] - A[u] * (rhover[r] + H[i]) - Bc[u] * rdist[r]
+            if slack < 0.0 or (w == best_w and A[u] * H[i] >= best_e):
+                continue  # no room for the hover alone, or cannot beat the best found
             delta, p = best_position(nodes, length, r, i, X, Y, DX[u], DY[u])
-            energy = A[u] * (rhover[r] + H[i]) + Bc[u] * (rdist[r] + delta)
-            if energy > battery[u]:
+            if Bc[u] * delta > slack:
                 continue
             added = A[u] * H[i] + Bc[u] * delta
             if w > best_w or added < best_e:

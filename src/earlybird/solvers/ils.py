@@ -35,9 +35,9 @@ import time
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from earlybird.energy import LinearEnergy
+from earlybird.neighbours import nearest_neighbours
 from earlybird.plan import Plan, Result, Status
 from earlybird.scenario import Scenario
 from earlybird.solvers.gap import solve_gap
@@ -131,11 +131,11 @@ def solve_ils(
     _recreate(kernels, order_left, nodes, length, rdist, rhover, where, X, Y, DX, DY, H,
               hover_cost, distance_cost, battery, n_rounds, weights)
     k_neigh = min(40, n)
-    _, neighbours = cKDTree(scenario.target_xy).query(scenario.target_xy, k=k_neigh)
-    neighbours = np.ascontiguousarray(np.asarray(neighbours).reshape(n, k_neigh), np.int64)
+    nn_dist, neighbours = nearest_neighbours(scenario.target_xy, k_neigh)
+    neighbours = np.ascontiguousarray(neighbours, np.int64)
     scale = float(weights.max() * values.mean()) or 1.0
-    insertion = float(np.mean(hover_cost) * H.mean() + np.mean(distance_cost) * 2.0 * np.mean(
-        cKDTree(scenario.target_xy).query(scenario.target_xy, k=min(2, n))[0][:, -1]))
+    insertion = float(np.mean(hover_cost) * H.mean()
+                      + np.mean(distance_cost) * 2.0 * np.mean(nn_dist[:, min(1, n - 1)]))
     if energy_price is None:
         energy_price = 0.1 * scale / max(insertion, 1e-9)
     t_start, t_end = 0.5 * scale, 0.005 * scale
