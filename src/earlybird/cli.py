@@ -87,6 +87,12 @@ def _parser() -> argparse.ArgumentParser:
                        help="also the LP bound over the candidate tours (--tsp order)")
     bound.add_argument("--tsp", choices=ORDER_METHODS, default="2opt")
 
+    convert = sub.add_parser("convert", help="turn another format into earlybird.scenario/1")
+    convert.add_argument("input")
+    convert.add_argument("--from", dest="source_format", choices=["top"], required=True,
+                         help="top: Team Orienteering instance (Chao et al. 1996 format)")
+    convert.add_argument("-o", "--output", required=True, help="scenario JSON to write")
+
     plot = sub.add_parser("plot", help="draw a plan's flights and coverage curve")
     plot.add_argument("scenario")
     plot.add_argument("plan")
@@ -256,6 +262,16 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 0 if report.ok else EXIT_VIOLATIONS
 
 
+def _cmd_convert(args: argparse.Namespace) -> int:
+    from earlybird.io.top import read_top
+
+    scenario = read_top(args.input)
+    write_scenario(scenario, args.output)
+    print(f"wrote {args.output}: {scenario.num_targets} targets, {scenario.num_drones} drones, "
+          f"N = {scenario.rounds}")
+    return 0
+
+
 def _cmd_plot(args: argparse.Namespace) -> int:
     from earlybird.plotting import save_plan_figure
 
@@ -267,7 +283,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 COMMANDS = {"generate": _cmd_generate, "plan": _cmd_plan, "check": _cmd_check,
-            "plot": _cmd_plot, "bound": _cmd_bound}
+            "plot": _cmd_plot, "bound": _cmd_bound, "convert": _cmd_convert}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

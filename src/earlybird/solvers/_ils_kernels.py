@@ -209,7 +209,7 @@ def search(nodes, length, rdist, rhover, where, b_nodes, b_length, b_rdist, b_rh
            X, Y, DX, DY, H, values, A, Bc, battery, n_rounds, weights, neighbours,
            it_from, it_to, total, seed, energy_price, t_start, t_end, best_w, best_e,
            max_strings, max_string_len, polish):
-    """Iterations ``it_from .. it_to - 1`` (of ``total``) of ruin and recreate.
+    """Iterations ``it_from .. it_to - 1`` of ruin and recreate (cooling period ``total``).
 
     SISR-style (Christiaens and Vanden Berghe, Transportation Science 54(2),
     2020): remove strings of consecutive targets from routes near a random
@@ -231,7 +231,9 @@ def search(nodes, length, rdist, rhover, where, b_nodes, b_length, b_rdist, b_rh
     cur_w, cur_e = objective(length, rdist, rhover, nodes, values, weights, n_rounds, A, Bc)
     current = cur_w - energy_price * cur_e
     for it in range(it_from, it_to):
-        temperature = t_start * (t_end / t_start) ** (it / max(1, total - 1))
+        # Geometric cooling over a fixed period, then reheating: the schedule
+        # depends on the iteration alone, so a longer run extends a shorter one.
+        temperature = t_start * (t_end / t_start) ** ((it % total) / max(1, total - 1))
         n_saved = 0
         touched[:] = False
         # ruin: strings near a random seed target

@@ -21,7 +21,10 @@ left. Hot loops are compiled with numba.
 
 Guarantees: no approximation ratio; W(N) never below GaP's; the result is
 a function of (scenario, seed, iterations) alone, so the same seed gives
-the same plan, and with more iterations the best plan can only improve.
+the same plan; the annealing schedule depends on the iteration number only
+(geometric cooling over a period fixed by the instance, then reheating), so
+a longer run extends a shorter one and more iterations, or more time, never
+give a worse plan.
 ``time_limit`` caps the wall time as a safety net (status TIME_LIMIT when it
 cuts the search; the plan is then the best so far, and it depends on
 the machine's speed); Ctrl-C stops likewise (status INTERRUPTED).
@@ -67,9 +70,13 @@ def linear_form(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     )
 
 
-def default_iterations(scenario: Scenario) -> int:
-    """Iterations when none are given: more for larger instances, bounded."""
-    return int(np.clip(40 * scenario.num_targets, 4000, 60000))
+def default_iterations(num_targets: int, string_len: int) -> int:
+    """Iterations when none are given: 600 |Psi| / L, within [2,000, 100,000].
+
+    An iteration's cost grows with the string length L (targets removed and
+    reinserted), so this keeps the work roughly proportional to |Psi|.
+    """
+    return int(np.clip(600 * num_targets / max(string_len, 1), 2000, 100_000))
 
 
 def solve_ils(
@@ -139,12 +146,13 @@ def solve_ils(
     if energy_price is None:
         energy_price = 0.1 * scale / max(insertion, 1e-9)
     t_start, t_end = 0.5 * scale, 0.005 * scale
-    total = default_iterations(scenario) if iterations is None else int(iterations)
     if max_string_len is None:  # SISR's 10, longer when flights are long
         flying = length[length > 0]
         string_len = int(np.clip(flying.mean() / 2 if len(flying) else 10, 10, 60))
     else:
         string_len = max_string_len
+    period = default_iterations(n, string_len)  # one cooling cycle
+    total = period if iterations is None else int(iterations)
     if polish is None:  # polish every candidate on small instances, contenders on large
         polish = False
     start_state = (nodes, length, rdist, rhover, where)
@@ -170,7 +178,7 @@ def solve_ils(
                 stop = min(total, it + 256)
                 run_w, run_e = kernels.search(
                     *state, *run_best, X, Y, DX, DY, H, values, hover_cost, distance_cost,
-                    battery, n_rounds, weights, neighbours, it, stop, total,
+                    battery, n_rounds, weights, neighbours, it, stop, period,
                     (int(seed) + restart) * 1_000_003, float(energy_price), t_start, t_end,
                     run_w, run_e, int(max_strings), int(lengths[restart % 3]), bool(polish))
                 done += stop - it
