@@ -23,6 +23,7 @@ from collections import deque
 
 import numpy as np
 from numpy.typing import NDArray
+
 from earlybird.neighbours import nearest_neighbours
 
 TSP_METHODS = ("2opt", "christofides")

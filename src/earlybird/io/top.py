@@ -63,7 +63,8 @@ def _number(source: str, line: int, field: str, text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise InputError(f"{source}: line {line}: {field}: expected a number, got {text!r}") from None
+        raise InputError(
+            f"{source}: line {line}: {field}: expected a number, got {text!r}") from None
     if not math.isfinite(value):
         raise InputError(f"{source}: line {line}: {field}: expected a finite number, got {text!r}")
     return value

@@ -208,7 +208,7 @@ def _save(r, saved, saved_list, n_saved, nodes, length, rdist, rhover, s_nodes, 
 def search(nodes, length, rdist, rhover, where, b_nodes, b_length, b_rdist, b_rhover, b_where,
            X, Y, DX, DY, H, values, A, Bc, battery, n_rounds, weights, neighbours,
            it_from, it_to, total, seed, energy_price, t_start, t_end, best_w, best_e,
-           max_strings, max_string_len, polish):
+           max_strings, max_string_len, polish, granular):
     """Iterations ``it_from .. it_to - 1`` of ruin and recreate (cooling period ``total``).
 
     SISR-style (Christiaens and Vanden Berghe, Transportation Science 54(2),
@@ -283,7 +283,8 @@ def search(nodes, length, rdist, rhover, where, b_nodes, b_length, b_rdist, b_rh
         # mode 2: the seed's neighbour order (closest first) as collected
         n_saved = recreate(order, nodes, length, rdist, rhover, where, X, Y, DX, DY,
                                    H, A, Bc, battery, n_rounds, weights, 0.01, touched, saved,
-                                   saved_list, n_saved, s_nodes, s_length, s_rdist, s_rhover)
+                                   saved_list, n_saved, s_nodes, s_length, s_rdist, s_rhover,
+                                   neighbours, granular)
         cand_w, cand_e = objective(length, rdist, rhover, nodes, values, weights, n_rounds, A,
                                    Bc)
         if polish or cand_w > best_w + 1e-9:
@@ -334,15 +335,36 @@ def search(nodes, length, rdist, rhover, where, b_nodes, b_length, b_rdist, b_rh
 
 @njit(cache=True)
 def recreate(order, nodes, length, rdist, rhover, where, X, Y, DX, DY, H, A, Bc,
-                     battery, n_rounds, weights, blink, touched, saved, saved_list, n_saved,
-                     s_nodes, s_length, s_rdist, s_rhover):
+             battery, n_rounds, weights, blink, touched, saved, saved_list, n_saved,
+             s_nodes, s_length, s_rdist, s_rhover, neighbours, granular):
+    """Insert each target of ``order`` where it earns the most: the earliest
+    round (highest weight) with a feasible position, then the least added
+    energy. With ``granular`` > 0 only the flights holding one of the
+    target's ``granular`` nearest neighbours, and each drone's first empty
+    round, are tried (a granular neighbourhood); otherwise every flight."""
     n_routes = length.shape[0]
+    n_drones = n_routes // n_rounds
+    candidate = np.zeros(n_routes, dtype=np.bool_)
     for idx in range(order.shape[0]):
         i = order[idx]
         if where[i] >= 0:
             continue
+        if granular > 0:
+            candidate[:] = False
+            for k in range(min(granular, neighbours.shape[1])):
+                r = where[neighbours[i, k]]
+                if r >= 0:
+                    candidate[r] = True
+            for u in range(n_drones):
+                for n in range(n_rounds):
+                    r = u * n_rounds + n
+                    if length[r] == 0:
+                        candidate[r] = True
+                        break
         best_w, best_e, best_r, best_p, best_delta = 0.0, np.inf, -1, -1, 0.0
         for r in range(n_routes):
+            if granular > 0 and not candidate[r]:
+                continue
             w = weights[r % n_rounds]
             if w <= 0.0 or w < best_w:
                 continue

@@ -87,10 +87,12 @@ def solve_ils(
     iterations: int | None = None,
     order: str = "2opt",
     energy_price: float | None = None,
-    polish: bool | None = None,
+    polish: bool = False,
     max_strings: int = 3,
     max_string_len: int | None = None,
     restarts: int = 1,
+    start: str = "auto",
+    granular: int | None = None,
 ) -> Result:
     """Ruin-and-recreate search for weighted coverage (module docstring)."""
     kernels = _kernels()
@@ -104,7 +106,6 @@ def solve_ils(
     if n_rounds == 0:
         return _result(scenario, gap.plan.tours, gap, runtime, t0, Status.FEASIBLE, 0, seed)
     n, n_drones = scenario.num_targets, scenario.num_drones
-    n_routes = n_drones * n_rounds
     X = np.ascontiguousarray(scenario.target_xy[:, 0])
     Y = np.ascontiguousarray(scenario.target_xy[:, 1])
     DX = np.ascontiguousarray(scenario.depot_xy[:, 0])
@@ -113,30 +114,15 @@ def solve_ils(
     values = np.ascontiguousarray(scenario.values, dtype=float)
     weights = np.ascontiguousarray(scenario.round_weights[:n_rounds], dtype=float)
     battery = np.ascontiguousarray(scenario.batteries, dtype=float)
-    nodes = np.zeros((n_routes, n + 1), dtype=np.int64)
-    length = np.zeros(n_routes, dtype=np.int64)
-    rdist = np.zeros(n_routes)
-    rhover = np.zeros(n_routes)
-    where = np.full(n, -1, dtype=np.int64)
-    for u, rounds in enumerate(gap.plan.tours):
-        for k, flight in enumerate(rounds[:n_rounds]):
-            r = u * n_rounds + k
-            length[r] = len(flight)
-            nodes[r, : len(flight)] = flight
-            where[list(flight)] = r
-    for r in range(n_routes):
-        u = r // n_rounds
-        rdist[r] = kernels.route_distance(nodes, length, r, X, Y, DX[u], DY[u])
-        rhover[r] = H[nodes[r, : length[r]]].sum()
-        if length[r] > 2:
-            kernels.two_opt(nodes, length, rdist, r, X, Y, DX[u], DY[u])
-            kernels.or_opt(nodes, length, rdist, r, X, Y, DX[u], DY[u])
-    # Insert what GaP left out, most valuable first, nearest to a depot first.
-    left = np.flatnonzero(where < 0)
-    near = scenario.depot_distance_m.min(axis=0)[left]
-    order_left = left[np.lexsort((near, -values[left]))].astype(np.int64)
-    _recreate(kernels, order_left, nodes, length, rdist, rhover, where, X, Y, DX, DY, H,
-              hover_cost, distance_cost, battery, n_rounds, weights)
+    if start not in ("auto", "gap", "empty"):
+        raise ValueError(f"unknown start {start!r} (known: auto, gap, empty)")
+    if start == "auto":  # insertion from scratch builds better flights, until
+        start = "empty" if n <= 2000 else "gap"  # flights get long; then GaP's
+    args = (X, Y, DX, DY, H, hover_cost, distance_cost, battery, n_rounds, weights)
+    names = [start, "gap" if start == "empty" else "empty"][: max(1, min(restarts, 2))]
+    starts = {name: _construct(kernels, scenario, gap if name == "gap" else None, values, *args)
+              for name in names}
+    nodes, length, rdist, rhover, where = starts[start]
     k_neigh = min(40, n)
     nn_dist, neighbours = nearest_neighbours(scenario.target_xy, k_neigh)
     neighbours = np.ascontiguousarray(neighbours, np.int64)
@@ -153,23 +139,23 @@ def solve_ils(
         string_len = max_string_len
     period = default_iterations(n, string_len)  # one cooling cycle
     total = period if iterations is None else int(iterations)
-    if polish is None:  # polish every candidate on small instances, contenders on large
-        polish = False
-    start_state = (nodes, length, rdist, rhover, where)
-    best_state = tuple(a.copy() for a in start_state)
-    start_w, start_e = kernels.objective(length, rdist, rhover, nodes, values, weights,
-                                         n_rounds, hover_cost, distance_cost)
-    best_w, best_e = start_w, start_e
+    if granular is None:  # every flight up to 2,000 targets, then the 20 nearest
+        granular = 0 if n <= 2000 else 20
+    best_state = tuple(a.copy() for a in starts[start])
+    best_w, best_e = kernels.objective(length, rdist, rhover, nodes, values, weights,
+                                       n_rounds, hover_cost, distance_cost)
     runtime["construct"] = time.perf_counter() - t0 - runtime["start"]
     status, done = Status.FEASIBLE, 0
-    # Restarts: independent searches from the same start (seeds seed, seed+1,
-    # ...; string lengths cycling auto, 10, 2 * auto), the best one kept.
+    # Restarts: independent searches (seeds seed, seed+1, ...), alternating
+    # the two starts, string lengths cycling auto, 10, 2 * auto; the best kept.
     lengths = [string_len, 10, 2 * string_len]
     try:
         for restart in range(max(1, restarts)):
-            state = tuple(a.copy() for a in start_state)
-            run_best = tuple(a.copy() for a in start_state)
-            run_w, run_e = start_w, start_e
+            origin = starts[names[restart % len(names)]]
+            state = tuple(a.copy() for a in origin)
+            run_best = tuple(a.copy() for a in origin)
+            run_w, run_e = kernels.objective(origin[1], origin[2], origin[3], origin[0], values,
+                                             weights, n_rounds, hover_cost, distance_cost)
             it = 0
             while it < total:
                 if deadline is not None and time.perf_counter() >= deadline:
@@ -180,7 +166,8 @@ def solve_ils(
                     *state, *run_best, X, Y, DX, DY, H, values, hover_cost, distance_cost,
                     battery, n_rounds, weights, neighbours, it, stop, period,
                     (int(seed) + restart) * 1_000_003, float(energy_price), t_start, t_end,
-                    run_w, run_e, int(max_strings), int(lengths[restart % 3]), bool(polish))
+                    run_w, run_e, int(max_strings), int(lengths[(restart // 2) % 3]),
+                    bool(polish), int(granular))
                 done += stop - it
                 it = stop
             if run_w > best_w + 1e-9 or (run_w > best_w - 1e-9 and run_e < best_e - 1e-9):
@@ -196,13 +183,48 @@ def solve_ils(
     return _result(scenario, tours, gap, runtime, t0, status, done, seed)
 
 
+def _construct(kernels: Any, scenario: Scenario, gap: Result | None, values: np.ndarray,
+               X: np.ndarray, Y: np.ndarray, DX: np.ndarray, DY: np.ndarray, H: np.ndarray,
+               hover_cost: np.ndarray, distance_cost: np.ndarray, battery: np.ndarray,
+               n_rounds: int, weights: np.ndarray) -> tuple[np.ndarray, ...]:
+    """A start: GaP's flights (or none), polished by 2-opt and Or-opt, then every
+    target not yet flown inserted where it earns most (valuable and near first)."""
+    n, n_routes = scenario.num_targets, scenario.num_drones * n_rounds
+    nodes = np.zeros((n_routes, n + 1), dtype=np.int64)
+    length = np.zeros(n_routes, dtype=np.int64)
+    rdist = np.zeros(n_routes)
+    rhover = np.zeros(n_routes)
+    where = np.full(n, -1, dtype=np.int64)
+    for u, rounds in enumerate(gap.plan.tours if gap is not None else []):
+        for k, flight in enumerate(rounds[:n_rounds]):
+            r = u * n_rounds + k
+            length[r] = len(flight)
+            nodes[r, : len(flight)] = flight
+            where[list(flight)] = r
+    for r in range(n_routes):
+        u = r // n_rounds
+        rdist[r] = kernels.route_distance(nodes, length, r, X, Y, DX[u], DY[u])
+        rhover[r] = H[nodes[r, : length[r]]].sum()
+        if length[r] > 2:
+            kernels.two_opt(nodes, length, rdist, r, X, Y, DX[u], DY[u])
+            kernels.or_opt(nodes, length, rdist, r, X, Y, DX[u], DY[u])
+    left = np.flatnonzero(where < 0)
+    near = scenario.depot_distance_m.min(axis=0)[left]
+    order_left = left[np.lexsort((near, -values[left]))].astype(np.int64)
+    _recreate(kernels, order_left, nodes, length, rdist, rhover, where, X, Y, DX, DY, H,
+              hover_cost, distance_cost, battery, n_rounds, weights)
+    return nodes, length, rdist, rhover, where
+
+
 def _recreate(kernels: Any, order: np.ndarray, nodes: np.ndarray, length: np.ndarray,
               rdist: np.ndarray, rhover: np.ndarray, where: np.ndarray, *args: Any) -> None:
+    # Every flight is tried (no granular restriction) when building a start.
     n_routes = len(length)
     saved = np.zeros(n_routes, dtype=np.bool_)
     kernels.recreate(order, nodes, length, rdist, rhover, where, *args, 0.0,
                      np.zeros(n_routes, dtype=np.bool_), saved, np.empty(n_routes, np.int64),
-                     0, np.empty_like(nodes), length.copy(), rdist.copy(), rhover.copy())
+                     0, np.empty_like(nodes), length.copy(), rdist.copy(), rhover.copy(),
+                     np.zeros((1, 1), np.int64), 0)
 
 
 def _result(scenario: Scenario, tours: Any, gap: Result, runtime: dict[str, float], t0: float,

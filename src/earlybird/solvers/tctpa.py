@@ -183,8 +183,9 @@ def rooted_tree_cover(edge_w: NDArray[np.float64], node_w: NDArray[np.float64],
     # 5. Match pieces to roots within distance B of them.
     tree_targets = [[v for v in _component(r, children, alive) if v < n]
                     for r in range(n, n + k)]
-    tree_edges: list[list[Edge]] = [[(a, b) for a in _component(r, children, alive) for b in children[a] if alive[b]]
-             for r in range(n, n + k)]
+    tree_edges: list[list[Edge]] = [
+        [(a, b) for a in _component(r, children, alive) for b in children[a] if alive[b]]
+        for r in range(n, n + k)]
     weights = np.array([sub[r] for r in range(n, n + k)])
     if pieces:
         reach = np.zeros((len(pieces), k), dtype=bool)
