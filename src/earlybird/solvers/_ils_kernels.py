@@ -41,30 +41,55 @@ def route_distance(nodes, length, r, X, Y, dx, dy):
 
 
 @njit(cache=True)
-def best_position(nodes, length, r, i, X, Y, dx, dy):
+def route_edges(nodes, length, edge, r, X, Y, dx, dy):
+    """Recompute edge[r, k] (the leg into position k; k = length: back to the
+    depot) and return the route's length."""
+    total = 0.0
+    px, py = dx, dy
+    for k in range(length[r]):
+        t = nodes[r, k]
+        e = _d(px, py, X[t], Y[t])
+        edge[r, k] = e
+        total += e
+        px, py = X[t], Y[t]
+    e = _d(px, py, dx, dy)
+    edge[r, length[r]] = e
+    return total + e
+
+
+@njit(cache=True)
+def best_position(nodes, length, edge, r, i, X, Y, dx, dy):
     """Cheapest insertion position of target i in route r and its added metres."""
     best, best_p = np.inf, -1
     px, py = dx, dy
     xi, yi = X[i], Y[i]
+    d_prev = _d(px, py, xi, yi)  # carried over: each node's distance to i once
     for p in range(length[r] + 1):
         if p < length[r]:
             t = nodes[r, p]
             nx, ny = X[t], Y[t]
         else:
             nx, ny = dx, dy
-        delta = _d(px, py, xi, yi) + _d(xi, yi, nx, ny) - _d(px, py, nx, ny)
+        d_next = _d(xi, yi, nx, ny)
+        delta = d_prev + d_next - edge[r, p]
         if delta < best:
             best, best_p = delta, p
-        px, py = nx, ny
+        d_prev = d_next
     return best, best_p
 
 
 @njit(cache=True)
-def insert_at(nodes, length, rdist, rhover, where, r, p, i, delta, H):
+def insert_at(nodes, length, rdist, rhover, where, edge, r, p, i, delta, H, X, Y, dx, dy):
     n = length[r]
+    ax, ay = _px(nodes, length, r, p - 1, X, Y, dx, dy)
+    bx, by = _px(nodes, length, r, p, X, Y, dx, dy)
     for k in range(n, p, -1):
         nodes[r, k] = nodes[r, k - 1]
+    for k in range(n + 1, p + 1, -1):
+        edge[r, k] = edge[r, k - 1]
     nodes[r, p] = i
+    edge[r, p] = _d(ax, ay, X[i], Y[i])
+    edge[r, p + 1] = _d(X[i], Y[i], bx, by)
     length[r] = n + 1
     rdist[r] += delta
     rhover[r] += H[i]
@@ -72,29 +97,31 @@ def insert_at(nodes, length, rdist, rhover, where, r, p, i, delta, H):
 
 
 @njit(cache=True)
-def remove_span(nodes, length, rdist, rhover, where, r, p, q, X, Y, dx, dy, H):
+def remove_span(nodes, length, rdist, rhover, where, edge, r, p, q, X, Y, dx, dy, H):
     """Remove positions p..q-1 of route r (the route then shortcuts them)."""
     ax, ay = _px(nodes, length, r, p - 1, X, Y, dx, dy)
     bx, by = _px(nodes, length, r, q, X, Y, dx, dy)
     removed = 0.0
-    px, py = ax, ay
+    for k in range(p, q + 1):
+        removed += edge[r, k]
     for k in range(p, q):
         t = nodes[r, k]
-        removed += _d(px, py, X[t], Y[t])
-        px, py = X[t], Y[t]
         rhover[r] -= H[t]
         where[t] = -1
-    removed += _d(px, py, bx, by)
-    rdist[r] += _d(ax, ay, bx, by) - removed
+    bridge = _d(ax, ay, bx, by)
+    rdist[r] += bridge - removed
     n = length[r]
     width = q - p
     for k in range(p, n - width):
         nodes[r, k] = nodes[r, k + width]
+    edge[r, p] = bridge
+    for k in range(p + 1, n - width + 1):
+        edge[r, k] = edge[r, k + width]
     length[r] = n - width
 
 
 @njit(cache=True)
-def two_opt(nodes, length, rdist, r, X, Y, dx, dy):
+def two_opt(nodes, length, rdist, edge, r, X, Y, dx, dy):
     """First-improvement 2-opt on route r (depot fixed at both ends)."""
     n = length[r]
     improved = True
@@ -120,11 +147,11 @@ def two_opt(nodes, length, rdist, r, X, Y, dx, dy):
                     improved = True
                     bx, by = _px(nodes, length, r, i + 1, X, Y, dx, dy)
                     d_ab = _d(ax, ay, bx, by)
-    rdist[r] = route_distance(nodes, length, r, X, Y, dx, dy)
+    rdist[r] = route_edges(nodes, length, edge, r, X, Y, dx, dy)
 
 
 @njit(cache=True)
-def or_opt(nodes, length, rdist, r, X, Y, dx, dy):
+def or_opt(nodes, length, rdist, edge, r, X, Y, dx, dy):
     """Move segments of 1-3 targets elsewhere in route r, both orientations."""
     improved = True
     while improved:
@@ -171,7 +198,7 @@ def or_opt(nodes, length, rdist, r, X, Y, dx, dy):
                 rdist[r] += best
                 improved = True
                 break
-    rdist[r] = route_distance(nodes, length, r, X, Y, dx, dy)
+    rdist[r] = route_edges(nodes, length, edge, r, X, Y, dx, dy)
 
 
 @njit(cache=True)
@@ -189,8 +216,8 @@ def objective(length, rdist, rhover, nodes, values, weights, n_rounds, A, Bc):
 
 
 @njit(cache=True)
-def _save(r, saved, saved_list, n_saved, nodes, length, rdist, rhover, s_nodes, s_length,
-          s_rdist, s_rhover):
+def _save(r, saved, saved_list, n_saved, nodes, length, rdist, rhover, edge, s_nodes, s_length,
+          s_rdist, s_rhover, s_edge):
     if saved[r]:
         return n_saved
     saved[r] = True
@@ -201,11 +228,14 @@ def _save(r, saved, saved_list, n_saved, nodes, length, rdist, rhover, s_nodes, 
     s_rhover[r] = rhover[r]
     for k in range(n):
         s_nodes[r, k] = nodes[r, k]
+    for k in range(n + 1):
+        s_edge[r, k] = edge[r, k]
     return n_saved + 1
 
 
 @njit(cache=True)
-def search(nodes, length, rdist, rhover, where, b_nodes, b_length, b_rdist, b_rhover, b_where,
+def search(nodes, length, rdist, rhover, where, edge, b_nodes, b_length, b_rdist, b_rhover,
+           b_where,
            X, Y, DX, DY, H, values, A, Bc, battery, n_rounds, weights, neighbours,
            it_from, it_to, total, seed, energy_price, t_start, t_end, best_w, best_e,
            max_strings, max_string_len, polish, granular):
@@ -223,6 +253,7 @@ def search(nodes, length, rdist, rhover, where, b_nodes, b_length, b_rdist, b_rh
     n_routes, cap = nodes.shape
     n_targets = X.shape[0]
     s_nodes = np.empty_like(nodes)
+    s_edge = np.empty_like(edge)
     s_length, s_rdist, s_rhover = length.copy(), rdist.copy(), rhover.copy()
     saved = np.zeros(n_routes, dtype=np.bool_)
     saved_list = np.empty(n_routes, dtype=np.int64)
@@ -249,8 +280,8 @@ def search(nodes, length, rdist, rhover, where, b_nodes, b_length, b_rdist, b_rh
             if r < 0 or touched[r]:
                 continue
             touched[r] = True
-            n_saved = _save(r, saved, saved_list, n_saved, nodes, length, rdist, rhover,
-                            s_nodes, s_length, s_rdist, s_rhover)
+            n_saved = _save(r, saved, saved_list, n_saved, nodes, length, rdist, rhover, edge,
+                            s_nodes, s_length, s_rdist, s_rhover, s_edge)
             ruined += 1
             size = np.random.randint(1, min(max_string_len, length[r]) + 1)
             pos = 0
@@ -264,7 +295,7 @@ def search(nodes, length, rdist, rhover, where, b_nodes, b_length, b_rdist, b_rh
                 removed[n_removed] = nodes[r, q]
                 n_removed += 1
             u = r // n_rounds
-            remove_span(nodes, length, rdist, rhover, where, r, start, stop, X, Y, DX[u],
+            remove_span(nodes, length, rdist, rhover, where, edge, r, start, stop, X, Y, DX[u],
                         DY[u], H)
         # recreate: the removed targets and the seed's unvisited neighbours
         extra = 0
@@ -281,10 +312,10 @@ def search(nodes, length, rdist, rhover, where, b_nodes, b_length, b_rdist, b_rh
             keys = -values[order] + 1e-9 * np.random.random(order.shape[0])
             order = order[np.argsort(keys)]
         # mode 2: the seed's neighbour order (closest first) as collected
-        n_saved = recreate(order, nodes, length, rdist, rhover, where, X, Y, DX, DY,
-                                   H, A, Bc, battery, n_rounds, weights, 0.01, touched, saved,
-                                   saved_list, n_saved, s_nodes, s_length, s_rdist, s_rhover,
-                                   neighbours, granular)
+        n_saved = recreate(order, nodes, length, rdist, rhover, where, edge, X, Y, DX, DY,
+                           H, A, Bc, battery, n_rounds, weights, 0.01, touched, saved,
+                           saved_list, n_saved, s_nodes, s_length, s_rdist, s_rhover, s_edge,
+                           neighbours, granular)
         cand_w, cand_e = objective(length, rdist, rhover, nodes, values, weights, n_rounds, A,
                                    Bc)
         if polish or cand_w > best_w + 1e-9:
@@ -294,9 +325,9 @@ def search(nodes, length, rdist, rhover, where, b_nodes, b_length, b_rdist, b_rh
                 r = saved_list[j]
                 if length[r] > 2:
                     u = r // n_rounds
-                    two_opt(nodes, length, rdist, r, X, Y, DX[u], DY[u])
+                    two_opt(nodes, length, rdist, edge, r, X, Y, DX[u], DY[u])
                     if polish:
-                        or_opt(nodes, length, rdist, r, X, Y, DX[u], DY[u])
+                        or_opt(nodes, length, rdist, edge, r, X, Y, DX[u], DY[u])
             cand_w, cand_e = objective(length, rdist, rhover, nodes, values, weights,
                                        n_rounds, A, Bc)
         candidate = cand_w - energy_price * cand_e
@@ -328,15 +359,17 @@ def search(nodes, length, rdist, rhover, where, b_nodes, b_length, b_rdist, b_rh
                 for k in range(n):
                     nodes[r, k] = s_nodes[r, k]
                     where[nodes[r, k]] = r
+                for k in range(n + 1):
+                    edge[r, k] = s_edge[r, k]
         for j in range(n_saved):
             saved[saved_list[j]] = False
     return best_w, best_e
 
 
 @njit(cache=True)
-def recreate(order, nodes, length, rdist, rhover, where, X, Y, DX, DY, H, A, Bc,
+def recreate(order, nodes, length, rdist, rhover, where, edge, X, Y, DX, DY, H, A, Bc,
              battery, n_rounds, weights, blink, touched, saved, saved_list, n_saved,
-             s_nodes, s_length, s_rdist, s_rhover, neighbours, granular):
+             s_nodes, s_length, s_rdist, s_rhover, s_edge, neighbours, granular):
     """Insert each target of ``order`` where it earns the most: the earliest
     round (highest weight) with a feasible position, then the least added
     energy. With ``granular`` > 0 only the flights holding one of the
@@ -374,7 +407,7 @@ def recreate(order, nodes, length, rdist, rhover, where, X, Y, DX, DY, H, A, Bc,
             slack = battery[u] - A[u] * (rhover[r] + H[i]) - Bc[u] * rdist[r]
             if slack < 0.0 or (w == best_w and A[u] * H[i] >= best_e):
                 continue  # no room for the hover alone, or cannot beat the best found
-            delta, p = best_position(nodes, length, r, i, X, Y, DX[u], DY[u])
+            delta, p = best_position(nodes, length, edge, r, i, X, Y, DX[u], DY[u])
             if Bc[u] * delta > slack:
                 continue
             added = A[u] * H[i] + Bc[u] * delta
@@ -382,7 +415,38 @@ def recreate(order, nodes, length, rdist, rhover, where, X, Y, DX, DY, H, A, Bc,
                 best_w, best_e, best_r, best_p, best_delta = w, added, r, p, delta
         if best_r >= 0:
             n_saved = _save(best_r, saved, saved_list, n_saved, nodes, length, rdist, rhover,
-                            s_nodes, s_length, s_rdist, s_rhover)
-            insert_at(nodes, length, rdist, rhover, where, best_r, best_p, i, best_delta, H)
+                            edge, s_nodes, s_length, s_rdist, s_rhover, s_edge)
+            u = best_r // n_rounds
+            insert_at(nodes, length, rdist, rhover, where, edge, best_r, best_p, i, best_delta,
+                      H, X, Y, DX[u], DY[u])
             touched[best_r] = True
     return n_saved
+
+
+@njit(cache=True)
+def build_start(nodes, length, rdist, rhover, where, edge, X, Y, DX, DY, H, values, near, A,
+                Bc, battery, n_rounds, weights):
+    """Polish the flights already in the state (2-opt, Or-opt), insert every
+    target not yet flown (most valuable first, then nearest to a depot), and
+    return the state's (W(N), energy). One compiled entry point, so that a
+    run loads few functions from numba's cache."""
+    n_routes = length.shape[0]
+    for r in range(n_routes):
+        u = r // n_rounds
+        rdist[r] = route_edges(nodes, length, edge, r, X, Y, DX[u], DY[u])
+        total = 0.0
+        for k in range(length[r]):
+            total += H[nodes[r, k]]
+        rhover[r] = total
+        if length[r] > 2:
+            two_opt(nodes, length, rdist, edge, r, X, Y, DX[u], DY[u])
+            or_opt(nodes, length, rdist, edge, r, X, Y, DX[u], DY[u])
+    left = np.flatnonzero(where < 0)
+    by_near = left[np.argsort(near[left], kind="mergesort")]
+    order = by_near[np.argsort(-values[by_near], kind="mergesort")]
+    saved = np.zeros(n_routes, dtype=np.bool_)
+    recreate(order, nodes, length, rdist, rhover, where, edge, X, Y, DX, DY, H, A, Bc,
+             battery, n_rounds, weights, 0.0, np.zeros(n_routes, dtype=np.bool_), saved,
+             np.empty(n_routes, np.int64), 0, np.empty_like(nodes), length.copy(),
+             rdist.copy(), rhover.copy(), np.empty_like(edge), np.zeros((1, 1), np.int64), 0)
+    return objective(length, rdist, rhover, nodes, values, weights, n_rounds, A, Bc)

@@ -122,7 +122,7 @@ def solve_ils(
     names = [start, "gap" if start == "empty" else "empty"][: max(1, min(restarts, 2))]
     starts = {name: _construct(kernels, scenario, gap if name == "gap" else None, values, *args)
               for name in names}
-    nodes, length, rdist, rhover, where = starts[start]
+    nodes, length, rdist, rhover, where, _ = starts[start]
     k_neigh = min(40, n)
     nn_dist, neighbours = nearest_neighbours(scenario.target_xy, k_neigh)
     neighbours = np.ascontiguousarray(neighbours, np.int64)
@@ -141,9 +141,9 @@ def solve_ils(
     total = period if iterations is None else int(iterations)
     if granular is None:  # every flight up to 2,000 targets, then the 20 nearest
         granular = 0 if n <= 2000 else 20
-    best_state = tuple(a.copy() for a in starts[start])
-    best_w, best_e = kernels.objective(length, rdist, rhover, nodes, values, weights,
-                                       n_rounds, hover_cost, distance_cost)
+    best_state = tuple(a.copy() for a in starts[start][:5])
+    best_w, best_e = _objective(starts[start], values, weights, n_rounds, hover_cost,
+                                distance_cost)
     runtime["construct"] = time.perf_counter() - t0 - runtime["start"]
     status, done = Status.FEASIBLE, 0
     # Restarts: independent searches (seeds seed, seed+1, ...), alternating
@@ -153,9 +153,9 @@ def solve_ils(
         for restart in range(max(1, restarts)):
             origin = starts[names[restart % len(names)]]
             state = tuple(a.copy() for a in origin)
-            run_best = tuple(a.copy() for a in origin)
-            run_w, run_e = kernels.objective(origin[1], origin[2], origin[3], origin[0], values,
-                                             weights, n_rounds, hover_cost, distance_cost)
+            run_best = tuple(a.copy() for a in origin[:5])
+            run_w, run_e = _objective(origin, values, weights, n_rounds, hover_cost,
+                                      distance_cost)
             it = 0
             while it < total:
                 if deadline is not None and time.perf_counter() >= deadline:
@@ -195,36 +195,30 @@ def _construct(kernels: Any, scenario: Scenario, gap: Result | None, values: np.
     rdist = np.zeros(n_routes)
     rhover = np.zeros(n_routes)
     where = np.full(n, -1, dtype=np.int64)
+    edge = np.zeros((n_routes, n + 2))
     for u, rounds in enumerate(gap.plan.tours if gap is not None else []):
         for k, flight in enumerate(rounds[:n_rounds]):
             r = u * n_rounds + k
             length[r] = len(flight)
             nodes[r, : len(flight)] = flight
             where[list(flight)] = r
-    for r in range(n_routes):
-        u = r // n_rounds
-        rdist[r] = kernels.route_distance(nodes, length, r, X, Y, DX[u], DY[u])
-        rhover[r] = H[nodes[r, : length[r]]].sum()
-        if length[r] > 2:
-            kernels.two_opt(nodes, length, rdist, r, X, Y, DX[u], DY[u])
-            kernels.or_opt(nodes, length, rdist, r, X, Y, DX[u], DY[u])
-    left = np.flatnonzero(where < 0)
-    near = scenario.depot_distance_m.min(axis=0)[left]
-    order_left = left[np.lexsort((near, -values[left]))].astype(np.int64)
-    _recreate(kernels, order_left, nodes, length, rdist, rhover, where, X, Y, DX, DY, H,
-              hover_cost, distance_cost, battery, n_rounds, weights)
-    return nodes, length, rdist, rhover, where
+    near = np.ascontiguousarray(scenario.depot_distance_m.min(axis=0))
+    kernels.build_start(nodes, length, rdist, rhover, where, edge, X, Y, DX, DY, H, values,
+                        near, hover_cost, distance_cost, battery, n_rounds, weights)
+    return nodes, length, rdist, rhover, where, edge
 
 
-def _recreate(kernels: Any, order: np.ndarray, nodes: np.ndarray, length: np.ndarray,
-              rdist: np.ndarray, rhover: np.ndarray, where: np.ndarray, *args: Any) -> None:
-    # Every flight is tried (no granular restriction) when building a start.
-    n_routes = len(length)
-    saved = np.zeros(n_routes, dtype=np.bool_)
-    kernels.recreate(order, nodes, length, rdist, rhover, where, *args, 0.0,
-                     np.zeros(n_routes, dtype=np.bool_), saved, np.empty(n_routes, np.int64),
-                     0, np.empty_like(nodes), length.copy(), rdist.copy(), rhover.copy(),
-                     np.zeros((1, 1), np.int64), 0)
+def _objective(state: tuple[np.ndarray, ...], values: np.ndarray, weights: np.ndarray,
+               n_rounds: int, hover_cost: np.ndarray, distance_cost: np.ndarray
+               ) -> tuple[float, float]:
+    """(W(N), energy) of a state, in numpy (no extra compiled function to load)."""
+    nodes, length, rdist, rhover = state[:4]
+    mask = np.arange(nodes.shape[1])[None, :] < length[:, None]
+    per_route = np.where(mask, values[nodes], 0.0).sum(axis=1)
+    w = weights[np.arange(len(length)) % n_rounds]
+    u = np.arange(len(length)) // n_rounds
+    energy = np.where(length > 0, hover_cost[u] * rhover + distance_cost[u] * rdist, 0.0)
+    return float((per_route * w).sum()), float(energy.sum())
 
 
 def _result(scenario: Scenario, tours: Any, gap: Result, runtime: dict[str, float], t0: float,
