@@ -168,3 +168,21 @@ def test_ctrl_c_stops_opt_with_the_best_plan_so_far(tmp_path):
     assert data["status"] in ("interrupted", "optimal")
     assert data["bound"] >= data["metrics"]["weighted_coverage"]
     assert main(["check", str(scn), str(plan)]) == 0
+
+
+def test_ctrl_c_stops_ils_with_the_best_plan_so_far(tmp_path):
+    import signal
+    import time
+
+    scn, plan = tmp_path / "s.json", tmp_path / "p.json"
+    main(["generate", "--targets", "300", "--seed", "3", "-o", str(scn)])
+    proc = subprocess.Popen([sys.executable, "-m", "earlybird.cli", "plan", str(scn), "-a", "ils",
+                             "--iterations", "100000000", "-o", str(plan)],
+                            stdout=subprocess.PIPE, text=True)
+    time.sleep(6.0)  # past the first compilation of the kernels in a fresh checkout
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 0, out
+    data = json.loads(plan.read_text())
+    assert data["status"] == "interrupted" and data["algorithm"] == "ac-ils"
+    assert main(["check", str(scn), str(plan)]) == 0

@@ -94,3 +94,43 @@ def test_convert_from_top_and_bad_top_files(tmp_path, capsys):
     Path(bad).write_text("n 4\nm 1\ntmax 5\n0 0 0\n1 1 5\n0 0 0\n")
     with pytest.raises(InputError, match="the header says 4 points, the file has 3"):
         read_top(bad)
+
+
+class SpeedDependentEnergy:
+    """A pluggable model: hover power and cruise energy per metre depend on the drone."""
+
+    name = "speed-dependent"
+
+    def tour_energy(self, distance_m, hover_s, drone):
+        import numpy as np
+
+        a, b = self.linear_coefficients(drone)
+        return a * np.asarray(hover_s, dtype=float) + b * np.asarray(distance_m, dtype=float)
+
+    def linear_coefficients(self, drone):
+        return 2.0, 0.5 + 0.1 * drone.speed_mps
+
+    def to_dict(self):
+        return {"model": self.name}
+
+
+def test_any_energy_model_with_a_linear_form():
+    from dataclasses import replace
+
+    base = random_scenario(5, targets=30, drones=2, rounds=3, heterogeneous=True)
+    drones = (replace(base.drones[0], speed_mps=2.0), replace(base.drones[1], speed_mps=6.0))
+    s = replace(base, drones=drones, energy=SpeedDependentEnergy())
+    result = solve_ils(s, iterations=500)
+    assert check_plan(s, result.plan).ok  # the checker applies the same model
+    assert result.objective >= solve_gap(s).objective
+
+
+def test_energy_model_without_a_linear_form_is_refused_clearly():
+    from dataclasses import replace
+
+    class Opaque(SpeedDependentEnergy):
+        linear_coefficients = None
+
+    s = replace(random_scenario(1, targets=8), energy=Opaque())
+    with pytest.raises(ValueError, match="needs an energy model linear in hover seconds"):
+        solve_ils(s, iterations=10)

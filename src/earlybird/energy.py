@@ -5,7 +5,10 @@ the checker only ever call :meth:`EnergyModel.tour_energy` with the two
 sufficient statistics of a closed flight (metres flown and seconds hovered),
 vectorised over many flights at once.
 
-Every model must be non-decreasing in both arguments. With Euclidean
+Every model must be non-decreasing in both arguments. A model that is
+linear in them for each drone may also offer
+``linear_coefficients(drone) -> (a, b)`` (energy = a * hover_s + b * metres);
+the ``ils`` solver needs that form. With Euclidean
 distances (triangle inequality) this makes a flight's energy non-increasing
 when targets are removed from it and the rest is flown in the same order
 ("shortcutting"), which pruning (Algorithm 1, line 9) and the inclusion-
@@ -81,6 +84,10 @@ class LinearEnergy:
         return self.hover_cost * np.asarray(hover_s, dtype=float) + (
             self.distance_cost * np.asarray(distance_m, dtype=float)
         )
+
+    def linear_coefficients(self, drone: Drone) -> tuple[float, float]:
+        """(a, b): the same for every drone."""
+        return self.hover_cost, self.distance_cost
 
     def to_dict(self) -> dict[str, Any]:
         return {

@@ -39,7 +39,6 @@ from typing import Any
 
 import numpy as np
 
-from earlybird.energy import LinearEnergy
 from earlybird.neighbours import nearest_neighbours
 from earlybird.plan import Plan, Result, Status
 from earlybird.scenario import Scenario
@@ -61,9 +60,6 @@ def linear_form(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     if coefficients is not None:
         pairs = [coefficients(d) for d in scenario.drones]
         return np.array([p[0] for p in pairs], float), np.array([p[1] for p in pairs], float)
-    if isinstance(energy, LinearEnergy):
-        n = scenario.num_drones
-        return np.full(n, energy.hover_cost), np.full(n, energy.distance_cost)
     raise ValueError(
         f"energy.model: the ils solver needs an energy model linear in hover seconds and "
         f"metres (with linear_coefficients), got {energy.name!r}"
