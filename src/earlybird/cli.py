@@ -30,6 +30,23 @@ EXIT_BAD_INPUT = 2
 EXIT_VIOLATIONS = 1
 
 
+def _read(path: str, settings: str | None = None, rounds: int | None = None) -> Scenario:
+    """A scenario from earlybird.scenario/1 or GeoJSON (with its settings)."""
+    from earlybird.io.geo import is_geojson
+
+    if is_geojson(path):
+        from earlybird.io.geo import load_settings, read_geojson
+
+        return read_geojson(path, load_settings(settings), rounds=rounds)
+    return read_scenario(path)
+
+
+def _scenario_arg(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", help="earlybird.scenario/1 JSON or GeoJSON")
+    parser.add_argument("--settings", metavar="FILE",
+                        help="GeoJSON input: rounds, weights, energy, profiles (JSON or TOML)")
+
+
 def _parser() -> argparse.ArgumentParser:
     from earlybird.solvers import SOLVERS
 
@@ -50,7 +67,7 @@ def _parser() -> argparse.ArgumentParser:
     gen.add_argument("-o", "--output", required=True, help="scenario JSON to write")
 
     plan = sub.add_parser("plan", help="plan a scenario and write the plan JSON")
-    plan.add_argument("scenario")
+    _scenario_arg(plan)
     plan.add_argument("-a", "--algorithm", default="ils", choices=sorted(SOLVERS),
                       help="ils (default: ruin-and-recreate search), gap, opt or tctpa")
     plan.add_argument("--objective", choices=["ac", "tc"], default=None,
@@ -77,24 +94,50 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--plot", metavar="PNG", help="also draw the plan")
 
     check = sub.add_parser("check", help="verify a plan and recompute its metrics")
-    check.add_argument("scenario")
+    _scenario_arg(check)
     check.add_argument("plan")
 
     bound = sub.add_parser("bound", help="upper bounds on weighted coverage; a plan's gap")
-    bound.add_argument("scenario")
+    _scenario_arg(bound)
     bound.add_argument("plan", nargs="?")
     bound.add_argument("--candidates", action="store_true",
                        help="also the LP bound over the candidate tours (--tsp order)")
     bound.add_argument("--tsp", choices=ORDER_METHODS, default="2opt")
 
-    convert = sub.add_parser("convert", help="turn another format into earlybird.scenario/1")
+    convert = sub.add_parser("convert", help="convert scenarios between formats")
     convert.add_argument("input")
-    convert.add_argument("--from", dest="source_format", choices=["top"], required=True,
-                         help="top: Team Orienteering instance (Chao et al. 1996 format)")
-    convert.add_argument("-o", "--output", required=True, help="scenario JSON to write")
+    convert.add_argument("--from", dest="source_format", choices=["top", "geojson", "scenario"],
+                         required=True,
+                         help="top: Team Orienteering instance (Chao et al. 1996); geojson: "
+                              "points with role target/depot; scenario: earlybird.scenario/1")
+    convert.add_argument("--to", dest="target_format", choices=["scenario", "geojson"],
+                         default="scenario")
+    convert.add_argument("--settings", metavar="FILE",
+                         help="--from geojson: rounds, weights, energy, profiles (JSON/TOML)")
+    convert.add_argument("--rounds", type=int, default=None, help="--from geojson: N")
+    convert.add_argument("-o", "--output", required=True, help="file to write")
+
+    export = sub.add_parser("export", help="missions for ground stations (QGC, WPL, GeoJSON, KML)")
+    _scenario_arg(export)
+    export.add_argument("plan")
+    export.add_argument("--format", required=True, choices=["qgc", "wpl", "geojson", "kml"])
+    export.add_argument("-o", "--output", required=True, metavar="DIR")
+    export.add_argument("--altitude", type=float, default=50.0, metavar="M",
+                        help="flight altitude above the take-off point (default 50 m)")
+    export.add_argument("--firmware", choices=["px4", "ardupilot", "generic"], default="px4")
+    export.add_argument("--vehicle", choices=["multirotor", "fixed-wing", "vtol"],
+                        default="multirotor")
+    export.add_argument("--origin", metavar="LON,LAT",
+                        help="place a planar scenario on the map: its (0, 0) at LON,LAT")
+
+    timeline = sub.add_parser("timeline", help="take-off, landing and inspection times")
+    _scenario_arg(timeline)
+    timeline.add_argument("plan")
+    timeline.add_argument("-o", "--output", metavar="CSV", help="write every event as CSV")
+    timeline.add_argument("--gantt", metavar="PNG", help="draw a Gantt chart")
 
     plot = sub.add_parser("plot", help="draw a plan's flights and coverage curve")
-    plot.add_argument("scenario")
+    _scenario_arg(plot)
     plot.add_argument("plan")
     plot.add_argument("-o", "--output", required=True, help="PNG to write")
     return parser
@@ -154,7 +197,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from earlybird.solvers import solve
 
     started = time.perf_counter()
-    scenario = read_scenario(args.scenario)
+    scenario = _read(args.scenario, args.settings)
     if args.objective is not None:
         scenario = replace(scenario, weights=args.objective)
     read_s = time.perf_counter() - started
@@ -217,7 +260,7 @@ def _bounds(scenario: Scenario, order: str, candidates: bool = True) -> dict[str
 
 
 def _cmd_bound(args: argparse.Namespace) -> int:
-    scenario = read_scenario(args.scenario)
+    scenario = _read(args.scenario, args.settings)
     bounds = _bounds(scenario, args.tsp, candidates=args.candidates)
     labels = {"candidate_lp_bound": f"LP over the candidate tours ({args.tsp})",
               "all_tours_bound": "all tours (knapsack LP, see earlybird.bounds)"}
@@ -241,7 +284,7 @@ def _load_plan(scenario: Scenario, path: str) -> Plan:
 def _cmd_check(args: argparse.Namespace) -> int:
     from earlybird.check import check_plan
 
-    scenario = read_scenario(args.scenario)
+    scenario = _read(args.scenario, args.settings)
     data = read_plan_dict(args.plan)
     report = check_plan(scenario, data)
     for line in report.violations:
@@ -263,19 +306,72 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_convert(args: argparse.Namespace) -> int:
+    from earlybird.io.formats import write_json
+    from earlybird.io.geo import load_settings, read_geojson, scenario_to_geojson
     from earlybird.io.top import read_top
 
-    scenario = read_top(args.input)
+    if args.source_format == "top":
+        scenario = read_top(args.input)
+    elif args.source_format == "geojson":
+        scenario = read_geojson(args.input, load_settings(args.settings), rounds=args.rounds)
+    else:
+        scenario = read_scenario(args.input)
+    if args.target_format == "geojson":
+        write_json(scenario_to_geojson(scenario), args.output)
+        print(f"wrote {args.output}: {scenario.num_targets} targets, "
+              f"{scenario.num_drones} depots")
+        return 0
     write_scenario(scenario, args.output)
     print(f"wrote {args.output}: {scenario.num_targets} targets, {scenario.num_drones} drones, "
           f"N = {scenario.rounds}")
     return 0
 
 
+def _origin(text: str) -> tuple[float, float]:
+    try:
+        lon, lat = (float(v) for v in text.split(","))
+    except ValueError:
+        raise InputError(f"--origin: expected LON,LAT, got {text!r}") from None
+    if not (-180 <= lon <= 180 and -90 <= lat <= 90):
+        raise InputError(f"--origin: {text!r} is outside [-180, 180] x [-90, 90]")
+    return lon, lat
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from earlybird.io.export import export_plan
+
+    scenario = _read(args.scenario, args.settings)
+    if args.origin:
+        scenario = replace(scenario, geo_origin=_origin(args.origin))
+    plan = _load_plan(scenario, args.plan)
+    try:
+        files = export_plan(scenario, plan, args.format, args.output, altitude_m=args.altitude,
+                            firmware=args.firmware, vehicle=args.vehicle)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    print(f"wrote {len(files)} file(s) to {args.output}")
+    return 0
+
+
+def _cmd_timeline(args: argparse.Namespace) -> int:
+    from earlybird.timeline import save_gantt, timeline_text, write_timeline_csv
+
+    scenario = _read(args.scenario, args.settings)
+    plan = _load_plan(scenario, args.plan)
+    print(timeline_text(scenario, plan))
+    if args.output:
+        write_timeline_csv(scenario, plan, args.output)
+        print(f"wrote {args.output}")
+    if args.gantt:
+        save_gantt(scenario, plan, args.gantt)
+        print(f"wrote {args.gantt}")
+    return 0
+
+
 def _cmd_plot(args: argparse.Namespace) -> int:
     from earlybird.plotting import save_plan_figure
 
-    scenario = read_scenario(args.scenario)
+    scenario = _read(args.scenario, args.settings)
     plan = _load_plan(scenario, args.plan)
     save_plan_figure(scenario, plan, args.output)
     print(f"wrote {args.output}")
@@ -283,7 +379,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 COMMANDS = {"generate": _cmd_generate, "plan": _cmd_plan, "check": _cmd_check,
-            "plot": _cmd_plot, "bound": _cmd_bound, "convert": _cmd_convert}
+            "plot": _cmd_plot, "bound": _cmd_bound, "convert": _cmd_convert,
+            "export": _cmd_export, "timeline": _cmd_timeline}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -113,6 +113,9 @@ class Scenario:
     energy: EnergyModel = field(default_factory=LinearEnergy)
     recharge_s: float = 0.0
     name: str = ""
+    geo_origin: tuple[float, float] | None = None
+    """(lon, lat) of the origin of an azimuthal-equidistant projection when the
+    planar coordinates came from a map (see :mod:`earlybird.io.geo`)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "drones", tuple(self.drones))
@@ -133,6 +136,11 @@ class Scenario:
                 seen.add(item.id)
         if not _finite(self.recharge_s) or self.recharge_s < 0:
             raise ValueError(f"recharge_s: must be >= 0, got {self.recharge_s!r}")
+        if self.geo_origin is not None:
+            lon, lat = self.geo_origin
+            if not (_finite(lon) and _finite(lat) and -180 <= lon <= 180 and -90 <= lat <= 90):
+                raise ValueError(f"geo.origin: must be [lon, lat] in range, got "
+                                 f"{list(self.geo_origin)!r}")
         if not isinstance(self.energy, EnergyModel):
             raise ValueError(f"energy: not an energy model, got {self.energy!r}")
         self._check_weights()

@@ -125,6 +125,13 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
     name = data.get("name", "")
     if not isinstance(name, str):
         raise r.fail("name", f"expected a string, got {name!r}")
+    geo_origin = None
+    if "geo" in data:  # optional: where the planar frame sits on the map
+        geo = r.obj(data["geo"], "geo")
+        if geo.get("projection") != "aeqd":
+            raise r.fail("geo.projection", f"expected 'aeqd', got {geo.get('projection')!r}")
+        geo_origin = (r.number(r.get(geo, "lon_0", "geo"), "geo.lon_0"),
+                      r.number(r.get(geo, "lat_0", "geo"), "geo.lat_0"))
     try:
         return Scenario(
             drones=tuple(drones),
@@ -134,6 +141,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
             energy=energy,
             recharge_s=recharge,
             name=name,
+            geo_origin=geo_origin,
         )
     except ValueError as exc:
         raise InputError(f"{source}: {exc}") from None
@@ -151,7 +159,11 @@ def _build(r: _Reader, where: str, make: Any) -> Any:
 def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     """The ``earlybird.scenario/1`` JSON object of a scenario."""
     weights = scenario.weights
-    return {
+    extra: dict[str, Any] = {}
+    if scenario.geo_origin is not None:
+        extra["geo"] = {"projection": "aeqd", "lon_0": scenario.geo_origin[0],
+                        "lat_0": scenario.geo_origin[1]}
+    return extra | {
         "format": SCENARIO_FORMAT,
         "name": scenario.name,
         "rounds": scenario.rounds,

@@ -1,4 +1,4 @@
-"""Compiled kernels of the ``ils`` solver (numba, ``earlybird[fast]``).
+"""Compiled kernels of the ``ils`` solver (numba).
 
 State: one route per (drone u, round n), r = u * N + n, stored as
 ``nodes[r, :length[r]]`` (target indices in visiting order, depot implicit

@@ -49,7 +49,7 @@ def _kernels() -> Any:
     try:
         from earlybird.solvers import _ils_kernels
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("the ils solver needs numba: pip install 'earlybird[fast]'") from exc
+        raise ImportError("the ils solver needs numba: pip install numba") from exc
     return _ils_kernels
 
 

@@ -1,0 +1,246 @@
+"""Geographic scenarios: GeoJSON (RFC 7946, lon/lat WGS84) in, lon/lat out.
+
+Targets and depots are GeoJSON Point features with a ``role`` property
+(``target`` or ``depot``). Targets may carry ``id``, ``hover_s``,
+``value``; depots ``id``, ``battery``, ``speed_mps`` or ``profile`` (a
+drone profile of the settings). Scenario-wide settings (``rounds``,
+``weights``, ``energy``, ``recharge_s``, ``hover_s`` default, ``profiles``)
+come from a small JSON or TOML file and/or keyword overrides.
+
+Projection: a local azimuthal-equidistant projection (pyproj, WGS84)
+centred on the mean of the points, with ``always_xy`` so that coordinates
+are always (lon, lat) and (x east, y north): axes are never swapped.
+Distances from the centre are exact; between two points the error grows
+with their distance from the centre, about 1e-5 relative at 50 km. Points
+farther than :data:`MAX_RADIUS_M` from the centre are refused.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from earlybird.energy import energy_model_from_dict
+from earlybird.errors import InputError
+from earlybird.scenario import Drone, Scenario, Target
+
+MAX_RADIUS_M = 100_000.0
+"""Largest distance from the projection centre accepted (relative error ~1e-4)."""
+
+
+def _projection(lon_0: float, lat_0: float) -> tuple[Any, Any]:
+    try:
+        from pyproj import Transformer
+    except ImportError as exc:  # pragma: no cover
+        raise ImportError("geographic input needs pyproj: pip install 'earlybird[geo]'") from exc
+    aeqd = f"+proj=aeqd +lat_0={lat_0!r} +lon_0={lon_0!r} +datum=WGS84 +units=m +no_defs"
+    forward = Transformer.from_crs("EPSG:4326", aeqd, always_xy=True)
+    inverse = Transformer.from_crs(aeqd, "EPSG:4326", always_xy=True)
+    return forward, inverse
+
+
+def to_lonlat(scenario: Scenario, xy: Any) -> np.ndarray:
+    """Planar metres of ``scenario`` back to (lon, lat) degrees, shape (n, 2)."""
+    if scenario.geo_origin is None:
+        raise InputError("scenario has no geographic reference (geo.lon_0, geo.lat_0): "
+                         "convert it from GeoJSON, or give --origin LON,LAT")
+    _, inverse = _projection(*scenario.geo_origin)
+    xy = np.atleast_2d(np.asarray(xy, dtype=float))
+    lon, lat = inverse.transform(xy[:, 0], xy[:, 1])
+    return np.column_stack([lon, lat])
+
+
+def load_settings(path: str | os.PathLike[str] | None) -> dict[str, Any]:
+    """Settings from a JSON or TOML file (by extension; JSON otherwise)."""
+    if path is None:
+        return {}
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"{source}: cannot read ({exc.strerror or exc})") from None
+    try:
+        data = tomllib.loads(text) if source.endswith(".toml") else json.loads(text)
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"{source}: not valid {'TOML' if source.endswith('.toml') else 'JSON'}"
+                         f" ({exc})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{source}: settings must be an object, got {data!r}")
+    return data
+
+
+def read_geojson(path: str | os.PathLike[str], settings: Mapping[str, Any] | None = None,
+                 **overrides: Any) -> Scenario:
+    """A planar :class:`Scenario` from a GeoJSON FeatureCollection (module docstring)."""
+    source = str(path)
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"{source}: cannot read ({exc.strerror or exc})") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{source}: not valid GeoJSON (JSON error at line {exc.lineno}: "
+                         f"{exc.msg})") from None
+    return scenario_from_geojson(data, source, settings, **overrides)
+
+
+def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | None = None,
+                          **overrides: Any) -> Scenario:
+    # Settings: those embedded by scenario_to_geojson (foreign member
+    # "earlybird"), then the settings file, then the overrides.
+    embedded = data.get("earlybird", {}) if isinstance(data, dict) else {}
+    conf: dict[str, Any] = dict(embedded if isinstance(embedded, dict) else {})
+    conf.update(settings or {})
+    conf.update({k: v for k, v in overrides.items() if v is not None})
+    if not isinstance(data, dict) or data.get("type") != "FeatureCollection":
+        raise InputError(f"{source}: not valid GeoJSON: expected a FeatureCollection, got "
+                         f"{_short(data)}")
+    features = data.get("features")
+    if not isinstance(features, list):
+        raise InputError(f"{source}: features: expected a list, got {_short(features)}")
+    points, roles, props = [], [], []
+    for k, feature in enumerate(features):
+        where = f"features[{k}]"
+        if not isinstance(feature, dict) or feature.get("type") != "Feature":
+            raise InputError(f"{source}: {where}: expected a Feature, got {_short(feature)}")
+        properties = feature.get("properties") or {}
+        if not isinstance(properties, dict):
+            raise InputError(f"{source}: {where}.properties: expected an object")
+        name = properties.get("id", where)
+        role = properties.get("role")
+        if role not in ("target", "depot"):
+            raise InputError(f"{source}: {where} ({name}): role must be 'target' or 'depot', "
+                             f"got {role!r}")
+        geometry = feature.get("geometry")
+        if not isinstance(geometry, dict) or geometry.get("type") != "Point":
+            raise InputError(f"{source}: {where} ({name}): geometry must be a Point, got "
+                             f"{_short(geometry)}")
+        coords = geometry.get("coordinates")
+        if (not isinstance(coords, list) or len(coords) < 2
+                or not all(isinstance(c, (int, float)) and not isinstance(c, bool)
+                           and math.isfinite(c) for c in coords[:2])):
+            raise InputError(f"{source}: {where} ({name}): coordinates must be [lon, lat], got "
+                             f"{coords!r}")
+        lon, lat = float(coords[0]), float(coords[1])
+        if not (-180 <= lon <= 180 and -90 <= lat <= 90):
+            raise InputError(f"{source}: {where} ({name}): coordinates [{lon}, {lat}] outside "
+                             "[-180, 180] x [-90, 90] (GeoJSON is [lon, lat])")
+        points.append((lon, lat))
+        roles.append(role)
+        props.append((where, properties))
+    if not points:
+        raise InputError(f"{source}: features: no points")
+    lonlat = np.array(points)
+    lon_0, lat_0 = _centre(lonlat)
+    forward, _ = _projection(lon_0, lat_0)
+    x, y = forward.transform(lonlat[:, 0], lonlat[:, 1])
+    radius = np.hypot(x, y)
+    if radius.max() > MAX_RADIUS_M:
+        k = int(np.argmax(radius))
+        raise InputError(f"{source}: {props[k][0]}: {radius[k] / 1000:.0f} km from the centre "
+                         f"of the data; the local projection is accurate to "
+                         f"{MAX_RADIUS_M / 1000:.0f} km: split the area")
+    profiles = conf.get("profiles", {})
+    if not isinstance(profiles, dict):
+        raise InputError(f"{source}: settings.profiles: expected an object")
+    default_hover = conf.get("hover_s", 0.0)
+    drones: list[Drone] = []
+    targets: list[Target] = []
+    for k, ((where, p), role) in enumerate(zip(props, roles, strict=True)):
+        xy = (float(x[k]), float(y[k]))
+        if role == "depot":
+            spec = dict(profiles.get(p["profile"], {})) if "profile" in p else {}
+            if "profile" in p and p["profile"] not in profiles:
+                raise InputError(f"{source}: {where}: unknown drone profile {p['profile']!r} "
+                                 f"(known: {', '.join(sorted(profiles)) or 'none'})")
+            spec.update({key: p[key] for key in ("battery", "speed_mps") if key in p})
+            for key in ("battery", "speed_mps"):
+                if key not in spec:
+                    raise InputError(f"{source}: {where}: depot needs {key} (or a profile)")
+            battery = _num(source, where, "battery", spec["battery"])
+            speed = _num(source, where, "speed_mps", spec["speed_mps"])
+            try:
+                drones.append(Drone(id=str(p.get("id", f"u{len(drones) + 1}")), depot=xy,
+                                    battery=battery, speed_mps=speed))
+            except ValueError as exc:
+                raise InputError(f"{source}: {where}: {exc}") from None
+        else:
+            hover = _num(source, where, "hover_s", p.get("hover_s", default_hover))
+            value = _num(source, where, "value", p.get("value", 1.0))
+            try:
+                targets.append(Target(id=str(p.get("id", f"t{len(targets) + 1}")), xy=xy,
+                                      hover_s=hover, value=value))
+            except ValueError as exc:
+                raise InputError(f"{source}: {where}: {exc}") from None
+    if "rounds" not in conf:
+        raise InputError(f"{source}: settings: missing 'rounds' (a settings file or --rounds)")
+    try:
+        energy = energy_model_from_dict(conf.get("energy"))
+        return Scenario(drones=tuple(drones), targets=tuple(targets), rounds=conf["rounds"],
+                        weights=conf.get("weights", "ac"), energy=energy,
+                        recharge_s=float(conf.get("recharge_s", 0.0)),
+                        name=str(conf.get("name", Path(source).stem)),
+                        geo_origin=(lon_0, lat_0))
+    except (ValueError, TypeError) as exc:
+        raise InputError(f"{source}: {exc}") from None
+
+
+def scenario_to_geojson(scenario: Scenario) -> dict[str, Any]:
+    """The scenario as a GeoJSON FeatureCollection (inverse of :func:`read_geojson`)."""
+    depots = to_lonlat(scenario, scenario.depot_xy)
+    targets = to_lonlat(scenario, scenario.target_xy)
+    features = [_point(depots[u], {"role": "depot", "id": d.id, "battery": d.battery,
+                                   "speed_mps": d.speed_mps})
+                for u, d in enumerate(scenario.drones)]
+    features += [_point(targets[i], {"role": "target", "id": t.id, "hover_s": t.hover_s,
+                                     "value": t.value})
+                 for i, t in enumerate(scenario.targets)]
+    weights = scenario.weights
+    settings = {"name": scenario.name, "rounds": scenario.rounds,
+                "weights": weights if isinstance(weights, str) else list(weights),
+                "energy": scenario.energy.to_dict(), "recharge_s": scenario.recharge_s}
+    # RFC 7946 allows foreign members: the settings travel with the points.
+    return {"type": "FeatureCollection", "features": features, "earlybird": settings}
+
+
+def is_geojson(path: str | os.PathLike[str]) -> bool:
+    """Whether a file holds GeoJSON rather than ``earlybird.scenario/1``."""
+    if str(path).lower().endswith((".geojson", ".geo.json")):
+        return True
+    try:
+        with open(path, encoding="utf-8") as handle:
+            head = handle.read(4096)
+    except OSError:
+        return False
+    return '"FeatureCollection"' in head and "earlybird.scenario/1" not in head
+
+
+def _point(lonlat: np.ndarray, properties: dict[str, Any]) -> dict[str, Any]:
+    return {"type": "Feature", "properties": properties,
+            "geometry": {"type": "Point", "coordinates": [float(lonlat[0]), float(lonlat[1])]}}
+
+
+def _centre(lonlat: np.ndarray) -> tuple[float, float]:
+    # Mean on the unit sphere (robust across the antimeridian).
+    lon, lat = np.radians(lonlat[:, 0]), np.radians(lonlat[:, 1])
+    v = np.column_stack([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)])
+    m = v.mean(axis=0)
+    return (float(np.degrees(np.arctan2(m[1], m[0]))),
+            float(np.degrees(np.arctan2(m[2], np.hypot(m[0], m[1])))))
+
+
+def _num(source: str, where: str, field: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError(f"{source}: {where}: {field}: expected a finite number, got {value!r}")
+    return float(value)
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."

@@ -1,0 +1,128 @@
+"""Geographic scenarios: projection accuracy, round trips, axes, and bad input."""
+
+import json
+
+import numpy as np
+import pytest
+from pyproj import Geod
+
+from earlybird.cli import main
+from earlybird.errors import InputError
+from earlybird.io.geo import read_geojson, scenario_from_geojson, scenario_to_geojson, to_lonlat
+
+LON0, LAT0 = 13.40, 52.52  # Berlin
+
+
+def _collection(n_targets=30, span_deg=(0.7, 0.45), seed=0, extra=None):
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(-0.5, 0.5, size=(n_targets, 2)) * span_deg + (LON0, LAT0)
+    features = [{"type": "Feature", "properties": {"role": "target", "id": f"t{i}",
+                                                   "hover_s": 3.0},
+                 "geometry": {"type": "Point", "coordinates": [float(x), float(y)]}}
+                for i, (x, y) in enumerate(pts)]
+    features.append({"type": "Feature", "properties": {"role": "depot", "id": "base",
+                                                       "profile": "quad"},
+                     "geometry": {"type": "Point", "coordinates": [LON0, LAT0 - 0.2]}})
+    return {"type": "FeatureCollection", "features": features + (extra or [])}
+
+
+SETTINGS = {"rounds": 4, "profiles": {"quad": {"battery": 30000.0, "speed_mps": 10.0}}}
+
+
+def test_projected_distances_agree_with_geodesics_within_0_01_percent_over_50_km():
+    # 0.7 deg of longitude x 0.45 deg of latitude at 52.5 N: about 47 km x 50 km.
+    s = scenario_from_geojson(_collection(60), "area.geojson", SETTINGS)
+    lonlat = to_lonlat(s, s.target_xy)
+    geod = Geod(ellps="WGS84")
+    i, j = np.triu_indices(len(lonlat), k=1)
+    _, _, geodesic = geod.inv(lonlat[i, 0], lonlat[i, 1], lonlat[j, 0], lonlat[j, 1])
+    planar = np.hypot(*(s.target_xy[i] - s.target_xy[j]).T)
+    assert geodesic.max() > 45_000
+    assert np.max(np.abs(planar - geodesic) / geodesic) < 1e-4
+
+
+def test_axes_are_east_and_north_never_swapped():
+    extra = [{"type": "Feature", "properties": {"role": "target", "id": "east"},
+              "geometry": {"type": "Point", "coordinates": [LON0 + 0.1, LAT0]}},
+             {"type": "Feature", "properties": {"role": "target", "id": "north"},
+              "geometry": {"type": "Point", "coordinates": [LON0, LAT0 + 0.1]}}]
+    s = scenario_from_geojson(_collection(0, extra=extra), "x.geojson", SETTINGS)
+    east, north = s.target_xy
+    assert east[0] - north[0] > 5000 and north[1] - east[1] > 5000
+
+
+def test_geojson_to_scenario_and_back_keeps_coordinates_and_settings(tmp_path):
+    s = scenario_from_geojson(_collection(20), "a.geojson", SETTINGS)
+    path = tmp_path / "back.geojson"
+    path.write_text(json.dumps(scenario_to_geojson(s)))
+    again = read_geojson(path)
+    np.testing.assert_allclose(again.target_xy, s.target_xy, atol=1e-6)
+    assert again.rounds == 4 and again.drones[0].battery == 30000.0
+    back = to_lonlat(s, s.target_xy)
+    original = np.array([f["geometry"]["coordinates"] for f in _collection(20)["features"][:20]])
+    np.testing.assert_allclose(back, original, atol=1e-9)
+
+
+def test_convert_both_ways_and_plan_accepts_geojson_directly(tmp_path, capsys):
+    geo = tmp_path / "area.geojson"
+    geo.write_text(json.dumps(_collection(25)))
+    settings = tmp_path / "s.toml"
+    settings.write_text('rounds = 3\nweights = "ac"\n[profiles.quad]\nbattery = 30000.0\n'
+                        "speed_mps = 10.0\n")
+    scn = tmp_path / "s.json"
+    assert main(["convert", "--from", "geojson", str(geo), "--settings", str(settings),
+                 "-o", str(scn)]) == 0
+    assert json.loads(scn.read_text())["geo"]["projection"] == "aeqd"
+    assert main(["convert", "--from", "scenario", str(scn), "--to", "geojson", "-o",
+                 str(tmp_path / "b.geojson")]) == 0
+    assert main(["plan", str(geo), "--settings", str(settings), "-a", "gap", "-o",
+                 str(tmp_path / "p.json")]) == 0
+    assert main(["check", str(scn), str(tmp_path / "p.json")]) == 0
+
+
+def _feature(role="target", coords=(LON0, LAT0), **props):
+    return {"type": "Feature", "properties": {"role": role, **props},
+            "geometry": {"type": "Point", "coordinates": list(coords)}}
+
+
+@pytest.mark.parametrize(("data", "message"), [
+    ({"type": "Feature"}, "expected a FeatureCollection"),
+    (_collection(2, extra=[_feature(role="hangar", id="h1")]),
+     "features[3] (h1): role must be 'target' or 'depot', got 'hangar'"),
+    (_collection(2, extra=[{"type": "Feature", "properties": {"role": "target", "id": "x"},
+                            "geometry": {"type": "Point"}}]),
+     "features[3] (x): coordinates must be [lon, lat], got None"),
+    (_collection(2, extra=[_feature(coords=(52.5, 190.0), id="swapped")]),
+     "outside [-180, 180] x [-90, 90]"),
+    (_collection(2, extra=[_feature(coords=(LON0 + 3.0, LAT0), id="far")]),
+     "km from the centre of the data"),
+    (_collection(2, extra=[_feature(role="depot", id="d2")]), "depot needs battery"),
+    (_collection(2, extra=[_feature(role="depot", id="d3", profile="jet")]),
+     "unknown drone profile 'jet'"),
+    (_collection(2, extra=[_feature(id="bad", hover_s=-4.0)]), "hover_s must be >= 0"),
+])
+def test_bad_geojson_gives_one_line_naming_the_feature(data, message):
+    with pytest.raises(InputError) as info:
+        scenario_from_geojson(data, "in.geojson", SETTINGS)
+    assert str(info.value).startswith("in.geojson: ") and message in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_rounds_are_required(tmp_path):
+    with pytest.raises(InputError, match="settings: missing 'rounds'"):
+        scenario_from_geojson(_collection(3), "in.geojson", {"profiles": SETTINGS["profiles"]})
+
+
+def test_invalid_json_and_bad_settings_are_one_line(tmp_path, capsys):
+    geo = tmp_path / "broken.geojson"
+    geo.write_text('{"type": "FeatureCollection", "features": [')
+    assert main(["convert", "--from", "geojson", str(geo), "--rounds", "2", "-o",
+                 str(tmp_path / "x.json")]) == 2
+    assert "broken.geojson: not valid GeoJSON" in capsys.readouterr().err
+    good = tmp_path / "good.geojson"
+    good.write_text(json.dumps(_collection(3)))
+    settings = tmp_path / "bad.toml"
+    settings.write_text("rounds = = 3")
+    assert main(["convert", "--from", "geojson", str(good), "--settings", str(settings), "-o",
+                 str(tmp_path / "x.json")]) == 2
+    assert "bad.toml: not valid TOML" in capsys.readouterr().err
