@@ -8,7 +8,7 @@ Two bounds, for two questions:
   needs no candidate set, so it certifies plans from any solver or from
   outside earlybird (``earlybird bound SCENARIO [PLAN]``).
 
-Derivation of the all-tours bound (linear energy E = a * hover + b * metres)
+Derivation of the all-tours bound (energy E = a_u * hover + b_u * metres)
 ----------------------------------------------------------------------------
 Take any flight of drone u: a closed tour d_u -> v_1 -> ... -> v_k -> d_u
 visiting the set S (k >= 1). Split every leg's length in two halves, one for
@@ -48,7 +48,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from earlybird.energy import LinearEnergy
+from earlybird.energy import linear_form
 from earlybird.scenario import Scenario
 from earlybird.solvers._highs import import_highspy, new_highs, pass_model
 from earlybird.solvers.opt import effective_rounds
@@ -90,20 +90,16 @@ def all_tours_bound(scenario: Scenario, time_limit: float | None = None) -> Boun
     Raises
     ------
     ValueError
-        For an energy model other than the linear one (no derivation yet).
+        For an energy model with no linear form (``linear_coefficients``).
     """
-    energy = scenario.energy
-    if not isinstance(energy, LinearEnergy):
-        raise ValueError(
-            f"energy.model: the all-tours bound is derived for 'linear', got {energy.name!r}"
-        )
+    a, b = linear_form(scenario)  # per drone; any model linear in hover and metres
+    a, b = a[:, None], b[:, None]
     n_rounds = effective_rounds(scenario)
     if n_rounds == 0:
         return Bound(0.0, "all-tours knapsack LP")
-    a, b = energy.hover_cost, energy.distance_cost
     n_drones, n_targets = scenario.num_drones, scenario.num_targets
     cost = a * scenario.hover_s[None, :] + b * target_shares(scenario)  # (|U|, |Psi|)
-    capacity = scenario.batteries - b * scenario.depot_distance_m.min(axis=1)
+    capacity = scenario.batteries - b[:, 0] * scenario.depot_distance_m.min(axis=1)
     reach = scenario.reachable & (capacity[:, None] >= cost - 1e-12)
     pairs_u, pairs_i = np.nonzero(reach)  # admissible (drone, target) pairs
     n_pairs = len(pairs_u)

@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from earlybird.energy import linear_form
 from earlybird.neighbours import nearest_neighbours
 from earlybird.plan import Plan, Result, Status
 from earlybird.scenario import Scenario
@@ -51,19 +52,6 @@ def _kernels() -> Any:
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError("the ils solver needs numba: pip install numba") from exc
     return _ils_kernels
-
-
-def linear_form(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """Per-drone (a, b) with energy = a * hover_s + b * metres, exactly."""
-    energy = scenario.energy
-    coefficients = getattr(energy, "linear_coefficients", None)
-    if coefficients is not None:
-        pairs = [coefficients(d) for d in scenario.drones]
-        return np.array([p[0] for p in pairs], float), np.array([p[1] for p in pairs], float)
-    raise ValueError(
-        f"energy.model: the ils solver needs an energy model linear in hover seconds and "
-        f"metres (with linear_coefficients), got {energy.name!r}"
-    )
 
 
 def default_iterations(num_targets: int, string_len: int) -> int:
