@@ -18,7 +18,7 @@ maximal candidate argument in :mod:`earlybird.candidates` rely on.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
@@ -112,7 +112,9 @@ def _linear_from_dict(spec: Mapping[str, Any]) -> LinearEnergy:
     return LinearEnergy(**kwargs)
 
 
-ENERGY_MODELS = {"linear": _linear_from_dict}
+ENERGY_MODELS: dict[str, Callable[[Mapping[str, Any]], EnergyModel]] = {
+    "linear": _linear_from_dict,
+}
 """Known energy models by their scenario ``energy.model`` name."""
 
 
@@ -224,7 +226,7 @@ class RotaryWingEnergy:
         return {"model": "rotary-wing", **{f.name: getattr(self, f.name) for f in fields(self)}}
 
 
-ROTARY_WING_PRESETS = {
+ROTARY_WING_PRESETS: dict[str, dict[str, float]] = {
     # A DJI Phantom 4 Pro class quadcopter: 1.388 kg, four 9.45-inch rotors,
     # about 180 W in hover with efficiency 0.5, so an 89 Wh battery lasts
     # about 30 minutes; 20 % reserve.
