@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench clean browser
 
 $(STAMP): pyproject.toml requirements.lock requirements-dev.lock
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "make: $(PYTHON) not found (set PYTHON=/path/to/python3.11)"; exit 2; }
@@ -18,8 +18,16 @@ demo: $(STAMP)
 	$(BIN)/earlybird plan examples/paper-650.json -a gap --objective ac -o out/paper-650-plan.json --plot out/paper-650.png
 	$(BIN)/earlybird check examples/paper-650.json out/paper-650-plan.json
 
-test: $(STAMP)
+test: $(STAMP) browser
 	$(BIN)/python -m pytest
+
+# Debian's Chromium for the HTML report test (installed when missing and root).
+browser:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing chromium (Debian) for the report test"; \
+	    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	  else echo "chromium not found and not root: the browser test will be skipped"; fi; }
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
@@ -27,7 +35,11 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet pyvrp==0.14.1
-	$(BIN)/python benchmarks/bench_gap.py --out benchmarks/results/gap.md
+	$(BIN)/python benchmarks/bench_gap.py
+	$(BIN)/python benchmarks/bench_opt.py
+	$(BIN)/python benchmarks/bench_tctpa.py
+	$(BIN)/python benchmarks/bench_ils.py --parts families,scale --out benchmarks/results/ils-families.md
+	$(BIN)/python benchmarks/bench_ils.py --parts top --out benchmarks/results/ils-top.md
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -130,6 +130,11 @@ def _parser() -> argparse.ArgumentParser:
     export.add_argument("--origin", metavar="LON,LAT",
                         help="place a planar scenario on the map: its (0, 0) at LON,LAT")
 
+    report = sub.add_parser("report", help="one self-contained interactive HTML map of a plan")
+    _scenario_arg(report)
+    report.add_argument("plan")
+    report.add_argument("-o", "--output", required=True, metavar="HTML")
+
     timeline = sub.add_parser("timeline", help="take-off, landing and inspection times")
     _scenario_arg(timeline)
     timeline.add_argument("plan")
@@ -353,6 +358,15 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_report(args: argparse.Namespace) -> int:
+    from earlybird.report import write_plan_report
+
+    scenario = _read(args.scenario, args.settings)
+    write_plan_report(scenario, _load_plan(scenario, args.plan), args.output)
+    print(f"wrote {args.output}")
+    return 0
+
+
 def _cmd_timeline(args: argparse.Namespace) -> int:
     from earlybird.timeline import save_gantt, timeline_text, write_timeline_csv
 
@@ -380,7 +394,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 COMMANDS = {"generate": _cmd_generate, "plan": _cmd_plan, "check": _cmd_check,
             "plot": _cmd_plot, "bound": _cmd_bound, "convert": _cmd_convert,
-            "export": _cmd_export, "timeline": _cmd_timeline}
+            "export": _cmd_export, "timeline": _cmd_timeline, "report": _cmd_report}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,140 @@
+"""One self-contained HTML file that shows a plan on a map, round by round.
+
+No network, no CDN, no tiles: the data is embedded as JSON and drawn as SVG
+by a few lines of inline JavaScript. A round selector shows one round or
+all; targets have tooltips with their round, drone and inspection time.
+``#round=K`` in the address selects round K on load.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from earlybird.plan import Plan
+from earlybird.scenario import Scenario
+from earlybird.timeline import flight_times
+
+_PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
+            "#7f7f7f", "#bcbd22", "#17becf"]
+
+_TEMPLATE = """<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>__TITLE__</title>
+<style>
+body{font:14px system-ui,sans-serif;margin:0;display:flex;height:100vh}
+#side{width:300px;padding:12px;overflow:auto;border-right:1px solid #ddd}
+#map{flex:1}svg{width:100%;height:100%;background:#fafafa}
+table{border-collapse:collapse;width:100%}td{padding:2px 4px;border-bottom:1px solid #eee}
+.legend span{display:inline-block;width:12px;height:12px;margin-right:4px}
+</style></head><body>
+<div id="side"><h3>__TITLE__</h3>
+<label>Round <select id="round"></select></label>
+<p id="status"></p><table id="metrics"></table><h4>Drones</h4><div class="legend" id="legend"></div>
+</div><div id="map"><svg id="svg" xmlns="http://www.w3.org/2000/svg"></svg></div>
+<script id="data" type="application/json">__DATA__</script>
+<script>
+const D = JSON.parse(document.getElementById('data').textContent);
+const svg = document.getElementById('svg'), sel = document.getElementById('round');
+const NS = 'http://www.w3.org/2000/svg';
+const pts = D.targets.map(t => t.xy).concat(D.depots.map(d => d.xy));
+const xs = pts.map(p => p[0]), ys = pts.map(p => p[1]);
+const minX = Math.min(...xs), maxX = Math.max(...xs), minY = Math.min(...ys), maxY = Math.max(...ys);
+const pad = 0.05 * Math.max(maxX - minX, maxY - minY, 1);
+svg.setAttribute('viewBox', `${minX - pad} ${-(maxY + pad)} ${maxX - minX + 2 * pad} ${maxY - minY + 2 * pad}`);
+const unit = (maxX - minX + 2 * pad) / 800;
+function el(tag, attrs, parent, title) {
+  const e = document.createElementNS(NS, tag);
+  for (const [k, v] of Object.entries(attrs)) e.setAttribute(k, v);
+  if (title) { const t = document.createElementNS(NS, 'title'); t.textContent = title; e.appendChild(t); }
+  (parent || svg).appendChild(e); return e;
+}
+const flights = D.flights.map(f => el('polyline', {
+  points: f.path.map(p => `${p[0]},${-p[1]}`).join(' '), fill: 'none',
+  stroke: D.colours[f.drone % D.colours.length], 'stroke-width': 1.6 * unit,
+  'data-round': f.round, class: 'flight'}, null,
+  `${D.depots[f.drone].id}, round ${f.round}: ${f.count} targets, take-off ${f.takeoff}, landing ${f.landing}`));
+const dots = D.targets.map(t => el('circle', {cx: t.xy[0], cy: -t.xy[1], r: 3 * unit,
+  fill: t.round ? D.colours[t.drone % D.colours.length] : '#999', 'data-round': t.round || 0,
+  class: 'target'}, null,
+  t.round ? `${t.id}: round ${t.round}, drone ${D.depots[t.drone].id}, inspected at ${t.when}` :
+            `${t.id}: not inspected`));
+D.depots.forEach((d, u) => el('rect', {x: d.xy[0] - 5 * unit, y: -d.xy[1] - 5 * unit,
+  width: 10 * unit, height: 10 * unit, fill: D.colours[u % D.colours.length], stroke: '#000',
+  'stroke-width': unit}, null, `depot of ${d.id}`));
+sel.appendChild(new Option('all rounds', '0'));
+for (let k = 1; k <= D.rounds; k++) sel.appendChild(new Option(`round ${k}`, String(k)));
+function show(k) {
+  k = Number(k); sel.value = String(k); let shown = 0;
+  flights.forEach(f => { const on = k === 0 || Number(f.dataset.round) === k;
+    f.style.display = on ? '' : 'none'; shown += on; });
+  dots.forEach(d => { const r = Number(d.dataset.round);
+    d.style.opacity = (k === 0 || r === k || r === 0) ? 1 : 0.15; });
+  svg.dataset.round = String(k);
+  document.getElementById('status').textContent = `showing ${shown} flight(s)` +
+    (k ? ` of round ${k}` : ' of all rounds');
+}
+sel.addEventListener('change', () => show(sel.value));
+const m = document.getElementById('metrics');
+for (const [k, v] of D.metrics) { const r = m.insertRow(); r.insertCell().textContent = k; r.insertCell().textContent = v; }
+const lg = document.getElementById('legend');
+D.depots.forEach((d, u) => { const s = document.createElement('div');
+  s.innerHTML = `<span style="background:${D.colours[u % D.colours.length]}"></span>`;
+  s.appendChild(document.createTextNode(d.id)); lg.appendChild(s); });
+const h = location.hash.match(/round=(\\d+)/);
+show(h ? h[1] : 0);
+</script></body></html>
+"""
+
+
+def _clock(seconds: float) -> str:
+    hours, rest = divmod(int(round(seconds)), 3600)
+    return f"{hours}:{rest // 60:02d}:{rest % 60:02d}"
+
+
+def plan_report_html(scenario: Scenario, plan: Plan) -> str:
+    """The report as one HTML string."""
+    times = flight_times(scenario, plan)
+    first: dict[int, tuple[int, int, float]] = {}
+    flights = []
+    for f in times:
+        path = [scenario.depot_xy[f.drone].tolist(),
+                *[scenario.target_xy[t].tolist() for t in f.targets],
+                scenario.depot_xy[f.drone].tolist()]
+        flights.append({"drone": f.drone, "round": f.round, "path": path,
+                        "count": len(f.targets), "takeoff": _clock(f.takeoff_s),
+                        "landing": _clock(f.landing_s)})
+        for t, when in zip(f.targets, f.arrival_s, strict=True):
+            first.setdefault(t, (f.round, f.drone, when))
+    targets = []
+    for i, target in enumerate(scenario.targets):
+        entry: dict[str, Any] = {"id": target.id, "xy": scenario.target_xy[i].tolist()}
+        if i in first:
+            entry.update(round=first[i][0], drone=first[i][1], when=_clock(first[i][2]))
+        targets.append(entry)
+    m = plan.metrics
+    n = scenario.num_targets
+    metrics = [
+        ("algorithm", plan.algorithm),
+        ("targets inspected", f"{m.total_coverage} / {n}"),
+        ("new per round", ", ".join(map(str, m.new_per_round))),
+        ("accumulative coverage", f"{m.accumulative_coverage} (max {n * scenario.rounds})"),
+        ("weighted coverage", f"{m.weighted_coverage:.6g}"),
+        ("average delay", f"{m.avg_delay_rounds:.3f} rounds, {m.avg_delay_s:.0f} s"),
+        ("completion round", str(m.completion_round)),
+        ("energy", f"{m.energy_total:.6g}"),
+        ("flight time", _clock(m.flight_time_s)),
+    ]
+    data = {"rounds": max([f["round"] for f in flights], default=0), "flights": flights,
+            "targets": targets, "colours": _PALETTE,
+            "depots": [{"id": d.id, "xy": list(d.depot)} for d in scenario.drones],
+            "metrics": metrics}
+    payload = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
+    title = html.escape(f"{scenario.name or 'earlybird plan'}: {plan.algorithm}")
+    return _TEMPLATE.replace("__TITLE__", title).replace("__DATA__", payload)
+
+
+def write_plan_report(scenario: Scenario, plan: Plan, path: str | os.PathLike[str]) -> None:
+    Path(path).write_text(plan_report_html(scenario, plan), encoding="utf-8")

@@ -1,0 +1,56 @@
+"""The interactive HTML report: self-contained, and it works in a real browser."""
+
+import re
+import shutil
+import subprocess
+
+import pytest
+
+from earlybird.cli import main
+from earlybird.generate import generate_scenario
+from earlybird.report import plan_report_html
+from earlybird.solvers import solve
+
+
+def _planned():
+    s = generate_scenario("fig1", seed=5, targets=40, battery=1500.0)
+    return s, solve(s, "gap").plan
+
+
+def test_report_is_self_contained():
+    s, plan = _planned()
+    page = plan_report_html(s, plan)
+    assert not re.search(r"(src|href)=\"https?://", page)  # no CDN, no tiles
+    assert "<script" in page and '"flights"' in page and "t1" in page
+    assert page.count("<html") == 1
+
+
+def _chromium():
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.mark.skipif(_chromium() is None, reason="Debian's chromium is not installed "
+                    "(make test installs it when run as root)")
+@pytest.mark.parametrize("round_shown", [0, 1, 2])
+def test_report_renders_and_the_round_selector_works_in_chromium(tmp_path, round_shown):
+    s, plan = _planned()
+    scn, plan_path, page = tmp_path / "s.json", tmp_path / "p.json", tmp_path / "plan.html"
+    from earlybird.io.formats import write_plan, write_scenario
+
+    write_scenario(s, scn)
+    write_plan(plan, s, plan_path)
+    assert main(["report", str(scn), str(plan_path), "-o", str(page)]) == 0
+    url = page.as_uri() + (f"#round={round_shown}" if round_shown else "")
+    proc = subprocess.run(
+        [_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+         "--no-first-run", "--disable-background-networking", "--disable-component-update",
+         "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}", "--dump-dom", url],
+        capture_output=True, text=True, timeout=120)
+    dom = proc.stdout
+    assert 'id="svg"' in dom, proc.stderr[-2000:]
+    expected = sum(1 for _, k, _ in plan.flights() if round_shown in (0, k + 1))
+    where = f" of round {round_shown}" if round_shown else " of all rounds"
+    assert f"showing {expected} flight(s){where}" in dom
+    assert dom.count("<polyline") == len(plan.flights())
+    svg_tag = re.search(r"<svg[^>]*>", dom).group(0)
+    assert f'data-round="{round_shown}"' in svg_tag
