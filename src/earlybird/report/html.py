@@ -127,7 +127,7 @@ def plan_report_html(scenario: Scenario, plan: Plan) -> str:
         ("energy", f"{m.energy_total:.6g}"),
         ("flight time", _clock(m.flight_time_s)),
     ]
-    data = {"rounds": max([f["round"] for f in flights], default=0), "flights": flights,
+    data = {"rounds": max((f.round for f in times), default=0), "flights": flights,
             "targets": targets, "colours": _PALETTE,
             "depots": [{"id": d.id, "xy": list(d.depot)} for d in scenario.drones],
             "metrics": metrics}
