@@ -141,6 +141,25 @@ def _parser() -> argparse.ArgumentParser:
     timeline.add_argument("-o", "--output", metavar="CSV", help="write every event as CSV")
     timeline.add_argument("--gantt", metavar="PNG", help="draw a Gantt chart")
 
+    experiment = sub.add_parser("experiment", help="the paper's experiments: list, run, report")
+    exp_sub = experiment.add_subparsers(dest="experiment_command", required=True)
+    exp_sub.add_parser("list", help="the shipped experiment definitions")
+    exp_run = exp_sub.add_parser("run", help="run (or resume) an experiment")
+    exp_report = exp_sub.add_parser("report", help="figures and CSV of an experiment")
+    for p_ in (exp_run, exp_report):
+        p_.add_argument("name", help="a shipped experiment (see list) or a definition file")
+        p_.add_argument("--store", default="results/experiments.sqlite",
+                        help="SQLite results store (default results/experiments.sqlite)")
+        p_.add_argument("--small", action="store_true",
+                        help="the quick version: <= 30 targets, 2 seeds, 5 s limits")
+    exp_run.add_argument("--seeds", type=int, default=None, metavar="K")
+    exp_run.add_argument("--workers", type=int, default=None, metavar="W")
+    exp_run.add_argument("--dask", metavar="ADDRESS", help="tcp://host:8786: run on Dask")
+    exp_run.add_argument("--retry-failed", action="store_true")
+    exp_run.add_argument("--baseline", action="store_true",
+                         help="also run shared/peers/pyvrp_rounds.py (1 s per round)")
+    exp_report.add_argument("-o", "--output", required=True, metavar="DIR")
+
     plot = sub.add_parser("plot", help="draw a plan's flights and coverage curve")
     _scenario_arg(plot)
     plot.add_argument("plan")
@@ -382,6 +401,54 @@ def _cmd_timeline(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    from earlybird.experiments import ResultStore, list_experiments, load_experiment
+
+    if args.experiment_command == "list":
+        for exp in list_experiments():
+            n_tasks = len(exp.tasks())
+            algorithms = ", ".join(a["name"] for a in exp.algorithms)
+            print(f"{exp.name:<8} {n_tasks:>6} runs  {exp.title}\n{'':<16}algorithms: "
+                  f"{algorithms}; seeds {exp.seeds}")
+        return 0
+    exp = load_experiment(args.name)
+    if args.small:
+        exp = exp.small()
+    store = ResultStore(args.store)
+    try:
+        if args.experiment_command == "run":
+            from earlybird.experiments.runner import pending_tasks, run_experiment
+
+            if args.seeds is not None and args.seeds < 1:
+                raise InputError(f"--seeds: must be >= 1, got {args.seeds}")
+            todo = len(pending_tasks(exp, store, args.seeds, args.retry_failed, args.baseline))
+            total = len(exp.tasks(args.seeds, args.baseline))
+            print(f"{exp.name}: {total} runs, {total - todo} already in {args.store}, "
+                  f"{todo} to run")
+            try:
+                done, failed = run_experiment(exp, store, seeds=args.seeds, workers=args.workers,
+                                              dask=args.dask, retry_failed=args.retry_failed,
+                                              with_baseline=args.baseline)
+            except KeyboardInterrupt:
+                print("earlybird: interrupted; finished runs are stored, run again to resume",
+                      file=sys.stderr)
+                return 130
+            print(f"{exp.name}: {done} runs done now, {failed} failed"
+                  + (" (see the store's error column; --retry-failed)" if failed else ""))
+            return 1 if failed else 0
+        from earlybird.experiments.report import report_experiment
+
+        try:
+            files = report_experiment(exp, store, args.output)
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
+        for path in files:
+            print(f"wrote {path}")
+        return 0
+    finally:
+        store.close()
+
+
 def _cmd_plot(args: argparse.Namespace) -> int:
     from earlybird.plotting import save_plan_figure
 
@@ -394,7 +461,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 COMMANDS = {"generate": _cmd_generate, "plan": _cmd_plan, "check": _cmd_check,
             "plot": _cmd_plot, "bound": _cmd_bound, "convert": _cmd_convert,
-            "export": _cmd_export, "timeline": _cmd_timeline, "report": _cmd_report}
+            "export": _cmd_export, "timeline": _cmd_timeline, "report": _cmd_report,
+            "experiment": _cmd_experiment}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -407,6 +475,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("earlybird: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into head and the like
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

@@ -1,0 +1,170 @@
+"""Run an experiment's tasks locally (process pool) or on a Dask cluster.
+
+Every finished run goes to the :class:`ResultStore` at once, from the
+coordinating process; a rerun skips stored runs (and, with
+``retry_failed``, reruns the failed ones).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import traceback
+from collections.abc import Iterable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any, TextIO
+
+from earlybird.experiments.spec import BASELINE, Experiment, Task
+from earlybird.experiments.store import ResultStore
+
+PEER = Path(__file__).resolve().parents[3].parent / "shared" / "peers" / "pyvrp_rounds.py"
+
+
+def run_task(task: dict[str, Any]) -> dict[str, Any]:
+    """One run, in a worker: generate, solve, check; never raises."""
+    from dataclasses import replace
+
+    from earlybird.check import check_plan
+    from earlybird.generate import generate_scenario
+    from earlybird.io.formats import plan_to_dict, read_plan_dict, write_scenario
+    from earlybird.solvers import solve
+
+    record = dict(task, error=None, status=None, metrics=None, plan=None, runtime_s=None)
+    algorithm = task["algorithm"]
+    try:
+        scenario = generate_scenario(task["preset"], seed=task["seed"], **task["params"])
+        scenario = replace(scenario, weights=algorithm.get("weights", scenario.weights))
+        start = time.perf_counter()
+        if algorithm["method"] == BASELINE:
+            with tempfile.TemporaryDirectory() as tmp:
+                scn, out = Path(tmp) / "s.json", Path(tmp) / "p.json"
+                write_scenario(scenario, scn)
+                subprocess.run([sys.executable, str(_peer()), str(scn), "--time-per-round",
+                                str(algorithm.get("time_per_round", 1.0)), "--seed",
+                                str(task["seed"]), "-o", str(out)], check=True,
+                               capture_output=True)
+                plan_data = read_plan_dict(out)
+            status = "feasible"
+        else:
+            options = {k: v for k, v in algorithm.items()
+                       if k not in ("name", "method", "weights")}
+            result = solve(scenario, algorithm["method"], seed=task["seed"], **options)
+            plan_data = plan_to_dict(result.plan, scenario)
+            status = result.status.value
+        record["runtime_s"] = time.perf_counter() - start
+        report = check_plan(scenario, plan_data)
+        if not report.ok:
+            raise RuntimeError("plan fails the checker: "
+                               + "; ".join(report.violations + report.mismatches)[:500])
+        record.update(status=status, metrics=report.metrics.to_dict(), plan=plan_data)
+    except Exception as exc:  # noqa: BLE001 - recorded, retried on request
+        record["error"] = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}"
+    return record
+
+
+def _peer() -> Path:
+    env = os.environ.get("EARLYBIRD_PEER")
+    path = Path(env) if env else PEER
+    if not path.exists():
+        raise FileNotFoundError(f"baseline not found at {path} (set EARLYBIRD_PEER)")
+    return path
+
+
+class Progress:
+    """done / total, ETA and failures on one line (a line every 10 s when not a TTY)."""
+
+    def __init__(self, total: int, stream: TextIO | None = None):
+        self.total, self.done, self.failed = total, 0, 0
+        self.stream = stream or sys.stderr
+        self.start = self.last = time.monotonic()
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+
+    def update(self, ok: bool) -> None:
+        self.done += 1
+        self.failed += not ok
+        now = time.monotonic()
+        if self.tty or now - self.last >= 10 or self.done == self.total:
+            self.last = now
+            rate = self.done / max(now - self.start, 1e-9)
+            eta = (self.total - self.done) / rate if rate > 0 else 0.0
+            line = (f"[{self.done}/{self.total}] {100 * self.done / max(self.total, 1):5.1f} % "
+                    f"ETA {eta:6.0f} s, failures {self.failed}")
+            print(("\r" + line) if self.tty else line, end="" if self.tty else "\n",
+                  file=self.stream, flush=True)
+            if self.tty and self.done == self.total:
+                print(file=self.stream)
+
+
+def pending_tasks(experiment: Experiment, store: ResultStore, seeds: int | None = None,
+                  retry_failed: bool = False, with_baseline: bool = False) -> list[Task]:
+    done = store.done_keys(experiment.name, include_failed=not retry_failed)
+    return [t for t in experiment.tasks(seeds, with_baseline) if t.key not in done]
+
+
+def run_experiment(experiment: Experiment, store: ResultStore, *, seeds: int | None = None,
+                   workers: int | None = None, dask: str | None = None,
+                   retry_failed: bool = False, with_baseline: bool = False,
+                   progress: TextIO | None = None) -> tuple[int, int]:
+    """Run what is not stored yet; returns (runs done now, failures among them)."""
+    todo = pending_tasks(experiment, store, seeds, retry_failed, with_baseline)
+    payloads = [dict(asdict(t), key=t.key) for t in todo]
+    bar = Progress(len(payloads), progress)
+    results = _dask(payloads, dask) if dask else _local(payloads, workers)
+    done = failed = 0
+    for record in results:
+        store.put(record)
+        done += 1
+        failed += record["error"] is not None
+        bar.update(record["error"] is None)
+    return done, failed
+
+
+def _local(payloads: list[dict[str, Any]], workers: int | None) -> Iterable[dict[str, Any]]:
+    if not payloads:
+        return
+    workers = workers or os.cpu_count() or 1
+    if workers == 1:
+        for payload in payloads:
+            yield run_task(payload)
+        return
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        pending = {pool.submit(run_task, p) for p in payloads[: 2 * workers]}
+        queue = iter(payloads[2 * workers:])
+        try:
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    yield future.result()
+                    nxt = next(queue, None)
+                    if nxt is not None:
+                        pending.add(pool.submit(run_task, nxt))
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+
+
+def _dask(payloads: list[dict[str, Any]], address: str) -> Iterable[dict[str, Any]]:
+    try:
+        from distributed import Client, as_completed
+    except ImportError as exc:  # pragma: no cover
+        raise ImportError("--dask needs dask.distributed: pip install 'earlybird[dask]'") from exc
+    if not payloads:
+        return
+    client = address if not isinstance(address, str) else Client(address)
+    try:
+        futures = client.map(run_task, payloads, pure=False)
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        if isinstance(address, str):
+            client.close()
+
+
+def dump_record(record: dict[str, Any]) -> str:
+    return json.dumps(record, sort_keys=True)
