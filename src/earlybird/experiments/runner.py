@@ -62,6 +62,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
         if not report.ok:
             raise RuntimeError("plan fails the checker: "
                                + "; ".join(report.violations + report.mismatches)[:500])
+        assert report.metrics is not None
         record.update(status=status, metrics=report.metrics.to_dict(), plan=plan_data)
     except Exception as exc:  # noqa: BLE001 - recorded, retried on request
         record["error"] = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}"
