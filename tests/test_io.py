@@ -75,7 +75,7 @@ BAD = [
     (("weights",), [1, 2, 3], "weights[1]: weights must be non-increasing"),
     (("weights",), [3, -1, -2], "weights[1]: must be a number >= 0, got -1.0"),
     (("weights",), [3, 2], "weights: needs one weight per round (3), got 2"),
-    (("energy",), {"model": "cubic"}, "energy.model: unknown model 'cubic' (known: linear)"),
+    (("energy",), {"model": "cubic"}, "energy.model: unknown model 'cubic' (known: linear, rotary-wing)"),
     (("energy",), {"model": "linear", "hover_cost": -1},
      "energy.hover_cost: must be a number >= 0"),
     (("targets",), [], "targets: a scenario needs at least one target"),
