@@ -15,7 +15,7 @@ from earlybird.solvers.gap import solve_gap
 from earlybird.solvers.ils import solve_ils
 from tests.conftest import REPO, make_scenario, random_scenario
 
-TOP = REPO.parent / "shared" / "benchmarks" / "top-set7"
+TOP = REPO / "tests" / "data" / "top"  # a few instances of shared/benchmarks/top-set7
 
 
 @pytest.mark.parametrize("weights", ["ac", "tc", (5.0, 3.0, 3.0, 1.0)])
