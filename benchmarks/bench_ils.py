@@ -11,8 +11,8 @@
    baseline's mean AC in <= 1/5 of its wall time.
 2. 5,000 targets, 20 drones, N = 20: wall time and peak RSS (target 60 s).
 3. Team Orienteering set 7 (Chao et al. 1996): every instance with
-   ``-a ils --restarts 4 --iterations 100000`` (target: >= Chao's 1996
-   score within 10 s each), beside PyVRP at 5 s.
+   ``-a ils --restarts 6 --iterations 100000 --energy-price 0.5`` (target:
+   >= Chao's 1996 score within 10 s each), beside PyVRP at 5 s.
 
 The numba kernels are compiled (and cached) by a warm-up run first, as after
 installation; the timed runs load them from the cache.
@@ -124,8 +124,8 @@ def top(tmp: Path, lines: list[str], with_baseline: bool) -> None:
     reference = {r["instance"]: int(r["chao1996_score"])
                  for r in csv.DictReader((TOP / "chao1996.csv").open())}
     lines += ["## Team Orienteering set 7 (Chao, Golden and Wasil 1996)", "",
-              "`earlybird convert --from top`, then `plan -a ils --restarts 4 --iterations "
-              "100000`; PyVRP at 5 s on the same scenario.", "",
+              "`earlybird convert --from top`, then `plan -a ils --restarts 6 --iterations "
+              "100000 --energy-price 0.5`; PyVRP at 5 s on the same scenario.", "",
               "| instance | Chao 1996 | ils | ils wall (s) | PyVRP 5 s | ils >= Chao |",
               "| --- | --- | --- | --- | --- | --- |"]
     reached, worst = 0, 0.0
@@ -134,8 +134,9 @@ def top(tmp: Path, lines: list[str], with_baseline: bool) -> None:
         subprocess.run([*EARLYBIRD, "convert", "--from", "top", str(TOP / f"{name}.txt"), "-o",
                         str(scn)], check=True, stdout=subprocess.DEVNULL)
         out = tmp / f"{name}-ils.json"
-        wall, _, _ = run_child([*EARLYBIRD, "plan", str(scn), "-a", "ils", "--restarts", "4",
-                                "--iterations", "100000", "-o", str(out)])
+        wall, _, _ = run_child([*EARLYBIRD, "plan", str(scn), "-a", "ils", "--restarts", "6",
+                                "--iterations", "100000", "--energy-price", "0.5", "-o",
+                                str(out)])
         score = json.loads(out.read_text())["metrics"]["weighted_coverage"]
         assert check(scn, out) == "OK"
         vrp = ""

@@ -78,6 +78,9 @@ def _parser() -> argparse.ArgumentParser:
                       help="-a ils: search iterations (default: by instance size)")
     plan.add_argument("--restarts", type=int, default=1, metavar="R",
                       help="-a ils: independent searches, the best kept (default 1)")
+    plan.add_argument("--energy-price", type=float, default=None, metavar="P",
+                      help="-a ils: weight of energy against coverage in the annealing "
+                           "(default: by instance)")
     plan.add_argument("--round-order", choices=["most-targets", "built"],
                       default="most-targets",
                       help="-a tctpa: order of a drone's clone flights (default most-targets)")
@@ -233,7 +236,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             raise InputError(f"--iterations: must be >= 0, got {args.iterations}")
         if args.restarts < 1:
             raise InputError(f"--restarts: must be >= 1, got {args.restarts}")
-        params.update(iterations=args.iterations, restarts=args.restarts)
+        if args.energy_price is not None and args.energy_price < 0:
+            raise InputError(f"--energy-price: must be >= 0, got {args.energy_price}")
+        params.update(iterations=args.iterations, restarts=args.restarts,
+                      energy_price=args.energy_price)
     if args.gap is not None:
         if args.algorithm != "opt":
             raise InputError(f"--gap: applies to -a opt only, got -a {args.algorithm}")
