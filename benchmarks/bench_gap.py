@@ -37,10 +37,6 @@ PEER = REPO.parent / "shared" / "peers" / "pyvrp_rounds.py"
 EARLYBIRD = [sys.executable, "-m", "earlybird.cli"]
 
 
-def run_measured(cmd: list[str]) -> tuple[float, float, str]:
-    return run_child(cmd)
-
-
 def generate(tmp: Path, name: str, *args: object) -> Path:
     path = tmp / f"{name}.json"
     subprocess.run([*EARLYBIRD, "generate", *map(str, args), "-o", str(path)], check=True,
@@ -50,7 +46,7 @@ def generate(tmp: Path, name: str, *args: object) -> Path:
 
 def plan(tmp: Path, scenario: Path, *args: str) -> tuple[float, float, dict]:
     out = tmp / f"{scenario.stem}-plan.json"
-    wall, rss, _ = run_measured([*EARLYBIRD, "plan", str(scenario), *args, "-o", str(out)])
+    wall, rss, _ = run_child([*EARLYBIRD, "plan", str(scenario), *args, "-o", str(out)])
     check = subprocess.run([*EARLYBIRD, "check", str(scenario), str(out)],
                            capture_output=True, text=True)
     if check.returncode != 0:
@@ -60,7 +56,7 @@ def plan(tmp: Path, scenario: Path, *args: str) -> tuple[float, float, dict]:
 
 def baseline(tmp: Path, scenario: Path, time_per_round: float, seed: int) -> tuple[float, dict]:
     out = tmp / f"{scenario.stem}-pyvrp.json"
-    wall, _, _ = run_measured([sys.executable, str(PEER), str(scenario), "--time-per-round",
+    wall, _, _ = run_child([sys.executable, str(PEER), str(scenario), "--time-per-round",
                                str(time_per_round), "--seed", str(seed), "-o", str(out)])
     check = subprocess.run([*EARLYBIRD, "check", str(scenario), str(out)],
                            capture_output=True, text=True)

@@ -6,7 +6,7 @@ targets in visiting order, leaving from and returning to its depot.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -56,6 +56,27 @@ def flight_stats(scenario: Scenario, drone: int, flight: Flight) -> FlightStats:
     )
 
 
+def flight_schedule(scenario: Scenario, tours: Tours
+                    ) -> Iterator[tuple[int, int, Flight, float, FlightStats]]:
+    """(drone, round index from 0, flight, take-off time, stats) of every flight.
+
+    The clock of ``formats.md``: a drone's flight k starts when its flight
+    k-1 ended plus ``recharge_s``; a round in which it does not fly takes no
+    time.
+    """
+    for u, drone_rounds in enumerate(tours):
+        clock, flown = 0.0, False
+        for k, flight in enumerate(drone_rounds):
+            if len(flight) == 0:
+                continue
+            if flown:
+                clock += scenario.recharge_s
+            flown = True
+            stats = flight_stats(scenario, u, flight)
+            yield u, k, flight, clock, stats
+            clock += stats.duration_s
+
+
 @dataclass(frozen=True)
 class Metrics:
     """The plan metrics of ``formats.md``, field for field."""
@@ -101,26 +122,15 @@ def compute_metrics(scenario: Scenario, tours: Tours) -> Metrics:
     when = np.full(scenario.num_targets, np.inf)
     when_round = np.full(scenario.num_targets, n_rounds + 1, dtype=np.intp)
     energy_total = flight_time = 0.0
-    for u, drone_rounds in enumerate(tours):
-        clock, flown = 0.0, False
-        for k, flight in enumerate(drone_rounds):
-            if len(flight) == 0:
-                continue  # a round without a flight takes no time
-            if flown:
-                clock += scenario.recharge_s
-            flown = True
-            stats = flight_stats(scenario, u, flight)
-            idx = np.asarray(flight, dtype=np.intp)
-            arrival = clock + stats.arrival_s
-            # The inspection time is that of the first inspection (round tau).
-            better = (k + 1 < when_round[idx]) | (
-                (k + 1 == when_round[idx]) & (arrival < when[idx])
-            )
-            when[idx[better]] = arrival[better]
-            when_round[idx[better]] = k + 1
-            clock += stats.duration_s
-            energy_total += stats.energy
-            flight_time += stats.duration_s
+    for _, k, flight, takeoff, stats in flight_schedule(scenario, tours):
+        idx = np.asarray(flight, dtype=np.intp)
+        arrival = takeoff + stats.arrival_s
+        # The inspection time is that of the first inspection (round tau).
+        better = (k + 1 < when_round[idx]) | ((k + 1 == when_round[idx]) & (arrival < when[idx]))
+        when[idx[better]] = arrival[better]
+        when_round[idx[better]] = k + 1
+        energy_total += stats.energy
+        flight_time += stats.duration_s
     inspected = tau <= n_rounds
     completion = int(tau[inspected].max()) if inspected.any() else 0
     new_per_round = np.bincount(tau[inspected] - 1, minlength=completion)

@@ -1,8 +1,7 @@
 """When each drone takes off and lands in each round, and when each target is seen.
 
-The clock is the one of ``formats.md``: a drone's flight k starts when its
-flight k-1 ended plus ``recharge_s``; a round in which it does not fly takes
-no time; a target is inspected when the drone arrives at it.
+The clock is the one of ``formats.md`` (:func:`earlybird.metrics.flight_schedule`);
+a target is inspected when the drone arrives at it.
 """
 
 from __future__ import annotations
@@ -11,7 +10,7 @@ import csv
 import os
 from dataclasses import dataclass
 
-from earlybird.metrics import flight_stats
+from earlybird.metrics import flight_schedule
 from earlybird.plan import Plan
 from earlybird.scenario import Scenario
 
@@ -30,22 +29,11 @@ class FlightTimes:
 
 def flight_times(scenario: Scenario, plan: Plan) -> list[FlightTimes]:
     """Every flight of the plan with its times, by drone then round."""
-    out = []
-    for u, rounds in enumerate(plan.tours):
-        clock, flown = 0.0, False
-        for k, flight in enumerate(rounds):
-            if not flight:
-                continue
-            if flown:
-                clock += scenario.recharge_s
-            flown = True
-            stats = flight_stats(scenario, u, flight)
-            out.append(FlightTimes(drone=u, round=k + 1, takeoff_s=clock,
-                                   landing_s=clock + stats.duration_s, energy=stats.energy,
-                                   targets=tuple(flight),
-                                   arrival_s=tuple(float(clock + a) for a in stats.arrival_s)))
-            clock += stats.duration_s
-    return out
+    return [FlightTimes(drone=u, round=k + 1, takeoff_s=takeoff,
+                        landing_s=takeoff + stats.duration_s, energy=stats.energy,
+                        targets=tuple(flight),
+                        arrival_s=tuple(float(takeoff + a) for a in stats.arrival_s))
+            for u, k, flight, takeoff, stats in flight_schedule(scenario, plan.tours)]
 
 
 def write_timeline_csv(scenario: Scenario, plan: Plan, path: str | os.PathLike[str]) -> None:
@@ -66,12 +54,12 @@ def timeline_text(scenario: Scenario, plan: Plan) -> str:
     lines = [f"{'drone':<8} {'round':>5} {'takeoff':>10} {'landing':>10} {'targets':>8} "
              f"{'energy':>10}"]
     for f in flight_times(scenario, plan):
-        lines.append(f"{scenario.drones[f.drone].id:<8} {f.round:>5} {_clock(f.takeoff_s):>10} "
-                     f"{_clock(f.landing_s):>10} {len(f.targets):>8} {f.energy:>10.1f}")
+        lines.append(f"{scenario.drones[f.drone].id:<8} {f.round:>5} {clock_text(f.takeoff_s):>10} "
+                     f"{clock_text(f.landing_s):>10} {len(f.targets):>8} {f.energy:>10.1f}")
     return "\n".join(lines)
 
 
-def _clock(seconds: float) -> str:
+def clock_text(seconds: float) -> str:
     hours, rest = divmod(int(round(seconds)), 3600)
     return f"{hours}:{rest // 60:02d}:{rest % 60:02d}"
 

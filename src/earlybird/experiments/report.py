@@ -100,12 +100,10 @@ def _coverage(experiment: Experiment, rows: list[dict[str, Any]], algorithms: li
                 if r["algorithm"] != name or r["params"].get(vary_key) != point:
                     continue
                 n_targets = r["params"].get("targets") or sum(r["metrics"]["new_per_round"])
-                rounds = r["plan"] and max(len(t["rounds"]) for t in r["plan"]["tours"])
                 new = np.zeros(20)
                 per_round = r["metrics"]["new_per_round"][:20]
                 new[: len(per_round)] = per_round
                 curves.append(100 * np.cumsum(new) / n_targets)
-                del rounds
             if curves:
                 c = np.array(curves)
                 ax.errorbar(np.arange(1, 21), c.mean(axis=0), yerr=c.std(axis=0), marker=".",

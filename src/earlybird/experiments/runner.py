@@ -7,7 +7,6 @@ coordinating process; a rerun skips stored runs (and, with
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
@@ -166,6 +165,3 @@ def _dask(payloads: list[dict[str, Any]], address: str) -> Iterable[dict[str, An
         if isinstance(address, str):
             client.close()
 
-
-def dump_record(record: dict[str, Any]) -> str:
-    return json.dumps(record, sort_keys=True)

@@ -160,6 +160,7 @@ def plan_kml(scenario: Scenario, plan: Plan) -> str:
     """The flights and targets as a KML document for Google Earth."""
     depots = to_lonlat(scenario, scenario.depot_xy)
     targets = to_lonlat(scenario, scenario.target_xy)
+    flights = flight_times(scenario, plan)
     parts = ['<?xml version="1.0" encoding="UTF-8"?>',
              '<kml xmlns="http://www.opengis.net/kml/2.2"><Document>',
              f"<name>{escape(scenario.name or 'earlybird plan')}</name>"]
@@ -167,13 +168,13 @@ def plan_kml(scenario: Scenario, plan: Plan) -> str:
         colour = _KML_COLOURS[u % len(_KML_COLOURS)]
         parts.append(f'<Style id="d{u}"><LineStyle><color>{colour}</color><width>2</width>'
                      f"</LineStyle><IconStyle><color>{colour}</color></IconStyle></Style>")
-    for f in flight_times(scenario, plan):
+    for f in flights:
         coords = " ".join(f"{x:.8f},{y:.8f},0" for x, y in
                           [depots[f.drone], *[targets[t] for t in f.targets], depots[f.drone]])
         parts.append(f"<Placemark><name>{escape(scenario.drones[f.drone].id)} round {f.round}"
                      f"</name><styleUrl>#d{f.drone}</styleUrl><LineString><coordinates>"
                      f"{coords}</coordinates></LineString></Placemark>")
-    for f in flight_times(scenario, plan):
+    for f in flights:
         for t, when in zip(f.targets, f.arrival_s, strict=True):
             x, y = targets[t]
             parts.append(f"<Placemark><name>{escape(scenario.targets[t].id)}</name>"

@@ -16,7 +16,7 @@ from typing import Any
 
 from earlybird.plan import Plan
 from earlybird.scenario import Scenario
-from earlybird.timeline import flight_times
+from earlybird.timeline import clock_text, flight_times
 
 _PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
             "#7f7f7f", "#bcbd22", "#17becf"]
@@ -89,11 +89,6 @@ show(h ? h[1] : 0);
 """
 
 
-def _clock(seconds: float) -> str:
-    hours, rest = divmod(int(round(seconds)), 3600)
-    return f"{hours}:{rest // 60:02d}:{rest % 60:02d}"
-
-
 def plan_report_html(scenario: Scenario, plan: Plan) -> str:
     """The report as one HTML string."""
     times = flight_times(scenario, plan)
@@ -104,15 +99,15 @@ def plan_report_html(scenario: Scenario, plan: Plan) -> str:
                 *[scenario.target_xy[t].tolist() for t in f.targets],
                 scenario.depot_xy[f.drone].tolist()]
         flights.append({"drone": f.drone, "round": f.round, "path": path,
-                        "count": len(f.targets), "takeoff": _clock(f.takeoff_s),
-                        "landing": _clock(f.landing_s)})
+                        "count": len(f.targets), "takeoff": clock_text(f.takeoff_s),
+                        "landing": clock_text(f.landing_s)})
         for t, when in zip(f.targets, f.arrival_s, strict=True):
             first.setdefault(t, (f.round, f.drone, when))
     targets = []
     for i, target in enumerate(scenario.targets):
         entry: dict[str, Any] = {"id": target.id, "xy": scenario.target_xy[i].tolist()}
         if i in first:
-            entry.update(round=first[i][0], drone=first[i][1], when=_clock(first[i][2]))
+            entry.update(round=first[i][0], drone=first[i][1], when=clock_text(first[i][2]))
         targets.append(entry)
     m = plan.metrics
     n = scenario.num_targets
@@ -125,7 +120,7 @@ def plan_report_html(scenario: Scenario, plan: Plan) -> str:
         ("average delay", f"{m.avg_delay_rounds:.3f} rounds, {m.avg_delay_s:.0f} s"),
         ("completion round", str(m.completion_round)),
         ("energy", f"{m.energy_total:.6g}"),
-        ("flight time", _clock(m.flight_time_s)),
+        ("flight time", clock_text(m.flight_time_s)),
     ]
     data = {"rounds": max((f.round for f in times), default=0), "flights": flights,
             "targets": targets, "colours": _PALETTE,

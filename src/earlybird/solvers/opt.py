@@ -107,7 +107,6 @@ def build_model(h: Any, scenario: Scenario, flights: Flights, integral: bool) ->
     drone = sp.csr_matrix((np.ones(n_cand), (drone_of, np.arange(n_cand))),
                           shape=(len(flights), n_cand))
     eye_n = sp.identity(n_rounds, format="csr")
-    zeros_y = sp.csr_matrix((0, n_rounds * n_targets))
     blocks = [
         # one flight per drone and round
         sp.hstack([sp.kron(eye_n, drone), sp.csr_matrix((n_rounds * len(flights),
@@ -124,7 +123,6 @@ def build_model(h: Any, scenario: Scenario, flights: Flights, integral: bool) ->
         blocks.append(sp.hstack([sp.kron(step, drone),
                                  sp.csr_matrix(((n_rounds - 1) * len(flights),
                                                 n_rounds * n_targets))]))
-    del zeros_y
     matrix = sp.vstack(blocks, format="csr")
     n_rows = matrix.shape[0]
     row_upper = np.zeros(n_rows)
