@@ -1,14 +1,21 @@
 """The independent checker finds every kind of violation and recomputes metrics."""
 
 import copy
+import json
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from earlybird.check import check_plan
+from earlybird.check import Kind, check_plan
 from earlybird.io.formats import plan_to_dict
 from earlybird.solvers import solve
 from tests.conftest import make_scenario, random_scenario
+
+
+def _flights_only(report):
+    """The problems of a hand-written tours block (it has no metrics block)."""
+    return [p.message for p in report.problems if p.kind is not Kind.MISSING_METRICS]
 
 
 def _valid_plan(seed=0):
@@ -25,13 +32,13 @@ def test_a_solver_plan_passes():
 def test_battery_exceeded_is_reported():
     s = make_scenario([(10, 0), (0, 10)], [(0, 0)], battery=30.0)
     data = {"tours": [{"drone": "u1", "rounds": [["t1", "t2"]]}]}
-    (line,) = check_plan(s, data).violations
+    (line,) = _flights_only(check_plan(s, data))
     assert "round 1: energy 34.1421 exceeds battery 30" in line
 
 
 def test_battery_tolerance_is_relative_1e_9():
     s = make_scenario([(10, 0)], [(0, 0)], battery=20.0 * (1 - 5e-10))
-    assert check_plan(s, {"tours": [{"drone": "u1", "rounds": [["t1"]]}]}).ok
+    assert not _flights_only(check_plan(s, {"tours": [{"drone": "u1", "rounds": [["t1"]]}]}))
 
 
 def test_every_structural_violation_is_listed():
@@ -52,7 +59,7 @@ def test_every_structural_violation_is_listed():
 def test_a_target_in_two_flights_of_one_round_is_a_violation():
     s = make_scenario([(1, 0)], [(0, 0), (2, 0)], rounds=1)
     data = {"tours": [{"drone": "u1", "rounds": [["t1"]]}, {"drone": "u2", "rounds": [["t1"]]}]}
-    assert len(check_plan(s, data).violations) == 1
+    assert len(_flights_only(check_plan(s, data))) == 1
 
 
 @settings(max_examples=30, deadline=None)
@@ -68,3 +75,61 @@ def test_any_tampered_metric_is_a_mismatch(key, seed):
     report = check_plan(s, bad)
     assert not report.violations
     assert [m.split(":")[0] for m in report.mismatches] == [f"metrics.{key}"]
+
+
+def _plan_file(tmp_path, algorithm="gap", **scenario_kw):
+    """A scenario and a valid plan file for it, through the CLI."""
+    from earlybird.cli import main
+
+    scn, plan = tmp_path / "s.json", tmp_path / "p.json"
+    main(["generate", "--preset", "fig1", "--targets", "30", "--battery", "900", "--seed", "2",
+          "-o", str(scn)])
+    main(["plan", str(scn), "-a", algorithm, "-o", str(plan)])
+    return scn, plan
+
+
+@pytest.mark.parametrize("edit, kind", [
+    (lambda d: d.update(status="optimal"), Kind.CLAIM),
+    (lambda d: d.update(status="excellent"), Kind.CLAIM),
+    (lambda d: d.update(unreachable=["t1"]), Kind.CLAIM),
+    (lambda d: d.update(bound=1.0, gap=0.0), Kind.CLAIM),
+    (lambda d: d.update(all_tours_bound=d["metrics"]["weighted_coverage"]), Kind.CLAIM),
+    (lambda d: d.pop("metrics"), Kind.MISSING_METRICS),
+    (lambda d: d["metrics"].pop("avg_delay_s"), Kind.METRIC),
+    (lambda d: d["tours"].append(dict(d["tours"][0])), Kind.DUPLICATE_DRONE),
+    (lambda d: d.update(scenario="another"), Kind.OTHER_SCENARIO),
+])
+def test_edited_plan_files_are_caught(tmp_path, edit, kind):
+    from earlybird.io.formats import read_plan_dict, read_scenario
+
+    scn, plan = _plan_file(tmp_path)
+    s, data = read_scenario(scn), read_plan_dict(plan)
+    assert check_plan(s, data).ok
+    edit(data)
+    assert kind in check_plan(s, data).kinds()
+
+
+def test_a_true_bound_claim_passes(tmp_path):
+    from earlybird.cli import main
+    from earlybird.io.formats import read_plan_dict, read_scenario
+
+    scn, plan = _plan_file(tmp_path)
+    main(["plan", str(scn), "-a", "opt", "--bounds", "-o", str(plan)])
+    data = read_plan_dict(plan)
+    assert {"bound", "gap", "status", "all_tours_bound"} <= set(data)
+    assert check_plan(read_scenario(scn), data).ok
+
+
+@pytest.mark.parametrize("edit, code", [
+    (lambda d: d.update(scenario="another"), 2),
+    (lambda d: d["tours"].append(dict(d["tours"][0])), 1),
+    (lambda d: d.pop("metrics"), 1),
+])
+def test_check_exit_codes_follow_the_kind(tmp_path, capsys, edit, code):
+    from earlybird.cli import main
+
+    scn, plan = _plan_file(tmp_path)
+    data = json.loads(plan.read_text())
+    edit(data)
+    plan.write_text(json.dumps(data))
+    assert main(["check", str(scn), str(plan)]) == code

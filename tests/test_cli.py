@@ -202,3 +202,155 @@ def test_usage_errors_are_one_line_with_exit_2(capsys, argv, needle):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and needle in err and err.startswith("earlybird")
+
+
+@pytest.fixture
+def planned_files(tmp_path, capsys):
+    scn, plan = tmp_path / "s.json", tmp_path / "p.json"
+    main(["generate", "--preset", "fig1", "--targets", "30", "--seed", "2", "-o", str(scn)])
+    main(["plan", str(scn), "-a", "gap", "-o", str(plan)])
+    capsys.readouterr()
+    return scn, plan
+
+
+def _infeasible(plan, kind):
+    data = json.loads(plan.read_text())
+    rounds = data["tours"][0]["rounds"]
+    if kind == "battery":  # every target in one flight
+        rounds[:] = [[t for f in (r for e in data["tours"] for r in e["rounds"]) for t in f]]
+        for entry in data["tours"][1:]:
+            entry["rounds"] = []
+    elif kind == "round":
+        rounds[:] = rounds + [[]] * (21 - len(rounds)) + [[rounds[0].pop()]]
+    else:  # a target twice
+        rounds.append([rounds[0][0]])
+    plan.write_text(json.dumps(data))
+
+
+@pytest.mark.parametrize("kind", ["battery", "round", "twice"])
+@pytest.mark.parametrize("command", ["export", "plot", "report", "timeline", "bound"])
+def test_commands_refuse_a_plan_the_checker_rejects(tmp_path, capsys, planned_files, kind,
+                                                    command):
+    scn, plan = planned_files
+    _infeasible(plan, kind)
+    out = tmp_path / "out"
+    argv = {"export": ["export", scn, plan, "--format", "qgc", "--origin", "2,48", "-o", out],
+            "plot": ["plot", scn, plan, "-o", tmp_path / "x.png"],
+            "report": ["report", scn, plan, "-o", tmp_path / "x.html"],
+            "timeline": ["timeline", scn, plan, "-o", tmp_path / "x.csv"],
+            "bound": ["bound", scn, plan]}[command]
+    code, stdout, err = run(capsys, *argv)
+    assert code == 2 and err.count("\n") == 1
+    assert "refusing a plan that fails the checker" in err
+    assert not list(out.glob("*")) if out.exists() else True
+    if command == "export":
+        assert "--force" not in err
+        with pytest.raises(SystemExit):  # export has no --force
+            main([str(a) for a in argv] + ["--force"])
+        capsys.readouterr()
+    else:
+        assert "--force" in err
+        assert run(capsys, *argv, "--force")[0] == 0
+
+
+def test_output_equal_to_an_input_is_refused(capsys, planned_files):
+    scn, plan = planned_files
+    before = scn.read_text(), plan.read_text()
+    for argv in (["plan", scn, "-a", "gap", "-o", scn], ["timeline", scn, plan, "-o", plan],
+                 ["report", scn, plan, "-o", scn], ["plan", scn, "-o", "p2.json", "--plot", scn]):
+        code, _, err = run(capsys, *argv)
+        assert code == 2 and "is also an input file" in err, argv
+    assert (scn.read_text(), plan.read_text()) == before
+
+
+def test_output_a_folder_is_one_line_and_leaves_nothing(tmp_path, capsys, planned_files):
+    scn, plan = planned_files
+    folder = tmp_path / "dir"
+    folder.mkdir()
+    code, _, err = run(capsys, "plan", scn, "-a", "gap", "-o", folder)
+    assert code == 2 and "is a folder" in err and err.count("\n") == 1
+    assert list(folder.iterdir()) == [] and not list(tmp_path.glob(".*tmp*"))
+
+
+def test_plot_into_a_missing_folder_is_made_before_planning(tmp_path, capsys, planned_files):
+    scn, _ = planned_files
+    png = tmp_path / "new" / "sub" / "p.png"
+    code, _, err = run(capsys, "plan", scn, "-a", "gap", "-o", tmp_path / "p3.json",
+                       "--plot", png)
+    assert code == 0 and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_scenario_that_is_not_utf8_is_one_line(tmp_path, capsys):
+    bad = tmp_path / "latin1.json"
+    bad.write_bytes('{"format": "earlybird.scenario/1", "name": "M\xfcnchen"}'.encode("latin-1"))
+    for command in ("plan", "check"):
+        argv = [command, bad, "-o", tmp_path / "p.json"] if command == "plan" else [
+            command, bad, tmp_path / "p.json"]
+        code, _, err = run(capsys, *argv)
+        assert code == 2 and "not UTF-8" in err and err.count("\n") == 1
+
+
+def test_a_huge_bad_value_is_quoted_short(tmp_path, capsys, write_json):
+    scn = write_json("s.json", {"format": "earlybird.scenario/1", "rounds": 2,
+                                "drones": [{"id": "u1", "depot": list(range(200_000)),
+                                            "battery": 9, "speed_mps": 1}],
+                                "targets": [{"id": "a", "xy": [1, 1]}]})
+    code, _, err = run(capsys, "plan", scn, "-o", tmp_path / "p.json")
+    assert code == 2 and err.count("\n") == 1 and len(err) < 400
+    assert "drones[0].depot: expected [x, y]" in err
+
+
+def test_coordinates_beyond_the_planar_range_are_refused(tmp_path, capsys, write_json):
+    scn = write_json("s.json", {"format": "earlybird.scenario/1", "rounds": 2,
+                                "drones": [{"id": "u1", "depot": [0, 0], "battery": 9,
+                                            "speed_mps": 1}],
+                                "targets": [{"id": "a", "xy": [1e18, 1e18]}]})
+    code, _, err = run(capsys, "plan", scn, "-o", tmp_path / "p.json")
+    assert code == 2 and "beyond the planar range" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("workers", ["0", "-3"])
+def test_bad_worker_counts_are_one_line(tmp_path, capsys, workers):
+    code, _, err = run(capsys, "experiment", "run", "fig5", "--small", "--workers", workers,
+                       "--store", tmp_path / "s.sqlite")
+    assert code == 2 and f"--workers: must be >= 1, got {workers}" in err
+
+
+def test_a_corrupt_store_is_one_line(tmp_path, capsys):
+    store = tmp_path / "s.sqlite"
+    store.write_bytes(b"this is not a database, " * 100)
+    code, _, err = run(capsys, "experiment", "run", "fig5", "--small", "--store", store)
+    assert code == 2 and "not an earlybird results store" in err and err.count("\n") == 1
+
+
+def test_an_unreachable_dask_scheduler_is_one_line_within_the_timeout(tmp_path, capsys):
+    import time
+
+    started = time.monotonic()
+    code, _, err = run(capsys, "experiment", "run", "fig5", "--small", "--store",
+                       tmp_path / "s.sqlite", "--dask", "tcp://127.0.0.1:9",
+                       "--connect-timeout", "1")
+    assert code == 2 and "cannot reach the scheduler" in err and err.count("\n") == 1
+    assert time.monotonic() - started < 30
+
+
+def test_nothing_reachable_says_why_and_bound_prints_zero(tmp_path, capsys, write_json):
+    scn = write_json("s.json", {"format": "earlybird.scenario/1", "rounds": 3,
+                                "drones": [{"id": "u1", "depot": [0, 0], "battery": 89,
+                                            "speed_mps": 8}],
+                                "targets": [{"id": "a", "xy": [100, 0], "hover_s": 5},
+                                            {"id": "b", "xy": [0, 200]}]})
+    code, out, _ = run(capsys, "plan", scn, "-a", "gap", "-o", tmp_path / "p.json")
+    assert code == 0 and "needs 205, its battery is 89" in out
+    code, out, _ = run(capsys, "bound", scn, tmp_path / "p.json")
+    assert code == 0 and "W <= 0 " in out and "no gap" in out and "%" not in out
+
+
+def test_report_hint_for_a_small_run(tmp_path, capsys):
+    store = tmp_path / "s.sqlite"
+    assert main(["experiment", "run", "fig5", "--small", "--seeds", "1", "--workers", "1",
+                 "--store", str(store)]) == 0
+    capsys.readouterr()
+    code, _, err = run(capsys, "experiment", "report", "fig5", "--store", store,
+                       "-o", tmp_path / "r")
+    assert code == 2 and "add --small" in err

@@ -2,6 +2,8 @@
 
 import csv
 import json
+import math
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import replace
 
@@ -98,3 +100,112 @@ def test_timeline_follows_the_recharge_rule(tmp_path, planned, capsys):
     assert sum(r["event"] == "inspect" for r in rows) == plan.metrics.total_coverage
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert "takeoff" in capsys.readouterr().out
+
+
+def _hostile(tmp_path):
+    """A planned scenario whose ids try to escape, break paths and inject markup."""
+    s = replace(generate_scenario("fig1", seed=2, targets=40, drones=3, battery=900.0,
+                                  rounds=2), geo_origin=(-3.70, 40.42))
+    ids = ["../../evil", "/tmp/eb-abs-evil", "Hangar 2/North"]
+    drones = tuple(replace(d, id=i) for d, i in zip(s.drones, ids, strict=True))
+    targets = (replace(s.targets[0], id="</script><b>x</b>&\x01"), *s.targets[1:])
+    s = replace(s, drones=drones, targets=targets, name="<kml>$x$ & __DATA__")
+    plan = solve(s, "gap").plan
+    assert {u for u, _, _ in plan.flights()} == {0, 1, 2}  # every id is used
+    return s, plan
+
+
+@pytest.mark.parametrize("fmt", ["qgc", "wpl", "geojson", "kml"])
+def test_hostile_ids_never_write_outside_the_output_folder(tmp_path, fmt):
+    s, plan = _hostile(tmp_path)
+    out = tmp_path / "deep" / "out"
+    files = export_plan(s, plan, fmt, out)
+    assert files and all(f.parent == out for f in files)
+    assert sorted(p.name for p in out.iterdir()) == sorted(f.name for f in files)
+    assert not list(tmp_path.glob("evil*")) and not os.path.exists("/tmp/eb-abs-evil-round01.plan")
+    if fmt in ("qgc", "wpl"):
+        assert len(files) == len(plan.flights())
+        assert any(f.name.startswith("Hangar_2_North-") for f in files)
+
+
+def test_kml_of_hostile_ids_is_well_formed_and_keeps_the_ids(tmp_path):
+    s, plan = _hostile(tmp_path)
+    (kml,) = export_plan(s, plan, "kml", tmp_path)
+    root = ET.parse(kml).getroot()  # would raise on broken markup or a control character
+    ns = "{http://www.opengis.net/kml/2.2}"
+    names = [e.text for e in root.iter(f"{ns}name")]
+    assert "Hangar 2/North round 1" in names and "../../evil round 1" in names
+    assert "</script><b>x</b>&\ufffd" in names
+
+
+def test_report_of_hostile_ids_keeps_them_as_text(tmp_path):
+    from earlybird.report import plan_report_html
+
+    s, plan = _hostile(tmp_path)
+    page = plan_report_html(s, plan)
+    body = page[page.index('<script id="data"'):]
+    script = body[: body.index("</script>") + len("</script>")]
+    assert "<b>" not in script and "</script><b>" not in page
+    payload = json.loads(script[script.index(">") + 1: -len("</script>")])
+    assert payload["targets"][0]["id"] == "</script><b>x</b>&\x01"
+    assert "__DATA__" in page.split("<title>")[1].split("</title>")[0]
+
+
+def test_plots_of_ids_with_dollar_signs_are_drawn(tmp_path):
+    from earlybird.plotting import save_gantt, save_plan_figure
+
+    s, plan = _hostile(tmp_path)
+    s = replace(s, drones=(replace(s.drones[0], id="$\\frac{"), *s.drones[1:]))
+    save_plan_figure(s, plan, tmp_path / "p.png")
+    save_gantt(s, plan, tmp_path / "g.png")
+    assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "g.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_timeline_csv_cells_are_never_formulas(tmp_path):
+    from earlybird.timeline import write_timeline_csv
+
+    s = replace(generate_scenario("fig1", seed=2, targets=6), geo_origin=(0.0, 0.0))
+    s = replace(s, targets=(replace(s.targets[0], id="=HYPERLINK(\"x\")"), *s.targets[1:]))
+    plan = solve(s, "gap").plan
+    write_timeline_csv(s, plan, tmp_path / "t.csv")
+    cells = [r["target"] for r in csv.DictReader((tmp_path / "t.csv").open())]
+    assert "'=HYPERLINK(\"x\")" in cells and not any(c.startswith("=") for c in cells)
+
+
+def test_yaw_is_nan_unless_a_heading_is_given(tmp_path, planned):
+    """param4 0 means "face north" in MAVLink; NaN keeps the yaw mode."""
+    from pymavlink import mavwp
+
+    s, plan = planned
+    qgc = export_plan(s, plan, "qgc", tmp_path / "a")[0]
+    items = json.loads(qgc.read_text())["mission"]["items"]
+    assert all(i["params"][3] is None for i in items if i["command"] in (16, 22))
+    wpl = export_plan(s, plan, "wpl", tmp_path / "b")[0]
+    loader = mavwp.MAVWPLoader()
+    loader.load(str(wpl))
+    assert all(math.isnan(loader.wp(i).param4) for i in range(1, loader.count() - 1))
+    qgc = export_plan(s, plan, "qgc", tmp_path / "c", heading_deg=90.0)[0]
+    items = json.loads(qgc.read_text())["mission"]["items"]
+    assert all(i["params"][3] == 90.0 for i in items if i["command"] in (16, 22))
+    with pytest.raises(ValueError, match="--heading"):
+        export_plan(s, plan, "qgc", tmp_path / "d", heading_deg=400.0)
+
+
+def test_kml_colours_match_the_report_and_every_target_is_there(tmp_path):
+    from earlybird.colours import DRONE_COLOURS
+
+    s = replace(generate_scenario("fig1", seed=2, targets=40, battery=300.0, rounds=1),
+                geo_origin=(0.0, 0.0))
+    plan = solve(s, "gap").plan
+    assert plan.metrics.total_coverage < s.num_targets  # some never inspected
+    (kml,) = export_plan(s, plan, "kml", tmp_path)
+    root = ET.parse(kml).getroot()
+    ns = "{http://www.opengis.net/kml/2.2}"
+    style = root.find(f".//{ns}Style[@id='d0']/{ns}LineStyle/{ns}color").text
+    assert DRONE_COLOURS[0] == "#1f77b4" and style == "ffb4771f"  # aabbggrr
+    points = root.findall(f".//{ns}Point")
+    assert len(points) == s.num_targets
+    uninspected = [p for p in root.iter(f"{ns}Placemark")
+                   if p.find(f"{ns}styleUrl").text == "#uninspected"]
+    assert len(uninspected) == s.num_targets - plan.metrics.total_coverage

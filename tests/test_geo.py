@@ -126,3 +126,35 @@ def test_invalid_json_and_bad_settings_are_one_line(tmp_path, capsys):
     assert main(["convert", "--from", "geojson", str(good), "--settings", str(settings), "-o",
                  str(tmp_path / "x.json")]) == 2
     assert "bad.toml: not valid TOML" in capsys.readouterr().err
+
+
+def test_a_null_id_is_no_id():
+    data = _collection(0, extra=[_feature(id=None), _feature(id=None, coords=(LON0 + 0.01, LAT0)),
+                                 _feature(id="named", coords=(LON0, LAT0 + 0.01))])
+    s = scenario_from_geojson(data, "in.geojson", SETTINGS)
+    assert [t.id for t in s.targets] == ["t1", "t2", "named"]
+
+
+@pytest.mark.parametrize(("crs", "named"), [
+    ({"type": "name", "properties": {"name": "urn:ogc:def:crs:EPSG::28355"}}, "EPSG:28355"),
+    ({"type": "name", "properties": {"name": "EPSG:3857"}}, "EPSG:3857"),
+])
+def test_a_foreign_crs_is_named(crs, named):
+    data = dict(_collection(3), crs=crs)
+    with pytest.raises(InputError, match=f"declares {named}; GeoJSON must be lon/lat WGS84"):
+        scenario_from_geojson(data, "in.geojson", SETTINGS)
+
+
+def test_crs84_is_accepted():
+    data = dict(_collection(3), crs={"type": "name", "properties": {
+        "name": "urn:ogc:def:crs:OGC:1.3:CRS84"}})
+    assert scenario_from_geojson(data, "in.geojson", SETTINGS).num_targets == 3
+
+
+def test_convert_to_geojson_takes_an_origin(tmp_path, capsys):
+    scn, out = tmp_path / "s.json", tmp_path / "s.geojson"
+    main(["generate", "--preset", "fig1", "--targets", "5", "-o", str(scn)])
+    assert main(["convert", str(scn), "--from", "scenario", "--to", "geojson", "--origin",
+                 "13.4,52.5", "-o", str(out)]) == 0
+    back = read_geojson(out)
+    assert back.num_targets == 5 and abs(back.geo_origin[1] - 52.5) < 0.05

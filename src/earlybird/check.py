@@ -7,45 +7,117 @@ scenario's energy model and every metric with :mod:`earlybird.metrics`.
 
 from __future__ import annotations
 
+import enum
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
+from earlybird.errors import short
 from earlybird.io.formats import plan_to_dict
 from earlybird.metrics import Metrics, compute_metrics, flight_stats
 from earlybird.plan import Plan
 from earlybird.scenario import Scenario
+from earlybird.validate import is_finite_number
 
 BATTERY_RTOL = 1e-9
 """A flight is feasible when energy <= battery * (1 + BATTERY_RTOL) (formats.md)."""
 METRIC_RTOL = 1e-6
+OPTIMAL_GAP = 1e-6
+"""Largest relative gap of a plan called optimal (HiGHS's tolerances)."""
+STATUSES = ("optimal", "feasible", "time_limit", "interrupted", "infeasible")
+"""The values of :class:`earlybird.plan.Status`, as plan files carry them."""
+
+
+class Kind(enum.Enum):
+    """What kind of problem the checker found."""
+
+    UNKNOWN_ID = "unknown_id"
+    """The plan names a drone or target the scenario does not have."""
+    OTHER_SCENARIO = "other_scenario"
+    """The plan says it answers a scenario of another name."""
+    DUPLICATE_DRONE = "duplicate_drone"
+    """Two ``tours`` entries for one drone."""
+    REPEATED_TARGET = "repeated_target"
+    """A target in more than one flight (a plan is pruned)."""
+    TOO_MANY_ROUNDS = "too_many_rounds"
+    BATTERY = "battery"
+    """A flight's energy exceeds its drone's battery."""
+    MISSING_METRICS = "missing_metrics"
+    METRIC = "metric"
+    """A reported metric differs from the recomputed one."""
+    CLAIM = "claim"
+    """An optional key (status, bound, gap, unreachable...) that is false or malformed."""
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One problem of a plan: its kind and a one-line message."""
+
+    kind: Kind
+    message: str
+
+    def __str__(self) -> str:
+        return self.message
+
+
 
 
 @dataclass(frozen=True)
 class CheckReport:
-    """Violations found, and the metrics recomputed from the tours."""
+    """Problems found, and the metrics recomputed from the tours."""
 
-    violations: list[str] = field(default_factory=list)
-    mismatches: list[str] = field(default_factory=list)
-    """Reported metrics that differ from the recomputed ones."""
+    problems: tuple[Violation, ...] = ()
     metrics: Metrics | None = None
 
     @property
+    def violations(self) -> list[str]:
+        """Messages of every problem but metric mismatches."""
+        return [p.message for p in self.problems if p.kind is not Kind.METRIC]
+
+    @property
+    def mismatches(self) -> list[str]:
+        """Reported metrics that differ from the recomputed ones."""
+        return [p.message for p in self.problems if p.kind is Kind.METRIC]
+
+    @property
     def ok(self) -> bool:
-        return not self.violations and not self.mismatches
+        return not self.problems
+
+    def kinds(self) -> set[Kind]:
+        return {p.kind for p in self.problems}
+
+    @property
+    def foreign(self) -> bool:
+        """Whether the plan is not about this scenario (unknown ids, another name)."""
+        return bool(self.kinds() & {Kind.UNKNOWN_ID, Kind.OTHER_SCENARIO})
 
 
-def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any]) -> CheckReport:
-    """Every violation of ``plan`` against ``scenario``, and its true metrics.
+def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any],
+               verify_bounds: bool = True) -> CheckReport:
+    """Every problem of ``plan`` against ``scenario``, and its true metrics.
 
     Violations: an unknown or repeated drone, an unknown target, a target
     visited more than once in the whole plan, more than N rounds for a drone,
-    a flight over its battery. Mismatches: a reported metric (``metrics``
-    key) that differs from the recomputed value.
+    a flight over its battery, a plan naming another scenario, a missing
+    ``metrics`` block (plan files only), and any optional key the plan claims
+    that is false: ``status`` not a known status, ``bound`` below the plan's
+    own W(N), ``gap`` not equal to (bound - W) / bound, ``unreachable`` not
+    the targets no drone can reach, ``all_tours_bound`` below its recomputed
+    value (with ``verify_bounds``; an LP) or below W. Mismatches: a reported
+    metric that differs from the recomputed value.
     """
+    is_file = not isinstance(plan, Plan)
     data = plan_to_dict(plan, scenario) if isinstance(plan, Plan) else plan
-    violations: list[str] = []
+    problems: list[Violation] = []
+
+    def found(kind: Kind, message: str) -> None:
+        problems.append(Violation(kind, message))
+
+    named = data.get("scenario")
+    if is_file and named not in (None, "") and scenario.name and named != scenario.name:
+        found(Kind.OTHER_SCENARIO, f"the plan is for scenario {short(named)}, this scenario is "
+                                   f"{short(scenario.name)}")
     drone_index = {d.id: u for u, d in enumerate(scenario.drones)}
     target_index = {t.id: i for i, t in enumerate(scenario.targets)}
     tours: list[list[list[int]]] = [[] for _ in scenario.drones]
@@ -54,30 +126,27 @@ def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any]) -> CheckRepor
     for entry in data.get("tours", []):
         drone_id = entry.get("drone")
         if drone_id not in drone_index:
-            violations.append(f"unknown drone {drone_id!r}")
+            found(Kind.UNKNOWN_ID, f"unknown drone {short(drone_id)}")
             continue
         if drone_id in seen_drones:
-            violations.append(f"drone {drone_id!r} has more than one tours entry")
+            found(Kind.DUPLICATE_DRONE, f"drone {short(drone_id)} has more than one tours entry")
             continue
         seen_drones.add(drone_id)
         u = drone_index[drone_id]
         rounds = entry.get("rounds", [])
         if len(rounds) > scenario.rounds:
-            violations.append(
-                f"drone {drone_id!r} has {len(rounds)} rounds, the scenario allows "
-                f"{scenario.rounds}"
-            )
+            found(Kind.TOO_MANY_ROUNDS, f"drone {short(drone_id)} has {len(rounds)} rounds, the "
+                                        f"scenario allows {scenario.rounds}")
         for k, flight in enumerate(rounds):
-            where = f"drone {drone_id!r} round {k + 1}"
+            where = f"drone {short(drone_id)} round {k + 1}"
             known = []
             for tid in flight:
                 if tid not in target_index:
-                    violations.append(f"{where}: unknown target {tid!r}")
+                    found(Kind.UNKNOWN_ID, f"{where}: unknown target {short(tid)}")
                     continue
                 if tid in first_seen:
-                    violations.append(
-                        f"{where}: target {tid!r} already visited ({first_seen[tid]})"
-                    )
+                    found(Kind.REPEATED_TARGET,
+                          f"{where}: target {short(tid)} already visited ({first_seen[tid]})")
                 else:
                     first_seen[tid] = where
                 known.append(target_index[tid])
@@ -86,12 +155,78 @@ def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any]) -> CheckRepor
                 stats = flight_stats(scenario, u, known)
                 battery = scenario.drones[u].battery
                 if stats.energy > battery * (1 + BATTERY_RTOL):
-                    violations.append(
-                        f"{where}: energy {stats.energy:.6g} exceeds battery {battery:.6g}"
-                    )
+                    found(Kind.BATTERY, f"{where}: energy {stats.energy:.6g} exceeds battery "
+                                        f"{battery:.6g}")
     metrics = compute_metrics(scenario, tours)
-    mismatches = _compare(data.get("metrics"), metrics)
-    return CheckReport(violations=violations, mismatches=mismatches, metrics=metrics)
+    if is_file and "metrics" not in data:
+        found(Kind.MISSING_METRICS, "no metrics block: a plan reports its metrics "
+                                    "(formats.md); write it with earlybird")
+    problems += [Violation(Kind.METRIC, m) for m in _compare(data.get("metrics"), metrics)]
+    problems += [Violation(Kind.CLAIM, m)
+                 for m in _claims(scenario, data, metrics, verify_bounds)]
+    return CheckReport(problems=tuple(problems), metrics=metrics)
+
+
+_number = is_finite_number
+
+
+def _claims(scenario: Scenario, data: Mapping[str, Any], metrics: Metrics,
+            verify_bounds: bool) -> list[str]:
+    """What is false among the optional keys a plan claims."""
+    out = []
+    w = metrics.weighted_coverage
+    tol = METRIC_RTOL * max(1.0, abs(w))
+    if "status" in data and data["status"] not in STATUSES:
+        out.append(f"status: {short(data['status'])} is not a status "
+                   f"(known: {', '.join(STATUSES)})")
+    elif data.get("status") == "optimal" and not (
+            _number(data.get("gap")) and data["gap"] <= OPTIMAL_GAP):
+        out.append(f"status: 'optimal' needs a proof: a bound with gap <= {OPTIMAL_GAP:g}, got "
+                   f"gap {short(data.get('gap'))}")
+    if "bound" in data:
+        bound = data["bound"]
+        if not _number(bound) or bound < w - tol:
+            out.append(f"bound: {short(bound)} is below the plan's own weighted coverage {w:.6g}")
+        elif "gap" in data:
+            gap = data["gap"]
+            true = 0.0 if bound <= 0 else (bound - w) / bound
+            if not _number(gap) or not math.isclose(gap, true, rel_tol=1e-6, abs_tol=1e-9):
+                out.append(f"gap: reported {short(gap)}, (bound - W) / bound is {true:.6g}")
+    elif "gap" in data:
+        out.append("gap: reported without a bound")
+    if "unreachable" in data:
+        claimed = data["unreachable"]
+        true_ids = [scenario.targets[i].id for i in scenario.unreachable_targets]
+        if not isinstance(claimed, list) or sorted(map(str, claimed)) != sorted(true_ids):
+            out.append(f"unreachable: reported {short(claimed)}, the targets no drone can reach "
+                       f"and return from are {short(true_ids)}")
+    if "dropped" in data and not (isinstance(data["dropped"], int)
+                                  and not isinstance(data["dropped"], bool)
+                                  and 0 <= data["dropped"] <= scenario.num_targets):
+        out.append(f"dropped: expected a number of targets, got {short(data['dropped'])}")
+    if "candidate_lp_bound" in data and not (_number(data["candidate_lp_bound"])
+                                             and data["candidate_lp_bound"] >= 0):
+        out.append(f"candidate_lp_bound: expected a number >= 0, got "
+                   f"{short(data['candidate_lp_bound'])}")
+    if "all_tours_bound" in data:
+        claimed = data["all_tours_bound"]
+        if not _number(claimed) or claimed < w - tol:
+            out.append(f"all_tours_bound: {short(claimed)} is below the plan's own weighted "
+                       f"coverage {w:.6g}")
+        elif verify_bounds:
+            from earlybird.bounds import all_tours_bound
+
+            try:
+                true_bound = all_tours_bound(scenario).value
+            except ValueError:
+                true_bound = None
+            if true_bound is None:
+                out.append("all_tours_bound: this scenario's energy model has no all-tours "
+                           "bound")
+            elif claimed < true_bound * (1 - 1e-6) - 1e-6:
+                out.append(f"all_tours_bound: reported {claimed:.6g}, recomputed "
+                           f"{true_bound:.6g}")
+    return out
 
 
 def _compare(reported: Any, metrics: Metrics) -> list[str]:
@@ -100,17 +235,15 @@ def _compare(reported: Any, metrics: Metrics) -> list[str]:
     out = []
     for key, true in metrics.to_dict().items():
         if key not in reported:
+            out.append(f"metrics.{key}: missing, recomputed {short(true)}")
             continue
         value = reported[key]
         if isinstance(true, list):
             same = isinstance(value, list) and [*value] == true
         else:
-            same = (
-                isinstance(value, (int, float))
-                and not isinstance(value, bool)
-                and math.isclose(value, float(true),  # type: ignore[arg-type]
-                                 rel_tol=METRIC_RTOL, abs_tol=1e-6)
-            )
+            same = is_finite_number(value) and math.isclose(
+                value, float(true),  # type: ignore[arg-type]
+                rel_tol=METRIC_RTOL, abs_tol=1e-6)
         if not same:
-            out.append(f"metrics.{key}: reported {value!r}, recomputed {true!r}")
+            out.append(f"metrics.{key}: reported {short(value)}, recomputed {short(true)}")
     return out

@@ -15,8 +15,9 @@ from typing import NoReturn
 
 from earlybird import __version__
 from earlybird.candidates import ORDER_METHODS
-from earlybird.errors import InputError
+from earlybird.errors import InputError, printable
 from earlybird.generate import PRESETS, ScenarioParams, generate_scenario
+from earlybird.io.files import check_output, check_output_folder
 from earlybird.io.formats import (
     plan_from_dict,
     read_plan_dict,
@@ -118,6 +119,7 @@ def _parser() -> argparse.ArgumentParser:
     bound.add_argument("--candidates", action="store_true",
                        help="also the LP bound over the candidate tours (--tsp order)")
     bound.add_argument("--tsp", choices=ORDER_METHODS, default="2opt")
+    _force_arg(bound)
 
     convert = sub.add_parser("convert", help="convert scenarios between formats")
     convert.add_argument("input")
@@ -130,6 +132,8 @@ def _parser() -> argparse.ArgumentParser:
     convert.add_argument("--settings", metavar="FILE",
                          help="--from geojson: rounds, weights, energy, profiles (JSON/TOML)")
     convert.add_argument("--rounds", type=int, default=None, help="--from geojson: N")
+    convert.add_argument("--origin", metavar="LON,LAT",
+                         help="--to geojson of a planar scenario: its (0, 0) at LON,LAT")
     convert.add_argument("-o", "--output", required=True, help="file to write")
 
     export = sub.add_parser("export", help="missions for ground stations (QGC, WPL, GeoJSON, KML)")
@@ -144,17 +148,22 @@ def _parser() -> argparse.ArgumentParser:
                         default="multirotor")
     export.add_argument("--origin", metavar="LON,LAT",
                         help="place a planar scenario on the map: its (0, 0) at LON,LAT")
+    export.add_argument("--heading", type=float, default=None, metavar="DEG",
+                        help="yaw at take-off and every waypoint, degrees clockwise from north "
+                             "(default: none, the vehicle keeps its yaw mode)")
 
     report = sub.add_parser("report", help="one self-contained interactive HTML map of a plan")
     _scenario_arg(report)
     report.add_argument("plan")
     report.add_argument("-o", "--output", required=True, metavar="HTML")
+    _force_arg(report)
 
     timeline = sub.add_parser("timeline", help="take-off, landing and inspection times")
     _scenario_arg(timeline)
     timeline.add_argument("plan")
     timeline.add_argument("-o", "--output", metavar="CSV", help="write every event as CSV")
     timeline.add_argument("--gantt", metavar="PNG", help="draw a Gantt chart")
+    _force_arg(timeline)
 
     experiment = sub.add_parser("experiment", help="the paper's experiments: list, run, report")
     exp_sub = experiment.add_subparsers(dest="experiment_command", required=True)
@@ -170,16 +179,28 @@ def _parser() -> argparse.ArgumentParser:
     exp_run.add_argument("--seeds", type=int, default=None, metavar="K")
     exp_run.add_argument("--workers", type=int, default=None, metavar="W")
     exp_run.add_argument("--dask", metavar="ADDRESS", help="tcp://host:8786: run on Dask")
+    exp_run.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                         help="--dask: seconds to wait for the scheduler (default 10)")
     exp_run.add_argument("--retry-failed", action="store_true")
     exp_run.add_argument("--baseline", action="store_true",
-                         help="also run shared/peers/pyvrp_rounds.py (1 s per round)")
+                         help="also run the VRP baseline pyvrp_rounds.py (1 s per round)")
+    exp_run.add_argument("--peer", metavar="PATH",
+                         help="--baseline: the pyvrp_rounds.py script (default: "
+                              "$EARLYBIRD_PEER)")
     exp_report.add_argument("-o", "--output", required=True, metavar="DIR")
 
     plot = sub.add_parser("plot", help="draw a plan's flights and coverage curve")
     _scenario_arg(plot)
     plot.add_argument("plan")
     plot.add_argument("-o", "--output", required=True, help="PNG to write")
+    _force_arg(plot)
     return parser
+
+
+def _force_arg(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--force", action="store_true",
+                        help="read a plan that fails the checker anyway, to inspect it "
+                             "(never for export)")
 
 
 def _summary(scenario: Scenario, plan: Plan, params: dict[str, object]) -> str:
@@ -202,9 +223,9 @@ def _summary(scenario: Scenario, plan: Plan, params: dict[str, object]) -> str:
     for key, label in (("candidate_lp_bound", "over these candidates"),
                        ("all_tours_bound", "over all tours")):
         if key in plan.extras:
-            value = plan.extras[key]
-            gap = 0.0 if value <= 0 else 100 * (value - m.weighted_coverage) / value
-            lines.append(f"  bound {label:<21} {value:.6g} (plan within {gap:.2f} %)")
+            value = _clean_bound(plan.extras[key])
+            lines.append(f"  bound {label:<21} {value:.6g} ("
+                         f"{_gap_text(value, m.weighted_coverage, key)})")
     if plan.extras.get("dropped"):
         lines.append(f"  dropped            {plan.extras['dropped']} targets left out: their "
                      "tree's flight exceeded the battery (try --split)")
@@ -212,6 +233,8 @@ def _summary(scenario: Scenario, plan: Plan, params: dict[str, object]) -> str:
     if unreachable:
         lines.append(f"  unreachable        {len(unreachable)} targets no drone can "
                      "reach and return from")
+        if len(unreachable) == n:
+            lines.append("  hint               " + reach_hint(scenario))
     if "candidates" in params:
         lines.append(f"  candidates         {params['candidates']} maximal subtours")
     phases = ", ".join(f"{k} {v:.3f} s" for k, v in plan.runtime_s.items())
@@ -219,7 +242,27 @@ def _summary(scenario: Scenario, plan: Plan, params: dict[str, object]) -> str:
     return "\n".join(lines)
 
 
+def reach_hint(scenario: Scenario) -> str:
+    """Why nothing is reachable: the cheapest round trip against the battery."""
+    best_energy, best_u, best_i = float("inf"), 0, 0
+    for u, drone in enumerate(scenario.drones):
+        energy = scenario.energy.tour_energy(2.0 * scenario.depot_distance_m[u],
+                                             scenario.hover_s, drone)
+        i = int(energy.argmin())
+        if energy[i] < best_energy:
+            best_energy, best_u, best_i = float(energy[i]), u, i
+    drone = scenario.drones[best_u]
+    units = ("Wh" if scenario.energy.name == "rotary-wing" else
+             "hover_cost x hover_s + distance_cost x metres" if scenario.energy.name == "linear"
+             else f"the {scenario.energy.name} model's units")
+    return (f"no target is reachable: the cheapest round trip (drone "
+            f"{printable(drone.id, 30)} to target {printable(scenario.targets[best_i].id, 30)} "
+            f"and back) needs {best_energy:.6g}, its battery is {drone.battery:.6g} ({units}); "
+            "is the battery in the energy model's units?")
+
+
 def _cmd_generate(args: argparse.Namespace) -> int:
+    check_output(args.output)
     overrides = {f.name: getattr(args, f.name) for f in fields(ScenarioParams)}
     try:
         scenario = generate_scenario(args.preset, seed=args.seed, **overrides)
@@ -236,6 +279,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from earlybird.solvers import solve
 
     started = time.perf_counter()
+    inputs = [p for p in (args.scenario, args.settings) if p]
+    check_output(args.output, inputs)
+    if args.plot:
+        check_output(args.plot, [*inputs, args.output], option="--plot")
     scenario = _read(args.scenario, args.settings)
     if args.objective is not None:
         scenario = replace(scenario, weights=args.objective)
@@ -304,24 +351,53 @@ def _bounds(scenario: Scenario, order: str, candidates: bool = True) -> dict[str
 
 def _cmd_bound(args: argparse.Namespace) -> int:
     scenario = _read(args.scenario, args.settings)
+    plan = _load_plan(scenario, args.plan, args.force) if args.plan else None
     bounds = _bounds(scenario, args.tsp, candidates=args.candidates)
     labels = {"candidate_lp_bound": f"LP over the candidate tours ({args.tsp})",
               "all_tours_bound": "all tours (knapsack LP, see earlybird.bounds)"}
-    plan = _load_plan(scenario, args.plan) if args.plan else None
     for key, value in bounds.items():
+        value = _clean_bound(value)
         line = f"{labels[key]:<48} W <= {value:.6g}"
         if plan is not None:
-            w = plan.metrics.weighted_coverage
-            gap = 0.0 if value <= 0 else 100 * (value - w) / value
-            line += f"   plan W = {w:.6g}, certified gap {gap:.2f} %"
+            line += f"   plan W = {plan.metrics.weighted_coverage:.6g}, " + _gap_text(
+                value, plan.metrics.weighted_coverage, key)
         print(line)
     if not bounds:
         return EXIT_BAD_INPUT
     return 0
 
 
-def _load_plan(scenario: Scenario, path: str) -> Plan:
-    return plan_from_dict(read_plan_dict(path), scenario, source=path)
+def _clean_bound(value: float) -> float:
+    """A bound inflated against round-off (1e-7) prints as 0 when it is 0."""
+    return 0.0 if value <= 1e-6 else value
+
+
+def _gap_text(bound: float, w: float, key: str) -> str:
+    if bound <= 0:
+        return "no gap (nothing can be inspected)"
+    gap = 100 * (bound - w) / bound
+    if gap < -1e-7 and key == "candidate_lp_bound":
+        return (f"{-gap:.2f} % above the candidate bound (the plan flies tours beyond the "
+                "candidates)")
+    return f"certified gap {max(gap, 0.0):.2f} %"
+
+
+def _load_plan(scenario: Scenario, path: str, force: bool = False,
+               can_force: bool = True) -> Plan:
+    """A plan file, checked against the scenario first: a plan that fails the
+    checker is refused (one line, the first problem) unless ``force``."""
+    from earlybird.check import check_plan
+
+    data = read_plan_dict(path)
+    plan = plan_from_dict(data, scenario, source=path)  # unknown ids: the field's path
+    report = check_plan(scenario, data, verify_bounds=False)
+    if report.problems and not force:
+        more = len(report.problems) - 1
+        raise InputError(f"{path}: refusing a plan that fails the checker: "
+                         f"{report.problems[0]}" + (f" (and {more} more)" if more else "")
+                         + "; see earlybird check"
+                         + (", or --force to inspect it anyway" if can_force else ""))
+    return plan
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -331,19 +407,18 @@ def _cmd_check(args: argparse.Namespace) -> int:
     data = read_plan_dict(args.plan)
     report = check_plan(scenario, data)
     for line in report.violations:
-        print(f"violation: {line}")
+        print(f"violation: {printable(line, 400)}")
     for line in report.mismatches:
-        print(f"mismatch: {line}")
+        print(f"mismatch: {printable(line, 400)}")
     m = report.metrics
     assert m is not None
     status = "OK" if report.ok else (
         f"FAILED ({len(report.violations)} violations, {len(report.mismatches)} "
         "metric mismatches)")
-    print(f"{args.plan}: {status}; recomputed: covered {m.total_coverage}/"
+    print(f"{printable(args.plan, 200)}: {status}; recomputed: covered {m.total_coverage}/"
           f"{scenario.num_targets}, AC {m.accumulative_coverage}, W {m.weighted_coverage:.6g}, "
           f"new per round {m.new_per_round}")
-    if any(line.startswith("unknown ") or ": unknown target" in line
-           for line in report.violations):
+    if report.foreign:
         return EXIT_BAD_INPUT  # the plan is not about this scenario
     return 0 if report.ok else EXIT_VIOLATIONS
 
@@ -353,6 +428,9 @@ def _cmd_convert(args: argparse.Namespace) -> int:
     from earlybird.io.geo import load_settings, read_geojson, scenario_to_geojson
     from earlybird.io.top import read_top
 
+    check_output(args.output, [p for p in (args.input, args.settings) if p])
+    if args.origin and args.target_format != "geojson":
+        raise InputError("--origin: applies to --to geojson only")
     if args.source_format == "top":
         scenario = read_top(args.input)
     elif args.source_format == "geojson":
@@ -360,6 +438,8 @@ def _cmd_convert(args: argparse.Namespace) -> int:
     else:
         scenario = read_scenario(args.input)
     if args.target_format == "geojson":
+        if args.origin:
+            scenario = replace(scenario, geo_origin=_origin(args.origin))
         write_json(scenario_to_geojson(scenario), args.output)
         print(f"wrote {args.output}: {scenario.num_targets} targets, "
               f"{scenario.num_drones} depots")
@@ -383,13 +463,15 @@ def _origin(text: str) -> tuple[float, float]:
 def _cmd_export(args: argparse.Namespace) -> int:
     from earlybird.io.export import export_plan
 
+    out = check_output_folder(args.output)
     scenario = _read(args.scenario, args.settings)
     if args.origin:
         scenario = replace(scenario, geo_origin=_origin(args.origin))
-    plan = _load_plan(scenario, args.plan)
+    plan = _load_plan(scenario, args.plan, can_force=False)  # never a mission of a bad plan
     try:
-        files = export_plan(scenario, plan, args.format, args.output, altitude_m=args.altitude,
-                            firmware=args.firmware, vehicle=args.vehicle)
+        files = export_plan(scenario, plan, args.format, out, altitude_m=args.altitude,
+                            firmware=args.firmware, vehicle=args.vehicle,
+                            heading_deg=args.heading)
     except ValueError as exc:
         raise InputError(str(exc)) from None
     print(f"wrote {len(files)} file(s) to {args.output}")
@@ -399,22 +481,30 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from earlybird.report import write_plan_report
 
+    check_output(args.output, [p for p in (args.scenario, args.settings, args.plan) if p])
     scenario = _read(args.scenario, args.settings)
-    write_plan_report(scenario, _load_plan(scenario, args.plan), args.output)
+    write_plan_report(scenario, _load_plan(scenario, args.plan, args.force), args.output)
     print(f"wrote {args.output}")
     return 0
 
 
 def _cmd_timeline(args: argparse.Namespace) -> int:
-    from earlybird.timeline import save_gantt, timeline_text, write_timeline_csv
+    from earlybird.timeline import timeline_text, write_timeline_csv
 
+    inputs = [p for p in (args.scenario, args.settings, args.plan) if p]
+    if args.output:
+        check_output(args.output, inputs)
+    if args.gantt:
+        check_output(args.gantt, [*inputs, args.output or ""], option="--gantt")
     scenario = _read(args.scenario, args.settings)
-    plan = _load_plan(scenario, args.plan)
+    plan = _load_plan(scenario, args.plan, args.force)
     print(timeline_text(scenario, plan))
     if args.output:
         write_timeline_csv(scenario, plan, args.output)
         print(f"wrote {args.output}")
     if args.gantt:
+        from earlybird.plotting import save_gantt
+
         save_gantt(scenario, plan, args.gantt)
         print(f"wrote {args.gantt}")
     return 0
@@ -430,6 +520,23 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             print(f"{exp.name:<8} {n_tasks:>6} runs  {exp.title}\n{'':<16}algorithms: "
                   f"{algorithms}; seeds {exp.seeds}")
         return 0
+    if args.experiment_command == "run":
+        if args.workers is not None and args.workers < 1:
+            raise InputError(f"--workers: must be >= 1, got {args.workers}")
+        if args.seeds is not None and args.seeds < 1:
+            raise InputError(f"--seeds: must be >= 1, got {args.seeds}")
+        if not args.connect_timeout > 0:
+            raise InputError(f"--connect-timeout: must be > 0, got {args.connect_timeout}")
+        if args.baseline:
+            import os
+
+            peer = args.peer or os.environ.get("EARLYBIRD_PEER")
+            if not peer or not os.path.isfile(peer):
+                raise InputError(f"--peer: the baseline script pyvrp_rounds.py is needed for "
+                                 f"--baseline, got {peer!r} (--peer PATH or EARLYBIRD_PEER)")
+            os.environ["EARLYBIRD_PEER"] = os.path.abspath(peer)  # read by the workers
+    else:
+        check_output_folder(args.output)
     exp = load_experiment(args.name)
     if args.small:
         exp = exp.small()
@@ -438,8 +545,6 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         if args.experiment_command == "run":
             from earlybird.experiments.runner import pending_tasks, run_experiment
 
-            if args.seeds is not None and args.seeds < 1:
-                raise InputError(f"--seeds: must be >= 1, got {args.seeds}")
             todo = len(pending_tasks(exp, store, args.seeds, args.retry_failed, args.baseline))
             total = len(exp.tasks(args.seeds, args.baseline))
             print(f"{exp.name}: {total} runs, {total - todo} already in {args.store}, "
@@ -447,7 +552,8 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             try:
                 done, failed = run_experiment(exp, store, seeds=args.seeds, workers=args.workers,
                                               dask=args.dask, retry_failed=args.retry_failed,
-                                              with_baseline=args.baseline)
+                                              with_baseline=args.baseline,
+                                              connect_timeout=args.connect_timeout)
             except KeyboardInterrupt:
                 print("earlybird: interrupted; finished runs are stored, run again to resume",
                       file=sys.stderr)
@@ -460,7 +566,10 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         try:
             files = report_experiment(exp, store, args.output)
         except ValueError as exc:
-            raise InputError(str(exc)) from None
+            hint = ""
+            if not args.small and store.rows(exp.small().name):
+                hint = f" (the store has {exp.small().name}: add --small)"
+            raise InputError(f"{exc}{hint}") from None
         for path in files:
             print(f"wrote {path}")
         return 0
@@ -471,8 +580,9 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from earlybird.plotting import save_plan_figure
 
+    check_output(args.output, [p for p in (args.scenario, args.settings, args.plan) if p])
     scenario = _read(args.scenario, args.settings)
-    plan = _load_plan(scenario, args.plan)
+    plan = _load_plan(scenario, args.plan, args.force)
     save_plan_figure(scenario, plan, args.output)
     print(f"wrote {args.output}")
     return 0
@@ -489,16 +599,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return COMMANDS[args.command](args)
     except InputError as exc:
-        print(f"earlybird: error: {exc}", file=sys.stderr)
+        print(f"earlybird: error: {_one_line(str(exc))}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:  # a write that failed late (disk full, a folder made read-only)
+        if isinstance(exc, BrokenPipeError):
+            return _broken_pipe()
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"earlybird: error: {_one_line(where + (exc.strerror or str(exc)))}",
+              file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("earlybird: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # output piped into head and the like
-        import os
 
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
+
+def _broken_pipe() -> int:
+    """Output piped into ``head`` and the like: stop quietly."""
+    import os
+
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return 0
+
+
+def _one_line(message: str, limit: int = 400) -> str:
+    """An error message as one line of reasonable length (values are quoted
+    short where they are made; this is the safety net)."""
+    message = printable(" ".join(message.split()), limit)
+    return message
 
 
 if __name__ == "__main__":

@@ -97,8 +97,7 @@ class LinearEnergy:
         }
 
 
-def _is_number(value: object) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+from earlybird.validate import is_number as _is_number  # noqa: E402
 
 
 def _linear_from_dict(spec: Mapping[str, Any]) -> LinearEnergy:

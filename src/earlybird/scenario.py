@@ -7,7 +7,6 @@ index in :attr:`Scenario.drones` and :attr:`Scenario.targets`.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -16,21 +15,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.energy import EnergyModel, LinearEnergy
+from earlybird.errors import short
+from earlybird.validate import MAX_COORDINATE_M
+from earlybird.validate import is_finite_number as _finite
 
 Weights = str | tuple[float, ...]
 
 
-def _finite(value: object) -> bool:
-    return (
-        isinstance(value, (int, float))
-        and not isinstance(value, bool)
-        and math.isfinite(value)
-    )
-
-
 def _check_point(owner: str, name: str, point: tuple[float, float]) -> None:
     if len(point) != 2 or not all(_finite(c) for c in point):
-        raise ValueError(f"{owner}: {name} must be two finite numbers, got {list(point)!r}")
+        raise ValueError(f"{owner}: {name} must be two finite numbers, got {short(list(point))}")
+    if max(abs(point[0]), abs(point[1])) > MAX_COORDINATE_M:
+        raise ValueError(f"{owner}: {name} {short(list(point))} is beyond the planar range "
+                         f"of +-{MAX_COORDINATE_M:g} m (convert map coordinates with "
+                         "earlybird convert --from geojson)")
 
 
 @dataclass(frozen=True)
@@ -44,13 +42,13 @@ class Drone:
 
     def __post_init__(self) -> None:
         if not isinstance(self.id, str) or not self.id:
-            raise ValueError(f"drone id must be a non-empty string, got {self.id!r}")
-        owner = f"drone {self.id!r}"
+            raise ValueError(f"drone id must be a non-empty string, got {short(self.id)}")
+        owner = f"drone {short(self.id)}"
         _check_point(owner, "depot", self.depot)
         for name in ("battery", "speed_mps"):
             value = getattr(self, name)
             if not _finite(value) or value <= 0:
-                raise ValueError(f"{owner}: {name} must be > 0, got {value!r}")
+                raise ValueError(f"{owner}: {name} must be > 0, got {short(value)}")
 
 
 @dataclass(frozen=True)
@@ -64,13 +62,13 @@ class Target:
 
     def __post_init__(self) -> None:
         if not isinstance(self.id, str) or not self.id:
-            raise ValueError(f"target id must be a non-empty string, got {self.id!r}")
-        owner = f"target {self.id!r}"
+            raise ValueError(f"target id must be a non-empty string, got {short(self.id)}")
+        owner = f"target {short(self.id)}"
         _check_point(owner, "xy", self.xy)
         for name in ("hover_s", "value"):
             value = getattr(self, name)
             if not _finite(value) or value < 0:
-                raise ValueError(f"{owner}: {name} must be >= 0, got {value!r}")
+                raise ValueError(f"{owner}: {name} must be >= 0, got {short(value)}")
 
 
 def round_weights(weights: Weights, rounds: int) -> NDArray[np.float64]:
@@ -121,9 +119,9 @@ class Scenario:
         object.__setattr__(self, "drones", tuple(self.drones))
         object.__setattr__(self, "targets", tuple(self.targets))
         if isinstance(self.rounds, bool) or not isinstance(self.rounds, int):
-            raise ValueError(f"rounds: must be an integer >= 1, got {self.rounds!r}")
+            raise ValueError(f"rounds: must be an integer >= 1, got {short(self.rounds)}")
         if self.rounds < 1:
-            raise ValueError(f"rounds: must be an integer >= 1, got {self.rounds!r}")
+            raise ValueError(f"rounds: must be an integer >= 1, got {short(self.rounds)}")
         if not self.drones:
             raise ValueError("drones: a scenario needs at least one drone, got none")
         if not self.targets:
@@ -135,14 +133,14 @@ class Scenario:
                     raise ValueError(f"{kind}s: duplicate id {item.id!r}")
                 seen.add(item.id)
         if not _finite(self.recharge_s) or self.recharge_s < 0:
-            raise ValueError(f"recharge_s: must be >= 0, got {self.recharge_s!r}")
+            raise ValueError(f"recharge_s: must be >= 0, got {short(self.recharge_s)}")
         if self.geo_origin is not None:
             lon, lat = self.geo_origin
             if not (_finite(lon) and _finite(lat) and -180 <= lon <= 180 and -90 <= lat <= 90):
                 raise ValueError(f"geo.origin: must be [lon, lat] in range, got "
                                  f"{list(self.geo_origin)!r}")
         if not isinstance(self.energy, EnergyModel):
-            raise ValueError(f"energy: not an energy model, got {self.energy!r}")
+            raise ValueError(f"energy: not an energy model, got {short(self.energy)}")
         self._check_weights()
 
     def _check_weights(self) -> None:
@@ -150,11 +148,11 @@ class Scenario:
         if isinstance(weights, str):
             if weights not in ("ac", "tc"):
                 raise ValueError(
-                    f"weights: must be 'ac', 'tc' or a list of numbers, got {weights!r}"
+                    f"weights: must be 'ac', 'tc' or a list of numbers, got {short(weights)}"
                 )
             return
         if not isinstance(weights, Sequence):
-            raise ValueError(f"weights: must be 'ac', 'tc' or a list, got {weights!r}")
+            raise ValueError(f"weights: must be 'ac', 'tc' or a list, got {short(weights)}")
         items = tuple(weights)
         if len(items) != self.rounds:
             raise ValueError(
@@ -162,13 +160,18 @@ class Scenario:
             )
         for k, w in enumerate(items):
             if not _finite(w) or w < 0:
-                raise ValueError(f"weights[{k}]: must be a number >= 0, got {w!r}")
+                raise ValueError(f"weights[{k}]: must be a number >= 0, got {short(w)}")
             if k and w > items[k - 1]:
                 raise ValueError(
-                    f"weights[{k}]: weights must be non-increasing, got {w!r} "
-                    f"after {items[k - 1]!r}"
+                    f"weights[{k}]: weights must be non-increasing, got {short(w)} "
+                    f"after {short(items[k - 1])}"
                 )
         object.__setattr__(self, "weights", tuple(float(w) for w in items))
+
+    @property
+    def weights_label(self) -> str:
+        """``"ac"``, ``"tc"`` or ``"custom"``: the prefix of plan algorithm names."""
+        return self.weights if isinstance(self.weights, str) else "custom"
 
     # Hot data, computed once (the dataclass is frozen, so caching is safe).
 

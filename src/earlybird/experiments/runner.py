@@ -19,10 +19,12 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any, TextIO
 
+from earlybird.errors import InputError
 from earlybird.experiments.spec import BASELINE, Experiment, Task
 from earlybird.experiments.store import ResultStore
 
-PEER = Path(__file__).resolve().parents[3].parent / "shared" / "peers" / "pyvrp_rounds.py"
+PEER_ENV = "EARLYBIRD_PEER"
+"""Environment variable naming the VRP baseline script (``pyvrp_rounds.py``)."""
 
 
 def run_task(task: dict[str, Any]) -> dict[str, Any]:
@@ -69,11 +71,43 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
 
 
 def _peer() -> Path:
-    env = os.environ.get("EARLYBIRD_PEER")
-    path = Path(env) if env else PEER
-    if not path.exists():
-        raise FileNotFoundError(f"baseline not found at {path} (set EARLYBIRD_PEER)")
-    return path
+    env = os.environ.get(PEER_ENV)
+    if not env or not Path(env).is_file():
+        raise FileNotFoundError(f"baseline script not found ({PEER_ENV}={env!r}): give "
+                                "--peer PATH/pyvrp_rounds.py")
+    return Path(env)
+
+
+def _watch_parent() -> None:
+    """Worker initialiser: exit when the coordinating process dies.
+
+    A pool worker blocks on its task queue; if the parent is killed (SIGKILL
+    gives it no chance to clean up) the worker would wait forever. On Linux
+    the kernel sends the worker SIGTERM when its parent dies
+    (``PR_SET_PDEATHSIG``); elsewhere a thread polls the parent's pid.
+    """
+    import threading
+
+    parent = os.getppid()
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            import signal
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1: PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover - exotic libc
+            pass
+    if os.getppid() != parent:  # died before the call took effect
+        os._exit(1)
+
+    def poll() -> None:
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=poll, name="earlybird-parent-watch", daemon=True).start()
 
 
 class Progress:
@@ -110,12 +144,16 @@ def pending_tasks(experiment: Experiment, store: ResultStore, seeds: int | None 
 def run_experiment(experiment: Experiment, store: ResultStore, *, seeds: int | None = None,
                    workers: int | None = None, dask: str | None = None,
                    retry_failed: bool = False, with_baseline: bool = False,
-                   progress: TextIO | None = None) -> tuple[int, int]:
+                   progress: TextIO | None = None, connect_timeout: float = 10.0
+                   ) -> tuple[int, int]:
     """Run what is not stored yet; returns (runs done now, failures among them)."""
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers: must be >= 1, got {workers}")
     todo = pending_tasks(experiment, store, seeds, retry_failed, with_baseline)
     payloads = [dict(asdict(t), key=t.key) for t in todo]
     bar = Progress(len(payloads), progress)
-    results = _dask(payloads, dask) if dask else _local(payloads, workers)
+    results = (_dask(payloads, dask, connect_timeout) if dask
+               else _local(payloads, workers))
     done = failed = 0
     for record in results:
         store.put(record)
@@ -133,7 +171,7 @@ def _local(payloads: list[dict[str, Any]], workers: int | None) -> Iterable[dict
         for payload in payloads:
             yield run_task(payload)
         return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with ProcessPoolExecutor(max_workers=workers, initializer=_watch_parent) as pool:
         pending = {pool.submit(run_task, p) for p in payloads[: 2 * workers]}
         queue = iter(payloads[2 * workers:])
         try:
@@ -149,14 +187,24 @@ def _local(payloads: list[dict[str, Any]], workers: int | None) -> Iterable[dict
             raise
 
 
-def _dask(payloads: list[dict[str, Any]], address: str) -> Iterable[dict[str, Any]]:
+def _dask(payloads: list[dict[str, Any]], address: Any, connect_timeout: float = 10.0
+          ) -> Iterable[dict[str, Any]]:
     try:
         from distributed import Client, as_completed
-    except ImportError as exc:  # pragma: no cover
-        raise ImportError("--dask needs dask.distributed: pip install 'earlybird[dask]'") from exc
+    except ImportError:  # pragma: no cover
+        raise InputError("--dask needs dask.distributed: pip install 'earlybird[dask]'"
+                         ) from None
     if not payloads:
         return
-    client = address if not isinstance(address, str) else Client(address)
+    if isinstance(address, str):
+        try:
+            client = Client(address, timeout=connect_timeout)
+        except (OSError, TimeoutError) as exc:
+            raise InputError(f"--dask: cannot reach the scheduler at {address!r} within "
+                             f"{connect_timeout:g} s ({type(exc).__name__}); is it running? "
+                             "(--connect-timeout S)") from None
+    else:
+        client = address
     try:
         futures = client.map(run_task, payloads, pure=False)
         for future in as_completed(futures):

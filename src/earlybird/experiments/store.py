@@ -13,6 +13,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from earlybird.errors import InputError
+
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS runs (
     key TEXT PRIMARY KEY,
@@ -40,10 +42,19 @@ class ResultStore:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._db = sqlite3.connect(self.path, timeout=30)
-        self._db.execute("PRAGMA journal_mode=WAL")
-        self._db.executescript(SCHEMA)
+        if self.path.is_dir():
+            raise InputError(f"--store: {path} is a folder; give an SQLite file")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._db = sqlite3.connect(self.path, timeout=30)
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.executescript(SCHEMA)
+        except sqlite3.OperationalError as exc:
+            raise InputError(f"{path}: cannot open the results store ({exc})") from None
+        except sqlite3.DatabaseError as exc:
+            raise InputError(f"{path}: not an earlybird results store ({exc})") from None
+        except OSError as exc:
+            raise InputError(f"{path}: cannot open ({exc.strerror or exc})") from None
 
     def close(self) -> None:
         self._db.close()

@@ -7,11 +7,15 @@ Coordinates go back to lon/lat through the scenario's projection (see
 from __future__ import annotations
 
 import json
+import math
 import os
+import re
 from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import escape
 
+from earlybird.colours import DRONE_COLOURS, UNINSPECTED, kml_colour
+from earlybird.io.files import atomic_write, check_output_folder, inside, safe_names
 from earlybird.io.geo import to_lonlat
 from earlybird.plan import Plan
 from earlybird.scenario import Scenario
@@ -30,70 +34,89 @@ VEHICLE = {"multirotor": 2, "fixed-wing": 1, "vtol": 20}
 """MAV_TYPE values (2: quadrotor)."""
 
 
+def mission_file_stems(scenario: Scenario, plan: Plan) -> dict[tuple[int, int], str]:
+    """The file stem of every flight's mission: ``<drone>-roundKK``, the drone id
+    made safe by :func:`earlybird.io.files.safe_names` (the id itself stays
+    intact inside the files)."""
+    names = safe_names(d.id for d in scenario.drones)
+    return {(u, k): f"{names[scenario.drones[u].id]}-round{k + 1:02d}"
+            for u, k, _ in plan.flights()}
+
+
 def export_plan(scenario: Scenario, plan: Plan, fmt: str, directory: str | os.PathLike[str],
                 altitude_m: float = 50.0, firmware: str = "px4",
-                vehicle: str = "multirotor") -> list[Path]:
-    """Write the plan in ``fmt`` under ``directory``; returns the files written."""
+                vehicle: str = "multirotor", heading_deg: float | None = None) -> list[Path]:
+    """Write the plan in ``fmt`` under ``directory``; returns the files written.
+
+    ``heading_deg`` (0-360, clockwise from north) is the yaw of take-off and
+    waypoints; by default none is given (NaN: the vehicle keeps its yaw mode).
+    Every file is written directly in ``directory``, whatever the ids.
+    """
     if fmt not in EXPORT_FORMATS:
         raise ValueError(f"unknown format {fmt!r} (known: {', '.join(EXPORT_FORMATS)})")
-    if not altitude_m > 0:
+    if not (math.isfinite(altitude_m) and altitude_m > 0):
         raise ValueError(f"--altitude: must be > 0, got {altitude_m}")
-    out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
+    if heading_deg is not None and not (math.isfinite(heading_deg) and 0 <= heading_deg < 360):
+        raise ValueError(f"--heading: must be in [0, 360), got {heading_deg}")
+    out = check_output_folder(directory)
     depots = to_lonlat(scenario, scenario.depot_xy)
     targets = to_lonlat(scenario, scenario.target_xy)
+    yaw = math.nan if heading_deg is None else float(heading_deg)
     written: list[Path] = []
     if fmt in ("qgc", "wpl"):
-        for u, rounds in enumerate(plan.tours):
-            for k, flight in enumerate(rounds):
-                if not flight:
-                    continue
-                stem = f"{scenario.drones[u].id}-round{k + 1:02d}"
-                items = _mission_items(scenario, u, flight, depots, targets, altitude_m)
-                if fmt == "qgc":
-                    path = out / f"{stem}.plan"
-                    path.write_text(json.dumps(_qgc_plan(scenario, u, depots, items, altitude_m,
-                                                         FIRMWARE[firmware], VEHICLE[vehicle]),
-                                               indent=1))
-                else:
-                    path = out / f"{stem}.waypoints"
-                    path.write_text(_wpl(depots[u], items))
-                written.append(path)
+        stems = mission_file_stems(scenario, plan)
+        for u, k, flight in plan.flights():
+            items = _mission_items(scenario, u, flight, depots, targets, altitude_m, yaw)
+            if fmt == "qgc":
+                path = inside(out, f"{stems[u, k]}.plan")
+                text = json.dumps(_qgc_plan(scenario, u, depots, items, FIRMWARE[firmware],
+                                            VEHICLE[vehicle]), indent=1, allow_nan=False)
+            else:
+                path = inside(out, f"{stems[u, k]}.waypoints")
+                text = _wpl(depots[u], items)
+            atomic_write(path, text)
+            written.append(path)
     elif fmt == "geojson":
-        path = out / "plan.geojson"
-        path.write_text(json.dumps(plan_geojson(scenario, plan), indent=1))
+        path = inside(out, "plan.geojson")
+        atomic_write(path, json.dumps(plan_geojson(scenario, plan), indent=1, allow_nan=False))
         written.append(path)
     else:
-        path = out / "plan.kml"
-        path.write_text(plan_kml(scenario, plan))
+        path = inside(out, "plan.kml")
+        atomic_write(path, plan_kml(scenario, plan))
         written.append(path)
     return written
 
 
 def _mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...], depots: Any,
-                   targets: Any, altitude: float) -> list[tuple[int, int, list[float]]]:
-    """(command, frame, [p1..p4, lat, lon, alt]) for take-off, waypoints, return."""
+                   targets: Any, altitude: float, yaw: float
+                   ) -> list[tuple[int, int, list[float]]]:
+    """(command, frame, [p1..p4, lat, lon, alt]) for take-off, waypoints, return.
+
+    Param 4 of TAKEOFF and WAYPOINT is the yaw: NaN unless a heading is given
+    (MAVLink reads 0 as "face north", NaN as "keep the current yaw mode").
+    """
     lon, lat = depots[drone]
     items = [(MAV_CMD_NAV_TAKEOFF, MAV_FRAME_GLOBAL_RELATIVE_ALT,
-              [0.0, 0.0, 0.0, 0.0, float(lat), float(lon), altitude])]
+              [0.0, 0.0, 0.0, yaw, float(lat), float(lon), altitude])]
     for t in flight:
         tl, tt = targets[t]
         hold = float(scenario.targets[t].hover_s)
         items.append((MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL_RELATIVE_ALT,
-                      [hold, 0.0, 0.0, 0.0, float(tt), float(tl), altitude]))
+                      [hold, 0.0, 0.0, yaw, float(tt), float(tl), altitude]))
     items.append((MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_FRAME_GLOBAL_RELATIVE_ALT,
                   [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
     return items
 
 
 def _qgc_plan(scenario: Scenario, drone: int, depots: Any,
-              items: list[tuple[int, int, list[float]]], altitude: float, firmware: int,
+              items: list[tuple[int, int, list[float]]], firmware: int,
               vehicle: int) -> dict[str, Any]:
     lon, lat = depots[drone]
     speed = scenario.drones[drone].speed_mps
     simple = []
     for k, (command, frame, params) in enumerate(items, start=1):
-        p = list(params)
+        # QGroundControl writes a NaN parameter as null.
+        p: list[float | None] = [None if math.isnan(v) else v for v in params]
         if command == MAV_CMD_NAV_RETURN_TO_LAUNCH:
             p = [0, 0, 0, 0, 0, 0, 0]
         simple.append({"autoContinue": True, "command": command, "doJumpId": k,
@@ -118,6 +141,7 @@ def _wpl(depot: Any, items: list[tuple[int, int, list[float]]]) -> str:
              f"0\t1\t{MAV_FRAME_GLOBAL}\t{MAV_CMD_NAV_WAYPOINT}\t0\t0\t0\t0\t"
              f"{lat:.8f}\t{lon:.8f}\t0.000000\t1"]
     for k, (command, frame, p) in enumerate(items, start=1):
+        # NaN prints as "nan", which QGC and pymavlink read back as NaN.
         lines.append(f"{k}\t0\t{frame}\t{command}\t{p[0]:g}\t{p[1]:g}\t{p[2]:g}\t{p[3]:g}\t"
                      f"{p[4]:.8f}\t{p[5]:.8f}\t{p[6]:.6f}\t1")
     return "\n".join(lines) + "\n"
@@ -152,35 +176,56 @@ def plan_geojson(scenario: Scenario, plan: Plan) -> dict[str, Any]:
     return {"type": "FeatureCollection", "features": features}
 
 
-_KML_COLOURS = ["ff1f77b4", "ff0e7fff", "ff2ca02c", "ff2827d6", "ffbd6794", "ff4b568c",
-                "ffc277e3", "ff7f7f7f", "ff22bdbc", "ffcfbe17"]
+_XML_INVALID = re.compile("[^\u0009\u000a\u000d\u0020-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+
+
+def _xml(text: str) -> str:
+    """Text as XML character data: escaped, characters XML 1.0 forbids replaced."""
+    return escape(_XML_INVALID.sub("\ufffd", text))
 
 
 def plan_kml(scenario: Scenario, plan: Plan) -> str:
-    """The flights and targets as a KML document for Google Earth."""
+    """The flights and every target as a KML document for Google Earth.
+
+    Each drone has the colour it has in the plots and the report; targets
+    never inspected are grey and say so.
+    """
     depots = to_lonlat(scenario, scenario.depot_xy)
     targets = to_lonlat(scenario, scenario.target_xy)
     flights = flight_times(scenario, plan)
     parts = ['<?xml version="1.0" encoding="UTF-8"?>',
              '<kml xmlns="http://www.opengis.net/kml/2.2"><Document>',
-             f"<name>{escape(scenario.name or 'earlybird plan')}</name>"]
+             f"<name>{_xml(scenario.name or 'earlybird plan')}</name>"]
     for u in range(scenario.num_drones):
-        colour = _KML_COLOURS[u % len(_KML_COLOURS)]
+        colour = kml_colour(DRONE_COLOURS[u % len(DRONE_COLOURS)])
         parts.append(f'<Style id="d{u}"><LineStyle><color>{colour}</color><width>2</width>'
                      f"</LineStyle><IconStyle><color>{colour}</color></IconStyle></Style>")
+    parts.append(f'<Style id="uninspected"><IconStyle><color>{kml_colour(UNINSPECTED)}</color>'
+                 "</IconStyle></Style>")
     for f in flights:
         coords = " ".join(f"{x:.8f},{y:.8f},0" for x, y in
                           [depots[f.drone], *[targets[t] for t in f.targets], depots[f.drone]])
-        parts.append(f"<Placemark><name>{escape(scenario.drones[f.drone].id)} round {f.round}"
+        parts.append(f"<Placemark><name>{_xml(scenario.drones[f.drone].id)} round {f.round}"
                      f"</name><styleUrl>#d{f.drone}</styleUrl><LineString><coordinates>"
                      f"{coords}</coordinates></LineString></Placemark>")
+    seen: set[int] = set()
     for f in flights:
         for t, when in zip(f.targets, f.arrival_s, strict=True):
+            if t in seen:
+                continue
+            seen.add(t)
             x, y = targets[t]
-            parts.append(f"<Placemark><name>{escape(scenario.targets[t].id)}</name>"
+            parts.append(f"<Placemark><name>{_xml(scenario.targets[t].id)}</name>"
                          f"<description>round {f.round}, drone "
-                         f"{escape(scenario.drones[f.drone].id)}, at {when:.0f} s</description>"
+                         f"{_xml(scenario.drones[f.drone].id)}, at {when:.0f} s</description>"
                          f"<styleUrl>#d{f.drone}</styleUrl><Point><coordinates>{x:.8f},{y:.8f},0"
                          f"</coordinates></Point></Placemark>")
+    for t in range(scenario.num_targets):
+        if t not in seen:
+            x, y = targets[t]
+            parts.append(f"<Placemark><name>{_xml(scenario.targets[t].id)}</name>"
+                         "<description>not inspected</description><styleUrl>#uninspected"
+                         f"</styleUrl><Point><coordinates>{x:.8f},{y:.8f},0</coordinates>"
+                         "</Point></Placemark>")
     parts.append("</Document></kml>")
     return "\n".join(parts) + "\n"

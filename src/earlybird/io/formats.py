@@ -7,16 +7,16 @@ line naming the file, the field and the bad value.
 from __future__ import annotations
 
 import json
-import math
 import os
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 from earlybird.energy import energy_model_from_dict
-from earlybird.errors import InputError
+from earlybird.errors import InputError, short
+from earlybird.io.files import atomic_write
 from earlybird.plan import Plan
 from earlybird.scenario import Drone, Scenario, Target
+from earlybird.validate import is_finite_number, is_number
 
 SCENARIO_FORMAT = "earlybird.scenario/1"
 PLAN_FORMAT = "earlybird.plan/1"
@@ -34,8 +34,15 @@ def _load_json(path: str | os.PathLike[str]) -> Any:
         raise InputError(
             f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
         ) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason}); JSON "
+                         "files must be UTF-8") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a folder, not a file") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except RecursionError:
+        raise InputError(f"{path}: not valid JSON (nested too deeply)") from None
 
 
 class _Reader:
@@ -55,30 +62,30 @@ class _Reader:
         return obj[key]
 
     def number(self, value: Any, where: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(where, f"expected a number, got {value!r}")
-        if not math.isfinite(value):
-            raise self.fail(where, f"expected a finite number, got {value!r}")
+        if not is_number(value):
+            raise self.fail(where, f"expected a number, got {short(value)}")
+        if not is_finite_number(value):
+            raise self.fail(where, f"expected a finite number, got {short(value)}")
         return float(value)
 
     def point(self, value: Any, where: str) -> tuple[float, float]:
         if not isinstance(value, list) or len(value) != 2:
-            raise self.fail(where, f"expected [x, y], got {value!r}")
+            raise self.fail(where, f"expected [x, y], got {short(value)}")
         return (self.number(value[0], f"{where}[0]"), self.number(value[1], f"{where}[1]"))
 
     def string(self, value: Any, where: str) -> str:
         if not isinstance(value, str) or not value:
-            raise self.fail(where, f"expected a non-empty string, got {value!r}")
+            raise self.fail(where, f"expected a non-empty string, got {short(value)}")
         return value
 
     def obj(self, value: Any, where: str) -> Mapping[str, Any]:
         if not isinstance(value, dict):
-            raise self.fail(where, f"expected an object, got {value!r}")
+            raise self.fail(where, f"expected an object, got {short(value)}")
         return value
 
     def array(self, value: Any, where: str) -> list[Any]:
         if not isinstance(value, list):
-            raise self.fail(where, f"expected a list, got {value!r}")
+            raise self.fail(where, f"expected a list, got {short(value)}")
         return value
 
 
@@ -88,15 +95,15 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
     data = r.obj(data, "scenario")
     fmt = r.get(data, "format", "format")
     if fmt != SCENARIO_FORMAT:
-        raise r.fail("format", f"expected {SCENARIO_FORMAT!r}, got {fmt!r}")
+        raise r.fail("format", f"expected {SCENARIO_FORMAT!r}, got {short(fmt)}")
     rounds = r.get(data, "rounds", "rounds")
     if isinstance(rounds, bool) or not isinstance(rounds, int):
-        raise r.fail("rounds", f"expected an integer, got {rounds!r}")
+        raise r.fail("rounds", f"expected an integer, got {short(rounds)}")
     weights = r.get(data, "weights", "weights", "ac")
     if isinstance(weights, list):
         weights = tuple(r.number(w, f"weights[{k}]") for k, w in enumerate(weights))
     elif not isinstance(weights, str):
-        raise r.fail("weights", f"expected 'ac', 'tc' or a list, got {weights!r}")
+        raise r.fail("weights", f"expected 'ac', 'tc' or a list, got {short(weights)}")
     drones = []
     for k, item in enumerate(r.array(r.get(data, "drones", "drones"), "drones")):
         where = f"drones[{k}]"
@@ -124,12 +131,12 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
     recharge = r.number(r.get(data, "recharge_s", "recharge_s", 0.0), "recharge_s")
     name = data.get("name", "")
     if not isinstance(name, str):
-        raise r.fail("name", f"expected a string, got {name!r}")
+        raise r.fail("name", f"expected a string, got {short(name)}")
     geo_origin = None
     if "geo" in data:  # optional: where the planar frame sits on the map
         geo = r.obj(data["geo"], "geo")
         if geo.get("projection") != "aeqd":
-            raise r.fail("geo.projection", f"expected 'aeqd', got {geo.get('projection')!r}")
+            raise r.fail("geo.projection", f"expected 'aeqd', got {short(geo.get('projection'))}")
         geo_origin = (r.number(r.get(geo, "lon_0", "geo"), "geo.lon_0"),
                       r.number(r.get(geo, "lat_0", "geo"), "geo.lat_0"))
     try:
@@ -188,14 +195,9 @@ def read_scenario(path: str | os.PathLike[str]) -> Scenario:
 
 
 def write_json(data: Any, path: str | os.PathLike[str]) -> None:
-    """Write JSON atomically (a crash never leaves half a file)."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_name(f".{target.name}.tmp")
-    with open(tmp, "w", encoding="utf-8") as handle:
-        json.dump(data, handle, indent=1)
-        handle.write("\n")
-    os.replace(tmp, target)
+    """Write JSON atomically: a unique temporary file renamed over ``path``, so a
+    crash never leaves half a file and two writers never mix their bytes."""
+    atomic_write(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
 
 
 def write_scenario(scenario: Scenario, path: str | os.PathLike[str]) -> None:
@@ -232,7 +234,7 @@ def read_plan_dict(path: str | os.PathLike[str]) -> dict[str, Any]:
     data = dict(r.obj(data, "plan"))
     fmt = r.get(data, "format", "format")
     if fmt != PLAN_FORMAT:
-        raise r.fail("format", f"expected {PLAN_FORMAT!r}, got {fmt!r}")
+        raise r.fail("format", f"expected {PLAN_FORMAT!r}, got {short(fmt)}")
     for k, tour in enumerate(r.array(r.get(data, "tours", "tours"), "tours")):
         where = f"tours[{k}]"
         tour = r.obj(tour, where)
@@ -256,16 +258,21 @@ def plan_from_dict(data: Mapping[str, Any], scenario: Scenario, source: str = "<
     drone_index = {d.id: u for u, d in enumerate(scenario.drones)}
     target_index = {t.id: i for i, t in enumerate(scenario.targets)}
     tours: list[list[list[int]]] = [[] for _ in scenario.drones]
+    seen: dict[str, int] = {}
     for k, tour in enumerate(data["tours"]):
         if tour["drone"] not in drone_index:
-            raise InputError(f"{source}: tours[{k}].drone: unknown drone {tour['drone']!r}")
+            raise InputError(f"{source}: tours[{k}].drone: unknown drone {short(tour['drone'])}")
+        if tour["drone"] in seen:
+            raise InputError(f"{source}: tours[{k}].drone: drone {short(tour['drone'])} already "
+                             f"has an entry (tours[{seen[tour['drone']]}])")
+        seen[tour["drone"]] = k
         flights = []
         for n, flight in enumerate(tour["rounds"]):
             ids = []
             for j, tid in enumerate(flight):
                 if tid not in target_index:
                     raise InputError(
-                        f"{source}: tours[{k}].rounds[{n}][{j}]: unknown target {tid!r}"
+                        f"{source}: tours[{k}].rounds[{n}][{j}]: unknown target {short(tid)}"
                     )
                 ids.append(target_index[tid])
             flights.append(ids)

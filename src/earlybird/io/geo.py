@@ -18,7 +18,6 @@ farther than :data:`MAX_RADIUS_M` from the centre are refused.
 from __future__ import annotations
 
 import json
-import math
 import os
 import tomllib
 from collections.abc import Mapping
@@ -28,8 +27,9 @@ from typing import Any
 import numpy as np
 
 from earlybird.energy import energy_model_from_dict
-from earlybird.errors import InputError
+from earlybird.errors import InputError, printable, short
 from earlybird.scenario import Drone, Scenario, Target
+from earlybird.validate import is_finite_number
 
 MAX_RADIUS_M = 100_000.0
 """Largest distance from the projection centre accepted (relative error ~1e-4)."""
@@ -72,7 +72,7 @@ def load_settings(path: str | os.PathLike[str] | None) -> dict[str, Any]:
         raise InputError(f"{source}: not valid {'TOML' if source.endswith('.toml') else 'JSON'}"
                          f" ({exc})") from None
     if not isinstance(data, dict):
-        raise InputError(f"{source}: settings must be an object, got {data!r}")
+        raise InputError(f"{source}: settings must be an object, got {short(data)}")
     return data
 
 
@@ -82,6 +82,9 @@ def read_geojson(path: str | os.PathLike[str], settings: Mapping[str, Any] | Non
     source = str(path)
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{source}: not UTF-8 text (byte {exc.start}: {exc.reason}); GeoJSON "
+                         "is UTF-8 (RFC 7946)") from None
     except OSError as exc:
         raise InputError(f"{source}: cannot read ({exc.strerror or exc})") from None
     except json.JSONDecodeError as exc:
@@ -101,6 +104,7 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
     if not isinstance(data, dict) or data.get("type") != "FeatureCollection":
         raise InputError(f"{source}: not valid GeoJSON: expected a FeatureCollection, got "
                          f"{_short(data)}")
+    _check_crs(data.get("crs"), source)
     features = data.get("features")
     if not isinstance(features, list):
         raise InputError(f"{source}: features: expected a list, got {_short(features)}")
@@ -112,21 +116,22 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
         properties = feature.get("properties") or {}
         if not isinstance(properties, dict):
             raise InputError(f"{source}: {where}.properties: expected an object")
-        name = properties.get("id", where)
+        if properties.get("id") is None:  # "id": null is no id
+            properties = {k: v for k, v in properties.items() if k != "id"}
+        name = printable(str(properties.get("id", where)), 60)
         role = properties.get("role")
         if role not in ("target", "depot"):
             raise InputError(f"{source}: {where} ({name}): role must be 'target' or 'depot', "
-                             f"got {role!r}")
+                             f"got {short(role)}")
         geometry = feature.get("geometry")
         if not isinstance(geometry, dict) or geometry.get("type") != "Point":
             raise InputError(f"{source}: {where} ({name}): geometry must be a Point, got "
                              f"{_short(geometry)}")
         coords = geometry.get("coordinates")
         if (not isinstance(coords, list) or len(coords) < 2
-                or not all(isinstance(c, (int, float)) and not isinstance(c, bool)
-                           and math.isfinite(c) for c in coords[:2])):
+                or not all(is_finite_number(c) for c in coords[:2])):
             raise InputError(f"{source}: {where} ({name}): coordinates must be [lon, lat], got "
-                             f"{coords!r}")
+                             f"{short(coords)}")
         lon, lat = float(coords[0]), float(coords[1])
         if not (-180 <= lon <= 180 and -90 <= lat <= 90):
             raise InputError(f"{source}: {where} ({name}): coordinates [{lon}, {lat}] outside "
@@ -157,7 +162,7 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
         if role == "depot":
             spec = dict(profiles.get(p["profile"], {})) if "profile" in p else {}
             if "profile" in p and p["profile"] not in profiles:
-                raise InputError(f"{source}: {where}: unknown drone profile {p['profile']!r} "
+                raise InputError(f"{source}: {where}: unknown drone profile {short(p['profile'])} "
                                  f"(known: {', '.join(sorted(profiles)) or 'none'})")
             spec.update({key: p[key] for key in ("battery", "speed_mps") if key in p})
             for key in ("battery", "speed_mps"):
@@ -216,7 +221,7 @@ def is_geojson(path: str | os.PathLike[str]) -> bool:
     try:
         with open(path, encoding="utf-8") as handle:
             head = handle.read(4096)
-    except OSError:
+    except (OSError, UnicodeDecodeError):  # the reader then says what is wrong
         return False
     return '"FeatureCollection"' in head and "earlybird.scenario/1" not in head
 
@@ -236,11 +241,36 @@ def _centre(lonlat: np.ndarray) -> tuple[float, float]:
 
 
 def _num(source: str, where: str, field: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InputError(f"{source}: {where}: {field}: expected a finite number, got {value!r}")
+    if not is_finite_number(value):
+        raise InputError(f"{source}: {where}: {field}: expected a finite number, got "
+                         f"{short(value)}")
     return float(value)
 
 
 def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+    return short(value, 60)
+
+
+_CRS84 = ("urn:ogc:def:crs:OGC:1.3:CRS84", "urn:ogc:def:crs:OGC::CRS84", "EPSG:4326",
+          "urn:ogc:def:crs:EPSG::4326", "http://www.opengis.net/def/crs/OGC/1.3/CRS84")
+
+
+def _check_crs(crs: Any, source: str) -> None:
+    """RFC 7946 dropped ``crs``: coordinates are lon/lat WGS84. An old-style
+    member naming another system is refused, naming it (never reprojected
+    silently: the points would land kilometres away)."""
+    if crs is None:
+        return
+    name = crs.get("properties", {}).get("name") if isinstance(crs, dict) else None
+    if not isinstance(name, str):
+        raise InputError(f"{source}: crs: expected {{\"type\": \"name\", \"properties\": "
+                         f"{{\"name\": ...}}}}, got {short(crs)}; GeoJSON must be lon/lat WGS84")
+    if name.strip() not in _CRS84:
+        label = name.strip()
+        for prefix in ("urn:ogc:def:crs:EPSG::", "urn:ogc:def:crs:EPSG:6.6:",
+                       "http://www.opengis.net/def/crs/EPSG/0/"):
+            if label.startswith(prefix):
+                label = "EPSG:" + label[len(prefix):]
+        raise InputError(f"{source}: crs: declares {printable(label, 60)}; GeoJSON must be lon/lat "
+                         "WGS84 (CRS84): reproject it first (for example ogr2ogr -t_srs "
+                         "EPSG:4326)")

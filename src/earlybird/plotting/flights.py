@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
 
 from earlybird.plan import Plan
+from earlybird.plotting._figure import drone_colour, label, new_figure, save_figure
 from earlybird.scenario import Scenario
 
 _ROUND_STYLES = ["-", "--", ":", "-."]
@@ -19,17 +21,16 @@ def plot_flights(scenario: Scenario, plan: Plan, ax: Any = None,
     Depots are squares, inspected targets dots in their drone's colour,
     uncovered targets grey crosses. ``rounds`` (1-based) limits the rounds drawn.
     """
-    import matplotlib.pyplot as plt
-
     if ax is None:
+        import matplotlib.pyplot as plt
+
         _, ax = plt.subplots(figsize=(7, 7))
-    colours = plt.get_cmap("tab10" if scenario.num_drones <= 10 else "tab20")
     covered = np.zeros(scenario.num_targets, dtype=bool)
     for u, k, flight in plan.flights():
         if rounds is not None and k + 1 not in rounds:
             covered[list(flight)] = True
             continue
-        colour = colours(u % colours.N)
+        colour = drone_colour(u)
         pts = np.vstack([scenario.depot_xy[u], scenario.target_xy[list(flight)],
                          scenario.depot_xy[u]])
         ax.plot(pts[:, 0], pts[:, 1], _ROUND_STYLES[k % 4], color=colour,
@@ -43,21 +44,21 @@ def plot_flights(scenario: Scenario, plan: Plan, ax: Any = None,
         ax.scatter(*scenario.target_xy[~covered].T, marker="x", s=18, color="0.45",
                    label=f"not inspected ({int((~covered).sum())})", zorder=3)
     for u, drone in enumerate(scenario.drones):
-        ax.scatter(*drone.depot, marker="s", s=60, color=colours(u % colours.N),
-                   edgecolor="black", zorder=4, label=f"{drone.id} depot")
+        ax.scatter(*drone.depot, marker="s", s=60, color=drone_colour(u),
+                   edgecolor="black", zorder=4, label=label(f"{drone.id} depot"))
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(f"{plan.algorithm}: flights by drone (colour) and round (r1, r2, ...)")
+    ax.set_title(label(f"{plan.algorithm}: flights by drone (colour) and round (r1, r2, ...)"))
     ax.legend(fontsize=7, loc="upper right", framealpha=0.8)
     return ax
 
 
 def plot_coverage(scenario: Scenario, plans: list[Plan], ax: Any = None) -> Any:
     """Progressive total coverage (%) per round for one or more plans (Fig. 4)."""
-    import matplotlib.pyplot as plt
-
     if ax is None:
+        import matplotlib.pyplot as plt
+
         _, ax = plt.subplots(figsize=(6, 4))
     rounds = np.arange(1, scenario.rounds + 1)
     for plan in plans:
@@ -65,7 +66,7 @@ def plot_coverage(scenario: Scenario, plans: list[Plan], ax: Any = None) -> Any:
         per_round = plan.metrics.new_per_round
         new[: len(per_round)] = per_round
         ax.plot(rounds, 100.0 * np.cumsum(new) / scenario.num_targets, marker="o",
-                ms=3, label=f"{plan.algorithm} (AC {plan.metrics.accumulative_coverage})")
+                ms=3, label=label(f"{plan.algorithm} (AC {plan.metrics.accumulative_coverage})"))
     ax.set_xlabel("round")
     ax.set_ylabel("targets inspected (%)")
     ax.set_ylim(0, 102)
@@ -76,18 +77,12 @@ def plot_coverage(scenario: Scenario, plans: list[Plan], ax: Any = None) -> Any:
     return ax
 
 
-def save_plan_figure(scenario: Scenario, plan: Plan, path: str) -> None:
+def save_plan_figure(scenario: Scenario, plan: Plan, path: str | os.PathLike[str]) -> None:
     """Flights and coverage curve side by side, written to ``path`` (PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (left, right) = plt.subplots(1, 2, figsize=(14, 6.5),
-                                      gridspec_kw={"width_ratios": [1.25, 1]})
+    fig = new_figure(figsize=(14, 6.5))
+    left, right = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.25, 1]})
     plot_flights(scenario, plan, ax=left)
     plot_coverage(scenario, [plan], ax=right)
-    fig.suptitle(scenario.name or "earlybird plan")
+    fig.suptitle(label(scenario.name or "earlybird plan"))
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)

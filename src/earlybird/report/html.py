@@ -11,15 +11,14 @@ from __future__ import annotations
 import html
 import json
 import os
-from pathlib import Path
+import re
 from typing import Any
 
+from earlybird.colours import DRONE_COLOURS
+from earlybird.io.files import atomic_write
 from earlybird.plan import Plan
 from earlybird.scenario import Scenario
 from earlybird.timeline import clock_text, flight_times
-
-_PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
-            "#7f7f7f", "#bcbd22", "#17becf"]
 
 _TEMPLATE = """<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>__TITLE__</title>
@@ -123,13 +122,19 @@ def plan_report_html(scenario: Scenario, plan: Plan) -> str:
         ("flight time", clock_text(m.flight_time_s)),
     ]
     data = {"rounds": max((f.round for f in times), default=0), "flights": flights,
-            "targets": targets, "colours": _PALETTE,
+            "targets": targets, "colours": list(DRONE_COLOURS),
             "depots": [{"id": d.id, "xy": list(d.depot)} for d in scenario.drones],
             "metrics": metrics}
-    payload = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
+    # Ids and names are data: JSON inside a <script> block, with <, > and &
+    # escaped so that no input text can close the block or open a comment,
+    # and shown by textContent only, never parsed as markup.
+    payload = (json.dumps(data, separators=(",", ":"), allow_nan=False)
+               .replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026"))
     title = html.escape(f"{scenario.name or 'earlybird plan'}: {plan.algorithm}")
-    return _TEMPLATE.replace("__TITLE__", title).replace("__DATA__", payload)
+    # One pass, so that a name containing "__DATA__" stays text.
+    fill = {"__TITLE__": title, "__DATA__": payload}
+    return re.sub("__TITLE__|__DATA__", lambda m: fill[m.group(0)], _TEMPLATE)
 
 
 def write_plan_report(scenario: Scenario, plan: Plan, path: str | os.PathLike[str]) -> None:
-    Path(path).write_text(plan_report_html(scenario, plan), encoding="utf-8")
+    atomic_write(path, plan_report_html(scenario, plan))
