@@ -126,7 +126,7 @@ def test_time_limit_returns_best_plan_with_bound_and_gap():
     assert check_plan(s, result.plan).ok
     assert result.bound >= result.objective - 1e-9
     assert result.objective >= solve_gap(s).objective - 1e-9  # warm start from GaP
-    assert result.plan.extras["gap"] == pytest.approx(
+    assert result.gap == pytest.approx(
         (result.bound - result.objective) / result.bound)
 
 

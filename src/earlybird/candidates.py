@@ -29,12 +29,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.scenario import Scenario
+from earlybird.stopping import Budget
 from earlybird.tsp import cyclic_tour
 
 ORDER_METHODS = ("2opt", "christofides", "christofides-per-drone")
 
 
-def drone_orders(scenario: Scenario, method: str = "2opt") -> list[NDArray[np.intp]]:
+def drone_orders(scenario: Scenario, method: str = "2opt",
+                 budget: Budget | None = None) -> list[NDArray[np.intp]]:
     """One visiting order over all targets for each drone.
 
     ``"2opt"`` and ``"christofides"`` build a single cyclic tour (over the
@@ -42,7 +44,8 @@ def drone_orders(scenario: Scenario, method: str = "2opt") -> list[NDArray[np.in
     from its own depot: the cycle is cut at the edge where inserting the depot
     costs least (resp. at the depot, other depots shortcut).
     ``"christofides-per-drone"`` is the paper to the letter: one Christofides
-    tour over Psi and d_u for each drone (|U| times slower).
+    tour over Psi and d_u for each drone (|U| times slower). ``budget`` cuts
+    the 2-opt improvement short when exhausted (the orders stay valid).
     """
     if method not in ORDER_METHODS:
         raise ValueError(
@@ -63,7 +66,7 @@ def drone_orders(scenario: Scenario, method: str = "2opt") -> list[NDArray[np.in
             order = _read_from(cycle, n + u)
             orders.append(order[order < n])
         return orders
-    cycle = cyclic_tour(xy, "2opt")
+    cycle = cyclic_tour(xy, "2opt", budget)
     nxt = np.roll(cycle, -1)
     edge = np.hypot(*(xy[cycle] - xy[nxt]).T)
     orders = []
@@ -125,15 +128,27 @@ class CandidateSet:
 def window_stats(
     scenario: Scenario, drone: int, positions: NDArray[np.intp],
     start: NDArray[np.intp], end: NDArray[np.intp],
+    prefix: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Metres flown and seconds hovered by the windows [start, end] of ``positions``."""
+    """Metres flown and seconds hovered by the windows [start, end] of ``positions``.
+
+    ``prefix``: :func:`window_prefix` of ``positions``, when the caller asks
+    for many windows of the same order.
+    """
+    along, hover = prefix if prefix is not None else window_prefix(scenario, positions)
+    to_depot = scenario.depot_distance_m[drone][positions]
+    distance = to_depot[start] + along[end] - along[start] + to_depot[end]
+    return distance, hover[end + 1] - hover[start]
+
+
+def window_prefix(scenario: Scenario, positions: NDArray[np.intp]
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Prefix sums along ``positions``: metres from position 0 to k, and hovers."""
     xy = scenario.target_xy[positions]
     legs = np.hypot(*np.diff(xy, axis=0).T)
     along = np.concatenate(([0.0], np.cumsum(legs)))  # along[k]: from position 0 to k
     hover = np.concatenate(([0.0], np.cumsum(scenario.hover_s[positions])))
-    to_depot = scenario.depot_distance_m[drone][positions]
-    distance = to_depot[start] + along[end] - along[start] + to_depot[end]
-    return distance, hover[end + 1] - hover[start]
+    return along, hover
 
 
 def longest_windows(scenario: Scenario, drone: int, order: NDArray[np.intp],
@@ -144,6 +159,7 @@ def longest_windows(scenario: Scenario, drone: int, order: NDArray[np.intp],
     """
     m = len(order)
     positions = np.concatenate([order, order]) if cyclic else order
+    prefix = window_prefix(scenario, positions)
     spec = scenario.drones[drone]
     starts = np.arange(m)
     lo = starts - 1  # largest end known feasible (i - 1: the empty window)
@@ -154,7 +170,8 @@ def longest_windows(scenario: Scenario, drone: int, order: NDArray[np.intp],
             return lo
         mid = (lo + hi) // 2
         idx = np.flatnonzero(open_)
-        distance, hover = window_stats(scenario, drone, positions, starts[idx], mid[idx])
+        distance, hover = window_stats(scenario, drone, positions, starts[idx], mid[idx],
+                                       prefix)
         fits = scenario.energy.tour_energy(distance, hover, spec) <= spec.battery
         lo[idx] = np.where(fits, mid[idx], lo[idx])
         hi[idx] = np.where(fits, hi[idx], mid[idx])

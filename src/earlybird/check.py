@@ -25,7 +25,7 @@ BATTERY_RTOL = 1e-9
 METRIC_RTOL = 1e-6
 OPTIMAL_GAP = 1e-6
 """Largest relative gap of a plan called optimal (HiGHS's tolerances)."""
-STATUSES = ("optimal", "feasible", "time_limit", "interrupted", "infeasible")
+STATUSES = ("optimal", "feasible", "time_limit", "interrupted", "infeasible", "error")
 """The values of :class:`earlybird.plan.Status`, as plan files carry them."""
 
 
@@ -170,6 +170,12 @@ def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any],
 _number = is_finite_number
 
 
+def _objective_scale(scenario: Scenario) -> float:
+    """The largest weight times the largest value (as ``opt`` scales its model)."""
+    scale = float(scenario.round_weights.max(initial=0.0) * scenario.values.max(initial=0.0))
+    return scale if scale > 0 else 1.0
+
+
 def _claims(scenario: Scenario, data: Mapping[str, Any], metrics: Metrics,
             verify_bounds: bool) -> list[str]:
     """What is false among the optional keys a plan claims."""
@@ -180,7 +186,9 @@ def _claims(scenario: Scenario, data: Mapping[str, Any], metrics: Metrics,
         out.append(f"status: {short(data['status'])} is not a status "
                    f"(known: {', '.join(STATUSES)})")
     elif data.get("status") == "optimal" and not (
-            _number(data.get("gap")) and data["gap"] <= OPTIMAL_GAP):
+            _number(data.get("gap")) and _number(data.get("bound")) and (
+                data["gap"] <= OPTIMAL_GAP
+                or data["bound"] - w <= OPTIMAL_GAP * _objective_scale(scenario))):
         out.append(f"status: 'optimal' needs a proof: a bound with gap <= {OPTIMAL_GAP:g}, got "
                    f"gap {short(data.get('gap'))}")
     if "bound" in data:

@@ -20,13 +20,15 @@ from earlybird.generate import PRESETS, ScenarioParams, generate_scenario
 from earlybird.io.files import check_output, check_output_folder
 from earlybird.io.formats import (
     plan_from_dict,
+    plan_to_dict,
     read_plan_dict,
     read_scenario,
     write_plan,
     write_scenario,
 )
-from earlybird.plan import Plan
+from earlybird.plan import Plan, Result
 from earlybird.scenario import Scenario
+from earlybird.stopping import graceful_interrupt
 
 EXIT_BAD_INPUT = 2
 EXIT_VIOLATIONS = 1
@@ -86,8 +88,9 @@ def _parser() -> argparse.ArgumentParser:
                       help="visiting order of the candidate tours (default 2opt)")
     plan.add_argument("--iterations", type=int, default=None, metavar="K",
                       help="-a ils: search iterations (default: by instance size)")
-    plan.add_argument("--restarts", type=int, default=1, metavar="R",
-                      help="-a ils: independent searches, the best kept (default 1)")
+    plan.add_argument("--restarts", type=int, default=None, metavar="R",
+                      help="-a ils: independent searches, the best kept (default: 1, or as "
+                           "many as --time-limit allows)")
     plan.add_argument("--energy-price", type=float, default=None, metavar="P",
                       help="-a ils: weight of energy against coverage in the annealing "
                            "(default: by instance)")
@@ -203,11 +206,11 @@ def _force_arg(parser: argparse.ArgumentParser) -> None:
                              "(never for export)")
 
 
-def _summary(scenario: Scenario, plan: Plan, params: dict[str, object]) -> str:
-    m = plan.metrics
+def _summary(scenario: Scenario, result: Result) -> str:
+    plan, m = result.plan, result.plan.metrics
     n = scenario.num_targets
     lines = [
-        f"{plan.algorithm} on {scenario.name or 'scenario'}: {n} targets, "
+        f"{plan.algorithm} on {printable(scenario.name or 'scenario')}: {n} targets, "
         f"{scenario.num_drones} drones, N = {scenario.rounds}",
         f"  new per round      {m.new_per_round}",
         f"  covered            {m.total_coverage}/{n} "
@@ -217,13 +220,14 @@ def _summary(scenario: Scenario, plan: Plan, params: dict[str, object]) -> str:
         f"  avg delay          {m.avg_delay_rounds:.3f} rounds, {m.avg_delay_s:.1f} s",
         f"  energy / flight    {m.energy_total:.6g} / {m.flight_time_s:.1f} s",
     ]
-    if "bound" in plan.extras:
-        lines.append(f"  status             {plan.extras.get('status')}, bound "
-                     f"{plan.extras['bound']:.6g}, gap {100 * plan.extras['gap']:.3f} %")
+    status = f"  status             {result.status.value}"
+    if result.bound is not None and result.gap is not None:
+        status += f", bound {result.bound:.6g}, gap {100 * result.gap:.3f} %"
+    lines.append(status)
     for key, label in (("candidate_lp_bound", "over these candidates"),
                        ("all_tours_bound", "over all tours")):
-        if key in plan.extras:
-            value = _clean_bound(plan.extras[key])
+        if key in result.bounds:
+            value = _clean_bound(result.bounds[key])
             lines.append(f"  bound {label:<21} {value:.6g} ("
                          f"{_gap_text(value, m.weighted_coverage, key)})")
     if plan.extras.get("dropped"):
@@ -235,8 +239,8 @@ def _summary(scenario: Scenario, plan: Plan, params: dict[str, object]) -> str:
                      "reach and return from")
         if len(unreachable) == n:
             lines.append("  hint               " + reach_hint(scenario))
-    if "candidates" in params:
-        lines.append(f"  candidates         {params['candidates']} maximal subtours")
+    if "candidates" in result.params:
+        lines.append(f"  candidates         {result.params['candidates']} maximal subtours")
     phases = ", ".join(f"{k} {v:.3f} s" for k, v in plan.runtime_s.items())
     lines.append(f"  time               {phases}")
     return "\n".join(lines)
@@ -293,7 +297,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.algorithm == "ils":
         if args.iterations is not None and args.iterations < 0:
             raise InputError(f"--iterations: must be >= 0, got {args.iterations}")
-        if args.restarts < 1:
+        if args.restarts is not None and args.restarts < 1:
             raise InputError(f"--restarts: must be >= 1, got {args.restarts}")
         if args.energy_price is not None and args.energy_price < 0:
             raise InputError(f"--energy-price: must be >= 0, got {args.energy_price}")
@@ -308,21 +312,24 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         params["gap"] = args.gap
     if args.time_limit is not None and not args.time_limit > 0:
         raise InputError(f"--time-limit: must be > 0, got {args.time_limit}")
-    result = solve(scenario, args.algorithm, time_limit=args.time_limit, seed=args.seed,
-                   **params)
-    plan = result.plan
-    runtime = {"read": read_s, **plan.runtime_s}
-    extras = {**plan.extras, "status": result.status.value}
+    # The limit covers the whole command: what reading took is spent already.
+    time_limit = (None if args.time_limit is None
+                  else max(args.time_limit - (time.perf_counter() - started), 0.01))
+    with graceful_interrupt():  # Ctrl-C: the best plan so far, status interrupted
+        result = solve(scenario, args.algorithm, time_limit=time_limit, seed=args.seed,
+                       **params)
+    result = replace(result, plan=replace(result.plan,
+                                          runtime_s={"read": read_s, **result.runtime_s}))
     if args.bounds:
-        extras.update(_bounds(scenario, args.tsp))
-    plan = replace(plan, runtime_s=runtime, extras=extras)
-    report = check_plan(scenario, plan)
+        result = replace(result, bounds=_bounds(scenario, args.tsp))
+    plan = result.plan
+    report = check_plan(scenario, plan_to_dict(result, scenario), verify_bounds=False)
     if not report.ok:  # a solver bug, never bad input: refuse to write the plan
         for line in report.violations + report.mismatches:
             print(f"earlybird: internal error: {line}", file=sys.stderr)
         return 3
-    write_plan(plan, scenario, args.output)
-    print(_summary(scenario, plan, dict(result.params)))
+    write_plan(result, scenario, args.output)
+    print(_summary(scenario, result))
     print(f"wrote {args.output}")
     if args.plot:
         from earlybird.plotting import save_plan_figure
@@ -595,6 +602,20 @@ COMMANDS = {"generate": _cmd_generate, "plan": _cmd_plan, "check": _cmd_check,
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    code = _main(argv)
+    if "earlybird.solvers._highs" in sys.modules:
+        from earlybird.solvers._highs import abandoned
+
+        if abandoned():  # a HiGHS thread that would not stop: end the process now
+            import os
+
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(code)
+    return code
+
+
+def _main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)

@@ -79,11 +79,18 @@ class Status(enum.Enum):
     """Stopped by the user; the plan is the best found."""
     INFEASIBLE = "infeasible"
     """No plan exists."""
+    ERROR = "error"
+    """The solver's backend failed (memory, numerics); the plan is the best held
+    before, never an unchecked one."""
 
 
 @dataclass(frozen=True)
 class Result:
-    """What every solver returns."""
+    """What every solver returns: the plan and the facts of the run.
+
+    The run's facts (status, bound, gap, other bounds) live here and only
+    here; :meth:`plan_keys` gives them as the optional keys of a plan file.
+    """
 
     plan: Plan
     objective: float
@@ -92,8 +99,28 @@ class Result:
     solver: str
     params: Mapping[str, Any] = field(default_factory=dict)
     bound: float | None = None
-    """An upper bound on the objective, where the solver proves one."""
+    """An upper bound on the objective over the solver's search space, where
+    the solver proves one (``opt``: over the candidate tours)."""
+    bounds: Mapping[str, float] = field(default_factory=dict)
+    """Other upper bounds computed for this plan, by name
+    (``candidate_lp_bound``, ``all_tours_bound``; see :mod:`earlybird.bounds`)."""
 
     @property
     def runtime_s(self) -> Mapping[str, float]:
         return self.plan.runtime_s
+
+    @property
+    def gap(self) -> float | None:
+        """(bound - objective) / bound, 0 when the bound is 0; None without a bound."""
+        if self.bound is None:
+            return None
+        return 0.0 if self.bound <= 0 else (self.bound - self.objective) / self.bound
+
+    def plan_keys(self) -> dict[str, Any]:
+        """The run's facts as optional plan-file keys (``status``, ``bound``, ``gap``,
+        and each of :attr:`bounds`)."""
+        keys: dict[str, Any] = {"status": self.status.value}
+        if self.bound is not None:
+            keys.update(bound=self.bound, gap=self.gap)
+        keys.update(self.bounds)
+        return keys

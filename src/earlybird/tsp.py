@@ -25,17 +25,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.neighbours import nearest_neighbours
+from earlybird.stopping import Budget
 
 TSP_METHODS = ("2opt", "christofides")
 
 _EPS = 1e-9
+GREEDY_LIMIT = 50_000
+"""Largest point set whose start tour is built by greedy edge."""
 
 
-def cyclic_tour(xy: NDArray[np.float64], method: str = "2opt") -> NDArray[np.intp]:
+def cyclic_tour(xy: NDArray[np.float64], method: str = "2opt",
+                budget: Budget | None = None) -> NDArray[np.intp]:
     """A cyclic visiting order of the points ``xy`` (shape (n, 2)).
 
     Returns a permutation of ``range(n)``; the tour closes from its last
-    point back to its first.
+    point back to its first. With ``budget``, 2-opt and Or-opt stop when it
+    is exhausted (the tour so far is a valid one, only longer).
     """
     xy = np.asarray(xy, dtype=float)
     n = len(xy)
@@ -46,8 +51,11 @@ def cyclic_tour(xy: NDArray[np.float64], method: str = "2opt") -> NDArray[np.int
     if method == "christofides":
         return _christofides(xy)
     neighbours = _neighbour_lists(xy, k=10)
-    tour = _greedy_edge_tour(xy, neighbours)
-    return np.asarray(_two_opt_or_opt(xy, tour, neighbours), dtype=np.intp)
+    # Greedy edge (pure Python) gives the better start; beyond GREEDY_LIMIT
+    # points a spanning-tree preorder (compiled, scipy) is ten times faster.
+    tour = (_greedy_edge_tour(xy, neighbours) if n <= GREEDY_LIMIT
+            else _tree_preorder_tour(xy, neighbours))
+    return np.asarray(_two_opt_or_opt(xy, tour, neighbours, budget), dtype=np.intp)
 
 
 def tour_length(xy: NDArray[np.float64], order: NDArray[np.intp]) -> float:
@@ -92,6 +100,34 @@ def _christofides(xy: NDArray[np.float64]) -> NDArray[np.intp]:
 def _neighbour_lists(xy: NDArray[np.float64], k: int) -> list[list[int]]:
     _, idx = nearest_neighbours(xy, k + 1)
     return [row[row != i].tolist() for i, row in enumerate(idx)]
+
+
+def _tree_preorder_tour(xy: NDArray[np.float64], neighbours: list[list[int]]) -> list[int]:
+    """The double-tree tour: a depth-first preorder of a minimum spanning tree of
+    the k-nearest-neighbour graph (at most twice the optimal length on a metric
+    when the graph holds the whole tree; Rosenkrantz, Stearns and Lewis, SIAM J.
+    Computing 6(3), 1977). When that graph falls apart, its pieces follow one
+    another; 2-opt and Or-opt then repair the joins."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import (
+        connected_components,
+        depth_first_order,
+        minimum_spanning_tree,
+    )
+
+    n = len(xy)
+    a = np.repeat(np.arange(n), [len(row) for row in neighbours])
+    b = np.concatenate([np.asarray(row, dtype=np.intp) for row in neighbours])
+    length = np.maximum(np.hypot(*(xy[a] - xy[b]).T), 1e-12)  # 0 would mean "no edge"
+    tree = minimum_spanning_tree(coo_matrix((length, (a, b)), shape=(n, n)).tocsr())
+    tree = (tree + tree.T).tocsr()
+    count, label = connected_components(tree, directed=False)
+    roots = np.unique(label, return_index=True)[1]  # the first point of each piece
+    tour: list[int] = []
+    for root in roots.tolist():
+        order = depth_first_order(tree, root, directed=False, return_predecessors=False)
+        tour.extend(order.tolist())
+    return tour
 
 
 def _greedy_edge_tour(xy: NDArray[np.float64], neighbours: list[list[int]]) -> list[int]:
@@ -156,10 +192,20 @@ def _greedy_edge_tour(xy: NDArray[np.float64], neighbours: list[list[int]]) -> l
     return tour
 
 
+def improvement_threshold(xy: NDArray[np.float64]) -> float:
+    """Smallest gain that counts as an improvement: relative to the extent of
+    the points, so that round-off in sums of long legs never looks like a gain
+    (an absolute 1e-9 let far-away points cycle forever)."""
+    extent = float(np.ptp(xy, axis=0).max()) if len(xy) else 0.0
+    return _EPS * max(1.0, extent)
+
+
 def _two_opt_or_opt(
-    xy: NDArray[np.float64], tour: list[int], neighbours: list[list[int]]
+    xy: NDArray[np.float64], tour: list[int], neighbours: list[list[int]],
+    budget: Budget | None = None,
 ) -> list[int]:
     n = len(tour)
+    eps = improvement_threshold(xy)
     X, Y = xy[:, 0].tolist(), xy[:, 1].tolist()
     hypot = math.hypot
 
@@ -205,7 +251,7 @@ def _two_opt_or_opt(
                 d = tour[(pc + 1) % n] if forward else tour[pc - 1]
                 if c == b or d == a:
                     continue
-                if d_ac + dist(b, d) - d_ab - dist(c, d) < -_EPS:
+                if d_ac + dist(b, d) - d_ab - dist(c, d) < -eps:
                     if forward:
                         reverse_path(b, c)  # ... a c ... b d ...
                     else:
@@ -223,7 +269,7 @@ def _two_opt_or_opt(
             first, last = segment[0], segment[-1]
             prev, nxt = tour[p - 1], tour[(p + seg_len) % n]
             gain = dist(prev, first) + dist(last, nxt) - dist(prev, nxt)
-            if gain <= _EPS:
+            if gain <= eps:
                 continue
             for end in (first, last):
                 for c in neighbours[end]:
@@ -238,7 +284,7 @@ def _two_opt_or_opt(
                         d_xy = dist(x, y)
                         plain = dist(x, first) + dist(last, y) - d_xy
                         flipped = dist(x, last) + dist(first, y) - d_xy
-                        if min(plain, flipped) - gain < -_EPS:
+                        if min(plain, flipped) - gain < -eps:
                             del tour[p : p + seg_len]
                             q = tour.index(x, max(0, pos[x] - seg_len), pos[x] + 1)
                             tour[q + 1 : q + 1] = segment if plain <= flipped else segment[::-1]
@@ -247,7 +293,11 @@ def _two_opt_or_opt(
                             return True
         return False
 
+    steps = 0
     while queue:
+        steps += 1
+        if budget is not None and steps % 512 == 0 and budget.exhausted():
+            break
         a = queue.popleft()
         queued[a] = False
         if two_opt(a) or or_opt(a):

@@ -14,7 +14,7 @@ from typing import Any
 from earlybird.energy import energy_model_from_dict
 from earlybird.errors import InputError, short
 from earlybird.io.files import atomic_write
-from earlybird.plan import Plan
+from earlybird.plan import Plan, Result
 from earlybird.scenario import Drone, Scenario, Target
 from earlybird.validate import is_finite_number, is_number
 
@@ -204,8 +204,11 @@ def write_scenario(scenario: Scenario, path: str | os.PathLike[str]) -> None:
     write_json(scenario_to_dict(scenario), path)
 
 
-def plan_to_dict(plan: Plan, scenario: Scenario) -> dict[str, Any]:
-    """The ``earlybird.plan/1`` JSON object of a plan (ids, not indices)."""
+def plan_to_dict(plan: Plan | Result, scenario: Scenario) -> dict[str, Any]:
+    """The ``earlybird.plan/1`` JSON object of a plan (ids, not indices); of a
+    :class:`Result`, with the run's facts (status, bound, gap...) as well."""
+    if isinstance(plan, Result):
+        return {**plan_to_dict(plan.plan, scenario), **plan.plan_keys()}
     target_ids = [t.id for t in scenario.targets]
     out: dict[str, Any] = {
         "format": PLAN_FORMAT,
@@ -223,7 +226,7 @@ def plan_to_dict(plan: Plan, scenario: Scenario) -> dict[str, Any]:
     return out
 
 
-def write_plan(plan: Plan, scenario: Scenario, path: str | os.PathLike[str]) -> None:
+def write_plan(plan: Plan | Result, scenario: Scenario, path: str | os.PathLike[str]) -> None:
     write_json(plan_to_dict(plan, scenario), path)
 
 

@@ -1,8 +1,23 @@
-"""Lazy import of HiGHS (the ``opt`` extra)."""
+"""HiGHS (highspy) for the exact solver: import, set-up, and a run that stops on time.
+
+HiGHS checks for interrupts only at some points of its work; in presolve or
+a long root LP it may not look for minutes. :func:`run_until` therefore
+runs the solve in HiGHS's own thread and waits on it in short steps: when
+the budget is exhausted (time limit or Ctrl-C) it asks HiGHS to stop, waits
+``grace_s`` seconds, and if HiGHS has not stopped, returns what the
+callbacks recorded so far (the best solution and the dual bound) and leaves
+the solver thread to end with the process.
+"""
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
+
+from earlybird.stopping import Budget
 
 
 def import_highspy() -> Any:
@@ -10,8 +25,8 @@ def import_highspy() -> Any:
         import highspy
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError(
-            "the exact solver and the bounds need HiGHS: pip install 'earlybird[opt]' "
-            "(highspy==1.16.0)"
+            "the exact solver needs HiGHS: pip install highspy==1.16.0 (a dependency of "
+            "earlybird: reinstall it)"
         ) from exc
     return highspy
 
@@ -80,3 +95,68 @@ def _without_stdout(make: Any) -> Any:
     finally:
         os.dup2(saved, 1)
         os.close(saved)
+
+
+_ABANDONED: list[Any] = []
+"""Solvers left running by :func:`run_until` (kept alive until the process ends)."""
+
+
+def abandoned() -> bool:
+    """Whether a HiGHS solve was left running (the caller should exit promptly)."""
+    return bool(_ABANDONED)
+
+
+@dataclass
+class RunOutcome:
+    """How a HiGHS run ended."""
+
+    finished: bool
+    """HiGHS returned (its model status and solution are then readable)."""
+    solution: np.ndarray | None
+    """The best MIP solution the callbacks saw (None: none yet)."""
+    dual_bound: float
+    """The last MIP dual bound the callbacks saw (NaN: none yet)."""
+
+
+def run_until(h: Any, budget: Budget, grace_s: float = 1.0, poll_s: float = 0.05
+              ) -> RunOutcome:
+    """Solve with HiGHS until it finishes or ``budget`` is exhausted (module docstring)."""
+    seen: dict[str, Any] = {"solution": None, "dual": math.nan, "stop": False}
+
+    def improving(event: Any) -> None:
+        seen["solution"] = np.array(event.data_out.mip_solution, dtype=float, copy=True)
+
+    def progress(event: Any) -> None:
+        bound = float(event.data_out.mip_dual_bound)
+        if math.isfinite(bound):
+            seen["dual"] = bound
+        if seen["stop"]:
+            event.interrupt()
+
+    def stopper(event: Any) -> None:
+        if seen["stop"]:
+            event.interrupt()
+
+    h.cbMipImprovingSolution.subscribe(improving)
+    h.cbMipInterrupt.subscribe(progress)
+    h.cbSimplexInterrupt.subscribe(stopper)
+    h.cbIpmInterrupt.subscribe(stopper)
+    thread = h.startSolve()
+    try:
+        while True:
+            done, _ = h.wait(poll_s)
+            if done:
+                return RunOutcome(True, seen["solution"], seen["dual"])
+            if budget.exhausted():
+                seen["stop"] = True
+                h.cancelSolve()
+                done, _ = h.wait(grace_s)
+                if done:
+                    return RunOutcome(True, seen["solution"], seen["dual"])
+                _ABANDONED.append((h, thread))
+                return RunOutcome(False, seen["solution"], seen["dual"])
+    except BaseException:  # a second Ctrl-C: leave HiGHS, keep it alive until exit
+        seen["stop"] = True
+        h.cancelSolve()
+        _ABANDONED.append((h, thread))
+        raise

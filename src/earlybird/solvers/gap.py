@@ -11,9 +11,11 @@ from numpy.typing import NDArray
 from earlybird.candidates import CandidateSet, candidate_tours, drone_orders
 from earlybird.plan import Plan, Result, Status
 from earlybird.scenario import Scenario
+from earlybird.stopping import Budget
 
 
-def greedy_selection(scenario: Scenario, candidates: CandidateSet) -> list[list[int]]:
+def greedy_selection(scenario: Scenario, candidates: CandidateSet,
+                     budget: Budget | None = None) -> list[list[int]]:
     """Lines 1-8 of Algorithm 1: the greedy assignment of candidates to rounds.
 
     At each step, among the drones u with rounds left (r_u <= N) and their
@@ -27,6 +29,9 @@ def greedy_selection(scenario: Scenario, candidates: CandidateSet) -> list[list[
 
     Returns, for each drone, the indices of its selected candidates (into
     ``candidates.per_drone[u]``) in round order.
+
+    With ``budget``, the greedy stops early when it is exhausted, once every
+    drone has its first flight: its steps so far are a valid (shorter) plan.
 
     Complexity: at most N |U| steps; with prefix sums of the unvisited value
     along each drone's order, a step scores all candidates at once in
@@ -51,6 +56,8 @@ def greedy_selection(scenario: Scenario, candidates: CandidateSet) -> list[list[
         return selected
     along = np.zeros((n_drones, orders.shape[1] + 1))
     while (rounds_used < n_rounds).any():
+        if budget is not None and rounds_used.min() > 0 and budget.exhausted():
+            break
         np.cumsum(value_left[orders], axis=1, out=along[:, 1:])
         gain = along[drone_of, end + 1] - along[drone_of, start]
         round_weight = np.where(rounds_used < n_rounds,
@@ -106,6 +113,7 @@ def solve_gap(
     seed: int = 0,
     order: str = "2opt",
     candidates: CandidateSet | None = None,
+    budget: Budget | None = None,
 ) -> Result:
     """Greedy-and-Prune for any non-increasing weights (AC-GaP, TC-GaP, ...).
 
@@ -117,24 +125,26 @@ def solve_gap(
     O(N |U| (|U| |Psi| + |X|)).
 
     ``order`` names how each drone's visiting order is computed (see
-    :func:`earlybird.candidates.drone_orders`). ``time_limit`` and ``seed``
-    are accepted for the common solver signature; GaP is deterministic and
-    runs to completion.
+    :func:`earlybird.candidates.drone_orders`). GaP is deterministic; a
+    ``time_limit`` (or ``budget``, a caller's) only cuts the 2-opt of the
+    visiting order short, after which the greedy runs to completion (status
+    TIME_LIMIT then). ``seed`` is accepted for the common solver signature.
     """
+    budget = budget or Budget(time_limit)
     t0 = time.perf_counter()
     runtime: dict[str, float] = {}
     if candidates is None:
-        orders = drone_orders(scenario, order)
+        # The order's 2-opt may use part of the time; the rest is for GaP itself.
+        orders = drone_orders(scenario, order, budget.share(0.4))
         runtime["order"] = time.perf_counter() - t0
         candidates = candidate_tours(scenario, order, orders)
     t1 = time.perf_counter()
     runtime["candidates"] = t1 - t0 - runtime.get("order", 0.0)
-    chosen = greedy_selection(scenario, candidates)
+    chosen = greedy_selection(scenario, candidates, budget)
     selected = [[candidates.per_drone[u].targets(c) for c in cs] for u, cs in enumerate(chosen)]
     tours = prune(scenario, selected)
     t2 = time.perf_counter()
-    label = scenario.weights if isinstance(scenario.weights, str) else "custom"
-    algorithm = f"{label}-gap"
+    algorithm = f"{scenario.weights_label}-gap"
     plan = Plan.from_tours(
         scenario, tours, algorithm=algorithm,
         runtime_s={**runtime, "solve": t2 - t1, "total": t2 - t0},
@@ -143,7 +153,7 @@ def solve_gap(
     return Result(
         plan=plan,
         objective=plan.metrics.weighted_coverage,
-        status=Status.FEASIBLE,
+        status=budget.stop_status() if budget.exhausted() else Status.FEASIBLE,
         solver="gap",
         params={"order": order, "candidates": candidates.size},
     )

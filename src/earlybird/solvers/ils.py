@@ -56,6 +56,8 @@ from earlybird.plan import Plan, Result, Status
 from earlybird.scenario import Scenario
 from earlybird.solvers._pool import FlightPool
 from earlybird.solvers.gap import solve_gap
+from earlybird.stopping import Budget, interrupted
+from earlybird.tsp import improvement_threshold
 
 
 def _kernels() -> Any:
@@ -86,45 +88,66 @@ def solve_ils(
     polish: bool = False,
     max_strings: int = 3,
     max_string_len: int | None = None,
-    restarts: int = 1,
+    restarts: int | None = None,
     start: str = "auto",
     granular: int | None = None,
     recombine: bool | None = None,
     temperature: tuple[float, float] | None = None,
 ) -> Result:
-    """Ruin-and-recreate search for weighted coverage (module docstring)."""
+    """Ruin-and-recreate search for weighted coverage (module docstring).
+
+    ``restarts`` and ``iterations`` None (the defaults): one search of the
+    default length without a time limit; with a time limit, a portfolio that
+    uses the time: restarts (alternating starts, string lengths and
+    schedules) until the deadline when one round counts, one search extended
+    by cooling cycles otherwise (status FEASIBLE: nothing was cut short). Given
+    ``iterations`` or ``restarts``, the time limit is a safety net only.
+    """
     kernels = _kernels()
-    t0 = time.perf_counter()
-    deadline = None if time_limit is None else t0 + time_limit
+    budget = Budget(time_limit)
+    t0 = budget.start
     hover_cost, distance_cost = linear_form(scenario)
-    gap = solve_gap(scenario, order=order)
+    gap = solve_gap(scenario, order=order, budget=budget)
     n_rounds = int(np.flatnonzero(scenario.round_weights > 0)[-1]) + 1 if (
         scenario.round_weights > 0).any() else 0
     runtime: dict[str, float] = {"start": time.perf_counter() - t0}
     if n_rounds == 0:
         return _result(scenario, gap.plan.tours, gap, runtime, t0, Status.FEASIBLE, 0, seed)
+    if budget.exhausted():  # GaP used the time (or Ctrl-C came): its plan is the answer
+        return _result(scenario, gap.plan.tours, gap, runtime, t0, budget.stop_status(), 0, seed)
     n, n_drones = scenario.num_targets, scenario.num_drones
     one_round = int((scenario.round_weights > 0).sum()) == 1
-    X = np.ascontiguousarray(scenario.target_xy[:, 0])
-    Y = np.ascontiguousarray(scenario.target_xy[:, 1])
-    DX = np.ascontiguousarray(scenario.depot_xy[:, 0])
-    DY = np.ascontiguousarray(scenario.depot_xy[:, 1])
-    H = np.ascontiguousarray(scenario.hover_s, dtype=float)
+    # A time limit and no search length: use the time (see the docstring).
+    portfolio = restarts is None and iterations is None and time_limit is not None
+    if restarts is None:
+        restarts = 1_000_000 if portfolio and one_round else 1
     values = np.ascontiguousarray(scenario.values, dtype=float)
     weights = np.ascontiguousarray(scenario.round_weights[:n_rounds], dtype=float)
-    battery = np.ascontiguousarray(scenario.batteries, dtype=float)
     if start not in ("auto", "gap", "empty"):
         raise ValueError(f"unknown start {start!r} (known: auto, gap, empty)")
     if start == "auto":  # insertion from scratch builds better flights, until
         start = "empty" if n <= 2000 else "gap"  # flights get long; then GaP's
-    args = (X, Y, DX, DY, H, hover_cost, distance_cost, battery, n_rounds, weights)
+    nn_dist, neighbours = nearest_neighbours(scenario.target_xy, min(40, n))
+    problem = kernels.Problem(
+        target_x=np.ascontiguousarray(scenario.target_xy[:, 0]),
+        target_y=np.ascontiguousarray(scenario.target_xy[:, 1]),
+        depot_x=np.ascontiguousarray(scenario.depot_xy[:, 0]),
+        depot_y=np.ascontiguousarray(scenario.depot_xy[:, 1]),
+        hover_s=np.ascontiguousarray(scenario.hover_s, dtype=float), values=values,
+        hover_cost=hover_cost, distance_cost=distance_cost,
+        battery=np.ascontiguousarray(scenario.batteries, dtype=float), n_rounds=n_rounds,
+        weights=weights, neighbours=np.ascontiguousarray(neighbours, np.int64),
+        eps=improvement_threshold(np.vstack([scenario.target_xy, scenario.depot_xy])))
     names = [start, "gap" if start == "empty" else "empty"][: max(1, min(restarts, 2))]
-    starts = {name: _construct(kernels, scenario, gap.plan.tours if name == "gap" else [],
-                               values, *args) for name in names}
-    nodes, length, rdist, rhover, where, _ = starts[start]
-    k_neigh = min(40, n)
-    nn_dist, neighbours = nearest_neighbours(scenario.target_xy, k_neigh)
-    neighbours = np.ascontiguousarray(neighbours, np.int64)
+    starts = {}
+    for name in names:
+        starts[name] = _construct(kernels, scenario, problem,
+                                  gap.plan.tours if name == "gap" else [])
+        if budget.exhausted():
+            break
+    names = [name for name in names if name in starts]
+    length = starts[start].length
+    H = problem.hover_s
     scale = float(weights.max() * values.mean()) or 1.0
     insertion = float(np.mean(hover_cost) * H.mean()
                       + np.mean(distance_cost) * 2.0 * np.mean(nn_dist[:, min(1, n - 1)]))
@@ -143,14 +166,19 @@ def solve_ils(
         string_len = max_string_len
     period = default_iterations(n, string_len)  # one cooling cycle
     total = period if iterations is None else int(iterations)
+    if portfolio and not one_round:
+        total = 2**62  # cooling cycles until the deadline
     if granular is None:  # every flight up to 2,000 targets, then the 20 nearest
         granular = 0 if n <= 2000 else 20
-    best_state = tuple(a.copy() for a in starts[start][:5])
+    best_state = _copy(starts[start])
     best_w, best_e = _objective(starts[start], values, weights, n_rounds, hover_cost,
                                 distance_cost)
     runtime["construct"] = time.perf_counter() - t0 - runtime["start"]
     status, done = Status.FEASIBLE, 0
     pool = FlightPool(scenario, n_rounds) if recombine else None
+    # Recombination needs a little time of its own at the end of a portfolio.
+    search_budget = budget if not (portfolio and pool is not None) else Budget(
+        0.9 * (budget.left() or 0.0))
     # Restarts: independent searches (seeds seed, seed+1, ...), alternating
     # the two starts, string lengths cycling auto, 10, 2 * auto (and the
     # schedules) by pairs of restarts; the best kept.
@@ -159,47 +187,53 @@ def solve_ils(
         for restart in range(max(1, restarts)):
             origin = starts[names[restart % len(names)]]
             t_start, t_end = schedules[(restart // 2) % len(schedules)]
-            state = tuple(a.copy() for a in origin)
-            run_best = tuple(a.copy() for a in origin[:5])
+            state, run_best = _copy(origin), _copy(origin)
             run_w, run_e = _objective(origin, values, weights, n_rounds, hover_cost,
                                       distance_cost)
             it = 0
-            while it < total:
-                if deadline is not None and time.perf_counter() >= deadline:
-                    status = Status.TIME_LIMIT
-                    break
-                stop = min(total, it + 256)
-                run_w, run_e = kernels.search(
-                    *state, *run_best, X, Y, DX, DY, H, values, hover_cost, distance_cost,
-                    battery, n_rounds, weights, neighbours, it, stop, period,
-                    (int(seed) + restart) * 1_000_003, float(energy_price), t_start * scale,
-                    t_end * scale,
-                    run_w, run_e, int(max_strings), int(lengths[(restart // 2) % 3]),
-                    bool(polish), int(granular))
-                done += stop - it
-                it = stop
-                if pool is not None:
-                    pool.add(*state[:4])
-            if _better(run_w, run_e, best_w, best_e):
-                best_w, best_e, best_state = run_w, run_e, run_best
-            if status is Status.TIME_LIMIT:
+            try:
+                while it < total:
+                    if search_budget.exhausted():
+                        status = search_budget.stop_status()
+                        break
+                    stop = min(total, it + 256)
+                    params = kernels.SearchParams(
+                        it_from=it, it_to=stop, period=period,
+                        seed=(int(seed) + restart) * 1_000_003,
+                        energy_price=float(energy_price), t_start=t_start * scale,
+                        t_end=t_end * scale, max_strings=int(max_strings),
+                        max_string_len=int(lengths[(restart // 2) % 3]), polish=bool(polish),
+                        granular=int(granular))
+                    run_w, run_e = kernels.search(state, run_best, problem, params, run_w,
+                                                  run_e)
+                    done += stop - it
+                    it = stop
+                    if pool is not None:
+                        pool.add(*state[:4])
+            finally:  # whatever stopped the run, its best counts
+                run_w, run_e = _objective(run_best, values, weights, n_rounds, hover_cost,
+                                          distance_cost)
+                if _better(run_w, run_e, best_w, best_e):
+                    best_w, best_e, best_state = run_w, run_e, run_best
+            if status is not Status.FEASIBLE:
                 break
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # a library caller without graceful_interrupt()
         status = Status.INTERRUPTED
+    if portfolio and status is Status.TIME_LIMIT and not interrupted():
+        status = Status.FEASIBLE  # the portfolio used its time as asked: nothing was cut
     runtime["search"] = time.perf_counter() - t0 - runtime["start"] - runtime["construct"]
-    left = None if deadline is None else deadline - time.perf_counter()
-    if pool is not None and status is Status.FEASIBLE and (left is None or left > 0):
+    if pool is not None and status is not Status.INTERRUPTED and not budget.expired():
         pool.add(*best_state[:4])
         try:
             tours = pool.recombine(scenario, values, weights, hover_cost, distance_cost,
-                                   time_limit=left)
+                                   time_limit=budget.left())
         except KeyboardInterrupt:
             status, tours = Status.INTERRUPTED, None
         if tours is not None:
-            state = _construct(kernels, scenario, tours, values, *args)
+            state = _construct(kernels, scenario, problem, tours)
             w, e = _objective(state, values, weights, n_rounds, hover_cost, distance_cost)
             if _better(w, e, best_w, best_e):
-                best_w, best_e, best_state = w, e, state[:5]
+                best_w, best_e, best_state = w, e, state
         runtime["recombine"] = (time.perf_counter() - t0 - runtime["start"]
                                 - runtime["construct"] - runtime["search"])
     b_nodes, b_length = best_state[0], best_state[1]
@@ -213,29 +247,30 @@ def _better(w: float, e: float, best_w: float, best_e: float) -> bool:
     return w > best_w + 1e-9 or (w > best_w - 1e-9 and e < best_e - 1e-9)
 
 
-def _construct(kernels: Any, scenario: Scenario, tours: Any, values: np.ndarray,
-               X: np.ndarray, Y: np.ndarray, DX: np.ndarray, DY: np.ndarray, H: np.ndarray,
-               hover_cost: np.ndarray, distance_cost: np.ndarray, battery: np.ndarray,
-               n_rounds: int, weights: np.ndarray) -> tuple[np.ndarray, ...]:
+def _copy(state: Any) -> Any:
+    """A copy of a search state (``_ils_kernels.Routes``)."""
+    return type(state)(*(a.copy() for a in state))
+
+
+def _construct(kernels: Any, scenario: Scenario, problem: Any, tours: Any) -> Any:
     """A start: GaP's flights (or none), polished by 2-opt and Or-opt, then every
     target not yet flown inserted where it earns most (valuable and near first)."""
-    n, n_routes = scenario.num_targets, scenario.num_drones * n_rounds
-    nodes = np.zeros((n_routes, n + 1), dtype=np.int64)
-    length = np.zeros(n_routes, dtype=np.int64)
-    rdist = np.zeros(n_routes)
-    rhover = np.zeros(n_routes)
-    where = np.full(n, -1, dtype=np.int64)
-    edge = np.zeros((n_routes, n + 2))
+    n, n_rounds = scenario.num_targets, problem.n_rounds
+    n_routes = scenario.num_drones * n_rounds
+    state = kernels.Routes(nodes=np.zeros((n_routes, n + 1), dtype=np.int64),
+                           length=np.zeros(n_routes, dtype=np.int64),
+                           rdist=np.zeros(n_routes), rhover=np.zeros(n_routes),
+                           where=np.full(n, -1, dtype=np.int64),
+                           edge=np.zeros((n_routes, n + 2)))
     for u, rounds in enumerate(tours):
         for k, flight in enumerate(rounds[:n_rounds]):
             r = u * n_rounds + k
-            length[r] = len(flight)
-            nodes[r, : len(flight)] = flight
-            where[list(flight)] = r
+            state.length[r] = len(flight)
+            state.nodes[r, : len(flight)] = flight
+            state.where[list(flight)] = r
     near = np.ascontiguousarray(scenario.depot_distance_m.min(axis=0))
-    kernels.build_start(nodes, length, rdist, rhover, where, edge, X, Y, DX, DY, H, values,
-                        near, hover_cost, distance_cost, battery, n_rounds, weights)
-    return nodes, length, rdist, rhover, where, edge
+    kernels.build_start(state, problem, near)
+    return state
 
 
 def _objective(state: tuple[np.ndarray, ...], values: np.ndarray, weights: np.ndarray,
@@ -257,7 +292,7 @@ def _result(scenario: Scenario, tours: Any, gap: Result, runtime: dict[str, floa
 
     tours = [[_repair(scenario, u, f, flight_stats) for f in rounds] for u, rounds in
              enumerate(tours)]
-    label = scenario.weights if isinstance(scenario.weights, str) else "custom"
+    label = scenario.weights_label
     if compute_metrics(scenario, tours).weighted_coverage < gap.objective:
         tours = [list(r) for r in gap.plan.tours]  # never worse than GaP
     runtime["total"] = time.perf_counter() - t0

@@ -40,11 +40,22 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from earlybird.candidates import CandidateSet, candidate_tours, drone_orders
+from earlybird.errors import InputError
 from earlybird.metrics import compute_metrics
 from earlybird.plan import Plan, Result, Status
 from earlybird.scenario import Scenario
-from earlybird.solvers._highs import import_highspy, new_highs, pass_model
+from earlybird.solvers._highs import import_highspy, new_highs, pass_model, run_until
 from earlybird.solvers.gap import greedy_selection, prune
+from earlybird.stopping import Budget
+
+MAX_NONZEROS = 50_000_000
+"""Largest model ``opt`` builds (a few GB with HiGHS's copies); beyond it the
+run is refused at once rather than after minutes of building."""
+OPTIMAL_GAP = 1e-6
+"""A plan is OPTIMAL when proven within this gap, relative to the plan or to
+the objective's scale (``objective_scale``, HiGHS's tolerances are
+absolute there); with a larger ``gap`` tolerance, a plan that stops there is
+FEASIBLE with its gap."""
 
 Flights = Sequence[Sequence[NDArray[np.intp]]]
 """flights[u][p]: target indices of drone u's candidate p."""
@@ -204,17 +215,18 @@ def solve_opt(
     ``flights`` replaces the candidate windows by any per-drone list of
     battery-feasible flights (for example every subset, in tests).
     """
-    t0 = time.perf_counter()
+    budget = Budget(time_limit)
+    t0 = budget.start
     runtime: dict[str, float] = {}
     if flights is None:
         if candidates is None:
-            orders = drone_orders(scenario, order)
+            orders = drone_orders(scenario, order, budget)
             runtime["order"] = time.perf_counter() - t0
             candidates = candidate_tours(scenario, order, orders)
         flights = candidate_flights(candidates)
     runtime["candidates"] = time.perf_counter() - t0 - runtime.get("order", 0.0)
-    label = scenario.weights if isinstance(scenario.weights, str) else "custom"
-    algorithm = f"{label}-opt"
+    algorithm = f"{scenario.weights_label}-opt"
+    check_model_size(scenario, flights)
     t1 = time.perf_counter()
     # Warm start: GaP when the flights are candidate windows, else nothing.
     chosen: list[list[int]] = [[] for _ in flights]
@@ -231,9 +243,11 @@ def solve_opt(
     trivial = float(scenario.values[coverable].sum() * (scenario.round_weights[0]
                                                        if scenario.rounds else 0.0))
     status, bound, tours = Status.OPTIMAL, trivial, prune(scenario, start_tours)
-    if incumbent < trivial - 1e-9 and effective_rounds(scenario) > 0:
-        h = new_highs(None if time_limit is None else time_limit - (time.perf_counter() - t0),
-                      quiet=not verbose, seed=seed)
+    if budget.exhausted():  # the candidates used the time: the warm start is the answer
+        status = budget.stop_status()
+    elif (trivial - incumbent > 1e-9 * objective_scale(scenario)
+          and effective_rounds(scenario) > 0):
+        h = new_highs(budget.left(), quiet=not verbose, seed=seed)
         h.setOptionValue("mip_rel_gap", float(gap))
         h.setOptionValue("mip_abs_gap", 1e-7)
         layout = build_model(h, scenario, flights, integral=True)
@@ -243,50 +257,94 @@ def solve_opt(
             solution = highspy.HighsSolution()
             solution.col_value = _start_vector(scenario, layout, chosen, flights)
             h.setSolution(solution)
-        h.HandleKeyboardInterrupt = True
-        h.solve()
-        status, bound, tours = _read_solution(h, scenario, layout, flights, tours)
+        outcome = run_until(h, budget)
+        if outcome.finished:
+            status, bound, tours = _read_solution(h, scenario, layout, flights, tours)
+        else:  # HiGHS did not stop when asked: what its callbacks saw so far
+            status = budget.stop_status()
+            bound = outcome.dual_bound * objective_scale(scenario)
+            if outcome.solution is not None:
+                tours = _best_of(scenario, _decode(outcome.solution, layout, flights), tours)
         if not np.isfinite(bound):  # stopped before the root LP: keep the trivial bound
             bound = trivial
+        bound = min(bound, trivial)
     t2 = time.perf_counter()
     plan = Plan.from_tours(scenario, tours, algorithm,
                            runtime_s={**runtime, "solve": t2 - t1, "total": t2 - t0})
     value = plan.metrics.weighted_coverage
     bound = max(bound, value)
-    extras = {"status": status.value, "bound": bound,
-              "gap": 0.0 if bound <= 0 else (bound - value) / bound}
-    plan = Plan(tours=plan.tours, algorithm=plan.algorithm, metrics=plan.metrics,
-                runtime_s=plan.runtime_s, extras=extras)
+    relative_gap = 0.0 if bound <= 0 else (bound - value) / bound
+    if status is Status.OPTIMAL and relative_gap > OPTIMAL_GAP and (
+            bound - value > OPTIMAL_GAP * objective_scale(scenario)):
+        status = Status.FEASIBLE  # stopped at the --gap tolerance, not proven optimal
     return Result(plan=plan, objective=value, status=status, solver="opt",
                   params={"order": order, "gap": gap,
                           "candidates": sum(len(per) for per in flights)},
                   bound=bound)
 
 
-def _read_solution(h: Any, scenario: Scenario, layout: CoverageModel, flights: Flights,
-                   fallback: list[list[list[int]]]) -> tuple[Status, float, list[list[list[int]]]]:
-    highspy = import_highspy()
-    model_status = h.getModelStatus()
-    info = h.getInfo()
-    statuses = {
-        highspy.HighsModelStatus.kOptimal: Status.OPTIMAL,
-        highspy.HighsModelStatus.kTimeLimit: Status.TIME_LIMIT,
-        highspy.HighsModelStatus.kInterrupt: Status.INTERRUPTED,
-        highspy.HighsModelStatus.kHighsInterrupt: Status.INTERRUPTED,
-    }
-    status = statuses.get(model_status, Status.FEASIBLE)
-    bound = float(info.mip_dual_bound) * objective_scale(scenario)
-    if info.primal_solution_status == 0:  # no solution: keep the warm start
-        return status, bound, fallback
-    x = np.asarray(h.getSolution().col_value)
-    z = x[: layout.rounds * layout.num_candidates].reshape(layout.rounds, -1) > 0.5
+def check_model_size(scenario: Scenario, flights: Flights) -> None:
+    """Refuse at once a model too large to build (:data:`MAX_NONZEROS`)."""
+    n_rounds = effective_rounds(scenario)
+    members = sum(len(f) for per in flights for f in per)
+    n_cand = sum(len(per) for per in flights)
+    # coverage rows (one per membership), one flight per round, the round
+    # order (two per candidate), the y identity and "counted once"
+    nonzeros = n_rounds * (members + 3 * n_cand + 2 * scenario.num_targets)
+    if nonzeros > MAX_NONZEROS:
+        raise InputError(
+            f"-a opt: the model would have {n_rounds * (n_cand + scenario.num_targets):,} "
+            f"columns and about {nonzeros:,} nonzeros ({n_rounds} rounds x {n_cand:,} "
+            f"candidates over {scenario.num_targets:,} targets), more than the "
+            f"{MAX_NONZEROS:,} that fit in memory: use -a ils (or gap)")
+
+
+# HiGHS model statuses, faithfully (python-mip style): a limit that stopped a
+# MIP with a solution is FEASIBLE; a failure of the backend is ERROR.
+_STATUS_NAMES = {
+    "kOptimal": Status.OPTIMAL, "kModelEmpty": Status.OPTIMAL,
+    "kTimeLimit": Status.TIME_LIMIT,
+    "kInterrupt": Status.INTERRUPTED, "kHighsInterrupt": Status.INTERRUPTED,
+    "kInfeasible": Status.INFEASIBLE, "kUnboundedOrInfeasible": Status.INFEASIBLE,
+    "kIterationLimit": Status.FEASIBLE, "kSolutionLimit": Status.FEASIBLE,
+    "kObjectiveBound": Status.FEASIBLE, "kObjectiveTarget": Status.FEASIBLE,
+}
+
+
+def highs_status(model_status: Any) -> Status:
+    """Our status for a HiGHS model status (anything else, such as kSolveError,
+    kMemoryLimit or kUnknown, is ERROR)."""
+    name = getattr(model_status, "name", str(model_status)).split(".")[-1]
+    return _STATUS_NAMES.get(name, Status.ERROR)
+
+
+def _decode(x: NDArray[np.float64], layout: CoverageModel, flights: Flights
+            ) -> list[list[list[int]]]:
+    z = np.asarray(x)[: layout.rounds * layout.num_candidates].reshape(layout.rounds, -1) > 0.5
     tours: list[list[list[int]]] = [[[] for _ in range(layout.rounds)] for _ in flights]
     for n, c in zip(*np.nonzero(z), strict=True):
         u, p = int(layout.drone_of[c]), int(layout.local_index[c])
         tours[u][int(n)] = np.asarray(flights[u][p]).tolist()
+    return tours
+
+
+def _best_of(scenario: Scenario, tours: list[list[list[int]]],
+             fallback: list[list[list[int]]]) -> list[list[list[int]]]:
+    """The pruned ``tours``, unless the warm start is better (HiGHS may stop on
+    its tolerances, or a callback may have seen an early solution)."""
     tours = prune(scenario, tours)
-    # Never return less than the warm start (HiGHS may stop on its tolerances).
     if (compute_metrics(scenario, tours).weighted_coverage
             < compute_metrics(scenario, fallback).weighted_coverage):
-        tours = fallback
-    return status, bound, tours
+        return fallback
+    return tours
+
+
+def _read_solution(h: Any, scenario: Scenario, layout: CoverageModel, flights: Flights,
+                   fallback: list[list[list[int]]]) -> tuple[Status, float, list[list[list[int]]]]:
+    status = highs_status(h.getModelStatus())
+    info = h.getInfo()
+    bound = float(info.mip_dual_bound) * objective_scale(scenario)
+    if status is Status.ERROR or info.primal_solution_status == 0:
+        return status, bound, fallback  # no solution to trust: keep the warm start
+    return status, bound, _best_of(scenario, _decode(h.getSolution().col_value, layout,
+                                                     flights), fallback)

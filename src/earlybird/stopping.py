@@ -1,0 +1,105 @@
+"""When a solver must stop: its time limit, or the user's Ctrl-C.
+
+Every solver makes one :class:`Budget` from its ``time_limit`` when it
+starts and asks it, between units of work, whether to go on: the budget
+covers the whole run, building included (visiting orders, candidates,
+models), not only the search.
+
+Ctrl-C. By default Python raises ``KeyboardInterrupt`` wherever the
+program is, which may be inside a compiled kernel or a C++ solver that only
+notices much later. Inside :func:`graceful_interrupt` (the command line
+uses it around planning) the first SIGINT only sets a flag that every
+budget reads, so a solver stops at its next check, within a fraction of a
+second, and returns the best plan it has with status INTERRUPTED; a second
+SIGINT raises ``KeyboardInterrupt`` as usual, for a user who will not wait.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+_INTERRUPTED = threading.Event()
+
+
+def interrupted() -> bool:
+    """Whether the user asked to stop (first Ctrl-C inside :func:`graceful_interrupt`)."""
+    return _INTERRUPTED.is_set()
+
+
+@contextmanager
+def graceful_interrupt() -> Iterator[None]:
+    """Within the block, the first SIGINT asks solvers to stop; the second raises.
+
+    Only the main thread can install signal handlers; elsewhere the block
+    changes nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        if _INTERRUPTED.is_set():
+            raise KeyboardInterrupt
+        _INTERRUPTED.set()
+
+    previous = signal.signal(signal.SIGINT, handler)
+    _INTERRUPTED.clear()
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        _INTERRUPTED.clear()
+
+
+class Budget:
+    """A solver's time limit (from its start) and the Ctrl-C flag, in one question.
+
+    Parameters
+    ----------
+    time_limit
+        Seconds from now, or None for no limit.
+    """
+
+    def __init__(self, time_limit: float | None = None) -> None:
+        self.start = time.perf_counter()
+        self.deadline = None if time_limit is None else self.start + float(time_limit)
+
+    def expired(self) -> bool:
+        """Whether the time limit has passed."""
+        return self.deadline is not None and time.perf_counter() >= self.deadline
+
+    def exhausted(self) -> bool:
+        """Whether to stop now: time is up or the user asked to stop."""
+        return interrupted() or self.expired()
+
+    def left(self) -> float | None:
+        """Seconds left (>= 0), None without a limit."""
+        if self.deadline is None:
+            return None
+        return max(0.0, self.deadline - time.perf_counter())
+
+    def share(self, fraction: float) -> Budget:
+        """A budget for one phase: ``fraction`` of the time left (Ctrl-C still counts)."""
+        part = Budget()
+        part.start = self.start
+        left = self.left()
+        part.deadline = None if left is None else time.perf_counter() + fraction * left
+        return part
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.start
+
+    def stop_status(self) -> Any:
+        """The status of a run this budget stopped: INTERRUPTED or TIME_LIMIT."""
+        from earlybird.plan import Status
+
+        return Status.INTERRUPTED if interrupted() else Status.TIME_LIMIT
+
+
+UNLIMITED = Budget()
+"""A budget that never expires (Ctrl-C still counts)."""
