@@ -15,8 +15,9 @@ $(STAMP): pyproject.toml requirements.lock requirements-dev.lock
 
 demo: $(STAMP)
 	@mkdir -p out
-	$(BIN)/earlybird plan examples/paper-650.json -a gap --objective ac -o out/paper-650-plan.json --plot out/paper-650.png
+	$(BIN)/earlybird plan examples/paper-650.json -o out/paper-650-plan.json --plot out/paper-650.png
 	$(BIN)/earlybird check examples/paper-650.json out/paper-650-plan.json
+	$(BIN)/earlybird report examples/paper-650.json out/paper-650-plan.json -o out/paper-650.html
 
 test: $(STAMP) browser
 	$(BIN)/python -m pytest

@@ -43,6 +43,8 @@ TOP = SHARED / "benchmarks" / "top-set7"
 EARLYBIRD = [sys.executable, "-m", "earlybird.cli"]
 # one-round plans: recombination of the restarts' flights is on by default
 TOP_ARGS = ["--restarts", "12", "--iterations", "50000", "--energy-price", "0.5"]
+"""The tuned settings of ``ils-top-tuned.md``; ``--top-args`` replaces them (for
+example ``--top-args='--time-limit 10'``: the defaults, given a time limit)."""
 FAMILIES = {
     "paper-650": ["--preset", "paper", "--targets", "650"],
     "tight-1000": ["--preset", "paper", "--targets", "1000", "--side-m", "3000",
@@ -122,11 +124,12 @@ def scale(tmp: Path, lines: list[str]) -> None:
     lines.append("")
 
 
-def top(tmp: Path, lines: list[str], with_baseline: bool) -> None:
+def top(tmp: Path, lines: list[str], with_baseline: bool,
+        top_args: list[str] = TOP_ARGS) -> None:
     reference = {r["instance"]: int(r["chao1996_score"])
                  for r in csv.DictReader((TOP / "chao1996.csv").open())}
     lines += ["## Team Orienteering set 7 (Chao, Golden and Wasil 1996)", "",
-              f"`earlybird convert --from top`, then `plan -a ils {' '.join(TOP_ARGS)}`; "
+              f"`earlybird convert --from top`, then `plan -a ils {' '.join(top_args)}`; "
               "PyVRP at 5 s on the same scenario.", "",
               "| instance | Chao 1996 | ils | ils wall (s) | PyVRP 5 s | ils >= Chao |",
               "| --- | --- | --- | --- | --- | --- |"]
@@ -136,7 +139,7 @@ def top(tmp: Path, lines: list[str], with_baseline: bool) -> None:
         subprocess.run([*EARLYBIRD, "convert", "--from", "top", str(TOP / f"{name}.txt"), "-o",
                         str(scn)], check=True, stdout=subprocess.DEVNULL)
         out = tmp / f"{name}-ils.json"
-        wall, _, _ = run_child([*EARLYBIRD, "plan", str(scn), "-a", "ils", *TOP_ARGS, "-o",
+        wall, _, _ = run_child([*EARLYBIRD, "plan", str(scn), "-a", "ils", *top_args, "-o",
                                 str(out)])
         score = json.loads(out.read_text())["metrics"]["weighted_coverage"]
         assert check(scn, out) == "OK"
@@ -160,6 +163,8 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--parts", default="families,scale,top")
     ap.add_argument("--no-top-baseline", action="store_true")
+    ap.add_argument("--top-args", default=" ".join(TOP_ARGS),
+                    help="ils options for the TOP part (default: the tuned settings)")
     args = ap.parse_args()
     parts = set(args.parts.split(","))
     lines = [
@@ -183,7 +188,7 @@ def main() -> None:
         if "scale" in parts:
             scale(tmp, lines)
         if "top" in parts:
-            top(tmp, lines, not args.no_top_baseline)
+            top(tmp, lines, not args.no_top_baseline, args.top_args.split())
     Path(args.out).write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}")
 

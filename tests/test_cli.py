@@ -151,19 +151,32 @@ def test_gap_flag_is_for_opt_only(tmp_path, capsys):
     assert code == 2 and "--time-limit: must be > 0, got -1.0" in err
 
 
-def test_ctrl_c_stops_opt_with_the_best_plan_so_far(tmp_path):
-    """SIGINT during the MIP: exit 0, a checked plan, status interrupted, finite bound."""
+def _interrupt(argv, after_s, signals=1):
+    """Run the CLI, send SIGINT ``signals`` times after ``after_s`` seconds; return
+    (exit code, seconds from the first signal to the exit, stdout)."""
     import signal
     import time
 
+    proc = subprocess.Popen([sys.executable, "-m", "earlybird.cli", *map(str, argv)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(after_s)
+    sent = time.monotonic()
+    for _ in range(signals):
+        proc.send_signal(signal.SIGINT)
+        time.sleep(0.2)
+    out, _ = proc.communicate(timeout=120)
+    return proc.returncode, time.monotonic() - sent, out
+
+
+def test_ctrl_c_stops_opt_with_the_best_plan_so_far(tmp_path):
+    """SIGINT during the MIP: exit 0 within seconds (measured: about 1 s), a
+    checked plan, status interrupted, a bound above it."""
     scn, plan = tmp_path / "s.json", tmp_path / "p.json"
     main(["generate", "--targets", "650", "--seed", "2", "-o", str(scn)])
-    proc = subprocess.Popen([sys.executable, "-m", "earlybird.cli", "plan", str(scn), "-a", "opt",
-                             "-o", str(plan)], stdout=subprocess.PIPE, text=True)
-    time.sleep(4.0)  # this instance needs about a minute to prove optimality
-    proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=120)
-    assert proc.returncode == 0, out
+    # this instance needs about a minute to prove optimality
+    code, stopped_s, out = _interrupt(["plan", scn, "-a", "opt", "-o", plan], 4.0)
+    assert code == 0, out
+    assert stopped_s < 10  # HiGHS is left behind after 1 s if it does not stop
     data = json.loads(plan.read_text())
     assert data["status"] in ("interrupted", "optimal")
     assert data["bound"] >= data["metrics"]["weighted_coverage"]
@@ -171,21 +184,89 @@ def test_ctrl_c_stops_opt_with_the_best_plan_so_far(tmp_path):
 
 
 def test_ctrl_c_stops_ils_with_the_best_plan_so_far(tmp_path):
+    scn, plan, gap = tmp_path / "s.json", tmp_path / "p.json", tmp_path / "g.json"
+    main(["generate", "--targets", "300", "--seed", "3", "-o", str(scn)])
+    main(["plan", str(scn), "-a", "gap", "-o", str(gap)])
+    # past the first compilation of the kernels in a fresh checkout
+    code, stopped_s, out = _interrupt(["plan", scn, "-a", "ils", "--iterations", "100000000",
+                                       "-o", plan], 6.0)
+    assert code == 0, out
+    assert stopped_s < 10 and "status             interrupted" in out
+    data = json.loads(plan.read_text())
+    assert data["status"] == "interrupted" and data["algorithm"] == "ac-ils"
+    # the search's best so far is kept, never only the start
+    assert data["metrics"]["weighted_coverage"] > json.loads(gap.read_text())[
+        "metrics"]["weighted_coverage"]
+    assert main(["check", str(scn), str(plan)]) == 0
+
+
+def test_a_second_ctrl_c_is_not_swallowed(monkeypatch):
+    """After a first Ctrl-C (the flag is set), a KeyboardInterrupt inside the search
+    is the second one: it propagates, so the command quits without writing. Without
+    the flag (a library caller), it stops the search with status interrupted."""
+    from earlybird import stopping
+    from earlybird.plan import Status
+    from earlybird.solvers import _ils_kernels
+    from earlybird.solvers.ils import solve_ils
+    from tests.conftest import random_scenario
+
+    def library_interrupt(*args):
+        raise KeyboardInterrupt
+
+    def second_interrupt(*args):
+        stopping._INTERRUPTED.set()  # the first Ctrl-C came during this chunk...
+        raise KeyboardInterrupt  # ... and the second
+
+    s = random_scenario(1, targets=30)
+    monkeypatch.setattr(_ils_kernels, "search", library_interrupt)
+    assert solve_ils(s).status is Status.INTERRUPTED
+    monkeypatch.setattr(_ils_kernels, "search", second_interrupt)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            solve_ils(s)
+    finally:
+        stopping._INTERRUPTED.clear()
+
+
+def test_far_apart_targets_still_end(tmp_path, capsys, write_json):
+    """Coordinates near the planar limit: improvement loops compare gains with a
+    threshold relative to the extent, so round-off never looks like a gain."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    xy = rng.uniform(-9.9e6, 9.9e6, size=(40, 2))
+    scn = write_json("s.json", {
+        "format": "earlybird.scenario/1", "rounds": 2,
+        "drones": [{"id": "u1", "depot": [0, 0], "battery": 1e9, "speed_mps": 1e3}],
+        "targets": [{"id": f"t{i}", "xy": p.tolist()} for i, p in enumerate(xy)]})
+    for method in ("gap", "ils", "opt"):
+        code, out, err = run(capsys, "plan", scn, "-a", method, "--time-limit", "30", "-o",
+                             tmp_path / f"{method}.json")
+        assert code == 0, err
+        assert run(capsys, "check", scn, tmp_path / f"{method}.json")[0] == 0
+
+
+def test_killed_experiment_leaves_no_workers(tmp_path):
+    """kill -9 of the coordinator: its pool workers exit by themselves."""
     import signal
     import time
 
-    scn, plan = tmp_path / "s.json", tmp_path / "p.json"
-    main(["generate", "--targets", "300", "--seed", "3", "-o", str(scn)])
-    proc = subprocess.Popen([sys.executable, "-m", "earlybird.cli", "plan", str(scn), "-a", "ils",
-                             "--iterations", "100000000", "-o", str(plan)],
-                            stdout=subprocess.PIPE, text=True)
-    time.sleep(6.0)  # past the first compilation of the kernels in a fresh checkout
-    proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=120)
-    assert proc.returncode == 0, out
-    data = json.loads(plan.read_text())
-    assert data["status"] == "interrupted" and data["algorithm"] == "ac-ils"
-    assert main(["check", str(scn), str(plan)]) == 0
+    import psutil
+
+    proc = subprocess.Popen([sys.executable, "-m", "earlybird.cli", "experiment", "run", "fig5",
+                             "--workers", "2", "--store", str(tmp_path / "s.sqlite")],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    parent = psutil.Process(proc.pid)
+    deadline = time.monotonic() + 60
+    children: list = []
+    while time.monotonic() < deadline and len(children) < 2:
+        children = [c for c in parent.children(recursive=True) if c.is_running()]
+        time.sleep(0.2)
+    assert len(children) >= 2
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    gone, alive = psutil.wait_procs(children, timeout=15)
+    assert not alive, [c.pid for c in alive]
 
 
 @pytest.mark.parametrize("argv, needle", [

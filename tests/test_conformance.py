@@ -21,16 +21,21 @@ CASES = [
 @pytest.mark.parametrize("method", sorted(SOLVERS))
 @pytest.mark.parametrize("case", CASES, ids=lambda c: str(c["seed"]))
 def test_solver_conformance(method, case):
+    """Checked plan, claims included; same seed, same plan (without a time
+    limit: with one, a portfolio's plan depends on the machine's speed)."""
     s = random_scenario(**case)
     before = copy.deepcopy(scenario_to_dict(s))
-    result = solve(s, method, seed=5, time_limit=10)
-    report = check_plan(s, result.plan)
+    result = solve(s, method, seed=5)
+    report = check_plan(s, plan_to_dict(result, s))  # the plan file, status and bound too
     assert report.ok, report.violations + report.mismatches
     assert result.objective == pytest.approx(report.metrics.weighted_coverage)
     assert result.status in Status
     assert scenario_to_dict(s) == before
-    again = solve(s, method, seed=5, time_limit=10)
+    again = solve(s, method, seed=5)
     assert plan_to_dict(again.plan, s)["tours"] == plan_to_dict(result.plan, s)["tours"]
+    limited = solve(s, method, seed=5, time_limit=1.0)
+    assert check_plan(s, plan_to_dict(limited, s)).ok
+    assert limited.objective >= solve(s, "gap").objective - 1e-9 or method == "tctpa"
 
 
 def test_unknown_method_lists_known_ones():

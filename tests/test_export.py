@@ -209,3 +209,30 @@ def test_kml_colours_match_the_report_and_every_target_is_there(tmp_path):
     uninspected = [p for p in root.iter(f"{ns}Placemark")
                    if p.find(f"{ns}styleUrl").text == "#uninspected"]
     assert len(uninspected) == s.num_targets - plan.metrics.total_coverage
+
+
+def test_qgc_plans_import_in_mavsdk(tmp_path):
+    """MAVSDK 4.1 (a real ground-station library) imports every .plan, hostile
+    ids included, with the flight's commands and NaN yaw."""
+    pytest.importorskip("mavsdk")
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    s, plan = _hostile(tmp_path)
+    out = tmp_path / "missions"
+    files = export_plan(s, plan, "qgc", out)
+    script = Path(__file__).parent / "clients" / "mavsdk_import.py"
+    proc = subprocess.run([sys.executable, str(script), str(out)], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    imported = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    assert sorted(r["file"] for r in imported) == sorted(f.name for f in files)
+    for row in imported:
+        commands = row["commands"]
+        assert commands[0] == 22 and commands[-1] == 20 and set(commands[1:-1]) == {16}
+        assert all(p is None for c, p in zip(commands, row["param4"], strict=True)
+                   if c in (16, 22))
+    # every target of every flight is one waypoint (TAKEOFF and RTL around them)
+    assert sum(len(r["commands"]) - 2 for r in imported) == sum(len(f) for _, _, f in
+                                                                   plan.flights())

@@ -115,7 +115,8 @@ def test_all_tours_bound_single_target_tour_uses_the_leg_twice():
 def test_all_tours_bound_is_valid_on_paper_instances(paper_small):
     bound = all_tours_bound(paper_small).value
     for method in SOLVERS:
-        assert bound >= solve(paper_small, method, time_limit=20).objective - 1e-6
+        limit = {"time_limit": 20} if method == "opt" else {}
+        assert bound >= solve(paper_small, method, **limit).objective - 1e-6
     assert bound <= paper_small.num_targets * paper_small.rounds + 1e-9
 
 

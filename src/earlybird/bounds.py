@@ -49,9 +49,8 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from earlybird.energy import linear_form
+from earlybird.lp import maximise
 from earlybird.scenario import Scenario
-from earlybird.solvers._highs import import_highspy, new_highs, pass_model
-from earlybird.solvers.opt import effective_rounds
 
 
 @dataclass(frozen=True)
@@ -72,6 +71,7 @@ def target_shares(scenario: Scenario) -> np.ndarray:
     n = len(xy)
     k = min(3, n)
     dist, _ = cKDTree(xy).query(xy, k=k)
+    dist = np.asarray(dist).reshape(n, k)  # k = 1 (one target) gives a flat array
     # Two nearest other targets (inf when there are fewer than two others).
     others = np.full((n, 2), np.inf)
     others[:, : k - 1] = dist[:, 1:k]
@@ -94,7 +94,7 @@ def all_tours_bound(scenario: Scenario, time_limit: float | None = None) -> Boun
     """
     a, b = linear_form(scenario)  # per drone; any model linear in hover and metres
     a, b = a[:, None], b[:, None]
-    n_rounds = effective_rounds(scenario)
+    n_rounds = scenario.effective_rounds
     if n_rounds == 0:
         return Bound(0.0, "all-tours knapsack LP")
     n_drones, n_targets = scenario.num_drones, scenario.num_targets
@@ -118,14 +118,7 @@ def all_tours_bound(scenario: Scenario, time_limit: float | None = None) -> Boun
     matrix = sp.vstack([knapsack, once], format="csr")
     row_upper = np.concatenate([np.tile(capacity, n_rounds), np.ones(n_targets)])
     objective = scenario.round_weights[col_round] * scenario.values[pairs_i[col_pair]]
-    h = new_highs(time_limit)
-    pass_model(h, objective, np.zeros(n_cols), np.ones(n_cols), matrix,
-               np.full(len(row_upper), -np.inf), row_upper, None)
-    h.run()
-    highspy = import_highspy()
-    if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-        raise RuntimeError(f"bound LP not solved: {h.modelStatusToString(h.getModelStatus())}")
-    value = float(h.getInfo().objective_function_value)
+    value = maximise(objective, matrix, row_upper, np.ones(n_cols), time_limit)
     # Never above "everything reachable, in round 1".
     trivial = float(scenario.values[reach.any(axis=0)].sum() * scenario.round_weights[0])
     # Inflate by the LP tolerances so that round-off never makes it invalid.

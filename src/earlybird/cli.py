@@ -11,7 +11,7 @@ import sys
 import time
 from collections.abc import Sequence
 from dataclasses import fields, replace
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from earlybird import __version__
 from earlybird.candidates import ORDER_METHODS
@@ -32,6 +32,8 @@ from earlybird.stopping import graceful_interrupt
 
 EXIT_BAD_INPUT = 2
 EXIT_VIOLATIONS = 1
+_STARTED = time.perf_counter()
+"""When the command started (after the interpreter): --time-limit counts from here."""
 
 
 def _read(path: str, settings: str | None = None, rounds: int | None = None) -> Scenario:
@@ -74,8 +76,10 @@ def _parser() -> argparse.ArgumentParser:
     gen.add_argument("--seed", type=int, default=0)
     for f in fields(ScenarioParams):
         kind = str if f.name == "weights" else (int if f.type in ("int", int) else float)
+        defaults = ", ".join(f"{name} {getattr(params, f.name)}"
+                             for name, params in sorted(PRESETS.items()))
         gen.add_argument(f"--{f.name.replace('_', '-')}", dest=f.name, type=kind,
-                         default=None, help=f"default: the preset's ({f.default})")
+                         default=None, help=f"default: the preset's ({defaults})")
     gen.add_argument("-o", "--output", required=True, help="scenario JSON to write")
 
     plan = sub.add_parser("plan", help="plan a scenario and write the plan JSON")
@@ -84,29 +88,11 @@ def _parser() -> argparse.ArgumentParser:
                       help="ils (default: ruin-and-recreate search), gap, opt or tctpa")
     plan.add_argument("--objective", choices=["ac", "tc"], default=None,
                       help="override the scenario's weights (default: keep them)")
-    plan.add_argument("--tsp", choices=ORDER_METHODS, default="2opt",
-                      help="visiting order of the candidate tours (default 2opt)")
-    plan.add_argument("--iterations", type=int, default=None, metavar="K",
-                      help="-a ils: search iterations (default: by instance size)")
-    plan.add_argument("--restarts", type=int, default=None, metavar="R",
-                      help="-a ils: independent searches, the best kept (default: 1, or as "
-                           "many as --time-limit allows)")
-    plan.add_argument("--energy-price", type=float, default=None, metavar="P",
-                      help="-a ils: weight of energy against coverage in the annealing "
-                           "(default: by instance)")
-    plan.add_argument("--recombine", choices=["auto", "on", "off"], default="auto",
-                      help="-a ils: join the best flights of all restarts by integer "
-                           "programming (default auto: on for one-round plans)")
-    plan.add_argument("--round-order", choices=["most-targets", "built"],
-                      default="most-targets",
-                      help="-a tctpa: order of a drone's clone flights (default most-targets)")
-    plan.add_argument("--split", action="store_true",
-                      help="-a tctpa: fly what exceeds the battery in later rounds")
+    _solver_flags(plan)
     plan.add_argument("--seed", type=int, default=0)
     plan.add_argument("--time-limit", type=float, default=None, metavar="S",
-                      help="stop the solver after S seconds with the best plan so far")
-    plan.add_argument("--gap", type=float, default=None, metavar="G",
-                      help="-a opt: stop at a relative gap G (default 0: proven optimal)")
+                      help="finish within about S seconds (everything included) with the "
+                           "best plan so far")
     plan.add_argument("--bounds", action="store_true",
                       help="also compute the candidate LP bound and the all-tours bound")
     plan.add_argument("-o", "--output", required=True, help="plan JSON to write")
@@ -200,6 +186,64 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _flag_table() -> dict[str, tuple[str, Any, list[str]]]:
+    """Every solver option: flag -> (parameter name, its dataclass field, solvers)."""
+    from earlybird.solvers.params import PARAMS
+
+    table: dict[str, tuple[str, Any, list[str]]] = {}
+    for method, cls in PARAMS.items():
+        for f in fields(cls):
+            flag = f.metadata.get("flag")
+            if flag is None:
+                continue
+            if flag in table:
+                table[flag][2].append(method)
+            else:
+                table[flag] = (f.name, f, [method])
+    return table
+
+
+def _solver_flags(parser: argparse.ArgumentParser) -> None:
+    """``plan``'s solver options, made from the solvers' parameter classes."""
+    for flag, (name, f, methods) in _flag_table().items():
+        meta = f.metadata
+        where = "-a " + "/".join(methods)
+        kwargs: dict[str, Any] = {"dest": f"param_{name}", "default": None,
+                                  "help": f"{where}: {meta['help']}"}
+        if "choices" in meta:
+            kwargs["choices"] = meta["choices"]
+        elif "type" in meta:
+            kwargs.update(type=meta["type"], metavar=meta.get("metavar"))
+        else:  # a switch
+            kwargs.update(action="store_const", const=True)
+        parser.add_argument(flag, **kwargs)
+
+
+def _solver_params(args: argparse.Namespace) -> dict[str, Any]:
+    """The options given on the command line, as the chosen solver's parameters."""
+    from earlybird.solvers.params import solver_params
+
+    params: dict[str, Any] = {}
+    flag_of = {}
+    for flag, (name, f, methods) in _flag_table().items():
+        value = getattr(args, f"param_{name}")
+        if value is None:
+            continue
+        if args.algorithm not in methods:
+            if flag == "--tsp" and args.bounds:
+                continue  # the order of the candidate bound
+            raise InputError(f"{flag}: applies to -a {' or '.join(methods)} only, got "
+                             f"-a {args.algorithm}")
+        params[name] = f.metadata.get("values", {}).get(value, value)
+        flag_of[name] = flag
+    try:
+        solver_params(args.algorithm, **params)
+    except ValueError as exc:
+        name, _, rest = str(exc).partition(": ")
+        raise InputError(f"{flag_of.get(name, name)}: {rest}") from None
+    return params
+
+
 def _force_arg(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true",
                         help="read a plan that fails the checker anyway, to inspect it "
@@ -291,37 +335,21 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.objective is not None:
         scenario = replace(scenario, weights=args.objective)
     read_s = time.perf_counter() - started
-    params: dict[str, object] = (
-        {"round_order": args.round_order, "split": args.split}
-        if args.algorithm == "tctpa" else {"order": args.tsp})
-    if args.algorithm == "ils":
-        if args.iterations is not None and args.iterations < 0:
-            raise InputError(f"--iterations: must be >= 0, got {args.iterations}")
-        if args.restarts is not None and args.restarts < 1:
-            raise InputError(f"--restarts: must be >= 1, got {args.restarts}")
-        if args.energy_price is not None and args.energy_price < 0:
-            raise InputError(f"--energy-price: must be >= 0, got {args.energy_price}")
-        params.update(iterations=args.iterations, restarts=args.restarts,
-                      energy_price=args.energy_price,
-                      recombine={"auto": None, "on": True, "off": False}[args.recombine])
-    if args.gap is not None:
-        if args.algorithm != "opt":
-            raise InputError(f"--gap: applies to -a opt only, got -a {args.algorithm}")
-        if not 0 <= args.gap < 1:
-            raise InputError(f"--gap: must be in [0, 1), got {args.gap}")
-        params["gap"] = args.gap
+    params = _solver_params(args)
     if args.time_limit is not None and not args.time_limit > 0:
         raise InputError(f"--time-limit: must be > 0, got {args.time_limit}")
-    # The limit covers the whole command: what reading took is spent already.
+    # The limit covers the whole command: what reading took is spent already,
+    # and checking and writing the plan need a moment at the end.
     time_limit = (None if args.time_limit is None
-                  else max(args.time_limit - (time.perf_counter() - started), 0.01))
+                  else max(args.time_limit - (time.perf_counter() - _STARTED)
+                           - min(1.0, 0.1 * args.time_limit), 0.01))
     with graceful_interrupt():  # Ctrl-C: the best plan so far, status interrupted
         result = solve(scenario, args.algorithm, time_limit=time_limit, seed=args.seed,
                        **params)
     result = replace(result, plan=replace(result.plan,
                                           runtime_s={"read": read_s, **result.runtime_s}))
     if args.bounds:
-        result = replace(result, bounds=_bounds(scenario, args.tsp))
+        result = replace(result, bounds=_bounds(scenario, args.param_order or "2opt"))
     plan = result.plan
     report = check_plan(scenario, plan_to_dict(result, scenario), verify_bounds=False)
     if not report.ok:  # a solver bug, never bad input: refuse to write the plan

@@ -173,6 +173,12 @@ class Scenario:
         """``"ac"``, ``"tc"`` or ``"custom"``: the prefix of plan algorithm names."""
         return self.weights if isinstance(self.weights, str) else "custom"
 
+    @property
+    def effective_rounds(self) -> int:
+        """N' = the last round with a positive weight (later rounds add nothing)."""
+        positive = np.flatnonzero(self.round_weights > 0)
+        return int(positive[-1]) + 1 if len(positive) else 0
+
     # Hot data, computed once (the dataclass is frozen, so caching is safe).
 
     @property

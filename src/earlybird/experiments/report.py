@@ -11,6 +11,7 @@ import numpy as np
 
 from earlybird.experiments.spec import Experiment
 from earlybird.experiments.store import ResultStore
+from earlybird.io.files import atomic_path, safe_names
 
 METRICS = ["weighted_coverage", "total_coverage", "accumulative_coverage", "avg_delay_rounds",
            "avg_delay_s", "completion_round", "energy_total", "flight_time_s"]
@@ -24,7 +25,7 @@ def _value(row: dict[str, Any], metric: str) -> float:
 
 def write_csv(experiment: Experiment, rows: list[dict[str, Any]], path: Path) -> None:
     keys = sorted({k for r in rows for k in r["params"]})
-    with open(path, "w", newline="", encoding="utf-8") as handle:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
         writer.writerow(["experiment", "algorithm", *keys, "seed", "status", "runtime_s",
                          *METRICS, "new_per_round"])
@@ -38,19 +39,17 @@ def write_csv(experiment: Experiment, rows: list[dict[str, Any]], path: Path) ->
 def report_experiment(experiment: Experiment, store: ResultStore, out_dir: str | Path
                       ) -> list[Path]:
     """Draw the experiment's figure and write its CSV; returns the files written."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from earlybird.plotting._figure import new_figure, save_figure
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = [r for r in store.rows(experiment.name) if r["ok"]]
     if not rows:
         raise ValueError(f"experiment {experiment.name!r}: no finished runs in {store.path}")
-    csv_path = out / f"{experiment.name}.csv"
+    stem = safe_names([experiment.name])[experiment.name]  # a definition file names it
+    csv_path = out / f"{stem}.csv"
     write_csv(experiment, rows, csv_path)
-    png = out / f"{experiment.name}.png"
+    png = out / f"{stem}.png"
     kind = experiment.plot["kind"]
     vary_key = next(iter(experiment.vary), None)
     algorithms = [a["name"] for a in experiment.algorithms if any(
@@ -63,7 +62,8 @@ def report_experiment(experiment: Experiment, store: ResultStore, out_dir: str |
     elif kind == "quartile_rounds":
         fig = _quartiles(rows, algorithms, vary_key)
     else:
-        fig, ax = plt.subplots(figsize=(7, 4.5))
+        fig = new_figure(figsize=(7, 4.5))
+        ax = fig.subplots()
         by = defaultdict(list)
         for r in rows:
             by[(r["algorithm"], r["params"].get(vary_key))].append(_value(r, experiment.plot[
@@ -82,17 +82,17 @@ def report_experiment(experiment: Experiment, store: ResultStore, out_dir: str |
         ax.legend()
     fig.suptitle(experiment.title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
+    save_figure(fig, png)
     return [png, csv_path]
 
 
 def _coverage(experiment: Experiment, rows: list[dict[str, Any]], algorithms: list[str],
               vary_key: str | None) -> Any:
-    import matplotlib.pyplot as plt
+    from earlybird.plotting._figure import new_figure
 
     points = sorted({r["params"].get(vary_key) for r in rows}, key=lambda v: (v is None, v))
-    fig, axes = plt.subplots(1, len(points), figsize=(4.2 * len(points), 3.8), squeeze=False)
+    fig = new_figure(figsize=(4.2 * len(points), 3.8))
+    axes = fig.subplots(1, len(points), squeeze=False)
     for ax, point in zip(axes[0], points, strict=True):
         for name in algorithms:
             curves = []
@@ -118,9 +118,10 @@ def _coverage(experiment: Experiment, rows: list[dict[str, Any]], algorithms: li
 
 
 def _quartiles(rows: list[dict[str, Any]], algorithms: list[str], vary_key: str | None) -> Any:
-    import matplotlib.pyplot as plt
+    from earlybird.plotting._figure import new_figure
 
-    fig, axes = plt.subplots(1, 4, figsize=(15, 3.8))
+    fig = new_figure(figsize=(15, 3.8))
+    axes = fig.subplots(1, 4)
     for q, ax in zip((0.25, 0.5, 0.75, 1.0), axes, strict=True):
         for name in algorithms:
             by = defaultdict(list)
@@ -143,12 +144,12 @@ def _quartiles(rows: list[dict[str, Any]], algorithms: list[str], vary_key: str 
 
 
 def _flights(experiment: Experiment, rows: list[dict[str, Any]], algorithms: list[str]) -> Any:
-    import matplotlib.pyplot as plt
-
     from earlybird.generate import generate_scenario
     from earlybird.io.formats import plan_from_dict
+    from earlybird.plotting._figure import new_figure
 
-    fig, axes = plt.subplots(1, len(algorithms), figsize=(6 * len(algorithms), 6), squeeze=False)
+    fig = new_figure(figsize=(6 * len(algorithms), 6))
+    axes = fig.subplots(1, len(algorithms), squeeze=False)
     from earlybird.plotting import plot_flights
 
     for ax, name in zip(axes[0], algorithms, strict=True):

@@ -12,6 +12,7 @@ from typing import Any
 from earlybird.plan import Result
 from earlybird.scenario import Scenario
 from earlybird.solvers.gap import greedy_selection, prune, solve_gap
+from earlybird.solvers.params import PARAMS, solver_params, time_limit_ok
 
 Solver = Callable[..., Result]
 
@@ -65,6 +66,10 @@ def solve(
     """
     if method not in SOLVERS:
         raise ValueError(f"unknown method {method!r} (known: {', '.join(sorted(SOLVERS))})")
+    if method in PARAMS:  # names and values checked by the solver's parameter class
+        solver_params(method, **{k: v for k, v in params.items()
+                                 if k not in ("candidates", "flights", "budget")})
+    time_limit_ok(time_limit)
     return SOLVERS[method](scenario, time_limit=time_limit, seed=seed, **params)
 
 

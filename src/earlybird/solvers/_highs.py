@@ -31,17 +31,14 @@ def import_highspy() -> Any:
     return highspy
 
 
-_BANNER_SHOWN = [False]
-
-
 def new_highs(time_limit: float | None = None, quiet: bool = True, seed: int = 0) -> Any:
-    """A HiGHS instance, single-threaded and seeded; silent unless ``quiet`` is False."""
+    """A HiGHS instance, single-threaded and seeded; silent unless ``quiet`` is False.
+
+    (HiGHS prints its one-line banner on stdout at the first instance of a
+    process; the exact solver lets it, rather than touch file descriptors.)
+    """
     highspy = import_highspy()
-    if quiet and not _BANNER_SHOWN[0]:
-        h = _without_stdout(highspy.Highs)  # the first instance prints a banner
-    else:
-        h = highspy.Highs()
-    _BANNER_SHOWN[0] = True
+    h = highspy.Highs()
     h.setOptionValue("output_flag", not quiet)
     h.setOptionValue("random_seed", int(seed) % 2_147_483_647)
     h.setOptionValue("threads", 1)  # deterministic: same seed, same plan
@@ -77,24 +74,6 @@ def pass_model(h: Any, cost: Any, lower: Any, upper: Any, matrix: Any, row_lower
         kinds = [highspy.HighsVarType.kContinuous, highspy.HighsVarType.kInteger]
         lp.integrality_ = [kinds[int(flag)] for flag in integer]
     h.passModel(lp)
-
-
-def _without_stdout(make: Any) -> Any:
-    import os
-    import sys
-
-    sys.stdout.flush()
-    try:
-        saved = os.dup(1)
-    except OSError:  # no file descriptor 1 (embedded use): let it print
-        return make()
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            return make()
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
 
 
 _ABANDONED: list[Any] = []

@@ -9,8 +9,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.candidates import CandidateSet, candidate_tours, drone_orders
-from earlybird.plan import Plan, Result, Status
+from earlybird.plan import Result, Status
 from earlybird.scenario import Scenario
+from earlybird.solvers._result import solver_result
+from earlybird.solvers.params import GapParams
 from earlybird.stopping import Budget
 
 
@@ -130,6 +132,7 @@ def solve_gap(
     visiting order short, after which the greedy runs to completion (status
     TIME_LIMIT then). ``seed`` is accepted for the common solver signature.
     """
+    GapParams(order=order)  # raises ValueError naming a bad value
     budget = budget or Budget(time_limit)
     t0 = time.perf_counter()
     runtime: dict[str, float] = {}
@@ -144,23 +147,8 @@ def solve_gap(
     selected = [[candidates.per_drone[u].targets(c) for c in cs] for u, cs in enumerate(chosen)]
     tours = prune(scenario, selected)
     t2 = time.perf_counter()
-    algorithm = f"{scenario.weights_label}-gap"
-    plan = Plan.from_tours(
-        scenario, tours, algorithm=algorithm,
-        runtime_s={**runtime, "solve": t2 - t1, "total": t2 - t0},
-        extras=_unreachable_extras(scenario),
-    )
-    return Result(
-        plan=plan,
-        objective=plan.metrics.weighted_coverage,
+    return solver_result(
+        scenario, tours, solver="gap",
         status=budget.stop_status() if budget.exhausted() else Status.FEASIBLE,
-        solver="gap",
-        params={"order": order, "candidates": candidates.size},
-    )
-
-
-def _unreachable_extras(scenario: Scenario) -> dict[str, object]:
-    unreachable = scenario.unreachable_targets
-    if len(unreachable) == 0:
-        return {}
-    return {"unreachable": [scenario.targets[i].id for i in unreachable]}
+        runtime_s={**runtime, "solve": t2 - t1, "total": t2 - t0},
+        params={"order": order, "candidates": candidates.size})

@@ -52,10 +52,12 @@ import numpy as np
 
 from earlybird.energy import linear_form
 from earlybird.neighbours import nearest_neighbours
-from earlybird.plan import Plan, Result, Status
+from earlybird.plan import Result, Status
 from earlybird.scenario import Scenario
 from earlybird.solvers._pool import FlightPool
+from earlybird.solvers._result import solver_result
 from earlybird.solvers.gap import solve_gap
+from earlybird.solvers.params import IlsParams
 from earlybird.stopping import Budget, interrupted
 from earlybird.tsp import improvement_threshold
 
@@ -65,7 +67,28 @@ def _kernels() -> Any:
         from earlybird.solvers import _ils_kernels
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError("the ils solver needs numba: pip install numba") from exc
+    if not _compiled(_ils_kernels.search) or not _compiled(_ils_kernels.build_start):
+        import sys
+
+        where = getattr(getattr(_ils_kernels.search, "_cache", None), "cache_path", "numba's cache")
+        print("earlybird: compiling the ils kernels (once after installation or an upgrade, "
+              f"about 20 s; cached in {where})", file=sys.stderr, flush=True)
     return _ils_kernels
+
+
+def _compiled(dispatcher: Any) -> bool:
+    """Whether numba's cache holds compiled code of this function's current source
+    (numba keeps its cache beside the package, or in the user's cache folder
+    when the package folder is read-only)."""
+    try:
+        return bool(dispatcher._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001 - numba internals moved: say nothing rather than wrong
+        return True
+
+
+PORTFOLIO_RESTART = 50_000
+"""Iterations of each restart of a one-round portfolio (at least; the period
+if longer): the length of the tuned TOP runs, 12 x 50,000."""
 
 
 def default_iterations(num_targets: int, string_len: int) -> int:
@@ -103,6 +126,10 @@ def solve_ils(
     by cooling cycles otherwise (status FEASIBLE: nothing was cut short). Given
     ``iterations`` or ``restarts``, the time limit is a safety net only.
     """
+    IlsParams(iterations=iterations, restarts=restarts, energy_price=energy_price,
+              recombine=recombine, order=order, polish=polish, max_strings=max_strings,
+              max_string_len=max_string_len, start=start, granular=granular,
+              temperature=temperature)  # raises ValueError naming a bad value
     kernels = _kernels()
     budget = Budget(time_limit)
     t0 = budget.start
@@ -151,8 +178,8 @@ def solve_ils(
     scale = float(weights.max() * values.mean()) or 1.0
     insertion = float(np.mean(hover_cost) * H.mean()
                       + np.mean(distance_cost) * 2.0 * np.mean(nn_dist[:, min(1, n - 1)]))
-    if energy_price is None:
-        energy_price = 0.1 * scale / max(insertion, 1e-9)
+    if energy_price is None:  # one-round plans (TOP) want shorter flights: more slack
+        energy_price = (0.35 if one_round else 0.1) * scale / max(insertion, 1e-9)
     if recombine is None:
         recombine = one_round
     # Annealing from t_start to t_end (times the value scale). One-round plans
@@ -168,6 +195,8 @@ def solve_ils(
     total = period if iterations is None else int(iterations)
     if portfolio and not one_round:
         total = 2**62  # cooling cycles until the deadline
+    elif portfolio:  # restarts as long as those that reach TOP set 7 (docs/ils.md)
+        total = max(period, PORTFOLIO_RESTART)
     if granular is None:  # every flight up to 2,000 targets, then the 20 nearest
         granular = 0 if n <= 2000 else 20
     best_state = _copy(starts[start])
@@ -218,6 +247,8 @@ def solve_ils(
             if status is not Status.FEASIBLE:
                 break
     except KeyboardInterrupt:  # a library caller without graceful_interrupt()
+        if interrupted():
+            raise  # the second Ctrl-C: the user will not wait
         status = Status.INTERRUPTED
     if portfolio and status is Status.TIME_LIMIT and not interrupted():
         status = Status.FEASIBLE  # the portfolio used its time as asked: nothing was cut
@@ -228,6 +259,8 @@ def solve_ils(
             tours = pool.recombine(scenario, values, weights, hover_cost, distance_cost,
                                    time_limit=budget.left())
         except KeyboardInterrupt:
+            if interrupted():
+                raise
             status, tours = Status.INTERRUPTED, None
         if tours is not None:
             state = _construct(kernels, scenario, problem, tours)
@@ -292,14 +325,11 @@ def _result(scenario: Scenario, tours: Any, gap: Result, runtime: dict[str, floa
 
     tours = [[_repair(scenario, u, f, flight_stats) for f in rounds] for u, rounds in
              enumerate(tours)]
-    label = scenario.weights_label
     if compute_metrics(scenario, tours).weighted_coverage < gap.objective:
         tours = [list(r) for r in gap.plan.tours]  # never worse than GaP
     runtime["total"] = time.perf_counter() - t0
-    extras = {k: v for k, v in gap.plan.extras.items() if k == "unreachable"}
-    plan = Plan.from_tours(scenario, tours, f"{label}-ils", runtime_s=runtime, extras=extras)
-    return Result(plan=plan, objective=plan.metrics.weighted_coverage, status=status,
-                  solver="ils", params={"seed": seed, "iterations": iterations})
+    return solver_result(scenario, tours, solver="ils", status=status, runtime_s=runtime,
+                         params={"seed": seed, "iterations": iterations})
 
 
 def _repair(scenario: Scenario, drone: int, flight: list[int], flight_stats: Any) -> list[int]:

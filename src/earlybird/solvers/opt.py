@@ -41,11 +41,14 @@ from numpy.typing import NDArray
 
 from earlybird.candidates import CandidateSet, candidate_tours, drone_orders
 from earlybird.errors import InputError
+from earlybird.lp import maximise
 from earlybird.metrics import compute_metrics
 from earlybird.plan import Plan, Result, Status
 from earlybird.scenario import Scenario
 from earlybird.solvers._highs import import_highspy, new_highs, pass_model, run_until
+from earlybird.solvers._result import solver_result
 from earlybird.solvers.gap import greedy_selection, prune
+from earlybird.solvers.params import OptParams
 from earlybird.stopping import Budget
 
 MAX_NONZEROS = 50_000_000
@@ -82,9 +85,8 @@ class CoverageModel:
 
 
 def effective_rounds(scenario: Scenario) -> int:
-    """N' = the last round with a positive weight (later rounds add nothing)."""
-    positive = np.flatnonzero(scenario.round_weights > 0)
-    return int(positive[-1]) + 1 if len(positive) else 0
+    """N' = the last round with a positive weight (:attr:`Scenario.effective_rounds`)."""
+    return scenario.effective_rounds
 
 
 def candidate_flights(candidates: CandidateSet) -> list[list[NDArray[np.intp]]]:
@@ -100,8 +102,33 @@ def objective_scale(scenario: Scenario) -> float:
     return scale if scale > 0 else 1.0
 
 
+@dataclass(frozen=True)
+class ModelArrays:
+    """The model as arrays: max cost.x, matrix x <= row_upper, 0 <= x <= upper."""
+
+    layout: CoverageModel
+    cost: NDArray[np.float64]
+    upper: NDArray[np.float64]
+    matrix: Any
+    row_upper: NDArray[np.float64]
+
+
 def build_model(h: Any, scenario: Scenario, flights: Flights, integral: bool) -> CoverageModel:
     """Load the model above into the HiGHS instance ``h``."""
+    model = model_arrays(scenario, flights)
+    n_rounds, n_cand = model.layout.rounds, model.layout.num_candidates
+    integer = None
+    if integral:
+        integer = np.concatenate([np.ones(n_rounds * n_cand, bool),
+                                  np.zeros(n_rounds * scenario.num_targets, bool)])
+    pass_model(h, model.cost, np.zeros(len(model.cost)), model.upper, model.matrix,
+               np.full(len(model.row_upper), -np.inf), model.row_upper, integer)
+    return model.layout
+
+
+def model_arrays(scenario: Scenario, flights: Flights) -> ModelArrays:
+    """The model of the module docstring over ``flights``, scaled by
+    :func:`objective_scale`."""
     n_rounds = effective_rounds(scenario)
     n_targets = scenario.num_targets
     sizes = [len(f) for f in flights]
@@ -148,13 +175,8 @@ def build_model(h: Any, scenario: Scenario, flights: Flights, integral: bool) ->
     covered = np.asarray(member.sum(axis=1)).ravel() > 0
     upper = np.ones(n_cols)
     upper[n_rounds * n_cand :] = np.tile(covered.astype(float), n_rounds)
-    integer = None
-    if integral:
-        integer = np.concatenate([np.ones(n_rounds * n_cand, bool),
-                                  np.zeros(n_rounds * n_targets, bool)])
-    pass_model(h, cost, np.zeros(n_cols), upper, matrix, np.full(n_rows, -np.inf),
-               row_upper, integer)
-    return layout
+    return ModelArrays(layout=layout, cost=cost, upper=upper, matrix=matrix,
+                       row_upper=row_upper)
 
 
 def _start_vector(scenario: Scenario, layout: CoverageModel,
@@ -181,13 +203,9 @@ def candidate_lp_bound(scenario: Scenario, candidates: CandidateSet | None = Non
         flights = candidate_flights(candidates or candidate_tours(scenario))
     if effective_rounds(scenario) == 0:
         return 0.0
-    h = new_highs(time_limit)
-    build_model(h, scenario, flights, integral=False)
-    h.run()
-    highspy = import_highspy()
-    if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-        raise RuntimeError(f"LP bound not proven: {h.modelStatusToString(h.getModelStatus())}")
-    value = float(h.getInfo().objective_function_value) * objective_scale(scenario)
+    model = model_arrays(scenario, flights)
+    value = maximise(model.cost, model.matrix, model.row_upper, model.upper,
+                     time_limit) * objective_scale(scenario)
     return value * (1 + 1e-7) + 1e-7  # never below the true LP value by round-off
 
 
@@ -215,6 +233,7 @@ def solve_opt(
     ``flights`` replaces the candidate windows by any per-drone list of
     battery-feasible flights (for example every subset, in tests).
     """
+    OptParams(order=order, gap=gap, warm_start=warm_start, verbose=verbose)
     budget = Budget(time_limit)
     t0 = budget.start
     runtime: dict[str, float] = {}
@@ -269,18 +288,16 @@ def solve_opt(
             bound = trivial
         bound = min(bound, trivial)
     t2 = time.perf_counter()
-    plan = Plan.from_tours(scenario, tours, algorithm,
-                           runtime_s={**runtime, "solve": t2 - t1, "total": t2 - t0})
-    value = plan.metrics.weighted_coverage
+    value = compute_metrics(scenario, tours).weighted_coverage
     bound = max(bound, value)
     relative_gap = 0.0 if bound <= 0 else (bound - value) / bound
     if status is Status.OPTIMAL and relative_gap > OPTIMAL_GAP and (
             bound - value > OPTIMAL_GAP * objective_scale(scenario)):
         status = Status.FEASIBLE  # stopped at the --gap tolerance, not proven optimal
-    return Result(plan=plan, objective=value, status=status, solver="opt",
-                  params={"order": order, "gap": gap,
-                          "candidates": sum(len(per) for per in flights)},
-                  bound=bound)
+    return solver_result(scenario, tours, solver="opt", status=status, bound=bound,
+                         runtime_s={**runtime, "solve": t2 - t1, "total": t2 - t0},
+                         params={"order": order, "gap": gap,
+                                 "candidates": sum(len(per) for per in flights)})
 
 
 def check_model_size(scenario: Scenario, flights: Flights) -> None:

@@ -40,8 +40,10 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 from scipy.sparse.csgraph import minimum_spanning_tree
 
-from earlybird.plan import Plan, Result, Status
+from earlybird.plan import Result, Status
 from earlybird.scenario import Scenario
+from earlybird.solvers._result import solver_result
+from earlybird.solvers.params import TctpaParams
 
 Edge = tuple[int, int]
 
@@ -338,6 +340,7 @@ def solve_tctpa(
     tour
         ``"christofides"`` or ``"double"``: how a tree becomes a flight.
     """
+    TctpaParams(round_order=round_order, split=split, tour=tour)  # raises on a bad value
     if round_order not in ROUND_ORDERS:
         raise ValueError(f"unknown round order {round_order!r} (known: most-targets, built)")
     t0 = time.perf_counter()
@@ -377,17 +380,11 @@ def solve_tctpa(
             dropped += [t for t in flight if not any(t in p for p in pieces)]
         tours.append(rounds)
     t2 = time.perf_counter()
-    extras: dict[str, object] = {"tree_bound": cover.bound, "dropped": len(set(dropped))}
-    unreachable = scenario.unreachable_targets
-    if len(unreachable):
-        extras["unreachable"] = [scenario.targets[i].id for i in unreachable]
-    plan = Plan.from_tours(scenario, tours, "tctpa",
-                           runtime_s={"tree_cover": t1 - t0, "tours": t2 - t1,
-                                      "total": t2 - t0},
-                           extras=extras)
-    return Result(plan=plan, objective=plan.metrics.weighted_coverage, status=Status.FEASIBLE,
-                  solver="tctpa", params={"round_order": round_order, "split": split,
-                                                     "tour": tour})
+    return solver_result(
+        scenario, tours, solver="tctpa", algorithm="tctpa", status=Status.FEASIBLE,
+        runtime_s={"tree_cover": t1 - t0, "tours": t2 - t1, "total": t2 - t0},
+        params={"round_order": round_order, "split": split, "tour": tour},
+        extras={"tree_bound": cover.bound, "dropped": len(set(dropped))})
 
 
 def _battery_pieces(scenario: Scenario, drone: int, flight: list[int], split: bool

@@ -1,0 +1,45 @@
+"""The one way every solver turns its tours into a :class:`Result`."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from earlybird.plan import Plan, Result, Status
+from earlybird.scenario import Scenario
+
+
+def solver_result(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]], *,
+                  solver: str, status: Status, runtime_s: Mapping[str, float],
+                  params: Mapping[str, Any] | None = None, bound: float | None = None,
+                  algorithm: str | None = None, extras: Mapping[str, Any] | None = None
+                  ) -> Result:
+    """A :class:`Result` of ``tours`` (target indices, ``tours[u][k]`` = drone u's
+    flight in round k+1), with its metrics and the unreachable targets.
+
+    The structure is verified here (indices in range, at most N rounds, each
+    target at most once: a solver bug otherwise, raised as RuntimeError);
+    feasibility and metrics are the independent checker's
+    (:func:`earlybird.check.check_plan`), never the solver's word.
+    """
+    seen = np.zeros(scenario.num_targets, dtype=bool)
+    for u, rounds in enumerate(tours):
+        if any(len(f) for f in rounds[scenario.rounds:]):
+            raise RuntimeError(f"{solver}: drone {u} flies after round {scenario.rounds}")
+        for flight in rounds:
+            idx = np.asarray(flight, dtype=np.intp)
+            if len(idx) and (idx.min() < 0 or idx.max() >= scenario.num_targets):
+                raise RuntimeError(f"{solver}: a target index out of range in {list(flight)}")
+            if seen[idx].any() or len(np.unique(idx)) != len(idx):
+                raise RuntimeError(f"{solver}: a target in two flights ({list(flight)})")
+            seen[idx] = True
+    keys: dict[str, Any] = dict(extras or {})
+    unreachable = scenario.unreachable_targets
+    if len(unreachable):
+        keys["unreachable"] = [scenario.targets[i].id for i in unreachable]
+    plan = Plan.from_tours(scenario, tours, algorithm or f"{scenario.weights_label}-{solver}",
+                           runtime_s=runtime_s, extras=keys)
+    return Result(plan=plan, objective=plan.metrics.weighted_coverage, status=status,
+                  solver=solver, params=dict(params or {}), bound=bound)

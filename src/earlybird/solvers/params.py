@@ -1,0 +1,157 @@
+"""Each solver's parameters: a frozen, validated, documented dataclass.
+
+As PyVRP's ``SolveParams``: a solver reads its keyword arguments into its
+class (:func:`solver_params`), so a bad value fails the same way from the
+API and the command line ("iterations: must be >= 0, got -1"), and the
+command line builds ``earlybird plan``'s options from the fields: a field
+whose metadata has ``flag`` is an option, with its ``help`` (one place to
+touch for a new parameter or a new solver). This module imports nothing
+heavy, so building the parser costs nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from earlybird.candidates import ORDER_METHODS
+from earlybird.validate import is_finite_number
+
+
+def _order_field() -> Any:
+    return field(default="2opt", metadata={
+        "flag": "--tsp", "choices": ORDER_METHODS,
+        "help": "visiting order of the candidate tours (default 2opt)"})
+
+
+def _check(condition: bool, name: str, rule: str, value: Any) -> None:
+    if not condition:
+        raise ValueError(f"{name}: must be {rule}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class GapParams:
+    """Greedy-and-Prune (:func:`earlybird.solvers.gap.solve_gap`)."""
+
+    order: str = _order_field()
+
+    def __post_init__(self) -> None:
+        _check(self.order in ORDER_METHODS, "order", f"one of {', '.join(ORDER_METHODS)}",
+               self.order)
+
+
+@dataclass(frozen=True)
+class IlsParams:
+    """Ruin and recreate (:func:`earlybird.solvers.ils.solve_ils`)."""
+
+    iterations: int | None = field(default=None, metadata={
+        "flag": "--iterations", "metavar": "K", "type": int,
+        "help": "search iterations (default: by instance size)"})
+    restarts: int | None = field(default=None, metadata={
+        "flag": "--restarts", "metavar": "R", "type": int,
+        "help": "independent searches, the best kept (default: 1, or as many as "
+                "--time-limit allows)"})
+    energy_price: float | None = field(default=None, metadata={
+        "flag": "--energy-price", "metavar": "P", "type": float,
+        "help": "weight of energy against coverage in the annealing (default: by instance)"})
+    recombine: bool | None = field(default=None, metadata={
+        "flag": "--recombine", "choices": ("auto", "on", "off"),
+        "values": {"auto": None, "on": True, "off": False},
+        "help": "join the best flights of all restarts by integer programming "
+                "(default auto: on for one-round plans)"})
+    order: str = _order_field()
+    polish: bool = False
+    """Or-opt on every flight a move touches, not only on new bests."""
+    max_strings: int = 3
+    """At most this many strings are removed per iteration (SISR)."""
+    max_string_len: int | None = None
+    """Longest string removed (default: by flight length, 10 to 60)."""
+    start: str = "auto"
+    """``gap``, ``empty`` (insertion from scratch) or ``auto`` (by size)."""
+    granular: int | None = None
+    """Reinsertion tries the flights of this many nearest neighbours (0: all)."""
+    temperature: tuple[float, float] | None = None
+    """(start, end) of the annealing, times the value scale (default: by instance)."""
+
+    def __post_init__(self) -> None:
+        GapParams(order=self.order)
+        for name in ("iterations", "max_string_len", "granular"):
+            value = getattr(self, name)
+            _check(value is None or (isinstance(value, int) and value >= 0), name,
+                   "an integer >= 0", value)
+        for name in ("restarts", "max_strings"):
+            value = getattr(self, name)
+            _check(value is None or (isinstance(value, int) and value >= 1), name,
+                   "an integer >= 1", value)
+        _check(self.energy_price is None or (is_finite_number(self.energy_price)
+                                             and self.energy_price >= 0),
+               "energy_price", "a number >= 0", self.energy_price)
+        _check(self.start in ("auto", "gap", "empty"), "start", "auto, gap or empty",
+               self.start)
+        if self.temperature is not None:
+            _check(len(self.temperature) == 2 and all(
+                is_finite_number(t) and t > 0 for t in self.temperature),
+                "temperature", "two numbers > 0", self.temperature)
+
+
+@dataclass(frozen=True)
+class OptParams:
+    """The exact ILP over candidate tours (:func:`earlybird.solvers.opt.solve_opt`)."""
+
+    order: str = _order_field()
+    gap: float = field(default=0.0, metadata={
+        "flag": "--gap", "metavar": "G", "type": float,
+        "help": "stop at a relative gap G (default 0: proven optimal)"})
+    warm_start: bool = True
+    """Start HiGHS from the GaP plan."""
+    verbose: bool = False
+    """HiGHS's log on stdout."""
+
+    def __post_init__(self) -> None:
+        GapParams(order=self.order)
+        _check(is_finite_number(self.gap) and 0 <= self.gap < 1, "gap", "in [0, 1)", self.gap)
+
+
+@dataclass(frozen=True)
+class TctpaParams:
+    """The TCTPA baseline (:func:`earlybird.solvers.tctpa.solve_tctpa`)."""
+
+    round_order: str = field(default="most-targets", metadata={
+        "flag": "--round-order", "choices": ("most-targets", "built"),
+        "help": "order of a drone's clone flights (default most-targets)"})
+    split: bool = field(default=False, metadata={
+        "flag": "--split", "help": "fly what exceeds the battery in later rounds"})
+    tour: str = "christofides"
+    """How each tree becomes a closed flight: ``christofides`` or ``double`` (the
+    doubled tree, shortcut)."""
+
+    def __post_init__(self) -> None:
+        _check(self.round_order in ("most-targets", "built"), "round_order",
+               "most-targets or built", self.round_order)
+        _check(self.tour in ("christofides", "double"), "tour", "christofides or double",
+               self.tour)
+
+
+PARAMS: dict[str, type] = {"gap": GapParams, "ils": IlsParams, "opt": OptParams,
+                           "tctpa": TctpaParams}
+"""Each registered solver's parameter class."""
+
+
+def solver_params(method: str, **params: Any) -> Any:
+    """``params`` read into ``method``'s class; an unknown name raises ValueError
+    listing the known ones."""
+    cls = PARAMS[method]
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(params) - known)
+    if unknown:
+        raise ValueError(f"{method}: unknown parameter(s) {', '.join(unknown)} "
+                         f"(known: {', '.join(sorted(known))})")
+    return cls(**params)
+
+
+def time_limit_ok(time_limit: float | None) -> None:
+    """The common ``time_limit`` argument: None or a number > 0."""
+    if time_limit is not None and not (is_finite_number(time_limit) and time_limit > 0
+                                       or time_limit == math.inf):
+        raise ValueError(f"time_limit: must be > 0, got {time_limit!r}")
