@@ -435,3 +435,24 @@ def test_report_hint_for_a_small_run(tmp_path, capsys):
     code, _, err = run(capsys, "experiment", "report", "fig5", "--store", store,
                        "-o", tmp_path / "r")
     assert code == 2 and "add --small" in err
+
+
+def test_a_missing_optional_dependency_is_one_line(tmp_path, capsys, monkeypatch):
+    """As after a plain `pip install .` without the geo extra."""
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_pyproj(name, *args, **kwargs):
+        if name == "pyproj" or name.startswith("pyproj."):
+            raise ImportError("No module named 'pyproj'")
+        return real_import(name, *args, **kwargs)
+
+    scn, plan = tmp_path / "s.json", tmp_path / "p.json"
+    main(["generate", "--preset", "fig1", "--targets", "10", "-o", str(scn)])
+    main(["plan", str(scn), "-a", "gap", "-o", str(plan)])
+    capsys.readouterr()
+    monkeypatch.setattr(builtins, "__import__", no_pyproj)
+    code, _, err = run(capsys, "export", scn, plan, "--format", "kml", "--origin", "2,48",
+                       "-o", tmp_path / "out")
+    assert code == 2 and err.count("\n") == 1 and "pip install 'earlybird[geo]'" in err

@@ -32,8 +32,6 @@ from earlybird.stopping import graceful_interrupt
 
 EXIT_BAD_INPUT = 2
 EXIT_VIOLATIONS = 1
-_STARTED = time.perf_counter()
-"""When the command started (after the interpreter): --time-limit counts from here."""
 
 
 def _read(path: str, settings: str | None = None, rounds: int | None = None) -> Scenario:
@@ -341,7 +339,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     # The limit covers the whole command: what reading took is spent already,
     # and checking and writing the plan need a moment at the end.
     time_limit = (None if args.time_limit is None
-                  else max(args.time_limit - (time.perf_counter() - _STARTED)
+                  else max(args.time_limit - (time.perf_counter() - args.started)
                            - min(1.0, 0.1 * args.time_limit), 0.01))
     with graceful_interrupt():  # Ctrl-C: the best plan so far, status interrupted
         result = solve(scenario, args.algorithm, time_limit=time_limit, seed=args.seed,
@@ -644,10 +642,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(argv: Sequence[str] | None = None) -> int:
+    started = time.perf_counter()  # --time-limit counts from here (imports: the reserve)
     args = _parser().parse_args(argv)
+    args.started = started
     try:
         return COMMANDS[args.command](args)
     except InputError as exc:
+        print(f"earlybird: error: {_one_line(str(exc))}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except ImportError as exc:  # an optional dependency that is not installed
         print(f"earlybird: error: {_one_line(str(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as exc:  # a write that failed late (disk full, a folder made read-only)

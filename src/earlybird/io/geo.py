@@ -38,8 +38,9 @@ MAX_RADIUS_M = 100_000.0
 def _projection(lon_0: float, lat_0: float) -> tuple[Any, Any]:
     try:
         from pyproj import Transformer
-    except ImportError as exc:  # pragma: no cover
-        raise ImportError("geographic input needs pyproj: pip install 'earlybird[geo]'") from exc
+    except ImportError as exc:
+        raise ImportError("geographic input and map exports need pyproj: pip install "
+                          "'earlybird[geo]' (pyproj==3.7.2)") from exc
     aeqd = f"+proj=aeqd +lat_0={lat_0!r} +lon_0={lon_0!r} +datum=WGS84 +units=m +no_defs"
     forward = Transformer.from_crs("EPSG:4326", aeqd, always_xy=True)
     inverse = Transformer.from_crs(aeqd, "EPSG:4326", always_xy=True)

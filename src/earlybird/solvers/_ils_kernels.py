@@ -25,12 +25,40 @@ import numpy as np
 from numba import njit
 
 Routes = namedtuple("Routes", ["nodes", "length", "rdist", "rhover", "where", "edge"])
-Problem = namedtuple("Problem", [
-    "target_x", "target_y", "depot_x", "depot_y", "hover_s", "values", "hover_cost",
-    "distance_cost", "battery", "n_rounds", "weights", "neighbours", "eps"])
-SearchParams = namedtuple("SearchParams", [
-    "it_from", "it_to", "period", "seed", "energy_price", "t_start", "t_end", "max_strings",
-    "max_string_len", "polish", "granular"])
+Problem = namedtuple(
+    "Problem",
+    [
+        "target_x",
+        "target_y",
+        "depot_x",
+        "depot_y",
+        "hover_s",
+        "values",
+        "hover_cost",
+        "distance_cost",
+        "battery",
+        "n_rounds",
+        "weights",
+        "neighbours",
+        "eps",
+    ],
+)
+SearchParams = namedtuple(
+    "SearchParams",
+    [
+        "it_from",
+        "it_to",
+        "period",
+        "seed",
+        "energy_price",
+        "t_start",
+        "t_end",
+        "max_strings",
+        "max_string_len",
+        "polish",
+        "granular",
+    ],
+)
 
 
 @njit(cache=True)
@@ -39,153 +67,154 @@ def _d(x1: float, y1: float, x2: float, y2: float) -> float:
 
 
 @njit(cache=True)
-def _point(s, p, r, k):
+def _px(nodes, length, r, k, target_x, target_y, dx, dy):
     """Coordinates of position k of route r (-1 and length: the depot)."""
-    if k < 0 or k >= s.length[r]:
-        u = r // p.n_rounds
-        return p.depot_x[u], p.depot_y[u]
-    t = s.nodes[r, k]
-    return p.target_x[t], p.target_y[t]
+    if k < 0 or k >= length[r]:
+        return dx, dy
+    t = nodes[r, k]
+    return target_x[t], target_y[t]
 
 
 @njit(cache=True)
-def route_edges(s, p, r):
-    """Recompute edge[r, :] and return the route's length."""
+def route_edges(nodes, length, edge, r, target_x, target_y, dx, dy):
+    """Recompute edge[r, k] (the leg into position k; k = length: back to the
+    depot) and return the route's length."""
     total = 0.0
-    px, py = _point(s, p, r, -1)
-    for k in range(s.length[r]):
-        t = s.nodes[r, k]
-        e = _d(px, py, p.target_x[t], p.target_y[t])
-        s.edge[r, k] = e
+    px, py = dx, dy
+    for k in range(length[r]):
+        t = nodes[r, k]
+        e = _d(px, py, target_x[t], target_y[t])
+        edge[r, k] = e
         total += e
-        px, py = p.target_x[t], p.target_y[t]
-    dx, dy = _point(s, p, r, -1)
+        px, py = target_x[t], target_y[t]
     e = _d(px, py, dx, dy)
-    s.edge[r, s.length[r]] = e
+    edge[r, length[r]] = e
     return total + e
 
 
 @njit(cache=True)
-def best_position(s, p, r, i):
+def best_position(nodes, length, edge, r, i, target_x, target_y, dx, dy):
     """Cheapest insertion position of target i in route r and its added metres."""
     best, best_p = np.inf, -1
-    px, py = _point(s, p, r, -1)
-    dx, dy = px, py
-    xi, yi = p.target_x[i], p.target_y[i]
+    px, py = dx, dy
+    xi, yi = target_x[i], target_y[i]
     d_prev = _d(px, py, xi, yi)  # carried over: each node's distance to i once
-    for q in range(s.length[r] + 1):
-        if q < s.length[r]:
-            t = s.nodes[r, q]
-            nx, ny = p.target_x[t], p.target_y[t]
+    for p in range(length[r] + 1):
+        if p < length[r]:
+            t = nodes[r, p]
+            nx, ny = target_x[t], target_y[t]
         else:
             nx, ny = dx, dy
         d_next = _d(xi, yi, nx, ny)
-        delta = d_prev + d_next - s.edge[r, q]
+        delta = d_prev + d_next - edge[r, p]
         if delta < best:
-            best, best_p = delta, q
+            best, best_p = delta, p
         d_prev = d_next
     return best, best_p
 
 
 @njit(cache=True)
-def insert_at(s, p, r, q, i, delta):
-    """Insert target i at position q of route r (``delta``: the added metres)."""
-    n = s.length[r]
-    ax, ay = _point(s, p, r, q - 1)
-    bx, by = _point(s, p, r, q)
-    for k in range(n, q, -1):
-        s.nodes[r, k] = s.nodes[r, k - 1]
-    for k in range(n + 1, q + 1, -1):
-        s.edge[r, k] = s.edge[r, k - 1]
-    s.nodes[r, q] = i
-    s.edge[r, q] = _d(ax, ay, p.target_x[i], p.target_y[i])
-    s.edge[r, q + 1] = _d(p.target_x[i], p.target_y[i], bx, by)
-    s.length[r] = n + 1
-    s.rdist[r] += delta
-    s.rhover[r] += p.hover_s[i]
-    s.where[i] = r
+def insert_at(
+    nodes, length, rdist, rhover, where, edge, r, p, i, delta, hover_s, target_x, target_y, dx, dy
+):
+    n = length[r]
+    ax, ay = _px(nodes, length, r, p - 1, target_x, target_y, dx, dy)
+    bx, by = _px(nodes, length, r, p, target_x, target_y, dx, dy)
+    for k in range(n, p, -1):
+        nodes[r, k] = nodes[r, k - 1]
+    for k in range(n + 1, p + 1, -1):
+        edge[r, k] = edge[r, k - 1]
+    nodes[r, p] = i
+    edge[r, p] = _d(ax, ay, target_x[i], target_y[i])
+    edge[r, p + 1] = _d(target_x[i], target_y[i], bx, by)
+    length[r] = n + 1
+    rdist[r] += delta
+    rhover[r] += hover_s[i]
+    where[i] = r
 
 
 @njit(cache=True)
-def remove_span(s, p, r, first, stop):
-    """Remove positions first..stop-1 of route r (the route then shortcuts them)."""
-    ax, ay = _point(s, p, r, first - 1)
-    bx, by = _point(s, p, r, stop)
+def remove_span(
+    nodes, length, rdist, rhover, where, edge, r, p, q, target_x, target_y, dx, dy, hover_s
+):
+    """Remove positions p..q-1 of route r (the route then shortcuts them)."""
+    ax, ay = _px(nodes, length, r, p - 1, target_x, target_y, dx, dy)
+    bx, by = _px(nodes, length, r, q, target_x, target_y, dx, dy)
     removed = 0.0
-    for k in range(first, stop + 1):
-        removed += s.edge[r, k]
-    for k in range(first, stop):
-        t = s.nodes[r, k]
-        s.rhover[r] -= p.hover_s[t]
-        s.where[t] = -1
+    for k in range(p, q + 1):
+        removed += edge[r, k]
+    for k in range(p, q):
+        t = nodes[r, k]
+        rhover[r] -= hover_s[t]
+        where[t] = -1
     bridge = _d(ax, ay, bx, by)
-    s.rdist[r] += bridge - removed
-    n = s.length[r]
-    width = stop - first
-    for k in range(first, n - width):
-        s.nodes[r, k] = s.nodes[r, k + width]
-    s.edge[r, first] = bridge
-    for k in range(first + 1, n - width + 1):
-        s.edge[r, k] = s.edge[r, k + width]
-    s.length[r] = n - width
+    rdist[r] += bridge - removed
+    n = length[r]
+    width = q - p
+    for k in range(p, n - width):
+        nodes[r, k] = nodes[r, k + width]
+    edge[r, p] = bridge
+    for k in range(p + 1, n - width + 1):
+        edge[r, k] = edge[r, k + width]
+    length[r] = n - width
 
 
 @njit(cache=True)
-def two_opt(s, p, r):
-    """First-improvement 2-opt on route r (depot fixed at both ends); a move
-    must gain more than ``p.eps``, so the loop ends."""
-    n = s.length[r]
+def two_opt(nodes, length, rdist, edge, r, target_x, target_y, dx, dy, eps):
+    """First-improvement 2-opt on route r (depot fixed at both ends); a move must
+    gain more than ``eps``, so the loop ends."""
+    n = length[r]
     improved = True
     while improved:
         improved = False
         for i in range(-1, n - 1):
-            ax, ay = _point(s, p, r, i)
-            bx, by = _point(s, p, r, i + 1)
+            ax, ay = _px(nodes, length, r, i, target_x, target_y, dx, dy)
+            bx, by = _px(nodes, length, r, i + 1, target_x, target_y, dx, dy)
             d_ab = _d(ax, ay, bx, by)
             for j in range(i + 2, n):
-                cx, cy = _point(s, p, r, j)
-                ex, ey = _point(s, p, r, j + 1)
+                cx, cy = _px(nodes, length, r, j, target_x, target_y, dx, dy)
+                ex, ey = _px(nodes, length, r, j + 1, target_x, target_y, dx, dy)
                 delta = _d(ax, ay, cx, cy) + _d(bx, by, ex, ey) - d_ab - _d(cx, cy, ex, ey)
-                if delta < -p.eps:
+                if delta < -eps:
                     lo, hi = i + 1, j
                     while lo < hi:
-                        tmp = s.nodes[r, lo]
-                        s.nodes[r, lo] = s.nodes[r, hi]
-                        s.nodes[r, hi] = tmp
+                        tmp = nodes[r, lo]
+                        nodes[r, lo] = nodes[r, hi]
+                        nodes[r, hi] = tmp
                         lo += 1
                         hi -= 1
-                    s.rdist[r] += delta
+                    rdist[r] += delta
                     improved = True
-                    bx, by = _point(s, p, r, i + 1)
+                    bx, by = _px(nodes, length, r, i + 1, target_x, target_y, dx, dy)
                     d_ab = _d(ax, ay, bx, by)
-    s.rdist[r] = route_edges(s, p, r)
+    rdist[r] = route_edges(nodes, length, edge, r, target_x, target_y, dx, dy)
 
 
 @njit(cache=True)
-def or_opt(s, p, r):
+def or_opt(nodes, length, rdist, edge, r, target_x, target_y, dx, dy, eps):
     """Move segments of 1-3 targets elsewhere in route r, both orientations."""
     improved = True
     while improved:
         improved = False
-        n = s.length[r]
+        n = length[r]
         for seg in range(1, 4):
             if improved:
                 break
-            for first in range(0, n - seg + 1):
-                last = first + seg - 1
-                ax, ay = _point(s, p, r, first - 1)
-                fx, fy = _point(s, p, r, first)
-                lx, ly = _point(s, p, r, last)
-                bx, by = _point(s, p, r, last + 1)
+            for p in range(0, n - seg + 1):
+                q = p + seg - 1
+                ax, ay = _px(nodes, length, r, p - 1, target_x, target_y, dx, dy)
+                fx, fy = _px(nodes, length, r, p, target_x, target_y, dx, dy)
+                lx, ly = _px(nodes, length, r, q, target_x, target_y, dx, dy)
+                bx, by = _px(nodes, length, r, q + 1, target_x, target_y, dx, dy)
                 gain = _d(ax, ay, fx, fy) + _d(lx, ly, bx, by) - _d(ax, ay, bx, by)
-                if gain <= p.eps:
+                if gain <= eps:
                     continue
-                best, best_k, best_flip = -p.eps, -2, False
+                best, best_k, best_flip = -eps, -2, False
                 for k in range(-1, n):
-                    if k >= first - 1 and k <= last:
+                    if k >= p - 1 and k <= q:
                         continue
-                    cx, cy = _point(s, p, r, k)
-                    ex, ey = _point(s, p, r, k + 1)
+                    cx, cy = _px(nodes, length, r, k, target_x, target_y, dx, dy)
+                    ex, ey = _px(nodes, length, r, k + 1, target_x, target_y, dx, dy)
                     base = _d(cx, cy, ex, ey)
                     plain = _d(cx, cy, fx, fy) + _d(lx, ly, ex, ey) - base - gain
                     flip = _d(cx, cy, lx, ly) + _d(fx, fy, ex, ey) - base - gain
@@ -195,139 +224,287 @@ def or_opt(s, p, r):
                         best, best_k, best_flip = flip, k, True
                 if best_k == -2:
                     continue
-                segment = s.nodes[r, first : last + 1].copy()
+                segment = nodes[r, p : q + 1].copy()
                 if best_flip:
                     segment = segment[::-1].copy()
                 # remove, then insert after position best_k (in the old numbering)
-                for k in range(first, n - seg):
-                    s.nodes[r, k] = s.nodes[r, k + seg]
-                at = best_k + 1 if best_k < first else best_k + 1 - seg
+                for k in range(p, n - seg):
+                    nodes[r, k] = nodes[r, k + seg]
+                at = best_k + 1 if best_k < p else best_k + 1 - seg
                 for k in range(n - 1, at + seg - 1, -1):
-                    s.nodes[r, k] = s.nodes[r, k - seg]
+                    nodes[r, k] = nodes[r, k - seg]
                 for k in range(seg):
-                    s.nodes[r, at + k] = segment[k]
-                s.rdist[r] += best
+                    nodes[r, at + k] = segment[k]
+                rdist[r] += best
                 improved = True
                 break
-    s.rdist[r] = route_edges(s, p, r)
+    rdist[r] = route_edges(nodes, length, edge, r, target_x, target_y, dx, dy)
 
 
 @njit(cache=True)
-def objective(s, p):
+def objective(length, rdist, rhover, nodes, values, weights, n_rounds, hover_cost, distance_cost):
     """(W(N), total energy) of the state."""
     covered, energy = 0.0, 0.0
-    for r in range(s.length.shape[0]):
-        u = r // p.n_rounds
-        w = p.weights[r % p.n_rounds]
-        for k in range(s.length[r]):
-            covered += p.values[s.nodes[r, k]] * w
-        if s.length[r] > 0:
-            energy += p.hover_cost[u] * s.rhover[r] + p.distance_cost[u] * s.rdist[r]
+    for r in range(length.shape[0]):
+        u = r // n_rounds
+        w = weights[r % n_rounds]
+        for k in range(length[r]):
+            covered += values[nodes[r, k]] * w
+        if length[r] > 0:
+            energy += hover_cost[u] * rhover[r] + distance_cost[u] * rdist[r]
     return covered, energy
 
 
 @njit(cache=True)
-def _copy_route(src, dst, r):
-    n = src.length[r]
-    dst.length[r] = n
-    dst.rdist[r] = src.rdist[r]
-    dst.rhover[r] = src.rhover[r]
-    for k in range(n):
-        dst.nodes[r, k] = src.nodes[r, k]
-    for k in range(n + 1):
-        dst.edge[r, k] = src.edge[r, k]
-
-
-@njit(cache=True)
-def _save(r, saved, saved_list, n_saved, s, backup):
-    """Keep route r's state in ``backup`` (once per iteration) before it changes."""
+def _save(
+    r,
+    saved,
+    saved_list,
+    n_saved,
+    nodes,
+    length,
+    rdist,
+    rhover,
+    edge,
+    s_nodes,
+    s_length,
+    s_rdist,
+    s_rhover,
+    s_edge,
+):
     if saved[r]:
         return n_saved
     saved[r] = True
     saved_list[n_saved] = r
-    _copy_route(s, backup, r)
+    n = length[r]
+    s_length[r] = n
+    s_rdist[r] = rdist[r]
+    s_rhover[r] = rhover[r]
+    for k in range(n):
+        s_nodes[r, k] = nodes[r, k]
+    for k in range(n + 1):
+        s_edge[r, k] = edge[r, k]
     return n_saved + 1
 
 
 @njit(cache=True)
-def _restore(saved_list, n_saved, s, backup):
-    """Undo an iteration: the saved routes back from ``backup``, ``where`` with them."""
+def _restore(
+    saved_list,
+    n_saved,
+    nodes,
+    length,
+    rdist,
+    rhover,
+    where,
+    edge,
+    s_nodes,
+    s_length,
+    s_rdist,
+    s_rhover,
+    s_edge,
+):
+    """Undo an iteration: the routes :func:`_save` kept, back in place, ``where`` with them."""
     for j in range(n_saved):
         r = saved_list[j]
-        _copy_route(backup, s, r)
-        for k in range(s.length[r]):
-            s.where[s.nodes[r, k]] = r
-
-
-@njit(cache=True)
-def _empty_like(s):
-    return Routes(np.empty_like(s.nodes), s.length.copy(), s.rdist.copy(), s.rhover.copy(),
-                  s.where.copy(), np.empty_like(s.edge))
+        n = s_length[r]
+        length[r] = n
+        rdist[r] = s_rdist[r]
+        rhover[r] = s_rhover[r]
+        for k in range(n):
+            nodes[r, k] = s_nodes[r, k]
+            where[nodes[r, k]] = r
+        for k in range(n + 1):
+            edge[r, k] = s_edge[r, k]
 
 
 @njit(cache=True)
 def search(s, best, p, q, best_w, best_e):
-    """Iterations ``q.it_from .. q.it_to - 1`` of ruin and recreate (cooling
-    period ``q.period``).
+    """Iterations ``q.it_from .. q.it_to - 1`` of ruin and recreate.
 
     SISR-style (Christiaens and Vanden Berghe, Transportation Science 54(2),
     2020): remove strings of consecutive targets from routes near a random
     seed, reinsert them and the seed's unvisited neighbours greedily (with
     blinks), 2-opt the routes touched, accept by simulated annealing on
-    W(N) - energy_price * energy. ``s`` is modified in place; ``best`` holds
-    the best state, best by W(N) and then by least energy. Returns the best
-    (W, energy).
+    W(N) - energy_price * energy, cooling over ``q.period`` iterations. ``s``
+    (:class:`Routes`) is modified in place; ``best`` holds the best state, best
+    by W(N) and then by least energy. Returns the best (W, energy).
     """
-    np.random.seed(q.seed + q.it_from)
-    n_routes = s.nodes.shape[0]
-    n_targets = p.target_x.shape[0]
-    neighbours = p.neighbours
-    backup = _empty_like(s)
+    return _search(
+        s.nodes,
+        s.length,
+        s.rdist,
+        s.rhover,
+        s.where,
+        s.edge,
+        best.nodes,
+        best.length,
+        best.rdist,
+        best.rhover,
+        best.where,
+        p.target_x,
+        p.target_y,
+        p.depot_x,
+        p.depot_y,
+        p.hover_s,
+        p.values,
+        p.hover_cost,
+        p.distance_cost,
+        p.battery,
+        p.n_rounds,
+        p.weights,
+        p.neighbours,
+        p.eps,
+        q.it_from,
+        q.it_to,
+        q.period,
+        q.seed,
+        q.energy_price,
+        q.t_start,
+        q.t_end,
+        best_w,
+        best_e,
+        q.max_strings,
+        q.max_string_len,
+        q.polish,
+        q.granular,
+    )
+
+
+@njit(cache=True)
+def _search(
+    nodes,
+    length,
+    rdist,
+    rhover,
+    where,
+    edge,
+    b_nodes,
+    b_length,
+    b_rdist,
+    b_rhover,
+    b_where,
+    target_x,
+    target_y,
+    depot_x,
+    depot_y,
+    hover_s,
+    values,
+    hover_cost,
+    distance_cost,
+    battery,
+    n_rounds,
+    weights,
+    neighbours,
+    eps,
+    it_from,
+    it_to,
+    total,
+    seed,
+    energy_price,
+    t_start,
+    t_end,
+    best_w,
+    best_e,
+    max_strings,
+    max_string_len,
+    polish,
+    granular,
+):
+    """Iterations ``it_from .. it_to - 1`` of ruin and recreate (cooling period ``total``),
+    on the arrays of :func:`search`'s bundles (hot helpers take arrays: passing
+    the bundles to every small call costs half the speed).
+
+    SISR-style (Christiaens and Vanden Berghe, Transportation Science 54(2),
+    2020): remove strings of consecutive targets from routes near a random
+    seed, reinsert them and the seed's unvisited neighbours greedily (with
+    blinks), 2-opt the routes touched, accept by simulated annealing on
+    W(N) - energy_price * energy. The state is modified in place; ``b_*``
+    holds the best state, best by W(N) and then by least energy. Returns
+    the best (W, energy).
+    """
+    np.random.seed(seed + it_from)
+    n_routes, cap = nodes.shape
+    n_targets = target_x.shape[0]
+    s_nodes = np.empty_like(nodes)
+    s_edge = np.empty_like(edge)
+    s_length, s_rdist, s_rhover = length.copy(), rdist.copy(), rhover.copy()
     saved = np.zeros(n_routes, dtype=np.bool_)
     saved_list = np.empty(n_routes, dtype=np.int64)
     touched = np.zeros(n_routes, dtype=np.bool_)
     removed = np.empty(n_targets + neighbours.shape[1], dtype=np.int64)
-    cur_w, cur_e = objective(s, p)
-    current = cur_w - q.energy_price * cur_e
-    for it in range(q.it_from, q.it_to):
+    cur_w, cur_e = objective(
+        length, rdist, rhover, nodes, values, weights, n_rounds, hover_cost, distance_cost
+    )
+    current = cur_w - energy_price * cur_e
+    for it in range(it_from, it_to):
         # Geometric cooling over a fixed period, then reheating: the schedule
         # depends on the iteration alone, so a longer run extends a shorter one.
-        temperature = q.t_start * (q.t_end / q.t_start) ** (
-            (it % q.period) / max(1, q.period - 1))
+        temperature = t_start * (t_end / t_start) ** ((it % total) / max(1, total - 1))
         n_saved = 0
         touched[:] = False
         # ruin: strings near a random seed target
         seed_t = np.random.randint(n_targets)
         n_removed = 0
-        strings = np.random.randint(1, q.max_strings + 1)
+        strings = np.random.randint(1, max_strings + 1)
         ruined = 0
         for k in range(neighbours.shape[1]):
             if ruined >= strings:
                 break
             t = neighbours[seed_t, k]
-            r = s.where[t]
+            r = where[t]
             if r < 0 or touched[r]:
                 continue
             touched[r] = True
-            n_saved = _save(r, saved, saved_list, n_saved, s, backup)
+            n_saved = _save(
+                r,
+                saved,
+                saved_list,
+                n_saved,
+                nodes,
+                length,
+                rdist,
+                rhover,
+                edge,
+                s_nodes,
+                s_length,
+                s_rdist,
+                s_rhover,
+                s_edge,
+            )
             ruined += 1
-            size = np.random.randint(1, min(q.max_string_len, s.length[r]) + 1)
+            size = np.random.randint(1, min(max_string_len, length[r]) + 1)
             pos = 0
-            for j in range(s.length[r]):
-                if s.nodes[r, j] == t:
-                    pos = j
+            for q in range(length[r]):
+                if nodes[r, q] == t:
+                    pos = q
                     break
-            first = max(0, pos - np.random.randint(0, size))
-            stop = min(first + size, s.length[r])
-            for j in range(first, stop):
-                removed[n_removed] = s.nodes[r, j]
+            start = max(0, pos - np.random.randint(0, size))
+            stop = min(start + size, length[r])
+            for q in range(start, stop):
+                removed[n_removed] = nodes[r, q]
                 n_removed += 1
-            remove_span(s, p, r, first, stop)
+            u = r // n_rounds
+            remove_span(
+                nodes,
+                length,
+                rdist,
+                rhover,
+                where,
+                edge,
+                r,
+                start,
+                stop,
+                target_x,
+                target_y,
+                depot_x[u],
+                depot_y[u],
+                hover_s,
+            )
         # recreate: the removed targets and the seed's unvisited neighbours
         extra = 0
         for k in range(neighbours.shape[1]):
             t = neighbours[seed_t, k]
-            if s.where[t] < 0:
+            if where[t] < 0:
                 removed[n_removed + extra] = t
                 extra += 1
         order = removed[: n_removed + extra].copy()
@@ -335,119 +512,298 @@ def search(s, best, p, q, best_w, best_e):
         if mode == 0:
             np.random.shuffle(order)
         elif mode == 1:  # most valuable first
-            keys = -p.values[order] + 1e-9 * np.random.random(order.shape[0])
+            keys = -values[order] + 1e-9 * np.random.random(order.shape[0])
             order = order[np.argsort(keys)]
         # mode 2: the seed's neighbour order (closest first) as collected
-        n_saved = recreate(order, s, p, 0.01, touched, saved, saved_list, n_saved, backup,
-                           q.granular)
-        cand_w, cand_e = objective(s, p)
-        if q.polish or cand_w > best_w + 1e-9:
-            # A contender for the best: polish the flights it changed (2-opt only
+        n_saved = recreate(
+            order,
+            nodes,
+            length,
+            rdist,
+            rhover,
+            where,
+            edge,
+            target_x,
+            target_y,
+            depot_x,
+            depot_y,
+            hover_s,
+            hover_cost,
+            distance_cost,
+            battery,
+            n_rounds,
+            weights,
+            0.01,
+            touched,
+            saved,
+            saved_list,
+            n_saved,
+            s_nodes,
+            s_length,
+            s_rdist,
+            s_rhover,
+            s_edge,
+            neighbours,
+            granular,
+        )
+        cand_w, cand_e = objective(
+            length, rdist, rhover, nodes, values, weights, n_rounds, hover_cost, distance_cost
+        )
+        if polish or cand_w > best_w + 1e-9:
+            # hover_cost contender for the best: polish the flights it changed (2-opt only
             # shortens them, so it stays acceptable).
             for j in range(n_saved):
                 r = saved_list[j]
-                if s.length[r] > 2:
-                    two_opt(s, p, r)
-                    if q.polish:
-                        or_opt(s, p, r)
-            cand_w, cand_e = objective(s, p)
-        candidate = cand_w - q.energy_price * cand_e
+                if length[r] > 2:
+                    u = r // n_rounds
+                    two_opt(
+                        nodes,
+                        length,
+                        rdist,
+                        edge,
+                        r,
+                        target_x,
+                        target_y,
+                        depot_x[u],
+                        depot_y[u],
+                        eps,
+                    )
+                    if polish:
+                        or_opt(
+                            nodes,
+                            length,
+                            rdist,
+                            edge,
+                            r,
+                            target_x,
+                            target_y,
+                            depot_x[u],
+                            depot_y[u],
+                            eps,
+                        )
+            cand_w, cand_e = objective(
+                length, rdist, rhover, nodes, values, weights, n_rounds, hover_cost, distance_cost
+            )
+        candidate = cand_w - energy_price * cand_e
         accept = candidate >= current
         if not accept:
-            accept = np.random.random() < math.exp((candidate - current)
-                                                   / max(temperature, 1e-12))
+            accept = np.random.random() < math.exp((candidate - current) / max(temperature, 1e-12))
         if accept:
             current = candidate
             if cand_w > best_w + 1e-9 or (cand_w > best_w - 1e-9 and cand_e < best_e - 1e-9):
                 best_w, best_e = cand_w, cand_e
                 for r in range(n_routes):
-                    _copy_route(s, best, r)
-                best.where[:] = s.where
+                    n = length[r]
+                    b_length[r] = n
+                    b_rdist[r] = rdist[r]
+                    b_rhover[r] = rhover[r]
+                    for k in range(n):
+                        b_nodes[r, k] = nodes[r, k]
+                b_where[:] = where
         else:
             for t in order:
-                s.where[t] = -1
-            _restore(saved_list, n_saved, s, backup)
+                where[t] = -1
+            _restore(
+                saved_list,
+                n_saved,
+                nodes,
+                length,
+                rdist,
+                rhover,
+                where,
+                edge,
+                s_nodes,
+                s_length,
+                s_rdist,
+                s_rhover,
+                s_edge,
+            )
         for j in range(n_saved):
             saved[saved_list[j]] = False
     return best_w, best_e
 
 
 @njit(cache=True)
-def recreate(order, s, p, blink, touched, saved, saved_list, n_saved, backup, granular):
+def recreate(
+    order,
+    nodes,
+    length,
+    rdist,
+    rhover,
+    where,
+    edge,
+    target_x,
+    target_y,
+    depot_x,
+    depot_y,
+    hover_s,
+    hover_cost,
+    distance_cost,
+    battery,
+    n_rounds,
+    weights,
+    blink,
+    touched,
+    saved,
+    saved_list,
+    n_saved,
+    s_nodes,
+    s_length,
+    s_rdist,
+    s_rhover,
+    s_edge,
+    neighbours,
+    granular,
+):
     """Insert each target of ``order`` where it earns the most: the earliest
     round (highest weight) with a feasible position, then the least added
     energy. With ``granular`` > 0 only the flights holding one of the
     target's ``granular`` nearest neighbours, and each drone's first empty
     round, are tried (a granular neighbourhood); otherwise every flight."""
-    n_routes = s.length.shape[0]
-    n_rounds = p.n_rounds
+    n_routes = length.shape[0]
     n_drones = n_routes // n_rounds
-    neighbours = p.neighbours
     candidate = np.zeros(n_routes, dtype=np.bool_)
     for idx in range(order.shape[0]):
         i = order[idx]
-        if s.where[i] >= 0:
+        if where[i] >= 0:
             continue
         if granular > 0:
             candidate[:] = False
             for k in range(min(granular, neighbours.shape[1])):
-                r = s.where[neighbours[i, k]]
+                r = where[neighbours[i, k]]
                 if r >= 0:
                     candidate[r] = True
             for u in range(n_drones):
                 for n in range(n_rounds):
                     r = u * n_rounds + n
-                    if s.length[r] == 0:
+                    if length[r] == 0:
                         candidate[r] = True
                         break
         best_w, best_e, best_r, best_p, best_delta = 0.0, np.inf, -1, -1, 0.0
-        hover = p.hover_s[i]
         for r in range(n_routes):
             if granular > 0 and not candidate[r]:
                 continue
-            w = p.weights[r % n_rounds]
+            w = weights[r % n_rounds]
             if w <= 0.0 or w < best_w:
                 continue
             if blink > 0.0 and np.random.random() < blink:
                 continue
             u = r // n_rounds
-            a, b = p.hover_cost[u], p.distance_cost[u]
-            slack = p.battery[u] - a * (s.rhover[r] + hover) - b * s.rdist[r]
-            if slack < 0.0 or (w == best_w and a * hover >= best_e):
+            slack = (
+                battery[u] - hover_cost[u] * (rhover[r] + hover_s[i]) - distance_cost[u] * rdist[r]
+            )
+            if slack < 0.0 or (w == best_w and hover_cost[u] * hover_s[i] >= best_e):
                 continue  # no room for the hover alone, or cannot beat the best found
-            delta, position = best_position(s, p, r, i)
-            if b * delta > slack:
+            delta, p = best_position(
+                nodes, length, edge, r, i, target_x, target_y, depot_x[u], depot_y[u]
+            )
+            if distance_cost[u] * delta > slack:
                 continue
-            added = a * hover + b * delta
+            added = hover_cost[u] * hover_s[i] + distance_cost[u] * delta
             if w > best_w or added < best_e:
-                best_w, best_e, best_r, best_p, best_delta = w, added, r, position, delta
+                best_w, best_e, best_r, best_p, best_delta = w, added, r, p, delta
         if best_r >= 0:
-            n_saved = _save(best_r, saved, saved_list, n_saved, s, backup)
-            insert_at(s, p, best_r, best_p, i, best_delta)
+            n_saved = _save(
+                best_r,
+                saved,
+                saved_list,
+                n_saved,
+                nodes,
+                length,
+                rdist,
+                rhover,
+                edge,
+                s_nodes,
+                s_length,
+                s_rdist,
+                s_rhover,
+                s_edge,
+            )
+            u = best_r // n_rounds
+            insert_at(
+                nodes,
+                length,
+                rdist,
+                rhover,
+                where,
+                edge,
+                best_r,
+                best_p,
+                i,
+                best_delta,
+                hover_s,
+                target_x,
+                target_y,
+                depot_x[u],
+                depot_y[u],
+            )
             touched[best_r] = True
     return n_saved
 
 
 @njit(cache=True)
 def build_start(s, p, near):
-    """Polish the flights already in the state (2-opt, Or-opt), insert every
-    target not yet flown (most valuable first, then nearest to a depot), and
-    return the state's (W(N), energy). One compiled entry point, so that a
-    run loads few functions from numba's cache."""
-    n_routes = s.length.shape[0]
+    """Polish the flights already in ``s`` (2-opt, Or-opt), insert every target
+    not yet flown (most valuable first, then nearest to a depot, ``near``), and
+    return the state's (W(N), energy). One compiled entry point, so that a run
+    loads few functions from numba's cache."""
+    nodes, length, rdist, rhover, where, edge = (
+        s.nodes,
+        s.length,
+        s.rdist,
+        s.rhover,
+        s.where,
+        s.edge,
+    )
+    target_x, target_y, depot_x, depot_y = p.target_x, p.target_y, p.depot_x, p.depot_y
+    hover_s, values, hover_cost, distance_cost = p.hover_s, p.values, p.hover_cost, p.distance_cost
+    battery, n_rounds, weights, eps = p.battery, p.n_rounds, p.weights, p.eps
+    n_routes = length.shape[0]
     for r in range(n_routes):
-        s.rdist[r] = route_edges(s, p, r)
+        u = r // n_rounds
+        rdist[r] = route_edges(nodes, length, edge, r, target_x, target_y, depot_x[u], depot_y[u])
         total = 0.0
-        for k in range(s.length[r]):
-            total += p.hover_s[s.nodes[r, k]]
-        s.rhover[r] = total
-        if s.length[r] > 2:
-            two_opt(s, p, r)
-            or_opt(s, p, r)
-    left = np.flatnonzero(s.where < 0)
+        for k in range(length[r]):
+            total += hover_s[nodes[r, k]]
+        rhover[r] = total
+        if length[r] > 2:
+            two_opt(nodes, length, rdist, edge, r, target_x, target_y, depot_x[u], depot_y[u], eps)
+            or_opt(nodes, length, rdist, edge, r, target_x, target_y, depot_x[u], depot_y[u], eps)
+    left = np.flatnonzero(where < 0)
     by_near = left[np.argsort(near[left], kind="mergesort")]
-    order = by_near[np.argsort(-p.values[by_near], kind="mergesort")]
+    order = by_near[np.argsort(-values[by_near], kind="mergesort")]
     saved = np.zeros(n_routes, dtype=np.bool_)
-    recreate(order, s, p, 0.0, np.zeros(n_routes, dtype=np.bool_), saved,
-             np.empty(n_routes, np.int64), 0, _empty_like(s), 0)
-    return objective(s, p)
+    recreate(
+        order,
+        nodes,
+        length,
+        rdist,
+        rhover,
+        where,
+        edge,
+        target_x,
+        target_y,
+        depot_x,
+        depot_y,
+        hover_s,
+        hover_cost,
+        distance_cost,
+        battery,
+        n_rounds,
+        weights,
+        0.0,
+        np.zeros(n_routes, dtype=np.bool_),
+        saved,
+        np.empty(n_routes, np.int64),
+        0,
+        np.empty_like(nodes),
+        length.copy(),
+        rdist.copy(),
+        rhover.copy(),
+        np.empty_like(edge),
+        np.zeros((1, 1), np.int64),
+        0,
+    )
+    return objective(
+        length, rdist, rhover, nodes, values, weights, n_rounds, hover_cost, distance_cost
+    )
