@@ -73,14 +73,11 @@ def _table(title: str, rows: list[tuple[int, float, float, float, float]]) -> li
 def _imports(argv: list[str]) -> tuple[float, list[tuple[str, float]]]:
     proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "earlybird.cli", *argv],
                           capture_output=True, text=True)
-    top: list[tuple[str, float]] = []
-    total = 0.0
-    for line in proc.stderr.splitlines():
-        m = re.match(r"import time:\s+(\d+) \|\s+(\d+) \| (\s*)(\S+)", line)
-        if m and len(m.group(3)) == 1:  # top-level imports only
-            top.append((m.group(4), int(m.group(2)) / 1e6))
-            total += int(m.group(2)) / 1e6
-    return total, sorted(top, key=lambda t: -t[1])[:6]
+    rows = [m for m in (re.match(r"import time:\s+(\d+) \|\s+(\d+) \|( *)(\S+)", line)
+                        for line in proc.stderr.splitlines()) if m]
+    level = min(len(m.group(3)) for m in rows)  # top-level imports have the least indent
+    top = [(m.group(4), int(m.group(2)) / 1e6) for m in rows if len(m.group(3)) == level]
+    return sum(t for _, t in top), sorted(top, key=lambda t: -t[1])[:6]
 
 
 def main() -> None:
