@@ -236,3 +236,30 @@ def test_qgc_plans_import_in_mavsdk(tmp_path):
     # every target of every flight is one waypoint (TAKEOFF and RTL around them)
     assert sum(len(r["commands"]) - 2 for r in imported) == sum(len(f) for _, _, f in
                                                                    plan.flights())
+
+
+def test_kml_reads_back_with_fastkml_and_geojson_with_shapely(tmp_path):
+    """Real readers: fastkml parses the KML (one line per flight, a point per
+    target); shapely finds every GeoJSON geometry valid, flights closed at
+    their depot, every target a point."""
+    fastkml = pytest.importorskip("fastkml")
+    shapely_geometry = pytest.importorskip("shapely.geometry")
+    from fastkml import kml as fkml
+
+    s, plan = _hostile(tmp_path)
+    (kml_path,) = export_plan(s, plan, "kml", tmp_path / "k")
+    (doc,) = fkml.KML.from_string(kml_path.read_bytes()).features
+    placemarks = list(doc.features)
+    kinds = [type(p.geometry).__name__ for p in placemarks]
+    assert kinds.count("LineString") == len(plan.flights())
+    assert kinds.count("Point") == s.num_targets
+    assert {p.name for p in placemarks} >= {"Hangar 2/North round 1", "../../evil round 1"}
+    assert fastkml  # imported for the reader above
+    (geo_path,) = export_plan(s, plan, "geojson", tmp_path / "g")
+    features = json.loads(geo_path.read_text())["features"]
+    shapes = [shapely_geometry.shape(f["geometry"]) for f in features]
+    assert all(g.is_valid for g in shapes)
+    lines = [g for g in shapes if g.geom_type == "LineString"]
+    assert len(lines) == len(plan.flights())
+    assert all(line.coords[0] == line.coords[-1] for line in lines)  # back at the depot
+    assert sum(g.geom_type == "Point" for g in shapes) == s.num_targets
