@@ -54,3 +54,29 @@ def test_report_renders_and_the_round_selector_works_in_chromium(tmp_path, round
     assert dom.count("<polyline") == len(plan.flights())
     svg_tag = re.search(r"<svg[^>]*>", dom).group(0)
     assert f'data-round="{round_shown}"' in svg_tag
+
+
+@pytest.mark.skipif(_chromium() is None, reason="Debian's chromium is not installed "
+                    "(make test installs it when run as root)")
+def test_hostile_ids_stay_text_in_chromium(tmp_path):
+    """Ids that are markup (a closing script tag, a bold tag, an image with an
+    onerror handler) are shown as text in the rendered page: no element comes
+    from them and no script of theirs runs."""
+    from dataclasses import replace
+
+    s, _ = _planned()
+    evil = '</script><img src=x onerror="document.title=\'pwned\'"><b>x</b>'
+    s = replace(s, name="<b>name</b>", drones=(replace(s.drones[0], id=evil), *s.drones[1:]),
+                targets=(replace(s.targets[0], id=evil + "t"), *s.targets[1:]))
+    plan = solve(s, "gap").plan
+    page = tmp_path / "plan.html"
+    page.write_text(plan_report_html(s, plan), encoding="utf-8")
+    proc = subprocess.run(
+        [_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         f"--user-data-dir={tmp_path / 'profile'}", "--dump-dom", page.as_uri()],
+        capture_output=True, text=True, timeout=120)
+    dom = proc.stdout
+    assert 'id="svg"' in dom, proc.stderr[-2000:]
+    assert "<img" not in dom and "<b>" not in dom and "pwned" not in dom.split("</title>")[0]
+    assert "&lt;b&gt;x&lt;/b&gt;" in dom  # the id, as text (legend and tooltips)
