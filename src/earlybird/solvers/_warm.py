@@ -1,0 +1,25 @@
+"""Compile the ``ils`` kernels once, into numba's cache (``python -m earlybird.solvers._warm``).
+
+Run while a wheel is built (``setup.py``'s ``build_py``), it leaves the
+compiled kernels in the package's ``__pycache__``: numba keys its cache by
+the source's content hash, the function's bytecode, the numba version and
+the CPU, so after ``pip install .`` on the same machine the first plan
+loads them instead of compiling for 20 s. Anywhere else the cache simply
+does not match and the first run compiles (and says so).
+"""
+
+from __future__ import annotations
+
+
+def compile_kernels() -> None:
+    """Plan a tiny scenario with ``ils``: compiles every kernel with the types
+    real runs use (the types do not depend on the scenario's size)."""
+    from earlybird.generate import generate_scenario
+    from earlybird.solvers.ils import solve_ils
+
+    solve_ils(generate_scenario("fig1", seed=1, targets=12, drones=2, rounds=2),
+              iterations=300, restarts=2)
+
+
+if __name__ == "__main__":
+    compile_kernels()
