@@ -24,6 +24,9 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+OR_OPT_MAX = 200
+"""Or-opt polishes a start's flights up to this many targets (2-opt all of them)."""
+
 Routes = namedtuple("Routes", ["nodes", "length", "rdist", "rhover", "where", "edge"])
 Problem = namedtuple(
     "Problem",
@@ -768,7 +771,10 @@ def build_start(s, p, near):
         rhover[r] = total
         if length[r] > 2:
             two_opt(nodes, length, rdist, edge, r, target_x, target_y, depot_x[u], depot_y[u], eps)
-            or_opt(nodes, length, rdist, edge, r, target_x, target_y, depot_x[u], depot_y[u], eps)
+            if length[r] <= OR_OPT_MAX:  # O(L^2) a move: minutes on 450-target flights
+                or_opt(
+                    nodes, length, rdist, edge, r, target_x, target_y, depot_x[u], depot_y[u], eps
+                )
     left = np.flatnonzero(where < 0)
     by_near = left[np.argsort(near[left], kind="mergesort")]
     order = by_near[np.argsort(-values[by_near], kind="mergesort")]
