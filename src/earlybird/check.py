@@ -16,15 +16,13 @@ from typing import Any
 from earlybird.errors import short
 from earlybird.io.formats import plan_to_dict
 from earlybird.metrics import Metrics, compute_metrics, flight_stats
-from earlybird.plan import Plan
+from earlybird.plan import OPTIMAL_GAP, Plan
 from earlybird.scenario import Scenario
 from earlybird.validate import is_finite_number
 
 BATTERY_RTOL = 1e-9
 """A flight is feasible when energy <= battery * (1 + BATTERY_RTOL) (formats.md)."""
 METRIC_RTOL = 1e-6
-OPTIMAL_GAP = 1e-6
-"""Largest relative gap of a plan called optimal (HiGHS's tolerances)."""
 STATUSES = ("optimal", "feasible", "time_limit", "interrupted", "infeasible", "error")
 """The values of :class:`earlybird.plan.Status`, as plan files carry them."""
 
@@ -170,11 +168,6 @@ def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any],
 _number = is_finite_number
 
 
-def _objective_scale(scenario: Scenario) -> float:
-    """The largest weight times the largest value (as ``opt`` scales its model)."""
-    scale = float(scenario.round_weights.max(initial=0.0) * scenario.values.max(initial=0.0))
-    return scale if scale > 0 else 1.0
-
 
 def _claims(scenario: Scenario, data: Mapping[str, Any], metrics: Metrics,
             verify_bounds: bool) -> list[str]:
@@ -188,7 +181,7 @@ def _claims(scenario: Scenario, data: Mapping[str, Any], metrics: Metrics,
     elif data.get("status") == "optimal" and not (
             _number(data.get("gap")) and _number(data.get("bound")) and (
                 data["gap"] <= OPTIMAL_GAP
-                or data["bound"] - w <= OPTIMAL_GAP * _objective_scale(scenario))):
+                or data["bound"] - w <= OPTIMAL_GAP * scenario.objective_scale)):
         out.append(f"status: 'optimal' needs a proof: a bound with gap <= {OPTIMAL_GAP:g}, got "
                    f"gap {short(data.get('gap'))}")
     if "bound" in data:

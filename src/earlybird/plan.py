@@ -66,6 +66,12 @@ class Plan:
         ]
 
 
+OPTIMAL_GAP = 1e-6
+"""A plan is OPTIMAL when proven within this gap, relative to the plan or to
+the objective's scale (:attr:`Scenario.objective_scale`, where solver
+tolerances are absolute); the checker holds plan files to the same rule."""
+
+
 class Status(enum.Enum):
     """How a solver ended (python-mip style)."""
 

@@ -179,6 +179,13 @@ class Scenario:
         positive = np.flatnonzero(self.round_weights > 0)
         return int(positive[-1]) + 1 if len(positive) else 0
 
+    @property
+    def objective_scale(self) -> float:
+        """The largest weight times the largest value (1 when that is 0): the
+        scale of W(N), in which solver tolerances are absolute."""
+        scale = float(self.round_weights.max(initial=0.0) * self.values.max(initial=0.0))
+        return scale if scale > 0 else 1.0
+
     # Hot data, computed once (the dataclass is frozen, so caching is safe).
 
     @property

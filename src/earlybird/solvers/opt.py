@@ -43,7 +43,7 @@ from earlybird.candidates import CandidateSet, candidate_tours, drone_orders
 from earlybird.errors import InputError
 from earlybird.lp import maximise
 from earlybird.metrics import compute_metrics
-from earlybird.plan import Plan, Result, Status
+from earlybird.plan import OPTIMAL_GAP, Plan, Result, Status
 from earlybird.scenario import Scenario
 from earlybird.solvers._highs import import_highspy, new_highs, pass_model, run_until
 from earlybird.solvers._result import solver_result
@@ -54,11 +54,6 @@ from earlybird.stopping import Budget
 MAX_NONZEROS = 50_000_000
 """Largest model ``opt`` builds (a few GB with HiGHS's copies); beyond it the
 run is refused at once rather than after minutes of building."""
-OPTIMAL_GAP = 1e-6
-"""A plan is OPTIMAL when proven within this gap, relative to the plan or to
-the objective's scale (``objective_scale``, HiGHS's tolerances are
-absolute there); with a larger ``gap`` tolerance, a plan that stops there is
-FEASIBLE with its gap."""
 
 Flights = Sequence[Sequence[NDArray[np.intp]]]
 """flights[u][p]: target indices of drone u's candidate p."""
@@ -84,22 +79,15 @@ class CoverageModel:
         return self.rounds * self.num_candidates + n * self.num_targets + i
 
 
-def effective_rounds(scenario: Scenario) -> int:
-    """N' = the last round with a positive weight (:attr:`Scenario.effective_rounds`)."""
-    return scenario.effective_rounds
-
-
 def candidate_flights(candidates: CandidateSet) -> list[list[NDArray[np.intp]]]:
     return [[c.targets(k) for k in range(len(c))] for c in candidates.per_drone]
 
 
 def objective_scale(scenario: Scenario) -> float:
-    """The model maximises W / scale, so that its largest coefficient is 1.
-
-    HiGHS's absolute tolerances then mean the same for any weights and values.
-    """
-    scale = float(scenario.round_weights.max(initial=0.0) * scenario.values.max(initial=0.0))
-    return scale if scale > 0 else 1.0
+    """The model maximises W / scale (:attr:`Scenario.objective_scale`), so that
+    its largest coefficient is 1 and HiGHS's absolute tolerances mean the same
+    for any weights and values."""
+    return scenario.objective_scale
 
 
 @dataclass(frozen=True)
@@ -129,7 +117,7 @@ def build_model(h: Any, scenario: Scenario, flights: Flights, integral: bool) ->
 def model_arrays(scenario: Scenario, flights: Flights) -> ModelArrays:
     """The model of the module docstring over ``flights``, scaled by
     :func:`objective_scale`."""
-    n_rounds = effective_rounds(scenario)
+    n_rounds = scenario.effective_rounds
     n_targets = scenario.num_targets
     sizes = [len(f) for f in flights]
     drone_of = np.repeat(np.arange(len(flights)), sizes)
@@ -201,7 +189,7 @@ def candidate_lp_bound(scenario: Scenario, candidates: CandidateSet | None = Non
     """The LP relaxation of the model: no plan over these candidates does better."""
     if flights is None:
         flights = candidate_flights(candidates or candidate_tours(scenario))
-    if effective_rounds(scenario) == 0:
+    if scenario.effective_rounds == 0:
         return 0.0
     model = model_arrays(scenario, flights)
     value = maximise(model.cost, model.matrix, model.row_upper, model.upper,
@@ -265,7 +253,7 @@ def solve_opt(
     if budget.exhausted():  # the candidates used the time: the warm start is the answer
         status = budget.stop_status()
     elif (trivial - incumbent > 1e-9 * objective_scale(scenario)
-          and effective_rounds(scenario) > 0):
+          and scenario.effective_rounds > 0):
         h = new_highs(budget.left(), quiet=not verbose, seed=seed)
         h.setOptionValue("mip_rel_gap", float(gap))
         h.setOptionValue("mip_abs_gap", 1e-7)
@@ -302,7 +290,7 @@ def solve_opt(
 
 def check_model_size(scenario: Scenario, flights: Flights) -> None:
     """Refuse at once a model too large to build (:data:`MAX_NONZEROS`)."""
-    n_rounds = effective_rounds(scenario)
+    n_rounds = scenario.effective_rounds
     members = sum(len(f) for per in flights for f in per)
     n_cand = sum(len(per) for per in flights)
     # coverage rows (one per membership), one flight per round, the round
