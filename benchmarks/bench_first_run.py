@@ -4,8 +4,11 @@
 A fresh virtual environment, ``pip install .`` of a clean copy of the
 project (its wheel build compiles the ils kernels: ``setup.py``), then the
 default plan of ``examples/paper-650.json`` twice, whole-process wall times.
+Then the same with the installed package made read-only (numba then caches
+in the user's cache folder: ``earlybird/solvers/_numba_cache.py``), run as an
+unprivileged user when this runs as root (root writes anywhere).
 Target: the first run at most 3 s slower than the second, and no compile
-notice on stderr.
+notice on stderr, in both cases.
 """
 
 from __future__ import annotations
@@ -44,28 +47,59 @@ def main() -> None:
         started = time.perf_counter()
         subprocess.run([*pip, "--no-deps", str(src)], check=True)
         install = time.perf_counter() - started
-        runs = []
-        for k in range(2):
-            started = time.perf_counter()
-            proc = subprocess.run([str(tmp / "venv" / "bin" / "earlybird"), "plan",
-                                   str(REPO / "examples" / "paper-650.json"), "-o",
-                                   str(tmp / f"p{k}.json")], capture_output=True, text=True,
-                                  check=True)
-            runs.append((time.perf_counter() - started, "compiling" in proc.stderr))
+        runs = {"writable": _runs(tmp, "w", [], os.environ)}
+        # Read-only: the package folder cannot be written, a fresh user cache folder.
+        package = next((tmp / "venv").rglob("site-packages/earlybird"))
+        for path in [package, *package.rglob("*")]:
+            path.chmod(path.stat().st_mode & ~0o222)
+        home = tmp / "home"
+        home.mkdir()
+        env = {**os.environ, "HOME": str(home), "XDG_CACHE_HOME": str(home / ".cache")}
+        env.pop("NUMBA_CACHE_DIR", None)
+        prefix = []
+        if os.geteuid() == 0:
+            prefix = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"]
+            tmp.chmod(0o755)
+            os.chown(home, 65534, 65534)
+        runs["read-only"] = _runs(tmp, "r", prefix, env)
     lines = ["# The first plan after `pip install .`", "",
              f"Recorded {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by "
              f"`benchmarks/bench_first_run.py` on {platform.machine()}, {os.cpu_count()} cores, "
              f"Python {platform.python_version()}: a fresh venv, the locked dependencies "
              f"({deps:.0f} s), then `pip install --no-deps .` of a clean copy ({install:.0f} s, "
              "its wheel build compiles the ils kernels), then the default plan of "
-             "`examples/paper-650.json` twice.", "",
-             "| run | whole-process wall (s) | compiled kernels |", "| --- | --- | --- |"]
-    for k, (wall, compiled) in enumerate(runs, start=1):
-        lines.append(f"| {k} | {wall:.2f} | {'yes' if compiled else 'no'} |")
-    lines += ["", f"First run minus second: {runs[0][0] - runs[1][0]:+.2f} s (target <= 3 s).",
-              ""]
+             "`examples/paper-650.json` twice; then the same with the installed package "
+             "read-only, by an unprivileged user with an empty cache folder.", "",
+             "| package folder | run | whole-process wall (s) | compiled kernels |",
+             "| --- | --- | --- | --- |"]
+    for mode, pair in runs.items():
+        for k, (wall, compiled) in enumerate(pair, start=1):
+            lines.append(f"| {mode} | {k} | {wall:.2f} | {'yes' if compiled else 'no'} |")
+    lines.append("")
+    for mode, pair in runs.items():
+        lines.append(f"{mode}: first run minus second {pair[0][0] - pair[1][0]:+.2f} s "
+                     "(target <= 3 s).")
+    lines.append("")
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
+
+
+def _runs(tmp: Path, tag: str, prefix: list[str], env: dict) -> list[tuple[float, bool]]:
+    """Two default plans of paper-650: (whole-process wall, compiled kernels)."""
+    out = tmp / f"out-{tag}"
+    out.mkdir()
+    out.chmod(0o777)
+    runs = []
+    for k in range(2):
+        started = time.perf_counter()
+        proc = subprocess.run([*prefix, str(tmp / "venv" / "bin" / "earlybird"), "plan",
+                               str(REPO / "examples" / "paper-650.json"), "-o",
+                               str(out / f"p{k}.json")], capture_output=True, text=True,
+                              env=env)
+        if proc.returncode:
+            raise SystemExit(f"plan failed ({proc.returncode}): {proc.stderr.strip()}")
+        runs.append((time.perf_counter() - started, "compiling" in proc.stderr))
+    return runs
 
 
 if __name__ == "__main__":

@@ -24,6 +24,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from earlybird.solvers._numba_cache import seed_user_cache
+
 OR_OPT_MAX = 200
 """Or-opt polishes a start's flights up to this many targets (2-opt all of them)."""
 
@@ -813,3 +815,8 @@ def build_start(s, p, near):
     return objective(
         length, rdist, rhover, nodes, values, weights, n_rounds, hover_cost, distance_cost
     )
+
+
+# Last, once every type its index names exists (numba loads the cache at the
+# first call): a read-only installation gets its kernels from the wheel.
+seed_user_cache(__file__)
