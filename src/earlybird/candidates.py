@@ -53,29 +53,60 @@ def drone_orders(scenario: Scenario, method: str = "2opt",
         )
     xy, depots = scenario.target_xy, scenario.depot_xy
     n = scenario.num_targets
+    targets = np.arange(n)
     if method == "christofides-per-drone":
         orders = []
         for u in range(scenario.num_drones):
-            cycle = cyclic_tour(np.vstack([xy, depots[u : u + 1]]), "christofides")
+            stops = np.append(targets, scenario.depot_node(u))
+            cycle = cyclic_tour(np.vstack([xy, depots[u : u + 1]]), "christofides",
+                                matrix=_tsp_matrix(scenario, stops))
             orders.append(_read_from(cycle, n))
-        return orders
+        return _reachable_only(scenario, orders)
     if method == "christofides":
-        cycle = cyclic_tour(np.vstack([xy, depots]), "christofides")
+        stops = np.arange(n + scenario.num_drones)  # targets, then depots: the nodes
+        cycle = cyclic_tour(np.vstack([xy, depots]), "christofides",
+                            matrix=_tsp_matrix(scenario, stops))
         orders = []
         for u in range(scenario.num_drones):
             order = _read_from(cycle, n + u)
             orders.append(order[order < n])
-        return orders
-    cycle = cyclic_tour(xy, "2opt", budget)
+        return _reachable_only(scenario, orders)
+    cycle = cyclic_tour(xy, "2opt", budget, matrix=_tsp_matrix(scenario, targets))
     nxt = np.roll(cycle, -1)
-    edge = np.hypot(*(xy[cycle] - xy[nxt]).T)
+    edge = scenario.legs.between(cycle, nxt)
     orders = []
     for u in range(scenario.num_drones):
         to_depot = scenario.depot_distance_m[u]
-        insertion = to_depot[cycle] + to_depot[nxt] - edge
+        with np.errstate(invalid="ignore"):
+            insertion = to_depot[cycle] + to_depot[nxt] - edge
+        insertion = np.where(np.isfinite(insertion), insertion, np.inf)
         cut = int(np.argmin(insertion))  # depot goes between cycle[cut] and cycle[cut+1]
         orders.append(np.roll(cycle, -(cut + 1)))
-    return orders
+    return _reachable_only(scenario, orders)
+
+
+def _reachable_only(scenario: Scenario, orders: list[NDArray[np.intp]]
+                    ) -> list[NDArray[np.intp]]:
+    """Restricted airspace: each order without the targets no path joins to
+    its drone's depot (inside a zone, or cut off). Any two targets left are
+    joined (through the depot at worst), so every leg along the order is finite."""
+    if not scenario.legs.restricted:
+        return orders
+    return [order[np.isfinite(scenario.depot_distance_m[u][order])]
+            for u, order in enumerate(orders)]
+
+
+def _tsp_matrix(scenario: Scenario, stops: NDArray[np.intp]) -> NDArray[np.float64] | None:
+    """Leg lengths among ``stops`` for the TSP when they are not straight lines
+    (None: straight). Pairs no path joins get a length longer than any tour
+    (their targets are unreachable anyway)."""
+    if not scenario.legs.restricted:
+        return None
+    matrix = scenario.legs.rows(stops, stops)
+    finite = np.isfinite(matrix)
+    if finite.all():
+        return matrix
+    return np.where(finite, matrix, 4.0 * float(matrix[finite].max(initial=1.0)) * len(stops))
 
 
 def _read_from(cycle: NDArray[np.intp], start: int) -> NDArray[np.intp]:
@@ -144,8 +175,7 @@ def window_stats(
 def window_prefix(scenario: Scenario, positions: NDArray[np.intp]
                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Prefix sums along ``positions``: metres from position 0 to k, and hovers."""
-    xy = scenario.target_xy[positions]
-    legs = np.hypot(*np.diff(xy, axis=0).T)
+    legs = scenario.legs.along(positions)
     along = np.concatenate(([0.0], np.cumsum(legs)))  # along[k]: from position 0 to k
     hover = np.concatenate(([0.0], np.cumsum(scenario.hover_s[positions])))
     return along, hover

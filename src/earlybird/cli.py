@@ -316,7 +316,8 @@ def _cmd_generate(args: argparse.Namespace) -> int:
         raise InputError(f"generate: {exc}") from None
     write_scenario(scenario, args.output)
     print(f"wrote {args.output}: {scenario.num_targets} targets, "
-          f"{scenario.num_drones} drones, N = {scenario.rounds}")
+          f"{scenario.num_drones} drones, N = {scenario.rounds}"
+          + (f", {len(scenario.airspace.no_fly)} no-fly zones" if scenario.airspace else ""))
     return 0
 
 

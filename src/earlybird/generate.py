@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from earlybird.airspace import Airspace, Zone
 from earlybird.energy import LinearEnergy
 from earlybird.scenario import Drone, Scenario, Target
 
@@ -17,7 +18,11 @@ class ScenarioParams:
 
     Targets are uniform in a ``side_m`` x ``side_m`` square with its lower
     left corner at the origin; depots are evenly spaced along the bottom side,
-    ``depot_offset_m`` below it (0: on the border).
+    ``depot_offset_m`` below it (0: on the border). ``no_fly`` zones (from
+    their own random stream: the same seed gives the same targets with and
+    without them, but for those that fall inside a zone, drawn again) are
+    polygons of 5-12 vertices and 60-300 m across, convex and star-shaped
+    (non-convex) in turn, never over a depot.
     """
 
     targets: int = 650
@@ -32,6 +37,7 @@ class ScenarioParams:
     distance_cost: float = 1.0
     weights: str = "ac"
     recharge_s: float = 0.0
+    no_fly: int = 0
 
 
 PRESETS: dict[str, ScenarioParams] = {
@@ -64,6 +70,8 @@ def generate_scenario(preset: str = "paper", seed: int = 0, **overrides: Any) ->
         raise ValueError(f"targets and drones must be >= 1, got {p.targets}, {p.drones}")
     if not p.side_m > 0:
         raise ValueError(f"side_m: must be > 0, got {p.side_m}")
+    if p.no_fly < 0:
+        raise ValueError(f"no_fly: must be >= 0, got {p.no_fly}")
     rng = np.random.default_rng(seed)
     xy = rng.uniform(0.0, p.side_m, size=(p.targets, 2))
     drones = tuple(
@@ -75,6 +83,9 @@ def generate_scenario(preset: str = "paper", seed: int = 0, **overrides: Any) ->
         )
         for k in range(p.drones)
     )
+    airspace = None
+    if p.no_fly:
+        airspace, xy = _no_fly_zones(p, seed, xy.round(3), np.array([d.depot for d in drones]))
     targets = tuple(
         Target(id=f"t{i + 1}", xy=(float(x), float(y)), hover_s=float(p.hover_s))
         for i, (x, y) in enumerate(xy.round(3))
@@ -87,5 +98,41 @@ def generate_scenario(preset: str = "paper", seed: int = 0, **overrides: Any) ->
         energy=LinearEnergy(hover_cost=float(p.hover_cost),
                             distance_cost=float(p.distance_cost)),
         recharge_s=float(p.recharge_s),
-        name=f"{preset}-{p.targets}-seed{seed}",
+        name=f"{preset}-{p.targets}-seed{seed}" + (f"-nofly{p.no_fly}" if p.no_fly else ""),
+        airspace=airspace,
     )
+
+
+def _no_fly_zones(p: ScenarioParams, seed: int, xy: np.ndarray, depots: np.ndarray
+                  ) -> tuple[Airspace, np.ndarray]:
+    """``p.no_fly`` zones clear of the depots, and the targets moved out of them."""
+    from earlybird.airspace import shapely_module
+
+    shapely = shapely_module()
+    rng = np.random.default_rng([seed, 7])  # its own stream: targets stay as without zones
+    zones: list[Zone] = []
+    while len(zones) < p.no_fly:
+        centre = rng.uniform(0.0, p.side_m, size=2)
+        m = int(rng.integers(5, 13))
+        radius = rng.uniform(30.0, 150.0)  # 60-300 m across
+        angles = np.sort(rng.uniform(0.0, 2 * np.pi, size=m))
+        if np.diff(np.append(angles, angles[0] + 2 * np.pi)).min() < 0.05:
+            continue  # nearly coincident vertices
+        star = len(zones) % 2 == 1  # convex, star-shaped, convex, ...
+        radii = radius * (rng.uniform(0.45, 1.0, size=m) if star else np.ones(m))
+        ring = np.column_stack([centre[0] + radii * np.cos(angles),
+                                centre[1] + radii * np.sin(angles)]).round(3)
+        polygon = shapely.Polygon(ring)
+        if not polygon.is_valid or shapely.intersects_xy(
+                polygon.buffer(20.0), depots[:, 0], depots[:, 1]).any():
+            continue
+        zones.append(Zone(id=f"z{len(zones) + 1}", polygon=tuple(map(tuple, ring.tolist()))))
+    airspace = Airspace(no_fly=tuple(zones))
+    union = airspace.zones
+    shapely.prepare(union)
+    xy = xy.copy()
+    inside = shapely.intersects_xy(union, xy[:, 0], xy[:, 1])
+    while inside.any():  # on an edge counts: keep targets strictly clear
+        xy[inside] = rng.uniform(0.0, p.side_m, size=(int(inside.sum()), 2)).round(3)
+        inside = shapely.intersects_xy(union, xy[:, 0], xy[:, 1])
+    return airspace, xy

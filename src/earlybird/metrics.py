@@ -36,9 +36,8 @@ def flight_stats(scenario: Scenario, drone: int, flight: Flight) -> FlightStats:
     """Length, hover, energy, duration and arrival times of one flight."""
     spec = scenario.drones[drone]
     idx = np.asarray(flight, dtype=np.intp)
-    points = np.vstack([scenario.depot_xy[drone], scenario.target_xy[idx],
-                        scenario.depot_xy[drone]])
-    legs = np.hypot(*np.diff(points, axis=0).T)
+    depot = scenario.depot_node(drone)
+    legs = scenario.legs.along(np.concatenate(([depot], idx, [depot])))
     hover = scenario.hover_s[idx]
     distance = float(legs.sum())
     hover_total = float(hover.sum())

@@ -14,6 +14,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
+from earlybird.airspace import Airspace
+from earlybird.distances import AirspaceLegs, Legs
 from earlybird.energy import EnergyModel, LinearEnergy
 from earlybird.errors import short
 from earlybird.validate import MAX_COORDINATE_M
@@ -114,6 +116,9 @@ class Scenario:
     geo_origin: tuple[float, float] | None = None
     """(lon, lat) of the origin of an azimuthal-equidistant projection when the
     planar coordinates came from a map (see :mod:`earlybird.io.geo`)."""
+    airspace: Airspace | None = None
+    """No-fly zones and the operating boundary (:mod:`earlybird.airspace`);
+    None (or empty): the whole plane, straight legs."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "drones", tuple(self.drones))
@@ -142,6 +147,19 @@ class Scenario:
         if not isinstance(self.energy, EnergyModel):
             raise ValueError(f"energy: not an energy model, got {short(self.energy)}")
         self._check_weights()
+        if self.airspace is not None and not isinstance(self.airspace, Airspace):
+            raise ValueError(f"airspace: not an Airspace, got {short(self.airspace)}")
+        if self.airspace is not None and self.airspace.empty:
+            object.__setattr__(self, "airspace", None)
+        if self.airspace is not None:
+            blocked = self.airspace.blocking_zone(self.depot_xy)
+            for drone, zone in zip(self.drones, blocked, strict=True):
+                if zone == "boundary":
+                    raise ValueError(f"drone {short(drone.id)}: depot {list(drone.depot)} is "
+                                     "outside the boundary")
+                if zone is not None:
+                    raise ValueError(f"drone {short(drone.id)}: depot {list(drone.depot)} is "
+                                     f"inside no-fly zone {zone!r}")
 
     def _check_weights(self) -> None:
         weights: object = self.weights
@@ -224,30 +242,54 @@ class Scenario:
         return _frozen(round_weights(self.weights, self.rounds))
 
     @cached_property
+    def legs(self) -> Legs:
+        """Leg lengths between stops (:mod:`earlybird.distances`): nodes are the
+        targets, then the depots (drone u's depot is node |Psi| + u)."""
+        points = np.vstack([self.target_xy, self.depot_xy])
+        if self.airspace is None:
+            return Legs(points)
+        return AirspaceLegs(points, self.airspace)
+
+    def depot_node(self, drone: int) -> int:
+        """The node of drone ``drone``'s depot in :attr:`legs`."""
+        return self.num_targets + int(drone)
+
+    @cached_property
     def depot_distance_m(self) -> NDArray[np.float64]:
-        """Distance from each depot to each target, shape (|U|, |Psi|)."""
-        diff = self.depot_xy[:, None, :] - self.target_xy[None, :, :]
-        return _frozen(np.hypot(diff[..., 0], diff[..., 1]))
+        """Leg length from each depot to each target, shape (|U|, |Psi|)."""
+        return _frozen(np.ascontiguousarray(self.legs.rows(
+            self.num_targets + np.arange(self.num_drones), np.arange(self.num_targets))))
 
     @cached_property
     def distance_m(self) -> NDArray[np.float64]:
-        """Target-to-target distances, shape (|Psi|, |Psi|), computed on first use.
+        """Target-to-target leg lengths, shape (|Psi|, |Psi|), computed on first use.
 
         Only the exact and small-instance methods need the full matrix; the
         default pipeline works from neighbour lists and distances along orders.
         """
-        diff = self.target_xy[:, None, :] - self.target_xy[None, :, :]
-        return _frozen(np.hypot(diff[..., 0], diff[..., 1]))
+        n = np.arange(self.num_targets)
+        return _frozen(np.ascontiguousarray(self.legs.rows(n, n)))
+
+    @cached_property
+    def blocked_targets(self) -> dict[int, str]:
+        """Targets inside a no-fly zone (its id) or outside the boundary
+        (``"boundary"``): unreachable whatever the battery."""
+        if self.airspace is None:
+            return {}
+        found = self.airspace.blocking_zone(self.target_xy)
+        return {i: zone for i, zone in enumerate(found) if zone is not None}
 
     @cached_property
     def reachable(self) -> NDArray[np.bool_]:
         """reachable[u, i]: drone u can fly depot -> i -> depot within its battery."""
         out = np.empty((self.num_drones, self.num_targets), dtype=bool)
         for u, drone in enumerate(self.drones):
+            to_depot = self.depot_distance_m[u]
+            finite = np.isfinite(to_depot)  # restricted airspace: no path at all
             energy = self.energy.tour_energy(
-                2.0 * self.depot_distance_m[u], self.hover_s, drone
+                2.0 * np.where(finite, to_depot, 0.0), self.hover_s, drone
             )
-            out[u] = energy <= drone.battery
+            out[u] = finite & (energy <= drone.battery)
         return _frozen(out)
 
     @cached_property

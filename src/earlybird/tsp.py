@@ -35,27 +35,32 @@ GREEDY_LIMIT = 50_000
 
 
 def cyclic_tour(xy: NDArray[np.float64], method: str = "2opt",
-                budget: Budget | None = None) -> NDArray[np.intp]:
+                budget: Budget | None = None,
+                matrix: NDArray[np.float64] | None = None) -> NDArray[np.intp]:
     """A cyclic visiting order of the points ``xy`` (shape (n, 2)).
 
     Returns a permutation of ``range(n)``; the tour closes from its last
     point back to its first. With ``budget``, 2-opt and Or-opt stop when it
-    is exhausted (the tour so far is a valid one, only longer).
+    is exhausted (the tour so far is a valid one, only longer). ``matrix``
+    (n, n): symmetric leg lengths to use instead of straight lines (restricted
+    airspace, :mod:`earlybird.distances`); neighbour lists then come from it.
     """
     xy = np.asarray(xy, dtype=float)
     n = len(xy)
     if method not in TSP_METHODS:
         raise ValueError(f"unknown TSP method {method!r} (known: {', '.join(TSP_METHODS)})")
+    if matrix is not None and np.shape(matrix) != (n, n):
+        raise ValueError(f"matrix: must be {n} x {n}, got {np.shape(matrix)}")
     if n <= 3:
         return np.arange(n, dtype=np.intp)
     if method == "christofides":
-        return _christofides(xy)
-    neighbours = _neighbour_lists(xy, k=10)
+        return _christofides(xy, matrix)
+    neighbours = _neighbour_lists(xy, k=10, matrix=matrix)
     # Greedy edge (pure Python) gives the better start; beyond GREEDY_LIMIT
     # points a spanning-tree preorder (compiled, scipy) is ten times faster.
-    tour = (_greedy_edge_tour(xy, neighbours) if n <= GREEDY_LIMIT
+    tour = (_greedy_edge_tour(xy, neighbours, matrix) if n <= GREEDY_LIMIT
             else _tree_preorder_tour(xy, neighbours))
-    return np.asarray(_two_opt_or_opt(xy, tour, neighbours, budget), dtype=np.intp)
+    return np.asarray(_two_opt_or_opt(xy, tour, neighbours, budget, matrix), dtype=np.intp)
 
 
 def tour_length(xy: NDArray[np.float64], order: NDArray[np.intp]) -> float:
@@ -64,15 +69,19 @@ def tour_length(xy: NDArray[np.float64], order: NDArray[np.intp]) -> float:
     return float(np.hypot(*np.diff(pts, axis=0).T).sum())
 
 
-def _christofides(xy: NDArray[np.float64]) -> NDArray[np.intp]:
+def _christofides(xy: NDArray[np.float64],
+                  matrix: NDArray[np.float64] | None = None) -> NDArray[np.intp]:
     # Christofides, step by step as networkx's christofides() does it, but
     # with the spanning tree from scipy and the matching graph built only on
     # the odd-degree vertices (networkx copies the complete graph first).
     import networkx as nx
     from scipy.sparse.csgraph import minimum_spanning_tree
 
-    diff = xy[:, None, :] - xy[None, :, :]
-    dist = np.hypot(diff[..., 0], diff[..., 1])
+    if matrix is None:
+        diff = xy[:, None, :] - xy[None, :, :]
+        dist = np.hypot(diff[..., 0], diff[..., 1])
+    else:
+        dist = np.asarray(matrix, dtype=float)
     # scipy reads 0 as "no edge": keep coincident points connected.
     tree = minimum_spanning_tree(np.where(dist > 0, dist, 1e-12)).tocoo()
     degree = np.bincount(np.concatenate([tree.row, tree.col]), minlength=len(xy))
@@ -97,8 +106,15 @@ def _christofides(xy: NDArray[np.float64]) -> NDArray[np.intp]:
     return np.asarray(order, dtype=np.intp)
 
 
-def _neighbour_lists(xy: NDArray[np.float64], k: int) -> list[list[int]]:
-    _, idx = nearest_neighbours(xy, k + 1)
+def _neighbour_lists(xy: NDArray[np.float64], k: int,
+                     matrix: NDArray[np.float64] | None = None) -> list[list[int]]:
+    if matrix is None:
+        _, idx = nearest_neighbours(xy, k + 1)
+    else:
+        m = min(k + 1, len(xy))
+        idx = np.argpartition(matrix, m - 1, axis=1)[:, :m]
+        rows = np.arange(len(xy))[:, None]
+        idx = idx[rows, np.argsort(matrix[rows, idx], axis=1, kind="stable")]
     return [row[row != i].tolist() for i, row in enumerate(idx)]
 
 
@@ -130,14 +146,15 @@ def _tree_preorder_tour(xy: NDArray[np.float64], neighbours: list[list[int]]) ->
     return tour
 
 
-def _greedy_edge_tour(xy: NDArray[np.float64], neighbours: list[list[int]]) -> list[int]:
+def _greedy_edge_tour(xy: NDArray[np.float64], neighbours: list[list[int]],
+                      matrix: NDArray[np.float64] | None = None) -> list[int]:
     """Greedy matching: shortest candidate edges first, no degree 3, no subcycle."""
     n = len(xy)
     a = np.repeat(np.arange(n), [len(row) for row in neighbours])
     b = np.concatenate([np.asarray(row, dtype=np.intp) for row in neighbours])
     keep = a < b
     a, b = a[keep], b[keep]
-    length = np.hypot(*(xy[a] - xy[b]).T)
+    length = np.hypot(*(xy[a] - xy[b]).T) if matrix is None else matrix[a, b]
     order = np.lexsort((b, a, length))
     parent = list(range(n))
 
@@ -183,8 +200,10 @@ def _greedy_edge_tour(xy: NDArray[np.float64], neighbours: list[list[int]]) -> l
     tour = list(fragments[0])
     used[0] = True
     for _ in range(len(fragments) - 1):
-        tail = xy[tour[-1]]
-        d = np.hypot(*(xy[ends] - tail).transpose(2, 0, 1))  # (f, 2)
+        if matrix is None:
+            d = np.hypot(*(xy[ends] - xy[tour[-1]]).transpose(2, 0, 1))  # (f, 2)
+        else:
+            d = matrix[tour[-1]][ends].astype(float)
         d[used] = np.inf
         f, side = divmod(int(np.argmin(d)), 2)
         used[f] = True
@@ -202,15 +221,20 @@ def improvement_threshold(xy: NDArray[np.float64]) -> float:
 
 def _two_opt_or_opt(
     xy: NDArray[np.float64], tour: list[int], neighbours: list[list[int]],
-    budget: Budget | None = None,
+    budget: Budget | None = None, matrix: NDArray[np.float64] | None = None,
 ) -> list[int]:
     n = len(tour)
     eps = improvement_threshold(xy)
     X, Y = xy[:, 0].tolist(), xy[:, 1].tolist()
     hypot = math.hypot
+    if matrix is not None:
+        item = np.asarray(matrix, dtype=float).item
 
-    def dist(a: int, b: int) -> float:
-        return hypot(X[a] - X[b], Y[a] - Y[b])
+        def dist(a: int, b: int) -> float:
+            return item(a, b)
+    else:
+        def dist(a: int, b: int) -> float:
+            return hypot(X[a] - X[b], Y[a] - Y[b])
 
     pos = [0] * n
     for p, c in enumerate(tour):

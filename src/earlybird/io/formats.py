@@ -11,6 +11,7 @@ import os
 from collections.abc import Mapping
 from typing import Any
 
+from earlybird.airspace import Airspace
 from earlybird.energy import energy_model_from_dict
 from earlybird.errors import InputError, short
 from earlybird.io.files import atomic_write
@@ -140,6 +141,10 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
         geo_origin = (r.number(r.get(geo, "lon_0", "geo"), "geo.lon_0"),
                       r.number(r.get(geo, "lat_0", "geo"), "geo.lat_0"))
     try:
+        airspace = Airspace.from_dict(data)
+    except ValueError as exc:
+        raise InputError(f"{source}: {exc}") from None
+    try:
         return Scenario(
             drones=tuple(drones),
             targets=tuple(targets),
@@ -149,6 +154,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
             recharge_s=recharge,
             name=name,
             geo_origin=geo_origin,
+            airspace=airspace,
         )
     except ValueError as exc:
         raise InputError(f"{source}: {exc}") from None
@@ -186,7 +192,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
             {"id": t.id, "xy": list(t.xy), "hover_s": t.hover_s, "value": t.value}
             for t in scenario.targets
         ],
-    }
+    } | (scenario.airspace.to_dict() if scenario.airspace is not None else {})
 
 
 def read_scenario(path: str | os.PathLike[str]) -> Scenario:

@@ -8,8 +8,10 @@ visiting order, depot implicit at both ends), with its metres ``rdist[r]``
 and hover seconds ``rhover[r]``; ``where[i]`` is the route of target i or -1;
 ``edge[r, k]`` is the leg into position k (k = length: back to the depot).
 
-:class:`Problem`, the fixed data: coordinates, hovers, values, the energy
-model's linear form (energy of route r = ``hover_cost[u] * rhover[r] +
+:class:`Problem`, the fixed data: node coordinates ``x``, ``y`` (targets,
+then depots from node ``depot0`` on), the leg-length ``matrix`` over those
+nodes when the scenario has restricted airspace (an empty one: straight
+lines), hovers, values, the energy model's linear form (energy of route r = ``hover_cost[u] * rhover[r] +
 distance_cost[u] * rdist[r]``), batteries, weights, neighbour lists and
 ``eps``, the smallest gain that counts (relative to the extent of the points).
 
@@ -33,10 +35,10 @@ Routes = namedtuple("Routes", ["nodes", "length", "rdist", "rhover", "where", "e
 Problem = namedtuple(
     "Problem",
     [
-        "target_x",
-        "target_y",
-        "depot_x",
-        "depot_y",
+        "x",
+        "y",
+        "matrix",
+        "depot0",
         "hover_s",
         "values",
         "hover_cost",
@@ -67,50 +69,47 @@ SearchParams = namedtuple(
 
 
 @njit(cache=True)
-def _d(x1: float, y1: float, x2: float, y2: float) -> float:
-    return math.sqrt((x1 - x2) ** 2 + (y1 - y2) ** 2)
+def _dist(a, b, x, y, m):
+    """Length of the leg between nodes a and b (targets, then depots): the
+    scenario's matrix when it has one (restricted airspace), else straight."""
+    if m.shape[0] > 0:
+        return m[a, b]
+    return math.sqrt((x[a] - x[b]) ** 2 + (y[a] - y[b]) ** 2)
 
 
 @njit(cache=True)
-def _px(nodes, length, r, k, target_x, target_y, dx, dy):
-    """Coordinates of position k of route r (-1 and length: the depot)."""
+def _pn(nodes, length, r, k, dn):
+    """Node at position k of route r (-1 and length: its depot, node dn)."""
     if k < 0 or k >= length[r]:
-        return dx, dy
-    t = nodes[r, k]
-    return target_x[t], target_y[t]
+        return dn
+    return nodes[r, k]
 
 
 @njit(cache=True)
-def route_edges(nodes, length, edge, r, target_x, target_y, dx, dy):
+def route_edges(nodes, length, edge, r, x, y, m, dn):
     """Recompute edge[r, k] (the leg into position k; k = length: back to the
     depot) and return the route's length."""
     total = 0.0
-    px, py = dx, dy
+    a = dn
     for k in range(length[r]):
         t = nodes[r, k]
-        e = _d(px, py, target_x[t], target_y[t])
+        e = _dist(a, t, x, y, m)
         edge[r, k] = e
         total += e
-        px, py = target_x[t], target_y[t]
-    e = _d(px, py, dx, dy)
+        a = t
+    e = _dist(a, dn, x, y, m)
     edge[r, length[r]] = e
     return total + e
 
 
 @njit(cache=True)
-def best_position(nodes, length, edge, r, i, target_x, target_y, dx, dy):
+def best_position(nodes, length, edge, r, i, x, y, m, dn):
     """Cheapest insertion position of target i in route r and its added metres."""
     best, best_p = np.inf, -1
-    px, py = dx, dy
-    xi, yi = target_x[i], target_y[i]
-    d_prev = _d(px, py, xi, yi)  # carried over: each node's distance to i once
+    d_prev = _dist(dn, i, x, y, m)  # carried over: each node's distance to i once
     for p in range(length[r] + 1):
-        if p < length[r]:
-            t = nodes[r, p]
-            nx, ny = target_x[t], target_y[t]
-        else:
-            nx, ny = dx, dy
-        d_next = _d(xi, yi, nx, ny)
+        b = nodes[r, p] if p < length[r] else dn
+        d_next = _dist(i, b, x, y, m)
         delta = d_prev + d_next - edge[r, p]
         if delta < best:
             best, best_p = delta, p
@@ -119,19 +118,17 @@ def best_position(nodes, length, edge, r, i, target_x, target_y, dx, dy):
 
 
 @njit(cache=True)
-def insert_at(
-    nodes, length, rdist, rhover, where, edge, r, p, i, delta, hover_s, target_x, target_y, dx, dy
-):
+def insert_at(nodes, length, rdist, rhover, where, edge, r, p, i, delta, hover_s, x, y, m, dn):
     n = length[r]
-    ax, ay = _px(nodes, length, r, p - 1, target_x, target_y, dx, dy)
-    bx, by = _px(nodes, length, r, p, target_x, target_y, dx, dy)
+    a = _pn(nodes, length, r, p - 1, dn)
+    b = _pn(nodes, length, r, p, dn)
     for k in range(n, p, -1):
         nodes[r, k] = nodes[r, k - 1]
     for k in range(n + 1, p + 1, -1):
         edge[r, k] = edge[r, k - 1]
     nodes[r, p] = i
-    edge[r, p] = _d(ax, ay, target_x[i], target_y[i])
-    edge[r, p + 1] = _d(target_x[i], target_y[i], bx, by)
+    edge[r, p] = _dist(a, i, x, y, m)
+    edge[r, p + 1] = _dist(i, b, x, y, m)
     length[r] = n + 1
     rdist[r] += delta
     rhover[r] += hover_s[i]
@@ -139,12 +136,10 @@ def insert_at(
 
 
 @njit(cache=True)
-def remove_span(
-    nodes, length, rdist, rhover, where, edge, r, p, q, target_x, target_y, dx, dy, hover_s
-):
+def remove_span(nodes, length, rdist, rhover, where, edge, r, p, q, x, y, m, dn, hover_s):
     """Remove positions p..q-1 of route r (the route then shortcuts them)."""
-    ax, ay = _px(nodes, length, r, p - 1, target_x, target_y, dx, dy)
-    bx, by = _px(nodes, length, r, q, target_x, target_y, dx, dy)
+    a = _pn(nodes, length, r, p - 1, dn)
+    b = _pn(nodes, length, r, q, dn)
     removed = 0.0
     for k in range(p, q + 1):
         removed += edge[r, k]
@@ -152,7 +147,7 @@ def remove_span(
         t = nodes[r, k]
         rhover[r] -= hover_s[t]
         where[t] = -1
-    bridge = _d(ax, ay, bx, by)
+    bridge = _dist(a, b, x, y, m)
     rdist[r] += bridge - removed
     n = length[r]
     width = q - p
@@ -165,21 +160,23 @@ def remove_span(
 
 
 @njit(cache=True)
-def two_opt(nodes, length, rdist, edge, r, target_x, target_y, dx, dy, eps):
+def two_opt(nodes, length, rdist, edge, r, x, y, m, dn, eps):
     """First-improvement 2-opt on route r (depot fixed at both ends); a move must
-    gain more than ``eps``, so the loop ends."""
+    gain more than ``eps``, so the loop ends. Leg lengths may be asymmetric
+    only in rounding (a matrix of shortest paths is symmetric), so reversing
+    a segment keeps its inner length."""
     n = length[r]
     improved = True
     while improved:
         improved = False
         for i in range(-1, n - 1):
-            ax, ay = _px(nodes, length, r, i, target_x, target_y, dx, dy)
-            bx, by = _px(nodes, length, r, i + 1, target_x, target_y, dx, dy)
-            d_ab = _d(ax, ay, bx, by)
+            a = _pn(nodes, length, r, i, dn)
+            b = _pn(nodes, length, r, i + 1, dn)
+            d_ab = _dist(a, b, x, y, m)
             for j in range(i + 2, n):
-                cx, cy = _px(nodes, length, r, j, target_x, target_y, dx, dy)
-                ex, ey = _px(nodes, length, r, j + 1, target_x, target_y, dx, dy)
-                delta = _d(ax, ay, cx, cy) + _d(bx, by, ex, ey) - d_ab - _d(cx, cy, ex, ey)
+                c = _pn(nodes, length, r, j, dn)
+                e = _pn(nodes, length, r, j + 1, dn)
+                delta = _dist(a, c, x, y, m) + _dist(b, e, x, y, m) - d_ab - _dist(c, e, x, y, m)
                 if delta < -eps:
                     lo, hi = i + 1, j
                     while lo < hi:
@@ -190,13 +187,13 @@ def two_opt(nodes, length, rdist, edge, r, target_x, target_y, dx, dy, eps):
                         hi -= 1
                     rdist[r] += delta
                     improved = True
-                    bx, by = _px(nodes, length, r, i + 1, target_x, target_y, dx, dy)
-                    d_ab = _d(ax, ay, bx, by)
-    rdist[r] = route_edges(nodes, length, edge, r, target_x, target_y, dx, dy)
+                    b = _pn(nodes, length, r, i + 1, dn)
+                    d_ab = _dist(a, b, x, y, m)
+    rdist[r] = route_edges(nodes, length, edge, r, x, y, m, dn)
 
 
 @njit(cache=True)
-def or_opt(nodes, length, rdist, edge, r, target_x, target_y, dx, dy, eps):
+def or_opt(nodes, length, rdist, edge, r, x, y, m, dn, eps):
     """Move segments of 1-3 targets elsewhere in route r, both orientations."""
     improved = True
     while improved:
@@ -207,22 +204,22 @@ def or_opt(nodes, length, rdist, edge, r, target_x, target_y, dx, dy, eps):
                 break
             for p in range(0, n - seg + 1):
                 q = p + seg - 1
-                ax, ay = _px(nodes, length, r, p - 1, target_x, target_y, dx, dy)
-                fx, fy = _px(nodes, length, r, p, target_x, target_y, dx, dy)
-                lx, ly = _px(nodes, length, r, q, target_x, target_y, dx, dy)
-                bx, by = _px(nodes, length, r, q + 1, target_x, target_y, dx, dy)
-                gain = _d(ax, ay, fx, fy) + _d(lx, ly, bx, by) - _d(ax, ay, bx, by)
+                a = _pn(nodes, length, r, p - 1, dn)
+                f = _pn(nodes, length, r, p, dn)
+                la = _pn(nodes, length, r, q, dn)
+                b = _pn(nodes, length, r, q + 1, dn)
+                gain = _dist(a, f, x, y, m) + _dist(la, b, x, y, m) - _dist(a, b, x, y, m)
                 if gain <= eps:
                     continue
                 best, best_k, best_flip = -eps, -2, False
                 for k in range(-1, n):
                     if k >= p - 1 and k <= q:
                         continue
-                    cx, cy = _px(nodes, length, r, k, target_x, target_y, dx, dy)
-                    ex, ey = _px(nodes, length, r, k + 1, target_x, target_y, dx, dy)
-                    base = _d(cx, cy, ex, ey)
-                    plain = _d(cx, cy, fx, fy) + _d(lx, ly, ex, ey) - base - gain
-                    flip = _d(cx, cy, lx, ly) + _d(fx, fy, ex, ey) - base - gain
+                    c = _pn(nodes, length, r, k, dn)
+                    e = _pn(nodes, length, r, k + 1, dn)
+                    base = _dist(c, e, x, y, m)
+                    plain = _dist(c, f, x, y, m) + _dist(la, e, x, y, m) - base - gain
+                    flip = _dist(c, la, x, y, m) + _dist(f, e, x, y, m) - base - gain
                     if plain < best:
                         best, best_k, best_flip = plain, k, False
                     if flip < best:
@@ -243,7 +240,7 @@ def or_opt(nodes, length, rdist, edge, r, target_x, target_y, dx, dy, eps):
                 rdist[r] += best
                 improved = True
                 break
-    rdist[r] = route_edges(nodes, length, edge, r, target_x, target_y, dx, dy)
+    rdist[r] = route_edges(nodes, length, edge, r, x, y, m, dn)
 
 
 @njit(cache=True)
@@ -346,10 +343,10 @@ def search(s, best, p, q, best_w, best_e):
         best.rdist,
         best.rhover,
         best.where,
-        p.target_x,
-        p.target_y,
-        p.depot_x,
-        p.depot_y,
+        p.x,
+        p.y,
+        p.matrix,
+        p.depot0,
         p.hover_s,
         p.values,
         p.hover_cost,
@@ -388,10 +385,10 @@ def _search(
     b_rdist,
     b_rhover,
     b_where,
-    target_x,
-    target_y,
-    depot_x,
-    depot_y,
+    x,
+    y,
+    m,
+    d0,
     hover_s,
     values,
     hover_cost,
@@ -429,7 +426,7 @@ def _search(
     """
     np.random.seed(seed + it_from)
     n_routes, cap = nodes.shape
-    n_targets = target_x.shape[0]
+    n_targets = d0
     s_nodes = np.empty_like(nodes)
     s_edge = np.empty_like(edge)
     s_length, s_rdist, s_rhover = length.copy(), rdist.copy(), rhover.copy()
@@ -499,10 +496,10 @@ def _search(
                 r,
                 start,
                 stop,
-                target_x,
-                target_y,
-                depot_x[u],
-                depot_y[u],
+                x,
+                y,
+                m,
+                d0 + u,
                 hover_s,
             )
         # recreate: the removed targets and the seed's unvisited neighbours
@@ -528,10 +525,10 @@ def _search(
             rhover,
             where,
             edge,
-            target_x,
-            target_y,
-            depot_x,
-            depot_y,
+            x,
+            y,
+            m,
+            d0,
             hover_s,
             hover_cost,
             distance_cost,
@@ -567,10 +564,10 @@ def _search(
                         rdist,
                         edge,
                         r,
-                        target_x,
-                        target_y,
-                        depot_x[u],
-                        depot_y[u],
+                        x,
+                        y,
+                        m,
+                        d0 + u,
                         eps,
                     )
                     if polish:
@@ -580,10 +577,10 @@ def _search(
                             rdist,
                             edge,
                             r,
-                            target_x,
-                            target_y,
-                            depot_x[u],
-                            depot_y[u],
+                            x,
+                            y,
+                            m,
+                            d0 + u,
                             eps,
                         )
             cand_w, cand_e = objective(
@@ -637,10 +634,10 @@ def recreate(
     rhover,
     where,
     edge,
-    target_x,
-    target_y,
-    depot_x,
-    depot_y,
+    x,
+    y,
+    m,
+    d0,
     hover_s,
     hover_cost,
     distance_cost,
@@ -700,7 +697,7 @@ def recreate(
             if slack < 0.0 or (w == best_w and hover_cost[u] * hover_s[i] >= best_e):
                 continue  # no room for the hover alone, or cannot beat the best found
             delta, p = best_position(
-                nodes, length, edge, r, i, target_x, target_y, depot_x[u], depot_y[u]
+                nodes, length, edge, r, i, x, y, m, d0 + u
             )
             if distance_cost[u] * delta > slack:
                 continue
@@ -737,10 +734,10 @@ def recreate(
                 i,
                 best_delta,
                 hover_s,
-                target_x,
-                target_y,
-                depot_x[u],
-                depot_y[u],
+                x,
+                y,
+                m,
+                d0 + u,
             )
             touched[best_r] = True
     return n_saved
@@ -760,22 +757,22 @@ def build_start(s, p, near):
         s.where,
         s.edge,
     )
-    target_x, target_y, depot_x, depot_y = p.target_x, p.target_y, p.depot_x, p.depot_y
+    x, y, m, d0 = p.x, p.y, p.matrix, p.depot0
     hover_s, values, hover_cost, distance_cost = p.hover_s, p.values, p.hover_cost, p.distance_cost
     battery, n_rounds, weights, eps = p.battery, p.n_rounds, p.weights, p.eps
     n_routes = length.shape[0]
     for r in range(n_routes):
         u = r // n_rounds
-        rdist[r] = route_edges(nodes, length, edge, r, target_x, target_y, depot_x[u], depot_y[u])
+        rdist[r] = route_edges(nodes, length, edge, r, x, y, m, d0 + u)
         total = 0.0
         for k in range(length[r]):
             total += hover_s[nodes[r, k]]
         rhover[r] = total
         if length[r] > 2:
-            two_opt(nodes, length, rdist, edge, r, target_x, target_y, depot_x[u], depot_y[u], eps)
+            two_opt(nodes, length, rdist, edge, r, x, y, m, d0 + u, eps)
             if length[r] <= OR_OPT_MAX:  # O(L^2) a move: minutes on 450-target flights
                 or_opt(
-                    nodes, length, rdist, edge, r, target_x, target_y, depot_x[u], depot_y[u], eps
+                    nodes, length, rdist, edge, r, x, y, m, d0 + u, eps
                 )
     left = np.flatnonzero(where < 0)
     by_near = left[np.argsort(near[left], kind="mergesort")]
@@ -789,10 +786,10 @@ def build_start(s, p, near):
         rhover,
         where,
         edge,
-        target_x,
-        target_y,
-        depot_x,
-        depot_y,
+        x,
+        y,
+        m,
+        d0,
         hover_s,
         hover_cost,
         distance_cost,

@@ -154,12 +154,12 @@ def solve_ils(
         raise ValueError(f"unknown start {start!r} (known: auto, gap, empty)")
     if start == "auto":  # insertion from scratch builds better flights, until
         start = "empty" if n <= 2000 else "gap"  # flights get long; then GaP's
-    nn_dist, neighbours = nearest_neighbours(scenario.target_xy, min(40, n))
+    legs = scenario.legs  # straight lines, or a matrix of obstacle-aware lengths
+    nn_dist, neighbours = nearest_neighbours(
+        scenario.target_xy, min(40, n), scenario.distance_m if legs.restricted else None)
     problem = kernels.Problem(
-        target_x=np.ascontiguousarray(scenario.target_xy[:, 0]),
-        target_y=np.ascontiguousarray(scenario.target_xy[:, 1]),
-        depot_x=np.ascontiguousarray(scenario.depot_xy[:, 0]),
-        depot_y=np.ascontiguousarray(scenario.depot_xy[:, 1]),
+        x=np.ascontiguousarray(legs.points[:, 0]), y=np.ascontiguousarray(legs.points[:, 1]),
+        matrix=np.ascontiguousarray(legs.kernel_matrix(), dtype=float), depot0=n,
         hover_s=np.ascontiguousarray(scenario.hover_s, dtype=float), values=values,
         hover_cost=hover_cost, distance_cost=distance_cost,
         battery=np.ascontiguousarray(scenario.batteries, dtype=float), n_rounds=n_rounds,
@@ -177,7 +177,7 @@ def solve_ils(
     H = problem.hover_s
     scale = float(weights.max() * values.mean()) or 1.0
     insertion = float(np.mean(hover_cost) * H.mean()
-                      + np.mean(distance_cost) * 2.0 * np.mean(nn_dist[:, min(1, n - 1)]))
+                      + np.mean(distance_cost) * 2.0 * _finite_mean(nn_dist[:, min(1, n - 1)]))
     if energy_price is None:  # one-round plans (TOP) want shorter flights: more slack
         energy_price = (0.35 if one_round else 0.1) * scale / max(insertion, 1e-9)
     if recombine is None:
@@ -304,6 +304,11 @@ def _construct(kernels: Any, scenario: Scenario, problem: Any, tours: Any) -> An
     near = np.ascontiguousarray(scenario.depot_distance_m.min(axis=0))
     kernels.build_start(state, problem, near)
     return state
+
+
+def _finite_mean(values: np.ndarray) -> float:
+    finite = values[np.isfinite(values)]
+    return float(finite.mean()) if len(finite) else 0.0
 
 
 def _objective(state: tuple[np.ndarray, ...], values: np.ndarray, weights: np.ndarray,

@@ -64,14 +64,17 @@ class TreeCover:
     weights: NDArray[np.float64]
 
 
-def _weights(scenario: Scenario, xy: NDArray[np.float64], nodes: NDArray[np.float64]
+def _weights(scenario: Scenario, stops: NDArray[np.intp], nodes: NDArray[np.float64]
              ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Edge weights (energy of flying each pair) and node weights (hover energy)."""
+    """Edge weights (energy of flying each pair of the nodes ``stops`` of
+    :attr:`Scenario.legs`) and node weights (hover energy)."""
     drone = scenario.drones[0]
     energy = scenario.energy
     base = float(energy.tour_energy(0.0, 0.0, drone))
-    diff = xy[:, None, :] - xy[None, :, :]
-    dist = np.hypot(diff[..., 0], diff[..., 1])
+    dist = scenario.legs.rows(stops, stops)
+    finite = np.isfinite(dist)  # restricted airspace: cut off; never a tree edge
+    if not finite.all():
+        dist = np.where(finite, dist, 4.0 * float(dist[finite].max(initial=1.0)) * len(stops))
     edge = energy.tour_energy(dist, np.zeros_like(dist), drone) - base
     node = energy.tour_energy(np.zeros_like(nodes), nodes, drone) - base
     return np.asarray(edge, dtype=float), np.asarray(node, dtype=float)
@@ -348,8 +351,8 @@ def solve_tctpa(
     reachable = np.flatnonzero(scenario.reachable.any(axis=0))
     n = len(reachable)
     roots_per_drone = n_rounds
-    xy = np.vstack([scenario.target_xy[reachable], scenario.depot_xy])
-    edge_w, node_w = _weights(scenario, xy, scenario.hover_s[reachable])
+    stops = np.concatenate([reachable, scenario.num_targets + np.arange(n_drones)])
+    edge_w, node_w = _weights(scenario, stops, scenario.hover_s[reachable])
     root_rows = n + np.repeat(np.arange(n_drones), roots_per_drone)  # clone r -> drone r // N
     # Roots are clones at their drone's depot: append one row per clone.
     full_rows = np.concatenate([np.arange(n), root_rows])
@@ -391,30 +394,30 @@ def _battery_pieces(scenario: Scenario, drone: int, flight: list[int], split: bo
                     ) -> list[list[int]]:
     """The flight cut where going on and returning would exceed the battery."""
     spec = scenario.drones[drone]
-    depot = scenario.depot_xy[drone]
-    xy = scenario.target_xy
+    depot = scenario.depot_node(drone)
+    legs = scenario.legs
     pieces: list[list[int]] = []
     current: list[int] = []
     distance = hover = 0.0
     position = depot
     for t in flight:
-        step = float(np.hypot(*(xy[t] - position)))
-        back = float(np.hypot(*(xy[t] - depot)))
+        step = float(legs.between(position, t))
+        back = float(legs.between(t, depot))
         energy = scenario.energy.tour_energy(distance + step + back,
                                              hover + scenario.hover_s[t], spec)
         if float(energy) <= spec.battery:
             current.append(t)
             distance += step
             hover += float(scenario.hover_s[t])
-            position = xy[t]
+            position = t
             continue
         if current:
             pieces.append(current)
         if not split:
             return pieces
         # Start a new flight at t (reachable: out and back fits the battery).
-        current, distance, hover, position = [t], float(np.hypot(*(xy[t] - depot))), float(
-            scenario.hover_s[t]), xy[t]
+        current, distance, hover, position = [t], float(legs.between(depot, t)), float(
+            scenario.hover_s[t]), t
     if current:
         pieces.append(current)
     return pieces
