@@ -13,6 +13,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from earlybird.errors import short
 from earlybird.io.formats import plan_to_dict
 from earlybird.metrics import Metrics, compute_metrics, flight_stats
@@ -41,6 +43,8 @@ class Kind(enum.Enum):
     TOO_MANY_ROUNDS = "too_many_rounds"
     BATTERY = "battery"
     """A flight's energy exceeds its drone's battery."""
+    AIRSPACE = "airspace"
+    """A stop inside a no-fly zone or outside the boundary, or a leg no path joins."""
     MISSING_METRICS = "missing_metrics"
     METRIC = "metric"
     """A reported metric differs from the recomputed one."""
@@ -149,8 +153,18 @@ def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any],
                     first_seen[tid] = where
                 known.append(target_index[tid])
             tours[u].append(known)
-            if known:
+            blocked = [i for i in known if i in scenario.blocked_targets]
+            for i in blocked:
+                zone = scenario.blocked_targets[i]
+                found(Kind.AIRSPACE, f"{where}: target {short(scenario.targets[i].id)} lies "
+                      + ("outside the boundary" if zone == "boundary"
+                         else f"inside no-fly zone {short(zone)}"))
+            if known and not blocked:
                 stats = flight_stats(scenario, u, known)
+                if not np.isfinite(stats.distance_m):
+                    found(Kind.AIRSPACE, f"{where}: no path around the no-fly zones joins its "
+                                         "stops")
+                    continue
                 battery = scenario.drones[u].battery
                 if stats.energy > battery * (1 + BATTERY_RTOL):
                     found(Kind.BATTERY, f"{where}: energy {stats.energy:.6g} exceeds battery "

@@ -263,12 +263,12 @@ class AirspaceLegs(Legs):
         direct |= direct.T
         np.fill_diagonal(direct, True)
         if k:  # blocked pairs bend at corners: min_b via[s, b] + reach[t, b]
-            for a in range(s):
-                if not self.free_stops[a]:
+            for row in range(s):
+                if not self.free_stops[row]:
                     continue
-                cols = np.flatnonzero(~direct[a, a + 1:]) + a + 1
+                cols = np.flatnonzero(~direct[row, row + 1:]) + row + 1
                 if len(cols):
-                    matrix[a, cols] = (via[a][None, :] + reach[cols]).min(axis=1)
+                    matrix[row, cols] = (via[row][None, :] + reach[cols]).min(axis=1)
         matrix = np.minimum(matrix, matrix.T)
         np.fill_diagonal(matrix, 0.0)
         matrix.setflags(write=False)

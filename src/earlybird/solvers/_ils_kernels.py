@@ -11,9 +11,10 @@ and hover seconds ``rhover[r]``; ``where[i]`` is the route of target i or -1;
 :class:`Problem`, the fixed data: node coordinates ``x``, ``y`` (targets,
 then depots from node ``depot0`` on), the leg-length ``matrix`` over those
 nodes when the scenario has restricted airspace (an empty one: straight
-lines), hovers, values, the energy model's linear form (energy of route r = ``hover_cost[u] * rhover[r] +
-distance_cost[u] * rdist[r]``), batteries, weights, neighbour lists and
-``eps``, the smallest gain that counts (relative to the extent of the points).
+lines), hovers, values, the energy model's linear form (energy of route
+r = ``hover_cost[u] * rhover[r] + distance_cost[u] * rdist[r]``), batteries,
+weights, neighbour lists and ``eps``, the smallest gain that counts
+(relative to the extent of the points).
 
 :class:`SearchParams`, what one call of :func:`search` runs.
 """

@@ -64,7 +64,7 @@ def user_cache_folder(module_file: str) -> Path | None:
 
     def probe() -> None: ...
 
-    locator = (caching.UserProvidedCacheLocator if config.CACHE_DIR
+    locator = (caching.UserProvidedCacheLocator if getattr(config, "CACHE_DIR", "")
                else caching.UserWideCacheLocator)(probe, module_file)
     return Path(locator.get_cache_path())
 
@@ -74,17 +74,17 @@ def _numba_cache_dir() -> str:
         from numba.core import config
     except ImportError:  # pragma: no cover
         return ""
-    return config.CACHE_DIR or ""
+    return str(getattr(config, "CACHE_DIR", "") or "")
 
 
 def seed_user_cache(module_file: str) -> int:
     """Copy the kernels compiled into the package to numba's user cache folder.
 
     Does nothing when the package's ``__pycache__`` holds no compiled
-    kernels, or is writable and ``NUMBA_CACHE_DIR`` is unset (numba uses it). An index already in the user folder
-    is kept when it is of the same numba version and source (numba may have
-    added entries to it); a stale or missing one is replaced by the
-    shipped index and its data files. Never raises: at worst numba
+    kernels, or is writable and ``NUMBA_CACHE_DIR`` is unset (numba uses
+    it). An index already in the user folder is kept when it is of the same
+    numba version and source (numba may have added entries to it); a stale
+    or missing one is replaced by the shipped index and its data files. Never raises: at worst numba
     compiles, as it would without this. Returns the number of files copied.
     """
     shipped = Path(module_file).parent / "__pycache__"
