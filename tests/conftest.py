@@ -75,3 +75,34 @@ def write_json(tmp_path: Path):
         path.write_text(json.dumps(data))
         return path
     return write
+
+
+def zoned_scenario(seed: int, targets: int = 14, drones: int = 2, rounds: int = 3,
+                   boundary: bool = False) -> Scenario:
+    """:func:`random_scenario` with two no-fly zones (a square and a U, which
+    traps its inside) over the target area, one target inside a zone, one on
+    a zone's edge; with ``boundary``, an L-shaped operating area too."""
+    from dataclasses import replace
+
+    from earlybird.airspace import Airspace, Zone
+    from earlybird.scenario import Target
+
+    base = random_scenario(seed, targets=targets, drones=drones, rounds=rounds)
+    square = Zone("square", ((20.0, 20.0), (45.0, 20.0), (45.0, 45.0), (20.0, 45.0)))
+    u_shape = Zone("u", ((55.0, 50.0), (90.0, 50.0), (90.0, 85.0), (82.0, 85.0),
+                         (82.0, 58.0), (63.0, 58.0), (63.0, 85.0), (55.0, 85.0)))
+    ring = ((-20.0, -30.0), (120.0, -30.0), (120.0, 120.0), (40.0, 120.0), (40.0, 90.0),
+            (-20.0, 90.0)) if boundary else None  # the corner (40, 90) is reflex
+    airspace = Airspace(no_fly=(square, u_shape), boundary=ring)
+    moved = []
+    for t in base.targets:  # the random targets clear of the zones, then two chosen ones
+        x, y = t.xy
+        while airspace.blocking_zone([(x, y)])[0] is not None or (
+                not boundary and 40 > x and y > 90):
+            x, y = (x * 7.3 + 11.0) % 100.0, (y * 3.1 + 17.0) % 100.0
+        moved.append(replace(t, xy=(x, y)))
+    moved[2] = replace(moved[2], xy=(20.0, 95.0))  # outside the boundary, when there is one
+    moved[0] = replace(moved[0], xy=(30.0, 30.0))  # inside the square: unreachable
+    moved[1] = replace(moved[1], xy=(45.0, 32.0))  # on the square's edge: reachable
+    return replace(base, targets=tuple(moved), airspace=airspace,
+                   name=f"zoned-{seed}" + ("-boundary" if boundary else ""))

@@ -41,3 +41,36 @@ def test_solver_conformance(method, case):
 def test_unknown_method_lists_known_ones():
     with pytest.raises(ValueError, match="unknown method 'magic' \\(known: gap"):
         solve(random_scenario(0), "magic")
+
+
+@pytest.mark.parametrize("method", sorted(SOLVERS))
+@pytest.mark.parametrize("boundary", [False, True], ids=["zones", "zones+boundary"])
+def test_solver_conformance_in_restricted_airspace(method, boundary):
+    """Restricted airspace: a checked plan whose every flown polyline (corner
+    points included) stays out of every zone's interior and inside the
+    boundary (shapely), and that never visits the target inside a zone."""
+    import shapely
+
+    from tests.conftest import zoned_scenario
+
+    s = zoned_scenario(4, boundary=boundary)
+    result = solve(s, method, seed=5)
+    report = check_plan(s, plan_to_dict(result, s))
+    assert report.ok, report.violations + report.mismatches
+    flown = {i for rounds in result.plan.tours for flight in rounds for i in flight}
+    assert 0 not in flown  # inside the square
+    assert result.objective > 0
+    bends = 0
+    for u, rounds in enumerate(result.plan.tours):
+        for flight in rounds:
+            if not flight:
+                continue
+            depot = s.depot_node(u)
+            points = s.legs.polyline([depot, *flight, depot])
+            bends += len(points) - len(flight) - 2
+            line = shapely.LineString(points)
+            for zone in s.airspace.no_fly:
+                assert not shapely.relate_pattern(line, zone.geometry, "T********"), zone.id
+            if boundary:
+                assert shapely.covers(s.airspace.boundary_geometry, line)
+    assert bends > 0  # the zones are in the way: straight flights would cross them
