@@ -85,7 +85,6 @@ def zoned_scenario(seed: int, targets: int = 14, drones: int = 2, rounds: int = 
     from dataclasses import replace
 
     from earlybird.airspace import Airspace, Zone
-    from earlybird.scenario import Target
 
     base = random_scenario(seed, targets=targets, drones=drones, rounds=rounds)
     square = Zone("square", ((20.0, 20.0), (45.0, 20.0), (45.0, 45.0), (20.0, 45.0)))

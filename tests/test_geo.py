@@ -88,7 +88,7 @@ def _feature(role="target", coords=(LON0, LAT0), **props):
 @pytest.mark.parametrize(("data", "message"), [
     ({"type": "Feature"}, "expected a FeatureCollection"),
     (_collection(2, extra=[_feature(role="hangar", id="h1")]),
-     "features[3] (h1): role must be 'target' or 'depot', got 'hangar'"),
+     "features[3] (h1): role must be 'target', 'depot', 'no-fly' or 'boundary', got 'hangar'"),
     (_collection(2, extra=[{"type": "Feature", "properties": {"role": "target", "id": "x"},
                             "geometry": {"type": "Point"}}]),
      "features[3] (x): coordinates must be [lon, lat], got None"),

@@ -15,6 +15,7 @@ from typing import Any, NoReturn
 
 from earlybird import __version__
 from earlybird.candidates import ORDER_METHODS
+from earlybird.distances import AirspaceLegs
 from earlybird.errors import InputError, printable
 from earlybird.generate import PRESETS, ScenarioParams, generate_scenario
 from earlybird.io.files import check_output, check_output_folder
@@ -113,12 +114,16 @@ def _parser() -> argparse.ArgumentParser:
     convert.add_argument("--from", dest="source_format", choices=["top", "geojson", "scenario"],
                          required=True,
                          help="top: Team Orienteering instance (Chao et al. 1996); geojson: "
-                              "points with role target/depot; scenario: earlybird.scenario/1")
+                              "points with role target/depot, polygons with role no-fly/boundary; "
+                              "scenario: earlybird.scenario/1")
     convert.add_argument("--to", dest="target_format", choices=["scenario", "geojson"],
                          default="scenario")
     convert.add_argument("--settings", metavar="FILE",
                          help="--from geojson: rounds, weights, energy, profiles (JSON/TOML)")
     convert.add_argument("--rounds", type=int, default=None, help="--from geojson: N")
+    convert.add_argument("--clearance", type=float, default=None, metavar="METRES",
+                         help="--from geojson: margin kept from no-fly zones and the boundary "
+                              "(default: the settings' clearance_m, else 10)")
     convert.add_argument("--origin", metavar="LON,LAT",
                          help="--to geojson of a planar scenario: its (0, 0) at LON,LAT")
     convert.add_argument("-o", "--output", required=True, help="file to write")
@@ -279,10 +284,23 @@ def _summary(scenario: Scenario, result: Result) -> str:
     if unreachable:
         lines.append(f"  unreachable        {len(unreachable)} targets no drone can "
                      "reach and return from")
+        blocked = scenario.blocked_targets
+        if blocked:
+            ids = ", ".join(f"{printable(scenario.targets[i].id, 20)} ({printable(zone, 20)})"
+                            for i, zone in list(blocked.items())[:5])
+            more = f" and {len(blocked) - 5} more" if len(blocked) > 5 else ""
+            lines.append(f"  in no-fly airspace {len(blocked)} of them: {ids}{more}")
         if len(unreachable) == n:
             lines.append("  hint               " + reach_hint(scenario))
     if "candidates" in result.params:
         lines.append(f"  candidates         {result.params['candidates']} maximal subtours")
+    legs = scenario.legs
+    if isinstance(legs, AirspaceLegs) and scenario.airspace is not None:
+        zones = len(scenario.airspace.no_fly)
+        lines.append(f"  airspace           {zones} no-fly zone{'s' if zones != 1 else ''}"
+                     + (" and a boundary" if scenario.airspace.boundary else "")
+                     + f": legs around them over {len(legs.corners)} corners, "
+                     f"{legs.build_s:.3f} s")
     phases = ", ".join(f"{k} {v:.3f} s" for k, v in plan.runtime_s.items())
     lines.append(f"  time               {phases}")
     return "\n".join(lines)
@@ -468,7 +486,8 @@ def _cmd_convert(args: argparse.Namespace) -> int:
     if args.source_format == "top":
         scenario = read_top(args.input)
     elif args.source_format == "geojson":
-        scenario = read_geojson(args.input, load_settings(args.settings), rounds=args.rounds)
+        scenario = read_geojson(args.input, load_settings(args.settings), rounds=args.rounds,
+                                clearance_m=args.clearance)
     else:
         scenario = read_scenario(args.input)
     if args.target_format == "geojson":

@@ -62,6 +62,7 @@ def export_plan(scenario: Scenario, plan: Plan, fmt: str, directory: str | os.Pa
     depots = to_lonlat(scenario, scenario.depot_xy)
     targets = to_lonlat(scenario, scenario.target_xy)
     yaw = math.nan if heading_deg is None else float(heading_deg)
+    fences = geofence_polygons(scenario) if fmt == "qgc" else []
     written: list[Path] = []
     if fmt in ("qgc", "wpl"):
         stems = mission_file_stems(scenario, plan)
@@ -70,7 +71,8 @@ def export_plan(scenario: Scenario, plan: Plan, fmt: str, directory: str | os.Pa
             if fmt == "qgc":
                 path = inside(out, f"{stems[u, k]}.plan")
                 text = json.dumps(_qgc_plan(scenario, u, depots, items, FIRMWARE[firmware],
-                                            VEHICLE[vehicle]), indent=1, allow_nan=False)
+                                            VEHICLE[vehicle], fences), indent=1,
+                                  allow_nan=False)
             else:
                 path = inside(out, f"{stems[u, k]}.waypoints")
                 text = _wpl(depots[u], items)
@@ -94,13 +96,25 @@ def _mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...], depo
 
     Param 4 of TAKEOFF and WAYPOINT is the yaw: NaN unless a heading is given
     (MAVLink reads 0 as "face north", NaN as "keep the current yaw mode").
+    With restricted airspace, every leg that bends around a zone gets a plain
+    waypoint (hold 0) at each corner point, the return leg too: the vehicle
+    then returns to launch from the last corner, in a straight free line.
     """
     lon, lat = depots[drone]
     items = [(MAV_CMD_NAV_TAKEOFF, MAV_FRAME_GLOBAL_RELATIVE_ALT,
               [0.0, 0.0, 0.0, yaw, float(lat), float(lon), altitude])]
-    for t in flight:
-        tl, tt = targets[t]
-        hold = float(scenario.targets[t].hover_s)
+    depot = scenario.depot_node(drone)
+    stops = [depot, *flight, depot]
+    for leg, (a, b) in enumerate(zip(stops[:-1], stops[1:], strict=True)):
+        corners = scenario.legs.path(a, b)[1:-1]
+        if len(corners):
+            for cl, ct in to_lonlat(scenario, corners):
+                items.append((MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                              [0.0, 0.0, 0.0, yaw, float(ct), float(cl), altitude]))
+        if leg == len(stops) - 2:
+            break  # the depot: return to launch
+        tl, tt = targets[b]
+        hold = float(scenario.targets[b].hover_s)
         items.append((MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL_RELATIVE_ALT,
                       [hold, 0.0, 0.0, yaw, float(tt), float(tl), altitude]))
     items.append((MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_FRAME_GLOBAL_RELATIVE_ALT,
@@ -108,9 +122,30 @@ def _mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...], depo
     return items
 
 
+def geofence_polygons(scenario: Scenario) -> list[dict[str, Any]]:
+    """QGroundControl's ``geoFence.polygons``: every no-fly zone as an exclusion
+    fence, the boundary as an inclusion fence, vertices as [lat, lon].
+
+    QGC fences have no holes: a zone's exterior ring is fenced whole (no
+    flight can reach a hole from outside the zone anyway).
+    """
+    airspace = scenario.airspace
+    if airspace is None:
+        return []
+    rings = [(False, zone.polygon) for zone in airspace.no_fly]
+    if airspace.boundary is not None:
+        rings.append((True, airspace.boundary))
+    out = []
+    for inclusion, ring in rings:
+        lonlat = to_lonlat(scenario, ring)
+        out.append({"inclusion": inclusion, "version": 1,
+                    "polygon": [[float(lat), float(lon)] for lon, lat in lonlat]})
+    return out
+
+
 def _qgc_plan(scenario: Scenario, drone: int, depots: Any,
               items: list[tuple[int, int, list[float]]], firmware: int,
-              vehicle: int) -> dict[str, Any]:
+              vehicle: int, fences: list[dict[str, Any]] | None = None) -> dict[str, Any]:
     lon, lat = depots[drone]
     speed = scenario.drones[drone].speed_mps
     simple = []
@@ -130,7 +165,7 @@ def _qgc_plan(scenario: Scenario, drone: int, depots: Any,
                     "cruiseSpeed": speed, "hoverSpeed": speed,
                     "globalPlanAltitudeMode": 1,
                     "plannedHomePosition": [float(lat), float(lon), 0.0], "items": simple},
-        "geoFence": {"version": 2, "circles": [], "polygons": []},
+        "geoFence": {"version": 2, "circles": [], "polygons": fences or []},
         "rallyPoints": {"version": 2, "points": []},
     }
 
@@ -149,14 +184,16 @@ def _wpl(depot: Any, items: list[tuple[int, int, list[float]]]) -> str:
 
 def plan_geojson(scenario: Scenario, plan: Plan) -> dict[str, Any]:
     """One LineString per flight, one Point per target with its round and time."""
-    depots = to_lonlat(scenario, scenario.depot_xy)
     targets = to_lonlat(scenario, scenario.target_xy)
     features: list[dict[str, Any]] = []
     seen: dict[int, tuple[str, int, float]] = {}
+    for ring_role, ring_id, rings in airspace_rings(scenario):
+        features.append({"type": "Feature", "properties": {"id": ring_id, "role": ring_role},
+                         "geometry": {"type": "Polygon", "coordinates": [
+                             _closed_lonlat(scenario, ring) for ring in rings]}})
     for f in flight_times(scenario, plan):
         drone = scenario.drones[f.drone]
-        coords = [depots[f.drone].tolist()] + [targets[t].tolist() for t in f.targets] + [
-            depots[f.drone].tolist()]
+        coords = flown_lonlat(scenario, f.drone, f.targets).tolist()
         features.append({"type": "Feature",
                          "geometry": {"type": "LineString", "coordinates": coords},
                          "properties": {"drone": drone.id, "round": f.round,
@@ -176,6 +213,29 @@ def plan_geojson(scenario: Scenario, plan: Plan) -> dict[str, Any]:
     return {"type": "FeatureCollection", "features": features}
 
 
+def airspace_rings(scenario: Scenario) -> list[tuple[str, str | None, list[Any]]]:
+    """(role, id, [exterior, *holes]) of every zone ("no-fly") and the boundary."""
+    airspace = scenario.airspace
+    if airspace is None:
+        return []
+    out: list[tuple[str, str | None, list[Any]]] = [
+        ("no-fly", zone.id, [zone.polygon, *zone.holes]) for zone in airspace.no_fly]
+    if airspace.boundary is not None:
+        out.append(("boundary", None, [airspace.boundary]))
+    return out
+
+
+def _closed_lonlat(scenario: Scenario, ring: Any) -> list[list[float]]:
+    lonlat = to_lonlat(scenario, ring).tolist()
+    return [*lonlat, lonlat[0]]
+
+
+def flown_lonlat(scenario: Scenario, drone: int, flight: Any) -> Any:
+    """The polyline a flight flies, corner points included, as lon/lat."""
+    depot = scenario.depot_node(drone)
+    return to_lonlat(scenario, scenario.legs.polyline([depot, *flight, depot]))
+
+
 _XML_INVALID = re.compile("[^\u0009\u000a\u000d\u0020-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
 
 
@@ -190,7 +250,6 @@ def plan_kml(scenario: Scenario, plan: Plan) -> str:
     Each drone has the colour it has in the plots and the report; targets
     never inspected are grey and say so.
     """
-    depots = to_lonlat(scenario, scenario.depot_xy)
     targets = to_lonlat(scenario, scenario.target_xy)
     flights = flight_times(scenario, plan)
     parts = ['<?xml version="1.0" encoding="UTF-8"?>',
@@ -198,13 +257,28 @@ def plan_kml(scenario: Scenario, plan: Plan) -> str:
              f"<name>{_xml(scenario.name or 'earlybird plan')}</name>"]
     for u in range(scenario.num_drones):
         colour = kml_colour(DRONE_COLOURS[u % len(DRONE_COLOURS)])
-        parts.append(f'<Style id="d{u}"><LineStyle><color>{colour}</color><width>2</width>'
-                     f"</LineStyle><IconStyle><color>{colour}</color></IconStyle></Style>")
+        # KML's schema orders the styles: IconStyle, LabelStyle, LineStyle, PolyStyle
+        parts.append(f'<Style id="d{u}"><IconStyle><color>{colour}</color></IconStyle>'
+                     f"<LineStyle><color>{colour}</color><width>2</width></LineStyle></Style>")
     parts.append(f'<Style id="uninspected"><IconStyle><color>{kml_colour(UNINSPECTED)}</color>'
                  "</IconStyle></Style>")
+    parts.append('<Style id="no-fly"><LineStyle><color>ff0000cc</color><width>2</width>'
+                 "</LineStyle><PolyStyle><color>4d0000cc</color></PolyStyle></Style>")
+    parts.append('<Style id="boundary"><LineStyle><color>ff333333</color><width>2</width>'
+                 "</LineStyle><PolyStyle><fill>0</fill></PolyStyle></Style>")
+    for role, ring_id, rings in airspace_rings(scenario):
+        loops = []
+        for k, ring in enumerate(rings):
+            text = " ".join(f"{x:.8f},{y:.8f},0" for x, y in _closed_lonlat(scenario, ring))
+            tag = "outerBoundaryIs" if k == 0 else "innerBoundaryIs"
+            loops.append(f"<{tag}><LinearRing><coordinates>{text}</coordinates></LinearRing>"
+                         f"</{tag}>")
+        name = "boundary" if role == "boundary" else f"no-fly zone {ring_id}"
+        parts.append(f"<Placemark><name>{_xml(name)}</name><styleUrl>#{role}</styleUrl>"
+                     f"<Polygon>{''.join(loops)}</Polygon></Placemark>")
     for f in flights:
         coords = " ".join(f"{x:.8f},{y:.8f},0" for x, y in
-                          [depots[f.drone], *[targets[t] for t in f.targets], depots[f.drone]])
+                          flown_lonlat(scenario, f.drone, f.targets))
         parts.append(f"<Placemark><name>{_xml(scenario.drones[f.drone].id)} round {f.round}"
                      f"</name><styleUrl>#d{f.drone}</styleUrl><LineString><coordinates>"
                      f"{coords}</coordinates></LineString></Placemark>")

@@ -7,6 +7,14 @@ drone profile of the settings). Scenario-wide settings (``rounds``,
 ``weights``, ``energy``, ``recharge_s``, ``hover_s`` default, ``profiles``)
 come from a small JSON or TOML file and/or keyword overrides.
 
+Restricted airspace: ``Polygon`` or ``MultiPolygon`` features with ``role``
+``"no-fly"`` (optional ``id``, ``name``; holes allowed) and at most one with
+``role`` ``"boundary"``. The setting ``clearance_m`` (default
+:data:`DEFAULT_CLEARANCE_M`) buffers every zone outwards and the boundary
+inwards before planning (mitred corners: the margin is at least that
+everywhere), so that drones keep it; the planar ``no_fly``/``boundary``
+keys hold the buffered polygons.
+
 Projection: a local azimuthal-equidistant projection (pyproj, WGS84)
 centred on the mean of the points, with ``always_xy`` so that coordinates
 are always (lon, lat) and (x east, y north): axes are never swapped.
@@ -30,6 +38,11 @@ from earlybird.energy import energy_model_from_dict
 from earlybird.errors import InputError, printable, short
 from earlybird.scenario import Drone, Scenario, Target
 from earlybird.validate import is_finite_number
+
+DEFAULT_CLEARANCE_M = 10.0
+"""Margin kept from no-fly zones and the boundary, unless ``clearance_m`` says otherwise."""
+
+AIRSPACE_ROLES = ("no-fly", "boundary")
 
 MAX_RADIUS_M = 100_000.0
 """Largest distance from the projection centre accepted (relative error ~1e-4)."""
@@ -110,6 +123,7 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
     if not isinstance(features, list):
         raise InputError(f"{source}: features: expected a list, got {_short(features)}")
     points, roles, props = [], [], []
+    areas: list[tuple[str, str, dict[str, Any], list[list[Any]]]] = []
     for k, feature in enumerate(features):
         where = f"features[{k}]"
         if not isinstance(feature, dict) or feature.get("type") != "Feature":
@@ -121,9 +135,13 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
             properties = {k: v for k, v in properties.items() if k != "id"}
         name = printable(str(properties.get("id", where)), 60)
         role = properties.get("role")
+        if role in AIRSPACE_ROLES:
+            areas.append((where, role, properties,
+                          _polygons(source, f"{where} ({name})", feature.get("geometry"))))
+            continue
         if role not in ("target", "depot"):
-            raise InputError(f"{source}: {where} ({name}): role must be 'target' or 'depot', "
-                             f"got {short(role)}")
+            raise InputError(f"{source}: {where} ({name}): role must be 'target', 'depot', "
+                             f"'no-fly' or 'boundary', got {short(role)}")
         geometry = feature.get("geometry")
         if not isinstance(geometry, dict) or geometry.get("type") != "Point":
             raise InputError(f"{source}: {where} ({name}): geometry must be a Point, got "
@@ -186,19 +204,119 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
                 raise InputError(f"{source}: {where}: {exc}") from None
     if "rounds" not in conf:
         raise InputError(f"{source}: settings: missing 'rounds' (a settings file or --rounds)")
+    airspace = _airspace(source, areas, forward, conf) if areas else None
     try:
         energy = energy_model_from_dict(conf.get("energy"))
         return Scenario(drones=tuple(drones), targets=tuple(targets), rounds=conf["rounds"],
                         weights=conf.get("weights", "ac"), energy=energy,
                         recharge_s=float(conf.get("recharge_s", 0.0)),
                         name=str(conf.get("name", Path(source).stem)),
-                        geo_origin=(lon_0, lat_0))
+                        geo_origin=(lon_0, lat_0), airspace=airspace)
     except (ValueError, TypeError) as exc:
         raise InputError(f"{source}: {exc}") from None
 
 
+def _polygons(source: str, where: str, geometry: Any) -> list[list[Any]]:
+    """The polygons of a Polygon or MultiPolygon geometry: lists of rings of [lon, lat]."""
+    kind = geometry.get("type") if isinstance(geometry, dict) else None
+    coords = geometry.get("coordinates") if isinstance(geometry, dict) else None
+    if kind == "Polygon":
+        polygons = [coords]
+    elif kind == "MultiPolygon" and isinstance(coords, list):
+        polygons = coords
+    else:
+        raise InputError(f"{source}: {where}: geometry must be a Polygon or MultiPolygon, got "
+                         f"{_short(kind if kind else geometry)}")
+    out = []
+    for p, polygon in enumerate(polygons):
+        if not isinstance(polygon, list) or not polygon:
+            raise InputError(f"{source}: {where}: polygon {p}: expected a list of rings")
+        for r, ring in enumerate(polygon):
+            if not isinstance(ring, list) or len(ring) < 4:
+                raise InputError(f"{source}: {where}: polygon {p} ring {r}: a closed ring needs "
+                                 f"at least 4 positions, got {_short(ring)}")
+            for position in ring:
+                if (not isinstance(position, list) or len(position) < 2
+                        or not all(is_finite_number(c) for c in position[:2])
+                        or not (-180 <= position[0] <= 180 and -90 <= position[1] <= 90)):
+                    raise InputError(f"{source}: {where}: polygon {p} ring {r}: position must "
+                                     f"be [lon, lat] in range, got {short(position)}")
+        out.append(polygon)
+    return out
+
+
+def _airspace(source: str, areas: list[tuple[str, str, dict[str, Any], list[list[Any]]]],
+              forward: Any, conf: Mapping[str, Any]) -> Any:
+    """Planar, buffered no-fly zones and boundary (module docstring)."""
+    from earlybird.airspace import Airspace, Zone, shapely_module
+
+    shapely = shapely_module()
+    clearance = conf.get("clearance_m", DEFAULT_CLEARANCE_M)
+    if not is_finite_number(clearance) or clearance < 0:
+        raise InputError(f"{source}: settings: clearance_m: expected a number >= 0, got "
+                         f"{short(clearance)}")
+    boundaries = [a for a in areas if a[1] == "boundary"]
+    if len(boundaries) > 1:
+        raise InputError(f"{source}: {boundaries[1][0]}: a second boundary (the first is "
+                         f"{boundaries[0][0]}); give one operating area")
+
+    def planar(ring: list[Any]) -> list[tuple[float, float]]:
+        lon = np.array([float(c[0]) for c in ring])
+        lat = np.array([float(c[1]) for c in ring])
+        x, y = forward.transform(lon, lat)
+        return list(zip(np.asarray(x, float).tolist(), np.asarray(y, float).tolist(),
+                        strict=True))
+
+    def rings_of(geometry: Any) -> list[tuple[Any, tuple[Any, ...]]]:
+        parts = [g for g in shapely.get_parts(geometry) if not g.is_empty]
+        return [(tuple(g.exterior.coords), tuple(tuple(h.coords) for h in g.interiors))
+                for g in parts if g.geom_type == "Polygon"]
+
+    zones: list[Any] = []
+    boundary = None
+    used: set[str] = set()
+    for where, role, props, polygons in areas:
+        name = printable(str(props.get("id", where)), 60)
+        for p, polygon in enumerate(polygons):
+            label = f"{where} ({name})" + (f" polygon {p}" if len(polygons) > 1 else "")
+            try:
+                rings = [planar(ring) for ring in polygon]
+                if role == "boundary" and (len(polygons) > 1 or len(rings) > 1):
+                    raise ValueError("the boundary must be one polygon without holes")
+                # validate as given (ids, simple rings, holes inside), then buffer
+                zone = Zone(id=str(props.get("id", f"zone{len(zones) + 1}")),
+                            polygon=tuple(rings[0]), holes=tuple(tuple(r) for r in rings[1:]))
+                if role == "boundary":
+                    shrunk = zone.geometry.buffer(-float(clearance), join_style="mitre")
+                    parts = rings_of(shrunk)
+                    if len(parts) != 1:
+                        raise ValueError(f"the boundary shrunk by the clearance of {clearance:g} m "
+                                         f"is {'empty' if not parts else 'in pieces'}")
+                    boundary = parts[0][0]
+                    continue
+                grown = zone.geometry.buffer(float(clearance), join_style="mitre",
+                                             mitre_limit=2.0) if clearance else zone.geometry
+                for j, (shell, holes) in enumerate(rings_of(grown)):
+                    base = zone.id if len(polygons) == 1 else f"{zone.id}-{p + 1}"
+                    zone_id = base if j == 0 else f"{base}-{j + 1}"
+                    while zone_id in used:
+                        zone_id += "'"
+                    used.add(zone_id)
+                    zones.append(Zone(id=zone_id, polygon=shell, holes=holes))
+            except ValueError as exc:
+                raise InputError(f"{source}: {label}: {exc}") from None
+    try:
+        return Airspace(no_fly=tuple(zones), boundary=boundary)
+    except ValueError as exc:
+        raise InputError(f"{source}: {exc}") from None
+
+
 def scenario_to_geojson(scenario: Scenario) -> dict[str, Any]:
-    """The scenario as a GeoJSON FeatureCollection (inverse of :func:`read_geojson`)."""
+    """The scenario as a GeoJSON FeatureCollection (inverse of :func:`read_geojson`).
+
+    No-fly zones and the boundary are written as the scenario holds them,
+    already buffered: the settings say ``clearance_m`` 0, so that reading
+    the file back does not buffer them twice."""
     depots = to_lonlat(scenario, scenario.depot_xy)
     targets = to_lonlat(scenario, scenario.target_xy)
     features = [_point(depots[u], {"role": "depot", "id": d.id, "battery": d.battery,
@@ -207,10 +325,26 @@ def scenario_to_geojson(scenario: Scenario) -> dict[str, Any]:
     features += [_point(targets[i], {"role": "target", "id": t.id, "hover_s": t.hover_s,
                                      "value": t.value})
                  for i, t in enumerate(scenario.targets)]
+    airspace = scenario.airspace
+    if airspace is not None:
+        def closed(ring: Any) -> list[list[float]]:
+            lonlat = to_lonlat(scenario, ring).tolist()
+            return [*lonlat, lonlat[0]]
+
+        for zone in airspace.no_fly:
+            features.append({"type": "Feature", "properties": {"role": "no-fly", "id": zone.id},
+                             "geometry": {"type": "Polygon", "coordinates": [
+                                 closed(r) for r in (zone.polygon, *zone.holes)]}})
+        if airspace.boundary is not None:
+            features.append({"type": "Feature", "properties": {"role": "boundary"},
+                             "geometry": {"type": "Polygon",
+                                          "coordinates": [closed(airspace.boundary)]}})
     weights = scenario.weights
     settings = {"name": scenario.name, "rounds": scenario.rounds,
                 "weights": weights if isinstance(weights, str) else list(weights),
                 "energy": scenario.energy.to_dict(), "recharge_s": scenario.recharge_s}
+    if airspace is not None:
+        settings["clearance_m"] = 0.0  # the polygons above are buffered already
     # RFC 7946 allows foreign members: the settings travel with the points.
     return {"type": "FeatureCollection", "features": features, "earlybird": settings}
 
