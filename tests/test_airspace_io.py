@@ -209,3 +209,24 @@ def test_bad_geojson_airspace_is_one_line(tmp_path, zoned, edit, message):
 def test_negative_clearance_is_refused(tmp_path, zoned):
     with pytest.raises(InputError, match=r"clearance_m: expected a number >= 0, got -1"):
         read_geojson(_geojson(tmp_path, zoned, clearance_m=-1))
+
+
+def test_report_and_plot_draw_zones_and_bent_flights(zoned):
+    from matplotlib.patches import PathPatch
+
+    from earlybird.plotting._figure import new_figure
+    from earlybird.plotting.flights import plot_flights
+    from earlybird.report.html import plan_report_html
+
+    s, plan = zoned
+    page = plan_report_html(s, plan)
+    data = json.loads(page.split('<script id="data" type="application/json">')[1]
+                      .split("</script>")[0])
+    assert [z["id"] for z in data["zones"]] == ["square", "u"] and data["boundary"]
+    stops = sum(len(f) + 2 for _, _, f in plan.flights())
+    assert sum(len(f["path"]) for f in data["flights"]) == stops + _bends(s, plan)
+    ax = new_figure().subplots()
+    plot_flights(s, plan, ax=ax)
+    assert sum(isinstance(p, PathPatch) for p in ax.patches) == len(s.airspace.no_fly)
+    drawn = sum(len(line.get_xdata()) for line in ax.lines) - len(s.airspace.boundary) - 1
+    assert drawn == stops + _bends(s, plan)

@@ -25,6 +25,7 @@ def plot_flights(scenario: Scenario, plan: Plan, ax: Any = None,
         import matplotlib.pyplot as plt
 
         _, ax = plt.subplots(figsize=(7, 7))
+    _draw_airspace(scenario, ax)
     covered = np.zeros(scenario.num_targets, dtype=bool)
     for u, k, flight in plan.flights():
         if rounds is not None and k + 1 not in rounds:
@@ -33,7 +34,9 @@ def plot_flights(scenario: Scenario, plan: Plan, ax: Any = None,
         colour = drone_colour(u)
         pts = np.vstack([scenario.depot_xy[u], scenario.target_xy[list(flight)],
                          scenario.depot_xy[u]])
-        ax.plot(pts[:, 0], pts[:, 1], _ROUND_STYLES[k % 4], color=colour,
+        depot = scenario.depot_node(u)
+        line = scenario.legs.polyline([depot, *flight, depot])  # corner points included
+        ax.plot(line[:, 0], line[:, 1], _ROUND_STYLES[k % 4], color=colour,
                 lw=1.4 if k == 0 else 1.0, alpha=max(0.35, 1.0 - 0.12 * k))
         ax.scatter(*scenario.target_xy[list(flight)].T, s=10, color=colour, zorder=3)
         far = pts[1 + int(np.argmax(np.hypot(*(pts[1:-1] - pts[0]).T)))]
@@ -52,6 +55,28 @@ def plot_flights(scenario: Scenario, plan: Plan, ax: Any = None,
     ax.set_title(label(f"{plan.algorithm}: flights by drone (colour) and round (r1, r2, ...)"))
     ax.legend(fontsize=7, loc="upper right", framealpha=0.8)
     return ax
+
+
+def _draw_airspace(scenario: Scenario, ax: Any) -> None:
+    """No-fly zones as red patches (holes left open), the boundary dashed."""
+    airspace = scenario.airspace
+    if airspace is None:
+        return
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path
+
+    for n, zone in enumerate(airspace.no_fly):
+        rings = [np.asarray(r, dtype=float) for r in (zone.polygon, *zone.holes)]
+        vertices = np.vstack([np.vstack([r, r[:1]]) for r in rings])
+        codes = np.concatenate([[Path.MOVETO, *[Path.LINETO] * (len(r) - 1), Path.CLOSEPOLY]
+                                for r in rings])
+        ax.add_patch(PathPatch(Path(vertices, codes), facecolor="#d62728", alpha=0.2,
+                               edgecolor="#d62728", lw=0.8,
+                               label="no-fly zone" if n == 0 else None))
+    if airspace.boundary is not None:
+        ring = np.asarray(airspace.boundary, dtype=float)
+        ring = np.vstack([ring, ring[:1]])
+        ax.plot(ring[:, 0], ring[:, 1], "--", color="0.2", lw=1.0, label="boundary")
 
 
 def plot_coverage(scenario: Scenario, plans: list[Plan], ax: Any = None) -> Any:

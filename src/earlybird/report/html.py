@@ -50,6 +50,13 @@ function el(tag, attrs, parent, title) {
   if (title) { const t = document.createElementNS(NS, 'title'); t.textContent = title; e.appendChild(t); }
   (parent || svg).appendChild(e); return e;
 }
+const ringPath = rings => rings.map(r => 'M' + r.map(p => `${p[0]},${-p[1]}`).join('L') + 'Z').join('');
+if (D.boundary) el('path', {d: ringPath([D.boundary]), fill: 'none', stroke: '#333',
+  'stroke-width': 1.2 * unit, 'stroke-dasharray': `${6 * unit} ${4 * unit}`, class: 'boundary'},
+  null, 'operating boundary');
+D.zones.forEach(z => el('path', {d: ringPath(z.rings), 'fill-rule': 'evenodd', fill: '#d62728',
+  'fill-opacity': 0.18, stroke: '#d62728', 'stroke-width': unit, class: 'zone'}, null,
+  `no-fly zone ${z.id}`));
 const flights = D.flights.map(f => el('polyline', {
   points: f.path.map(p => `${p[0]},${-p[1]}`).join(' '), fill: 'none',
   stroke: D.colours[f.drone % D.colours.length], 'stroke-width': 1.6 * unit,
@@ -94,9 +101,8 @@ def plan_report_html(scenario: Scenario, plan: Plan) -> str:
     first: dict[int, tuple[int, int, float]] = {}
     flights = []
     for f in times:
-        path = [scenario.depot_xy[f.drone].tolist(),
-                *[scenario.target_xy[t].tolist() for t in f.targets],
-                scenario.depot_xy[f.drone].tolist()]
+        depot = scenario.depot_node(f.drone)  # corner points included
+        path = scenario.legs.polyline([depot, *f.targets, depot]).tolist()
         flights.append({"drone": f.drone, "round": f.round, "path": path,
                         "count": len(f.targets), "takeoff": clock_text(f.takeoff_s),
                         "landing": clock_text(f.landing_s)})
@@ -124,7 +130,12 @@ def plan_report_html(scenario: Scenario, plan: Plan) -> str:
     data = {"rounds": max((f.round for f in times), default=0), "flights": flights,
             "targets": targets, "colours": list(DRONE_COLOURS),
             "depots": [{"id": d.id, "xy": list(d.depot)} for d in scenario.drones],
-            "metrics": metrics}
+            "metrics": metrics, "zones": [], "boundary": None}
+    if scenario.airspace is not None:
+        data["zones"] = [{"id": z.id, "rings": [list(map(list, r)) for r in (z.polygon, *z.holes)]}
+                         for z in scenario.airspace.no_fly]
+        if scenario.airspace.boundary is not None:
+            data["boundary"] = [list(v) for v in scenario.airspace.boundary]
     # Ids and names are data: JSON inside a <script> block, with <, > and &
     # escaped so that no input text can close the block or open a comment,
     # and shown by textContent only, never parsed as markup.
