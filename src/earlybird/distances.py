@@ -129,11 +129,19 @@ class AirspaceLegs(Legs):
         return out
 
     @cached_property
+    def _extent(self) -> float:
+        rings = [a for a, _, _ in self._rings]
+        return max(1.0, float(np.ptp(np.vstack([self.points, *rings]), axis=0).max()))
+
+    @cached_property
     def _tolerance(self) -> float:
         """Orientation determinants below this may have the wrong sign (round-off)."""
-        rings = [a for a, _, _ in self._rings]
-        extent = float(np.ptp(np.vstack([self.points, *rings]), axis=0).max())
-        return 1e-9 * max(1.0, extent) ** 2
+        return 1e-9 * self._extent ** 2
+
+    @cached_property
+    def _margin(self) -> float:
+        """Boxes grow by this before the slab test: far above its round-off."""
+        return 1e-6 * self._extent
 
     def _classify(self, p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.int8]:
         """Per segment: 0 meets no edge of the free region (by a margin above
@@ -143,9 +151,12 @@ class AirspaceLegs(Legs):
         out = np.zeros(len(p), dtype=np.int8)
         tol = self._tolerance
         lo, hi = np.minimum(p, q), np.maximum(p, q)
-        for a, b, (x0, y0, x1, y1) in self._rings:
+        for a, b, box in self._rings:
+            x0, y0, x1, y1 = box
             near = (hi[:, 0] >= x0) & (lo[:, 0] <= x1) & (hi[:, 1] >= y0) & (lo[:, 1] <= y1)
             idx = np.flatnonzero(near & (out != 1))
+            if len(idx):  # the segment itself must meet the (slightly grown) box
+                idx = idx[_meets_box(p[idx], q[idx], box, self._margin)]
             for part in range(0, len(idx), 20_000):  # (lines x edges) arrays stay small
                 sub = idx[part:part + 20_000]
                 pp, qq = p[sub][:, None, :], q[sub][:, None, :]
@@ -300,6 +311,26 @@ class AirspaceLegs(Legs):
         while chain[-1] != first:
             chain.append(int(pred[first, chain[-1]]))
         return np.vstack([self.points[a], self.corners[chain[::-1]], self.points[b]])
+
+
+def _meets_box(a: NDArray[np.float64], b: NDArray[np.float64], box: tuple,
+               margin: float) -> NDArray[np.bool_]:
+    """Whether each segment a[k] -> b[k] meets the box grown by ``margin`` (slab test)."""
+    x0, y0, x1, y1 = box
+    lo_t, hi_t = np.zeros(len(a)), np.ones(len(a))
+    d = b - a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for axis, (bmin, bmax) in enumerate(((x0 - margin, x1 + margin),
+                                             (y0 - margin, y1 + margin))):
+            da, aa = d[:, axis], a[:, axis]
+            t1, t2 = (bmin - aa) / da, (bmax - aa) / da
+            flat = da == 0
+            inside = (aa >= bmin) & (aa <= bmax)
+            lo_t = np.maximum(lo_t, np.where(flat, np.where(inside, -np.inf, np.inf),
+                                             np.minimum(t1, t2)))
+            hi_t = np.minimum(hi_t, np.where(flat, np.where(inside, np.inf, -np.inf),
+                                             np.maximum(t1, t2)))
+    return lo_t <= hi_t
 
 
 def _min_plus(left: NDArray[np.float64], right: NDArray[np.float64]) -> NDArray[np.float64]:
