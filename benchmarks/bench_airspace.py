@@ -60,11 +60,13 @@ def legs_in_process(scenario: Path) -> dict[str, float]:
 
     from earlybird.io.formats import read_scenario
 
+    read_scenario(scenario).legs.path(0, 1)  # imports (shapely, scipy) out of the timing
     s = read_scenario(scenario)
-    tracemalloc.start()
     started = time.perf_counter()
     matrix = s.legs.matrix
     seconds = time.perf_counter() - started
+    tracemalloc.start()  # memory on a second copy: tracemalloc slows the first down
+    read_scenario(scenario).legs.matrix  # noqa: B018
     peak = tracemalloc.get_traced_memory()[1] / 2**20
     tracemalloc.stop()
     legs = s.legs

@@ -164,3 +164,32 @@ def test_targets_inside_zones_are_unreachable_not_errors(zoned_doc):
     s = scenario_from_dict(zoned_doc)
     assert s.blocked_targets == {0: "square"}
     assert 0 in s.unreachable_targets
+
+
+def test_zones_that_cut_a_depot_off_make_its_targets_unreachable(tmp_path, capsys):
+    """Not an error: a depot walled in by a ring-shaped zone reaches nothing;
+    the other drone still plans, and the summary says so."""
+    from earlybird.cli import main
+    from earlybird.io.formats import write_scenario
+
+    wall = Zone("wall", ((-5, -5), (5, -5), (5, 5), (-5, 5)),
+                holes=(((-3, -3), (3, -3), (3, 3), (-3, 3)),))
+    s = Scenario(drones=(Drone("walled", (0.0, 0.0), 1e4, 10.0),
+                         Drone("free", (20.0, 0.0), 1e4, 10.0)),
+                 targets=tuple(Target(f"t{k}", (10.0 + k, 10.0)) for k in range(4)),
+                 rounds=2, airspace=Airspace(no_fly=(wall,)))
+    assert not s.reachable[0].any() and s.reachable[1].all()
+    path = tmp_path / "walled.json"
+    write_scenario(s, path)
+    assert main(["plan", str(path), "-o", str(tmp_path / "p.json")]) == 0
+    assert "covered            4/4" in capsys.readouterr().out
+
+
+def test_too_many_stops_for_the_matrix_is_refused_early():
+    from earlybird import distances
+
+    zone = Zone("z", ((1, 1), (2, 1), (2, 2)))
+    targets = tuple(Target(f"t{k}", (float(k), 10.0)) for k in range(distances.MAX_AIRSPACE_STOPS))
+    with pytest.raises(ValueError, match=r"no_fly: 12001 stops .* more than the 12000"):
+        Scenario(drones=(Drone("d", (0.0, 0.0), 1e4, 10.0),), targets=targets, rounds=1,
+                 airspace=Airspace(no_fly=(zone,)))

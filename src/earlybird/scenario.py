@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.airspace import Airspace
-from earlybird.distances import AirspaceLegs, Legs
+from earlybird.distances import MAX_AIRSPACE_STOPS, AirspaceLegs, Legs
 from earlybird.energy import EnergyModel, LinearEnergy
 from earlybird.errors import short
 from earlybird.validate import MAX_COORDINATE_M
@@ -152,6 +152,12 @@ class Scenario:
         if self.airspace is not None and self.airspace.empty:
             object.__setattr__(self, "airspace", None)
         if self.airspace is not None:
+            stops = self.num_targets + self.num_drones
+            if stops > MAX_AIRSPACE_STOPS:
+                raise ValueError(
+                    f"no_fly: {stops} stops (targets and depots) with restricted airspace is "
+                    f"more than the {MAX_AIRSPACE_STOPS} whose leg lengths fit in memory "
+                    "(split the area)")
             blocked = self.airspace.blocking_zone(self.depot_xy)
             for drone, zone in zip(self.drones, blocked, strict=True):
                 if zone == "boundary":
