@@ -126,3 +126,14 @@ def test_unreachable_targets_are_left_out_and_reported():
 def test_deterministic():
     s = random_scenario(3, targets=30, drones=3)
     assert solve_tctpa(s).plan.tours == solve_tctpa(s).plan.tours
+
+
+def test_depots_far_from_a_short_tree_are_covered():
+    """Regression: the first guess B must hold the edge to the depot (it was
+    the tree's weight alone, so a far depot failed an internal assertion)."""
+    from earlybird.scenario import Drone, Scenario, Target
+
+    s = Scenario(drones=(Drone("far", (20.0, 0.0), 1e4, 10.0),),
+                 targets=tuple(Target(f"t{k}", (10.0 + k, 10.0)) for k in range(4)), rounds=2)
+    result = solve_tctpa(s)
+    assert result.objective == 8.0  # all four in round 1 (w = 2)

@@ -217,6 +217,11 @@ def maximal_subtours(scenario: Scenario, drone: int, order: NDArray[np.intp],
     """
     order = np.asarray(order, dtype=np.intp)
     m = len(order)
+    if m == 0:  # nothing this drone can reach (restricted airspace cut it off)
+        empty = np.zeros(0, dtype=np.intp)
+        return DroneCandidates(order=order, start=empty, end=empty.copy(),
+                               distance_m=np.zeros(0), hover_s=np.zeros(0),
+                               energy=np.zeros(0), cyclic=cyclic)
     last = longest_windows(scenario, drone, order, cyclic)
     starts = np.arange(m)
     if cyclic:

@@ -42,13 +42,19 @@ def greedy_selection(scenario: Scenario, candidates: CandidateSet,
     weights = scenario.round_weights
     n_rounds, n_drones = scenario.rounds, scenario.num_drones
     per_drone = candidates.per_drone
-    orders = np.stack([c.positions for c in per_drone])  # (|U|, |Psi| or 2 |Psi|)
+    # (|U|, |Psi| or 2 |Psi|); orders may be shorter than |Psi| (targets a drone
+    # cannot reach in restricted airspace): padded with |Psi|, a slot worth 0
+    n_targets = scenario.num_targets
+    width = max(len(c.positions) for c in per_drone)
+    orders = np.full((n_drones, width), n_targets, dtype=np.intp)
+    for u, c in enumerate(per_drone):
+        orders[u, : len(c.positions)] = c.positions
     drone_of = np.concatenate(
         [np.full(len(c), u, dtype=np.intp) for u, c in enumerate(per_drone)]
     )
     start = np.concatenate([c.start for c in per_drone])
     end = np.concatenate([c.end for c in per_drone])
-    value_left = np.array(scenario.values, dtype=float)  # 0 once visited (the set V)
+    value_left = np.append(scenario.values, 0.0)  # 0 once visited (the set V)
     rounds_used = np.zeros(n_drones, dtype=np.intp)
     offset = np.cumsum([0] + [len(c) for c in per_drone])
     selected: list[list[int]] = [[] for _ in range(n_drones)]

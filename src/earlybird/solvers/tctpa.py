@@ -268,8 +268,12 @@ def min_max_tree_cover(edge_w: NDArray[np.float64], node_w: NDArray[np.float64],
     tree weighs <= 4 B: a 4-approximation.
     """
     n = len(node_w)
-    hi = float(node_w.sum() + minimum_spanning_tree(edge_w[: n + 0, : n + 0]).sum()
-               + edge_w[np.ix_(roots, np.arange(n))].min(initial=0.0)) + 1.0
+    # The whole graph as one tree: every target, its spanning tree and the
+    # cheapest edge to a root (min with initial 0 was always 0: B then fell
+    # short whenever the depots lay farther than the tree's length).
+    to_root = edge_w[np.ix_(roots, np.arange(n))]
+    hi = float(node_w.sum() + minimum_spanning_tree(edge_w[:n, :n]).sum()
+               + (to_root.min() if to_root.size else 0.0)) + 1.0
     best = rooted_tree_cover(edge_w, node_w, roots, hi)
     assert best is not None, "the whole graph as one tree is always accepted"
     lo = 0.0
@@ -351,9 +355,18 @@ def solve_tctpa(
     reachable = np.flatnonzero(scenario.reachable.any(axis=0))
     n = len(reachable)
     roots_per_drone = n_rounds
-    stops = np.concatenate([reachable, scenario.num_targets + np.arange(n_drones)])
+    # Drones that reach nothing (walled in by no-fly zones) get no roots.
+    active = np.flatnonzero(scenario.reachable.any(axis=1))
+    if n == 0:  # nothing any drone can reach: the empty plan
+        return solver_result(
+            scenario, [[] for _ in range(n_drones)], solver="tctpa", algorithm="tctpa",
+            status=Status.FEASIBLE, runtime_s={"total": time.perf_counter() - t0},
+            params={"round_order": round_order, "split": split, "tour": tour},
+            extras={"tree_bound": 0.0, "dropped": 0})
+    stops = np.concatenate([reachable, scenario.num_targets + active])
     edge_w, node_w = _weights(scenario, stops, scenario.hover_s[reachable])
-    root_rows = n + np.repeat(np.arange(n_drones), roots_per_drone)  # clone r -> drone r // N
+    # clone r -> drone active[r // N]
+    root_rows = n + np.repeat(np.arange(len(active)), roots_per_drone)
     # Roots are clones at their drone's depot: append one row per clone.
     full_rows = np.concatenate([np.arange(n), root_rows])
     edge_full = edge_w[np.ix_(full_rows, full_rows)]
@@ -362,7 +375,7 @@ def solve_tctpa(
     t1 = time.perf_counter()
     flights: list[list[list[int]]] = [[] for _ in range(n_drones)]
     for r in range(k):
-        u = r // roots_per_drone
+        u = int(active[r // roots_per_drone])
         walk = tree_to_tour(n + r, cover.edges[r], set(cover.targets[r]), edge_full, tour)
         flights[u].append([int(reachable[v]) for v in walk])
     dropped: list[int] = []
