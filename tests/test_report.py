@@ -80,3 +80,38 @@ def test_hostile_ids_stay_text_in_chromium(tmp_path):
     assert 'id="svg"' in dom, proc.stderr[-2000:]
     assert "<img" not in dom and "<b>" not in dom and "pwned" not in dom.split("</title>")[0]
     assert "&lt;b&gt;x&lt;/b&gt;" in dom  # the id, as text (legend and tooltips)
+
+
+@pytest.mark.skipif(_chromium() is None, reason="Debian's chromium is not installed "
+                    "(make test installs it when run as root)")
+def test_zones_render_in_chromium_and_hostile_zone_ids_stay_text(tmp_path):
+    """Restricted airspace: every zone is one SVG path, the boundary another,
+    flights carry their corner points; a zone id that is markup stays text."""
+    from dataclasses import replace
+
+    from earlybird.airspace import Airspace
+    from tests.conftest import zoned_scenario
+
+    s = zoned_scenario(4, boundary=True)
+    evil = '<img src=x onerror="document.title=\'pwned\'">'
+    zones = (replace(s.airspace.no_fly[0], id=evil), s.airspace.no_fly[1])
+    s = replace(s, airspace=Airspace(no_fly=zones, boundary=s.airspace.boundary))
+    plan = solve(s, "ils", seed=1).plan
+    page = tmp_path / "plan.html"
+    from earlybird.report.html import write_plan_report
+
+    write_plan_report(s, plan, page)
+    proc = subprocess.run(
+        [_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+         "--no-first-run", "--disable-background-networking", "--disable-component-update",
+         "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}", "--dump-dom",
+         page.as_uri()], capture_output=True, text=True, timeout=120)
+    dom = proc.stdout
+    assert 'id="svg"' in dom, proc.stderr[-2000:]
+    assert dom.count('class="zone"') == 2 and dom.count('class="boundary"') == 1
+    assert "<img" not in dom and "pwned" not in dom.split("</title>")[0]
+    assert "no-fly zone &lt;img" in dom
+    points = sum(len(re.search(r'points="([^"]*)"', m).group(1).split())
+                 for m in re.findall(r"<polyline[^>]*>", dom))
+    stops = sum(len(f) + 2 for _, _, f in plan.flights())
+    assert points > stops  # corners drawn
