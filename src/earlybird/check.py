@@ -43,6 +43,9 @@ class Kind(enum.Enum):
     TOO_MANY_ROUNDS = "too_many_rounds"
     BATTERY = "battery"
     """A flight's energy exceeds its drone's battery."""
+    MISSION = "mission"
+    """A flight after the fixed rounds outside its drone's ``rounds_available``,
+    or a target inspected before its ``release_round``."""
     AIRSPACE = "airspace"
     """A stop inside a no-fly zone or outside the boundary, or a leg no path joins."""
     MISSING_METRICS = "missing_metrics"
@@ -123,6 +126,11 @@ def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any],
     drone_index = {d.id: u for u, d in enumerate(scenario.drones)}
     target_index = {t.id: i for i, t in enumerate(scenario.targets)}
     tours: list[list[list[int]]] = [[] for _ in scenario.drones]
+    fixed = data.get("fixed_rounds", 0)
+    if isinstance(fixed, bool) or not isinstance(fixed, int) or not 0 <= fixed <= scenario.rounds:
+        found(Kind.CLAIM, f"fixed_rounds {short(fixed)} is not an integer in "
+                          f"[0, {scenario.rounds}]")
+        fixed = 0
     first_seen: dict[str, str] = {}
     seen_drones: set[str] = set()
     for entry in data.get("tours", []):
@@ -153,6 +161,16 @@ def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any],
                     first_seen[tid] = where
                 known.append(target_index[tid])
             tours[u].append(known)
+            if k < fixed:
+                continue  # flown: a fact, counted in the metrics, never re-checked
+            if known and not scenario.available[u, min(k, scenario.rounds - 1)]:
+                window = scenario.drones[u].rounds_available
+                found(Kind.MISSION, f"{where}: the drone flies outside its rounds_available "
+                                    f"{list(window) if window else None}")
+            for i in known:
+                if scenario.release[i] > k + 1:
+                    found(Kind.MISSION, f"{where}: target {short(scenario.targets[i].id)} is "
+                                        f"released in round {scenario.release[i]} only")
             blocked = [i for i in known if i in scenario.blocked_targets]
             for i in blocked:
                 zone = scenario.blocked_targets[i]

@@ -157,6 +157,28 @@ def _parser() -> argparse.ArgumentParser:
     timeline.add_argument("--gantt", metavar="PNG", help="draw a Gantt chart")
     _force_arg(timeline)
 
+    rp = sub.add_parser("replan", help="after a round: apply what happened (events), plan the "
+                                        "rest")
+    _scenario_arg(rp)
+    rp.add_argument("plan")
+    rp.add_argument("events", help="earlybird.events/1: what happened up to after_round")
+    rp.add_argument("-o", "--output", required=True, metavar="NEW_PLAN")
+    rp.add_argument("--scenario-out", required=True, metavar="NEW_SCENARIO",
+                    help="the updated scenario (rounds_available, release_round, new entries)")
+    rp.add_argument("-a", "--algorithm", default="ils", choices=sorted(SOLVERS),
+                    help="default ils, started from what is left of the old plan")
+    rp.add_argument("--time-limit", type=float, default=None, metavar="S")
+    rp.add_argument("--seed", type=int, default=0)
+    rp.add_argument("--stable", nargs="?", type=float, const=-1.0, default=None,
+                    metavar="PENALTY",
+                    help="keep each drone's next flight unless changing it gains more than "
+                         "PENALTY per target added or removed (W units; default half a "
+                         "target of mean value inspected next round)")
+    rp.add_argument("--reserve", type=float, default=0.0, metavar="F",
+                    help="plan every flight to use at most (1 - F) of its battery")
+    rp.add_argument("--allow-unplanned", action="store_true",
+                    help="accept flown events listing targets their flight did not plan")
+
     experiment = sub.add_parser("experiment", help="the paper's experiments: list, run, report")
     exp_sub = experiment.add_subparsers(dest="experiment_command", required=True)
     exp_sub.add_parser("list", help="the shipped experiment definitions")
@@ -563,6 +585,38 @@ def _cmd_timeline(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_replan(args: argparse.Namespace) -> int:
+    from earlybird.replan import (
+        changes_text,
+        default_stability_penalty,
+        read_events,
+        replan,
+    )
+
+    inputs = [p for p in (args.scenario, args.settings, args.plan, args.events) if p]
+    check_output(args.output, inputs)
+    check_output(args.scenario_out, [*inputs, args.output], option="--scenario-out")
+    scenario = _read(args.scenario, args.settings)
+    plan = _load_plan(scenario, args.plan, can_force=False)
+    events = read_events(args.events)
+    stable = args.stable
+    if stable is not None and stable < 0:
+        stable = default_stability_penalty(scenario, events.after_round)
+    try:
+        with graceful_interrupt():
+            done = replan(scenario, plan, events, method=args.algorithm,
+                          time_limit=args.time_limit, seed=args.seed, stable=stable,
+                          reserve=args.reserve, allow_unplanned=args.allow_unplanned)
+    except ValueError as exc:
+        raise InputError(f"replan: {exc}") from None
+    write_scenario(done.scenario, args.scenario_out)
+    write_plan(done.result, done.scenario, args.output)
+    print(_summary(done.scenario, done.result))
+    print(changes_text(done, events.after_round))
+    print(f"wrote {args.scenario_out}, {args.output}")
+    return 0
+
+
 def _cmd_experiment(args: argparse.Namespace) -> int:
     from earlybird.experiments import ResultStore, list_experiments, load_experiment
 
@@ -644,6 +698,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 COMMANDS = {"generate": _cmd_generate, "plan": _cmd_plan, "check": _cmd_check,
             "plot": _cmd_plot, "bound": _cmd_bound, "convert": _cmd_convert,
             "export": _cmd_export, "timeline": _cmd_timeline, "report": _cmd_report,
+            "replan": _cmd_replan,
             "experiment": _cmd_experiment}
 
 

@@ -78,6 +78,10 @@ class Legs:
         """The points of the leg a -> b, both ends included (straight: two)."""
         return self.points[[a, b]]
 
+    def subset(self, nodes: Any) -> Legs:
+        """The same lengths over ``nodes`` only (renumbered 0, 1, ...)."""
+        return Legs(self.points[np.asarray(nodes, dtype=np.intp)])
+
     def polyline(self, nodes: Any) -> NDArray[np.float64]:
         """The points flown through ``nodes`` in order, corners included."""
         nodes = [int(v) for v in nodes]
@@ -300,6 +304,9 @@ class AirspaceLegs(Legs):
     def kernel_matrix(self) -> NDArray[np.float64]:
         return self.matrix
 
+    def subset(self, nodes: Any) -> Legs:
+        return SubsetLegs(self, np.asarray(nodes, dtype=np.intp))
+
     def path(self, a: int, b: int) -> NDArray[np.float64]:
         dist, pred, reach, via, direct, matrix = self._graph
         a, b = int(a), int(b)
@@ -331,6 +338,43 @@ def _meets_box(a: NDArray[np.float64], b: NDArray[np.float64], box: tuple,
             hi_t = np.minimum(hi_t, np.where(flat, np.where(inside, np.inf, -np.inf),
                                              np.maximum(t1, t2)))
     return lo_t <= hi_t
+
+
+class SubsetLegs(Legs):
+    """The lengths of restricted airspace over some of its stops, read from the
+    full matrix (a mission's future problem: no second computation)."""
+
+    restricted = True
+
+    def __init__(self, parent: AirspaceLegs, nodes: NDArray[np.intp]) -> None:
+        super().__init__(parent.points[nodes])
+        self.parent, self.nodes = parent, np.asarray(nodes, dtype=np.intp)
+        self.build_s = 0.0
+
+    @cached_property
+    def matrix(self) -> NDArray[np.float64]:
+        out = self.parent.matrix[np.ix_(self.nodes, self.nodes)]
+        out.setflags(write=False)
+        return out
+
+    @property
+    def corners(self) -> NDArray[np.float64]:
+        return self.parent.corners
+
+    def between(self, a: Any, b: Any) -> NDArray[np.float64]:
+        return self.matrix[np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp)]
+
+    def rows(self, a: Any, b: Any) -> NDArray[np.float64]:
+        return self.matrix[np.ix_(np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp))]
+
+    def kernel_matrix(self) -> NDArray[np.float64]:
+        return self.matrix
+
+    def path(self, a: int, b: int) -> NDArray[np.float64]:
+        return self.parent.path(int(self.nodes[a]), int(self.nodes[b]))
+
+    def subset(self, nodes: Any) -> Legs:
+        return SubsetLegs(self.parent, self.nodes[np.asarray(nodes, dtype=np.intp)])
 
 
 def _min_plus(left: NDArray[np.float64], right: NDArray[np.float64]) -> NDArray[np.float64]:

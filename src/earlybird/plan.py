@@ -37,6 +37,8 @@ class Plan:
     runtime_s: Mapping[str, float] = field(default_factory=dict)
     extras: Mapping[str, Any] = field(default_factory=dict)
     """Optional plan keys beyond ``formats.md`` (status, bound, unreachable...)."""
+    fixed_rounds: int = 0
+    """k: rounds 1..k are what was flown (a mission in progress, formats.md)."""
 
     @classmethod
     def from_tours(
@@ -46,6 +48,7 @@ class Plan:
         algorithm: str,
         runtime_s: Mapping[str, float] | None = None,
         extras: Mapping[str, Any] | None = None,
+        fixed_rounds: int = 0,
     ) -> Plan:
         normal = normalise_tours(scenario, tours)
         return cls(
@@ -54,6 +57,7 @@ class Plan:
             metrics=compute_metrics(scenario, normal),
             runtime_s=dict(runtime_s or {}),
             extras=dict(extras or {}),
+            fixed_rounds=int(fixed_rounds),
         )
 
     def flights(self) -> list[tuple[int, int, tuple[int, ...]]]:

@@ -41,12 +41,24 @@ class Drone:
     depot: tuple[float, float]
     battery: float
     speed_mps: float
+    rounds_available: tuple[int, int] | None = None
+    """[first, last] (1-based, inclusive): the rounds it may fly in (a mission
+    in progress: lost after round k means last = k, joined in round k means
+    first = k); None: every round. first = last + 1: no round at all."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.id, str) or not self.id:
             raise ValueError(f"drone id must be a non-empty string, got {short(self.id)}")
         owner = f"drone {short(self.id)}"
         _check_point(owner, "depot", self.depot)
+        window = self.rounds_available
+        if window is not None:
+            if (not isinstance(window, (tuple, list)) or len(window) != 2
+                    or not all(isinstance(v, int) and not isinstance(v, bool) for v in window)
+                    or window[0] < 1 or window[1] < window[0] - 1):
+                raise ValueError(f"{owner}: rounds_available must be [first, last] with "
+                                 f"1 <= first <= last + 1, got {short(window)}")
+            object.__setattr__(self, "rounds_available", (int(window[0]), int(window[1])))
         for name in ("battery", "speed_mps"):
             value = getattr(self, name)
             if not _finite(value) or value <= 0:
@@ -61,12 +73,18 @@ class Target:
     xy: tuple[float, float]
     hover_s: float = 0.0
     value: float = 1.0
+    release_round: int = 1
+    """The first round it may be inspected in (it became known during the mission)."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.id, str) or not self.id:
             raise ValueError(f"target id must be a non-empty string, got {short(self.id)}")
         owner = f"target {short(self.id)}"
         _check_point(owner, "xy", self.xy)
+        if (not isinstance(self.release_round, int) or isinstance(self.release_round, bool)
+                or self.release_round < 1):
+            raise ValueError(f"{owner}: release_round must be an integer >= 1, got "
+                             f"{short(self.release_round)}")
         for name in ("hover_s", "value"):
             value = getattr(self, name)
             if not _finite(value) or value < 0:
@@ -137,6 +155,14 @@ class Scenario:
                 if item.id in seen:
                     raise ValueError(f"{kind}s: duplicate id {item.id!r}")
                 seen.add(item.id)
+        for drone in self.drones:
+            if drone.rounds_available is not None and drone.rounds_available[1] > self.rounds:
+                raise ValueError(f"drone {short(drone.id)}: rounds_available "
+                                 f"{list(drone.rounds_available)} ends after round {self.rounds}")
+        for target in self.targets:
+            if target.release_round > self.rounds:
+                raise ValueError(f"target {short(target.id)}: release_round "
+                                 f"{target.release_round} is after the last round {self.rounds}")
         if not _finite(self.recharge_s) or self.recharge_s < 0:
             raise ValueError(f"recharge_s: must be >= 0, got {short(self.recharge_s)}")
         if self.geo_origin is not None:
@@ -241,6 +267,27 @@ class Scenario:
     @cached_property
     def batteries(self) -> NDArray[np.float64]:
         return _frozen(np.array([d.battery for d in self.drones], dtype=float))
+
+    @cached_property
+    def available(self) -> NDArray[np.bool_]:
+        """available[u, k]: drone u may fly in round k + 1 (``rounds_available``)."""
+        out = np.ones((self.num_drones, self.rounds), dtype=bool)
+        for u, drone in enumerate(self.drones):
+            if drone.rounds_available is not None:
+                first, last = drone.rounds_available
+                out[u, : first - 1] = False
+                out[u, last:] = False
+        return _frozen(out)
+
+    @cached_property
+    def release(self) -> NDArray[np.intp]:
+        """release[i]: the first round (1-based) target i may be inspected in."""
+        return _frozen(np.array([t.release_round for t in self.targets], dtype=np.intp))
+
+    @property
+    def in_progress(self) -> bool:
+        """Whether any drone has a round window or any target a release round."""
+        return bool((~self.available).any() or (self.release > 1).any())
 
     @cached_property
     def round_weights(self) -> NDArray[np.float64]:

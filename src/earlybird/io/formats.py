@@ -114,6 +114,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
             depot=r.point(r.get(item, "depot", where), f"{where}.depot"),
             battery=r.number(r.get(item, "battery", where), f"{where}.battery"),
             speed_mps=r.number(r.get(item, "speed_mps", where), f"{where}.speed_mps"),
+            rounds_available=_window(r, item, where),
         )))
     targets = []
     for k, item in enumerate(r.array(r.get(data, "targets", "targets"), "targets")):
@@ -124,6 +125,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
             xy=r.point(r.get(item, "xy", where), f"{where}.xy"),
             hover_s=r.number(r.get(item, "hover_s", where, 0.0), f"{where}.hover_s"),
             value=r.number(r.get(item, "value", where, 1.0), f"{where}.value"),
+            release_round=_integer(r, item, "release_round", where, 1),
         )))
     try:
         energy = energy_model_from_dict(data.get("energy"))
@@ -160,6 +162,24 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
         raise InputError(f"{source}: {exc}") from None
 
 
+def _window(r: _Reader, item: Mapping[str, Any], where: str) -> tuple[int, int] | None:
+    if "rounds_available" not in item:
+        return None
+    value = item["rounds_available"]
+    if (not isinstance(value, list) or len(value) != 2
+            or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
+        raise r.fail(f"{where}.rounds_available", f"expected [first, last] (integers), got "
+                                                  f"{short(value)}")
+    return (value[0], value[1])
+
+
+def _integer(r: _Reader, item: Mapping[str, Any], key: str, where: str, default: int) -> int:
+    value = item.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise r.fail(f"{where}.{key}", f"expected an integer, got {short(value)}")
+    return value
+
+
 def _build(r: _Reader, where: str, make: Any) -> Any:
     try:
         return make()
@@ -186,10 +206,12 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         "drones": [
             {"id": d.id, "depot": list(d.depot), "battery": d.battery,
              "speed_mps": d.speed_mps}
+            | ({"rounds_available": list(d.rounds_available)} if d.rounds_available else {})
             for d in scenario.drones
         ],
         "targets": [
             {"id": t.id, "xy": list(t.xy), "hover_s": t.hover_s, "value": t.value}
+            | ({"release_round": t.release_round} if t.release_round != 1 else {})
             for t in scenario.targets
         ],
     } | (scenario.airspace.to_dict() if scenario.airspace is not None else {})
@@ -228,6 +250,8 @@ def plan_to_dict(plan: Plan | Result, scenario: Scenario) -> dict[str, Any]:
         "metrics": plan.metrics.to_dict(),
         "runtime_s": dict(plan.runtime_s),
     }
+    if plan.fixed_rounds:
+        out["fixed_rounds"] = plan.fixed_rounds
     out.update(plan.extras)
     return out
 
@@ -253,6 +277,9 @@ def read_plan_dict(path: str | os.PathLike[str]) -> dict[str, Any]:
                 r.string(target, f"{where}.rounds[{n}][{j}]")
     if "metrics" in data:
         r.obj(data["metrics"], "metrics")
+    fixed = data.get("fixed_rounds", 0)
+    if isinstance(fixed, bool) or not isinstance(fixed, int) or fixed < 0:
+        raise r.fail("fixed_rounds", f"expected an integer >= 0, got {short(fixed)}")
     return data
 
 
@@ -286,11 +313,17 @@ def plan_from_dict(data: Mapping[str, Any], scenario: Scenario, source: str = "<
                 ids.append(target_index[tid])
             flights.append(ids)
         tours[drone_index[tour["drone"]]] = flights
-    known = {"format", "scenario", "algorithm", "tours", "metrics", "runtime_s"}
+    known = {"format", "scenario", "algorithm", "tours", "metrics", "runtime_s",
+             "fixed_rounds"}
+    fixed = data.get("fixed_rounds", 0)
+    if isinstance(fixed, bool) or not isinstance(fixed, int) or not 0 <= fixed <= scenario.rounds:
+        raise InputError(f"{source}: fixed_rounds: expected an integer in [0, {scenario.rounds}], "
+                         f"got {short(fixed)}")
     return Plan.from_tours(
         scenario,
         tours,
         algorithm=str(data.get("algorithm", "")),
         runtime_s=data.get("runtime_s", {}),
         extras={k: v for k, v in data.items() if k not in known},
+        fixed_rounds=fixed,
     )

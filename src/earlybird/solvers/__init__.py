@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from earlybird.plan import Result
+from earlybird.plan import Result, Status
 from earlybird.scenario import Scenario
 from earlybird.solvers.gap import greedy_selection, prune, solve_gap
 from earlybird.solvers.params import PARAMS, solver_params, time_limit_ok
@@ -55,9 +55,17 @@ def solve(
     *,
     time_limit: float | None = None,
     seed: int = 0,
+    history: Any = None,
+    fixed_rounds: int = 0,
     **params: Any,
 ) -> Result:
     """Plan ``scenario`` with the solver registered as ``method``.
+
+    A mission in progress: ``history[u]`` holds drone u's first
+    ``fixed_rounds`` flights as flown; they stay as they are, and the solver
+    plans rounds ``fixed_rounds + 1 .. N`` (:mod:`earlybird.mission`). With
+    ``warm`` (``ils`` only: full-scenario tours of those rounds,
+    ``warm[u][0]`` being round ``fixed_rounds + 1``) the search starts there.
 
     Raises
     ------
@@ -68,9 +76,45 @@ def solve(
         raise ValueError(f"unknown method {method!r} (known: {', '.join(sorted(SOLVERS))})")
     if method in PARAMS:  # names and values checked by the solver's parameter class
         solver_params(method, **{k: v for k, v in params.items()
-                                 if k not in ("candidates", "flights", "budget")})
+                                 if k not in ("candidates", "flights", "budget", "warm")})
     time_limit_ok(time_limit)
-    return SOLVERS[method](scenario, time_limit=time_limit, seed=seed, **params)
+    if "warm" in params and method != "ils":
+        raise ValueError(f"warm: only ils starts from given tours, not {method}")
+    if not fixed_rounds and params.get("warm") is None:
+        params.pop("warm", None)
+        return SOLVERS[method](scenario, time_limit=time_limit, seed=seed, **params)
+    return _solve_future(scenario, method, time_limit, seed, history or [], fixed_rounds,
+                         params)
+
+
+def _solve_future(scenario: Scenario, method: str, time_limit: float | None, seed: int,
+                  history: Any, fixed_rounds: int, params: dict[str, Any]) -> Result:
+    """Rounds k+1..N after the k flown (:func:`earlybird.mission.future_problem`)."""
+    import time
+
+    from earlybird.metrics import compute_metrics
+    from earlybird.mission import future_problem
+    from earlybird.solvers._result import solver_result
+
+    started = time.perf_counter()
+    future = future_problem(scenario, history, fixed_rounds)
+    flown = compute_metrics(scenario, [list(h) for h in future.history]).weighted_coverage
+    if future.scenario is None:  # nothing left to plan: the facts are the plan
+        return solver_result(
+            scenario, future.join([]), solver=method, status=Status.OPTIMAL,
+            runtime_s={"total": time.perf_counter() - started}, bound=flown,
+            fixed_rounds=fixed_rounds)
+    if params.get("warm") is not None:
+        params["warm"] = future.to_future(params["warm"])
+    sub = SOLVERS[method](future.scenario, time_limit=time_limit, seed=seed, **params)
+    tours = future.join(sub.plan.tours)
+    runtime = {**sub.runtime_s, "total": time.perf_counter() - started}
+    return solver_result(
+        scenario, tours, solver=sub.solver, status=sub.status, runtime_s=runtime,
+        params=sub.params, bound=None if sub.bound is None else sub.bound + flown,
+        algorithm=f"{scenario.weights_label}-{sub.solver}",
+        extras={k: v for k, v in sub.plan.extras.items() if k != "unreachable"},
+        fixed_rounds=fixed_rounds)
 
 
 __all__ = [

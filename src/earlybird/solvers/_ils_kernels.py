@@ -12,7 +12,9 @@ and hover seconds ``rhover[r]``; ``where[i]`` is the route of target i or -1;
 then depots from node ``depot0`` on), the leg-length ``matrix`` over those
 nodes when the scenario has restricted airspace (an empty one: straight
 lines), hovers, values, the energy model's linear form (energy of route
-r = ``hover_cost[u] * rhover[r] + distance_cost[u] * rdist[r]``), batteries,
+r = ``hover_cost[u] * rhover[r] + distance_cost[u] * rdist[r]``), each route's
+battery ``route_cap`` (-1: the drone is not available in that round), each
+target's first round ``release`` (0-based; a mission in progress),
 weights, neighbour lists and ``eps``, the smallest gain that counts
 (relative to the extent of the points).
 
@@ -44,7 +46,8 @@ Problem = namedtuple(
         "values",
         "hover_cost",
         "distance_cost",
-        "battery",
+        "route_cap",
+        "release",
         "n_rounds",
         "weights",
         "neighbours",
@@ -352,7 +355,8 @@ def search(s, best, p, q, best_w, best_e):
         p.values,
         p.hover_cost,
         p.distance_cost,
-        p.battery,
+        p.route_cap,
+        p.release,
         p.n_rounds,
         p.weights,
         p.neighbours,
@@ -394,7 +398,8 @@ def _search(
     values,
     hover_cost,
     distance_cost,
-    battery,
+    route_cap,
+    release,
     n_rounds,
     weights,
     neighbours,
@@ -533,7 +538,8 @@ def _search(
             hover_s,
             hover_cost,
             distance_cost,
-            battery,
+            route_cap,
+            release,
             n_rounds,
             weights,
             0.01,
@@ -642,7 +648,8 @@ def recreate(
     hover_s,
     hover_cost,
     distance_cost,
-    battery,
+    route_cap,
+    release,
     n_rounds,
     weights,
     blink,
@@ -691,9 +698,13 @@ def recreate(
                 continue
             if blink > 0.0 and np.random.random() < blink:
                 continue
+            if r % n_rounds < release[i]:
+                continue  # not known yet in that round (a mission in progress)
             u = r // n_rounds
             slack = (
-                battery[u] - hover_cost[u] * (rhover[r] + hover_s[i]) - distance_cost[u] * rdist[r]
+                route_cap[r]
+                - hover_cost[u] * (rhover[r] + hover_s[i])
+                - distance_cost[u] * rdist[r]
             )
             if slack < 0.0 or (w == best_w and hover_cost[u] * hover_s[i] >= best_e):
                 continue  # no room for the hover alone, or cannot beat the best found
@@ -760,7 +771,8 @@ def build_start(s, p, near):
     )
     x, y, m, d0 = p.x, p.y, p.matrix, p.depot0
     hover_s, values, hover_cost, distance_cost = p.hover_s, p.values, p.hover_cost, p.distance_cost
-    battery, n_rounds, weights, eps = p.battery, p.n_rounds, p.weights, p.eps
+    route_cap, release, n_rounds = p.route_cap, p.release, p.n_rounds
+    weights, eps = p.weights, p.eps
     n_routes = length.shape[0]
     for r in range(n_routes):
         u = r // n_rounds
@@ -794,7 +806,8 @@ def build_start(s, p, near):
         hover_s,
         hover_cost,
         distance_cost,
-        battery,
+        route_cap,
+        release,
         n_rounds,
         weights,
         0.0,

@@ -69,19 +69,24 @@ class FlightPool:
         classes: dict[tuple[float, ...], list[int]] = {}
         for u in range(scenario.num_drones):
             key = (float(self.depot_of[u]), float(scenario.batteries[u]),
-                   float(hover_cost[u]), float(distance_cost[u]))
+                   float(hover_cost[u]), float(distance_cost[u]),
+                   *scenario.available[u, :n_rounds].tolist())
             classes.setdefault(key, []).append(u)
         members = list(classes.values())
         flights = sorted(self.flights.items(), key=lambda kv: (kv[0][0], sorted(kv[0][1])))
         col_flight, col_class, col_round, col_energy = [], [], [], []
         rounds = [k for k in range(n_rounds) if weights[k] > 0]
-        for f, ((depot, _), (dist, hover, _)) in enumerate(flights):
+        release = scenario.release
+        for f, ((depot, _), (dist, hover, visits)) in enumerate(flights):
+            known_from = int(release[visits].max()) - 1 if len(visits) else 0
             for c, drones in enumerate(members):
                 u = drones[0]
                 energy = hover_cost[u] * hover + distance_cost[u] * dist
                 if self.depot_of[u] != depot or energy > scenario.batteries[u]:
                     continue
                 for k in rounds:
+                    if k < known_from or not scenario.available[u, k]:
+                        continue  # a mission in progress: not yet known, or not flying
                     col_flight.append(f)
                     col_class.append(c)
                     col_round.append(k)

@@ -14,8 +14,8 @@ from earlybird.scenario import Scenario
 def solver_result(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]], *,
                   solver: str, status: Status, runtime_s: Mapping[str, float],
                   params: Mapping[str, Any] | None = None, bound: float | None = None,
-                  algorithm: str | None = None, extras: Mapping[str, Any] | None = None
-                  ) -> Result:
+                  algorithm: str | None = None, extras: Mapping[str, Any] | None = None,
+                  fixed_rounds: int = 0) -> Result:
     """A :class:`Result` of ``tours`` (target indices, ``tours[u][k]`` = drone u's
     flight in round k+1), with its metrics and the unreachable targets.
 
@@ -28,10 +28,14 @@ def solver_result(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]], 
     for u, rounds in enumerate(tours):
         if any(len(f) for f in rounds[scenario.rounds:]):
             raise RuntimeError(f"{solver}: drone {u} flies after round {scenario.rounds}")
-        for flight in rounds:
+        for k, flight in enumerate(rounds):
             idx = np.asarray(flight, dtype=np.intp)
             if len(idx) and (idx.min() < 0 or idx.max() >= scenario.num_targets):
                 raise RuntimeError(f"{solver}: a target index out of range in {list(flight)}")
+            if len(idx) and k >= fixed_rounds and (
+                    not scenario.available[u, k] or (scenario.release[idx] > k + 1).any()):
+                raise RuntimeError(f"{solver}: drone {u} round {k + 1} breaks its "
+                                   "rounds_available or a target's release_round")
             if seen[idx].any() or len(np.unique(idx)) != len(idx):
                 raise RuntimeError(f"{solver}: a target in two flights ({list(flight)})")
             seen[idx] = True
@@ -40,6 +44,6 @@ def solver_result(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]], 
     if len(unreachable):
         keys["unreachable"] = [scenario.targets[i].id for i in unreachable]
     plan = Plan.from_tours(scenario, tours, algorithm or f"{scenario.weights_label}-{solver}",
-                           runtime_s=runtime_s, extras=keys)
+                           runtime_s=runtime_s, extras=keys, fixed_rounds=fixed_rounds)
     return Result(plan=plan, objective=plan.metrics.weighted_coverage, status=status,
                   solver=solver, params=dict(params or {}), bound=bound)

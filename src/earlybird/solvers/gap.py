@@ -30,7 +30,8 @@ def greedy_selection(scenario: Scenario, candidates: CandidateSet,
     candidates laid out drone by drone, sorted by start).
 
     Returns, for each drone, the indices of its selected candidates (into
-    ``candidates.per_drone[u]``) in round order.
+    ``candidates.per_drone[u]``) in round order; -1 for the rounds before a
+    drone's first available round (a mission in progress).
 
     With ``budget``, the greedy stops early when it is exhausted, once every
     drone has its first flight: its steps so far are a valid (shorter) plan.
@@ -55,7 +56,15 @@ def greedy_selection(scenario: Scenario, candidates: CandidateSet,
     start = np.concatenate([c.start for c in per_drone])
     end = np.concatenate([c.end for c in per_drone])
     value_left = np.append(scenario.values, 0.0)  # 0 once visited (the set V)
-    rounds_used = np.zeros(n_drones, dtype=np.intp)
+    # A mission in progress: drone u flies rounds first_u..last_u only (the
+    # greedy starts it at first_u), and a flight in round n inspects only the
+    # targets released by n (the others are shortcut: never a longer flight).
+    progress = scenario.in_progress
+    window = scenario.available
+    first = np.where(window.any(axis=1), window.argmax(axis=1), n_rounds)
+    last = np.where(window.any(axis=1), n_rounds - window[:, ::-1].argmax(axis=1), 0)
+    release = np.append(scenario.release, 1)
+    rounds_used = first.astype(np.intp).copy()  # the next round (0-based) of each drone
     offset = np.cumsum([0] + [len(c) for c in per_drone])
     selected: list[list[int]] = [[] for _ in range(n_drones)]
     # A gain below this is float noise from prefix differences, not a target.
@@ -63,12 +72,15 @@ def greedy_selection(scenario: Scenario, candidates: CandidateSet,
     if len(start) == 0:
         return selected
     along = np.zeros((n_drones, orders.shape[1] + 1))
-    while (rounds_used < n_rounds).any():
-        if budget is not None and rounds_used.min() > 0 and budget.exhausted():
+    while (rounds_used < last).any():
+        if budget is not None and (rounds_used > first).all() and budget.exhausted():
             break
-        np.cumsum(value_left[orders], axis=1, out=along[:, 1:])
+        worth = value_left[orders]
+        if progress:
+            worth = worth * (release[orders] <= rounds_used[:, None] + 1)
+        np.cumsum(worth, axis=1, out=along[:, 1:])
         gain = along[drone_of, end + 1] - along[drone_of, start]
-        round_weight = np.where(rounds_used < n_rounds,
+        round_weight = np.where(rounds_used < last,
                                 weights[np.minimum(rounds_used, n_rounds - 1)], 0.0)
         score = np.where(gain > tiny, round_weight[drone_of] * gain, 0.0)
         best = int(np.argmax(score))
@@ -76,6 +88,10 @@ def greedy_selection(scenario: Scenario, candidates: CandidateSet,
             break
         u = int(drone_of[best])
         flight = orders[u, start[best] : end[best] + 1]
+        if progress:
+            flight = flight[release[flight] <= rounds_used[u] + 1]
+        while len(selected[u]) < rounds_used[u]:
+            selected[u].append(-1)  # no flight before the drone's first round
         selected[u].append(best - int(offset[u]))
         rounds_used[u] += 1
         value_left[flight] = 0.0
@@ -150,7 +166,14 @@ def solve_gap(
     t1 = time.perf_counter()
     runtime["candidates"] = t1 - t0 - runtime.get("order", 0.0)
     chosen = greedy_selection(scenario, candidates, budget)
-    selected = [[candidates.per_drone[u].targets(c) for c in cs] for u, cs in enumerate(chosen)]
+    release = scenario.release
+    selected = []
+    for u, cs in enumerate(chosen):
+        flights = []
+        for k, c in enumerate(cs):
+            flight = candidates.per_drone[u].targets(c) if c >= 0 else np.zeros(0, np.intp)
+            flights.append(flight[release[flight] <= k + 1])  # released targets only
+        selected.append(flights)
     tours = prune(scenario, selected)
     t2 = time.perf_counter()
     return solver_result(

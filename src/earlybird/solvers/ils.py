@@ -116,8 +116,15 @@ def solve_ils(
     granular: int | None = None,
     recombine: bool | None = None,
     temperature: tuple[float, float] | None = None,
+    warm: Any = None,
 ) -> Result:
     """Ruin-and-recreate search for weighted coverage (module docstring).
+
+    ``warm``: tours to start from (``warm[u][k]``: drone u's flight in round
+    k+1), for example what is left of a plan being replanned; they are
+    repaired (targets not yet released and flights where the drone may not
+    fly dropped, then targets from the end of any flight over its battery),
+    and the search starts there, so its plan is never worse than them.
 
     ``restarts`` and ``iterations`` None (the defaults): one search of the
     default length without a time limit; with a time limit, a portfolio that
@@ -162,14 +169,19 @@ def solve_ils(
         matrix=np.ascontiguousarray(legs.kernel_matrix(), dtype=float), depot0=n,
         hover_s=np.ascontiguousarray(scenario.hover_s, dtype=float), values=values,
         hover_cost=hover_cost, distance_cost=distance_cost,
-        battery=np.ascontiguousarray(scenario.batteries, dtype=float), n_rounds=n_rounds,
+        route_cap=np.ascontiguousarray(np.where(
+            scenario.available[:, :n_rounds], scenario.batteries[:, None], -1.0).ravel()),
+        release=np.ascontiguousarray(scenario.release - 1, dtype=np.int64), n_rounds=n_rounds,
         weights=weights, neighbours=np.ascontiguousarray(neighbours, np.int64),
         eps=improvement_threshold(np.vstack([scenario.target_xy, scenario.depot_xy])))
     names = [start, "gap" if start == "empty" else "empty"][: max(1, min(restarts, 2))]
+    if warm is not None:  # the plan being replanned comes first
+        start, names = "warm", ["warm", *names[:1]]
+        warm = repair(scenario, warm)
     starts = {}
     for name in names:
-        starts[name] = _construct(kernels, scenario, problem,
-                                  gap.plan.tours if name == "gap" else [])
+        tours = gap.plan.tours if name == "gap" else warm if name == "warm" else []
+        starts[name] = _construct(kernels, scenario, problem, tours)
         if budget.exhausted():
             break
     names = [name for name in names if name in starts]
@@ -335,6 +347,29 @@ def _result(scenario: Scenario, tours: Any, gap: Result, runtime: dict[str, floa
     runtime["total"] = time.perf_counter() - t0
     return solver_result(scenario, tours, solver="ils", status=status, runtime_s=runtime,
                          params={"seed": seed, "iterations": iterations})
+
+
+def repair(scenario: Scenario, tours: Any) -> list[list[list[int]]]:
+    """Tours made feasible by removal only: targets not yet released and flights
+    where the drone may not fly dropped, repeated targets kept in their first
+    flight, then targets from the end of each flight over its battery."""
+    from earlybird.metrics import flight_stats
+    from earlybird.mission import released_only
+
+    tours = released_only(scenario, [list(r)[: scenario.rounds] for r in
+                                     list(tours)[: scenario.num_drones]])
+    tours += [[] for _ in range(scenario.num_drones - len(tours))]
+    seen: set[int] = set()
+    out = []
+    for u, rounds in enumerate(tours):
+        kept = []
+        for flight in rounds:
+            fresh = [i for i in flight if i not in seen]
+            fresh = _repair(scenario, u, fresh, flight_stats)
+            seen.update(fresh)
+            kept.append(fresh)
+        out.append(kept)
+    return out
 
 
 def _repair(scenario: Scenario, drone: int, flight: list[int], flight_stats: Any) -> list[int]:

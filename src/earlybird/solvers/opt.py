@@ -43,6 +43,7 @@ from earlybird.candidates import CandidateSet, candidate_tours, drone_orders
 from earlybird.errors import InputError
 from earlybird.lp import maximise
 from earlybird.metrics import compute_metrics
+from earlybird.mission import released_only
 from earlybird.plan import OPTIMAL_GAP, Plan, Result, Status
 from earlybird.scenario import Scenario
 from earlybird.solvers._highs import import_highspy, new_highs, pass_model, run_until
@@ -143,7 +144,7 @@ def model_arrays(scenario: Scenario, flights: Flights) -> ModelArrays:
         sp.hstack([sp.csr_matrix((n_targets, n_rounds * n_cand)),
                    sp.kron(np.ones((1, n_rounds)), sp.identity(n_targets))]),
     ]
-    if n_rounds > 1:
+    if n_rounds > 1 and not scenario.in_progress:  # windows may start after round 1
         step = sp.diags([-np.ones(n_rounds - 1), np.ones(n_rounds - 1)], [0, 1],
                         shape=(n_rounds - 1, n_rounds))
         blocks.append(sp.hstack([sp.kron(step, drone),
@@ -163,6 +164,10 @@ def model_arrays(scenario: Scenario, flights: Flights) -> ModelArrays:
     covered = np.asarray(member.sum(axis=1)).ravel() > 0
     upper = np.ones(n_cols)
     upper[n_rounds * n_cand :] = np.tile(covered.astype(float), n_rounds)
+    if scenario.in_progress:  # z only where the drone flies, y only once released
+        upper[: n_rounds * n_cand] = scenario.available[drone_of, :n_rounds].T.ravel()
+        known = np.arange(1, n_rounds + 1)[:, None] >= scenario.release[None, :]
+        upper[n_rounds * n_cand :] *= known.ravel()
     return ModelArrays(layout=layout, cost=cost, upper=upper, matrix=matrix,
                        row_upper=row_upper)
 
@@ -174,9 +179,10 @@ def _start_vector(scenario: Scenario, layout: CoverageModel,
     first = np.full(scenario.num_targets, -1)
     for n in range(layout.rounds):
         for u, cs in enumerate(chosen):
-            if n < len(cs):
+            if n < len(cs) and cs[n] >= 0:  # -1: no flight (before the drone's window)
                 x[layout.z(n, int(offset[u]) + cs[n])] = 1.0
                 targets = np.asarray(flights[u][cs[n]], dtype=np.intp)
+                targets = targets[scenario.release[targets] <= n + 1]
                 new = targets[first[targets] < 0]
                 first[new] = n
     for i in np.flatnonzero(first >= 0):
@@ -239,7 +245,9 @@ def solve_opt(
     chosen: list[list[int]] = [[] for _ in flights]
     if warm_start and candidates is not None:
         chosen = greedy_selection(scenario, candidates)
-    start_tours = [[flights[u][c] for c in cs] for u, cs in enumerate(chosen)]
+    picked: list[list[Any]] = [[flights[u][c] if c >= 0 else [] for c in cs]
+                               for u, cs in enumerate(chosen)]
+    start_tours = released_only(scenario, picked)
     start_plan = Plan.from_tours(scenario, prune(scenario, start_tours), algorithm)
     incumbent = start_plan.metrics.weighted_coverage
     coverable = np.zeros(scenario.num_targets, bool)
@@ -330,14 +338,14 @@ def _decode(x: NDArray[np.float64], layout: CoverageModel, flights: Flights
     for n, c in zip(*np.nonzero(z), strict=True):
         u, p = int(layout.drone_of[c]), int(layout.local_index[c])
         tours[u][int(n)] = np.asarray(flights[u][p]).tolist()
-    return tours
+    return tours  # the caller keeps the released targets only (released_only)
 
 
 def _best_of(scenario: Scenario, tours: list[list[list[int]]],
              fallback: list[list[list[int]]]) -> list[list[list[int]]]:
     """The pruned ``tours``, unless the warm start is better (HiGHS may stop on
     its tolerances, or a callback may have seen an early solution)."""
-    tours = prune(scenario, tours)
+    tours = prune(scenario, released_only(scenario, tours))
     if (compute_metrics(scenario, tours).weighted_coverage
             < compute_metrics(scenario, fallback).weighted_coverage):
         return fallback

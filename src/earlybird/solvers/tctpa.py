@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 from scipy.sparse.csgraph import minimum_spanning_tree
 
+from earlybird.mission import released_only
 from earlybird.plan import Result, Status
 from earlybird.scenario import Scenario
 from earlybird.solvers._result import solver_result
@@ -395,6 +396,8 @@ def solve_tctpa(
                     dropped += piece
             dropped += [t for t in flight if not any(t in p for p in pieces)]
         tours.append(rounds)
+    if scenario.in_progress:  # the baseline knows no windows: keep what they allow
+        tours = released_only(scenario, tours)
     t2 = time.perf_counter()
     return solver_result(
         scenario, tours, solver="tctpa", algorithm="tctpa", status=Status.FEASIBLE,
