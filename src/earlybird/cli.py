@@ -179,6 +179,21 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--allow-unplanned", action="store_true",
                     help="accept flown events listing targets their flight did not plan")
 
+    sim = sub.add_parser("simulate", help="fly the whole mission under faults, seed by seed: "
+                                          "the plan as it is, or replanned after every round")
+    _scenario_arg(sim)
+    sim.add_argument("--faults", required=True, metavar="FAULTS.toml",
+                     help="loss_per_flight, energy_sigma, inspection_failure, "
+                          "new_targets_per_hour, new_target_value, reserve (all default 0)")
+    sim.add_argument("--policy", default="static,replan",
+                     help="static, replan or both, comma-separated (default both)")
+    sim.add_argument("--seeds", type=int, default=10, metavar="K")
+    sim.add_argument("-a", "--algorithm", default="ils", choices=sorted(SOLVERS))
+    sim.add_argument("--time-limit", type=float, default=1.0, metavar="S",
+                     help="per plan and replan (default 1)")
+    sim.add_argument("--plot", metavar="PNG", help="coverage per round and W(N) per policy")
+    sim.add_argument("--json", metavar="OUT", help="every run and the summary as JSON")
+
     experiment = sub.add_parser("experiment", help="the paper's experiments: list, run, report")
     exp_sub = experiment.add_subparsers(dest="experiment_command", required=True)
     exp_sub.add_parser("list", help="the shipped experiment definitions")
@@ -617,6 +632,61 @@ def _cmd_replan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    import json
+
+    from earlybird.simulate import (
+        POLICIES,
+        read_faults,
+        save_simulation_figure,
+        simulate_mission,
+        summarise,
+        summary_text,
+    )
+
+    inputs = [p for p in (args.scenario, args.settings, args.faults) if p]
+    for path, option in ((args.plot, "--plot"), (args.json, "--json")):
+        if path:
+            check_output(path, inputs, option=option)
+    policies = [p.strip() for p in args.policy.split(",") if p.strip()]
+    bad = [p for p in policies if p not in POLICIES]
+    if bad or not policies:
+        raise InputError(f"--policy: expected static, replan or both, got {args.policy!r}")
+    if args.seeds < 1:
+        raise InputError(f"--seeds: must be >= 1, got {args.seeds}")
+    scenario = _read(args.scenario, args.settings)
+    faults = read_faults(args.faults)
+    outcomes = []
+    started = time.perf_counter()
+    try:
+        with graceful_interrupt():
+            for seed in range(1, args.seeds + 1):
+                for policy in policies:
+                    outcomes.append(simulate_mission(scenario, faults, policy, seed,
+                                                     method=args.algorithm,
+                                                     time_limit=args.time_limit))
+                print(f"seed {seed}/{args.seeds} done, {time.perf_counter() - started:.0f} s",
+                      file=sys.stderr, flush=True)
+    except KeyboardInterrupt:
+        print(f"interrupted: the {len(outcomes)} runs done are summarised", file=sys.stderr)
+    except ValueError as exc:
+        raise InputError(f"simulate: {exc}") from None
+    if not outcomes:
+        return 130
+    stats = summarise(outcomes)
+    print(summary_text(stats))
+    if args.plot:
+        save_simulation_figure(stats, args.plot, scenario.name)
+        print(f"wrote {args.plot}")
+    if args.json:
+        from earlybird.io.files import atomic_write
+
+        atomic_write(args.json, json.dumps({"summary": stats, "runs": [
+            o.to_dict() for o in outcomes]}, indent=1) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
 def _cmd_experiment(args: argparse.Namespace) -> int:
     from earlybird.experiments import ResultStore, list_experiments, load_experiment
 
@@ -698,7 +768,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 COMMANDS = {"generate": _cmd_generate, "plan": _cmd_plan, "check": _cmd_check,
             "plot": _cmd_plot, "bound": _cmd_bound, "convert": _cmd_convert,
             "export": _cmd_export, "timeline": _cmd_timeline, "report": _cmd_report,
-            "replan": _cmd_replan,
+            "replan": _cmd_replan, "simulate": _cmd_simulate,
             "experiment": _cmd_experiment}
 
 

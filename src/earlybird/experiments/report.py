@@ -47,6 +47,8 @@ def report_experiment(experiment: Experiment, store: ResultStore, out_dir: str |
     if not rows:
         raise ValueError(f"experiment {experiment.name!r}: no finished runs in {store.path}")
     stem = safe_names([experiment.name])[experiment.name]  # a definition file names it
+    if experiment.plot["kind"] == "simulation":
+        return _simulation(experiment, rows, out / f"{stem}.png", out / f"{stem}.json")
     csv_path = out / f"{stem}.csv"
     write_csv(experiment, rows, csv_path)
     png = out / f"{stem}.png"
@@ -84,6 +86,21 @@ def report_experiment(experiment: Experiment, store: ResultStore, out_dir: str |
     fig.tight_layout()
     save_figure(fig, png)
     return [png, csv_path]
+
+
+def _simulation(experiment: Experiment, rows: list[dict[str, Any]], png: Path, summary: Path
+                ) -> list[Path]:
+    """Simulated missions: the summary per policy (JSON) and the comparison figure."""
+    import json
+
+    from earlybird.io.files import atomic_write
+    from earlybird.simulate import Outcome, save_simulation_figure, summarise
+
+    outcomes = [Outcome(**{**r["metrics"], "policy": r["algorithm"]}) for r in rows]
+    stats = summarise(outcomes)
+    atomic_write(summary, json.dumps(stats, indent=1) + "\n")
+    save_simulation_figure(stats, png, experiment.title)
+    return [png, summary]
 
 
 def _coverage(experiment: Experiment, rows: list[dict[str, Any]], algorithms: list[str],

@@ -38,6 +38,8 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
 
     record = dict(task, error=None, status=None, metrics=None, plan=None, runtime_s=None)
     algorithm = task["algorithm"]
+    if algorithm["method"] == SIMULATE:
+        return _simulate_task(task, record)
     try:
         scenario = generate_scenario(task["preset"], seed=task["seed"], **task["params"])
         scenario = replace(scenario, weights=algorithm.get("weights", scenario.weights))
@@ -65,6 +67,31 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
                                + "; ".join(report.violations + report.mismatches)[:500])
         assert report.metrics is not None
         record.update(status=status, metrics=report.metrics.to_dict(), plan=plan_data)
+    except Exception as exc:  # noqa: BLE001 - recorded, retried on request
+        record["error"] = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}"
+    return record
+
+
+SIMULATE = "simulate"
+"""Pseudo-method: a simulated mission under faults (:mod:`earlybird.simulate`)."""
+
+
+def _simulate_task(task: dict[str, Any], record: dict[str, Any]) -> dict[str, Any]:
+    """One simulated mission: the algorithm names the policy, the faults and the
+    planner; the record's metrics are the mission's outcome."""
+    from earlybird.generate import generate_scenario
+    from earlybird.simulate import Faults, simulate_mission
+
+    algorithm = task["algorithm"]
+    try:
+        scenario = generate_scenario(task["preset"], seed=task["seed"], **task["params"])
+        start = time.perf_counter()
+        outcome = simulate_mission(
+            scenario, Faults(**algorithm.get("faults", {})), algorithm["policy"],
+            seed=task["seed"], method=algorithm.get("solver", "ils"),
+            time_limit=algorithm.get("time_limit"))
+        record["runtime_s"] = time.perf_counter() - start
+        record.update(status="simulated", metrics=outcome.to_dict())
     except Exception as exc:  # noqa: BLE001 - recorded, retried on request
         record["error"] = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}"
     return record
