@@ -13,7 +13,7 @@ from earlybird.experiments import ResultStore, list_experiments, load_experiment
 from earlybird.experiments.report import report_experiment
 from earlybird.experiments.runner import pending_tasks, run_experiment
 
-NAMES = [e.name for e in list_experiments()]
+NAMES = [e.name for e in list_experiments() if not e.name.startswith("faults")]
 
 
 def test_definitions_carry_the_papers_settings():
@@ -27,6 +27,9 @@ def test_definitions_carry_the_papers_settings():
     assert by["fig12"].preset == "fig12" and by["fig12"].vary["targets"] == [50, 100, 200, 300]
     assert all("time_limit" in a for e in by.values() for a in e.algorithms
                if a["method"] == "opt")
+    # the fault studies (tests/test_simulate.py runs one end to end)
+    assert by["faults-650"].seeds == 30 and {a["policy"] for a in by["faults-650"].algorithms
+                                             } == {"static", "replan"}
 
 
 @pytest.mark.parametrize("name", NAMES)

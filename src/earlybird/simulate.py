@@ -315,6 +315,9 @@ def save_simulation_figure(summary: dict[str, dict[str, Any]], path: str | os.Pa
     for policy, stats in summary.items():
         curve = 100 * np.asarray(stats["coverage_per_round"])
         left.plot(np.arange(1, len(curve) + 1), curve, marker="o", ms=3, label=policy)
+    from matplotlib.ticker import MaxNLocator
+
+    left.xaxis.set_major_locator(MaxNLocator(integer=True))
     left.set_xlabel("round")
     left.set_ylabel("targets inspected (% of known)")
     left.set_ylim(0, 102)
