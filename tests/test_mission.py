@@ -249,6 +249,8 @@ def test_a_mission_round_by_round_from_the_command_line(tmp_path, capsys):
         capsys.readouterr()
     assert main(["export", str(scn), str(plan), "--format", "wpl", "--origin", "2.35,48.85",
                  "-o", str(tmp_path / "missions")]) == 0
+    written = sorted(p.name for p in (tmp_path / "missions").iterdir())
+    assert written and all("round01" not in n and "round02" not in n for n in written)
     final = read_scenario(scn)
     assert final.drones[1].rounds_available == (1, 1)
     assert [t.id for t in final.targets][-2:] == ["r1", "r2"]

@@ -564,7 +564,9 @@ def _cmd_export(args: argparse.Namespace) -> int:
                             heading_deg=args.heading)
     except ValueError as exc:
         raise InputError(str(exc)) from None
-    print(f"wrote {len(files)} file(s) to {args.output}")
+    print(f"wrote {len(files)} file(s) to {args.output}"
+          + (f" (rounds {plan.fixed_rounds + 1} on: 1..{plan.fixed_rounds} are flown)"
+             if plan.fixed_rounds and args.format in ("qgc", "wpl") else ""))
     return 0
 
 

@@ -51,6 +51,8 @@ def export_plan(scenario: Scenario, plan: Plan, fmt: str, directory: str | os.Pa
     ``heading_deg`` (0-360, clockwise from north) is the yaw of take-off and
     waypoints; by default none is given (NaN: the vehicle keeps its yaw mode).
     Every file is written directly in ``directory``, whatever the ids.
+    QGC and WPL missions are written for the rounds still to fly only (after
+    the plan's ``fixed_rounds``); GeoJSON and KML show the whole mission.
     """
     if fmt not in EXPORT_FORMATS:
         raise ValueError(f"unknown format {fmt!r} (known: {', '.join(EXPORT_FORMATS)})")
@@ -67,6 +69,8 @@ def export_plan(scenario: Scenario, plan: Plan, fmt: str, directory: str | os.Pa
     if fmt in ("qgc", "wpl"):
         stems = mission_file_stems(scenario, plan)
         for u, k, flight in plan.flights():
+            if k < plan.fixed_rounds:
+                continue  # flown already (a mission in progress): no mission to fly
             items = _mission_items(scenario, u, flight, depots, targets, altitude_m, yaw)
             if fmt == "qgc":
                 path = inside(out, f"{stems[u, k]}.plan")
