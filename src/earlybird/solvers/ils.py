@@ -190,8 +190,11 @@ def solve_ils(
     scale = float(weights.max() * values.mean()) or 1.0
     insertion = float(np.mean(hover_cost) * H.mean()
                       + np.mean(distance_cost) * 2.0 * _finite_mean(nn_dist[:, min(1, n - 1)]))
+    prices = None
     if energy_price is None:  # one-round plans (TOP) want shorter flights: more slack
         energy_price = (0.35 if one_round else 0.1) * scale / max(insertion, 1e-9)
+        if portfolio and one_round:  # restarts 4-7, 12-15, ... try a higher price
+            prices = (energy_price, energy_price * 0.5 / 0.35)
     if recombine is None:
         recombine = one_round
     # Annealing from t_start to t_end (times the value scale). One-round plans
@@ -241,7 +244,9 @@ def solve_ils(
                     params = kernels.SearchParams(
                         it_from=it, it_to=stop, period=period,
                         seed=(int(seed) + restart) * 1_000_003,
-                        energy_price=float(energy_price), t_start=t_start * scale,
+                        energy_price=float(energy_price if prices is None
+                                           else prices[(restart // 4) % 2]),
+                        t_start=t_start * scale,
                         t_end=t_end * scale, max_strings=int(max_strings),
                         max_string_len=int(lengths[(restart // 2) % 3]), polish=bool(polish),
                         granular=int(granular))
