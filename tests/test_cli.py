@@ -139,7 +139,10 @@ def test_plan_opt_with_bounds_and_the_bound_command(tmp_path, capsys):
     code, out, _ = run(capsys, "check", scn, plan)
     assert code == 0
     code, out, _ = run(capsys, "bound", scn, plan, "--candidates")
-    assert code == 0 and out.count("certified gap") == 2
+    # candidates, all tours, route bound, and the best of the valid ones
+    assert code == 0 and out.count("certified gap") == 4
+    code, out, _ = run(capsys, "bound", scn, plan, "--candidates", "--no-routes")
+    assert code == 0 and out.count("certified gap") == 3 and "LP over flights" not in out
 
 
 def test_gap_flag_is_for_opt_only(tmp_path, capsys):

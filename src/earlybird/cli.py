@@ -107,6 +107,13 @@ def _parser() -> argparse.ArgumentParser:
     bound.add_argument("--candidates", action="store_true",
                        help="also the LP bound over the candidate tours (--tsp order)")
     bound.add_argument("--tsp", choices=ORDER_METHODS, default="2opt")
+    bound.add_argument("--time-limit", type=float, default=30.0, metavar="S",
+                       help="for the route bound's column generation (default 30; it is "
+                            "valid whenever it stops)")
+    bound.add_argument("--no-routes", action="store_true",
+                       help="skip the route bound (column generation)")
+    bound.add_argument("--json", action="store_true",
+                       help="one JSON object: bound (the best), bounds (by name), gap")
     _force_arg(bound)
 
     convert = sub.add_parser("convert", help="convert scenarios between formats")
@@ -439,17 +446,56 @@ def _bounds(scenario: Scenario, order: str, candidates: bool = True) -> dict[str
 
 
 def _cmd_bound(args: argparse.Namespace) -> int:
+    import json
+
     scenario = _read(args.scenario, args.settings)
     plan = _load_plan(scenario, args.plan, args.force) if args.plan else None
+    if args.time_limit is not None and not args.time_limit >= 0:
+        raise InputError(f"--time-limit: must be >= 0, got {args.time_limit}")
     bounds = _bounds(scenario, args.tsp, candidates=args.candidates)
     labels = {"candidate_lp_bound": f"LP over the candidate tours ({args.tsp})",
-              "all_tours_bound": "all tours (knapsack LP, see earlybird.bounds)"}
+              "all_tours_bound": "all tours (knapsack LP, see earlybird.bounds)",
+              "route_bound": "LP over flights (column generation, ng-routes)"}
+    note = ""
+    if not args.no_routes:
+        from earlybird.route_bound import route_bound
+
+        try:
+            with graceful_interrupt():
+                rb = route_bound(scenario, time_limit=args.time_limit,
+                                 plans=(plan.tours,) if plan is not None else ())
+            bounds["route_bound"] = rb.value
+            note = (f"{rb.iterations} iterations, {rb.columns} columns, {rb.seconds:.1f} s, "
+                    + ("converged" if rb.proven else "stopped early (still valid)"))
+        except ValueError as exc:
+            print(f"earlybird: note: no route bound: {exc}", file=sys.stderr)
+    valid = {k: v for k, v in bounds.items() if k != "candidate_lp_bound"}
+    best_key = min(valid, key=lambda k: valid[k]) if valid else None
+    if args.json:
+        out: dict[str, object] = {"bounds": {k: _clean_bound(v) for k, v in bounds.items()}}
+        if best_key is not None:
+            out["bound"] = _clean_bound(valid[best_key])
+            out["tight"] = best_key
+        if plan is not None and best_key is not None:
+            value = _clean_bound(valid[best_key])
+            w = plan.metrics.weighted_coverage
+            out["gap"] = 0.0 if value <= 0 else max(0.0, (value - w) / value)
+        print(json.dumps(out))
+        return 0 if valid else EXIT_BAD_INPUT
     for key, value in bounds.items():
         value = _clean_bound(value)
         line = f"{labels[key]:<48} W <= {value:.6g}"
         if plan is not None:
             line += f"   plan W = {plan.metrics.weighted_coverage:.6g}, " + _gap_text(
                 value, plan.metrics.weighted_coverage, key)
+        print(line)
+    if note:
+        print(f"  route bound: {note}")
+    if best_key is not None:
+        value = _clean_bound(valid[best_key])
+        line = f"{'best bound (' + best_key + ')':<48} W <= {value:.6g}"
+        if plan is not None:
+            line += "   " + _gap_text(value, plan.metrics.weighted_coverage, best_key)
         print(line)
     if not bounds:
         return EXIT_BAD_INPUT

@@ -1,0 +1,215 @@
+"""Pricing for the route bound: the best ng-route by labelling (numba).
+
+An ng-route (Baldacci, Mingozzi and Roberti, Operations Research 59(5),
+2011) may revisit a target only after leaving its ng-neighbourhood: every
+elementary flight is an ng-route, so the best ng-route's prize is an upper
+bound on the best flight's. Each target i has a neighbourhood N(i) of at
+most ``NG`` targets (itself and its nearest ones); a label at target j
+remembers which of N(j) it has visited since they entered the neighbourhood
+(bits over N(j)'s positions), and may not extend to a remembered target.
+
+Labels: (target, energy used, prize collected, memory). Extending to j adds
+the leg's and j's hover energy and j's prize, and must leave the energy to
+fly home within the battery. A label dominates another at the same target
+when it used no more energy, collected no less prize and remembers a subset
+(every extension of the second is open to the first, and is no worse).
+Labels are extended in order of creation; a label cap stops the search
+early (``complete`` False: the caller then uses a weaker valid bound).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+NG = 8
+"""Size of each target's ng-neighbourhood (itself included)."""
+
+
+@njit(cache=True)
+def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes, ng_pos,
+                  max_labels, threshold=np.inf, k_max=0):
+    """(best prize, its route, complete, best elementary prize, its route) over
+    ng-routes from ``depot`` and back within ``battery``; targets with prize
+    <= 0 are skipped. Elementary routes are tracked for up to 128 targets
+    (a route as a column must visit each target once); beyond, the
+    elementary result is the best route's, deduplicated by the caller.
+    With ``k_max`` > 0, also up to ``k_max`` more elementary routes of prize
+    above ``threshold`` (the best first), as rows of a -1 padded array.
+
+    ``dist``: leg lengths over targets 0..n-1 and the depot node; ``ng_nodes[j]``:
+    N(j) (-1 padded); ``ng_pos[i, k]``: k's position in N(i), or -1.
+    """
+    n = prize.shape[0]
+    cap = max_labels
+    lab_node = np.empty(cap, np.int64)
+    lab_energy = np.empty(cap)
+    lab_prize = np.empty(cap)
+    lab_mem = np.empty(cap, np.int64)
+    lab_parent = np.empty(cap, np.int64)
+    lab_alive = np.zeros(cap, np.bool_)
+    lab_v0 = np.zeros(cap, np.int64)  # targets visited (bits 0-63, 64-127)
+    lab_v1 = np.zeros(cap, np.int64)
+    lab_elem = np.zeros(cap, np.bool_)
+    track = n <= 128
+    best_elem, best_elem_label = 0.0, -1
+    # per target: the labels there (indices), for dominance
+    per_node = np.full((n, 64), -1, np.int64)
+    per_count = np.zeros(n, np.int64)
+    count = 0
+    best, best_label = 0.0, -1
+    complete = True
+    for j in range(n):  # first legs from the depot
+        if prize[j] <= 0:
+            continue
+        e = per_metre * dist[depot, j] + hover_energy[j]
+        if e + per_metre * dist[j, depot] > battery + 1e-9:
+            continue
+        if count >= cap:
+            complete = False
+            break
+        lab_node[count], lab_energy[count], lab_prize[count] = j, e, prize[j]
+        lab_mem[count] = 1 << ng_pos[j, j]
+        lab_parent[count] = -1
+        lab_alive[count] = True
+        lab_elem[count] = True
+        if track:
+            if j < 64:
+                lab_v0[count] = np.int64(1) << j
+            else:
+                lab_v1[count] = np.int64(1) << (j - 64)
+        if prize[j] > best_elem:
+            best_elem, best_elem_label = prize[j], count
+        if per_count[j] < 64:
+            per_node[j, per_count[j]] = count
+            per_count[j] += 1
+        if prize[j] > best:
+            best, best_label = prize[j], count
+        count += 1
+    head = 0
+    while head < count and complete:
+        if not lab_alive[head]:
+            head += 1
+            continue
+        i = lab_node[head]
+        for j in range(n):
+            if prize[j] <= 0 or j == i:
+                continue
+            p = ng_pos[i, j]
+            if p >= 0 and (lab_mem[head] >> p) & 1:
+                continue  # remembered: no revisit yet
+            e = lab_energy[head] + per_metre * dist[i, j] + hover_energy[j]
+            if e + per_metre * dist[j, depot] > battery + 1e-9:
+                continue
+            value = lab_prize[head] + prize[j]
+            # memory at j: the members of N(j) remembered at i, and j itself
+            mem = 1 << ng_pos[j, j]
+            for q in range(ng_nodes.shape[1]):
+                k = ng_nodes[j, q]
+                if k < 0:
+                    break
+                pk = ng_pos[i, k]
+                if pk >= 0 and (lab_mem[head] >> pk) & 1:
+                    mem |= 1 << q
+            # dominance against the labels at j
+            dominated = False
+            for t in range(per_count[j]):
+                other = per_node[j, t]
+                if other < 0 or not lab_alive[other]:
+                    continue
+                if (lab_energy[other] <= e + 1e-12 and lab_prize[other] >= value - 1e-12
+                        and (lab_mem[other] & mem) == lab_mem[other]):
+                    dominated = True
+                    break
+            if dominated:
+                continue
+            for t in range(per_count[j]):  # the new label may dominate old ones
+                other = per_node[j, t]
+                if other < 0 or not lab_alive[other]:
+                    continue
+                if (e <= lab_energy[other] + 1e-12 and value >= lab_prize[other] - 1e-12
+                        and (mem & lab_mem[other]) == mem):
+                    lab_alive[other] = False
+                    per_node[j, t] = -1
+            if count >= cap:
+                complete = False
+                break
+            lab_node[count], lab_energy[count], lab_prize[count] = j, e, value
+            lab_mem[count], lab_parent[count], lab_alive[count] = mem, head, True
+            if track:
+                if j < 64:
+                    seen = (lab_v0[head] >> j) & 1
+                    lab_v0[count] = lab_v0[head] | (np.int64(1) << j)
+                    lab_v1[count] = lab_v1[head]
+                else:
+                    seen = (lab_v1[head] >> (j - 64)) & 1
+                    lab_v0[count] = lab_v0[head]
+                    lab_v1[count] = lab_v1[head] | (np.int64(1) << (j - 64))
+                lab_elem[count] = lab_elem[head] and seen == 0
+                if lab_elem[count] and value > best_elem:
+                    best_elem, best_elem_label = value, count
+            slot = -1
+            for t in range(per_count[j]):
+                if per_node[j, t] < 0:
+                    slot = t
+                    break
+            if slot < 0 and per_count[j] < 64:
+                slot = per_count[j]
+                per_count[j] += 1
+            if slot >= 0:
+                per_node[j, slot] = count
+            if value > best:
+                best, best_label = value, count
+            count += 1
+        head += 1
+    # the routes of the best labels (targets may repeat in an ng-route)
+    if not track:
+        best_elem_label, best_elem = best_label, best
+    route = _route(best_label, lab_node, lab_parent)
+    elementary = _route(best_elem_label, lab_node, lab_parent)
+    more = np.full((0, 1), -1, np.int64)
+    if k_max > 0 and track:
+        picks = np.empty(count, np.int64)
+        m = 0
+        for q in range(count):
+            if lab_elem[q] and lab_prize[q] > threshold:
+                picks[m] = q
+                m += 1
+        picks = picks[:m]
+        order = np.argsort(-lab_prize[picks])[:k_max]
+        width = 1
+        for q in order:
+            width = max(width, len(_route(picks[q], lab_node, lab_parent)))
+        more = np.full((len(order), width), -1, np.int64)
+        for r in range(len(order)):
+            path = _route(picks[order[r]], lab_node, lab_parent)
+            more[r, : len(path)] = path
+    return best, route, complete, best_elem, elementary, more
+
+
+@njit(cache=True)
+def _route(label, lab_node, lab_parent):
+    length = 0
+    at = label
+    while at >= 0:
+        length += 1
+        at = lab_parent[at]
+    route = np.empty(length, np.int64)
+    at = label
+    for q in range(length - 1, -1, -1):
+        route[q] = lab_node[at]
+        at = lab_parent[at]
+    return route
+
+
+def ng_neighbourhoods(dist: np.ndarray, size: int = NG) -> tuple[np.ndarray, np.ndarray]:
+    """N(i) = i and its size-1 nearest targets (by leg length); positions."""
+    n = dist.shape[0]
+    size = min(size, n)
+    order = np.argsort(dist + np.diag(np.full(n, -1.0)), axis=1, kind="stable")[:, :size]
+    nodes = np.full((n, NG), -1, dtype=np.int64)
+    nodes[:, :size] = order
+    pos = np.full((n, n), -1, dtype=np.int64)
+    rows = np.repeat(np.arange(n), size)
+    pos[rows, order.ravel()] = np.tile(np.arange(size), n)
+    return nodes, pos

@@ -1,0 +1,253 @@
+"""A route-based upper bound on W(N): the LP over flights, by column generation.
+
+The master LP (maximise), over drone classes c (drones with the same depot,
+battery, energy coefficients and rounds available; m[c, n] of them fly in
+round n), rounds n with w(n) > 0, and flights r of class c (columns)::
+
+    max   sum_{i,n} w(n) v_i y[i,n]
+    s.t.  y[i,n] - sum_{c, r ∋ i} x[c,n,r] <= 0        (dual pi[i,n] >= 0)
+          sum_n y[i,n] <= 1                           (dual sigma[i] >= 0)
+          sum_r x[c,n,r] <= m[c,n]                    (dual mu[c,n] >= 0)
+          x, y >= 0;  y[i,n] absent before i's release round
+
+Every plan is a 0/1 point of it (x: the flights flown, y: each target's
+first round), so its optimum over *all* flights bounds W(N) of every plan.
+The columns are generated: for duals (pi, sigma, mu) of the restricted LP,
+a flight r of class c in round n has reduced cost sum_{i in r} pi[i,n] -
+mu[c,n]. Validity at any moment (a Lagrangian, or Farley, bound): (pi,
+sigma, mu') is feasible for the dual of the full LP when mu'[c,n] >= the
+best flight's prize P*[c,n] = max_r sum_{i in r} pi[i,n] (the y columns
+are all present, so pi + sigma >= w v already holds), hence
+
+    W(N) <= sum_i sigma_i + sum_{c,n} m[c,n] max(mu[c,n], U[c,n])
+
+for any upper bound U[c,n] >= P*[c,n]. U comes from the best ng-route
+(:mod:`earlybird._labelling`: ng-routes contain every elementary flight, so
+their best prize is >= P*), when its labelling completes within its label
+cap, and otherwise from the fractional knapsack of prizes against each
+target's share of any flight (a hover plus half its two shortest legs, as
+in the all-tours bound). The bound reported is the smallest such value
+seen; when no ng-route has a positive reduced cost it equals the LP over
+ng-routes. Proof sketch and measurements: ``docs/optimisation.md``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from earlybird.energy import linear_form
+from earlybird.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class RouteBound:
+    value: float
+    """The bound: never below W(N) of any plan."""
+    lp_value: float
+    """The last restricted LP's value (a bound only when ``proven``)."""
+    proven: bool
+    """No column with a positive reduced cost was left (exact ng pricing)."""
+    iterations: int
+    columns: int
+    seconds: float
+
+
+def _classes(scenario: Scenario, rounds: int) -> tuple[list[list[int]], np.ndarray]:
+    a, b = linear_form(scenario)
+    groups: dict[tuple, list[int]] = {}
+    for u, drone in enumerate(scenario.drones):
+        key = (tuple(drone.depot), float(drone.battery), float(a[u]), float(b[u]))
+        groups.setdefault(key, []).append(u)
+    classes = list(groups.values())
+    m = np.array([[scenario.available[members, n].sum() for n in range(rounds)]
+                  for members in classes], dtype=float)
+    return classes, m
+
+
+def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
+                plans: tuple = (), max_iterations: int = 500,
+                max_labels: int = 300_000, ng_limit: int = 400) -> RouteBound:
+    """The column-generation bound of the module docstring.
+
+    ``plans``: tours (``tours[u][k]``) whose flights start the column pool.
+    Pricing by ng-route labelling when at most ``ng_limit`` targets are
+    reachable (else the knapsack bound prices alone).
+    """
+    from scipy.optimize import linprog
+    from scipy.sparse import coo_matrix
+
+    from earlybird._labelling import best_ng_route, ng_neighbourhoods
+    from earlybird.bounds import target_shares
+
+    started = time.perf_counter()
+    deadline = None if time_limit is None else started + float(time_limit)
+    rounds = scenario.effective_rounds
+    weights = scenario.round_weights[:rounds]
+    if rounds == 0:
+        return RouteBound(0.0, 0.0, True, 0, 0, 0.0)
+    a, b = linear_form(scenario)
+    classes, m = _classes(scenario, rounds)
+    reach = np.flatnonzero(scenario.reachable.any(axis=0))
+    n = len(reach)
+    if n == 0:
+        return RouteBound(0.0, 0.0, True, 0, 0, time.perf_counter() - started)
+    local = {int(t): j for j, t in enumerate(reach)}
+    values = scenario.values[reach]
+    release = scenario.release[reach]
+    shares = target_shares(scenario)[:, reach]
+    # per class: leg lengths over the reachable targets and its depot (last)
+    data = []
+    for members in classes:
+        u = members[0]
+        nodes = np.append(reach, scenario.depot_node(u))
+        dist = np.ascontiguousarray(scenario.legs.rows(nodes, nodes), dtype=float)
+        dist[~np.isfinite(dist)] = 1e30
+        hover = np.ascontiguousarray(a[u] * scenario.hover_s[reach], dtype=float)
+        ok = scenario.reachable[u, reach]
+        ng_nodes, ng_pos = ng_neighbourhoods(dist[:n, :n])
+        cap = scenario.batteries[u] - b[u] * float(scenario.depot_distance_m[u].min())
+        cost = hover + b[u] * shares[u]
+        data.append((u, dist, hover, ok, ng_nodes, ng_pos, cap, cost))
+    # the column pool per class: flights as (target, visits) pairs (an ng-route
+    # may visit a target twice; it then counts twice in the coverage rows)
+    columns: list[tuple[int, tuple[tuple[int, int], ...]]] = []
+    seen: set[tuple[int, tuple[tuple[int, int], ...]]] = set()
+
+    def add(c: int, route: Any) -> bool:
+        visits = tuple(sorted(Counter(int(t) for t in route if int(t) >= 0).items()))
+        if not visits or (c, visits) in seen:
+            return False
+        seen.add((c, visits))
+        columns.append((c, visits))
+        return True
+
+    for c, entry in enumerate(data):
+        for t in np.flatnonzero(entry[3]):  # every target the class reaches, alone
+            add(c, [int(t)])
+    class_of = {u: c for c, members in enumerate(classes) for u in members}
+    for tours in plans:
+        for u, flights in enumerate(tours):
+            for flight in flights:
+                add(class_of[u], [local[int(t)] for t in flight if int(t) in local])
+    y_ok = (np.arange(1, rounds + 1)[:, None] >= release[None, :])  # (rounds, n)
+    y_index = np.full((rounds, n), -1)
+    y_index[y_ok] = np.arange(int(y_ok.sum()))
+    n_y = int(y_ok.sum())
+    best_bound = float(values.sum() * weights[0])  # everything in round 1
+    lp_value, proven, iterations = best_bound, False, 0
+    while iterations < max_iterations:
+        iterations += 1
+        # variables: y (n_y), then x[c, n, r] for every column and round
+        n_cols = len(columns)
+        x0 = n_y
+        rows: list[int] = []
+        cols: list[int] = []
+        vals: list[float] = []
+        # (A) y[i,n] - sum x <= 0: rows 0 .. n_y-1
+        yi = np.flatnonzero(y_ok.ravel())
+        rows += list(range(n_y))
+        cols += list(range(n_y))
+        vals += [1.0] * n_y
+        for k, (_, visits) in enumerate(columns):
+            for nn in range(rounds):
+                var = x0 + k * rounds + nn
+                for j, times in visits:
+                    slot = int(y_index[nn, j])
+                    if slot >= 0:
+                        rows.append(slot)
+                        cols.append(var)
+                        vals.append(-float(times))
+        # (B) sum_n y[i,n] <= 1: rows n_y .. n_y+n-1
+        for idx, flat in enumerate(yi):
+            rows.append(n_y + int(flat) % n)
+            cols.append(idx)
+            vals.append(1.0)
+        # (C) sum_r x[c,n,r] <= m[c,n]
+        base = n_y + n
+        for k, (c, _) in enumerate(columns):
+            for nn in range(rounds):
+                rows.append(base + c * rounds + nn)
+                cols.append(x0 + k * rounds + nn)
+                vals.append(1.0)
+        n_rows = base + len(classes) * rounds
+        matrix = coo_matrix((vals, (rows, cols)), shape=(n_rows, x0 + n_cols * rounds)).tocsr()
+        upper = np.concatenate([np.zeros(n_y), np.ones(n), m.ravel()])
+        gain = (weights[:, None] * values[None, :]).ravel()[yi]
+        objective = -np.concatenate([gain, np.zeros(n_cols * rounds)])
+        res = linprog(objective, A_ub=matrix, b_ub=upper, bounds=(0, None), method="highs")
+        if res.status != 0:
+            break
+        lp_value = -float(res.fun)
+        duals = -np.asarray(res.ineqlin.marginals)
+        pi = np.zeros((rounds, n))
+        pi[y_ok] = duals[:n_y]
+        sigma = duals[n_y:n_y + n]
+        mu = duals[base:].reshape(len(classes), rounds)
+        bound = float(sigma.sum())
+        added = False
+        complete_all = True
+        for c, (u, dist, hover, ok, ng_nodes, ng_pos, cap, cost) in enumerate(data):
+            for nn in range(rounds):
+                if m[c, nn] == 0:
+                    continue
+                prize = np.where(ok, pi[nn], 0.0)
+                upper_prize = _fractional_knapsack(prize, cost, cap)
+                value = upper_prize
+                tol = 1e-7 * max(1.0, abs(float(mu[c, nn])))
+                if n <= ng_limit and (deadline is None or time.perf_counter() < deadline):
+                    best, ng_route, complete, elem, route, more = best_ng_route(
+                        dist, n, np.ascontiguousarray(prize), hover, float(b[u]),
+                        float(scenario.batteries[u]), ng_nodes, ng_pos, max_labels,
+                        float(mu[c, nn]) + 1e-7 * max(1.0, abs(float(mu[c, nn]))), 30)
+                    for row in more:  # more columns a pricing round: fewer LP solves
+                        added |= add(c, row)
+                    if complete:
+                        value = min(value, float(best))
+                    if not complete or best > mu[c, nn] + tol:
+                        complete_all = False  # some ng-route may still price out
+                    if elem > mu[c, nn] + tol:
+                        added |= add(c, route)
+                    if best > mu[c, nn] + tol:  # the ng-route itself (repeats count twice)
+                        added |= add(c, ng_route)
+                else:
+                    complete_all = False
+                bound += m[c, nn] * max(mu[c, nn], value)
+        best_bound = min(best_bound, bound * (1 + 1e-9) + 1e-9)
+        if complete_all:  # no ng-route prices out: the LP is the ng-route LP, a bound
+            proven = True
+            best_bound = min(best_bound, lp_value * (1 + 1e-9) + 1e-9)
+            break
+        if not added:  # nothing new prices out (round-off): the Lagrangian bound stays
+            break
+        if deadline is not None and time.perf_counter() > deadline:
+            break
+    return RouteBound(value=best_bound, lp_value=lp_value, proven=proven,
+                      iterations=iterations, columns=len(columns),
+                      seconds=time.perf_counter() - started)
+
+
+def _fractional_knapsack(prize: np.ndarray, cost: np.ndarray, capacity: float) -> float:
+    """max sum prize x, sum cost x <= capacity, 0 <= x <= 1 (an upper bound on
+    any flight's prize: each target costs at least its share of the flight)."""
+    keep = prize > 0
+    if not keep.any() or capacity <= 0:
+        return 0.0
+    p, w = prize[keep], cost[keep]
+    free = w <= 0
+    total = float(p[free].sum())
+    p, w = p[~free], w[~free]
+    order = np.argsort(-p / w, kind="stable")
+    left = capacity
+    for k in order:
+        if w[k] <= left:
+            total += float(p[k])
+            left -= float(w[k])
+        else:
+            total += float(p[k]) * left / float(w[k])
+            break
+    return total

@@ -1,0 +1,102 @@
+"""The route (column-generation) bound is valid: never below the exhaustive
+optimum on tiny scenarios, nor below any plan a solver returns."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from earlybird.bounds import all_tours_bound
+from earlybird.metrics import flight_stats
+from earlybird.route_bound import route_bound
+from earlybird.solvers import SOLVERS, solve
+from earlybird.solvers.opt import solve_opt
+from tests.conftest import make_scenario, random_scenario
+
+
+def _exhaustive_optimum(s):
+    """The best W(N) over all plans: every battery-feasible target set of each
+    drone (in its best order), any set per drone and round (an exact ILP over them)."""
+    flights = []
+    for u in range(s.num_drones):
+        per = []
+        for k in range(1, s.num_targets + 1):
+            for subset in itertools.combinations(range(s.num_targets), k):
+                best = min(itertools.permutations(subset),
+                           key=lambda order: flight_stats(s, u, order).energy)
+                if flight_stats(s, u, best).energy <= s.drones[u].battery:
+                    per.append(np.array(best))
+        flights.append(per)
+    result = solve_opt(s, flights=flights)
+    return result.objective
+
+
+def _tiny(seed, rounds, weights="ac", values=False, heterogeneous=False, targets=6):
+    return random_scenario(seed, targets=targets, drones=2, rounds=rounds, weights=weights,
+                           values=values, heterogeneous=heterogeneous)
+
+
+CASES = [dict(rounds=1), dict(rounds=2), dict(rounds=3, weights="tc"),
+         dict(rounds=2, values=True), dict(rounds=2, heterogeneous=True),
+         dict(rounds=3, values=True, heterogeneous=True, weights=(3.0, 2.0, 2.0))]
+
+
+@pytest.mark.parametrize("case", CASES, ids=lambda c: "-".join(f"{k}{v}" for k, v in c.items()))
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_never_below_the_exhaustive_optimum(case, seed):
+    s = _tiny(seed, **case)
+    best = _exhaustive_optimum(s)
+    bound = route_bound(s)
+    assert bound.value >= best - 1e-6
+    assert bound.proven  # tiny: the ng pricing completes and the LP converges
+    # and with almost no time, still a bound
+    assert route_bound(s, time_limit=1e-9).value >= best - 1e-6
+
+
+def test_top_like_single_round_is_tighter_than_the_all_tours_bound():
+    """One round, two vehicles, prizes: the LP over flights sees that the
+    vehicles cannot reach everything, where the knapsack LP does not."""
+    s = make_scenario([(10.0 * k, 40.0 + 5 * (k % 3)) for k in range(8)],
+                      [(0.0, 0.0), (0.0, 0.0)], battery=[120.0, 120.0], rounds=1,
+                      weights="tc", hover_s=0.0, values=[3, 1, 4, 1, 5, 9, 2, 6])
+    best = _exhaustive_optimum(s)
+    bound = route_bound(s)
+    assert bound.value >= best - 1e-6
+    assert bound.value <= all_tours_bound(s).value + 1e-6
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 3), st.booleans())
+def test_never_below_any_solver(seed, rounds, values):
+    s = random_scenario(seed, targets=10, drones=2, rounds=rounds, values=values,
+                        heterogeneous=True)
+    bound = route_bound(s, time_limit=5.0).value
+    for method in sorted(SOLVERS):
+        assert bound >= solve(s, method, seed=1).objective - 1e-6
+
+
+def test_bound_command_json_names_every_bound_and_the_gap(tmp_path, capsys):
+    import json
+
+    from earlybird.cli import main
+    from earlybird.io.formats import write_plan, write_scenario
+
+    s = random_scenario(3, targets=8, drones=2, rounds=2, heterogeneous=True)
+    plan = solve(s, "ils", seed=1)
+    scn, p = tmp_path / "s.json", tmp_path / "p.json"
+    write_scenario(s, scn)
+    write_plan(plan, s, p)
+    assert main(["bound", str(scn), str(p), "--json", "--time-limit", "10"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["bounds"]) == {"all_tours_bound", "route_bound"}
+    assert out["bound"] == min(out["bounds"].values())
+    assert out["tight"] in out["bounds"]
+    assert out["gap"] == pytest.approx(max(0.0, (out["bound"] - plan.objective) / out["bound"]))
+    assert out["bound"] >= plan.objective - 1e-6
+    assert main(["bound", str(scn), str(p)]) == 0
+    text = capsys.readouterr().out
+    assert "LP over flights" in text and "best bound" in text
