@@ -466,7 +466,7 @@ def _cmd_bound(args: argparse.Namespace) -> int:
                                  plans=(plan.tours,) if plan is not None else ())
             bounds["route_bound"] = rb.value
             note = (f"{rb.iterations} iterations, {rb.columns} columns, {rb.seconds:.1f} s, "
-                    + ("converged" if rb.proven else "stopped early (still valid)"))
+                    + ("converged" if rb.proven else f"stopped early ({rb.stopped}; still valid)"))
         except ValueError as exc:
             print(f"earlybird: note: no route bound: {exc}", file=sys.stderr)
     valid = {k: v for k, v in bounds.items() if k != "candidate_lp_bound"}

@@ -55,6 +55,9 @@ class RouteBound:
     iterations: int
     columns: int
     seconds: float
+    stopped: str = "converged"
+    """Why the generation ended: converged, time, iterations, lp (the master
+    LP failed) or stalled (only known columns priced out)."""
 
 
 def _classes(scenario: Scenario, rounds: int) -> tuple[list[list[int]], np.ndarray]:
@@ -140,6 +143,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     n_y = int(y_ok.sum())
     best_bound = float(values.sum() * weights[0])  # everything in round 1
     lp_value, proven, iterations = best_bound, False, 0
+    stopped = "iterations"
     while iterations < max_iterations:
         iterations += 1
         # variables: y (n_y), then x[c, n, r] for every column and round
@@ -181,6 +185,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         objective = -np.concatenate([gain, np.zeros(n_cols * rounds)])
         res = linprog(objective, A_ub=matrix, b_ub=upper, bounds=(0, None), method="highs")
         if res.status != 0:
+            stopped = "lp"
             break
         lp_value = -float(res.fun)
         duals = -np.asarray(res.ineqlin.marginals)
@@ -219,16 +224,18 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                 bound += m[c, nn] * max(mu[c, nn], value)
         best_bound = min(best_bound, bound * (1 + 1e-9) + 1e-9)
         if complete_all:  # no ng-route prices out: the LP is the ng-route LP, a bound
-            proven = True
+            proven, stopped = True, "converged"
             best_bound = min(best_bound, lp_value * (1 + 1e-9) + 1e-9)
             break
         if not added:  # nothing new prices out (round-off): the Lagrangian bound stays
+            stopped = "stalled"
             break
         if deadline is not None and time.perf_counter() > deadline:
+            stopped = "time"
             break
     return RouteBound(value=best_bound, lp_value=lp_value, proven=proven,
                       iterations=iterations, columns=len(columns),
-                      seconds=time.perf_counter() - started)
+                      seconds=time.perf_counter() - started, stopped=stopped)
 
 
 def _fractional_knapsack(prize: np.ndarray, cost: np.ndarray, capacity: float) -> float:
