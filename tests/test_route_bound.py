@@ -100,3 +100,22 @@ def test_bound_command_json_names_every_bound_and_the_gap(tmp_path, capsys):
     assert main(["bound", str(scn), str(p)]) == 0
     text = capsys.readouterr().out
     assert "LP over flights" in text and "best bound" in text
+
+
+def test_plan_bounds_writes_the_route_bound_and_check_holds_it_to_w(tmp_path, capsys):
+    import json
+
+    from earlybird.cli import main
+    from earlybird.io.formats import write_scenario
+
+    s = random_scenario(5, targets=8, drones=2, rounds=2)
+    scn, p = tmp_path / "s.json", tmp_path / "p.json"
+    write_scenario(s, scn)
+    assert main(["plan", str(scn), "--bounds", "-o", str(p)]) == 0
+    assert "bound over flights (LP)" in capsys.readouterr().out
+    data = json.loads(p.read_text())
+    assert data["route_bound"] >= data["metrics"]["weighted_coverage"] - 1e-6
+    data["route_bound"] = data["metrics"]["weighted_coverage"] - 1
+    p.write_text(json.dumps(data))
+    assert main(["check", str(scn), str(p)]) != 0
+    assert "route_bound" in capsys.readouterr().out

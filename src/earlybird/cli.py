@@ -316,7 +316,8 @@ def _summary(scenario: Scenario, result: Result) -> str:
         status += f", bound {result.bound:.6g}, gap {100 * result.gap:.3f} %"
     lines.append(status)
     for key, label in (("candidate_lp_bound", "over these candidates"),
-                       ("all_tours_bound", "over all tours")):
+                       ("all_tours_bound", "over all tours"),
+                       ("route_bound", "over flights (LP)")):
         if key in result.bounds:
             value = _clean_bound(result.bounds[key])
             lines.append(f"  bound {label:<21} {value:.6g} ("
@@ -410,7 +411,15 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     result = replace(result, plan=replace(result.plan,
                                           runtime_s={"read": read_s, **result.runtime_s}))
     if args.bounds:
-        result = replace(result, bounds=_bounds(scenario, args.param_order or "2opt"))
+        bounds = _bounds(scenario, args.param_order or "2opt")
+        try:  # the route bound, started from the plan's flights (docs/optimisation.md)
+            from earlybird.route_bound import route_bound
+
+            bounds["route_bound"] = route_bound(
+                scenario, time_limit=30.0, plans=(result.plan.tours,)).value
+        except ValueError as exc:
+            print(f"earlybird: note: no route bound: {exc}", file=sys.stderr)
+        result = replace(result, bounds=bounds)
     plan = result.plan
     report = check_plan(scenario, plan_to_dict(result, scenario), verify_bounds=False)
     if not report.ok:  # a solver bug, never bad input: refuse to write the plan
