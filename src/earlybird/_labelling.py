@@ -22,6 +22,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from earlybird.solvers._numba_cache import seed_user_cache
+
 NG = 8
 """Size of each target's ng-neighbourhood (itself included)."""
 
@@ -213,3 +215,8 @@ def ng_neighbourhoods(dist: np.ndarray, size: int = NG) -> tuple[np.ndarray, np.
     rows = np.repeat(np.arange(n), size)
     pos[rows, order.ravel()] = np.tile(np.arange(size), n)
     return nodes, pos
+
+
+# Last, once every type its index names exists: a read-only installation
+# gets these kernels from the wheel too (earlybird/solvers/_numba_cache.py).
+seed_user_cache(__file__)

@@ -86,6 +86,13 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
 
     from earlybird._labelling import best_ng_route, ng_neighbourhoods
     from earlybird.bounds import target_shares
+    from earlybird.solvers.ils import _compiled
+
+    if not _compiled(best_ng_route):
+        import sys
+
+        print("earlybird: compiling the route-bound kernels (once after installation or an "
+              "upgrade, a few seconds)", file=sys.stderr, flush=True)
 
     started = time.perf_counter()
     deadline = None if time_limit is None else started + float(time_limit)

@@ -12,13 +12,16 @@ from __future__ import annotations
 
 
 def compile_kernels() -> None:
-    """Plan a tiny scenario with ``ils``: compiles every kernel with the types
-    real runs use (the types do not depend on the scenario's size)."""
+    """Plan a tiny scenario with ``ils`` and bound it: compiles every kernel
+    with the types real runs use (the types do not depend on the size)."""
     from earlybird.generate import generate_scenario
     from earlybird.solvers.ils import solve_ils
 
-    solve_ils(generate_scenario("fig1", seed=1, targets=12, drones=2, rounds=2),
-              iterations=300, restarts=2)
+    scenario = generate_scenario("fig1", seed=1, targets=12, drones=2, rounds=2)
+    solve_ils(scenario, iterations=300, restarts=2)
+    from earlybird.route_bound import route_bound
+
+    route_bound(scenario, time_limit=60.0)  # the pricing kernels (earlybird/_labelling.py)
 
 
 if __name__ == "__main__":
