@@ -284,3 +284,22 @@ def test_history_targets_are_never_planned_again(planned):
     assert flown.isdisjoint(later)
     target = Target("late", (10.0, 10.0))
     assert target.release_round == 1
+
+
+def test_plan_reserve_keeps_that_share_of_every_battery(tmp_path, capsys):
+    from earlybird.io.formats import plan_from_dict
+    from earlybird.metrics import flight_stats
+
+    s = generate_scenario("fig1", seed=6, targets=30, rounds=3)
+    scn, p = tmp_path / "s.json", tmp_path / "p.json"
+    write_scenario(s, scn)
+    assert main(["plan", str(scn), "--reserve", "0.3", "-o", str(p)]) == 0
+    data = read_plan_dict(p)
+    assert data["reserve"] == 0.3
+    plan = plan_from_dict(data, s)
+    assert plan.flights()
+    for u, _, flight in plan.flights():
+        assert flight_stats(s, u, flight).energy <= 0.7 * s.drones[u].battery + 1e-6
+    assert main(["check", str(scn), str(p)]) == 0
+    assert main(["plan", str(scn), "--reserve", "1.5", "-o", str(p)]) == 2
+    assert "--reserve: must be in [0, 1)" in capsys.readouterr().err

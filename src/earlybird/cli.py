@@ -27,7 +27,7 @@ from earlybird.io.formats import (
     write_plan,
     write_scenario,
 )
-from earlybird.plan import Plan, Result
+from earlybird.plan import Plan, Result, Status
 from earlybird.scenario import Scenario
 from earlybird.stopping import graceful_interrupt
 
@@ -93,7 +93,9 @@ def _parser() -> argparse.ArgumentParser:
                       help="finish within about S seconds (everything included) with the "
                            "best plan so far")
     plan.add_argument("--bounds", action="store_true",
-                      help="also compute the candidate LP bound and the all-tours bound")
+                      help="also compute the candidate LP, all-tours and route bounds")
+    plan.add_argument("--reserve", type=float, default=0.0, metavar="F",
+                      help="plan every flight to use at most (1 - F) of its battery")
     plan.add_argument("-o", "--output", required=True, help="plan JSON to write")
     plan.add_argument("--plot", metavar="PNG", help="also draw the plan")
 
@@ -405,9 +407,24 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     time_limit = (None if args.time_limit is None
                   else max(args.time_limit - (time.perf_counter() - args.started)
                            - min(1.0, 0.1 * args.time_limit), 0.01))
+    from earlybird.replan import with_reserve
+
+    try:
+        planning = with_reserve(scenario, args.reserve)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
     with graceful_interrupt():  # Ctrl-C: the best plan so far, status interrupted
-        result = solve(scenario, args.algorithm, time_limit=time_limit, seed=args.seed,
+        result = solve(planning, args.algorithm, time_limit=time_limit, seed=args.seed,
                        **params)
+    if planning is not scenario:  # the plan, checked against the real batteries
+        from earlybird.solvers._result import solver_result
+
+        # optimal for the reduced batteries is not optimal for the real ones
+        status = Status.FEASIBLE if result.status is Status.OPTIMAL else result.status
+        result = solver_result(scenario, result.plan.tours, solver=result.solver,
+                               status=status, runtime_s=result.runtime_s,
+                               params=result.params, algorithm=result.plan.algorithm,
+                               extras={"reserve": args.reserve})
     result = replace(result, plan=replace(result.plan,
                                           runtime_s={"read": read_s, **result.runtime_s}))
     if args.bounds:

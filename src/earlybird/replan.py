@@ -312,6 +312,8 @@ def replan(scenario: Scenario, plan: Plan, events: Events, *, method: str = "ils
         if w_free - stable * changed <= steady.objective + 1e-9:
             tours = [list(map(list, r)) for r in steady.plan.tours]
             status, kept_next = steady.status, True
+    if reserve and status is Status.OPTIMAL:  # optimal for the reduced batteries only
+        status = Status.FEASIBLE
     final = solver_result(new, tours, solver=result.solver, status=status,
                           runtime_s=result.runtime_s, params=result.params,
                           algorithm=result.plan.algorithm, fixed_rounds=k,
