@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import itertools
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -105,3 +108,31 @@ def zoned_scenario(seed: int, targets: int = 14, drones: int = 2, rounds: int = 
     moved[1] = replace(moved[1], xy=(45.0, 32.0))  # on the square's edge: reachable
     return replace(base, targets=tuple(moved), airspace=airspace,
                    name=f"zoned-{seed}" + ("-boundary" if boundary else ""))
+
+
+def feasible_flights(s: Scenario) -> list[list[np.ndarray]]:
+    """Every battery-feasible target set of each drone, flown in its best order
+    (exhaustive: for scenarios of a handful of targets)."""
+    from earlybird.metrics import flight_stats
+
+    out = []
+    for u in range(s.num_drones):
+        per = []
+        for k in range(1, s.num_targets + 1):
+            for subset in itertools.combinations(range(s.num_targets), k):
+                best = min(itertools.permutations(subset),
+                           key=lambda order: flight_stats(s, u, order).energy)
+                if flight_stats(s, u, best).energy <= s.drones[u].battery:
+                    per.append(np.array(best))
+        out.append(per)
+    return out
+
+
+def mavsdk_import(folder: Path) -> list[dict]:
+    """Import every .plan in ``folder`` with MAVSDK (tests/clients/mavsdk_import.py):
+    one record per file (its name, commands and param 4)."""
+    script = Path(__file__).parent / "clients" / "mavsdk_import.py"
+    proc = subprocess.run([sys.executable, str(script), str(folder)], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]

@@ -5,10 +5,7 @@ checked with shapely, pymavlink and MAVSDK."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,7 +17,7 @@ from earlybird.errors import InputError  # noqa: E402
 from earlybird.io.export import export_plan  # noqa: E402
 from earlybird.io.geo import read_geojson, scenario_to_geojson, to_lonlat  # noqa: E402
 from earlybird.solvers import solve  # noqa: E402
-from tests.conftest import zoned_scenario  # noqa: E402
+from tests.conftest import mavsdk_import, zoned_scenario  # noqa: E402
 
 ORIGIN = (-3.70, 40.42)
 
@@ -135,11 +132,7 @@ def test_zoned_missions_import_in_mavsdk(tmp_path, zoned):
     s, plan = zoned
     out = tmp_path / "missions"
     files = export_plan(s, plan, "qgc", out)
-    script = Path(__file__).parent / "clients" / "mavsdk_import.py"
-    proc = subprocess.run([sys.executable, str(script), str(out)], capture_output=True,
-                          text=True, timeout=120)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    imported = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    imported = mavsdk_import(out)
     assert len(imported) == len(files)
     waypoints = sum(len(r["commands"]) - 2 for r in imported)
     assert waypoints == sum(len(f) for _, _, f in plan.flights()) + _bends(s, plan)

@@ -14,6 +14,7 @@ from earlybird.generate import generate_scenario
 from earlybird.io.export import export_plan
 from earlybird.solvers import solve
 from earlybird.timeline import flight_times
+from tests.conftest import mavsdk_import
 
 
 @pytest.fixture
@@ -215,18 +216,11 @@ def test_qgc_plans_import_in_mavsdk(tmp_path):
     """MAVSDK 4.1 (a real ground-station library) imports every .plan, hostile
     ids included, with the flight's commands and NaN yaw."""
     pytest.importorskip("mavsdk")
-    import subprocess
-    import sys
-    from pathlib import Path
 
     s, plan = _hostile(tmp_path)
     out = tmp_path / "missions"
     files = export_plan(s, plan, "qgc", out)
-    script = Path(__file__).parent / "clients" / "mavsdk_import.py"
-    proc = subprocess.run([sys.executable, str(script), str(out)], capture_output=True,
-                          text=True, timeout=120)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    imported = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    imported = mavsdk_import(out)
     assert sorted(r["file"] for r in imported) == sorted(f.name for f in files)
     for row in imported:
         commands = row["commands"]

@@ -10,12 +10,12 @@ from hypothesis import strategies as st
 from earlybird.bounds import all_tours_bound
 from earlybird.candidates import candidate_tours
 from earlybird.check import check_plan
-from earlybird.metrics import compute_metrics, flight_stats
+from earlybird.metrics import compute_metrics
 from earlybird.plan import Status
 from earlybird.solvers import SOLVERS, solve
 from earlybird.solvers.gap import solve_gap
 from earlybird.solvers.opt import candidate_flights, candidate_lp_bound, solve_opt
-from tests.conftest import make_scenario, random_scenario
+from tests.conftest import feasible_flights, make_scenario, random_scenario
 
 
 def _tiny(seed, targets=6, drones=2, rounds=2, weights="ac", values=False):
@@ -40,21 +40,6 @@ def _brute_force_over(s, flights):
                 tours[u][n] = list(flights[u][p])
         best = max(best, compute_metrics(s, tours).weighted_coverage)
     return best
-
-
-def _all_feasible_subsets(s):
-    """Every battery-feasible target set of each drone, flown in its best order."""
-    out = []
-    for u in range(s.num_drones):
-        per = []
-        for k in range(1, s.num_targets + 1):
-            for subset in itertools.combinations(range(s.num_targets), k):
-                best = min(itertools.permutations(subset),
-                           key=lambda order: flight_stats(s, u, order).energy)
-                if flight_stats(s, u, best).energy <= s.drones[u].battery:
-                    per.append(np.array(best))
-        out.append(per)
-    return out
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -94,7 +79,7 @@ def test_opt_at_least_gap_at_least_half_opt(seed, rounds_weights, values):
 @pytest.mark.parametrize("seed", range(5))
 def test_all_tours_bound_holds_against_the_true_optimum_over_all_tours(seed):
     s = _tiny(seed, targets=5, drones=2, rounds=2, values=seed % 2 == 1)
-    true_opt = solve_opt(s, flights=_all_feasible_subsets(s))
+    true_opt = solve_opt(s, flights=feasible_flights(s))
     assert true_opt.status is Status.OPTIMAL
     bound = all_tours_bound(s).value
     assert bound >= true_opt.objective - 1e-9

@@ -3,36 +3,21 @@ optimum on tiny scenarios, nor below any plan a solver returns."""
 
 from __future__ import annotations
 
-import itertools
-
-import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from earlybird.bounds import all_tours_bound
-from earlybird.metrics import flight_stats
 from earlybird.route_bound import route_bound
 from earlybird.solvers import SOLVERS, solve
 from earlybird.solvers.opt import solve_opt
-from tests.conftest import make_scenario, random_scenario
+from tests.conftest import feasible_flights, make_scenario, random_scenario
 
 
 def _exhaustive_optimum(s):
-    """The best W(N) over all plans: every battery-feasible target set of each
-    drone (in its best order), any set per drone and round (an exact ILP over them)."""
-    flights = []
-    for u in range(s.num_drones):
-        per = []
-        for k in range(1, s.num_targets + 1):
-            for subset in itertools.combinations(range(s.num_targets), k):
-                best = min(itertools.permutations(subset),
-                           key=lambda order: flight_stats(s, u, order).energy)
-                if flight_stats(s, u, best).energy <= s.drones[u].battery:
-                    per.append(np.array(best))
-        flights.append(per)
-    result = solve_opt(s, flights=flights)
-    return result.objective
+    """The best W(N) over all plans: an exact ILP over every feasible target set
+    of each drone (in its best order), any set per drone and round."""
+    return solve_opt(s, flights=feasible_flights(s)).objective
 
 
 def _tiny(seed, rounds, weights="ac", values=False, heterogeneous=False, targets=6):

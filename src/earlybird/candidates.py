@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from earlybird.distances import finite_lengths
 from earlybird.scenario import Scenario
 from earlybird.stopping import Budget
 from earlybird.tsp import cyclic_tour
@@ -102,11 +103,7 @@ def _tsp_matrix(scenario: Scenario, stops: NDArray[np.intp]) -> NDArray[np.float
     (their targets are unreachable anyway)."""
     if not scenario.legs.restricted:
         return None
-    matrix = scenario.legs.rows(stops, stops)
-    finite = np.isfinite(matrix)
-    if finite.all():
-        return matrix
-    return np.where(finite, matrix, 4.0 * float(matrix[finite].max(initial=1.0)) * len(stops))
+    return finite_lengths(scenario.legs.rows(stops, stops), len(stops))
 
 
 def _read_from(cycle: NDArray[np.intp], start: int) -> NDArray[np.intp]:

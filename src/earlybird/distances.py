@@ -94,14 +94,42 @@ class Legs:
 StraightLegs = Legs
 
 
-class AirspaceLegs(Legs):
+def finite_lengths(matrix: NDArray[np.float64], stops: int) -> NDArray[np.float64]:
+    """``matrix`` with every infinite length (no path: restricted airspace)
+    replaced by one longer than any tour over ``stops`` stops, for methods
+    that need numbers (a TSP, a tree cover): such a leg is never worth flying."""
+    finite = np.isfinite(matrix)
+    if finite.all():
+        return matrix
+    return np.where(finite, matrix, 4.0 * float(matrix[finite].max(initial=1.0)) * stops)
+
+
+class _MatrixLegs(Legs):
+    """Leg lengths read from a matrix over the stops (``matrix``)."""
+
+    restricted = True
+
+    @property
+    def matrix(self) -> NDArray[np.float64]:
+        """Leg lengths between every two stops, read-only."""
+        raise NotImplementedError
+
+    def between(self, a: Any, b: Any) -> NDArray[np.float64]:
+        return self.matrix[np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp)]
+
+    def rows(self, a: Any, b: Any) -> NDArray[np.float64]:
+        return self.matrix[np.ix_(np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp))]
+
+    def kernel_matrix(self) -> NDArray[np.float64]:
+        return self.matrix
+
+
+class AirspaceLegs(_MatrixLegs):
     """Obstacle-aware leg lengths over a visibility graph (module docstring).
 
     ``inf`` between stops no path joins (a stop inside a zone or outside the
     boundary, or zones that cut one off).
     """
-
-    restricted = True
 
     def __init__(self, points: NDArray[np.float64], airspace: Airspace) -> None:
         super().__init__(points)
@@ -295,15 +323,6 @@ class AirspaceLegs(Legs):
         """Leg lengths between every two stops, shape (S, S), read-only."""
         return self._graph[5]
 
-    def between(self, a: Any, b: Any) -> NDArray[np.float64]:
-        return self.matrix[np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp)]
-
-    def rows(self, a: Any, b: Any) -> NDArray[np.float64]:
-        return self.matrix[np.ix_(np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp))]
-
-    def kernel_matrix(self) -> NDArray[np.float64]:
-        return self.matrix
-
     def subset(self, nodes: Any) -> Legs:
         return SubsetLegs(self, np.asarray(nodes, dtype=np.intp))
 
@@ -340,11 +359,9 @@ def _meets_box(a: NDArray[np.float64], b: NDArray[np.float64], box: tuple,
     return lo_t <= hi_t
 
 
-class SubsetLegs(Legs):
+class SubsetLegs(_MatrixLegs):
     """The lengths of restricted airspace over some of its stops, read from the
     full matrix (a mission's future problem: no second computation)."""
-
-    restricted = True
 
     def __init__(self, parent: AirspaceLegs, nodes: NDArray[np.intp]) -> None:
         super().__init__(parent.points[nodes])
@@ -360,15 +377,6 @@ class SubsetLegs(Legs):
     @property
     def corners(self) -> NDArray[np.float64]:
         return self.parent.corners
-
-    def between(self, a: Any, b: Any) -> NDArray[np.float64]:
-        return self.matrix[np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp)]
-
-    def rows(self, a: Any, b: Any) -> NDArray[np.float64]:
-        return self.matrix[np.ix_(np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp))]
-
-    def kernel_matrix(self) -> NDArray[np.float64]:
-        return self.matrix
 
     def path(self, a: int, b: int) -> NDArray[np.float64]:
         return self.parent.path(int(self.nodes[a]), int(self.nodes[b]))

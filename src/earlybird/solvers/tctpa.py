@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 from scipy.sparse.csgraph import minimum_spanning_tree
 
+from earlybird.distances import finite_lengths
 from earlybird.mission import released_only
 from earlybird.plan import Result, Status
 from earlybird.scenario import Scenario
@@ -72,10 +73,8 @@ def _weights(scenario: Scenario, stops: NDArray[np.intp], nodes: NDArray[np.floa
     drone = scenario.drones[0]
     energy = scenario.energy
     base = float(energy.tour_energy(0.0, 0.0, drone))
-    dist = scenario.legs.rows(stops, stops)
-    finite = np.isfinite(dist)  # restricted airspace: cut off; never a tree edge
-    if not finite.all():
-        dist = np.where(finite, dist, 4.0 * float(dist[finite].max(initial=1.0)) * len(stops))
+    # restricted airspace: a leg no path joins is never a tree edge
+    dist = finite_lengths(scenario.legs.rows(stops, stops), len(stops))
     edge = energy.tour_energy(dist, np.zeros_like(dist), drone) - base
     node = energy.tour_energy(np.zeros_like(nodes), nodes, drone) - base
     return np.asarray(edge, dtype=float), np.asarray(node, dtype=float)
