@@ -110,3 +110,33 @@ def test_the_simulation_is_an_experiment(tmp_path):
     assert set(summary) == {"static", "replan"}
     run_experiment(exp, store, workers=1)  # resumed: nothing left to run
     assert len(store.rows(exp.name)) == 4
+
+
+def test_ctrl_c_summarises_the_seeds_done(tmp_path):
+    """SIGINT stops after the current seed: the seeds done are summarised (both
+    policies each), none cut short, and the command exits 0."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from earlybird.io.formats import write_scenario
+
+    scn, faults = tmp_path / "s.json", tmp_path / "f.toml"
+    write_scenario(generate_scenario("fig1", seed=4, targets=25, rounds=4), scn)
+    faults.write_text("loss_per_flight = 0.1\n")
+    proc = subprocess.Popen([sys.executable, "-m", "earlybird.cli", "simulate", str(scn),
+                             "--faults", str(faults), "--seeds", "500", "--time-limit", "0.2",
+                             "--json", str(tmp_path / "sim.json")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    line = ""
+    while "seed 1/500 done" not in line and time.monotonic() < deadline:
+        line = proc.stderr.readline()
+    os.kill(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    assert "interrupted: the" in err
+    runs = json.loads((tmp_path / "sim.json").read_text())["runs"]
+    assert 2 <= len(runs) < 1000 and len(runs) % 2 == 0

@@ -29,7 +29,7 @@ from earlybird.io.formats import (
 )
 from earlybird.plan import Plan, Result, Status
 from earlybird.scenario import Scenario
-from earlybird.stopping import graceful_interrupt
+from earlybird.stopping import graceful_interrupt, interrupted
 
 EXIT_BAD_INPUT = 2
 EXIT_VIOLATIONS = 1
@@ -735,10 +735,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     try:
         with graceful_interrupt():
             for seed in range(1, args.seeds + 1):
-                for policy in policies:
-                    outcomes.append(simulate_mission(scenario, faults, policy, seed,
-                                                     method=args.algorithm,
-                                                     time_limit=args.time_limit))
+                runs = [simulate_mission(scenario, faults, policy, seed, method=args.algorithm,
+                                         time_limit=args.time_limit) for policy in policies]
+                if interrupted():  # a mission cut short by Ctrl-C is not a mission
+                    raise KeyboardInterrupt
+                outcomes += runs  # both policies of a seed, or neither: paired
                 print(f"seed {seed}/{args.seeds} done, {time.perf_counter() - started:.0f} s",
                       file=sys.stderr, flush=True)
     except KeyboardInterrupt:
