@@ -34,6 +34,8 @@ EARLYBIRD = [sys.executable, "-m", "earlybird.cli"]
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="replan runs per seed; the table gives the median and the slowest")
     ap.add_argument("--out", default=str(REPO / "benchmarks" / "results" / "replan.md"))
     args = ap.parse_args()
     from earlybird.io.formats import plan_from_dict, read_plan_dict, read_scenario
@@ -57,8 +59,13 @@ def main() -> None:
             ev = tmp / f"e{seed}.json"
             ev.write_text(json.dumps(events))
             new_scn, new_plan = tmp / f"s{seed}b.json", tmp / f"p{seed}b.json"
-            wall, rss, out = run_child([*EARLYBIRD, "replan", str(scn), str(plan), str(ev),
-                                        "-o", str(new_plan), "--scenario-out", str(new_scn)])
+            walls = []
+            for _ in range(args.repeats):
+                wall, rss, out = run_child([*EARLYBIRD, "replan", str(scn), str(plan), str(ev),
+                                            "-o", str(new_plan), "--scenario-out",
+                                            str(new_scn)])
+                walls.append(wall)
+            wall = float(np.median(walls))
             ok = subprocess.run([*EARLYBIRD, "check", str(new_scn), str(new_plan)],
                                 capture_output=True).returncode == 0
             w_new, w_repaired = map(float, re.search(
@@ -70,22 +77,24 @@ def main() -> None:
             scratch = solve(scenario, "ils", history=history, fixed_rounds=1, seed=seed,
                             time_limit=wall)
             scratch_s = time.perf_counter() - started
-            rows.append((seed, wall, rss, w_new, w_repaired, scratch.objective, scratch_s,
+            rows.append((seed, wall, max(walls), rss, w_new, w_repaired, scratch.objective, scratch_s,
                          "OK" if ok else "FAILED"))
             print(rows[-1], flush=True)
+    load = os.getloadavg()[0]
     lines = ["# Replanning between rounds", "",
              f"Recorded {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by "
              f"`benchmarks/bench_replan.py` on {platform.machine()}, {os.cpu_count()} cores, "
-             f"Python {platform.python_version()}. `paper` preset, 650 targets, default plan; "
+             f"Python {platform.python_version()}, load average {load:.2f} at the end. "
+             f"`paper` preset, 650 targets, default plan; "
              "after round 1 drone u2 is lost and 30 targets are added. `replan` is the whole "
-             "process (default `ils`, warm-started from what is left of the old plan); "
+             f"process, run {args.repeats} times per seed (median and slowest) (default `ils`, warm-started from what is left of the old plan); "
              "\"repaired\" is the old plan without the lost drone's flights (new targets not "
              "flown); \"from scratch\" is `ils` on the remaining rounds without the warm start, "
              "in process, given the replan's wall time as its limit.", "",
-             "| seed | replan wall (s) | peak RSS (MiB) | W replan | W repaired | "
-             "W from scratch (s) | check |", "| --- | --- | --- | --- | --- | --- | --- |"]
-    for seed, wall, rss, w_new, w_rep, w_scr, scr_s, ok in rows:
-        lines.append(f"| {seed} | {wall:.2f} | {rss:.0f} | {w_new:.0f} | {w_rep:.0f} | "
+             "| seed | replan wall median (s) | slowest (s) | peak RSS (MiB) | W replan | W repaired | "
+             "W from scratch (s) | check |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for seed, wall, slowest, rss, w_new, w_rep, w_scr, scr_s, ok in rows:
+        lines.append(f"| {seed} | {wall:.2f} | {slowest:.2f} | {rss:.0f} | {w_new:.0f} | {w_rep:.0f} | "
                      f"{w_scr:.0f} ({scr_s:.2f}) | {ok} |")
     lines.append("")
     Path(args.out).write_text("\n".join(lines) + "\n")

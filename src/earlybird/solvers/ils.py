@@ -175,8 +175,8 @@ def solve_ils(
         weights=weights, neighbours=np.ascontiguousarray(neighbours, np.int64),
         eps=improvement_threshold(np.vstack([scenario.target_xy, scenario.depot_xy])))
     names = [start, "gap" if start == "empty" else "empty"][: max(1, min(restarts, 2))]
-    if warm is not None:  # the plan being replanned comes first
-        start, names = "warm", ["warm", *names[:1]]
+    if warm is not None:  # the plan being replanned comes first (and alone
+        start, names = "warm", ["warm", *names[:1]][: max(1, min(restarts, 2))]  # if 1 run)
         warm = repair(scenario, warm)
     starts = {}
     for name in names:
