@@ -27,22 +27,45 @@ from earlybird.solvers._numba_cache import seed_user_cache
 NG = 8
 """Size of each target's ng-neighbourhood (itself included)."""
 
+PER_NODE = 1024
+"""Labels kept per target for dominance checks (later ones are extended
+but not compared: fewer are pruned, none is lost)."""
+
 
 @njit(cache=True)
 def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes, ng_pos,
-                  max_labels, threshold=np.inf, k_max=0):
+                  max_labels, threshold=np.inf, k_max=0, share_cost=None, incumbent=0.0):
     """(best prize, its route, complete, best elementary prize, its route) over
     ng-routes from ``depot`` and back within ``battery``; targets with prize
     <= 0 are skipped. Elementary routes are tracked for up to 128 targets
     (a route as a column must visit each target once); beyond, the
     elementary result is the best route's, deduplicated by the caller.
     With ``k_max`` > 0, also up to ``k_max`` more elementary routes of prize
-    above ``threshold`` (the best first), as rows of a -1 padded array.
+    above ``threshold`` (the best first, at most one ending at each target),
+    as rows of a -1 padded array.
 
     ``dist``: leg lengths over targets 0..n-1 and the depot node; ``ng_nodes[j]``:
     N(j) (-1 padded); ``ng_pos[i, k]``: k's position in N(i), or -1.
+
+    ``share_cost[j]`` (optional): a lower bound on the energy any flight spends
+    on target j beyond the energy of the label that reaches it (its hover and
+    half its two shortest legs). A label whose prize plus the fractional
+    knapsack of prizes within its energy left cannot beat the best route so
+    far, nor ``threshold``, is not extended: the best route is still exact
+    when it beats ``threshold``, and otherwise no route beats ``threshold``.
+    ``incumbent``: the prize of a flight known to the caller; the best prize
+    returned is then at least that, with an empty route when none beats it.
     """
     n = prize.shape[0]
+    bounded = share_cost is not None
+    if bounded:  # targets by prize per energy, the free ones first
+        ratio = np.empty(n)
+        for j in range(n):
+            c = share_cost[j]
+            ratio[j] = np.inf if c <= 0 else prize[j] / c
+        by_ratio = np.argsort(-ratio)
+    else:
+        by_ratio = np.arange(0, dtype=np.int64)
     cap = max_labels
     lab_node = np.empty(cap, np.int64)
     lab_energy = np.empty(cap)
@@ -56,10 +79,10 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
     track = n <= 128
     best_elem, best_elem_label = 0.0, -1
     # per target: the labels there (indices), for dominance
-    per_node = np.full((n, 64), -1, np.int64)
+    per_node = np.full((n, PER_NODE), -1, np.int64)
     per_count = np.zeros(n, np.int64)
     count = 0
-    best, best_label = 0.0, -1
+    best, best_label = incumbent, -1  # a known flight's prize (its route empty)
     complete = True
     for j in range(n):  # first legs from the depot
         if prize[j] <= 0:
@@ -82,7 +105,7 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
                 lab_v1[count] = np.int64(1) << (j - 64)
         if prize[j] > best_elem:
             best_elem, best_elem_label = prize[j], count
-        if per_count[j] < 64:
+        if per_count[j] < PER_NODE:
             per_node[j, per_count[j]] = count
             per_count[j] += 1
         if prize[j] > best:
@@ -94,6 +117,23 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
             head += 1
             continue
         i = lab_node[head]
+        if bounded:  # the completion bound (docstring)
+            left = battery - lab_energy[head]
+            ub = lab_prize[head]
+            for q in range(n):
+                j = by_ratio[q]
+                if prize[j] <= 0:
+                    continue
+                c = share_cost[j]
+                if c <= left:
+                    ub += prize[j]
+                    left -= max(c, 0.0)
+                else:
+                    ub += prize[j] * left / c
+                    break
+            if ub <= max(best, threshold) + 1e-12:
+                head += 1
+                continue
         for j in range(n):
             if prize[j] <= 0 or j == i:
                 continue
@@ -155,7 +195,7 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
                 if per_node[j, t] < 0:
                     slot = t
                     break
-            if slot < 0 and per_count[j] < 64:
+            if slot < 0 and per_count[j] < PER_NODE:
                 slot = per_count[j]
                 per_count[j] += 1
             if slot >= 0:
@@ -171,13 +211,15 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
     elementary = _route(best_elem_label, lab_node, lab_parent)
     more = np.full((0, 1), -1, np.int64)
     if k_max > 0 and track:
-        picks = np.empty(count, np.int64)
-        m = 0
+        # the best elementary label ending at each target (diverse columns,
+        # not the prefixes of one route)
+        end_best = np.full(n, -1, np.int64)
         for q in range(count):
             if lab_elem[q] and lab_prize[q] > threshold:
-                picks[m] = q
-                m += 1
-        picks = picks[:m]
+                j = lab_node[q]
+                if end_best[j] < 0 or lab_prize[q] > lab_prize[end_best[j]]:
+                    end_best[j] = q
+        picks = end_best[end_best >= 0]
         order = np.argsort(-lab_prize[picks])[:k_max]
         width = 1
         for q in order:

@@ -33,6 +33,7 @@ ng-routes. Proof sketch and measurements: ``docs/optimisation.md``.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections import Counter
 from dataclasses import dataclass
@@ -42,6 +43,8 @@ import numpy as np
 
 from earlybird.energy import linear_form
 from earlybird.scenario import Scenario
+
+_log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -74,12 +77,18 @@ def _classes(scenario: Scenario, rounds: int) -> tuple[list[list[int]], np.ndarr
 
 def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                 plans: tuple = (), max_iterations: int = 500,
-                max_labels: int = 300_000, ng_limit: int = 400) -> RouteBound:
+                max_labels: int = 300_000, ng_limit: int = 400,
+                smoothing: float = 0.5, heuristic_seeds: int = 5) -> RouteBound:
     """The column-generation bound of the module docstring.
 
     ``plans``: tours (``tours[u][k]``) whose flights start the column pool.
     Pricing by ng-route labelling when at most ``ng_limit`` targets are
-    reachable (else the knapsack bound prices alone).
+    reachable (else the knapsack bound prices alone), at duals smoothed
+    towards those of the best bound so far by ``smoothing`` (Wentges; 0: the
+    LP's duals). Before each labelling, the ``heuristic_seeds`` columns of
+    best reduced cost are improved by dropping and inserting targets
+    (:func:`_improve`), which gives columns fast and the labelling a prize
+    to beat.
     """
     from scipy.optimize import linprog
     from scipy.sparse import coo_matrix
@@ -122,18 +131,23 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         ng_nodes, ng_pos = ng_neighbourhoods(dist[:n, :n])
         cap = scenario.batteries[u] - b[u] * float(scenario.depot_distance_m[u].min())
         cost = hover + b[u] * shares[u]
-        data.append((u, dist, hover, ok, ng_nodes, ng_pos, cap, cost))
+        data.append((u, dist, hover, ok, ng_nodes, ng_pos, cap, cost,
+                     np.ascontiguousarray(cost * (1 - 1e-9), dtype=float)))
     # the column pool per class: flights as (target, visits) pairs (an ng-route
     # may visit a target twice; it then counts twice in the coverage rows)
     columns: list[tuple[int, tuple[tuple[int, int], ...]]] = []
     seen: set[tuple[int, tuple[tuple[int, int], ...]]] = set()
 
+    orders: list[list[int]] = []  # each column's flight, in order
+
     def add(c: int, route: Any) -> bool:
-        visits = tuple(sorted(Counter(int(t) for t in route if int(t) >= 0).items()))
+        route = [int(t) for t in route if int(t) >= 0]
+        visits = tuple(sorted(Counter(route).items()))
         if not visits or (c, visits) in seen:
             return False
         seen.add((c, visits))
         columns.append((c, visits))
+        orders.append(route)
         return True
 
     for c, entry in enumerate(data):
@@ -149,6 +163,64 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     y_index[y_ok] = np.arange(int(y_ok.sum()))
     n_y = int(y_ok.sum())
     best_bound = float(values.sum() * weights[0])  # everything in round 1
+    centre = None
+
+    def _price(pi: np.ndarray, sigma: np.ndarray, mu: np.ndarray, lp_pi: np.ndarray,
+               lp_mu: np.ndarray) -> tuple[float, bool, bool]:
+        """The Lagrangian bound at duals (pi, sigma, mu); whether a column of
+        positive reduced cost at the LP's duals was added; whether no ng-route
+        prices out at (pi, mu) (then the bound is the LP over ng-routes)."""
+        bound = float(sigma.sum())
+        added = False
+        complete_all = True
+
+        def offer(c: int, nn: int, route: Any) -> None:
+            nonlocal added
+            route = [int(t) for t in route if int(t) >= 0]
+            gain = float(lp_pi[nn, route].sum()) - float(lp_mu[c, nn])
+            if add(c, route) and gain > 1e-7 * max(1.0, abs(float(lp_mu[c, nn]))):
+                added = True
+
+        for c, (u, dist, hover, ok, ng_nodes, ng_pos, cap, cost, completion) in enumerate(data):
+            mine = [k for k, (owner, _) in enumerate(columns) if owner == c]
+            for nn in range(rounds):
+                if m[c, nn] == 0:
+                    continue
+                prize = np.where(ok, pi[nn], 0.0)
+                value = _fractional_knapsack(prize, cost, cap)
+                tol = 1e-7 * max(1.0, abs(float(mu[c, nn])))
+                # heuristic pricing first: the best known flights of the
+                # class, improved by dropping and inserting targets; its best
+                # prize is a flight's, so the labelling need only beat it
+                found = 0.0
+                if mine:
+                    gains = [sum(prize[j] * t for j, t in columns[k][1]) for k in mine]
+                    for k in np.argsort(gains)[::-1][:heuristic_seeds]:
+                        route, got = _improve(orders[mine[k]], prize, dist, hover, float(b[u]),
+                                              float(scenario.batteries[u]), n)
+                        found = max(found, got)
+                        if got > mu[c, nn] + tol:
+                            offer(c, nn, route)
+                if n <= ng_limit and (deadline is None or time.perf_counter() < deadline):
+                    best, ng_route, complete, elem, route, more = best_ng_route(
+                        dist, n, np.ascontiguousarray(prize), hover, float(b[u]),
+                        float(scenario.batteries[u]), ng_nodes, ng_pos, max_labels,
+                        float(mu[c, nn]) + tol, 30, completion, found)
+                    for row in more:  # more columns a pricing round: fewer LP solves
+                        offer(c, nn, row)
+                    if complete:
+                        value = min(value, float(best))
+                    if not complete or best > mu[c, nn] + tol:
+                        complete_all = False  # some ng-route may still price out
+                    if elem > mu[c, nn] + tol:
+                        offer(c, nn, route)
+                    if best > mu[c, nn] + tol:  # the ng-route itself (repeats count twice)
+                        offer(c, nn, ng_route)
+                else:
+                    complete_all = False
+                bound += m[c, nn] * max(mu[c, nn], value)
+        return bound, added, complete_all
+
     lp_value, proven, iterations = best_bound, False, 0
     stopped = "iterations"
     while iterations < max_iterations:
@@ -196,43 +268,37 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
             break
         lp_value = -float(res.fun)
         duals = -np.asarray(res.ineqlin.marginals)
-        pi = np.zeros((rounds, n))
-        pi[y_ok] = duals[:n_y]
-        sigma = duals[n_y:n_y + n]
-        mu = duals[base:].reshape(len(classes), rounds)
-        bound = float(sigma.sum())
-        added = False
-        complete_all = True
-        for c, (u, dist, hover, ok, ng_nodes, ng_pos, cap, cost) in enumerate(data):
-            for nn in range(rounds):
-                if m[c, nn] == 0:
-                    continue
-                prize = np.where(ok, pi[nn], 0.0)
-                upper_prize = _fractional_knapsack(prize, cost, cap)
-                value = upper_prize
-                tol = 1e-7 * max(1.0, abs(float(mu[c, nn])))
-                if n <= ng_limit and (deadline is None or time.perf_counter() < deadline):
-                    best, ng_route, complete, elem, route, more = best_ng_route(
-                        dist, n, np.ascontiguousarray(prize), hover, float(b[u]),
-                        float(scenario.batteries[u]), ng_nodes, ng_pos, max_labels,
-                        float(mu[c, nn]) + 1e-7 * max(1.0, abs(float(mu[c, nn]))), 30)
-                    for row in more:  # more columns a pricing round: fewer LP solves
-                        added |= add(c, row)
-                    if complete:
-                        value = min(value, float(best))
-                    if not complete or best > mu[c, nn] + tol:
-                        complete_all = False  # some ng-route may still price out
-                    if elem > mu[c, nn] + tol:
-                        added |= add(c, route)
-                    if best > mu[c, nn] + tol:  # the ng-route itself (repeats count twice)
-                        added |= add(c, ng_route)
-                else:
-                    complete_all = False
-                bound += m[c, nn] * max(mu[c, nn], value)
-        best_bound = min(best_bound, bound * (1 + 1e-9) + 1e-9)
-        if complete_all:  # no ng-route prices out: the LP is the ng-route LP, a bound
-            proven, stopped = True, "converged"
+        lp_pi = np.zeros((rounds, n))
+        lp_pi[y_ok] = duals[:n_y]
+        lp_sigma = duals[n_y:n_y + n]
+        lp_mu = duals[base:].reshape(len(classes), rounds)
+        # Wentges smoothing: price at a point between the best-bound duals so
+        # far (the centre) and the LP's; both are dual feasible, so is the mix
+        # and its Lagrangian bound is valid. A pricing that finds no column
+        # of positive reduced cost at the LP's duals (a mis-price) is redone
+        # at the LP's duals themselves.
+        for alpha in ((smoothing, 0.0) if centre is not None and smoothing > 0 else (0.0,)):
+            if alpha > 0:
+                pi = alpha * centre[0] + (1 - alpha) * lp_pi
+                sigma = alpha * centre[1] + (1 - alpha) * lp_sigma
+                mu = alpha * centre[2] + (1 - alpha) * lp_mu
+            else:
+                pi, sigma, mu = lp_pi, lp_sigma, lp_mu
+            bound, added, complete_all = _price(pi, sigma, mu, lp_pi, lp_mu)
+            if bound < best_bound:
+                centre = (pi, sigma, mu)
+            best_bound = min(best_bound, bound * (1 + 1e-9) + 1e-9)
+            if added:
+                break
+        _log.debug("iteration %d: LP %.6g, Lagrangian %.6g, bound %.6g, %d columns, "
+                   "smoothing %.2f, %.2f s", iterations, lp_value, bound, best_bound,
+                   len(columns), alpha, time.perf_counter() - started)
+        if complete_all and alpha == 0.0:  # no ng-route prices out: the LP is the
+            proven, stopped = True, "converged"  # ng-route LP, a bound
             best_bound = min(best_bound, lp_value * (1 + 1e-9) + 1e-9)
+            break
+        if best_bound <= lp_value * (1 + 1e-9) + 1e-9:  # the bounds met: the LP optimum
+            proven, stopped = True, "converged"
             break
         if not added:  # nothing new prices out (round-off): the Lagrangian bound stays
             stopped = "stalled"
@@ -265,3 +331,35 @@ def _fractional_knapsack(prize: np.ndarray, cost: np.ndarray, capacity: float) -
             total += float(p[k]) * left / float(w[k])
             break
     return total
+
+
+def _improve(route: list[int], prize: np.ndarray, dist: np.ndarray, hover: np.ndarray,
+             per_metre: float, battery: float, depot: int) -> tuple[list[int], float]:
+    """A flight made better for ``prize``: targets of no prize dropped, then
+    the target of most prize per extra energy inserted at its cheapest place,
+    while one fits the battery. Returns (flight, its prize); the prize counts
+    a target once (the flight is elementary)."""
+    route = list(dict.fromkeys(j for j in route if prize[j] > 0))
+    path = np.array([depot, *route, depot])
+    energy = per_metre * float(dist[path[:-1], path[1:]].sum()) + float(hover[route].sum())
+    if energy > battery + 1e-9:  # not a flight of this class: start empty
+        route, path, energy = [], np.array([depot, depot]), 0.0
+    free = prize > 0
+    free[route] = False
+    while free.any():
+        cand = np.flatnonzero(free)
+        a, z = path[:-1], path[1:]
+        extra = per_metre * (dist[a][:, cand] + dist[cand][:, z].T - dist[a, z][:, None])
+        where = extra.argmin(axis=0)
+        delta = extra[where, np.arange(len(cand))] + hover[cand]
+        fits = energy + delta <= battery + 1e-9
+        if not fits.any():
+            break
+        score = np.where(fits, prize[cand] / np.maximum(delta, 1e-12), -np.inf)
+        k = int(score.argmax())
+        j = int(cand[k])
+        path = np.insert(path, where[k] + 1, j)
+        energy += float(delta[k])
+        free[j] = False
+    route = [int(j) for j in path[1:-1]]
+    return route, float(prize[route].sum())
