@@ -77,8 +77,8 @@ def main() -> None:
             scratch = solve(scenario, "ils", history=history, fixed_rounds=1, seed=seed,
                             time_limit=wall)
             scratch_s = time.perf_counter() - started
-            rows.append((seed, wall, max(walls), rss, w_new, w_repaired, scratch.objective, scratch_s,
-                         "OK" if ok else "FAILED"))
+            rows.append((seed, wall, max(walls), rss, w_new, w_repaired, scratch.objective,
+                         scratch_s, "OK" if ok else "FAILED"))
             print(rows[-1], flush=True)
     load = os.getloadavg()[0]
     lines = ["# Replanning between rounds", "",
@@ -87,15 +87,17 @@ def main() -> None:
              f"Python {platform.python_version()}, load average {load:.2f} at the end. "
              f"`paper` preset, 650 targets, default plan; "
              "after round 1 drone u2 is lost and 30 targets are added. `replan` is the whole "
-             f"process, run {args.repeats} times per seed (median and slowest) (default `ils`, warm-started from what is left of the old plan); "
+             f"process, run {args.repeats} times per seed (median and slowest; default `ils`, "
+             "warm-started from what is left of the old plan); "
              "\"repaired\" is the old plan without the lost drone's flights (new targets not "
              "flown); \"from scratch\" is `ils` on the remaining rounds without the warm start, "
              "in process, given the replan's wall time as its limit.", "",
-             "| seed | replan wall median (s) | slowest (s) | peak RSS (MiB) | W replan | W repaired | "
-             "W from scratch (s) | check |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| seed | replan wall median (s) | slowest (s) | peak RSS (MiB) | W replan | "
+             "W repaired | W from scratch (s) | check |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for seed, wall, slowest, rss, w_new, w_rep, w_scr, scr_s, ok in rows:
-        lines.append(f"| {seed} | {wall:.2f} | {slowest:.2f} | {rss:.0f} | {w_new:.0f} | {w_rep:.0f} | "
-                     f"{w_scr:.0f} ({scr_s:.2f}) | {ok} |")
+        lines.append(f"| {seed} | {wall:.2f} | {slowest:.2f} | {rss:.0f} | {w_new:.0f} | "
+                     f"{w_rep:.0f} | {w_scr:.0f} ({scr_s:.2f}) | {ok} |")
     lines.append("")
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -104,3 +104,75 @@ def test_plan_bounds_writes_the_route_bound_and_check_holds_it_to_w(tmp_path, ca
     p.write_text(json.dumps(data))
     assert main(["check", str(scn), str(p)]) != 0
     assert "route_bound" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+@pytest.mark.parametrize("max_labels", [1, 5, 40])
+def test_a_labelling_cut_short_still_bounds_the_optimum(seed, max_labels):
+    """With a label cap that stops every pricing early, the bound rests on the
+    labels left (their completion bounds): still never below the optimum."""
+    s = _tiny(seed, rounds=2, values=True, targets=8)
+    best = _exhaustive_optimum(s)
+    bound = route_bound(s, max_labels=max_labels, heuristic_seeds=0, smoothing=0.0)
+    assert bound.value >= best - 1e-6
+
+
+def _best_elementary(dist, prize, hover, battery):
+    """The best prize of an elementary flight from the depot (node n) and
+    back within ``battery`` (energy: metres + hover), by DP over subsets."""
+    import numpy as np
+
+    n = len(prize)
+    inf = float("inf")
+    energy = np.full((1 << n, n), inf)  # least energy to visit S, ending at j
+    for j in range(n):
+        energy[1 << j, j] = dist[n, j] + hover[j]
+    best = 0.0
+    for mask in range(1, 1 << n):
+        for j in range(n):
+            e = energy[mask, j]
+            if e == inf:
+                continue
+            if e + dist[j, n] <= battery + 1e-9:
+                best = max(best, sum(prize[k] for k in range(n) if mask >> k & 1))
+            for k in range(n):
+                if not mask >> k & 1:
+                    nxt = mask | 1 << k
+                    energy[nxt, k] = min(energy[nxt, k], e + dist[j, k] + hover[k])
+    return best
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000), st.floats(0.0, 1.0))
+def test_completion_pruning_never_loses_the_best_elementary_flight(seed, spread):
+    """The completion bound and an incumbent prune labels, never an
+    elementary flight that beats the cut: the best prize returned is at least
+    the best elementary flight's, found by DP (complete or cut short, with
+    the frontier then)."""
+    import numpy as np
+
+    from earlybird._labelling import best_ng_route, ng_neighbourhoods
+
+    rng = np.random.default_rng(seed)
+    n = 8
+    xy = rng.uniform(0, 100, (n + 1, 2))
+    dist = np.ascontiguousarray(np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1)))
+    prize = np.ascontiguousarray(rng.uniform(-spread, 1.0, n))
+    hover = np.full(n, 2.0)
+    battery = 250.0
+    elementary = _best_elementary(dist, np.maximum(prize, 0.0), hover, battery)
+    ng_nodes, ng_pos = ng_neighbourhoods(dist[:n, :n])
+    others = np.sort(dist[:n, :n] + np.diag(np.full(n, np.inf)), axis=1)[:, :2]
+    share = np.minimum(others, dist[:n, n:n + 1]).sum(axis=1) / 2  # <= half the 2 nearest
+    completion = np.ascontiguousarray(hover + share)
+    full = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, 10**6)
+    pruned = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, 10**6,
+                           0.0, 0, completion, 0.0)
+    assert pruned[2] and full[2]
+    assert full[0] >= elementary - 1e-9  # ng-routes contain every elementary flight
+    assert pruned[0] >= elementary - 1e-9
+    assert pruned[0] <= full[0] + 1e-9
+    for cap in (1, 3, 10):
+        cut = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, cap,
+                            0.0, 0, completion, 0.0)
+        assert max(cut[0], cut[6]) >= elementary - 1e-9  # cut short: the frontier bounds it

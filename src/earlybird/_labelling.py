@@ -35,8 +35,9 @@ but not compared: fewer are pruned, none is lost)."""
 @njit(cache=True)
 def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes, ng_pos,
                   max_labels, threshold=np.inf, k_max=0, share_cost=None, incumbent=0.0):
-    """(best prize, its route, complete, best elementary prize, its route) over
-    ng-routes from ``depot`` and back within ``battery``; targets with prize
+    """(best prize, its route, complete, best elementary prize, its route,
+    more routes, frontier) over ng-routes from ``depot`` and back within
+    ``battery``; targets with prize
     <= 0 are skipped. Elementary routes are tracked for up to 128 targets
     (a route as a column must visit each target once); beyond, the
     elementary result is the best route's, deduplicated by the caller.
@@ -51,10 +52,20 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
     on target j beyond the energy of the label that reaches it (its hover and
     half its two shortest legs). A label whose prize plus the fractional
     knapsack of prizes within its energy left cannot beat the best route so
-    far, nor ``threshold``, is not extended: the best route is still exact
-    when it beats ``threshold``, and otherwise no route beats ``threshold``.
+    far, nor ``threshold``, is not extended. That bound holds for elementary
+    completions (an ng-route may collect a prize twice), and dominance maps
+    an elementary flight onto a dominating label's extension with the same
+    (elementary) completion, so no elementary flight that beats
+    ``threshold`` is lost: the best prize returned is at least the best
+    elementary flight's when that beats ``threshold``, and otherwise no
+    elementary flight beats ``threshold``; that is all the bound needs.
     ``incumbent``: the prize of a flight known to the caller; the best prize
     returned is then at least that, with an empty route when none beats it.
+
+    ``frontier``: when the label cap cut the search short (``complete``
+    False), a bound on the prize of every route it did not see (the best
+    completion bound of the labels left; infinite without ``share_cost``):
+    then no elementary flight beats max(best, threshold, frontier).
     """
     n = prize.shape[0]
     bounded = share_cost is not None
@@ -111,6 +122,7 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
         if prize[j] > best:
             best, best_label = prize[j], count
         count += 1
+    started = complete  # every first leg has its label
     head = 0
     while head < count and complete:
         if not lab_alive[head]:
@@ -118,20 +130,9 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
             continue
         i = lab_node[head]
         if bounded:  # the completion bound (docstring)
-            left = battery - lab_energy[head]
-            ub = lab_prize[head]
-            for q in range(n):
-                j = by_ratio[q]
-                if prize[j] <= 0:
-                    continue
-                c = share_cost[j]
-                if c <= left:
-                    ub += prize[j]
-                    left -= max(c, 0.0)
-                else:
-                    ub += prize[j] * left / c
-                    break
-            if ub <= max(best, threshold) + 1e-12:
+            ub = lab_prize[head] + _completion(prize, share_cost, by_ratio,
+                                               battery - lab_energy[head])
+            if ub <= max(best, threshold):
                 head += 1
                 continue
         for j in range(n):
@@ -165,6 +166,9 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
                     break
             if dominated:
                 continue
+            if count >= cap:  # before the new label retires any: none is lost
+                complete = False
+                break
             for t in range(per_count[j]):  # the new label may dominate old ones
                 other = per_node[j, t]
                 if other < 0 or not lab_alive[other]:
@@ -173,9 +177,6 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
                         and (mem & lab_mem[other]) == mem):
                     lab_alive[other] = False
                     per_node[j, t] = -1
-            if count >= cap:
-                complete = False
-                break
             lab_node[count], lab_energy[count], lab_prize[count] = j, e, value
             lab_mem[count], lab_parent[count], lab_alive[count] = mem, head, True
             if track:
@@ -204,6 +205,19 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
                 best, best_label = value, count
             count += 1
         head += 1
+    # Cut short: every route not seen extends a label from head on (the
+    # others were extended, pruned below the cut, or dominated by one that
+    # was), so the best of their completion bounds bounds it.
+    frontier = -np.inf
+    if not complete:
+        frontier = np.inf
+        if bounded and started:
+            frontier = -np.inf
+            for q in range(head, count):
+                if lab_alive[q]:
+                    ub = lab_prize[q] + _completion(prize, share_cost, by_ratio,
+                                                    battery - lab_energy[q])
+                    frontier = max(frontier, ub)
     # the routes of the best labels (targets may repeat in an ng-route)
     if not track:
         best_elem_label, best_elem = best_label, best
@@ -228,7 +242,26 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
         for r in range(len(order)):
             path = _route(picks[order[r]], lab_node, lab_parent)
             more[r, : len(path)] = path
-    return best, route, complete, best_elem, elementary, more
+    return best, route, complete, best_elem, elementary, more, frontier
+
+
+@njit(cache=True)
+def _completion(prize, share_cost, by_ratio, left):
+    """The fractional knapsack of positive prizes, each target costing its
+    ``share_cost``, within energy ``left`` (targets by prize per energy)."""
+    total = 0.0
+    for q in range(by_ratio.shape[0]):
+        j = by_ratio[q]
+        if prize[j] <= 0:
+            continue
+        c = share_cost[j]
+        if c <= left:
+            total += prize[j]
+            left -= max(c, 0.0)
+        else:
+            total += prize[j] * left / c
+            break
+    return total
 
 
 @njit(cache=True)
@@ -247,11 +280,16 @@ def _route(label, lab_node, lab_parent):
 
 
 def ng_neighbourhoods(dist: np.ndarray, size: int = NG) -> tuple[np.ndarray, np.ndarray]:
-    """N(i) = i and its size-1 nearest targets (by leg length); positions."""
+    """N(i) = i and its size-1 nearest targets (by leg length); positions.
+    ``size`` from 3 (the completion bound needs each target's two nearest
+    in its neighbourhood) to 63 (the memory is a 64-bit word)."""
+    if not 3 <= size <= 63:
+        raise ValueError(f"ng-neighbourhood size must be in 3..63, got {size}")
     n = dist.shape[0]
+    width = size
     size = min(size, n)
     order = np.argsort(dist + np.diag(np.full(n, -1.0)), axis=1, kind="stable")[:, :size]
-    nodes = np.full((n, NG), -1, dtype=np.int64)
+    nodes = np.full((n, width), -1, dtype=np.int64)
     nodes[:, :size] = order
     pos = np.full((n, n), -1, dtype=np.int64)
     rows = np.repeat(np.arange(n), size)

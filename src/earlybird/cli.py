@@ -483,14 +483,19 @@ def _cmd_bound(args: argparse.Namespace) -> int:
               "all_tours_bound": "all tours (knapsack LP, see earlybird.bounds)",
               "route_bound": "LP over flights (column generation, ng-routes)"}
     note = ""
+    run: dict[str, object] = {}
     if not args.no_routes:
         from earlybird.route_bound import route_bound
 
         try:
             with graceful_interrupt():
                 rb = route_bound(scenario, time_limit=args.time_limit,
-                                 plans=(plan.tours,) if plan is not None else ())
+                                 plans=(plan.tours,) if plan is not None else (),
+                                 progress=_bound_progress() if sys.stderr.isatty() else None)
             bounds["route_bound"] = rb.value
+            run = {"iterations": rb.iterations, "columns": rb.columns,
+                   "seconds": round(rb.seconds, 3), "stopped": rb.stopped,
+                   "proven": rb.proven}
             note = (f"{rb.iterations} iterations, {rb.columns} columns, {rb.seconds:.1f} s, "
                     + ("converged" if rb.proven else f"stopped early ({rb.stopped}; still valid)"))
         except ValueError as exc:
@@ -502,6 +507,8 @@ def _cmd_bound(args: argparse.Namespace) -> int:
         if best_key is not None:
             out["bound"] = _clean_bound(valid[best_key])
             out["tight"] = best_key
+        if run:
+            out["route_bound_run"] = run
         if plan is not None and best_key is not None:
             value = _clean_bound(valid[best_key])
             w = plan.metrics.weighted_coverage
@@ -526,6 +533,19 @@ def _cmd_bound(args: argparse.Namespace) -> int:
     if not bounds:
         return EXIT_BAD_INPUT
     return 0
+
+
+def _bound_progress() -> Any:
+    """Every 5 s on a terminal: the route bound so far (Ctrl-C keeps it)."""
+    last = [time.perf_counter()]
+
+    def show(iteration: int, bound: float, seconds: float) -> None:
+        if time.perf_counter() - last[0] >= 5.0:
+            last[0] = time.perf_counter()
+            print(f"earlybird: route bound {bound:.6g} after {iteration} iterations, "
+                  f"{seconds:.0f} s (Ctrl-C stops; still valid)", file=sys.stderr, flush=True)
+
+    return show
 
 
 def _clean_bound(value: float) -> float:

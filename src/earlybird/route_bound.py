@@ -21,14 +21,17 @@ are all present, so pi + sigma >= w v already holds), hence
 
     W(N) <= sum_i sigma_i + sum_{c,n} m[c,n] max(mu[c,n], U[c,n])
 
-for any upper bound U[c,n] >= P*[c,n]. U comes from the best ng-route
-(:mod:`earlybird._labelling`: ng-routes contain every elementary flight, so
-their best prize is >= P*), when its labelling completes within its label
-cap, and otherwise from the fractional knapsack of prizes against each
-target's share of any flight (a hover plus half its two shortest legs, as
-in the all-tours bound). The bound reported is the smallest such value
-seen; when no ng-route has a positive reduced cost it equals the LP over
-ng-routes. Proof sketch and measurements: ``docs/optimisation.md``.
+for any U[c,n] with max(mu, U) >= P*[c,n]. U is the smaller of two:
+the fractional knapsack of prizes against each target's share of any
+flight (a hover plus half its two shortest legs, as in the all-tours
+bound), and the ng-route labelling's answer (:mod:`earlybird._labelling`:
+ng-routes contain every elementary flight; labels are pruned by that
+knapsack on the energy left, and when the label cap cuts the labelling
+short the best completion bound of the labels left stands in for the
+flights not seen). The bound reported is the smallest such value seen
+(rounded down when W(N) is an integer); when no flight has a positive
+reduced cost it equals the restricted LP. Proof and measurements:
+``docs/optimisation.md``.
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ import numpy as np
 
 from earlybird.energy import linear_form
 from earlybird.scenario import Scenario
+from earlybird.stopping import Budget, interrupted
 
 _log = logging.getLogger(__name__)
 
@@ -59,8 +63,9 @@ class RouteBound:
     columns: int
     seconds: float
     stopped: str = "converged"
-    """Why the generation ended: converged, time, iterations, lp (the master
-    LP failed) or stalled (only known columns priced out)."""
+    """Why the generation ended: converged, time, interrupted (Ctrl-C),
+    iterations, lp (the master LP failed) or stalled (only known columns
+    priced out)."""
 
 
 def _classes(scenario: Scenario, rounds: int) -> tuple[list[list[int]], np.ndarray]:
@@ -78,7 +83,9 @@ def _classes(scenario: Scenario, rounds: int) -> tuple[list[list[int]], np.ndarr
 def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                 plans: tuple = (), max_iterations: int = 500,
                 max_labels: int = 300_000, ng_limit: int = 400,
-                smoothing: float = 0.5, heuristic_seeds: int = 5) -> RouteBound:
+                smoothing: float = 0.5, heuristic_seeds: int = 5,
+                progress: Any = None, ng_sizes: tuple[int, ...] = (8, 16, 24)
+                ) -> RouteBound:
     """The column-generation bound of the module docstring.
 
     ``plans``: tours (``tours[u][k]``) whose flights start the column pool.
@@ -88,7 +95,14 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     LP's duals). Before each labelling, the ``heuristic_seeds`` columns of
     best reduced cost are improved by dropping and inserting targets
     (:func:`_improve`), which gives columns fast and the labelling a prize
-    to beat.
+    to beat. ``progress(iteration, bound, seconds)`` is called after each
+    iteration. When every w(n) v_i is an integer, so is W(N): the bound is
+    rounded down.
+
+    ``ng_sizes``: the ng-neighbourhood sizes, in turn. When the master
+    converges on columns that revisit a target, the next size takes over
+    (those columns leave, the bound so far stays): a tighter LP, at a
+    dearer pricing.
     """
     from scipy.optimize import linprog
     from scipy.sparse import coo_matrix
@@ -104,7 +118,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
               "upgrade, a few seconds)", file=sys.stderr, flush=True)
 
     started = time.perf_counter()
-    deadline = None if time_limit is None else started + float(time_limit)
+    budget = Budget(time_limit)  # the time limit and Ctrl-C (earlybird.stopping)
     rounds = scenario.effective_rounds
     weights = scenario.round_weights[:rounds]
     if rounds == 0:
@@ -128,11 +142,12 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         dist[~np.isfinite(dist)] = 1e30
         hover = np.ascontiguousarray(a[u] * scenario.hover_s[reach], dtype=float)
         ok = scenario.reachable[u, reach]
-        ng_nodes, ng_pos = ng_neighbourhoods(dist[:n, :n])
+        ng_nodes, ng_pos = ng_neighbourhoods(dist[:n, :n], ng_sizes[0])
         cap = scenario.batteries[u] - b[u] * float(scenario.depot_distance_m[u].min())
         cost = hover + b[u] * shares[u]
-        data.append((u, dist, hover, ok, ng_nodes, ng_pos, cap, cost,
-                     np.ascontiguousarray(cost * (1 - 1e-9), dtype=float)))
+        data.append([u, dist, hover, ok, ng_nodes, ng_pos, cap, cost,
+                     np.ascontiguousarray(cost * (1 - 1e-9), dtype=float)])
+    phase = 0  # index into ng_sizes
     # the column pool per class: flights as (target, visits) pairs (an ng-route
     # may visit a target twice; it then counts twice in the coverage rows)
     columns: list[tuple[int, tuple[tuple[int, int], ...]]] = []
@@ -201,15 +216,16 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                         found = max(found, got)
                         if got > mu[c, nn] + tol:
                             offer(c, nn, route)
-                if n <= ng_limit and (deadline is None or time.perf_counter() < deadline):
-                    best, ng_route, complete, elem, route, more = best_ng_route(
+                if n <= ng_limit and not budget.exhausted():
+                    best, ng_route, complete, elem, route, more, frontier = best_ng_route(
                         dist, n, np.ascontiguousarray(prize), hover, float(b[u]),
                         float(scenario.batteries[u]), ng_nodes, ng_pos, max_labels,
-                        float(mu[c, nn]) + tol, 30, completion, found)
+                        float(mu[c, nn]), 30, completion, found)
                     for row in more:  # more columns a pricing round: fewer LP solves
                         offer(c, nn, row)
-                    if complete:
-                        value = min(value, float(best))
+                    # no elementary flight beats max(best, mu) (complete),
+                    # nor max(best, mu, frontier) (cut short: _labelling)
+                    value = min(value, max(float(best), float(frontier)))
                     if not complete or best > mu[c, nn] + tol:
                         complete_all = False  # some ng-route may still price out
                     if elem > mu[c, nn] + tol:
@@ -290,12 +306,32 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
             best_bound = min(best_bound, bound * (1 + 1e-9) + 1e-9)
             if added:
                 break
+        if progress is not None:
+            progress(iterations, best_bound, time.perf_counter() - started)
         _log.debug("iteration %d: LP %.6g, Lagrangian %.6g, bound %.6g, %d columns, "
                    "smoothing %.2f, %.2f s", iterations, lp_value, bound, best_bound,
                    len(columns), alpha, time.perf_counter() - started)
         if complete_all and alpha == 0.0:  # no ng-route prices out: the LP is the
-            proven, stopped = True, "converged"  # ng-route LP, a bound
-            best_bound = min(best_bound, lp_value * (1 + 1e-9) + 1e-9)
+            best_bound = min(best_bound, lp_value * (1 + 1e-9) + 1e-9)  # ng-route LP
+            x = np.asarray(res.x[x0:]).reshape(len(columns), rounds).sum(axis=1)
+            uses_cycles = any(x[k] > 1e-9 and any(t > 1 for _, t in visits)
+                              for k, (_, visits) in enumerate(columns))
+            if uses_cycles and phase + 1 < len(ng_sizes) and not budget.exhausted():
+                # the LP leans on ng-routes that revisit a target: larger
+                # neighbourhoods forbid more of them (a tighter LP), and the
+                # columns that revisit leave the master
+                phase += 1
+                for entry in data:
+                    entry[4], entry[5] = ng_neighbourhoods(entry[1][:n, :n], ng_sizes[phase])
+                keep = [k for k, (_, visits) in enumerate(columns)
+                        if all(t == 1 for _, t in visits)]
+                columns[:] = [columns[k] for k in keep]
+                orders[:] = [orders[k] for k in keep]
+                seen.clear()
+                seen.update(columns)
+                _log.debug("ng-neighbourhoods of %d from now on", ng_sizes[phase])
+                continue
+            proven, stopped = True, "converged"
             break
         if best_bound <= lp_value * (1 + 1e-9) + 1e-9:  # the bounds met: the LP optimum
             proven, stopped = True, "converged"
@@ -303,9 +339,12 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         if not added:  # nothing new prices out (round-off): the Lagrangian bound stays
             stopped = "stalled"
             break
-        if deadline is not None and time.perf_counter() > deadline:
-            stopped = "time"
+        if budget.exhausted():
+            stopped = "interrupted" if interrupted() else "time"
             break
+    gains = weights[:, None] * values[None, :]
+    if np.allclose(gains, np.round(gains), rtol=0, atol=1e-9):  # W(N) is an integer:
+        best_bound = float(np.floor(best_bound + 1e-6 * max(1.0, best_bound)))  # round down
     return RouteBound(value=best_bound, lp_value=lp_value, proven=proven,
                       iterations=iterations, columns=len(columns),
                       seconds=time.perf_counter() - started, stopped=stopped)
