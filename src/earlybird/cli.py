@@ -27,7 +27,7 @@ from earlybird.io.formats import (
     write_plan,
     write_scenario,
 )
-from earlybird.plan import Plan, Result, Status
+from earlybird.plan import Plan, Result
 from earlybird.scenario import Scenario
 from earlybird.stopping import graceful_interrupt, interrupted
 
@@ -388,7 +388,6 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from earlybird.check import check_plan
-    from earlybird.solvers import solve
 
     started = time.perf_counter()
     inputs = [p for p in (args.scenario, args.settings) if p]
@@ -407,24 +406,15 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     time_limit = (None if args.time_limit is None
                   else max(args.time_limit - (time.perf_counter() - args.started)
                            - min(1.0, 0.1 * args.time_limit), 0.01))
-    from earlybird.replan import with_reserve
+    from earlybird.replan import plan_mission, with_reserve
 
     try:
-        planning = with_reserve(scenario, args.reserve)
+        with_reserve(scenario, args.reserve)  # a bad reserve: one line, before planning
     except ValueError as exc:
         raise InputError(str(exc)) from None
     with graceful_interrupt():  # Ctrl-C: the best plan so far, status interrupted
-        result = solve(planning, args.algorithm, time_limit=time_limit, seed=args.seed,
-                       **params)
-    if planning is not scenario:  # the plan, checked against the real batteries
-        from earlybird.solvers._result import solver_result
-
-        # optimal for the reduced batteries is not optimal for the real ones
-        status = Status.FEASIBLE if result.status is Status.OPTIMAL else result.status
-        result = solver_result(scenario, result.plan.tours, solver=result.solver,
-                               status=status, runtime_s=result.runtime_s,
-                               params=result.params, algorithm=result.plan.algorithm,
-                               extras={"reserve": args.reserve})
+        result = plan_mission(scenario, args.algorithm, time_limit=time_limit,
+                              seed=args.seed, reserve=args.reserve, **params)
     result = replace(result, plan=replace(result.plan,
                                           runtime_s={"read": read_s, **result.runtime_s}))
     if args.bounds:

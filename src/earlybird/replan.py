@@ -248,6 +248,25 @@ def with_reserve(scenario: Scenario, reserve: float) -> Scenario:
                                           for d in scenario.drones))
 
 
+def plan_mission(scenario: Scenario, method: str = "ils", *, time_limit: float | None = None,
+                 seed: int = 0, reserve: float = 0.0, **params: Any) -> Result:
+    """What ``earlybird plan`` runs (the web planner too): ``method`` on the
+    batteries cut by ``reserve``, the result checked against the real ones
+    and never reported optimal for them (``plan.extras['reserve']``)."""
+    from earlybird.solvers import solve
+    from earlybird.solvers._result import solver_result
+
+    planning = with_reserve(scenario, reserve)
+    result = solve(planning, method, time_limit=time_limit, seed=seed, **params)
+    if planning is scenario:
+        return result
+    # optimal for the reduced batteries is not optimal for the real ones
+    status = Status.FEASIBLE if result.status is Status.OPTIMAL else result.status
+    return solver_result(scenario, result.plan.tours, solver=result.solver, status=status,
+                         runtime_s=result.runtime_s, params=result.params,
+                         algorithm=result.plan.algorithm, extras={"reserve": reserve})
+
+
 def default_stability_penalty(scenario: Scenario, fixed_rounds: int) -> float:
     """Half a target of mean value inspected in the next round, per target a
     change adds to or removes from a drone's next flight."""

@@ -19,16 +19,51 @@ from __future__ import annotations
 import signal
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
 _INTERRUPTED = threading.Event()
+_PROGRESS: list[Callable[[float], None]] = []
+_OFFSET: list[float] = []
 
 
 def interrupted() -> bool:
     """Whether the user asked to stop (first Ctrl-C inside :func:`graceful_interrupt`)."""
     return _INTERRUPTED.is_set()
+
+
+def report_progress(objective: float) -> None:
+    """A solver's incumbent objective so far, for whoever listens
+    (:func:`progress_listener`); nothing happens when nobody does."""
+    if _PROGRESS:
+        value = float(objective) + sum(_OFFSET)
+        for listener in _PROGRESS:
+            listener(value)
+
+
+@contextmanager
+def progress_offset(value: float) -> Iterator[None]:
+    """Within the block, reports count ``value`` more: a solver planning the
+    rounds still to fly reports W(N) of the whole mission, the flown rounds'
+    share included."""
+    _OFFSET.append(float(value))
+    try:
+        yield
+    finally:
+        _OFFSET.pop()
+
+
+@contextmanager
+def progress_listener(callback: Callable[[float], None]) -> Iterator[None]:
+    """Within the block, ``callback(objective)`` hears each incumbent that a
+    solver reports (``ils`` after every 256 iterations; the web planner's
+    live progress). The callback must be quick and must not raise."""
+    _PROGRESS.append(callback)
+    try:
+        yield
+    finally:
+        _PROGRESS.remove(callback)
 
 
 @contextmanager

@@ -106,7 +106,10 @@ def _solve_future(scenario: Scenario, method: str, time_limit: float | None, see
             fixed_rounds=fixed_rounds)
     if params.get("warm") is not None:
         params["warm"] = future.to_future(params["warm"])
-    sub = SOLVERS[method](future.scenario, time_limit=time_limit, seed=seed, **params)
+    from earlybird.stopping import progress_offset
+
+    with progress_offset(flown):  # live progress in W(N) of the whole mission
+        sub = SOLVERS[method](future.scenario, time_limit=time_limit, seed=seed, **params)
     tours = future.join(sub.plan.tours)
     runtime = {**sub.runtime_s, "total": time.perf_counter() - started}
     return solver_result(

@@ -58,7 +58,7 @@ from earlybird.solvers._pool import FlightPool
 from earlybird.solvers._result import solver_result
 from earlybird.solvers.gap import solve_gap
 from earlybird.solvers.params import IlsParams
-from earlybird.stopping import Budget, interrupted
+from earlybird.stopping import Budget, interrupted, report_progress
 from earlybird.tsp import improvement_threshold
 
 
@@ -254,6 +254,7 @@ def solve_ils(
                                                   run_e)
                     done += stop - it
                     it = stop
+                    report_progress(max(best_w, run_w))
                     if pool is not None:
                         pool.add(*state[:4])
             finally:  # whatever stopped the run, its best counts
