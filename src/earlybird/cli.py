@@ -227,6 +227,21 @@ def _parser() -> argparse.ArgumentParser:
                               "$EARLYBIRD_PEER)")
     exp_report.add_argument("-o", "--output", required=True, metavar="DIR")
 
+    srv = sub.add_parser("serve", help="the web planner and HTTP API (needs earlybird[serve])")
+    srv.add_argument("--host", default="127.0.0.1",
+                     help="address to listen on (default 127.0.0.1: this machine only; any "
+                          "other address requires the API token)")
+    srv.add_argument("--port", type=int, default=8765)
+    srv.add_argument("--data", metavar="DIR", default=None,
+                     help="where scenarios, jobs and plans are kept (default "
+                          "~/.local/share/earlybird/serve)")
+    srv.add_argument("--workers", type=int, default=1, metavar="W",
+                     help="planning processes (default 1; more requests wait in a queue)")
+    srv.add_argument("--max-upload-mb", type=float, default=20.0, metavar="MB",
+                     help="largest request body (default 20 MiB; larger ones get 413)")
+    srv.add_argument("--token", action="store_true",
+                     help="require the API token on 127.0.0.1 too")
+
     plot = sub.add_parser("plot", help="draw a plan's flights and coverage curve")
     _scenario_arg(plot)
     plot.add_argument("plan")
@@ -850,11 +865,19 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_serve(args: argparse.Namespace) -> int:
+    from earlybird.serve import serve
+
+    serve(host=args.host, port=args.port, data=args.data, workers=args.workers,
+          max_upload_mb=args.max_upload_mb, token=True if args.token else None)
+    return 0
+
+
 COMMANDS = {"generate": _cmd_generate, "plan": _cmd_plan, "check": _cmd_check,
             "plot": _cmd_plot, "bound": _cmd_bound, "convert": _cmd_convert,
             "export": _cmd_export, "timeline": _cmd_timeline, "report": _cmd_report,
             "replan": _cmd_replan, "simulate": _cmd_simulate,
-            "experiment": _cmd_experiment}
+            "experiment": _cmd_experiment, "serve": _cmd_serve}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,528 @@
+"""The web planner's HTTP API and page (``earlybird serve``).
+
+An ASGI application (FastAPI): the page at ``/``, the API under ``/api``,
+its OpenAPI description at ``/openapi.json`` and interactive docs at
+``/docs`` (Swagger UI, vendored: nothing is fetched from the network).
+
+Planning runs in a pool of worker processes (:mod:`earlybird.serve.worker`);
+requests beyond the pool's size wait in its queue. Every scenario, job and
+plan is stored in SQLite under the data folder (:mod:`earlybird.serve.store`),
+so a restart loses nothing: finished jobs are listed again, and jobs that
+were queued or running are marked interrupted and can be restarted.
+
+Security (see ``docs/serve.md``): bound to 127.0.0.1 by default; with a
+token (always when bound to another address) every request must carry it
+(``Authorization: Bearer TOKEN``, or the cookie that ``/?token=TOKEN`` sets
+for a browser), else 401; request bodies over the size limit get 413; every
+input goes through the same validation as the command line and a bad one
+gets a 4xx JSON ``{"error": "<the CLI's one-line message>"}``; ids are made
+by the server and only compared with stored ones; no CORS headers are sent;
+pages carry a Content-Security-Policy that allows only the server's own
+scripts.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import io
+import json
+import math
+import secrets
+import tempfile
+import zipfile
+from collections import OrderedDict
+from concurrent.futures import Executor, ProcessPoolExecutor
+from contextlib import asynccontextmanager
+from dataclasses import replace
+from importlib.resources import files
+from pathlib import Path
+from typing import Any, Literal
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import HTMLResponse, JSONResponse, RedirectResponse, Response
+from fastapi.staticfiles import StaticFiles
+from pydantic import BaseModel, Field
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.responses import StreamingResponse
+
+from earlybird import __version__
+from earlybird.errors import InputError
+from earlybird.serve.store import Store
+
+STATIC = files("earlybird.serve") / "static"
+MAX_UPLOAD_BYTES = 20 * 1024 * 1024
+"""Request bodies above this size get 413 (``earlybird serve --max-upload-mb``)."""
+TERMINAL = ("done", "failed", "cancelled", "interrupted")
+COOKIE = "earlybird_token"
+CSP = ("default-src 'self'; img-src 'self' data: blob:; style-src 'self' 'unsafe-inline'; "
+       "script-src 'self'; connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; "
+       "form-action 'self'")
+
+
+class ApiError(Exception):
+    """A request the API refuses: status code and a one-line message."""
+
+    def __init__(self, status: int, message: str) -> None:
+        super().__init__(message)
+        self.status = status
+        self.message = message
+
+
+# request bodies ----------------------------------------------------------
+class ScenarioIn(BaseModel):
+    scenario: dict[str, Any] = Field(
+        description="an earlybird.scenario/1 document, or a GeoJSON FeatureCollection")
+    settings: dict[str, Any] | None = Field(
+        None, description="GeoJSON input: rounds, weights, energy, profiles, clearance_m (as "
+                          "the --settings file of the command line)")
+    origin: tuple[float, float] | None = Field(
+        None, description="(lon, lat) of the planar origin, for map exports of a scenario "
+                          "in metres without one")
+
+
+class JobIn(BaseModel):
+    scenario_id: str
+    method: str = Field("ils", description="ils (default), gap, opt or tctpa")
+    time_limit: float | None = Field(None, description="seconds; none: the solver's default")
+    seed: int = 0
+    reserve: float = Field(0.0, description="plan each flight to use at most (1 - reserve) of "
+                                            "its battery")
+
+
+class ReplanIn(BaseModel):
+    events: dict[str, Any] = Field(description="an earlybird.events/1 document")
+    method: str = "ils"
+    time_limit: float | None = None
+    seed: int = 0
+    reserve: float = 0.0
+    stable: bool = Field(False, description="keep next flights unless a change gains enough "
+                                            "(the default penalty of replan --stable)")
+    scenario: dict[str, Any] | None = Field(
+        None, description="the scenario edited (no-fly zones drawn, drones or rounds "
+                          "changed; the same targets): replan on it instead")
+
+
+def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
+               max_upload_bytes: int = MAX_UPLOAD_BYTES,
+               executor: Executor | None = None) -> FastAPI:
+    """The application, storing under ``data``; ``token``: required on every
+    request when given; ``executor``: the job pool (default: ``workers``
+    spawned processes)."""
+    store = Store(data)
+    state: dict[str, Any] = {"pool": executor}
+    scenarios: OrderedDict[str, Any] = OrderedDict()  # parsed, most recent last
+
+    def scenario_obj(sid: str) -> Any:
+        from earlybird.io.formats import scenario_from_dict
+
+        if sid in scenarios:
+            scenarios.move_to_end(sid)
+            return scenarios[sid]
+        body = store.scenario(sid)
+        if body is None:
+            raise ApiError(404, f"no scenario {sid!r}")
+        scenario = scenario_from_dict(body, source="scenario")
+        scenarios[sid] = scenario
+        while len(scenarios) > 8:
+            scenarios.popitem(last=False)
+        return scenario
+
+    def submit(jid: str) -> None:
+        from earlybird.serve.worker import run_job
+
+        future = state["pool"].submit(run_job, str(store.folder), jid)
+
+        def finished(f: Any) -> None:
+            if f.cancelled() or f.exception() is not None:  # the worker died
+                job = store.job(jid)
+                if job is not None and job["status"] not in TERMINAL:
+                    store.update(jid, status="failed",
+                                 error="internal error: the planning worker stopped")
+
+        future.add_done_callback(finished)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> Any:
+        store.interrupt_unfinished()
+        own = state["pool"] is None
+        if own:
+            import multiprocessing
+
+            state["pool"] = ProcessPoolExecutor(max_workers=max(1, workers),
+                                                mp_context=multiprocessing.get_context("spawn"))
+            from earlybird.serve.worker import warm_up
+
+            for _ in range(max(1, workers)):
+                state["pool"].submit(warm_up)
+        try:
+            yield
+        finally:
+            if own:
+                state["pool"].shutdown(wait=False, cancel_futures=True)
+                _stop_workers(state["pool"])
+
+    app = FastAPI(title="earlybird", version=__version__, lifespan=lifespan, docs_url=None,
+                  redoc_url=None, max_body_size=max_upload_bytes,
+                  description="Plan multi-round drone inspection flights that see targets "
+                              "early: create a scenario, start a planning job, follow it, "
+                              "download its missions, replan between rounds.")
+
+    # errors: always {"error": "<one line>"} --------------------------------
+    @app.exception_handler(ApiError)
+    async def _api_error(request: Request, exc: ApiError) -> JSONResponse:
+        return JSONResponse({"error": exc.message}, status_code=exc.status)
+
+    @app.exception_handler(InputError)
+    async def _input_error(request: Request, exc: InputError) -> JSONResponse:
+        return JSONResponse({"error": _one_line(str(exc))}, status_code=400)
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
+        first = exc.errors()[0] if exc.errors() else {}
+        if first.get("type") == "json_invalid":
+            reason = (first.get("ctx") or {}).get("error", "")
+            return JSONResponse({"error": _one_line(f"body: not valid JSON ({reason})")},
+                                status_code=422)
+        where = ".".join(str(p) for p in first.get("loc", ()) if p != "body") or "body"
+        value = first.get("input")
+        message = f"{where}: {first.get('msg', 'invalid')}"
+        if value is not None and not isinstance(value, dict | list):
+            message += f", got {_short(value)}"
+        return JSONResponse({"error": _one_line(message)}, status_code=422)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        if exc.status_code == 413:
+            return _too_large(max_upload_bytes)
+        return JSONResponse({"error": str(exc.detail)}, status_code=exc.status_code)
+
+    # middleware: token, size limit, headers --------------------------------
+    @app.middleware("http")
+    async def _guard(request: Request, call_next: Any) -> Response:
+        if token is not None:
+            given = request.query_params.get("token")
+            if request.url.path == "/" and given is not None:
+                if not secrets.compare_digest(given, token):
+                    return JSONResponse({"error": "bad token"}, status_code=401)
+                response: Response = RedirectResponse("/", status_code=303)
+                response.set_cookie(COOKIE, token, httponly=True, samesite="strict")
+                return response
+            header = request.headers.get("authorization", "")
+            offered = header[7:] if header.lower().startswith("bearer ") else \
+                request.cookies.get(COOKIE, "")
+            if not secrets.compare_digest(offered.encode(), token.encode()):
+                return JSONResponse({"error": "a bearer token is required (Authorization: "
+                                     "Bearer TOKEN; earlybird serve printed it)"},
+                                    status_code=401, headers={"WWW-Authenticate": "Bearer"})
+        response = await call_next(request)
+        response.headers["X-Content-Type-Options"] = "nosniff"
+        response.headers["Referrer-Policy"] = "no-referrer"
+        response.headers.setdefault("Content-Security-Policy", CSP)
+        return response
+
+    # the page and the docs ---------------------------------------------------
+    @app.get("/", include_in_schema=False)
+    def page() -> HTMLResponse:
+        return HTMLResponse((STATIC / "index.html").read_text(encoding="utf-8"))
+
+    @app.get("/docs", include_in_schema=False)
+    def docs() -> HTMLResponse:
+        return HTMLResponse((STATIC / "docs.html").read_text(encoding="utf-8"))
+
+    app.mount("/static", StaticFiles(directory=str(STATIC)), name="static")
+
+    # the API -----------------------------------------------------------------
+    @app.get("/api/health", tags=["server"])
+    def health() -> dict[str, Any]:
+        """The server is up; its version and the solvers it offers."""
+        from earlybird.solvers import SOLVERS
+
+        from earlybird.colours import DRONE_COLOURS
+
+        return {"ok": True, "version": __version__, "solvers": sorted(SOLVERS),
+                "colours": list(DRONE_COLOURS)}
+
+    @app.post("/api/scenarios", status_code=201, tags=["scenarios"])
+    def create_scenario(body: ScenarioIn) -> dict[str, Any]:
+        """Validate a scenario (earlybird.scenario/1 JSON, or GeoJSON with settings)
+        as the command line does, store it and return it normalised."""
+        from earlybird.io.formats import scenario_from_dict, scenario_to_dict
+
+        data = body.scenario
+        if data.get("type") == "FeatureCollection":
+            from earlybird.io.geo import scenario_from_geojson
+
+            scenario = scenario_from_geojson(data, "scenario", body.settings or {})
+        else:
+            if body.settings:
+                raise ApiError(400, "settings: apply to GeoJSON input only (edit the "
+                                    "earlybird.scenario/1 document instead)")
+            scenario = scenario_from_dict(data, source="scenario")
+        if body.origin is not None:
+            lon, lat = body.origin
+            if not (math.isfinite(lon) and math.isfinite(lat) and -180 <= lon <= 180
+                    and -90 <= lat <= 90):
+                raise ApiError(400, f"origin: expected (lon, lat) in degrees, got "
+                                    f"{_short(list(body.origin))}")
+            scenario = replace(scenario, geo_origin=(float(lon), float(lat)))
+        normalised = scenario_to_dict(scenario)
+        sid = store.add_scenario(normalised)
+        return {"id": sid, "scenario": normalised, "summary": _scenario_summary(scenario)}
+
+    @app.get("/api/scenarios/{scenario_id}", tags=["scenarios"])
+    def get_scenario(scenario_id: str) -> dict[str, Any]:
+        """The stored scenario (earlybird.scenario/1)."""
+        body = store.scenario(scenario_id)
+        if body is None:
+            raise ApiError(404, f"no scenario {_short(scenario_id)}")
+        return body
+
+    @app.post("/api/jobs", status_code=202, tags=["jobs"])
+    def create_job(body: JobIn) -> dict[str, Any]:
+        """Queue a planning job for a stored scenario; follow it with
+        ``GET /api/jobs/{id}`` or ``/api/jobs/{id}/events``."""
+        scenario_obj(body.scenario_id)
+        params = _job_params(body.method, body.time_limit, body.seed, body.reserve)
+        jid = store.add_job(body.scenario_id, "plan", params)
+        submit(jid)
+        return {"id": jid, "status": "queued"}
+
+    @app.get("/api/jobs", tags=["jobs"])
+    def list_jobs() -> list[dict[str, Any]]:
+        """Every job, newest first (without plans)."""
+        return [_public(job, with_plan=False) for job in store.jobs()]
+
+    @app.get("/api/jobs/{job_id}", tags=["jobs"])
+    def get_job(job_id: str) -> dict[str, Any]:
+        """A job: status, live progress (incumbent W(N), elapsed seconds), and
+        once done its plan (earlybird.plan/1) and summary."""
+        return _public(_job_or_404(store, job_id), with_plan=True)
+
+    @app.get("/api/jobs/{job_id}/events", tags=["jobs"])
+    async def job_events(job_id: str) -> StreamingResponse:
+        """Server-sent events: the job's status and progress as they change,
+        until it ends."""
+        _job_or_404(store, job_id)
+
+        async def stream() -> Any:
+            last = None
+            while True:
+                job = await asyncio.to_thread(store.job, job_id)
+                if job is None:
+                    return
+                now = {"status": job["status"], "progress": job["progress"],
+                       "error": job["error"]}
+                if now != last:
+                    yield f"data: {json.dumps(now)}\n\n"
+                    last = now
+                if job["status"] in TERMINAL:
+                    return
+                await asyncio.sleep(0.25)
+
+        return StreamingResponse(stream(), media_type="text/event-stream",
+                                 headers={"Cache-Control": "no-store"})
+
+    @app.post("/api/jobs/{job_id}/cancel", status_code=202, tags=["jobs"])
+    def cancel_job(job_id: str) -> dict[str, Any]:
+        """Ask a queued or running job to stop; a running one keeps its best
+        plan so far (status cancelled)."""
+        job = _job_or_404(store, job_id)
+        if job["status"] in TERMINAL:
+            raise ApiError(409, f"job {job_id} is {job['status']} already")
+        store.update(job_id, cancel=1)
+        return {"id": job_id, "status": "cancelling"}
+
+    @app.post("/api/jobs/{job_id}/restart", status_code=202, tags=["jobs"])
+    def restart_job(job_id: str) -> dict[str, Any]:
+        """Queue an interrupted, failed or cancelled job again, with its inputs."""
+        job = _job_or_404(store, job_id)
+        if not store.requeue(job_id):
+            raise ApiError(409, f"job {job_id} is {job['status']}: only interrupted, failed "
+                                "or cancelled jobs restart")
+        submit(job_id)
+        return {"id": job_id, "status": "queued"}
+
+    @app.post("/api/jobs/{job_id}/replan", status_code=202, tags=["jobs"])
+    def replan_job(job_id: str, body: ReplanIn) -> dict[str, Any]:
+        """Apply an earlybird.events/1 document after a round of this job's
+        plan and plan the rounds left (as ``earlybird replan``): a new job,
+        whose result has its own scenario (``result_scenario_id``)."""
+        from earlybird.io.formats import plan_from_dict
+        from earlybird.replan import apply_events, events_from_dict
+
+        job = _job_or_404(store, job_id)
+        if job["status"] not in ("done", "cancelled") or job["plan"] is None:
+            raise ApiError(409, f"job {job_id} has no plan to replan ({job['status']})")
+        sid = job["result_scenario_id"] or job["scenario_id"]
+        scenario = scenario_obj(sid)
+        if body.scenario is not None:  # edited: same targets, new airspace or drones
+            from earlybird.io.formats import scenario_from_dict, scenario_to_dict
+
+            edited = scenario_from_dict(body.scenario, source="scenario")
+            if [t.id for t in edited.targets] != [t.id for t in scenario.targets]:
+                raise ApiError(400, "scenario: the edited scenario must keep the plan's targets "
+                                    "(add or cancel targets with events)")
+            sid = store.add_scenario(scenario_to_dict(edited))
+            scenario = scenario_obj(sid)
+        plan = plan_from_dict(job["plan"], scenario, source="plan")
+        events = events_from_dict(body.events, source="events")
+        try:  # the events checked now: a bad one is this request's 400
+            apply_events(scenario, plan, events)
+        except ValueError as exc:
+            raise ApiError(400, _one_line(f"replan: {exc}")) from None
+        params = _job_params(body.method, body.time_limit, body.seed, body.reserve)
+        if body.stable:
+            from earlybird.replan import default_stability_penalty
+
+            params["stable"] = default_stability_penalty(scenario, events.after_round)
+        jid = store.add_job(sid, "replan", params, parent=job_id, events=body.events)
+        submit(jid)
+        return {"id": jid, "status": "queued"}
+
+    @app.get("/api/jobs/{job_id}/flights", tags=["results"])
+    def job_flights(job_id: str) -> dict[str, Any]:
+        """Each flight of the job's plan: drone, round, targets, the polyline
+        it flies in scenario metres (corners around no-fly zones included),
+        take-off and landing times and energy; for the map and the timeline."""
+        from earlybird.io.formats import plan_from_dict
+        from earlybird.timeline import flight_times
+
+        job = _job_or_404(store, job_id)
+        if job["plan"] is None:
+            raise ApiError(409, f"job {job_id} has no plan yet ({job['status']})")
+        sid = job["result_scenario_id"] or job["scenario_id"]
+        scenario = scenario_obj(sid)
+        plan = plan_from_dict(job["plan"], scenario, source="plan")
+        flights = []
+        for f in flight_times(scenario, plan):
+            depot = scenario.depot_node(f.drone)
+            line = scenario.legs.polyline([depot, *f.targets, depot])
+            flights.append({"drone": scenario.drones[f.drone].id, "round": f.round,
+                            "targets": [scenario.targets[i].id for i in f.targets],
+                            "takeoff_s": f.takeoff_s, "landing_s": f.landing_s,
+                            "energy": f.energy, "arrival_s": list(f.arrival_s),
+                            "polyline": [[round(float(x), 2), round(float(y), 2)]
+                                         for x, y in line]})
+        return {"scenario_id": sid, "fixed_rounds": plan.fixed_rounds, "flights": flights}
+
+    @app.get("/api/jobs/{job_id}/download/{name}", tags=["results"])
+    def download(job_id: str,
+                 name: Literal["plan.json", "scenario.json", "missions.zip", "report.html",
+                               "plan.geojson", "plan.kml"]) -> Response:
+        """The plan, its scenario, the missions (a zip of QGC ``.plan`` and WPL
+        files per drone and round still to fly, KML, GeoJSON, the plan and
+        the scenario), or the HTML report."""
+        from earlybird.io.formats import plan_from_dict, scenario_to_dict
+
+        job = _job_or_404(store, job_id)
+        if job["plan"] is None:
+            raise ApiError(409, f"job {job_id} has no plan yet ({job['status']})")
+        sid = job["result_scenario_id"] or job["scenario_id"]
+        scenario = scenario_obj(sid)
+        stem = f"earlybird-{job_id}"
+        if name == "plan.json":
+            return _attachment(json.dumps(job["plan"], indent=1), f"{stem}-plan.json",
+                               "application/json")
+        if name == "scenario.json":
+            return _attachment(json.dumps(scenario_to_dict(scenario), indent=1),
+                               f"{stem}-scenario.json", "application/json")
+        plan = plan_from_dict(job["plan"], scenario, source="plan")
+        if name == "report.html":
+            from earlybird.report.html import plan_report_html
+
+            return _attachment(plan_report_html(scenario, plan), f"{stem}-report.html",
+                               "text/html")
+        from earlybird.io.export import export_plan
+
+        with tempfile.TemporaryDirectory() as folder:
+            if name in ("plan.geojson", "plan.kml"):
+                fmt = "geojson" if name == "plan.geojson" else "kml"
+                path = export_plan(scenario, plan, fmt, folder)[0]
+                kind = "application/geo+json" if fmt == "geojson" else \
+                    "application/vnd.google-earth.kml+xml"
+                return _attachment(path.read_bytes(), f"{stem}-{name}", kind)
+            buffer = io.BytesIO()
+            with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as zf:
+                for fmt, sub in (("qgc", "qgc"), ("wpl", "wpl"), ("geojson", ""),
+                                 ("kml", "")):
+                    out = Path(folder) / fmt
+                    out.mkdir()
+                    for path in export_plan(scenario, plan, fmt, out):
+                        zf.write(path, f"{sub}/{path.name}" if sub else path.name)
+                zf.writestr("plan.json", json.dumps(job["plan"], indent=1))
+                zf.writestr("scenario.json", json.dumps(scenario_to_dict(scenario), indent=1))
+            return _attachment(buffer.getvalue(), f"{stem}-missions.zip", "application/zip")
+
+    return app
+
+
+def _stop_workers(pool: Executor) -> None:
+    """The pool's processes, ended now (a running plan would hold shutdown)."""
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        if process.is_alive():
+            process.terminate()
+
+
+def _job_params(method: str, time_limit: float | None, seed: int, reserve: float
+                ) -> dict[str, Any]:
+    from earlybird.solvers import SOLVERS
+
+    if method not in SOLVERS:
+        raise ApiError(400, f"method: unknown solver {_short(method)} (known: "
+                            f"{', '.join(sorted(SOLVERS))})")
+    if time_limit is not None and not (math.isfinite(time_limit) and time_limit > 0):
+        raise ApiError(400, f"time_limit: must be > 0, got {_short(time_limit)}")
+    if not (math.isfinite(reserve) and 0.0 <= reserve < 1.0):  # as plan --reserve
+        raise ApiError(400, f"reserve: must be in [0, 1), got {_short(reserve)}")
+    return {"method": method, "time_limit": time_limit, "seed": int(seed),
+            "reserve": float(reserve)}
+
+
+def _job_or_404(store: Store, job_id: str) -> dict[str, Any]:
+    job = store.job(job_id)
+    if job is None:
+        raise ApiError(404, f"no job {_short(job_id)}")
+    return job
+
+
+def _public(job: dict[str, Any], with_plan: bool) -> dict[str, Any]:
+    keys = ["id", "created", "scenario_id", "kind", "params", "parent", "status", "progress",
+            "summary", "error", "started", "finished", "result_scenario_id"]
+    out = {k: job.get(k) for k in keys}
+    if with_plan:
+        out["plan"] = job.get("plan")
+        out["events"] = job.get("events")
+    return out
+
+
+def _scenario_summary(scenario: Any) -> dict[str, Any]:
+    airspace = scenario.airspace
+    return {"name": scenario.name, "targets": scenario.num_targets,
+            "drones": scenario.num_drones, "rounds": scenario.rounds,
+            "weights": scenario.weights_label,
+            "no_fly": 0 if airspace is None else len(airspace.no_fly),
+            "boundary": bool(airspace is not None and airspace.boundary is not None),
+            "geo": scenario.geo_origin is not None}
+
+
+def _attachment(content: str | bytes, filename: str, media_type: str) -> Response:
+    return Response(content, media_type=media_type, headers={
+        "Content-Disposition": f'attachment; filename="{filename}"',
+        "Content-Security-Policy": "default-src 'none'; style-src 'unsafe-inline'; "
+                                   "script-src 'unsafe-inline'; img-src data:"})
+
+
+def _too_large(limit: int) -> JSONResponse:
+    return JSONResponse({"error": f"request body over {limit // (1024 * 1024)} MiB "
+                                  "(earlybird serve --max-upload-mb)"}, status_code=413)
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _one_line(text: str, limit: int = 400) -> str:
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."

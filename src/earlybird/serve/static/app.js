@@ -1,0 +1,615 @@
+// earlybird web planner: load, edit, plan, follow, download, replan.
+// Everything from a scenario or plan (ids, names) is shown with textContent
+// or as Leaflet tooltips built from text nodes: never as markup.
+'use strict';
+
+const $ = (id) => document.getElementById(id);
+const state = {
+  scenario: null,      // the earlybird.scenario/1 document being edited
+  scenarioId: null,    // its stored id once sent (null after an edit)
+  job: null,           // the job shown (with its plan)
+  flights: [],         // that job's flights (from /api/jobs/{id}/flights)
+  tool: 'pan',
+  shape: [],           // points of the polygon being drawn, [x, y]
+  newTargets: [],      // targets added since the shown plan (for a replan)
+  colours: ['#1f77b4'],
+  events: null,        // the EventSource following a job
+};
+
+// ---------------------------------------------------------------- helpers
+function el(tag, attrs = {}, ...children) {
+  const node = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (k === 'text') node.textContent = v;
+    else if (k.startsWith('on')) node.addEventListener(k.slice(2), v);
+    else node.setAttribute(k, v);
+  }
+  for (const c of children) node.append(c);
+  return node;
+}
+
+function say(text, ok = false) {
+  const m = $('message');
+  m.textContent = text;
+  m.className = ok ? 'message ok' : 'message';
+  m.hidden = !text;
+}
+
+async function api(method, path, body) {
+  const opts = {method, headers: {}, credentials: 'same-origin'};
+  if (body !== undefined) {
+    opts.headers['Content-Type'] = 'application/json';
+    opts.body = JSON.stringify(body);
+  }
+  const res = await fetch(path, opts);
+  const data = await res.json().catch(() => ({error: `HTTP ${res.status}`}));
+  if (!res.ok) throw new Error(data.error || `HTTP ${res.status}`);
+  return data;
+}
+
+function fmt(x, digits = 1) {
+  return typeof x === 'number' && isFinite(x) ? x.toFixed(digits) : '–';
+}
+
+function clock(s) {
+  const h = Math.floor(s / 3600), m = Math.floor((s % 3600) / 60), sec = Math.round(s % 60);
+  return (h ? `${h}:${String(m).padStart(2, '0')}` : `${m}`) + `:${String(sec).padStart(2, '0')}`;
+}
+
+function colour(droneIndex) { return state.colours[droneIndex % state.colours.length]; }
+
+// ---------------------------------------------------------------- the map
+const map = L.map('map', {crs: L.CRS.Simple, minZoom: -6, maxZoom: 6, zoomSnap: 0.25,
+                          attributionControl: false, doubleClickZoom: false});
+map.setView([0, 0], 0);
+const layers = {
+  zones: L.layerGroup().addTo(map), flights: L.layerGroup().addTo(map),
+  targets: L.layerGroup().addTo(map), depots: L.layerGroup().addTo(map),
+  shape: L.layerGroup().addTo(map),
+};
+const ll = ([x, y]) => [y, x];
+L.control.scale({imperial: false, metric: true}).addTo(map);  // CRS.Simple: units are metres
+
+function fit() {
+  const s = state.scenario;
+  if (!s) return;
+  const pts = [...s.targets.map((t) => t.xy), ...s.drones.map((d) => d.depot)];
+  if (s.boundary) pts.push(...s.boundary);
+  if (!pts.length) return;
+  map.fitBounds(L.latLngBounds(pts.map(ll)).pad(0.05));
+}
+
+function tooltip(lines) {
+  const box = el('div');
+  lines.forEach((line, k) => { if (k) box.append(el('br')); box.append(document.createTextNode(line)); });
+  return box;
+}
+
+function inspections() {
+  // target id -> {round, drone index, time}
+  const seen = new Map();
+  const index = new Map(state.scenario.drones.map((d, k) => [d.id, k]));
+  for (const f of state.flights) {
+    f.targets.forEach((t, k) => {
+      if (!seen.has(t)) seen.set(t, {round: f.round, drone: index.get(f.drone) ?? 0,
+                                     droneId: f.drone, time: f.arrival_s[k]});
+    });
+  }
+  return seen;
+}
+
+function draw() {
+  const s = state.scenario;
+  for (const g of Object.values(layers)) g.clearLayers();
+  if (!s) return;
+  for (const z of s.no_fly || []) {
+    L.polygon(z.polygon.map(ll), {color: '#8b0000', weight: 2, fillOpacity: 0.25, dashArray: '4 3'})
+      .bindTooltip(tooltip([`no-fly zone ${z.id}`])).addTo(layers.zones);
+  }
+  if (s.boundary) {
+    L.polygon(s.boundary.map(ll), {color: '#1f3d7a', weight: 2, fill: false, dashArray: '8 4'})
+      .bindTooltip(tooltip(['boundary'])).addTo(layers.zones);
+  }
+  const shown = $('round').value;
+  const seen = state.flights.length ? inspections() : new Map();
+  for (const f of state.flights) {
+    if (shown !== 'all' && String(f.round) !== shown) continue;
+    const k = s.drones.findIndex((d) => d.id === f.drone);
+    L.polyline(f.polyline.map(ll), {color: colour(k), weight: 2, opacity: 0.85})
+      .bindTooltip(tooltip([`${f.drone}, round ${f.round}`, `${f.targets.length} targets, ` +
+                            `${clock(f.takeoff_s)} to ${clock(f.landing_s)}`]))
+      .addTo(layers.flights);
+  }
+  for (const t of state.newTargets) {
+    L.circleMarker(ll(t.xy), {radius: 6, color: '#000', weight: 2, fillColor: '#fff', fillOpacity: 1})
+      .bindTooltip(tooltip([`new target ${t.id}`, 'joins the next replan'])).addTo(layers.targets);
+  }
+  for (const t of s.targets) {
+    const info = seen.get(t.id);
+    const visible = !info || shown === 'all' || String(info.round) === shown;
+    const c = info ? colour(info.drone) : '#999999';
+    const lines = [`target ${t.id}`, `value ${t.value ?? 1}, hover ${t.hover_s ?? 0} s`];
+    if (info) lines.push(`round ${info.round} by ${info.droneId} at ${clock(info.time)}`);
+    else if (state.flights.length) lines.push('not inspected');
+    L.circleMarker(ll(t.xy), {radius: 4, color: c, weight: 1,
+                              fillColor: c, fillOpacity: visible ? 0.9 : 0.15,
+                              opacity: visible ? 1 : 0.3})
+      .bindTooltip(tooltip(lines)).addTo(layers.targets);
+  }
+  s.drones.forEach((d, k) => {
+    L.circleMarker(ll(d.depot), {radius: 7, color: '#000', weight: 2, fillColor: colour(k), fillOpacity: 1})
+      .bindTooltip(tooltip([`depot of ${d.id}`, `battery ${d.battery} J, ${d.speed_mps} m/s`]))
+      .addTo(layers.depots);
+  });
+  if (state.shape.length) {
+    const style = {color: state.tool === 'boundary' ? '#1f3d7a' : '#8b0000', weight: 2};
+    L.polyline(state.shape.map(ll), style).addTo(layers.shape);
+    for (const p of state.shape) L.circleMarker(ll(p), {radius: 3, ...style}).addTo(layers.shape);
+  }
+}
+
+map.on('click', (e) => {
+  if (!state.scenario) return;
+  const xy = [Math.round(e.latlng.lng * 10) / 10, Math.round(e.latlng.lat * 10) / 10];
+  if (state.tool === 'target') addTarget(xy);
+  else if (state.tool === 'no_fly' || state.tool === 'boundary') {
+    state.shape.push(xy);
+    draw();
+  }
+});
+map.on('dblclick', () => { if (state.shape.length >= 3) finishShape(); });
+
+// ---------------------------------------------------------------- editing
+function edited() {
+  state.scenarioId = null;  // sent again at the next Plan
+  showScenario();
+}
+
+function setTool(tool) {
+  state.tool = tool;
+  for (const b of document.querySelectorAll('[data-tool]')) {
+    b.setAttribute('aria-pressed', String(b.dataset.tool === tool));
+  }
+  $('shape-tools').hidden = !(tool === 'no_fly' || tool === 'boundary');
+  state.shape = [];
+  map.getContainer().style.cursor = tool === 'pan' ? '' : 'crosshair';
+  draw();
+}
+for (const b of document.querySelectorAll('[data-tool]')) b.addEventListener('click', () => setTool(b.dataset.tool));
+
+function freshId(prefix, taken) {
+  let k = 1;
+  while (taken.has(`${prefix}${k}`)) k += 1;
+  return `${prefix}${k}`;
+}
+
+function addTarget(xy) {
+  const s = state.scenario;
+  const taken = new Set(s.targets.map((t) => t.id));
+  const hover = s.targets.length ? s.targets[0].hover_s : 5;
+  const t = {id: freshId(state.job ? 'n' : 't', taken), xy, hover_s: hover, value: 1};
+  for (const o of state.newTargets) taken.add(o.id);
+  t.id = freshId(state.job ? 'n' : 't', taken);
+  if (state.job && state.job.plan) {
+    state.newTargets.push(t);  // joins the next replan as targets_added
+    showNewTargets();
+    draw();
+  } else {
+    s.targets.push(t);
+    edited();
+  }
+}
+
+$('add-xy').addEventListener('submit', (e) => {
+  e.preventDefault();
+  if (!state.scenario) return say('load a scenario first');
+  const parts = $('xy').value.split(',').map((v) => Number(v.trim()));
+  if (parts.length !== 2 || !parts.every(isFinite)) return say(`target: expected "x, y" in metres, got "${$('xy').value}"`);
+  addTarget(parts);
+  $('xy').value = '';
+});
+
+function finishShape() {
+  if (state.shape.length < 3) return say('a zone needs at least 3 points');
+  const s = state.scenario;
+  if (state.tool === 'boundary') s.boundary = state.shape.slice();
+  else {
+    s.no_fly = s.no_fly || [];
+    s.no_fly.push({id: freshId('zone', new Set(s.no_fly.map((z) => z.id))), polygon: state.shape.slice()});
+  }
+  state.shape = [];
+  edited();
+}
+$('finish-shape').addEventListener('click', finishShape);
+$('undo-point').addEventListener('click', () => { state.shape.pop(); draw(); });
+$('drop-shape').addEventListener('click', () => { state.shape = []; draw(); });
+
+$('rounds').addEventListener('change', () => {
+  const n = Number($('rounds').value);
+  if (state.scenario && Number.isInteger(n) && n >= 1) { state.scenario.rounds = n; edited(); }
+});
+$('weights').addEventListener('change', () => {
+  if (state.scenario) { state.scenario.weights = $('weights').value; edited(); }
+});
+
+function showScenario() {
+  const s = state.scenario;
+  $('rounds').value = s.rounds;
+  $('weights').value = typeof s.weights === 'string' ? s.weights : 'ac';
+  const body = $('drones').tBodies[0];
+  body.replaceChildren();
+  s.drones.forEach((d, k) => {
+    const num = (key, step) => {
+      const input = el('input', {type: 'number', step, min: '0', 'aria-label': `${d.id} ${key}`});
+      input.value = d[key];
+      input.addEventListener('change', () => {
+        const v = Number(input.value);
+        if (isFinite(v) && v > 0) { d[key] = v; edited(); } else say(`${key}: must be > 0`);
+      });
+      return input;
+    };
+    const name = el('td');
+    name.append(el('span', {class: 'swatch'}), document.createTextNode(d.id));
+    name.firstChild.style.background = colour(k);
+    name.firstChild.style.display = 'inline-block';
+    name.firstChild.style.width = '10px';
+    name.firstChild.style.height = '10px';
+    name.firstChild.style.marginRight = '4px';
+    body.append(el('tr', {}, name, el('td', {}, num('battery', '100')), el('td', {}, num('speed_mps', '0.5'))));
+  });
+  const zones = $('zones');
+  zones.replaceChildren();
+  for (const z of s.no_fly || []) {
+    zones.append(el('li', {}, el('span', {text: `no-fly ${z.id} (${z.polygon.length} corners)`}),
+      el('button', {type: 'button', text: 'Remove', 'aria-label': `remove no-fly zone ${z.id}`,
+                    onclick: () => { s.no_fly = s.no_fly.filter((o) => o !== z); if (!s.no_fly.length) delete s.no_fly; edited(); }})));
+  }
+  if (s.boundary) {
+    zones.append(el('li', {}, el('span', {text: `boundary (${s.boundary.length} corners)`}),
+      el('button', {type: 'button', text: 'Remove', 'aria-label': 'remove the boundary',
+                    onclick: () => { delete s.boundary; edited(); }})));
+  }
+  if (!zones.children.length) zones.append(el('li', {class: 'muted', text: 'no zones'}));
+  $('scn-summary').textContent = `${s.name || 'scenario'}: ${s.targets.length} targets, ` +
+    `${s.drones.length} drones, ${s.rounds} rounds` + (s.geo ? ', on the map' : ', metres (no map origin)');
+  draw();
+}
+
+// ---------------------------------------------------------------- loading
+async function loadText(text, fileName) {
+  let data;
+  try { data = JSON.parse(text); } catch (err) { return say(`${fileName}: not JSON (${err.message})`); }
+  const body = {scenario: data};
+  if (data && data.type === 'FeatureCollection') {
+    const battery = Number($('g-battery').value), speed = Number($('g-speed').value);
+    for (const f of data.features || []) {
+      const p = f && f.properties;
+      if (p && p.role === 'depot' && !p.profile) {
+        if (p.battery === undefined) p.battery = battery;
+        if (p.speed_mps === undefined) p.speed_mps = speed;
+      }
+    }
+    const embedded = (data.earlybird && typeof data.earlybird === 'object') ? data.earlybird : {};
+    body.settings = {rounds: embedded.rounds ?? Number($('g-rounds').value),
+                     weights: embedded.weights ?? $('g-weights').value,
+                     clearance_m: Number($('g-clearance').value),
+                     hover_s: embedded.hover_s ?? Number($('g-hover').value),
+                     name: fileName.replace(/\.[^.]*$/, '')};
+  }
+  const origin = parseOrigin();
+  if (origin === false) return;
+  if (origin) body.origin = origin;
+  try {
+    const out = await api('POST', '/api/scenarios', body);
+    state.scenario = out.scenario;
+    state.scenarioId = out.id;
+    state.job = null; state.flights = []; state.newTargets = [];
+    $('result').hidden = true; $('between').hidden = true;
+    showScenario();
+    fit();
+    say(`loaded ${fileName}: ${out.summary.targets} targets, ${out.summary.drones} drones`, true);
+  } catch (err) { say(err.message); }
+}
+
+function parseOrigin() {
+  const text = $('origin').value.trim();
+  if (!text) return null;
+  const parts = text.split(',').map((v) => Number(v.trim()));
+  if (parts.length !== 2 || !parts.every(isFinite)) {
+    say(`origin: expected "lon, lat" in degrees, got "${text}"`);
+    return false;
+  }
+  return parts;
+}
+$('origin').addEventListener('change', () => {
+  const o = parseOrigin();
+  if (o && state.scenario) { state.scenario.geo = {projection: 'aeqd', lon_0: o[0], lat_0: o[1]}; edited(); }
+});
+
+function readFile(file) {
+  if (!file) return;
+  const reader = new FileReader();
+  reader.onload = () => loadText(String(reader.result), file.name);
+  reader.onerror = () => say(`${file.name}: could not be read`);
+  reader.readAsText(file);
+}
+$('file').addEventListener('change', (e) => readFile(e.target.files[0]));
+const drop = $('drop');
+for (const target of [drop, document.body]) {
+  target.addEventListener('dragover', (e) => { e.preventDefault(); drop.classList.add('over'); });
+  target.addEventListener('dragleave', () => drop.classList.remove('over'));
+  target.addEventListener('drop', (e) => {
+    e.preventDefault(); drop.classList.remove('over');
+    readFile(e.dataTransfer.files[0]);
+  });
+}
+
+// ---------------------------------------------------------------- planning
+async function ensureScenario() {
+  if (state.scenarioId) return state.scenarioId;
+  const out = await api('POST', '/api/scenarios', {scenario: state.scenario});
+  state.scenario = out.scenario;
+  state.scenarioId = out.id;
+  return out.id;
+}
+
+function planParams() {
+  const limit = $('time-limit').value.trim();
+  return {method: $('method').value, time_limit: limit ? Number(limit) : null,
+          reserve: Number($('reserve').value || 0), seed: 0};
+}
+
+$('plan').addEventListener('click', async () => {
+  if (!state.scenario) return say('load a scenario first (drop a file or choose one)');
+  say('');
+  try {
+    const sid = await ensureScenario();
+    const job = await api('POST', '/api/jobs', {scenario_id: sid, ...planParams()});
+    follow(job.id);
+  } catch (err) { say(err.message); }
+});
+
+$('cancel').addEventListener('click', async () => {
+  if (!state.following) return;
+  try { await api('POST', `/api/jobs/${state.following}/cancel`); } catch (err) { say(err.message); }
+});
+
+function follow(jobId) {
+  if (state.events) state.events.close();
+  state.following = jobId;
+  state.started = performance.now();
+  $('plan').disabled = true; $('replan').disabled = true; $('cancel').disabled = false;
+  $('progress').textContent = 'queued…';
+  const source = new EventSource(`/api/jobs/${jobId}/events`);
+  state.events = source;
+  source.onmessage = async (e) => {
+    const ev = JSON.parse(e.data);
+    const p = ev.progress || {};
+    if (ev.status === 'running' || ev.status === 'queued') {
+      $('progress').textContent = `${ev.status}: incumbent W(N) ${p.w == null ? '–' : fmt(p.w, 0)}, ` +
+        `${fmt(p.elapsed_s ?? 0)} s`;
+      return;
+    }
+    source.close(); state.events = null;
+    $('plan').disabled = false; $('replan').disabled = false; $('cancel').disabled = true;
+    if (ev.status === 'done' || ev.status === 'cancelled') {
+      await showJob(jobId);
+      const took = (performance.now() - state.started) / 1000;
+      $('progress').textContent = `${ev.status}: W(N) ${fmt(p.w, 0)} (solver ${fmt(p.elapsed_s)} s, ` +
+        `shown after ${fmt(took)} s)`;
+    } else {
+      $('progress').textContent = ev.status;
+      say(ev.error || `the job ended ${ev.status}`);
+    }
+    refreshJobs();
+  };
+  source.onerror = () => { if (state.events === source) $('progress').textContent += ' (reconnecting…)'; };
+}
+
+// ---------------------------------------------------------------- results
+async function showJob(jobId) {
+  const job = await api('GET', `/api/jobs/${jobId}`);
+  if (!job.plan) { say(`job ${jobId} has no plan (${job.status})`); return; }
+  const sid = job.result_scenario_id || job.scenario_id;
+  const [scenario, flights] = await Promise.all([api('GET', `/api/scenarios/${sid}`),
+                                                 api('GET', `/api/jobs/${jobId}/flights`)]);
+  state.job = job; state.flights = flights.flights; state.newTargets = [];
+  state.scenario = scenario; state.scenarioId = sid;
+  showScenario();
+  const rounds = $('round');
+  rounds.replaceChildren(el('option', {value: 'all', text: 'all rounds'}));
+  for (let k = 1; k <= scenario.rounds; k += 1) {
+    rounds.append(el('option', {value: String(k), text: `round ${k}` + (k <= (job.plan.fixed_rounds || 0) ? ' (flown)' : '')}));
+  }
+  rounds.value = 'all';
+  showMetrics(job);
+  showLegend();
+  showTimeline();
+  for (const [id, name] of [['dl-missions', 'missions.zip'], ['dl-plan', 'plan.json'],
+                            ['dl-report', 'report.html'], ['dl-scenario', 'scenario.json']]) {
+    $(id).href = `/api/jobs/${jobId}/download/${name}`;
+  }
+  $('dl-missions').title = scenario.geo ? '' : 'needs a map origin: set it in 1. Scenario';
+  $('result').hidden = false;
+  showBetween();
+  draw();
+}
+$('round').addEventListener('change', draw);
+
+function showMetrics(job) {
+  const m = job.plan.metrics, s = job.summary || {};
+  const rows = [
+    ['W(N)', fmt(m.weighted_coverage, 0)],
+    ['covered', `${m.total_coverage} of ${state.scenario.targets.length}`],
+    ['new per round', (m.new_per_round || []).join(' ')],
+    ['completion round', m.completion_round ?? '–'],
+    ['average delay', `${fmt(m.avg_delay_rounds, 2)} rounds, ${fmt(m.avg_delay_s, 0)} s`],
+    ['flight time', `${fmt(m.flight_time_s, 0)} s`],
+    ['status', `${job.plan.status || s.status || ''} (${job.plan.algorithm || ''})`],
+    ['check', s.check || ''],
+  ];
+  if (s.repaired_w !== undefined) rows.push(['old plan repaired', fmt(s.repaired_w, 0)]);
+  $('metrics').replaceChildren(...rows.map(([k, v]) => el('tr', {}, el('th', {scope: 'row', text: k}), el('td', {text: String(v)}))));
+}
+
+function showLegend() {
+  const box = $('legend');
+  box.replaceChildren();
+  state.scenario.drones.forEach((d, k) => {
+    const sw = el('span', {class: 'swatch'});
+    sw.style.background = colour(k);
+    box.append(sw, document.createTextNode(d.id));
+  });
+}
+
+function showTimeline() {
+  const svg = $('timeline');
+  const NS = 'http://www.w3.org/2000/svg';
+  svg.replaceChildren();
+  const drones = state.scenario.drones;
+  const end = Math.max(1, ...state.flights.map((f) => f.landing_s));
+  const width = 330, left = 46, row = 18;
+  svg.setAttribute('width', String(width));
+  svg.setAttribute('height', String(drones.length * row + 20));
+  drones.forEach((d, k) => {
+    const label = document.createElementNS(NS, 'text');
+    label.setAttribute('x', '0'); label.setAttribute('y', String(k * row + 13));
+    label.setAttribute('font-size', '11');
+    label.textContent = d.id.length > 7 ? `${d.id.slice(0, 6)}…` : d.id;
+    svg.append(label);
+  });
+  for (const f of state.flights) {
+    const k = drones.findIndex((d) => d.id === f.drone);
+    const r = document.createElementNS(NS, 'rect');
+    const x0 = left + (width - left) * f.takeoff_s / end, x1 = left + (width - left) * f.landing_s / end;
+    r.setAttribute('x', String(x0)); r.setAttribute('y', String(k * row + 3));
+    r.setAttribute('width', String(Math.max(1, x1 - x0 - 0.5))); r.setAttribute('height', String(row - 6));
+    r.setAttribute('fill', colour(k));
+    const title = document.createElementNS(NS, 'title');
+    title.textContent = `${f.drone}, round ${f.round}: ${clock(f.takeoff_s)} to ${clock(f.landing_s)}, ${f.targets.length} targets`;
+    r.append(title);
+    svg.append(r);
+  }
+  const axis = document.createElementNS(NS, 'text');
+  axis.setAttribute('x', String(left)); axis.setAttribute('y', String(drones.length * row + 16));
+  axis.setAttribute('font-size', '10');
+  axis.textContent = `0 to ${clock(end)} (h:mm or m:ss)`;
+  svg.append(axis);
+}
+
+// ---------------------------------------------------------------- between rounds
+function showBetween() {
+  const plan = state.job.plan, fixed = plan.fixed_rounds || 0, N = state.scenario.rounds;
+  const after = $('after');
+  after.replaceChildren();
+  for (let k = fixed + 1; k < N; k += 1) after.append(el('option', {value: String(k), text: `1 to ${k}`}));
+  $('between').hidden = after.children.length === 0;
+  showFlown();
+  showNewTargets();
+}
+$('after').addEventListener('change', showFlown);
+
+function showFlown() {
+  const box = $('flown');
+  box.replaceChildren();
+  if (!state.job) return;
+  const fixed = state.job.plan.fixed_rounds || 0, k = Number($('after').value || fixed + 1);
+  for (const d of state.scenario.drones) {
+    const set = el('fieldset', {'data-drone': d.id});
+    set.append(el('legend', {text: d.id}));
+    const lost = el('input', {type: 'checkbox', 'data-lost': d.id, id: `lost-${cssId(d.id)}`});
+    set.append(el('label', {}, lost, document.createTextNode('lost after these rounds')));
+    for (const f of state.flights.filter((f) => f.drone === d.id && f.round > fixed && f.round <= k)) {
+      const group = el('div', {'data-round': String(f.round)});
+      group.append(el('span', {class: 'muted', text: `round ${f.round}: `}));
+      for (const t of f.targets) {
+        const box2 = el('input', {type: 'checkbox', 'data-target': t});
+        box2.checked = true;
+        group.append(el('label', {}, box2, document.createTextNode(t)));
+      }
+      if (!f.targets.length) group.append(el('span', {class: 'muted', text: 'no flight'}));
+      set.append(group);
+    }
+    box.append(set);
+  }
+}
+
+function cssId(text) { return text.replace(/[^A-Za-z0-9_-]/g, '_'); }
+
+function showNewTargets() {
+  const list = $('new-targets');
+  list.replaceChildren();
+  for (const t of state.newTargets) {
+    list.append(el('li', {}, el('span', {text: `new target ${t.id} at ${t.xy[0]}, ${t.xy[1]}`}),
+      el('button', {type: 'button', text: 'Remove', 'aria-label': `remove new target ${t.id}`, onclick: () => {
+        state.newTargets = state.newTargets.filter((o) => o !== t);
+        showNewTargets(); draw();
+      }})));
+  }
+}
+
+function events() {
+  const k = Number($('after').value);
+  const out = [];
+  for (const set of $('flown').querySelectorAll('fieldset')) {
+    const drone = set.dataset.drone;
+    for (const group of set.querySelectorAll('[data-round]')) {
+      const boxes = [...group.querySelectorAll('input[data-target]')];
+      if (boxes.some((b) => !b.checked)) {
+        out.push({type: 'flown', drone, round: Number(group.dataset.round),
+                  inspected: boxes.filter((b) => b.checked).map((b) => b.dataset.target)});
+      }
+    }
+    if (set.querySelector('input[data-lost]').checked) out.push({type: 'drone_lost', drone});
+  }
+  if (state.newTargets.length) {
+    out.push({type: 'targets_added', targets: state.newTargets.map((t) => ({id: t.id, xy: t.xy, hover_s: t.hover_s, value: t.value}))});
+  }
+  const cancelled = $('cancel-ids').value.split(',').map((v) => v.trim()).filter(Boolean);
+  if (cancelled.length) out.push({type: 'targets_cancelled', ids: cancelled});
+  return {format: 'earlybird.events/1', after_round: k, events: out};
+}
+
+$('replan').addEventListener('click', async () => {
+  if (!state.job) return;
+  say('');
+  const body = {events: events(), ...planParams(), stable: $('stable').checked};
+  // drawn zones, edited drones or rounds: the replan uses the edited scenario
+  if (state.scenarioId === null) body.scenario = state.scenario;
+  try {
+    const job = await api('POST', `/api/jobs/${state.job.id}/replan`, body);
+    $('cancel-ids').value = '';
+    follow(job.id);
+  } catch (err) { say(err.message); }
+});
+
+// ---------------------------------------------------------------- jobs list
+async function refreshJobs() {
+  try {
+    const jobs = await api('GET', '/api/jobs');
+    const list = $('jobs');
+    list.replaceChildren();
+    for (const job of jobs.slice(0, 20)) {
+      const w = job.summary ? ` W ${fmt(job.summary.weighted_coverage, 0)}` : '';
+      const when = new Date(job.created * 1000).toLocaleTimeString();
+      const item = el('li', {}, el('span', {text: `${when} ${job.kind} ${job.params.method}: ${job.status}${w}`}));
+      if (job.status === 'done' || job.status === 'cancelled') {
+        item.append(el('button', {type: 'button', text: 'Show', 'aria-label': `show job ${job.id}`, onclick: () => showJob(job.id).catch((e) => say(e.message))}));
+      } else if (['interrupted', 'failed'].includes(job.status)) {
+        item.append(el('button', {type: 'button', text: 'Restart', 'aria-label': `restart job ${job.id}`, onclick: async () => {
+          try { await api('POST', `/api/jobs/${job.id}/restart`); follow(job.id); } catch (e) { say(e.message); }
+        }}));
+      }
+      list.append(item);
+    }
+    if (!jobs.length) list.append(el('li', {class: 'muted', text: 'none yet'}));
+  } catch (err) { say(err.message); }
+}
+
+// ---------------------------------------------------------------- start
+api('GET', '/api/health').then((h) => {
+  state.colours = h.colours || state.colours;
+  $('server').textContent = `v${h.version}`;
+  for (const opt of $('method').options) opt.disabled = !h.solvers.includes(opt.value);
+  refreshJobs();
+}).catch((err) => say(err.message));
