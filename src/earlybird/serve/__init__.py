@@ -92,7 +92,7 @@ def serve(host: str = "127.0.0.1", port: int = 8765, data: str | Path | None = N
     shown = f"[{host}]" if ":" in host else host
     address = f"http://{shown}:{port}/"
     print(f"earlybird: planner at {address}"
-          + (f"?token=<the token> (the page then keeps it in a cookie)" if secret else "")
+          + ("?token=<the token> (the page then keeps it in a cookie)" if secret else "")
           + f"  (API docs at {address}docs; data in {folder}; {workers} planning worker"
           + ("s" if workers != 1 else "") + "; Ctrl-C stops)", flush=True)
     uvicorn.run(app, host=host, port=port, log_level="warning")

@@ -163,7 +163,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
                 _stop_workers(state["pool"])
 
     app = FastAPI(title="earlybird", version=__version__, lifespan=lifespan, docs_url=None,
-                  redoc_url=None, max_body_size=max_upload_bytes,
+                  redoc_url=None,
                   description="Plan multi-round drone inspection flights that see targets "
                               "early: create a scenario, start a planning job, follow it, "
                               "download its missions, replan between rounds.")
@@ -193,11 +193,11 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
-        if exc.status_code == 413:
-            return _too_large(max_upload_bytes)
         return JSONResponse({"error": str(exc.detail)}, status_code=exc.status_code)
 
-    # middleware: token, size limit, headers --------------------------------
+    # middleware: size limit (outermost of ours), token, headers --------------
+    app.add_middleware(_BodyLimit, limit=max_upload_bytes)
+
     @app.middleware("http")
     async def _guard(request: Request, call_next: Any) -> Response:
         if token is not None:
@@ -236,9 +236,8 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
     @app.get("/api/health", tags=["server"])
     def health() -> dict[str, Any]:
         """The server is up; its version and the solvers it offers."""
-        from earlybird.solvers import SOLVERS
-
         from earlybird.colours import DRONE_COLOURS
+        from earlybird.solvers import SOLVERS
 
         return {"ok": True, "version": __version__, "solvers": sorted(SOLVERS),
                 "colours": list(DRONE_COLOURS)}
@@ -457,6 +456,48 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
     return app
 
 
+class _BodyLimit:
+    """413 for a request body over ``limit`` bytes: by its Content-Length at
+    once, or, for a body sent in chunks, as soon as the chunks pass it (the
+    body is read here first, then handed on whole)."""
+
+    def __init__(self, app: Any, limit: int) -> None:
+        self.app = app
+        self.limit = limit
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        length = dict(scope.get("headers") or []).get(b"content-length")
+        if length is not None:
+            if not length.isdigit() or int(length) > self.limit:
+                return await _too_large(self.limit)(scope, receive, send)
+            return await self.app(scope, receive, send)  # the server enforces the length
+        chunks: list[bytes] = []
+        size = 0
+        while True:
+            message = await receive()
+            if message["type"] != "http.request":
+                break  # the client left
+            chunks.append(message.get("body", b""))
+            size += len(chunks[-1])
+            if size > self.limit:
+                return await _too_large(self.limit)(scope, receive, send)
+            if not message.get("more_body", False):
+                break
+        body = b"".join(chunks)
+        sent = False
+
+        async def replay() -> Any:
+            nonlocal sent
+            if not sent:
+                sent = True
+                return {"type": "http.request", "body": body, "more_body": False}
+            return await receive()
+
+        await self.app(scope, replay, send)
+
+
 def _stop_workers(pool: Executor) -> None:
     """The pool's processes, ended now (a running plan would hold shutdown)."""
     for process in list((getattr(pool, "_processes", None) or {}).values()):
@@ -514,7 +555,7 @@ def _attachment(content: str | bytes, filename: str, media_type: str) -> Respons
 
 
 def _too_large(limit: int) -> JSONResponse:
-    return JSONResponse({"error": f"request body over {limit // (1024 * 1024)} MiB "
+    return JSONResponse({"error": f"request body over {limit / 2**20:.3g} MiB "
                                   "(earlybird serve --max-upload-mb)"}, status_code=413)
 
 

@@ -1,0 +1,324 @@
+"""The web planner's HTTP API (``earlybird serve``), in process: every
+endpoint, every bad input, the token, the size limit and restarts."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import re
+import time
+import zipfile
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("fastapi", reason="the serve extra (fastapi) is not installed")
+from fastapi.testclient import TestClient  # noqa: E402
+
+from earlybird.check import check_plan  # noqa: E402
+from earlybird.io.formats import scenario_from_dict, scenario_to_dict  # noqa: E402
+from earlybird.serve import create_app, load_or_create_token  # noqa: E402
+from earlybird.serve.store import Store  # noqa: E402
+from tests.conftest import REPO, random_scenario  # noqa: E402
+
+ORIGIN = [8.54, 47.37]
+JSON = {"content-type": "application/json"}
+
+
+def small(seed: int = 1, **kw) -> dict:
+    return scenario_to_dict(random_scenario(seed, targets=kw.pop("targets", 14), **kw))
+
+
+def wait(client: TestClient, job_id: str, limit_s: float = 120.0) -> dict:
+    ends = time.monotonic() + limit_s
+    while time.monotonic() < ends:
+        job = client.get(f"/api/jobs/{job_id}").json()
+        if job["status"] not in ("queued", "running"):
+            return job
+        time.sleep(0.1)
+    raise AssertionError(f"job {job_id} did not finish")
+
+
+def plan_job(client: TestClient, scenario: dict, origin=ORIGIN, **params) -> tuple[str, dict]:
+    r = client.post("/api/scenarios", json={"scenario": scenario, "origin": origin})
+    assert r.status_code == 201, r.text
+    sid = r.json()["id"]
+    r = client.post("/api/jobs", json={"scenario_id": sid, **params})
+    assert r.status_code == 202, r.text
+    return sid, wait(client, r.json()["id"])
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("serve")
+
+
+@pytest.fixture(scope="module")
+def client(folder):
+    with TestClient(create_app(folder, workers=1, max_upload_bytes=2_000_000)) as c:
+        yield c
+
+
+def test_page_docs_and_assets_are_served_with_no_network(client):
+    page = client.get("/")
+    assert page.status_code == 200 and "earlybird" in page.text
+    assert "script-src 'self'" in page.headers["content-security-policy"]
+    assert page.headers["x-content-type-options"] == "nosniff"
+    assert "access-control-allow-origin" not in page.headers  # CORS closed
+    for asset in ("/static/app.js", "/static/app.css", "/static/vendor/leaflet/leaflet.js",
+                  "/static/vendor/swagger-ui/swagger-ui-bundle.js", "/docs"):
+        assert client.get(asset).status_code == 200, asset
+    spec = client.get("/openapi.json").json()
+    assert {"/api/scenarios", "/api/jobs", "/api/jobs/{job_id}/replan",
+            "/api/jobs/{job_id}/download/{name}"} <= set(spec["paths"])
+    # nothing the page or the docs load comes from elsewhere
+    static = REPO / "src" / "earlybird" / "serve" / "static"
+    for name in ("index.html", "docs.html", "app.js", "docs.js", "app.css"):
+        assert not re.search(r"(src|href)=\"(https?:)?//", (static / name).read_text()), name
+        assert "https://" not in (static / name).read_text() or name == "app.css", name
+
+
+def test_plan_job_end_to_end_passes_the_checker(client):
+    scenario = small(1)
+    sid, job = plan_job(client, scenario)
+    assert job["status"] == "done" and job["error"] is None
+    assert job["summary"]["check"] == "OK"
+    stored = scenario_from_dict(client.get(f"/api/scenarios/{sid}").json())
+    report = check_plan(stored, job["plan"])  # the independent checker, from the tours alone
+    assert report.ok, report.violations
+    assert job["progress"]["w"] == pytest.approx(job["plan"]["metrics"]["weighted_coverage"])
+    listed = client.get("/api/jobs").json()
+    assert job["id"] in [j["id"] for j in listed] and "plan" not in listed[0]
+    flights = client.get(f"/api/jobs/{job['id']}/flights").json()["flights"]
+    flown = sorted(t for f in flights for t in f["targets"])
+    planned = sorted(t for d in job["plan"]["tours"] for r in d["rounds"] for t in r)
+    assert flown == planned
+    for f in flights:  # each polyline leaves from and returns to the drone's depot
+        depot = next(d["depot"] for d in scenario["drones"] if d["id"] == f["drone"])
+        assert f["polyline"][0] == pytest.approx(depot)
+        assert f["polyline"][-1] == pytest.approx(depot)
+        assert f["landing_s"] > f["takeoff_s"]
+
+
+def test_events_stream_reports_progress_until_the_end(client):
+    sid = client.post("/api/scenarios", json={"scenario": small(2)}).json()["id"]
+    jid = client.post("/api/jobs", json={"scenario_id": sid}).json()["id"]
+    with client.stream("GET", f"/api/jobs/{jid}/events") as stream:
+        assert stream.headers["content-type"].startswith("text/event-stream")
+        events = [json.loads(line[6:]) for line in stream.iter_lines() if line.startswith("data: ")]
+    assert events[-1]["status"] == "done" and events[-1]["progress"]["w"] > 0
+    assert [e["status"] for e in events][0] in ("queued", "running", "done")
+
+
+def test_cancel_keeps_the_best_plan_so_far(client):
+    big = scenario_to_dict(__import__("earlybird.generate", fromlist=["x"]).generate_scenario(
+        "paper", seed=3, targets=300))
+    sid = client.post("/api/scenarios", json={"scenario": big}).json()["id"]
+    jid = client.post("/api/jobs", json={"scenario_id": sid, "time_limit": 60}).json()["id"]
+    while client.get(f"/api/jobs/{jid}").json()["status"] != "running":
+        time.sleep(0.05)
+    time.sleep(1.0)
+    assert client.post(f"/api/jobs/{jid}/cancel").status_code == 202
+    job = wait(client, jid)
+    assert job["status"] == "cancelled"
+    assert job["finished"] - job["started"] < 60  # stopped by the cancel, not the limit
+    assert check_plan(scenario_from_dict(big), job["plan"]).ok
+    assert client.post(f"/api/jobs/{jid}/cancel").status_code == 409  # over already
+
+
+def test_bad_inputs_get_the_cli_one_line_message(client, tmp_path, capsys):
+    from earlybird.cli import main
+
+    bad = small(1)
+    bad["drones"][0]["battery"] = -5
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(bad))
+    assert main(["plan", str(path), "-o", str(tmp_path / "p.json")]) == 2
+    cli = capsys.readouterr().err.strip().removeprefix("earlybird: error: ")
+    r = client.post("/api/scenarios", json={"scenario": bad})
+    assert r.status_code == 400
+    assert r.json()["error"] == cli.replace(str(path), "scenario")
+    cases = [
+        ({"scenario": small(1), "settings": {"rounds": 3}}, 400, "settings: apply to GeoJSON"),
+        ({"scenario": small(1), "origin": [500, 1]}, 400, "origin: expected (lon, lat)"),
+        ({"scenario": {"type": "FeatureCollection", "features": 3}}, 400, "features: expected"),
+        ({"scenario": "x"}, 422, "scenario: "),
+        ({}, 422, "scenario: Field required"),
+    ]
+    for body, code, text in cases:
+        r = client.post("/api/scenarios", json=body)
+        assert r.status_code == code and text in r.json()["error"], (body, r.text)
+    r = client.post("/api/scenarios", content=b"{not json", headers=JSON)
+    assert r.status_code == 422 and r.json()["error"].startswith("body: not valid JSON")
+    sid = client.post("/api/scenarios", json={"scenario": small(1)}).json()["id"]
+    for params, code, text in [({"method": "nope"}, 400, "method: unknown solver 'nope'"),
+                               ({"time_limit": -1}, 400, "time_limit: must be > 0, got -1"),
+                               ({"reserve": 1.5}, 400, "reserve: must be in [0, 1), got 1.5"),
+                               ({"seed": "x"}, 422, "seed: ")]:
+        r = client.post("/api/jobs", json={"scenario_id": sid, **params})
+        assert r.status_code == code and text in r.json()["error"], (params, r.text)
+    r = client.post("/api/jobs", json={"scenario_id": "0123456789abcdef"})
+    assert r.status_code == 404 and r.json()["error"] == "no scenario '0123456789abcdef'"
+
+
+def test_ids_from_requests_never_become_paths(client, folder):
+    before = sorted(p.name for p in folder.iterdir())
+    for hostile in ("..%2F..%2Fetc%2Fpasswd", "%2e%2e", "x' OR '1'='1", "a" * 300):
+        for path in (f"/api/jobs/{hostile}", f"/api/scenarios/{hostile}",
+                     f"/api/jobs/{hostile}/download/plan.json"):
+            r = client.get(path)
+            assert r.status_code == 404 and "error" in r.json(), (path, r.text)
+    r = client.get("/api/jobs/0123456789abcdef/download/..%2F..%2Fetc%2Fpasswd")
+    assert r.status_code in (404, 422)
+    assert sorted(p.name for p in folder.iterdir()) == before
+
+
+def test_downloads_missions_zip_with_hostile_ids_stays_in_its_folders(client):
+    scenario = small(3)
+    scenario["drones"][0]["id"] = "../../evil<b>"
+    scenario["targets"][0]["id"] = "<img src=x onerror=alert(1)>"
+    _, job = plan_job(client, scenario)
+    jid = job["id"]
+    z = client.get(f"/api/jobs/{jid}/download/missions.zip")
+    assert z.status_code == 200 and z.headers["content-type"] == "application/zip"
+    assert f'filename="earlybird-{jid}-missions.zip"' in z.headers["content-disposition"]
+    names = zipfile.ZipFile(io.BytesIO(z.content)).namelist()
+    assert all(".." not in n and not n.startswith("/") and "<" not in n for n in names), names
+    plans = [n for n in names if n.startswith("qgc/") and n.endswith(".plan")]
+    flights = sum(1 for d in job["plan"]["tours"] for r in d["rounds"] if r)
+    assert len(plans) == flights and any(n.startswith("wpl/") for n in names)
+    assert {"plan.json", "scenario.json", "plan.geojson", "plan.kml"} <= set(names)
+    for name in plans:  # what QGroundControl reads
+        data = json.loads(zipfile.ZipFile(io.BytesIO(z.content)).read(name))
+        assert data["fileType"] == "Plan" and data["mission"]["items"]
+    for name, kind in [("plan.json", "application/json"), ("report.html", "text/html"),
+                       ("plan.geojson", "application/geo+json"),
+                       ("scenario.json", "application/json"),
+                       ("plan.kml", "application/vnd.google-earth.kml+xml")]:
+        r = client.get(f"/api/jobs/{jid}/download/{name}")
+        assert r.status_code == 200 and r.headers["content-type"].startswith(kind), name
+        assert r.headers["content-disposition"].startswith("attachment")
+    report = client.get(f"/api/jobs/{jid}/download/report.html").text
+    assert "<img src=x" not in report  # the report escapes ids
+    assert client.get(f"/api/jobs/{jid}/download/other.txt").status_code == 422
+
+
+def test_missions_need_a_map_origin(client):
+    _, job = plan_job(client, small(4), origin=None)
+    r = client.get(f"/api/jobs/{job['id']}/download/missions.zip")
+    assert r.status_code == 400 and "no geographic reference" in r.json()["error"]
+    assert client.get(f"/api/jobs/{job['id']}/download/plan.json").status_code == 200
+
+
+def test_replan_with_events_and_a_drawn_zone(client):
+    from earlybird.check import check_plan as check
+
+    scenario = small(5, rounds=4, targets=20)
+    sid, job = plan_job(client, scenario)
+    first = job["plan"]["tours"][0]["rounds"][0]
+    events = {"format": "earlybird.events/1", "after_round": 1, "events": [
+        {"type": "flown", "drone": "u1", "round": 1, "inspected": first[:1]},
+        {"type": "drone_lost", "drone": "u2"},
+        {"type": "targets_added", "targets": [{"id": "n1", "xy": [50.0, 50.0], "hover_s": 0.0}]}]}
+    zone = {"id": "z1", "polygon": [[60, 60], [80, 60], [80, 80], [60, 80]]}
+    edited = dict(scenario, no_fly=[zone])
+    r = client.post(f"/api/jobs/{job['id']}/replan", json={"events": events, "scenario": edited})
+    assert r.status_code == 202, r.text
+    new = wait(client, r.json()["id"])
+    assert new["status"] == "done" and new["kind"] == "replan" and new["parent"] == job["id"]
+    assert new["plan"]["fixed_rounds"] == 1
+    assert new["summary"]["weighted_coverage"] >= new["summary"]["repaired_w"] - 1e-9
+    result = client.get(f"/api/scenarios/{new['result_scenario_id']}").json()
+    assert "n1" in [t["id"] for t in result["targets"]] and result["no_fly"][0]["id"] == "z1"
+    assert check(scenario_from_dict(result), new["plan"]).ok  # airspace checked too
+    lost = next(d for d in new["plan"]["tours"] if d["drone"] == "u2")
+    assert not any(lost["rounds"][1:])
+    # bad events: one line naming the event, 400; a plan-less job: 409
+    bad = dict(events, events=[{"type": "drone_lost", "drone": "u9"}])
+    r = client.post(f"/api/jobs/{job['id']}/replan", json={"events": bad})
+    assert r.status_code == 400 and "u9" in r.json()["error"] and "events[0]" in r.json()["error"]
+    r = client.post(f"/api/jobs/{job['id']}/replan", json={"events": dict(events, after_round=9)})
+    assert r.status_code == 400 and "after_round" in r.json()["error"]
+    other = dict(scenario, targets=scenario["targets"][1:])
+    r = client.post(f"/api/jobs/{job['id']}/replan", json={"events": events, "scenario": other})
+    assert r.status_code == 400 and "keep the plan's targets" in r.json()["error"]
+    jid = client.post("/api/jobs", json={"scenario_id": sid, "time_limit": 30}).json()["id"]
+    r = client.post(f"/api/jobs/{jid}/replan", json={"events": events})
+    assert r.status_code == 409
+    client.post(f"/api/jobs/{jid}/cancel")
+    wait(client, jid)
+
+
+def test_many_requests_queue_and_all_finish(client):
+    sid = client.post("/api/scenarios", json={"scenario": small(6)}).json()["id"]
+    ids = [client.post("/api/jobs", json={"scenario_id": sid, "method": m}).json()["id"]
+           for m in ("gap", "ils", "tctpa", "gap", "opt")]
+    jobs = [wait(client, j) for j in ids]
+    assert all(j["status"] == "done" and j["summary"]["check"] == "OK" for j in jobs)
+
+
+def test_size_limit_gives_413(client):
+    r = client.post("/api/scenarios", content=b"[" + b"1," * 1_100_000 + b"1]",
+                    headers={"content-type": "application/json"})
+    assert r.status_code == 413 and "MiB" in r.json()["error"]
+
+    def chunks(n):  # no Content-Length: sent in chunks
+        yield b"["
+        for _ in range(n):
+            yield b"1," * 20_000
+        yield b"1]"
+
+    r = client.post("/api/scenarios", content=chunks(200), headers=JSON)
+    assert r.status_code == 413 and "over 1.91 MiB" in r.json()["error"]
+    r = client.post("/api/scenarios", content=chunks(2), headers=JSON)
+    assert r.status_code == 422  # under the limit: read whole, then refused as not a scenario
+
+
+def test_token_is_required_when_set(tmp_path):
+    token, created = load_or_create_token(tmp_path)
+    assert created and (tmp_path / "token").stat().st_mode & 0o777 == 0o600
+    assert load_or_create_token(tmp_path) == (token, False)
+    with TestClient(create_app(tmp_path / "d", token=token)) as c:
+        r = c.get("/api/health")
+        assert r.status_code == 401 and r.headers["www-authenticate"] == "Bearer"
+        assert c.get("/").status_code == 401 and c.get("/static/app.js").status_code == 401
+        assert c.get("/api/health", headers={"Authorization": "Bearer nope"}).status_code == 401
+        assert c.get("/api/health", headers={"Authorization": f"Bearer {token}"}).json()["ok"]
+        assert c.get("/?token=nope", follow_redirects=False).status_code == 401
+        r = c.get(f"/?token={token}", follow_redirects=False)  # a browser: sets the cookie
+        assert r.status_code == 303 and "httponly" in r.headers["set-cookie"].lower()
+        assert c.get("/api/health").status_code == 200  # the cookie now
+    os.chmod(tmp_path / "token", 0o644)
+    with pytest.raises(ValueError, match="readable by others"):
+        load_or_create_token(tmp_path)
+
+
+def test_a_restart_loses_nothing(tmp_path):
+    scenario = small(7)
+    with TestClient(create_app(tmp_path, workers=1)) as c:
+        sid, job = plan_job(c, scenario)
+    # a job left running by a server that died, and one still queued
+    store = Store(tmp_path)
+    running = store.add_job(sid, "plan", {"method": "gap", "time_limit": None, "seed": 0,
+                                          "reserve": 0.0})
+    store.update(running, status="running")
+    with TestClient(create_app(tmp_path, workers=1)) as c:
+        again = c.get(f"/api/jobs/{job['id']}").json()
+        assert again["status"] == "done" and again["plan"] == job["plan"]
+        assert c.get(f"/api/jobs/{running}").json()["status"] == "interrupted"
+        assert c.post(f"/api/jobs/{job['id']}/restart").status_code == 409
+        assert c.post(f"/api/jobs/{running}/restart").status_code == 202
+        restarted = wait(c, running)
+        assert restarted["status"] == "done" and restarted["summary"]["check"] == "OK"
+
+
+def test_serve_command_errors_are_one_line(capsys, tmp_path):
+    from earlybird.cli import main
+
+    for argv, text in [(["--port", "0"], "--port: must be in 1..65535, got 0"),
+                       (["--workers", "0"], "--workers: must be >= 1, got 0"),
+                       (["--max-upload-mb", "-1"], "--max-upload-mb: must be > 0")]:
+        assert main(["serve", "--data", str(tmp_path), *argv]) == 2
+        err = capsys.readouterr().err.strip()
+        assert text in err and "\n" not in err
