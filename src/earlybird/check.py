@@ -187,7 +187,7 @@ def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any],
                 if stats.energy > battery * (1 + BATTERY_RTOL):
                     found(Kind.BATTERY, f"{where}: energy {stats.energy:.6g} exceeds battery "
                                         f"{battery:.6g}")
-    metrics = compute_metrics(scenario, tours)
+    metrics = compute_metrics(scenario, tours, fixed if isinstance(fixed, int) else 0)
     if is_file and "metrics" not in data:
         found(Kind.MISSING_METRICS, "no metrics block: a plan reports its metrics "
                                     "(formats.md); write it with earlybird")

@@ -32,12 +32,25 @@ class FlightStats:
     """Seconds from take-off until the drone reaches each target of the flight."""
 
 
-def flight_stats(scenario: Scenario, drone: int, flight: Flight) -> FlightStats:
-    """Length, hover, energy, duration and arrival times of one flight."""
+def flight_stats(scenario: Scenario, drone: int, flight: Flight,
+                 flown: bool = False) -> FlightStats:
+    """Length, hover, energy, duration and arrival times of one flight.
+
+    ``flown``: a flight of the plan's ``fixed_rounds``, as it was flown. A
+    leg that the scenario's airspace now blocks (a zone drawn after that
+    round) then counts at its straight length, the way it was flown, rather
+    than as no path at all (infinite): history stays finite. Planned flights
+    keep the infinite length, which the checker reports.
+    """
     spec = scenario.drones[drone]
     idx = np.asarray(flight, dtype=np.intp)
     depot = scenario.depot_node(drone)
-    legs = scenario.legs.along(np.concatenate(([depot], idx, [depot])))
+    nodes = np.concatenate(([depot], idx, [depot]))
+    legs = scenario.legs.along(nodes)
+    if flown and not np.isfinite(legs).all():
+        points = scenario.legs.points[nodes]
+        straight = np.hypot(*np.diff(points, axis=0).T)
+        legs = np.where(np.isfinite(legs), legs, straight)
     hover = scenario.hover_s[idx]
     distance = float(legs.sum())
     hover_total = float(hover.sum())
@@ -55,9 +68,10 @@ def flight_stats(scenario: Scenario, drone: int, flight: Flight) -> FlightStats:
     )
 
 
-def flight_schedule(scenario: Scenario, tours: Tours
+def flight_schedule(scenario: Scenario, tours: Tours, fixed_rounds: int = 0
                     ) -> Iterator[tuple[int, int, Flight, float, FlightStats]]:
-    """(drone, round index from 0, flight, take-off time, stats) of every flight.
+    """(drone, round index from 0, flight, take-off time, stats) of every flight
+    (those of rounds 1..``fixed_rounds`` as flown: :func:`flight_stats`).
 
     The clock of ``formats.md``: a drone's flight k starts when its flight
     k-1 ended plus ``recharge_s``; a round in which it does not fly takes no
@@ -71,7 +85,7 @@ def flight_schedule(scenario: Scenario, tours: Tours
             if flown:
                 clock += scenario.recharge_s
             flown = True
-            stats = flight_stats(scenario, u, flight)
+            stats = flight_stats(scenario, u, flight, flown=k < fixed_rounds)
             yield u, k, flight, clock, stats
             clock += stats.duration_s
 
@@ -110,8 +124,9 @@ def weighted_coverage(scenario: Scenario, tau: NDArray[np.intp]) -> float:
     return float(np.dot(scenario.values, w[tau - 1]))
 
 
-def compute_metrics(scenario: Scenario, tours: Tours) -> Metrics:
-    """Every metric of ``formats.md`` from the tours alone.
+def compute_metrics(scenario: Scenario, tours: Tours, fixed_rounds: int = 0) -> Metrics:
+    """Every metric of ``formats.md`` from the tours alone (rounds
+    1..``fixed_rounds`` as flown: :func:`flight_stats`).
 
     A target visited more than once counts at its first round and its first
     arrival; the checker reports such plans as violations.
@@ -121,7 +136,7 @@ def compute_metrics(scenario: Scenario, tours: Tours) -> Metrics:
     when = np.full(scenario.num_targets, np.inf)
     when_round = np.full(scenario.num_targets, n_rounds + 1, dtype=np.intp)
     energy_total = flight_time = 0.0
-    for _, k, flight, takeoff, stats in flight_schedule(scenario, tours):
+    for _, k, flight, takeoff, stats in flight_schedule(scenario, tours, fixed_rounds):
         idx = np.asarray(flight, dtype=np.intp)
         arrival = takeoff + stats.arrival_s
         # The inspection time is that of the first inspection (round tau).

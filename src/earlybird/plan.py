@@ -54,7 +54,7 @@ class Plan:
         return cls(
             tours=normal,
             algorithm=algorithm,
-            metrics=compute_metrics(scenario, normal),
+            metrics=compute_metrics(scenario, normal, int(fixed_rounds)),
             runtime_s=dict(runtime_s or {}),
             extras=dict(extras or {}),
             fixed_rounds=int(fixed_rounds),

@@ -310,7 +310,7 @@ def replan(scenario: Scenario, plan: Plan, events: Events, *, method: str = "ils
     kept = (repair(future.scenario, future.to_future(applied.warm))
             if future.scenario is not None else [])
     repaired_tours = future.join(kept)
-    repaired = compute_metrics(new, repaired_tours).weighted_coverage
+    repaired = compute_metrics(new, repaired_tours, k).weighted_coverage
     params: dict[str, Any] = {"warm": applied.warm} if method == "ils" else {}
     result = solve(planning, method, time_limit=time_limit, seed=seed,
                    history=applied.history, fixed_rounds=k, **params)
@@ -327,7 +327,7 @@ def replan(scenario: Scenario, plan: Plan, events: Events, *, method: str = "ils
         steady = solve(planning, method, time_limit=time_limit, seed=seed,
                        history=fixed_next, fixed_rounds=k + 1)
         changed = sum(len(a) + len(b) for a, b in _changes(new, applied, tours).values())
-        w_free = compute_metrics(new, tours).weighted_coverage
+        w_free = compute_metrics(new, tours, k).weighted_coverage
         if w_free - stable * changed <= steady.objective + 1e-9:
             tours = [list(map(list, r)) for r in steady.plan.tours]
             status, kept_next = steady.status, True

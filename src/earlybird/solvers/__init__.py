@@ -98,7 +98,8 @@ def _solve_future(scenario: Scenario, method: str, time_limit: float | None, see
 
     started = time.perf_counter()
     future = future_problem(scenario, history, fixed_rounds)
-    flown = compute_metrics(scenario, [list(h) for h in future.history]).weighted_coverage
+    flown = compute_metrics(scenario, [list(h) for h in future.history],
+                            fixed_rounds).weighted_coverage
     if future.scenario is None:  # nothing left to plan: the facts are the plan
         return solver_result(
             scenario, future.join([]), solver=method, status=Status.OPTIMAL,
