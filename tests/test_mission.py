@@ -303,3 +303,35 @@ def test_plan_reserve_keeps_that_share_of_every_battery(tmp_path, capsys):
     assert main(["check", str(scn), str(p)]) == 0
     assert main(["plan", str(scn), "--reserve", "1.5", "-o", str(p)]) == 2
     assert "--reserve: must be in [0, 1)" in capsys.readouterr().err
+
+
+def test_a_zone_drawn_over_a_flown_flight_keeps_history_finite(planned):
+    """A no-fly zone drawn after round 1 over targets round 1 inspected:
+    those flights were flown before it existed, so their blocked legs count
+    at their straight length (finite metrics, the checker accepts the
+    replan), while planned flights must go around it."""
+    from earlybird.airspace import Airspace, Zone
+
+    s, plan = planned
+    first = [i for r in plan.tours for i in (r[0] if r else ())]
+    x, y = s.target_xy[first[0]]  # a zone around a target inspected in round 1
+    zone = Zone(id="fire", polygon=((x - 30, y - 30), (x + 30, y - 30), (x + 30, y + 30),
+                                    (x - 30, y + 30)))
+    zoned = replace(s, airspace=Airspace(no_fly=(zone,)))
+    assert first[0] in zoned.blocked_targets
+    history = [list(r[:1]) for r in plan.tours]
+    straight = compute_metrics(s, history)
+    flown = compute_metrics(zoned, history, fixed_rounds=1)
+    assert flown.energy_total == pytest.approx(straight.energy_total, rel=0.2)
+    assert compute_metrics(zoned, history).energy_total == float("inf")  # as if planned
+    done = replan(zoned, replace(plan, fixed_rounds=0), _events(1), seed=1)
+    data = plan_to_dict(done.result, done.scenario)
+    assert all(v == v and v != float("inf") for k, v in data["metrics"].items()
+               if isinstance(v, float))
+    report = check_plan(done.scenario, data)
+    assert report.ok, report.violations
+    later = {i for r in done.result.plan.tours for f in r[1:] for i in f}
+    assert not later & set(zoned.blocked_targets)  # nothing planned inside the zone
+    # a planned flight (not a fact) through the zone is still refused
+    bad = plan_to_dict(plan, s)
+    assert any(v.kind is Kind.AIRSPACE for v in check_plan(zoned, bad).problems)

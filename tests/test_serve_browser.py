@@ -152,7 +152,8 @@ def test_load_plan_rounds_zone_replan_and_missions(server, browser, tmp_path):
     # a tablet-sized window: the layout stacks, the Plan button stays reachable
     page.set_viewport_size({"width": 768, "height": 1024})
     page.locator("#plan").scroll_into_view_if_needed()
-    assert page.locator("#plan").is_visible() and page.locator("#map").bounding_box()["height"] > 300
+    assert page.locator("#plan").is_visible()
+    assert page.locator("#map").bounding_box()["height"] > 300
     assert errors == []
     page.close()
 

@@ -315,9 +315,9 @@ def replan(scenario: Scenario, plan: Plan, events: Events, *, method: str = "ils
     result = solve(planning, method, time_limit=time_limit, seed=seed,
                    history=applied.history, fixed_rounds=k, **params)
     tours = [list(map(list, r)) for r in result.plan.tours]
-    status = result.status
+    status, bound = result.status, result.bound
     if result.objective < repaired - 1e-9:  # never worse than the old plan, repaired
-        tours, status = repaired_tours, Status.FEASIBLE
+        tours, status, bound = repaired_tours, Status.FEASIBLE, None
     kept_next = False
     if stable is not None and k < new.rounds:
         if stable < 0 or not is_finite_number(stable):
@@ -330,10 +330,14 @@ def replan(scenario: Scenario, plan: Plan, events: Events, *, method: str = "ils
         w_free = compute_metrics(new, tours, k).weighted_coverage
         if w_free - stable * changed <= steady.objective + 1e-9:
             tours = [list(map(list, r)) for r in steady.plan.tours]
-            status, kept_next = steady.status, True
+            # optimal with the next flights kept is not optimal for the replan
+            status = Status.FEASIBLE if steady.status is Status.OPTIMAL else steady.status
+            bound, kept_next = None, True
     if reserve and status is Status.OPTIMAL:  # optimal for the reduced batteries only
+        status, bound = Status.FEASIBLE, None
+    if status is Status.OPTIMAL and bound is None:  # no proof to carry: not claimed
         status = Status.FEASIBLE
-    final = solver_result(new, tours, solver=result.solver, status=status,
+    final = solver_result(new, tours, solver=result.solver, status=status, bound=bound,
                           runtime_s=result.runtime_s, params=result.params,
                           algorithm=result.plan.algorithm, fixed_rounds=k,
                           extras={"reserve": reserve} if reserve else None)

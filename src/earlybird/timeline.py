@@ -35,7 +35,8 @@ def flight_times(scenario: Scenario, plan: Plan) -> list[FlightTimes]:
                         landing_s=takeoff + stats.duration_s, energy=stats.energy,
                         targets=tuple(flight),
                         arrival_s=tuple(float(takeoff + a) for a in stats.arrival_s))
-            for u, k, flight, takeoff, stats in flight_schedule(scenario, plan.tours, plan.fixed_rounds)]
+            for u, k, flight, takeoff, stats
+            in flight_schedule(scenario, plan.tours, plan.fixed_rounds)]
 
 
 def csv_cell(text: str) -> str:
