@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean browser
+.PHONY: demo test lint bench clean browser serve
 
 $(STAMP): pyproject.toml requirements.lock requirements-dev.lock
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "make: $(PYTHON) not found (set PYTHON=/path/to/python3.11)"; exit 2; }
@@ -29,6 +29,10 @@ browser:
 	    echo "installing chromium (Debian) for the report test"; \
 	    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
 	  else echo "chromium not found and not root: the browser test will be skipped"; fi; }
+
+# the web planner on http://127.0.0.1:8765/ (Ctrl-C stops it)
+serve: $(STAMP)
+	$(BIN)/earlybird serve
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
