@@ -99,6 +99,14 @@ def test_load_plan_rounds_zone_replan_and_missions(server, browser, tmp_path):
         .filter(e => e.type !== 'file' && !e.labels?.length && !e.getAttribute('aria-label'))
         .map(e => e.id)""")
     assert unlabelled == []
+    # keyboard: Tab from the top reaches the file picker and the Plan button
+    reached = set()
+    page.click("h1")  # the sequential focus starting point: the top of the page
+    for _ in range(60):
+        page.keyboard.press("Tab")
+        reached.add(page.evaluate("document.activeElement.id"))
+    assert {"file", "origin", "method", "plan"} <= reached
+    assert "finish-shape" not in reached  # hidden until a shape is being drawn
     pressed = time.perf_counter()
     page.click("#plan")
     pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)

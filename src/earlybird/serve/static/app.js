@@ -69,6 +69,7 @@ const layers = {
 };
 const ll = ([x, y]) => [y, x];
 L.control.scale({imperial: false, metric: true}).addTo(map);  // CRS.Simple: units are metres
+window.addEventListener('resize', () => map.invalidateSize());
 
 function fit() {
   const s = state.scenario;
@@ -248,7 +249,7 @@ function showScenario() {
       });
       return input;
     };
-    const name = el('td');
+    const name = el('td', {class: 'nowrap'});
     name.append(el('span', {class: 'swatch'}), document.createTextNode(d.id));
     name.firstChild.style.background = colour(k);
     name.firstChild.style.display = 'inline-block';
