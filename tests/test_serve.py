@@ -275,6 +275,12 @@ def test_size_limit_gives_413(client):
     assert r.status_code == 422  # under the limit: read whole, then refused as not a scenario
 
 
+def test_the_store_is_for_its_user_only(tmp_path):
+    store = Store(tmp_path / "data")
+    assert (tmp_path / "data").stat().st_mode & 0o777 == 0o700
+    assert store.path.stat().st_mode & 0o777 == 0o600
+
+
 def test_token_is_required_when_set(tmp_path):
     token, created = load_or_create_token(tmp_path)
     assert created and (tmp_path / "token").stat().st_mode & 0o777 == 0o600

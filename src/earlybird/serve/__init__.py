@@ -89,10 +89,12 @@ def serve(host: str = "127.0.0.1", port: int = 8765, data: str | Path | None = N
                   flush=True)
     app = make(folder, workers=workers, token=secret,
                max_upload_bytes=int(max_upload_mb * 1024 * 1024))
-    shown = f"[{host}]" if ":" in host else host
+    everywhere = host in ("0.0.0.0", "::")
+    shown = "127.0.0.1" if everywhere else f"[{host}]" if ":" in host else host
     address = f"http://{shown}:{port}/"
     print(f"earlybird: planner at {address}"
           + ("?token=<the token> (the page then keeps it in a cookie)" if secret else "")
+          + (" and this machine's other addresses" if everywhere else "")
           + f"  (API docs at {address}docs; data in {folder}; {workers} planning worker"
           + ("s" if workers != 1 else "") + "; Ctrl-C stops)", flush=True)
     uvicorn.run(app, host=host, port=port, log_level="warning")

@@ -14,6 +14,7 @@ id is only ever compared with them: nothing from a request names a file.
 from __future__ import annotations
 
 import json
+import os
 import re
 import secrets
 import sqlite3
@@ -67,8 +68,10 @@ class Store:
 
     def __init__(self, folder: str | Path) -> None:
         self.folder = Path(folder)
-        self.folder.mkdir(parents=True, exist_ok=True)
-        self.path = self.folder / "earlybird.sqlite"
+        self.folder.mkdir(parents=True, exist_ok=True, mode=0o700)  # plans show where
+        self.path = self.folder / "earlybird.sqlite"  # people wait: for this user only
+        if not self.path.exists():
+            os.close(os.open(self.path, os.O_WRONLY | os.O_CREAT, 0o600))
         with self._db() as db:
             db.execute("PRAGMA journal_mode=WAL")
             db.executescript(_SCHEMA)
