@@ -178,7 +178,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     y_index[y_ok] = np.arange(int(y_ok.sum()))
     n_y = int(y_ok.sum())
     best_bound = float(values.sum() * weights[0])  # everything in round 1
-    centre = None
+    centre: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def _price(pi: np.ndarray, sigma: np.ndarray, mu: np.ndarray, lp_pi: np.ndarray,
                lp_mu: np.ndarray) -> tuple[float, bool, bool]:
@@ -294,7 +294,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         # of positive reduced cost at the LP's duals (a mis-price) is redone
         # at the LP's duals themselves.
         for alpha in ((smoothing, 0.0) if centre is not None and smoothing > 0 else (0.0,)):
-            if alpha > 0:
+            if alpha > 0 and centre is not None:
                 pi = alpha * centre[0] + (1 - alpha) * lp_pi
                 sigma = alpha * centre[1] + (1 - alpha) * lp_sigma
                 mu = alpha * centre[2] + (1 - alpha) * lp_mu
