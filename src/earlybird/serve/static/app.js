@@ -142,6 +142,21 @@ function draw() {
       .bindTooltip(tooltip([`depot of ${d.id}`, `battery ${d.battery} J, ${d.speed_mps} m/s`]))
       .addTo(layers.depots);
   });
+  if (state.tool === 'edit') {  // a draggable handle on every corner of every zone
+    const rings = [...(s.no_fly || []).map((z) => z.polygon), ...(s.boundary ? [s.boundary] : [])];
+    for (const ring of rings) {
+      ring.forEach((corner, k) => {
+        const handle = L.marker(ll(corner), {draggable: true, keyboard: false,
+          icon: L.divIcon({className: 'corner-handle', iconSize: [12, 12]})});
+        handle.on('dragend', () => {
+          const at = handle.getLatLng();
+          ring[k] = [Math.round(at.lng * 10) / 10, Math.round(at.lat * 10) / 10];
+          edited();
+        });
+        handle.addTo(layers.shape);
+      });
+    }
+  }
   if (state.shape.length) {
     const style = {color: state.tool === 'boundary' ? '#1f3d7a' : '#8b0000', weight: 2};
     L.polyline(state.shape.map(ll), style).addTo(layers.shape);
@@ -173,7 +188,7 @@ function setTool(tool) {
   }
   $('shape-tools').hidden = !(tool === 'no_fly' || tool === 'boundary');
   state.shape = [];
-  map.getContainer().style.cursor = tool === 'pan' ? '' : 'crosshair';
+  map.getContainer().style.cursor = tool === 'pan' || tool === 'edit' ? '' : 'crosshair';
   draw();
 }
 for (const b of document.querySelectorAll('[data-tool]')) b.addEventListener('click', () => setTool(b.dataset.tool));
