@@ -214,7 +214,8 @@ def main() -> None:
         f"Beside it, `earlybird plan examples/paper-650.json` as a whole process: "
         f"{', '.join(f'{c:.2f}' for c in cli)} s.", "",
         "| run | Plan to drawn (s) | max event-loop lag (ms) |", "| --- | --- | --- |",
-        *[f"| {k + 1} | {t:.2f} | {lag:.0f} |" for k, (t, lag) in enumerate(zip(times, lags))],
+        *[f"| {k + 1} | {t:.2f} | {lag:.0f} |"
+          for k, (t, lag) in enumerate(zip(times, lags, strict=True))],
         "", f"## {args.requests} planning requests at once", "",
         f"`earlybird serve --workers 2`; {args.requests} scenarios (paper preset, 300 targets, "
         "seeds 1..20) created first, then every `POST /api/jobs` sent at the same moment "

@@ -328,3 +328,29 @@ def test_serve_command_errors_are_one_line(capsys, tmp_path):
         assert main(["serve", "--data", str(tmp_path), *argv]) == 2
         err = capsys.readouterr().err.strip()
         assert text in err and "\n" not in err
+
+
+def test_a_dead_worker_fails_its_job_and_the_next_job_runs(tmp_path):
+    """A planning process killed mid-job (as by the out-of-memory killer): its
+    job fails with a one-line reason, and the next job gets a fresh pool."""
+    import signal
+
+    with TestClient(create_app(tmp_path, workers=1)) as c:
+        big = scenario_to_dict(__import__("earlybird.generate", fromlist=["x"]).generate_scenario(
+            "paper", seed=5, targets=300))
+        sid = c.post("/api/scenarios", json={"scenario": big}).json()["id"]
+        jid = c.post("/api/jobs", json={"scenario_id": sid, "time_limit": 60}).json()["id"]
+        while c.get(f"/api/jobs/{jid}").json()["status"] != "running":
+            time.sleep(0.05)
+        import psutil
+
+        workers = [p for p in psutil.Process().children(recursive=True)
+                   if "spawn" in " ".join(p.cmdline())]
+        assert workers
+        for p in workers:
+            os.kill(p.pid, signal.SIGKILL)
+        job = wait(c, jid)
+        assert job["status"] == "failed" and "worker stopped" in job["error"]
+        sid2 = c.post("/api/scenarios", json={"scenario": small(8)}).json()["id"]
+        again = wait(c, c.post("/api/jobs", json={"scenario_id": sid2}).json()["id"])
+        assert again["status"] == "done"

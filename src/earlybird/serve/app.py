@@ -110,7 +110,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
     request when given; ``executor``: the job pool (default: ``workers``
     spawned processes)."""
     store = Store(data)
-    state: dict[str, Any] = {"pool": executor}
+    state: dict[str, Any] = {"pool": executor, "own": executor is None}
     scenarios: OrderedDict[str, Any] = OrderedDict()  # parsed, most recent last
 
     def scenario_obj(sid: str) -> Any:
@@ -128,33 +128,45 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
             scenarios.popitem(last=False)
         return scenario
 
+    def new_pool() -> Executor:
+        import multiprocessing
+
+        from earlybird.serve.worker import warm_up
+
+        pool = ProcessPoolExecutor(max_workers=max(1, workers),
+                                   mp_context=multiprocessing.get_context("spawn"))
+        for _ in range(max(1, workers)):
+            pool.submit(warm_up)
+        return pool
+
     def submit(jid: str) -> None:
+        from concurrent.futures.process import BrokenProcessPool
+
         from earlybird.serve.worker import run_job
 
-        future = state["pool"].submit(run_job, str(store.folder), jid)
+        try:
+            future = state["pool"].submit(run_job, str(store.folder), jid)
+        except BrokenProcessPool:  # a worker died (out of memory?): a fresh pool
+            if not state["own"]:
+                raise
+            state["pool"] = new_pool()
+            future = state["pool"].submit(run_job, str(store.folder), jid)
 
         def finished(f: Any) -> None:
             if f.cancelled() or f.exception() is not None:  # the worker died
                 job = store.job(jid)
                 if job is not None and job["status"] not in TERMINAL:
-                    store.update(jid, status="failed",
-                                 error="internal error: the planning worker stopped")
+                    store.update(jid, status="failed", error="internal error: the planning "
+                                 "worker stopped (out of memory?); restart the job")
 
         future.add_done_callback(finished)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> Any:
         store.interrupt_unfinished()
-        own = state["pool"] is None
+        own = state["own"] = state["pool"] is None
         if own:
-            import multiprocessing
-
-            state["pool"] = ProcessPoolExecutor(max_workers=max(1, workers),
-                                                mp_context=multiprocessing.get_context("spawn"))
-            from earlybird.serve.worker import warm_up
-
-            for _ in range(max(1, workers)):
-                state["pool"].submit(warm_up)
+            state["pool"] = new_pool()
         try:
             yield
         finally:
