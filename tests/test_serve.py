@@ -49,6 +49,18 @@ def plan_job(client: TestClient, scenario: dict, origin=ORIGIN, **params) -> tup
     return sid, wait(client, r.json()["id"])
 
 
+def long_job(client: TestClient, seed: int) -> tuple[dict, str]:
+    """A 300-target plan given 60 s, once it runs: (its scenario, its job id)."""
+    from earlybird.generate import generate_scenario
+
+    big = scenario_to_dict(generate_scenario("paper", seed=seed, targets=300))
+    sid = client.post("/api/scenarios", json={"scenario": big}).json()["id"]
+    jid = client.post("/api/jobs", json={"scenario_id": sid, "time_limit": 60}).json()["id"]
+    while client.get(f"/api/jobs/{jid}").json()["status"] != "running":
+        time.sleep(0.05)
+    return big, jid
+
+
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("serve")
@@ -112,12 +124,7 @@ def test_events_stream_reports_progress_until_the_end(client):
 
 
 def test_cancel_keeps_the_best_plan_so_far(client):
-    big = scenario_to_dict(__import__("earlybird.generate", fromlist=["x"]).generate_scenario(
-        "paper", seed=3, targets=300))
-    sid = client.post("/api/scenarios", json={"scenario": big}).json()["id"]
-    jid = client.post("/api/jobs", json={"scenario_id": sid, "time_limit": 60}).json()["id"]
-    while client.get(f"/api/jobs/{jid}").json()["status"] != "running":
-        time.sleep(0.05)
+    big, jid = long_job(client, seed=3)
     time.sleep(1.0)
     assert client.post(f"/api/jobs/{jid}/cancel").status_code == 202
     job = wait(client, jid)
@@ -336,12 +343,7 @@ def test_a_dead_worker_fails_its_job_and_the_next_job_runs(tmp_path):
     import signal
 
     with TestClient(create_app(tmp_path, workers=1)) as c:
-        big = scenario_to_dict(__import__("earlybird.generate", fromlist=["x"]).generate_scenario(
-            "paper", seed=5, targets=300))
-        sid = c.post("/api/scenarios", json={"scenario": big}).json()["id"]
-        jid = c.post("/api/jobs", json={"scenario_id": sid, "time_limit": 60}).json()["id"]
-        while c.get(f"/api/jobs/{jid}").json()["status"] != "running":
-            time.sleep(0.05)
+        _, jid = long_job(c, seed=5)
         import psutil
 
         workers = [p for p in psutil.Process().children(recursive=True)
