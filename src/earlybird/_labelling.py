@@ -36,7 +36,7 @@ but not compared: fewer are pruned, none is lost)."""
 def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes, ng_pos,
                   max_labels, threshold=np.inf, k_max=0, share_cost=None, incumbent=0.0):
     """(best prize, its route, complete, best elementary prize, its route,
-    more routes, frontier) over ng-routes from ``depot`` and back within
+    more routes, frontier, labels made) over ng-routes from ``depot`` and back within
     ``battery``; targets with prize
     <= 0 are skipped. Elementary routes are tracked for up to 128 targets
     (a route as a column must visit each target once); beyond, the
@@ -242,7 +242,7 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
         for r in range(len(order)):
             path = _route(picks[order[r]], lab_node, lab_parent)
             more[r, : len(path)] = path
-    return best, route, complete, best_elem, elementary, more, frontier
+    return best, route, complete, best_elem, elementary, more, frontier, count
 
 
 @njit(cache=True)

@@ -179,6 +179,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     n_y = int(y_ok.sum())
     best_bound = float(values.sum() * weights[0])  # everything in round 1
     centre: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+    pace: list[float | None] = [None]  # labels per second of the last labelling
 
     def _price(pi: np.ndarray, sigma: np.ndarray, mu: np.ndarray, lp_pi: np.ndarray,
                lp_mu: np.ndarray) -> tuple[float, bool, bool]:
@@ -217,10 +218,18 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                         if got > mu[c, nn] + tol:
                             offer(c, nn, route)
                 if n <= ng_limit and not budget.exhausted():
-                    best, ng_route, complete, elem, route, more, frontier = best_ng_route(
-                        dist, n, np.ascontiguousarray(prize), hover, float(b[u]),
-                        float(scenario.batteries[u]), ng_nodes, ng_pos, max_labels,
-                        float(mu[c, nn]), 30, completion, found)
+                    # a label cap that the time left allows (at the last
+                    # labelling's pace): the time limit holds within a call
+                    left = budget.left()
+                    cap = max_labels if left is None or pace[0] is None else int(
+                        min(max_labels, max(2_000, pace[0] * left)))
+                    clock = time.perf_counter()
+                    best, ng_route, complete, elem, route, more, frontier, made = (
+                        best_ng_route(dist, n, np.ascontiguousarray(prize), hover,
+                                      float(b[u]), float(scenario.batteries[u]), ng_nodes,
+                                      ng_pos, cap, float(mu[c, nn]), 30, completion, found))
+                    if made > 1_000:
+                        pace[0] = made / max(time.perf_counter() - clock, 1e-6)
                     for row in more:  # more columns a pricing round: fewer LP solves
                         offer(c, nn, row)
                     # no elementary flight beats max(best, mu) (complete),
