@@ -16,7 +16,7 @@ from typing import Any, NoReturn
 from earlybird import __version__
 from earlybird.candidates import ORDER_METHODS
 from earlybird.distances import AirspaceLegs
-from earlybird.errors import InputError, printable
+from earlybird.errors import InputError, one_line, printable
 from earlybird.generate import PRESETS, ScenarioParams, generate_scenario
 from earlybird.io.files import check_output, check_output_folder
 from earlybird.io.formats import (
@@ -901,16 +901,16 @@ def _main(argv: Sequence[str] | None = None) -> int:
     try:
         return COMMANDS[args.command](args)
     except InputError as exc:
-        print(f"earlybird: error: {_one_line(str(exc))}", file=sys.stderr)
+        print(f"earlybird: error: {one_line(str(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except ImportError as exc:  # an optional dependency that is not installed
-        print(f"earlybird: error: {_one_line(str(exc))}", file=sys.stderr)
+        print(f"earlybird: error: {one_line(str(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as exc:  # a write that failed late (disk full, a folder made read-only)
         if isinstance(exc, BrokenPipeError):
             return _broken_pipe()
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"earlybird: error: {_one_line(where + (exc.strerror or str(exc)))}",
+        print(f"earlybird: error: {one_line(where + (exc.strerror or str(exc)))}",
               file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
@@ -926,11 +926,6 @@ def _broken_pipe() -> int:
     return 0
 
 
-def _one_line(message: str, limit: int = 400) -> str:
-    """An error message as one line of reasonable length (values are quoted
-    short where they are made; this is the safety net)."""
-    message = printable(" ".join(message.split()), limit)
-    return message
 
 
 if __name__ == "__main__":

@@ -22,3 +22,9 @@ def printable(text: str, limit: int = 60) -> str:
     if not text.isprintable():
         text = repr(text)[1:-1]
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def one_line(message: str, limit: int = 400) -> str:
+    """An error message as one line of reasonable length (values are quoted
+    short where they are made; this is the safety net)."""
+    return printable(" ".join(message.split()), limit)

@@ -48,8 +48,9 @@ def flight_stats(scenario: Scenario, drone: int, flight: Flight,
     nodes = np.concatenate(([depot], idx, [depot]))
     legs = scenario.legs.along(nodes)
     if flown and not np.isfinite(legs).all():
-        points = scenario.legs.points[nodes]
-        straight = np.hypot(*np.diff(points, axis=0).T)
+        from earlybird.distances import Legs
+
+        straight = Legs(scenario.legs.points).along(nodes)
         legs = np.where(np.isfinite(legs), legs, straight)
     hover = scenario.hover_s[idx]
     distance = float(legs.sum())

@@ -47,7 +47,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.responses import StreamingResponse
 
 from earlybird import __version__
-from earlybird.errors import InputError
+from earlybird.errors import InputError, one_line, short
 from earlybird.serve.store import Store
 
 STATIC = files("earlybird.serve") / "static"
@@ -121,12 +121,20 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
             return scenarios[sid]
         body = store.scenario(sid)
         if body is None:
-            raise ApiError(404, f"no scenario {sid!r}")
+            raise ApiError(404, f"no scenario {short(sid)}")
         scenario = scenario_from_dict(body, source="scenario")
         scenarios[sid] = scenario
         while len(scenarios) > 8:
             scenarios.popitem(last=False)
         return scenario
+
+    def with_plan(job_id: str) -> tuple[dict[str, Any], str, Any]:
+        """A job that has a plan, its scenario's id and the scenario (parsed)."""
+        job = _job_or_404(store, job_id)
+        if job["plan"] is None:
+            raise ApiError(409, f"job {job_id} has no plan yet ({job['status']})")
+        sid = job["result_scenario_id"] or job["scenario_id"]
+        return job, sid, scenario_obj(sid)
 
     def new_pool() -> Executor:
         import multiprocessing
@@ -187,21 +195,21 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
 
     @app.exception_handler(InputError)
     async def _input_error(request: Request, exc: InputError) -> JSONResponse:
-        return JSONResponse({"error": _one_line(str(exc))}, status_code=400)
+        return JSONResponse({"error": one_line(str(exc))}, status_code=400)
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
         first = exc.errors()[0] if exc.errors() else {}
         if first.get("type") == "json_invalid":
             reason = (first.get("ctx") or {}).get("error", "")
-            return JSONResponse({"error": _one_line(f"body: not valid JSON ({reason})")},
+            return JSONResponse({"error": one_line(f"body: not valid JSON ({reason})")},
                                 status_code=422)
         where = ".".join(str(p) for p in first.get("loc", ()) if p != "body") or "body"
         value = first.get("input")
         message = f"{where}: {first.get('msg', 'invalid')}"
         if value is not None and not isinstance(value, dict | list):
-            message += f", got {_short(value)}"
-        return JSONResponse({"error": _one_line(message)}, status_code=422)
+            message += f", got {short(value)}"
+        return JSONResponse({"error": one_line(message)}, status_code=422)
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
@@ -275,7 +283,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
             if not (math.isfinite(lon) and math.isfinite(lat) and -180 <= lon <= 180
                     and -90 <= lat <= 90):
                 raise ApiError(400, f"origin: expected (lon, lat) in degrees, got "
-                                    f"{_short(list(body.origin))}")
+                                    f"{short(list(body.origin))}")
             scenario = replace(scenario, geo_origin=(float(lon), float(lat)))
         normalised = scenario_to_dict(scenario)
         sid = store.add_scenario(normalised)
@@ -286,7 +294,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         """The stored scenario (earlybird.scenario/1)."""
         body = store.scenario(scenario_id)
         if body is None:
-            raise ApiError(404, f"no scenario {_short(scenario_id)}")
+            raise ApiError(404, f"no scenario {short(scenario_id)}")
         return body
 
     @app.post("/api/jobs", status_code=202, tags=["jobs"])
@@ -381,7 +389,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         try:  # the events checked now: a bad one is this request's 400
             apply_events(scenario, plan, events)
         except ValueError as exc:
-            raise ApiError(400, _one_line(f"replan: {exc}")) from None
+            raise ApiError(400, one_line(f"replan: {exc}")) from None
         params = _job_params(body.method, body.time_limit, body.seed, body.reserve)
         if body.stable:
             from earlybird.replan import default_stability_penalty
@@ -399,11 +407,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         from earlybird.io.formats import plan_from_dict
         from earlybird.timeline import flight_times
 
-        job = _job_or_404(store, job_id)
-        if job["plan"] is None:
-            raise ApiError(409, f"job {job_id} has no plan yet ({job['status']})")
-        sid = job["result_scenario_id"] or job["scenario_id"]
-        scenario = scenario_obj(sid)
+        job, sid, scenario = with_plan(job_id)
         plan = plan_from_dict(job["plan"], scenario, source="plan")
         flights = []
         for f in flight_times(scenario, plan):
@@ -426,11 +430,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         the scenario), or the HTML report."""
         from earlybird.io.formats import plan_from_dict, scenario_to_dict
 
-        job = _job_or_404(store, job_id)
-        if job["plan"] is None:
-            raise ApiError(409, f"job {job_id} has no plan yet ({job['status']})")
-        sid = job["result_scenario_id"] or job["scenario_id"]
-        scenario = scenario_obj(sid)
+        job, sid, scenario = with_plan(job_id)
         stem = f"earlybird-{job_id}"
         if name == "plan.json":
             return _attachment(json.dumps(job["plan"], indent=1), f"{stem}-plan.json",
@@ -522,12 +522,12 @@ def _job_params(method: str, time_limit: float | None, seed: int, reserve: float
     from earlybird.solvers import SOLVERS
 
     if method not in SOLVERS:
-        raise ApiError(400, f"method: unknown solver {_short(method)} (known: "
+        raise ApiError(400, f"method: unknown solver {short(method)} (known: "
                             f"{', '.join(sorted(SOLVERS))})")
     if time_limit is not None and not (math.isfinite(time_limit) and time_limit > 0):
-        raise ApiError(400, f"time_limit: must be > 0, got {_short(time_limit)}")
+        raise ApiError(400, f"time_limit: must be > 0, got {short(time_limit)}")
     if not (math.isfinite(reserve) and 0.0 <= reserve < 1.0):  # as plan --reserve
-        raise ApiError(400, f"reserve: must be in [0, 1), got {_short(reserve)}")
+        raise ApiError(400, f"reserve: must be in [0, 1), got {short(reserve)}")
     return {"method": method, "time_limit": time_limit, "seed": int(seed),
             "reserve": float(reserve)}
 
@@ -535,7 +535,7 @@ def _job_params(method: str, time_limit: float | None, seed: int, reserve: float
 def _job_or_404(store: Store, job_id: str) -> dict[str, Any]:
     job = store.job(job_id)
     if job is None:
-        raise ApiError(404, f"no job {_short(job_id)}")
+        raise ApiError(404, f"no job {short(job_id)}")
     return job
 
 
@@ -569,13 +569,3 @@ def _attachment(content: str | bytes, filename: str, media_type: str) -> Respons
 def _too_large(limit: int) -> JSONResponse:
     return JSONResponse({"error": f"request body over {limit / 2**20:.3g} MiB "
                                   "(earlybird serve --max-upload-mb)"}, status_code=413)
-
-
-def _short(value: Any, limit: int = 60) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-def _one_line(text: str, limit: int = 400) -> str:
-    text = " ".join(text.split())
-    return text if len(text) <= limit else text[: limit - 3] + "..."

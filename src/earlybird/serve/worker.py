@@ -33,7 +33,7 @@ def warm_up() -> int:
 def run_job(folder: str, job_id: str) -> str:
     """Run one job to its end; returns its final status."""
     from earlybird import stopping
-    from earlybird.errors import InputError
+    from earlybird.errors import one_line
 
     store = Store(folder)
     if not store.start(job_id):
@@ -67,12 +67,12 @@ def run_job(folder: str, job_id: str) -> str:
                                "elapsed_s": round(time.perf_counter() - started, 2)},
                      **outcome)
         return status
-    except (InputError, ValueError) as exc:
-        store.update(job_id, status="failed", finished=time.time(), error=_one_line(str(exc)))
+    except ValueError as exc:  # bad input (InputError is one) that the API let through
+        store.update(job_id, status="failed", finished=time.time(), error=one_line(str(exc)))
         return "failed"
     except Exception as exc:  # a bug: keep the trace for the operator, one line for users
         store.update(job_id, status="failed", finished=time.time(),
-                     error=_one_line(f"internal error: {type(exc).__name__}: {exc}"))
+                     error=one_line(f"internal error: {type(exc).__name__}: {exc}"))
         traceback.print_exc()
         return "failed"
     finally:
@@ -127,8 +127,3 @@ def _run(store: Store, job: dict[str, Any]) -> dict[str, Any]:
                "status": result.status.value, "algorithm": result.plan.algorithm,
                "check": "OK", **extra_summary}
     return {"plan": data, "summary": summary, **extra}
-
-
-def _one_line(text: str, limit: int = 400) -> str:
-    text = " ".join(text.split())
-    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -14,6 +14,8 @@ const state = {
   newTargets: [],      // targets added since the shown plan (for a replan)
   colours: ['#1f77b4'],
   events: null,        // the EventSource following a job
+  following: null,     // the id of the job it follows
+  started: 0,          // when that job was asked for (performance.now())
 };
 
 // ---------------------------------------------------------------- helpers
@@ -267,10 +269,6 @@ function showScenario() {
     const name = el('td', {class: 'nowrap'});
     name.append(el('span', {class: 'swatch'}), document.createTextNode(d.id));
     name.firstChild.style.background = colour(k);
-    name.firstChild.style.display = 'inline-block';
-    name.firstChild.style.width = '10px';
-    name.firstChild.style.height = '10px';
-    name.firstChild.style.marginRight = '4px';
     body.append(el('tr', {}, name, el('td', {}, num('battery', '100')), el('td', {}, num('speed_mps', '0.5'))));
   });
   const zones = $('zones');
