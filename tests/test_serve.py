@@ -356,3 +356,17 @@ def test_a_dead_worker_fails_its_job_and_the_next_job_runs(tmp_path):
         sid2 = c.post("/api/scenarios", json={"scenario": small(8)}).json()["id"]
         again = wait(c, c.post("/api/jobs", json={"scenario_id": sid2}).json()["id"])
         assert again["status"] == "done"
+
+
+def test_stopping_the_server_ends_its_workers(tmp_path):
+    """Stopped while a plan runs (Ctrl-C, SIGTERM): no planning process is
+    left behind, busy or idle."""
+    import psutil
+
+    with TestClient(create_app(tmp_path, workers=2)) as c:
+        long_job(c, seed=9)
+        workers = [p for p in psutil.Process().children(recursive=True)
+                   if "spawn_main" in " ".join(p.cmdline())]
+        assert len(workers) >= 2
+    gone, alive = psutil.wait_procs(workers, timeout=10)
+    assert alive == []

@@ -179,8 +179,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
             yield
         finally:
             if own:
-                state["pool"].shutdown(wait=False, cancel_futures=True)
-                _stop_workers(state["pool"])
+                _stop_pool(state["pool"])
 
     app = FastAPI(title="earlybird", version=__version__, lifespan=lifespan, docs_url=None,
                   redoc_url=None,
@@ -510,11 +509,17 @@ class _BodyLimit:
         await self.app(scope, replay, send)
 
 
-def _stop_workers(pool: Executor) -> None:
-    """The pool's processes, ended now (a running plan would hold shutdown)."""
-    for process in list((getattr(pool, "_processes", None) or {}).values()):
+def _stop_pool(pool: Executor) -> None:
+    """Shut the pool and end its processes now (a running plan would hold a
+    plain shutdown). Their list is taken first: shutdown forgets it, and idle
+    workers of a forgotten pool would outlive the server."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
         if process.is_alive():
             process.terminate()
+    for process in processes:
+        process.join(timeout=5)
 
 
 def _job_params(method: str, time_limit: float | None, seed: int, reserve: float
