@@ -329,9 +329,14 @@ def test_a_restart_loses_nothing(tmp_path):
 def test_serve_command_errors_are_one_line(capsys, tmp_path):
     from earlybird.cli import main
 
+    afile = tmp_path / "afile"
+    afile.write_text("")
+
     for argv, text in [(["--port", "0"], "--port: must be in 1..65535, got 0"),
                        (["--workers", "0"], "--workers: must be >= 1, got 0"),
-                       (["--max-upload-mb", "-1"], "--max-upload-mb: must be > 0")]:
+                       (["--max-upload-mb", "-1"], "--max-upload-mb: must be > 0"),
+                       (["--data", str(afile)], "is a file, not a folder"),
+                       (["--data", str(afile / "sub")], "--data: cannot keep data in")]:
         assert main(["serve", "--data", str(tmp_path), *argv]) == 2
         err = capsys.readouterr().err.strip()
         assert text in err and "\n" not in err

@@ -77,6 +77,15 @@ def serve(host: str = "127.0.0.1", port: int = 8765, data: str | Path | None = N
     if not max_upload_mb > 0:
         raise InputError(f"--max-upload-mb: must be > 0, got {max_upload_mb}")
     folder = Path(data) if data is not None else default_data_folder()
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"--data: {folder} is a file, not a folder")
+    try:
+        from earlybird.serve.store import Store
+
+        Store(folder)  # made (0700) and writable, before anything is printed
+    except OSError as exc:
+        raise InputError(f"--data: cannot keep data in {folder}: "
+                         f"{exc.strerror or exc}") from None
     needs_token = token if token is not None else not is_loopback(host)
     secret = None
     if needs_token:
