@@ -40,6 +40,9 @@ def test_never_below_the_exhaustive_optimum(case, seed):
     assert bound.proven  # tiny: the ng pricing completes and the LP converges
     # and with almost no time, still a bound
     assert route_bound(s, time_limit=1e-9).value >= best - 1e-6
+    # one-way labelling and no heuristic pricing: the same LP, so the same bound
+    alone = route_bound(s, bidirectional=False, heuristic_seeds=0)
+    assert alone.proven and alone.value == pytest.approx(bound.value, abs=1e-6)
 
 
 def test_top_like_single_round_is_tighter_than_the_all_tours_bound():
@@ -108,12 +111,14 @@ def test_plan_bounds_writes_the_route_bound_and_check_holds_it_to_w(tmp_path, ca
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 @pytest.mark.parametrize("max_labels", [1, 5, 40])
-def test_a_labelling_cut_short_still_bounds_the_optimum(seed, max_labels):
+@pytest.mark.parametrize("bidirectional", [False, True])
+def test_a_labelling_cut_short_still_bounds_the_optimum(seed, max_labels, bidirectional):
     """With a label cap that stops every pricing early, the bound rests on the
     labels left (their completion bounds): still never below the optimum."""
     s = _tiny(seed, rounds=2, values=True, targets=8)
     best = _exhaustive_optimum(s)
-    bound = route_bound(s, max_labels=max_labels, heuristic_seeds=0, smoothing=0.0)
+    bound = route_bound(s, max_labels=max_labels, heuristic_seeds=0, smoothing=0.0,
+                        bidirectional=bidirectional)
     assert bound.value >= best - 1e-6
 
 
@@ -176,3 +181,54 @@ def test_completion_pruning_never_loses_the_best_elementary_flight(seed, spread)
         cut = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, cap,
                             0.0, 0, completion, 0.0)
         assert max(cut[0], cut[6]) >= elementary - 1e-9  # cut short: the frontier bounds it
+    # bidirectional: labels to half the battery (or more), joined
+    for half in (battery / 2, battery / 3, 0.6 * battery):
+        both = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, 10**6,
+                             0.0, 5, completion, 0.0, half)
+        assert both[2] and both[0] >= elementary - 1e-9
+        for cap in (1, 3, 10, 30):
+            cut = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, cap,
+                                0.0, 5, completion, 0.0, half)
+            assert max(cut[0], cut[6]) >= elementary - 1e-9
+
+
+def _flight(dist, route, hover, battery, prize):
+    """A route as a flight: (elementary and within battery, its prize)."""
+    n = len(prize)
+    path = [n, *route, n]
+    energy = sum(dist[a, b] for a, b in zip(path, path[1:])) + sum(hover[j] for j in route)
+    return len(set(route)) == len(route) and energy <= battery + 1e-6, sum(prize[j] for j in route)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000))
+def test_bidirectional_columns_are_flights_and_the_heuristic_finds_good_ones(seed):
+    """The elementary routes a bidirectional labelling returns (the best and
+    the extra columns) are flights of the class with the prize claimed, and
+    so are the fast heuristic's (elementary, no ng-memory in dominance),
+    whose best is never above the best elementary flight."""
+    import numpy as np
+
+    from earlybird._labelling import best_ng_route, ng_neighbourhoods
+
+    rng = np.random.default_rng(seed)
+    n = 9
+    xy = rng.uniform(0, 100, (n + 1, 2))
+    dist = np.ascontiguousarray(np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1)))
+    prize = np.ascontiguousarray(rng.uniform(0.0, 1.0, n))
+    hover = np.full(n, 2.0)
+    battery = 300.0
+    elementary = _best_elementary(dist, prize, hover, battery)
+    ng_nodes, ng_pos = ng_neighbourhoods(dist[:n, :n], 4)
+    none = np.empty((0, 0), np.int64)
+    for relaxed in (False, True):
+        out = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, 10**6,
+                            0.0, 5, None, 0.0, battery / 2, none, relaxed)
+        ok, got = _flight(dist, list(out[4]), hover, battery, prize)
+        assert ok and got == pytest.approx(out[3])
+        assert out[3] <= elementary + 1e-9
+        for row in out[5]:
+            ok, _ = _flight(dist, [int(j) for j in row if j >= 0], hover, battery, prize)
+            assert ok
+        if not relaxed:
+            assert out[0] >= elementary - 1e-9

@@ -15,6 +15,20 @@ when it used no more energy, collected no less prize and remembers a subset
 (every extension of the second is open to the first, and is no worse).
 Labels are extended in order of creation; a label cap stops the search
 early (``complete`` False: the caller then uses a weaker valid bound).
+
+Bidirectional (Righini and Salani, Discrete Optimization 3(3), 2006): with
+legs of the same length both ways, a label read backwards is a flight's
+end, so one labelling serves both directions. Labels are extended only
+while their energy is at most ``half`` (>= half the battery B); the answer
+is the best join of a forward label L (at i) with a backward label M (at j,
+energy <= half) over the leg i -> j, within B, whose memories do not clash
+(j not remembered by L, i not by M, no target remembered by both). Every
+elementary flight is covered: cut it at the first target where its energy
+passes ``half``; the part up to there is a label (its parent was extended),
+the rest read backwards uses less than B - half <= half (a label); labels
+that dominate those two fit the battery together, collect no less, and
+remember subsets of the two parts, which are disjoint. The labelling needs
+far fewer labels: a flight of 40 targets is two of 20.
 """
 
 from __future__ import annotations
@@ -34,7 +48,8 @@ but not compared: fewer are pruned, none is lost)."""
 
 @njit(cache=True)
 def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes, ng_pos,
-                  max_labels, threshold=np.inf, k_max=0, share_cost=None, incumbent=0.0):
+                  max_labels, threshold=np.inf, k_max=0, share_cost=None, incumbent=0.0,
+                  half=np.inf, candidates=np.empty((0, 0), np.int64), relaxed=False):
     """(best prize, its route, complete, best elementary prize, its route,
     more routes, frontier, labels made) over ng-routes from ``depot`` and back within
     ``battery``; targets with prize
@@ -66,8 +81,18 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
     False), a bound on the prize of every route it did not see (the best
     completion bound of the labels left; infinite without ``share_cost``):
     then no elementary flight beats max(best, threshold, frontier).
+
+    ``half`` < ``battery``: bidirectional (module docstring); the best prize
+    and route are then the best join's, and the extra columns include the
+    best elementary join at each target. ``candidates[i]`` (optional, -1
+    padded): the only targets a label at i extends to; ``relaxed``: labels
+    are elementary and compared without their memories. Either makes the
+    labelling a heuristic (its routes are flights, its prizes not bounds).
     """
     n = prize.shape[0]
+    half = max(half, battery / 2)  # a split below half the battery loses flights
+    sparse = candidates.shape[0] > 0  # a heuristic: legs to these targets only
+    width = candidates.shape[1] if sparse else n
     bounded = share_cost is not None
     if bounded:  # targets by prize per energy, the free ones first
         ratio = np.empty(n)
@@ -129,18 +154,27 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
             head += 1
             continue
         i = lab_node[head]
+        if lab_energy[head] > half:  # bidirectional: a forward label only
+            head += 1
+            continue
         if bounded:  # the completion bound (docstring)
             ub = lab_prize[head] + _completion(prize, share_cost, by_ratio,
                                                battery - lab_energy[head])
             if ub <= max(best, threshold):
                 head += 1
                 continue
-        for j in range(n):
+        for w in range(width):
+            j = candidates[i, w] if sparse else w
+            if j < 0:
+                break
             if prize[j] <= 0 or j == i:
                 continue
             p = ng_pos[i, j]
             if p >= 0 and (lab_mem[head] >> p) & 1:
                 continue  # remembered: no revisit yet
+            if relaxed and track and ((lab_v1[head] >> (j - 64)) & 1 if j >= 64
+                                      else (lab_v0[head] >> j) & 1):
+                continue  # the heuristic: elementary flights only
             e = lab_energy[head] + per_metre * dist[i, j] + hover_energy[j]
             if e + per_metre * dist[j, depot] > battery + 1e-9:
                 continue
@@ -161,7 +195,7 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
                 if other < 0 or not lab_alive[other]:
                     continue
                 if (lab_energy[other] <= e + 1e-12 and lab_prize[other] >= value - 1e-12
-                        and (lab_mem[other] & mem) == lab_mem[other]):
+                        and (relaxed or (lab_mem[other] & mem) == lab_mem[other])):
                     dominated = True
                     break
             if dominated:
@@ -174,7 +208,7 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
                 if other < 0 or not lab_alive[other]:
                     continue
                 if (e <= lab_energy[other] + 1e-12 and value >= lab_prize[other] - 1e-12
-                        and (mem & lab_mem[other]) == mem):
+                        and (relaxed or (mem & lab_mem[other]) == mem)):
                     lab_alive[other] = False
                     per_node[j, t] = -1
             lab_node[count], lab_energy[count], lab_prize[count] = j, e, value
@@ -214,33 +248,152 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
         if bounded and started:
             frontier = -np.inf
             for q in range(head, count):
-                if lab_alive[q]:
+                if lab_alive[q] and lab_energy[q] <= half:
                     ub = lab_prize[q] + _completion(prize, share_cost, by_ratio,
                                                     battery - lab_energy[q])
                     frontier = max(frontier, ub)
+    # Bidirectional (docstring): join a forward label at i, over the leg
+    # i -> j, with a backward label at j (a label of energy <= half, read
+    # in reverse: the legs are symmetric).
+    pair_a, pair_c = -1, -1
+    elem_a, elem_c = -1, -1
+    end_a = np.full(n, -1, np.int64)
+    end_c = np.full(n, -1, np.int64)
+    end_val = np.full(n, -np.inf)
+    joined = half < battery and track and k_max >= 0
+    if joined:
+        floor = max(best, threshold)
+        # the memories as target sets
+        m0 = np.zeros(count, np.int64)
+        m1 = np.zeros(count, np.int64)
+        for q in range(count):
+            i = lab_node[q]
+            for p in range(ng_nodes.shape[1]):
+                if (lab_mem[q] >> p) & 1:
+                    k = ng_nodes[i, p]
+                    if k < 64:
+                        m0[q] |= np.int64(1) << k
+                    else:
+                        m1[q] |= np.int64(1) << (k - 64)
+        # backward labels per target, by prize (most first)
+        order = np.argsort(-lab_prize[:count])
+        start = np.zeros(n + 1, np.int64)
+        for q in order:
+            if lab_alive[q] and lab_energy[q] <= half:
+                start[lab_node[q] + 1] += 1
+        for j in range(n):
+            start[j + 1] += start[j]
+        back = np.empty(start[n], np.int64)
+        fill = start[:n].copy()
+        for q in order:
+            if lab_alive[q] and lab_energy[q] <= half:
+                j = lab_node[q]
+                back[fill[j]] = q
+                fill[j] += 1
+        # the same per target by energy (least first), with the most prize
+        # among the labels up to each: a bound on what a join can add
+        by_energy = back.copy()
+        most = np.empty(start[n])
+        for j in range(n):
+            seg = back[start[j]:start[j + 1]]
+            if seg.shape[0] == 0:
+                continue
+            seg = seg[np.argsort(lab_energy[seg], kind="mergesort")]
+            by_energy[start[j]:start[j + 1]] = seg
+            top = -np.inf
+            for t in range(seg.shape[0]):
+                top = max(top, lab_prize[seg[t]])
+                most[start[j] + t] = top
+        best_join = max(best, threshold)
+        diverse = threshold if k_max > 0 else np.inf  # columns per i wanted above it
+        state = np.array([best_join, best_elem])
+        pairs = np.array([-1, -1, -1, -1])  # best (a, c), best elementary (a, c)
+        for a in range(count):
+            if not lab_alive[a]:
+                continue
+            i = lab_node[a]
+            left_a = battery - lab_energy[a]
+            if bounded and lab_prize[a] + _completion(prize, share_cost, by_ratio,
+                                                      left_a) <= min(state[0], floor):
+                continue
+            for w in range(width):
+                j = candidates[i, w] if sparse else w
+                if j < 0:
+                    break
+                if j == i or start[j] == start[j + 1]:
+                    continue
+                p = ng_pos[i, j]
+                if p >= 0 and (lab_mem[a] >> p) & 1:
+                    continue
+                left = left_a - per_metre * dist[i, j] + 1e-9
+                # the labels at j within the energy left: a prefix by energy
+                lo, hi = start[j], start[j + 1]
+                while lo < hi:
+                    mid = (lo + hi) // 2
+                    if lab_energy[by_energy[mid]] <= left:
+                        lo = mid + 1
+                    else:
+                        hi = mid
+                if lo == start[j]:
+                    continue
+                # worth a look: more than the best join, or an elementary
+                # column ending at i that prices out
+                if lab_prize[a] + most[lo - 1] <= min(state[0], max(end_val[i], diverse)):
+                    continue
+                for t in range(start[j], start[j + 1]):  # by prize, to the first that fits
+                    c = back[t]
+                    total = lab_prize[a] + lab_prize[c]
+                    if total <= min(state[0], max(end_val[i], diverse)):
+                        break
+                    if lab_energy[c] > left:
+                        continue
+                    if (m0[a] & m0[c]) != 0 or (m1[a] & m1[c]) != 0:
+                        continue
+                    pc = ng_pos[j, i]
+                    if pc >= 0 and (lab_mem[c] >> pc) & 1:
+                        continue
+                    if total > state[0]:
+                        state[0], pairs[0], pairs[1] = total, a, c
+                    if (lab_elem[a] and lab_elem[c] and (lab_v0[a] & lab_v0[c]) == 0
+                            and (lab_v1[a] & lab_v1[c]) == 0):
+                        if total > state[1]:
+                            state[1], pairs[2], pairs[3] = total, a, c
+                        if total > end_val[i]:
+                            end_val[i], end_a[i], end_c[i] = total, a, c
+                        break
+        best_join, best_elem = state[0], state[1]
+        pair_a, pair_c, elem_a, elem_c = pairs[0], pairs[1], pairs[2], pairs[3]
+        if pair_a >= 0:
+            best = best_join
     # the routes of the best labels (targets may repeat in an ng-route)
     if not track:
         best_elem_label, best_elem = best_label, best
-    route = _route(best_label, lab_node, lab_parent)
-    elementary = _route(best_elem_label, lab_node, lab_parent)
+    if pair_a >= 0:
+        route = _joined(pair_a, pair_c, lab_node, lab_parent)
+    else:
+        route = _route(best_label, lab_node, lab_parent)
+    if elem_a >= 0:
+        elementary = _joined(elem_a, elem_c, lab_node, lab_parent)
+    else:
+        elementary = _route(best_elem_label, lab_node, lab_parent)
     more = np.full((0, 1), -1, np.int64)
     if k_max > 0 and track:
         # the best elementary label ending at each target (diverse columns,
         # not the prefixes of one route)
-        end_best = np.full(n, -1, np.int64)
         for q in range(count):
             if lab_elem[q] and lab_prize[q] > threshold:
                 j = lab_node[q]
-                if end_best[j] < 0 or lab_prize[q] > lab_prize[end_best[j]]:
-                    end_best[j] = q
-        picks = end_best[end_best >= 0]
-        order = np.argsort(-lab_prize[picks])[:k_max]
+                if lab_prize[q] > end_val[j]:
+                    end_val[j], end_a[j], end_c[j] = lab_prize[q], q, -1
+        picks = np.flatnonzero((end_a >= 0) & (end_val > threshold))
+        order = np.argsort(-end_val[picks])[:k_max]
         width = 1
         for q in order:
-            width = max(width, len(_route(picks[q], lab_node, lab_parent)))
+            width = max(width, len(_joined(end_a[picks[q]], end_c[picks[q]], lab_node,
+                                           lab_parent)))
         more = np.full((len(order), width), -1, np.int64)
         for r in range(len(order)):
-            path = _route(picks[order[r]], lab_node, lab_parent)
+            path = _joined(end_a[picks[order[r]]], end_c[picks[order[r]]], lab_node, lab_parent)
             more[r, : len(path)] = path
     return best, route, complete, best_elem, elementary, more, frontier, count
 
@@ -262,6 +415,16 @@ def _completion(prize, share_cost, by_ratio, left):
             total += prize[j] * left / c
             break
     return total
+
+
+@njit(cache=True)
+def _joined(a, c, lab_node, lab_parent):
+    """A forward label's route, then a backward label's reversed (c < 0: none)."""
+    first = _route(a, lab_node, lab_parent)
+    if c < 0:
+        return first
+    second = _route(c, lab_node, lab_parent)[::-1]
+    return np.concatenate((first, second))
 
 
 @njit(cache=True)

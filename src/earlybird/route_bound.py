@@ -50,6 +50,12 @@ from earlybird.stopping import Budget, interrupted
 
 _log = logging.getLogger(__name__)
 
+_MORE = 30
+"""Extra columns a labelling returns (the best elementary flight ending at
+each of that many targets)."""
+
+_ALL = np.empty((0, 0), np.int64)  # the labelling's candidates: every target
+
 
 @dataclass(frozen=True)
 class RouteBound:
@@ -84,8 +90,8 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                 plans: tuple = (), max_iterations: int = 500,
                 max_labels: int = 300_000, ng_limit: int = 400,
                 smoothing: float = 0.5, heuristic_seeds: int = 5,
-                progress: Any = None, ng_sizes: tuple[int, ...] = (8, 16, 24)
-                ) -> RouteBound:
+                progress: Any = None, ng_sizes: tuple[int, ...] = (8, 16, 24),
+                bidirectional: bool = True, heuristic_streak: int = 10) -> RouteBound:
     """The column-generation bound of the module docstring.
 
     ``plans``: tours (``tours[u][k]``) whose flights start the column pool.
@@ -145,8 +151,12 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         ng_nodes, ng_pos = ng_neighbourhoods(dist[:n, :n], ng_sizes[0])
         cap = scenario.batteries[u] - b[u] * float(scenario.depot_distance_m[u].min())
         cost = hover + b[u] * shares[u]
+        # bidirectional labelling (half the battery each way) needs legs of
+        # the same length both ways, and target sets in two 64-bit words
+        half = (float(scenario.batteries[u]) / 2 if bidirectional and n <= 128
+                and np.array_equal(dist, dist.T) else np.inf)
         data.append([u, dist, hover, ok, ng_nodes, ng_pos, cap, cost,
-                     np.ascontiguousarray(cost * (1 - 1e-9), dtype=float)])
+                     np.ascontiguousarray(cost * (1 - 1e-9), dtype=float), half])
     phase = 0  # index into ng_sizes
     # the column pool per class: flights as (target, visits) pairs (an ng-route
     # may visit a target twice; it then counts twice in the coverage rows)
@@ -182,7 +192,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     pace: list[float | None] = [None]  # labels per second of the last labelling
 
     def _price(pi: np.ndarray, sigma: np.ndarray, mu: np.ndarray, lp_pi: np.ndarray,
-               lp_mu: np.ndarray) -> tuple[float, bool, bool]:
+               lp_mu: np.ndarray, exact: bool = True) -> tuple[float, bool, bool]:
         """The Lagrangian bound at duals (pi, sigma, mu); whether a column of
         positive reduced cost at the LP's duals was added; whether no ng-route
         prices out at (pi, mu) (then the bound is the LP over ng-routes)."""
@@ -197,7 +207,8 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
             if add(c, route) and gain > 1e-7 * max(1.0, abs(float(lp_mu[c, nn]))):
                 added = True
 
-        for c, (u, dist, hover, ok, ng_nodes, ng_pos, cap, cost, completion) in enumerate(data):
+        for c, (u, dist, hover, ok, ng_nodes, ng_pos, cap, cost, completion,
+                half) in enumerate(data):
             mine = [k for k, (owner, _) in enumerate(columns) if owner == c]
             for nn in range(rounds):
                 if m[c, nn] == 0:
@@ -217,17 +228,37 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                         found = max(found, got)
                         if got > mu[c, nn] + tol:
                             offer(c, nn, route)
-                if n <= ng_limit and not budget.exhausted():
+                if not exact:
+                    complete_all = False
+                    if n <= min(ng_limit, 128):
+                        # a fast labelling that keeps elementary flights only
+                        # and compares labels without their ng-memory: not a
+                        # bound (it may lose flights), but it finds many good
+                        # columns for a tenth of the exact pricing's time
+                        _, _, _, elem, route, more, _, _ = best_ng_route(
+                            dist, n, np.ascontiguousarray(prize), hover, float(b[u]),
+                            float(scenario.batteries[u]), ng_nodes, ng_pos, max_labels,
+                            float(mu[c, nn]), _MORE, completion, found, half, _ALL, True)
+                        for row in more:
+                            offer(c, nn, row)
+                        if elem > mu[c, nn] + tol:
+                            offer(c, nn, route)
+                elif n <= ng_limit and not budget.exhausted():
                     # a label cap that the time left allows (at the last
                     # labelling's pace): the time limit holds within a call
                     left = budget.left()
-                    cap = max_labels if left is None or pace[0] is None else int(
+                    label_cap = max_labels if left is None or pace[0] is None else int(
                         min(max_labels, max(2_000, pace[0] * left)))
                     clock = time.perf_counter()
                     best, ng_route, complete, elem, route, more, frontier, made = (
                         best_ng_route(dist, n, np.ascontiguousarray(prize), hover,
                                       float(b[u]), float(scenario.batteries[u]), ng_nodes,
-                                      ng_pos, cap, float(mu[c, nn]), 30, completion, found))
+                                      ng_pos, label_cap, float(mu[c, nn]), _MORE, completion, found,
+                                      half, _ALL, False))
+                    _log.debug("labelling class %d round %d: %d labels (cap %d), %s, %.2f s, "
+                               "best %.4g, mu %.4g, frontier %.4g", c, nn, made, label_cap,
+                               "complete" if complete else "cut short",
+                               time.perf_counter() - clock, best, mu[c, nn], frontier)
                     if made > 1_000:
                         pace[0] = made / max(time.perf_counter() - clock, 1e-6)
                     for row in more:  # more columns a pricing round: fewer LP solves
@@ -247,6 +278,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         return bound, added, complete_all
 
     lp_value, proven, iterations = best_bound, False, 0
+    since_exact = 0  # iterations priced by the heuristic alone since the labelling
     stopped = "iterations"
     while iterations < max_iterations:
         iterations += 1
@@ -302,6 +334,26 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         # and its Lagrangian bound is valid. A pricing that finds no column
         # of positive reduced cost at the LP's duals (a mis-price) is redone
         # at the LP's duals themselves.
+        # heuristic pricing alone while it finds columns (an LP solve costs
+        # less than a labelling), the labelling at least every few iterations
+        cheap = None
+        if heuristic_seeds > 0 and since_exact < heuristic_streak:
+            bound, added, _ = _price(lp_pi, lp_sigma, lp_mu, lp_pi, lp_mu, exact=False)
+            best_bound = min(best_bound, bound * (1 + 1e-9) + 1e-9)
+            if added:
+                since_exact += 1
+                cheap = 0.0
+        if cheap is not None:
+            alpha = cheap
+            if progress is not None:
+                progress(iterations, best_bound, time.perf_counter() - started)
+            _log.debug("iteration %d: LP %.6g, heuristic columns, bound %.6g, %d columns, %.2f s",
+                       iterations, lp_value, best_bound, len(columns), time.perf_counter() - started)
+            if budget.exhausted():
+                stopped = "interrupted" if interrupted() else "time"
+                break
+            continue
+        since_exact = 0
         for alpha in ((smoothing, 0.0) if centre is not None and smoothing > 0 else (0.0,)):
             if alpha > 0 and centre is not None:
                 pi = alpha * centre[0] + (1 - alpha) * lp_pi
@@ -346,7 +398,8 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
             proven, stopped = True, "converged"
             break
         if not added:  # nothing new prices out (round-off): the Lagrangian bound stays
-            stopped = "stalled"
+            stopped = ("interrupted" if interrupted() else "time") if budget.exhausted() \
+                else "stalled"
             break
         if budget.exhausted():
             stopped = "interrupted" if interrupted() else "time"
