@@ -196,7 +196,8 @@ def _flight(dist, route, hover, battery, prize):
     """A route as a flight: (elementary and within battery, its prize)."""
     n = len(prize)
     path = [n, *route, n]
-    energy = sum(dist[a, b] for a, b in zip(path, path[1:])) + sum(hover[j] for j in route)
+    legs = sum(dist[a, b] for a, b in zip(path, path[1:], strict=False))
+    energy = legs + sum(hover[j] for j in route)
     return len(set(route)) == len(route) and energy <= battery + 1e-6, sum(prize[j] for j in route)
 
 

@@ -42,6 +42,9 @@ NG = 8
 """Size of each target's ng-neighbourhood (itself included)."""
 
 PER_NODE = 1024
+
+_EVERY = np.empty((0, 0), np.int64)
+"""``candidates`` for every target (no heuristic restriction)."""
 """Labels kept per target for dominance checks (later ones are extended
 but not compared: fewer are pruned, none is lost)."""
 
@@ -49,7 +52,7 @@ but not compared: fewer are pruned, none is lost)."""
 @njit(cache=True)
 def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes, ng_pos,
                   max_labels, threshold=np.inf, k_max=0, share_cost=None, incumbent=0.0,
-                  half=np.inf, candidates=np.empty((0, 0), np.int64), relaxed=False):
+                  half=np.inf, candidates=_EVERY, relaxed=False):
     """(best prize, its route, complete, best elementary prize, its route,
     more routes, frontier, labels made) over ng-routes from ``depot`` and back within
     ``battery``; targets with prize

@@ -54,7 +54,6 @@ _MORE = 30
 """Extra columns a labelling returns (the best elementary flight ending at
 each of that many targets)."""
 
-_ALL = np.empty((0, 0), np.int64)  # the labelling's candidates: every target
 
 
 @dataclass(frozen=True)
@@ -113,7 +112,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     from scipy.optimize import linprog
     from scipy.sparse import coo_matrix
 
-    from earlybird._labelling import best_ng_route, ng_neighbourhoods
+    from earlybird._labelling import _EVERY, best_ng_route, ng_neighbourhoods
     from earlybird.bounds import target_shares
     from earlybird.solvers.ils import _compiled
 
@@ -238,7 +237,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                         _, _, _, elem, route, more, _, _ = best_ng_route(
                             dist, n, np.ascontiguousarray(prize), hover, float(b[u]),
                             float(scenario.batteries[u]), ng_nodes, ng_pos, max_labels,
-                            float(mu[c, nn]), _MORE, completion, found, half, _ALL, True)
+                            float(mu[c, nn]), _MORE, completion, found, half, _EVERY, True)
                         for row in more:
                             offer(c, nn, row)
                         if elem > mu[c, nn] + tol:
@@ -254,7 +253,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                         best_ng_route(dist, n, np.ascontiguousarray(prize), hover,
                                       float(b[u]), float(scenario.batteries[u]), ng_nodes,
                                       ng_pos, label_cap, float(mu[c, nn]), _MORE, completion, found,
-                                      half, _ALL, False))
+                                      half, _EVERY, False))
                     _log.debug("labelling class %d round %d: %d labels (cap %d), %s, %.2f s, "
                                "best %.4g, mu %.4g, frontier %.4g", c, nn, made, label_cap,
                                "complete" if complete else "cut short",
@@ -347,8 +346,9 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
             alpha = cheap
             if progress is not None:
                 progress(iterations, best_bound, time.perf_counter() - started)
-            _log.debug("iteration %d: LP %.6g, heuristic columns, bound %.6g, %d columns, %.2f s",
-                       iterations, lp_value, best_bound, len(columns), time.perf_counter() - started)
+            _log.debug("iteration %d: LP %.6g, heuristic columns, bound %.6g, %d columns, "
+                       "%.2f s", iterations, lp_value, best_bound, len(columns),
+                       time.perf_counter() - started)
             if budget.exhausted():
                 stopped = "interrupted" if interrupted() else "time"
                 break
