@@ -28,7 +28,11 @@ bound), and the ng-route labelling's answer (:mod:`earlybird._labelling`:
 ng-routes contain every elementary flight; labels are pruned by that
 knapsack on the energy left, and when the label cap cuts the labelling
 short the best completion bound of the labels left stands in for the
-flights not seen). The bound reported is the smallest such value seen
+flights not seen; with legs the same both ways it is bidirectional, two
+half-battery labellings joined). Between exact labellings, columns come
+from heuristics (improved known flights, a labelling that compares labels
+without their memories); they give no U, so the bound is updated by the
+exact pricing only. The bound reported is the smallest such value seen
 (rounded down when W(N) is an integer); when no flight has a positive
 reduced cost it equals the restricted LP. Proof and measurements:
 ``docs/optimisation.md``.
