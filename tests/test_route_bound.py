@@ -233,3 +233,22 @@ def test_bidirectional_columns_are_flights_and_the_heuristic_finds_good_ones(see
             assert ok
         if not relaxed:
             assert out[0] >= elementary - 1e-9
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_never_below_the_optimum_with_zones_windows_and_releases(seed):
+    """No-fly leg lengths, a drone that flies only some rounds and targets
+    released late: the bound (bidirectional over the zones' legs, which are
+    the same both ways) is still never below the exhaustive optimum."""
+    from dataclasses import replace
+
+    from tests.conftest import zoned_scenario
+
+    s = zoned_scenario(seed, targets=8, drones=2, rounds=3)
+    drones = (replace(s.drones[0], rounds_available=(2, 3)), *s.drones[1:])
+    targets = tuple(replace(t, release_round=1 + k % 3) for k, t in enumerate(s.targets))
+    s = replace(s, drones=drones, targets=targets)
+    best = _exhaustive_optimum(s)
+    bound = route_bound(s)
+    assert bound.proven and bound.value >= best - 1e-6
+    assert route_bound(s, time_limit=1e-9).value >= best - 1e-6
