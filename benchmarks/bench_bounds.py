@@ -106,7 +106,8 @@ def main() -> None:
     ap.add_argument("--paper-limit", type=float, default=60.0)
     ap.add_argument("--plan-limit", type=float, default=10.0, help="ils time limit (s)")
     ap.add_argument("--instances", default="",
-                    help="only instances whose name contains this (e.g. p7.2)")
+                    help="only instances whose name contains one of these (comma-separated, "
+                         "e.g. p7.2,p7.3.r)")
     ap.add_argument("--resume", action="store_true")
     ap.add_argument("--out", default=str(REPO / "benchmarks" / "results" / "bounds.md"))
     args = ap.parse_args()
@@ -135,7 +136,8 @@ def main() -> None:
     with TemporaryDirectory() as name:
         tmp = Path(name)
         for family, inst, make in _instances(args.families.split(","), args.seeds):
-            if (family, inst) in done or args.instances not in inst:
+            wanted = args.instances.split(",")
+            if (family, inst) in done or not any(w in inst for w in wanted):
                 continue
             scn = tmp / "s.json"
             plan = tmp / "p.json"

@@ -325,6 +325,9 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
                     break
                 if j == i or start[j] == start[j + 1]:
                     continue
+                if lab_prize[a] + lab_prize[back[start[j]]] <= min(state[0],
+                                                                   max(end_val[i], diverse)):
+                    continue  # not even the most prize at j would do
                 p = ng_pos[i, j]
                 if p >= 0 and (lab_mem[a] >> p) & 1:
                     continue
@@ -363,6 +366,9 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
                             state[1], pairs[2], pairs[3] = total, a, c
                         if total > end_val[i]:
                             end_val[i], end_a[i], end_c[i] = total, a, c
+                            if k_max > 0 and k_max < n:  # only the k_max best are kept:
+                                # wanted above the k_max-th best so far
+                                diverse = max(diverse, np.partition(end_val, n - k_max)[n - k_max])
                         break
         best_join, best_elem = state[0], state[1]
         pair_a, pair_c, elem_a, elem_c = pairs[0], pairs[1], pairs[2], pairs[3]

@@ -94,7 +94,8 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                 max_labels: int = 300_000, ng_limit: int = 400,
                 smoothing: float = 0.5, heuristic_seeds: int = 5,
                 progress: Any = None, ng_sizes: tuple[int, ...] = (8, 16, 24),
-                bidirectional: bool = True, heuristic_streak: int = 10) -> RouteBound:
+                bidirectional: bool = True, heuristic_streak: int = 10,
+                ng_fallback: int | None = 4) -> RouteBound:
     """The column-generation bound of the module docstring.
 
     ``plans``: tours (``tours[u][k]``) whose flights start the column pool.
@@ -161,6 +162,11 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         data.append([u, dist, hover, ok, ng_nodes, ng_pos, cap, cost,
                      np.ascontiguousarray(cost * (1 - 1e-9), dtype=float), half])
     phase = 0  # index into ng_sizes
+    # a labelling cut short (flights too long to label at this size) makes
+    # the generation go on at ng_fallback, then grow again: a complete
+    # labelling over a larger set of routes bounds better than a frontier
+    cut_short = [False]
+    fell_back = ng_fallback is None or ng_fallback >= ng_sizes[0]
     # the column pool per class: flights as (target, visits) pairs (an ng-route
     # may visit a target twice; it then counts twice in the coverage rows)
     columns: list[tuple[int, tuple[tuple[int, int], ...]]] = []
@@ -192,7 +198,8 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     n_y = int(y_ok.sum())
     best_bound = float(values.sum() * weights[0])  # everything in round 1
     centre: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-    pace: list[float | None] = [None]  # labels per second of the last labelling
+    pace: list[float | None] = [None, None]  # labels per second of the last labelling
+    # (exact, relaxed)
 
     def _price(pi: np.ndarray, sigma: np.ndarray, mu: np.ndarray, lp_pi: np.ndarray,
                lp_mu: np.ndarray, exact: bool = True) -> tuple[float, bool, bool]:
@@ -238,10 +245,16 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                         # and compares labels without their ng-memory: not a
                         # bound (it may lose flights), but it finds many good
                         # columns for a tenth of the exact pricing's time
-                        _, _, _, elem, route, more, _, _ = best_ng_route(
+                        left = budget.left()
+                        label_cap = max_labels if left is None or pace[1] is None else int(
+                            min(max_labels, max(2_000, pace[1] * left)))
+                        clock = time.perf_counter()
+                        _, _, _, elem, route, more, _, made = best_ng_route(
                             dist, n, np.ascontiguousarray(prize), hover, float(b[u]),
-                            float(scenario.batteries[u]), ng_nodes, ng_pos, max_labels,
+                            float(scenario.batteries[u]), ng_nodes, ng_pos, label_cap,
                             float(mu[c, nn]), _MORE, completion, found, half, _EVERY, True)
+                        if made > 1_000:
+                            pace[1] = made / max(time.perf_counter() - clock, 1e-6)
                         for row in more:
                             offer(c, nn, row)
                         if elem > mu[c, nn] + tol:
@@ -271,6 +284,8 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                     value = min(value, max(float(best), float(frontier)))
                     if not complete or best > mu[c, nn] + tol:
                         complete_all = False  # some ng-route may still price out
+                    if not complete:
+                        cut_short[0] = True
                     if elem > mu[c, nn] + tol:
                         offer(c, nn, route)
                     if best > mu[c, nn] + tol:  # the ng-route itself (repeats count twice)
@@ -376,6 +391,14 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         _log.debug("iteration %d: LP %.6g, Lagrangian %.6g, bound %.6g, %d columns, "
                    "smoothing %.2f, %.2f s", iterations, lp_value, bound, best_bound,
                    len(columns), alpha, time.perf_counter() - started)
+        if cut_short[0] and not fell_back and not budget.exhausted():
+            fell_back = True
+            ng_sizes = (ng_fallback, *ng_sizes[phase:])
+            phase = 0
+            for entry in data:
+                entry[4], entry[5] = ng_neighbourhoods(entry[1][:n, :n], ng_sizes[0])
+            _log.debug("labelling cut short: ng-neighbourhoods of %d from now on", ng_sizes[0])
+        cut_short[0] = False
         if complete_all and alpha == 0.0:  # no ng-route prices out: the LP is the
             best_bound = min(best_bound, lp_value * (1 + 1e-9) + 1e-9)  # ng-route LP
             x = np.asarray(res.x[x0:]).reshape(n_cols, rounds).sum(axis=1)  # the LP's
