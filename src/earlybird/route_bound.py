@@ -201,6 +201,14 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     pace: list[float | None] = [None, None]  # labels per second of the last labelling
     # (exact, relaxed)
 
+    def _label_cap(which: int) -> int:
+        """A label cap that the time left allows at the last labelling's pace
+        (``which``: 0 exact, 1 relaxed): the time limit holds within a call."""
+        left = budget.left()
+        if left is None or pace[which] is None:
+            return max_labels
+        return int(min(max_labels, max(2_000, pace[which] * left)))
+
     def _price(pi: np.ndarray, sigma: np.ndarray, mu: np.ndarray, lp_pi: np.ndarray,
                lp_mu: np.ndarray, exact: bool = True) -> tuple[float, bool, bool]:
         """The Lagrangian bound at duals (pi, sigma, mu); whether a column of
@@ -245,9 +253,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                         # and compares labels without their ng-memory: not a
                         # bound (it may lose flights), but it finds many good
                         # columns for a tenth of the exact pricing's time
-                        left = budget.left()
-                        label_cap = max_labels if left is None or pace[1] is None else int(
-                            min(max_labels, max(2_000, pace[1] * left)))
+                        label_cap = _label_cap(1)
                         clock = time.perf_counter()
                         _, _, _, elem, route, more, _, made = best_ng_route(
                             dist, n, np.ascontiguousarray(prize), hover, float(b[u]),
@@ -260,11 +266,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                         if elem > mu[c, nn] + tol:
                             offer(c, nn, route)
                 elif n <= ng_limit and not budget.exhausted():
-                    # a label cap that the time left allows (at the last
-                    # labelling's pace): the time limit holds within a call
-                    left = budget.left()
-                    label_cap = max_labels if left is None or pace[0] is None else int(
-                        min(max_labels, max(2_000, pace[0] * left)))
+                    label_cap = _label_cap(0)
                     clock = time.perf_counter()
                     best, ng_route, complete, elem, route, more, frontier, made = (
                         best_ng_route(dist, n, np.ascontiguousarray(prize), hover,
