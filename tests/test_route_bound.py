@@ -221,10 +221,9 @@ def test_bidirectional_columns_are_flights_and_the_heuristic_finds_good_ones(see
     battery = 300.0
     elementary = _best_elementary(dist, prize, hover, battery)
     ng_nodes, ng_pos = ng_neighbourhoods(dist[:n, :n], 4)
-    none = np.empty((0, 0), np.int64)
     for relaxed in (False, True):
         out = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, 10**6,
-                            0.0, 5, None, 0.0, battery / 2, none, relaxed)
+                            0.0, 5, None, 0.0, battery / 2, relaxed)
         ok, got = _flight(dist, list(out[4]), hover, battery, prize)
         assert ok and got == pytest.approx(out[3])
         assert out[3] <= elementary + 1e-9

@@ -42,9 +42,6 @@ NG = 8
 """Size of each target's ng-neighbourhood (itself included)."""
 
 PER_NODE = 1024
-
-_EVERY = np.empty((0, 0), np.int64)
-"""``candidates`` for every target (no heuristic restriction)."""
 """Labels kept per target for dominance checks (later ones are extended
 but not compared: fewer are pruned, none is lost)."""
 
@@ -52,7 +49,7 @@ but not compared: fewer are pruned, none is lost)."""
 @njit(cache=True)
 def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes, ng_pos,
                   max_labels, threshold=np.inf, k_max=0, share_cost=None, incumbent=0.0,
-                  half=np.inf, candidates=_EVERY, relaxed=False):
+                  half=np.inf, relaxed=False):
     """(best prize, its route, complete, best elementary prize, its route,
     more routes, frontier, labels made) over ng-routes from ``depot`` and back within
     ``battery``; targets with prize
@@ -87,15 +84,12 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
 
     ``half`` < ``battery``: bidirectional (module docstring); the best prize
     and route are then the best join's, and the extra columns include the
-    best elementary join at each target. ``candidates[i]`` (optional, -1
-    padded): the only targets a label at i extends to; ``relaxed``: labels
-    are elementary and compared without their memories. Either makes the
-    labelling a heuristic (its routes are flights, its prizes not bounds).
+    best elementary join at each target. ``relaxed``: labels are elementary
+    and compared without their memories, which makes the labelling a
+    heuristic (its routes are flights, its prizes not bounds).
     """
     n = prize.shape[0]
     half = max(half, battery / 2)  # a split below half the battery loses flights
-    sparse = candidates.shape[0] > 0  # a heuristic: legs to these targets only
-    width = candidates.shape[1] if sparse else n
     bounded = share_cost is not None
     if bounded:  # targets by prize per energy, the free ones first
         ratio = np.empty(n)
@@ -166,10 +160,7 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
             if ub <= max(best, threshold):
                 head += 1
                 continue
-        for w in range(width):
-            j = candidates[i, w] if sparse else w
-            if j < 0:
-                break
+        for j in range(n):
             if prize[j] <= 0 or j == i:
                 continue
             p = ng_pos[i, j]
@@ -263,7 +254,7 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
     end_a = np.full(n, -1, np.int64)
     end_c = np.full(n, -1, np.int64)
     end_val = np.full(n, -np.inf)
-    joined = half < battery and track and k_max >= 0
+    joined = half < battery and track
     if joined:
         floor = max(best, threshold)
         # the memories as target sets
@@ -319,10 +310,7 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
             if bounded and lab_prize[a] + _completion(prize, share_cost, by_ratio,
                                                       left_a) <= min(state[0], floor):
                 continue
-            for w in range(width):
-                j = candidates[i, w] if sparse else w
-                if j < 0:
-                    break
+            for j in range(n):
                 if j == i or start[j] == start[j + 1]:
                     continue
                 if lab_prize[a] + lab_prize[back[start[j]]] <= min(state[0],

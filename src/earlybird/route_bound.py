@@ -117,7 +117,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     from scipy.optimize import linprog
     from scipy.sparse import coo_matrix
 
-    from earlybird._labelling import _EVERY, best_ng_route, ng_neighbourhoods
+    from earlybird._labelling import best_ng_route, ng_neighbourhoods
     from earlybird.bounds import target_shares
     from earlybird.solvers.ils import _compiled
 
@@ -258,7 +258,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                         _, _, _, elem, route, more, _, made = best_ng_route(
                             dist, n, np.ascontiguousarray(prize), hover, float(b[u]),
                             float(scenario.batteries[u]), ng_nodes, ng_pos, label_cap,
-                            float(mu[c, nn]), _MORE, completion, found, half, _EVERY, True)
+                            float(mu[c, nn]), _MORE, completion, found, half, True)
                         if made > 1_000:
                             pace[1] = made / max(time.perf_counter() - clock, 1e-6)
                         for row in more:
@@ -272,7 +272,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                         best_ng_route(dist, n, np.ascontiguousarray(prize), hover,
                                       float(b[u]), float(scenario.batteries[u]), ng_nodes,
                                       ng_pos, label_cap, float(mu[c, nn]), _MORE, completion, found,
-                                      half, _EVERY, False))
+                                      half, False))
                     _log.debug("labelling class %d round %d: %d labels (cap %d), %s, %.2f s, "
                                "best %.4g, mu %.4g, frontier %.4g", c, nn, made, label_cap,
                                "complete" if complete else "cut short",
