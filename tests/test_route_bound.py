@@ -190,6 +190,18 @@ def test_completion_pruning_never_loses_the_best_elementary_flight(seed, spread)
             cut = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, cap,
                                 0.0, 5, completion, 0.0, half)
             assert max(cut[0], cut[6]) >= elementary - 1e-9
+        # a join stopped early (after 0 or 1 pairs per label, complete
+        # labelling or not) is cut short, its frontier over the labels above half
+        for cap, work in ((10**6, 0), (10**6, 1), (30, 0)):
+            cut = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, cap,
+                                0.0, 5, completion, 0.0, half, False, np.inf, work)
+            assert max(cut[0], cut[6]) >= elementary - 1e-9
+            if cut[2]:  # no pair was needed: the same answer as the full join
+                assert cut[0] == pytest.approx(both[0])
+        # a deadline passed: stopped at once, still a bound
+        late = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, 10**6,
+                             0.0, 5, completion, 0.0, half, False, 0.0)
+        assert not late[2] and max(late[0], late[6]) >= elementary - 1e-9
 
 
 def _flight(dist, route, hover, battery, prize):

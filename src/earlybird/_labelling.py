@@ -33,13 +33,20 @@ far fewer labels: a flight of 40 targets is two of 20.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
-from numba import njit
+from numba import njit, objmode
 
 from earlybird.solvers._numba_cache import seed_user_cache
 
 NG = 8
 """Size of each target's ng-neighbourhood (itself included)."""
+
+JOIN_WORK = 200
+"""Pairs tried per label by the join of a labelling cut short: there the
+join's best hardly matters (the frontier bounds), and trying every pair of
+300,000 labels took 50 s where the labelling took 5."""
 
 PER_NODE = 1024
 """Labels kept per target for dominance checks (later ones are extended
@@ -49,7 +56,7 @@ but not compared: fewer are pruned, none is lost)."""
 @njit(cache=True)
 def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes, ng_pos,
                   max_labels, threshold=np.inf, k_max=0, share_cost=None, incumbent=0.0,
-                  half=np.inf, relaxed=False):
+                  half=np.inf, relaxed=False, deadline=np.inf, join_work=-1):
     """(best prize, its route, complete, best elementary prize, its route,
     more routes, frontier, labels made) over ng-routes from ``depot`` and back within
     ``battery``; targets with prize
@@ -87,6 +94,13 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
     best elementary join at each target. ``relaxed``: labels are elementary
     and compared without their memories, which makes the labelling a
     heuristic (its routes are flights, its prizes not bounds).
+
+    ``deadline`` (a ``time.perf_counter()`` time): past it, the labelling
+    stops as if cut short by the label cap. The join then tries at most
+    ``join_work`` pairs per label (-1: ``JOIN_WORK`` when the labelling was
+    cut short, no limit when it is complete) and stops at the deadline too;
+    a join stopped early makes the result cut short, its frontier covering
+    every flight through the labels above ``half`` (docs/optimisation.md).
     """
     n = prize.shape[0]
     half = max(half, battery / 2)  # a split below half the battery loses flights
@@ -146,7 +160,11 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
         count += 1
     started = complete  # every first leg has its label
     head = 0
+    timed = deadline < np.inf
     while head < count and complete:
+        if timed and head % 1024 == 0 and _now() > deadline:
+            complete = False
+            break
         if not lab_alive[head]:
             head += 1
             continue
@@ -255,6 +273,7 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
     end_c = np.full(n, -1, np.int64)
     end_val = np.full(n, -np.inf)
     joined = half < battery and track
+    join_cut = False
     if joined:
         floor = max(best, threshold)
         # the memories as target sets
@@ -302,7 +321,15 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
         diverse = threshold if k_max > 0 else np.inf  # columns per i wanted above it
         state = np.array([best_join, best_elem])
         pairs = np.array([-1, -1, -1, -1])  # best (a, c), best elementary (a, c)
+        # a labelling cut short gets a join of bounded work (JOIN_WORK pairs
+        # per label): its columns help, its prize hardly (the frontier bounds)
+        work = 0
+        per_label = join_work if join_work >= 0 else (JOIN_WORK if not complete else -1)
+        budget = per_label * count if per_label >= 0 else np.iinfo(np.int64).max
         for a in range(count):
+            if work > budget or (timed and a % 1024 == 0 and _now() > deadline):
+                join_cut = True
+                break
             if not lab_alive[a]:
                 continue
             i = lab_node[a]
@@ -335,6 +362,7 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
                 if lab_prize[a] + most[lo - 1] <= min(state[0], max(end_val[i], diverse)):
                     continue
                 for t in range(start[j], start[j + 1]):  # by prize, to the first that fits
+                    work += 1
                     c = back[t]
                     total = lab_prize[a] + lab_prize[c]
                     if total <= min(state[0], max(end_val[i], diverse)):
@@ -359,6 +387,19 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
                                 diverse = max(diverse, np.partition(end_val, n - k_max)[n - k_max])
                         break
         best_join, best_elem = state[0], state[1]
+        if join_cut:
+            complete = False
+            if not bounded:
+                frontier = np.inf
+        if join_cut and bounded and started:  # (else the frontier is infinite)
+            # a flight whose labels up to ``half`` were all extended reaches a
+            # label above ``half`` (or one that dominates it): its prize is at
+            # most that label's completion bound (docs/optimisation.md)
+            for q in range(count):
+                if lab_alive[q] and lab_energy[q] > half:
+                    ub = lab_prize[q] + _completion(prize, share_cost, by_ratio,
+                                                    battery - lab_energy[q])
+                    frontier = max(frontier, ub)
         pair_a, pair_c, elem_a, elem_c = pairs[0], pairs[1], pairs[2], pairs[3]
         if pair_a >= 0:
             best = best_join
@@ -393,6 +434,13 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
             path = _joined(end_a[picks[order[r]]], end_c[picks[order[r]]], lab_node, lab_parent)
             more[r, : len(path)] = path
     return best, route, complete, best_elem, elementary, more, frontier, count
+
+
+@njit(cache=True)
+def _now():
+    with objmode(now="float64"):
+        now = time.perf_counter()
+    return now
 
 
 @njit(cache=True)

@@ -58,6 +58,10 @@ _MORE = 30
 """Extra columns a labelling returns (the best elementary flight ending at
 each of that many targets)."""
 
+_EXACT_SHARE, _RELAXED_SHARE = 1.0, 1.0
+"""The share of the time left that one exact (relaxed) labelling may take:
+past it, it stops as if cut short (a valid, weaker bound)."""
+
 
 
 @dataclass(frozen=True)
@@ -209,6 +213,11 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
             return max_labels
         return int(min(max_labels, max(2_000, pace[which] * left)))
 
+    def _deadline(share: float) -> float:
+        """The labelling's deadline: ``share`` of the time left."""
+        left = budget.left()
+        return np.inf if left is None else time.perf_counter() + share * left
+
     def _price(pi: np.ndarray, sigma: np.ndarray, mu: np.ndarray, lp_pi: np.ndarray,
                lp_mu: np.ndarray, exact: bool = True) -> tuple[float, bool, bool]:
         """The Lagrangian bound at duals (pi, sigma, mu); whether a column of
@@ -258,7 +267,8 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                         _, _, _, elem, route, more, _, made = best_ng_route(
                             dist, n, np.ascontiguousarray(prize), hover, float(b[u]),
                             float(scenario.batteries[u]), ng_nodes, ng_pos, label_cap,
-                            float(mu[c, nn]), _MORE, completion, found, half, True)
+                            float(mu[c, nn]), _MORE, completion, found, half, True,
+                            _deadline(_RELAXED_SHARE))
                         if made > 1_000:
                             pace[1] = made / max(time.perf_counter() - clock, 1e-6)
                         for row in more:
@@ -272,7 +282,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                         best_ng_route(dist, n, np.ascontiguousarray(prize), hover,
                                       float(b[u]), float(scenario.batteries[u]), ng_nodes,
                                       ng_pos, label_cap, float(mu[c, nn]), _MORE, completion, found,
-                                      half, False))
+                                      half, False, _deadline(_EXACT_SHARE)))
                     _log.debug("labelling class %d round %d: %d labels (cap %d), %s, %.2f s, "
                                "best %.4g, mu %.4g, frontier %.4g", c, nn, made, label_cap,
                                "complete" if complete else "cut short",
