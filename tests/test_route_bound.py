@@ -90,6 +90,40 @@ def test_bound_command_json_names_every_bound_and_the_gap(tmp_path, capsys):
     assert "LP over flights" in text and "best bound" in text
 
 
+def test_bound_json_through_the_real_entry_point_is_one_object_on_stdout(tmp_path):
+    """The master is solved by HiGHS, whose first instance in a process
+    writes a banner to file descriptor 1 (capsys cannot see it): stdout must
+    still be the JSON object alone."""
+    import json
+    import subprocess
+    import sys
+
+    from earlybird.io.formats import write_scenario
+
+    s = random_scenario(4, targets=8, drones=2, rounds=2)
+    scn = tmp_path / "s.json"
+    write_scenario(s, scn)
+    proc = subprocess.run([sys.executable, "-m", "earlybird.cli", "bound", str(scn), "--json",
+                           "--time-limit", "5"], capture_output=True, text=True, check=True)
+    out = json.loads(proc.stdout)
+    assert out["bound"] >= solve(s, "ils", seed=1).objective - 1e-6
+    assert "HiGHS" not in proc.stdout
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_simplex_and_the_interior_point_master_bound_alike(seed):
+    """Vertex duals (simplex) or central ones (interior point without
+    crossover, dual feasible only to a tolerance, which the Lagrangian bound
+    pays for): both bounds hold the optimum and converge to the same LP."""
+    s = _tiny(seed, rounds=2, values=True, targets=8)
+    best = _exhaustive_optimum(s)
+    central = route_bound(s, central_duals=True, time_limit=None)
+    vertex = route_bound(s, central_duals=False, time_limit=None)
+    assert central.proven and vertex.proven
+    assert min(central.value, vertex.value) >= best - 1e-6
+    assert central.lp_value == pytest.approx(vertex.lp_value, rel=1e-6)
+
+
 def test_plan_bounds_writes_the_route_bound_and_check_holds_it_to_w(tmp_path, capsys):
     import json
 

@@ -99,7 +99,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                 smoothing: float = 0.5, heuristic_seeds: int = 5,
                 progress: Any = None, ng_sizes: tuple[int, ...] = (8, 16, 24),
                 bidirectional: bool = True, heuristic_streak: int = 10,
-                ng_fallback: int | None = 4) -> RouteBound:
+                ng_fallback: int | None = 4, central_duals: bool = True) -> RouteBound:
     """The column-generation bound of the module docstring.
 
     ``plans``: tours (``tours[u][k]``) whose flights start the column pool.
@@ -112,6 +112,14 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     to beat. ``progress(iteration, bound, seconds)`` is called after each
     iteration. When every w(n) v_i is an integer, so is W(N): the bound is
     rounded down.
+
+    ``central_duals``: the master by HiGHS's interior point method without
+    crossover, whose duals are central in the optimal dual face (a vertex's,
+    from the simplex, otherwise): far better prices when the master is
+    degenerate, as it is once a plan's flights are in it (p7.2.s, 50 s:
+    1167 against 1361). They are dual feasible only to a tolerance; the
+    Lagrangian bound counts what each y gains beyond its duals, so it is
+    valid at any duals.
 
     ``ng_sizes``: the ng-neighbourhood sizes, in turn. When the master
     converges on columns that revisit a target, the next size takes over
@@ -200,6 +208,8 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     y_index = np.full((rounds, n), -1)
     y_index[y_ok] = np.arange(int(y_ok.sum()))
     n_y = int(y_ok.sum())
+    y_gain = (weights[:, None] * values[None, :])[y_ok]  # w(n) v_i per y (row-major)
+    y_target = np.nonzero(y_ok)[1]
     best_bound = float(values.sum() * weights[0])  # everything in round 1
     centre: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
     pace: list[float | None] = [None, None]  # labels per second of the last labelling
@@ -223,7 +233,11 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         """The Lagrangian bound at duals (pi, sigma, mu); whether a column of
         positive reduced cost at the LP's duals was added; whether no ng-route
         prices out at (pi, mu) (then the bound is the LP over ng-routes)."""
-        bound = float(sigma.sum())
+        # L(pi, sigma, mu): sum sigma, what y gains beyond its duals (0 at
+        # dual-feasible duals; interior-point ones are so only to a
+        # tolerance), and per class and round m times the best flight
+        bound = float(sigma.sum()) + float(np.maximum(
+            y_gain - pi[y_ok] - sigma[y_target], 0.0).sum())
         added = False
         complete_all = True
 
@@ -347,14 +361,22 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         n_rows = base + len(classes) * rounds
         matrix = coo_matrix((vals, (rows, cols)), shape=(n_rows, x0 + n_cols * rounds)).tocsr()
         upper = np.concatenate([np.zeros(n_y), np.ones(n), m.ravel()])
-        gain = (weights[:, None] * values[None, :]).ravel()[yi]
-        objective = -np.concatenate([gain, np.zeros(n_cols * rounds)])
-        res = linprog(objective, A_ub=matrix, b_ub=upper, bounds=(0, None), method="highs")
-        if res.status != 0:
-            stopped = "lp"
-            break
-        lp_value = -float(res.fun)
-        duals = -np.asarray(res.ineqlin.marginals)
+        objective = -np.concatenate([y_gain, np.zeros(n_cols * rounds)])
+        if central_duals:
+            solved = _central_master(matrix, upper, -objective)
+            if solved is None:
+                stopped = "lp"
+                break
+            lp_value, duals, x_all = solved
+        else:
+            res = linprog(objective, A_ub=matrix, b_ub=upper, bounds=(0, None), method="highs")
+            if res.status != 0:
+                stopped = "lp"
+                break
+            lp_value = -float(res.fun)
+            duals = -np.asarray(res.ineqlin.marginals)
+            x_all = np.asarray(res.x)
+        duals = np.maximum(duals, 0.0)  # (<= rows of a max problem)
         lp_pi = np.zeros((rounds, n))
         lp_pi[y_ok] = duals[:n_y]
         lp_sigma = duals[n_y:n_y + n]
@@ -413,7 +435,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         cut_short[0] = False
         if complete_all and alpha == 0.0:  # no ng-route prices out: the LP is the
             best_bound = min(best_bound, lp_value * (1 + 1e-9) + 1e-9)  # ng-route LP
-            x = np.asarray(res.x[x0:]).reshape(n_cols, rounds).sum(axis=1)  # the LP's
+            x = x_all[x0:].reshape(n_cols, rounds).sum(axis=1)  # the LP's
             uses_cycles = any(x[k] > 1e-9 and any(t > 1 for _, t in visits)  # columns
                               for k, (_, visits) in enumerate(columns[:n_cols]))
             if uses_cycles and phase + 1 < len(ng_sizes) and not budget.exhausted():
@@ -449,6 +471,28 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     return RouteBound(value=best_bound, lp_value=lp_value, proven=proven,
                       iterations=iterations, columns=len(columns),
                       seconds=time.perf_counter() - started, stopped=stopped)
+
+
+def _central_master(matrix: Any, upper: np.ndarray, gain: np.ndarray
+                    ) -> tuple[float, np.ndarray, np.ndarray] | None:
+    """max gain.x : matrix x <= upper, x >= 0 by HiGHS's interior point
+    method without crossover: (value, row duals, x), or None if it failed.
+    Its duals lie inside the optimal dual face rather than at a vertex."""
+    from earlybird.solvers._highs import new_highs, pass_model
+
+    h = new_highs()
+    h.setOptionValue("solver", "ipm")
+    h.setOptionValue("run_crossover", "off")
+    n_rows, n_cols = matrix.shape
+    pass_model(h, gain, np.zeros(n_cols), np.full(n_cols, np.inf), matrix,
+               np.full(n_rows, -np.inf), upper, None)
+    h.run()
+    status = h.getModelStatus()
+    if h.modelStatusToString(status) != "Optimal":
+        return None
+    solution = h.getSolution()
+    return (float(h.getInfo().objective_function_value), np.asarray(solution.row_dual),
+            np.asarray(solution.col_value))
 
 
 def _fractional_knapsack(prize: np.ndarray, cost: np.ndarray, capacity: float) -> float:

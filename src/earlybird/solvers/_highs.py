@@ -31,14 +31,42 @@ def import_highspy() -> Any:
     return highspy
 
 
-def new_highs(time_limit: float | None = None, quiet: bool = True, seed: int = 0) -> Any:
-    """A HiGHS instance, single-threaded and seeded; silent unless ``quiet`` is False.
+_BANNER_SHOWN = [False]
 
-    (HiGHS prints its one-line banner on stdout at the first instance of a
-    process; the exact solver lets it, rather than touch file descriptors.)
-    """
+
+def _first_highs(highspy: Any) -> Any:
+    """The process's first HiGHS instance, with its banner (two lines that
+    HiGHS's C++ side writes to file descriptor 1 when the first instance is
+    made, whatever the options) sent to /dev/null: ``bound --json`` and
+    ``plan -o -`` keep their stdout to themselves."""
+    import os
+    import sys
+
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError):  # no file descriptor 1: nothing to protect
+        return highspy.Highs()
+    try:
+        with open(os.devnull, "wb") as sink:
+            os.dup2(sink.fileno(), 1)
+            try:
+                return highspy.Highs()
+            finally:
+                os.dup2(saved, 1)
+    finally:
+        os.close(saved)
+
+
+def new_highs(time_limit: float | None = None, quiet: bool = True, seed: int = 0) -> Any:
+    """A HiGHS instance, single-threaded and seeded; silent unless ``quiet`` is False
+    (quiet, the first one's banner goes too: :func:`_first_highs`)."""
     highspy = import_highspy()
-    h = highspy.Highs()
+    if quiet and not _BANNER_SHOWN[0]:
+        h = _first_highs(highspy)
+    else:
+        h = highspy.Highs()
+    _BANNER_SHOWN[0] = True
     h.setOptionValue("output_flag", not quiet)
     h.setOptionValue("random_seed", int(seed) % 2_147_483_647)
     h.setOptionValue("threads", 1)  # deterministic: same seed, same plan
