@@ -432,7 +432,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
             for entry in data:
                 entry[4], entry[5] = ng_neighbourhoods(entry[1][:n, :n], ng_sizes[0])
             _log.debug("labelling cut short: ng-neighbourhoods of %d from now on", ng_sizes[0])
-        cut_short[0] = False
+        was_cut, cut_short[0] = cut_short[0], False
         if complete_all and alpha == 0.0:  # no ng-route prices out: the LP is the
             best_bound = min(best_bound, lp_value * (1 + 1e-9) + 1e-9)  # ng-route LP
             x = x_all[x0:].reshape(n_cols, rounds).sum(axis=1)  # the LP's
@@ -459,8 +459,10 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
             proven, stopped = True, "converged"
             break
         if not added:  # nothing new prices out (round-off): the Lagrangian bound stays
-            stopped = ("interrupted" if interrupted() else "time") if budget.exhausted() \
-                else "stalled"
+            # (a labelling the time limit cut short: stopped by time)
+            stopped = ("interrupted" if interrupted() else "time") \
+                if budget.exhausted() or (was_cut and budget.left() is not None
+                                          and budget.left() < 1.0) else "stalled"
             break
         if budget.exhausted():
             stopped = "interrupted" if interrupted() else "time"
