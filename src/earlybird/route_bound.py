@@ -436,7 +436,8 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         if complete_all and alpha == 0.0:  # no ng-route prices out: the LP is the
             best_bound = min(best_bound, lp_value * (1 + 1e-9) + 1e-9)  # ng-route LP
             x = x_all[x0:].reshape(n_cols, rounds).sum(axis=1)  # the LP's
-            uses_cycles = any(x[k] > 1e-9 and any(t > 1 for _, t in visits)  # columns
+            # (1e-6: an interior point leaves every column a trace above 0)
+            uses_cycles = any(x[k] > 1e-6 and any(t > 1 for _, t in visits)  # columns
                               for k, (_, visits) in enumerate(columns[:n_cols]))
             if uses_cycles and phase + 1 < len(ng_sizes) and not budget.exhausted():
                 # the LP leans on ng-routes that revisit a target: larger
