@@ -37,8 +37,8 @@ _BANNER_SHOWN = [False]
 def _first_highs(highspy: Any) -> Any:
     """The process's first HiGHS instance, with its banner (two lines that
     HiGHS's C++ side writes to file descriptor 1 when the first instance is
-    made, whatever the options) sent to /dev/null: ``bound --json`` and
-    ``plan -o -`` keep their stdout to themselves."""
+    made, whatever the options) sent to /dev/null: ``bound --json`` keeps
+    its stdout to the JSON, and ``plan -a opt`` prints its report alone."""
     import os
     import sys
 
