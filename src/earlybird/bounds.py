@@ -38,10 +38,34 @@ battery; speed does not enter the linear model) and any target values.
 It is loose where the flights to and from the targets dominate the
 battery (far depots, small batteries): the shares count only the legs near
 each target.
+
+A spanning-tree row per round (how many targets one round can hold)
+--------------------------------------------------------------------
+The shares see each target alone; together the flights of a round must
+also connect every target they inspect. Let S be the targets that the
+drones flying in round n inspect (A_n: those drones). Contract their depots
+into one root; the union of their tours then connects S and the root, so
+it holds a spanning tree of S + root: a forest of |S| edges in the graph G
+over the reachable targets and the root (a target-target edge weighs the
+straight-line distance, at most the leg; a target-root edge the nearest
+depot of A_n). In a matroid the greedy's first k elements are a lightest
+independent set of k elements, so any forest of k edges in G weighs at
+least F_k, the sum of the k lightest edges of G's minimum spanning tree.
+Each flight has b_u L_u + a_u H_u <= B_u (L_u its metres, H_u its hover
+seconds), so L_u <= B_u / b_u - r H_u with r = min_{A_n} a_u / b_u, and the
+hover of S is at least h_k, the k smallest hovers. Hence
+
+    F_|S| + r h_|S| <= C_n = sum_{u in A_n} B_u / b_u,
+
+which caps |S| at k_n, and the LP gets the row sum_{i,u} x[i,u,n] <= k_n
+(a plan's point inspects at most |S| targets first in round n). On the
+paper preset (650 targets, 5 drones) k_1 is 641-643: round 1 cannot hold
+every target, which the knapsack rows alone do not see on every seed.
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,7 +73,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from earlybird.energy import linear_form
-from earlybird.lp import maximise
+from earlybird.lp import maximise_x
 from earlybird.scenario import Scenario
 
 
@@ -92,6 +116,7 @@ def all_tours_bound(scenario: Scenario, time_limit: float | None = None) -> Boun
     ValueError
         For an energy model with no linear form (``linear_coefficients``).
     """
+    started = time.perf_counter()
     a, b = linear_form(scenario)  # per drone; any model linear in hover and metres
     a, b = a[:, None], b[:, None]
     n_rounds = scenario.effective_rounds
@@ -118,8 +143,98 @@ def all_tours_bound(scenario: Scenario, time_limit: float | None = None) -> Boun
     matrix = sp.vstack([knapsack, once], format="csr")
     row_upper = np.concatenate([np.tile(capacity, n_rounds), np.ones(n_targets)])
     objective = scenario.round_weights[col_round] * scenario.values[pairs_i[col_pair]]
-    value = maximise(objective, matrix, row_upper, np.ones(n_cols), time_limit)
+    value, x = maximise_x(objective, matrix, row_upper, np.ones(n_cols), time_limit)
+    # the spanning-tree rows (at most k_n targets first inspected in round n),
+    # added where the optimum breaks them, until it breaks none (they seldom
+    # bind, and the LP is slower with them: paper-650, 2 s against 12 s)
+    targets = np.flatnonzero(reach.any(axis=0))
+    caps: dict[tuple[int, ...], int] = {}
+    k = np.empty(n_rounds)
+    for n in range(n_rounds):
+        flying = tuple(int(u) for u in np.flatnonzero(scenario.available[:, n]))
+        if flying not in caps:
+            caps[flying] = round_capacity(scenario, targets, list(flying), a[:, 0], b[:, 0])
+        k[n] = caps[flying]
+    rows: list[int] = []
+    while True:
+        per_round = np.bincount(col_round, weights=x, minlength=n_rounds)
+        broken = [n for n in range(n_rounds) if per_round[n] > k[n] + 1e-6 and n not in rows]
+        if not broken or (time_limit is not None and time.perf_counter() - started > time_limit):
+            break
+        rows += broken
+        tree = sp.csr_matrix((np.ones(n_pairs * len(broken)),
+                              (np.repeat(np.arange(len(broken)), n_pairs),
+                               np.concatenate([np.arange(n * n_pairs, (n + 1) * n_pairs)
+                                               for n in broken]))),
+                             shape=(len(broken), n_cols))
+        matrix = sp.vstack([matrix, tree], format="csr")
+        row_upper = np.concatenate([row_upper, k[broken]])
+        left = None if time_limit is None else max(time_limit - (time.perf_counter() - started),
+                                                    0.01)
+        value, x = maximise_x(objective, matrix, row_upper, np.ones(n_cols), left)
     # Never above "everything reachable, in round 1".
     trivial = float(scenario.values[reach.any(axis=0)].sum() * scenario.round_weights[0])
     # Inflate by the LP tolerances so that round-off never makes it invalid.
     return Bound(min(value * (1 + 1e-7) + 1e-7, trivial), "all-tours knapsack LP")
+
+
+def round_capacity(scenario: Scenario, targets: np.ndarray, flying: list[int],
+                   a: np.ndarray, b: np.ndarray) -> int:
+    """k_n: at most this many of ``targets`` (indices) are inspected in a
+    round that the drones ``flying`` fly, by the spanning-tree argument of
+    the module docstring (``a``, ``b``: each drone's energy per hover second
+    and per metre). ``len(targets)`` when the argument gives nothing."""
+    from scipy.sparse.csgraph import minimum_spanning_tree
+
+    m = len(targets)
+    if m == 0 or not flying:
+        return 0 if not flying else m
+    if np.any(b[flying] <= 0):
+        return m  # a drone that flies for free: no cap on metres
+    budget = float(np.sum(scenario.batteries[flying] / b[flying]))
+    rate = float(np.min(a[flying] / b[flying]))
+    root = scenario.depot_distance_m[flying][:, targets].min(axis=0)  # (m,)
+    xy = scenario.target_xy[targets]
+    rows, cols = _tree_edges(xy)
+    weight = np.hypot(*(xy[rows] - xy[cols]).T)
+    # the root is node m; an edge of weight 0 would vanish from a sparse
+    # matrix, so every weight is raised by a tiny amount and lowered after
+    tiny = 1e-9
+    graph = sp.coo_matrix((np.concatenate([weight, root]) + tiny,
+                           (np.concatenate([rows, np.full(m, m)]),
+                            np.concatenate([cols, np.arange(m)]))), shape=(m + 1, m + 1))
+    edges = np.sort(np.asarray(minimum_spanning_tree(graph.tocsr()).data) - tiny)
+    if len(edges) < m:  # (never: the root reaches every target)
+        return m
+    cost = np.cumsum(np.maximum(edges, 0.0)) + rate * np.cumsum(np.sort(scenario.hover_s[targets]))
+    # the largest k with cost[k-1] <= budget (a little slack for round-off)
+    return int(np.searchsorted(cost, budget * (1 + 1e-9) + 1e-9, side="right"))
+
+
+def _tree_edges(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs of points (each once) that hold a minimum spanning tree of the
+    points under straight-line distance: all pairs for few points, else the
+    Delaunay triangulation's edges (which contain one), every duplicate point
+    tied to the vertex it coincides with."""
+    m = len(xy)
+    if m < 2:
+        return np.zeros(0, np.intp), np.zeros(0, np.intp)
+    if m <= 1500:
+        rows, cols = np.triu_indices(m, 1)
+        return rows, cols
+    from scipy.spatial import Delaunay, QhullError
+
+    try:
+        tri = Delaunay(xy)
+    except QhullError:  # all on a line, say: every pair (a line's MST is its own)
+        rows, cols = np.triu_indices(m, 1)
+        return rows, cols
+    simplices = tri.simplices
+    pairs = np.vstack([simplices[:, [0, 1]], simplices[:, [1, 2]], simplices[:, [0, 2]]])
+    if len(tri.coplanar):  # points qhull left out (duplicates): to their vertex
+        pairs = np.vstack([pairs, tri.coplanar[:, [0, 2]]])
+    # each pair once (a sparse matrix adds up repeated entries: an edge of
+    # two triangles would weigh double)
+    pairs = np.unique(np.sort(pairs, axis=1), axis=0)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    return pairs[:, 0], pairs[:, 1]

@@ -15,12 +15,19 @@ import numpy as np
 def maximise(cost: Any, matrix: Any, row_upper: Any, upper: Any,
              time_limit: float | None = None) -> float:
     """max cost.x  s.t.  matrix x <= row_upper,  0 <= x <= upper: the optimal value.
+    (:func:`maximise_x` gives the optimal x too.)
 
     Raises
     ------
     RuntimeError
         When the LP is not solved to optimality (time limit, numerical trouble).
     """
+    return maximise_x(cost, matrix, row_upper, upper, time_limit)[0]
+
+
+def maximise_x(cost: Any, matrix: Any, row_upper: Any, upper: Any,
+               time_limit: float | None = None) -> tuple[float, np.ndarray]:
+    """:func:`maximise`'s optimal value and an optimal x."""
     from scipy.optimize import linprog
 
     options: dict[str, Any] = {"presolve": True}
@@ -32,4 +39,4 @@ def maximise(cost: Any, matrix: Any, row_upper: Any, upper: Any,
                   method="highs", options=options)
     if res.status != 0:
         raise RuntimeError(f"bound LP not solved to optimality: {res.message}")
-    return float(-res.fun)
+    return float(-res.fun), np.asarray(res.x)

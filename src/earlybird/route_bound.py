@@ -218,10 +218,10 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     def _label_cap(which: int) -> int:
         """A label cap that the time left allows at the last labelling's pace
         (``which``: 0 exact, 1 relaxed): the time limit holds within a call."""
-        left = budget.left()
-        if left is None or pace[which] is None:
+        left, rate = budget.left(), pace[which]
+        if left is None or rate is None:
             return max_labels
-        return int(min(max_labels, max(2_000, pace[which] * left)))
+        return int(min(max_labels, max(2_000, rate * left)))
 
     def _deadline(share: float) -> float:
         """The labelling's deadline: ``share`` of the time left."""
@@ -425,7 +425,8 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         _log.debug("iteration %d: LP %.6g, Lagrangian %.6g, bound %.6g, %d columns, "
                    "smoothing %.2f, %.2f s", iterations, lp_value, bound, best_bound,
                    len(columns), alpha, time.perf_counter() - started)
-        if cut_short[0] and not fell_back and not budget.exhausted():
+        if cut_short[0] and not fell_back and ng_fallback is not None \
+                and not budget.exhausted():
             fell_back = True
             ng_sizes = (ng_fallback, *ng_sizes[phase:])
             phase = 0
@@ -461,9 +462,10 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
             break
         if not added:  # nothing new prices out (round-off): the Lagrangian bound stays
             # (a labelling the time limit cut short: stopped by time)
+            left = budget.left()
             stopped = ("interrupted" if interrupted() else "time") \
-                if budget.exhausted() or (was_cut and budget.left() is not None
-                                          and budget.left() < 1.0) else "stalled"
+                if budget.exhausted() or (was_cut and left is not None and left < 1.0) \
+                else "stalled"
             break
         if budget.exhausted():
             stopped = "interrupted" if interrupted() else "time"
