@@ -362,13 +362,10 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         matrix = coo_matrix((vals, (rows, cols)), shape=(n_rows, x0 + n_cols * rounds)).tocsr()
         upper = np.concatenate([np.zeros(n_y), np.ones(n), m.ravel()])
         objective = -np.concatenate([y_gain, np.zeros(n_cols * rounds)])
-        if central_duals:
-            solved = _central_master(matrix, upper, -objective)
-            if solved is None:
-                stopped = "lp"
-                break
+        solved = _central_master(matrix, upper, -objective) if central_duals else None
+        if solved is not None:
             lp_value, duals, x_all = solved
-        else:
+        else:  # the simplex (also when the interior point method fails)
             res = linprog(objective, A_ub=matrix, b_ub=upper, bounds=(0, None), method="highs")
             if res.status != 0:
                 stopped = "lp"
@@ -425,8 +422,9 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         _log.debug("iteration %d: LP %.6g, Lagrangian %.6g, bound %.6g, %d columns, "
                    "smoothing %.2f, %.2f s", iterations, lp_value, bound, best_bound,
                    len(columns), alpha, time.perf_counter() - started)
-        if cut_short[0] and not fell_back and ng_fallback is not None \
-                and not budget.exhausted():
+        # (not once the neighbourhoods have grown: that would undo the growth)
+        if cut_short[0] and not fell_back and ng_fallback is not None and phase == 0 \
+                and ng_sizes[0] > ng_fallback and not budget.exhausted():
             fell_back = True
             ng_sizes = (ng_fallback, *ng_sizes[phase:])
             phase = 0
@@ -435,7 +433,11 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
             _log.debug("labelling cut short: ng-neighbourhoods of %d from now on", ng_sizes[0])
         was_cut, cut_short[0] = cut_short[0], False
         if complete_all and alpha == 0.0:  # no ng-route prices out: the LP is the
-            best_bound = min(best_bound, lp_value * (1 + 1e-9) + 1e-9)  # ng-route LP
+            # ng-route LP (a bound; the Lagrangian bound at its duals, already
+            # in, is its dual value: an interior point's primal value may sit
+            # a tolerance below the optimum, so only the simplex's is taken)
+            if solved is None:
+                best_bound = min(best_bound, lp_value * (1 + 1e-9) + 1e-9)
             x = x_all[x0:].reshape(n_cols, rounds).sum(axis=1)  # the LP's
             # (1e-6: an interior point leaves every column a trace above 0)
             uses_cycles = any(x[k] > 1e-6 and any(t > 1 for _, t in visits)  # columns
