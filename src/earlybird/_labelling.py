@@ -391,15 +391,15 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
             complete = False
             if not bounded:
                 frontier = np.inf
-        if join_cut and bounded and started:  # (else the frontier is infinite)
-            # a flight whose labels up to ``half`` were all extended reaches a
-            # label above ``half`` (or one that dominates it): its prize is at
-            # most that label's completion bound (docs/optimisation.md)
-            for q in range(count):
-                if lab_alive[q] and lab_energy[q] > half:
-                    ub = lab_prize[q] + _completion(prize, share_cost, by_ratio,
-                                                    battery - lab_energy[q])
-                    frontier = max(frontier, ub)
+            elif started:  # (else the frontier is infinite already)
+                # a flight whose labels up to ``half`` were all extended reaches
+                # a label above ``half`` (or one that dominates it): its prize is
+                # at most that label's completion bound (docs/optimisation.md)
+                for q in range(count):
+                    if lab_alive[q] and lab_energy[q] > half:
+                        ub = lab_prize[q] + _completion(prize, share_cost, by_ratio,
+                                                        battery - lab_energy[q])
+                        frontier = max(frontier, ub)
         pair_a, pair_c, elem_a, elem_c = pairs[0], pairs[1], pairs[2], pairs[3]
         if pair_a >= 0:
             best = best_join

@@ -58,10 +58,6 @@ _MORE = 30
 """Extra columns a labelling returns (the best elementary flight ending at
 each of that many targets)."""
 
-_EXACT_SHARE, _RELAXED_SHARE = 1.0, 1.0
-"""The share of the time left that one exact (relaxed) labelling may take:
-past it, it stops as if cut short (a valid, weaker bound)."""
-
 
 
 @dataclass(frozen=True)
@@ -212,6 +208,8 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     y_target = np.nonzero(y_ok)[1]
     best_bound = float(values.sum() * weights[0])  # everything in round 1
     centre: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+    # a labelling stops at the time limit, cut short (a valid, weaker bound)
+    deadline = np.inf if budget.deadline is None else budget.deadline
     pace: list[float | None] = [None, None]  # labels per second of the last labelling
     # (exact, relaxed)
 
@@ -222,11 +220,6 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         if left is None or rate is None:
             return max_labels
         return int(min(max_labels, max(2_000, rate * left)))
-
-    def _deadline(share: float) -> float:
-        """The labelling's deadline: ``share`` of the time left."""
-        left = budget.left()
-        return np.inf if left is None else time.perf_counter() + share * left
 
     def _price(pi: np.ndarray, sigma: np.ndarray, mu: np.ndarray, lp_pi: np.ndarray,
                lp_mu: np.ndarray, exact: bool = True) -> tuple[float, bool, bool]:
@@ -282,7 +275,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                             dist, n, np.ascontiguousarray(prize), hover, float(b[u]),
                             float(scenario.batteries[u]), ng_nodes, ng_pos, label_cap,
                             float(mu[c, nn]), _MORE, completion, found, half, True,
-                            _deadline(_RELAXED_SHARE))
+                            deadline)
                         if made > 1_000:
                             pace[1] = made / max(time.perf_counter() - clock, 1e-6)
                         for row in more:
@@ -296,7 +289,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                         best_ng_route(dist, n, np.ascontiguousarray(prize), hover,
                                       float(b[u]), float(scenario.batteries[u]), ng_nodes,
                                       ng_pos, label_cap, float(mu[c, nn]), _MORE, completion, found,
-                                      half, False, _deadline(_EXACT_SHARE)))
+                                      half, False, deadline))
                     _log.debug("labelling class %d round %d: %d labels (cap %d), %s, %.2f s, "
                                "best %.4g, mu %.4g, frontier %.4g", c, nn, made, label_cap,
                                "complete" if complete else "cut short",
@@ -424,7 +417,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                    len(columns), alpha, time.perf_counter() - started)
         # (not once the neighbourhoods have grown: that would undo the growth)
         if cut_short[0] and not fell_back and ng_fallback is not None and phase == 0 \
-                and ng_sizes[0] > ng_fallback and not budget.exhausted():
+                and not budget.exhausted():
             fell_back = True
             ng_sizes = (ng_fallback, *ng_sizes[phase:])
             phase = 0
