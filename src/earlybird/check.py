@@ -241,11 +241,12 @@ def _claims(scenario: Scenario, data: Mapping[str, Any], metrics: Metrics,
                                              and data["candidate_lp_bound"] >= 0):
         out.append(f"candidate_lp_bound: expected a number >= 0, got "
                    f"{short(data['candidate_lp_bound'])}")
-    if "route_bound" in data:  # verified for what it must be, not recomputed (minutes)
-        claimed = data["route_bound"]
-        if not _number(claimed) or claimed < w - tol:
-            out.append(f"route_bound: {short(claimed)} is below the plan's own weighted "
-                       f"coverage {w:.6g}")
+    for key in ("route_bound", "tour_lp_bound"):  # verified for what they must be,
+        if key in data:  # not recomputed (minutes)
+            claimed = data[key]
+            if not _number(claimed) or claimed < w - tol:
+                out.append(f"{key}: {short(claimed)} is below the plan's own weighted "
+                           f"coverage {w:.6g}")
     if "all_tours_bound" in data:
         claimed = data["all_tours_bound"]
         if not _number(claimed) or claimed < w - tol:

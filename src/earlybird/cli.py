@@ -110,10 +110,10 @@ def _parser() -> argparse.ArgumentParser:
                        help="also the LP bound over the candidate tours (--tsp order)")
     bound.add_argument("--tsp", choices=ORDER_METHODS, default="2opt")
     bound.add_argument("--time-limit", type=float, default=30.0, metavar="S",
-                       help="for the route bound's column generation (default 30; it is "
-                            "valid whenever it stops)")
+                       help="for the route bound's column generation and the tour LP's "
+                            "cuts (default 30; both are valid whenever they stop)")
     bound.add_argument("--no-routes", action="store_true",
-                       help="skip the route bound (column generation)")
+                       help="skip the route bound (column generation) and the tour LP")
     bound.add_argument("--json", action="store_true",
                        help="one JSON object: bound (the best), bounds (by name), gap")
     _force_arg(bound)
@@ -334,6 +334,7 @@ def _summary(scenario: Scenario, result: Result) -> str:
     lines.append(status)
     for key, label in (("candidate_lp_bound", "over these candidates"),
                        ("all_tours_bound", "over all tours"),
+                       ("tour_lp_bound", "tour LP"),
                        ("route_bound", "over flights (LP)")):
         if key in result.bounds:
             value = _clean_bound(result.bounds[key])
@@ -434,13 +435,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
                                           runtime_s={"read": read_s, **result.runtime_s}))
     if args.bounds:
         bounds = _bounds(scenario, args.param_order or "2opt")
-        try:  # the route bound, started from the plan's flights (docs/optimisation.md)
-            from earlybird.route_bound import route_bound
-
-            bounds["route_bound"] = route_bound(
-                scenario, time_limit=30.0, plans=(result.plan.tours,)).value
-        except ValueError as exc:
-            print(f"earlybird: note: no route bound: {exc}", file=sys.stderr)
+        # the tour LP beyond the labelling's reach, then the route bound from
+        # the plan's flights (docs/optimisation.md), in 30 s together
+        with graceful_interrupt():
+            tour_run = _tour_lp(scenario, 30.0, bounds)
+            _route_bound(scenario, max(30.0 - float(tour_run.get("seconds", 0.0)), 0.0), result.plan,
+                         bounds)
         result = replace(result, bounds=bounds)
     plan = result.plan
     report = check_plan(scenario, plan_to_dict(result, scenario), verify_bounds=False)
@@ -486,25 +486,17 @@ def _cmd_bound(args: argparse.Namespace) -> int:
     bounds = _bounds(scenario, args.tsp, candidates=args.candidates)
     labels = {"candidate_lp_bound": f"LP over the candidate tours ({args.tsp})",
               "all_tours_bound": "all tours (knapsack LP, see earlybird.bounds)",
+              "tour_lp_bound": "tour LP (legs of each round, cuts)",
               "route_bound": "LP over flights (column generation, ng-routes)"}
     note = ""
     run: dict[str, object] = {}
+    tour_run: dict[str, object] = {}
     if not args.no_routes:
-        from earlybird.route_bound import route_bound
-
-        try:
-            with graceful_interrupt():
-                rb = route_bound(scenario, time_limit=args.time_limit,
-                                 plans=(plan.tours,) if plan is not None else (),
-                                 progress=_bound_progress() if sys.stderr.isatty() else None)
-            bounds["route_bound"] = rb.value
-            run = {"iterations": rb.iterations, "columns": rb.columns,
-                   "seconds": round(rb.seconds, 3), "stopped": rb.stopped,
-                   "proven": rb.proven}
-            note = (f"{rb.iterations} iterations, {rb.columns} columns, {rb.seconds:.1f} s, "
-                    + ("converged" if rb.proven else f"stopped early ({rb.stopped}; still valid)"))
-        except ValueError as exc:
-            print(f"earlybird: note: no route bound: {exc}", file=sys.stderr)
+        with graceful_interrupt():  # Ctrl-C stops both, each keeps a valid bound
+            tour_run = _tour_lp(scenario, args.time_limit, bounds)
+            left = (None if args.time_limit is None else
+                    max(args.time_limit - float(tour_run.get("seconds", 0.0)), 0.0))
+            run, note = _route_bound(scenario, left, plan, bounds)
     valid = {k: v for k, v in bounds.items() if k != "candidate_lp_bound"}
     best_key = min(valid, key=lambda k: valid[k]) if valid else None
     if args.json:
@@ -514,6 +506,8 @@ def _cmd_bound(args: argparse.Namespace) -> int:
             out["tight"] = best_key
         if run:
             out["route_bound_run"] = run
+        if tour_run:
+            out["tour_lp_bound_run"] = tour_run
         if plan is not None and best_key is not None:
             value = _clean_bound(valid[best_key])
             w = plan.metrics.weighted_coverage
@@ -529,6 +523,11 @@ def _cmd_bound(args: argparse.Namespace) -> int:
         print(line)
     if note:
         print(f"  route bound: {note}")
+    if tour_run:
+        print(f"  tour LP: {tour_run['iterations']} solves, {tour_run['cuts']} cuts, "
+              f"{tour_run['blocks']} rounds modelled, {tour_run['seconds']:.1f} s, "
+              + ("converged" if tour_run["stopped"] == "converged"
+                 else f"stopped early ({tour_run['stopped']}; still valid)"))
     if best_key is not None:
         value = _clean_bound(valid[best_key])
         line = f"{'best bound (' + best_key + ')':<48} W <= {value:.6g}"
@@ -540,14 +539,57 @@ def _cmd_bound(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bound_progress() -> Any:
-    """Every 5 s on a terminal: the route bound so far (Ctrl-C keeps it)."""
+def _tour_lp(scenario: Scenario, time_limit: float | None,
+             bounds: dict[str, float]) -> dict[str, object]:
+    """The tour LP, when the route bound can only price by the knapsack
+    (more than LABELLING_LIMIT reachable targets), in half the time limit;
+    into ``bounds``. Returns its run's summary ({} when not run)."""
+    from earlybird.route_bound import LABELLING_LIMIT
+
+    if int(scenario.reachable.any(axis=0).sum()) <= LABELLING_LIMIT:
+        return {}
+    from earlybird.tour_bound import tour_lp_bound
+
+    try:
+        tb = tour_lp_bound(scenario, time_limit=None if time_limit is None else 0.5 * time_limit,
+                           progress=_bound_progress("tour LP") if sys.stderr.isatty() else None)
+    except ValueError as exc:
+        print(f"earlybird: note: no tour LP bound: {exc}", file=sys.stderr)
+        return {}
+    bounds["tour_lp_bound"] = tb.value
+    return {"iterations": tb.iterations, "cuts": tb.cuts, "blocks": tb.blocks,
+            "seconds": round(tb.seconds, 3), "stopped": tb.stopped}
+
+
+def _route_bound(scenario: Scenario, time_limit: float | None, plan: Any,
+                 bounds: dict[str, float]) -> tuple[dict[str, object], str]:
+    """The route bound from the plan's flights, into ``bounds``: its run's
+    summary and a line about it."""
+    from earlybird.route_bound import route_bound
+
+    try:
+        rb = route_bound(scenario, time_limit=time_limit,
+                         plans=(plan.tours,) if plan is not None else (),
+                         progress=_bound_progress("route bound") if sys.stderr.isatty() else None)
+    except ValueError as exc:
+        print(f"earlybird: note: no route bound: {exc}", file=sys.stderr)
+        return {}, ""
+    bounds["route_bound"] = rb.value
+    run = {"iterations": rb.iterations, "columns": rb.columns, "seconds": round(rb.seconds, 3),
+           "stopped": rb.stopped, "proven": rb.proven}
+    note = (f"{rb.iterations} iterations, {rb.columns} columns, {rb.seconds:.1f} s, "
+            + ("converged" if rb.proven else f"stopped early ({rb.stopped}; still valid)"))
+    return run, note
+
+
+def _bound_progress(what: str) -> Any:
+    """Every 5 s on a terminal: the bound so far (Ctrl-C keeps it)."""
     last = [time.perf_counter()]
 
     def show(iteration: int, bound: float, seconds: float) -> None:
         if time.perf_counter() - last[0] >= 5.0:
             last[0] = time.perf_counter()
-            print(f"earlybird: route bound {bound:.6g} after {iteration} iterations, "
+            print(f"earlybird: {what} {bound:.6g} after {iteration} iterations, "
                   f"{seconds:.0f} s (Ctrl-C stops; still valid)", file=sys.stderr, flush=True)
 
     return show

@@ -54,6 +54,11 @@ from earlybird.stopping import Budget, interrupted
 
 _log = logging.getLogger(__name__)
 
+LABELLING_LIMIT = 400
+"""Beyond this many reachable targets the route bound prices by the knapsack
+alone (the labelling is out of reach); ``earlybird bound`` then also runs
+the tour LP (:mod:`earlybird.tour_bound`)."""
+
 _MORE = 30
 """Extra columns a labelling returns (the best elementary flight ending at
 each of that many targets)."""
@@ -91,7 +96,7 @@ def _classes(scenario: Scenario, rounds: int) -> tuple[list[list[int]], np.ndarr
 
 def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                 plans: tuple = (), max_iterations: int = 500,
-                max_labels: int = 300_000, ng_limit: int = 400,
+                max_labels: int = 300_000, ng_limit: int = LABELLING_LIMIT,
                 smoothing: float = 0.5, heuristic_seeds: int = 5,
                 progress: Any = None, ng_sizes: tuple[int, ...] = (8, 16, 24),
                 bidirectional: bool = True, heuristic_streak: int = 10,

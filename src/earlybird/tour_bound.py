@@ -1,0 +1,378 @@
+"""An upper bound on W(N) from the legs of each round's flights: the tour LP.
+
+The all-tours bound (:mod:`earlybird.bounds`) charges each target its
+share of two legs to its nearest neighbours, whichever targets the flight
+takes; the route bound (:mod:`earlybird.route_bound`) prices whole flights,
+but its labelling is out of reach beyond a few hundred targets, where a
+flight holds forty or more. This bound sits between them: per round, the
+legs that the round's flights fly, as a fractional 2-matching that must
+connect every target it serves to a depot (subtour elimination cuts, added
+as they are broken), within the round's batteries.
+
+Derivation (energy E = a_u hover + b_u metres)
+----------------------------------------------
+Take any plan, and in round n the flights of the drones A_n flying then.
+Without loss of generality a flight visits only the targets first inspected
+in it (skipping another shortens no leg: legs obey the triangle inequality,
+and saves its hover), so each target first inspected in round n lies on
+exactly one flight of round n. Contract the depots of A_n into one root.
+The graph G over the reachable targets holds the edges to each target's K
+nearest (straight-line distance, at most the leg), a root edge per target
+(its shortest leg to a depot of A_n) and a *stub* per target, which stands
+for half of any other leg: a leg between p and q that is not an edge of G
+is at least d_K(p) and d_K(q) long (p, q not among each other's K nearest),
+so at least d_K(p)/2 + d_K(q)/2. Map the round's flights onto G: every leg
+between targets is its edge (value 1) or a stub at each end, a leg to a
+depot is the target's root edge (value 2 for a one-target flight). Then
+
+    degree:   x(edges at i) + r_i + s_i = 2 y_i          (y_i = sum_u x[i,u,n])
+    links:    x_e <= y_i, y_j   for e = (i, j)           (an edge of a round's flight
+                                                          joins two of its targets)
+    root:     r(all) <= 2 |A_n|                          (two depot legs a flight)
+    cuts:     x(delta(S)) + r(S) + s(S) >= 2 y_k         (k in S; S without the root)
+
+(a flight through k leaves any S that holds k twice: by edges across the
+cut, or by legs from S that are stubs at their end in S or root edges).
+Every flight of drone u has b_u L + a_u H <= B_u (L its metres, H its
+hover seconds), so L <= beta - rho H with beta = max_{A_n} B_u / b_u and
+rho = min_{A_n} a_u / b_u; summed over the flights, whose number is r(all)/2,
+
+    budget:   len(x) + len_root(r) + stub(s) + rho hover(y) <= beta r(all) / 2
+    total:    len(x) + len_root(r) + stub(s) + rho hover(y) <= sum_{A_n} B_u / b_u
+
+The first is what keeps one long "flight" from taking two drones' batteries
+(it must pay two more depot legs to do so). Together with the all-tours
+bound's rows (a knapsack per drone and round, each target once), any plan
+is a point of this LP, so its optimum over the rows found so far bounds
+W(N) of every plan; each solve to optimality is a valid bound, cuts only
+lower it. Round n's block (its edges and rows) is added once the LP puts
+coverage in round n: a round without one keeps the all-tours rows, which
+are valid too.
+
+Cuts are separated per round block: the connected components of the
+support graph (edges of positive value) first, then, when none is broken,
+a maximum flow from the root to each target (scipy's
+:func:`scipy.sparse.csgraph.maximum_flow`), the cut from its residual graph.
+
+How far it goes (tight family, 1000 targets, docs/optimisation.md): the
+bound drops from the all-tours 11015 to 10896 on seed 4, against plans of
+10504-10540. It cannot go much further: a fractional 2-matching that
+serves a dense field by halves charges about the nearest-neighbour spacing
+per target, a flight about 0.71 / sqrt(density) (the Beardwood-Halton-
+Hammersley constant), so a round's capacity stays some 20 % above what
+flights hold.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
+
+from earlybird.bounds import target_shares
+from earlybird.energy import linear_form
+from earlybird.scenario import Scenario
+from earlybird.stopping import Budget, interrupted
+
+_log = logging.getLogger(__name__)
+
+NEIGHBOURS = 10
+"""K: each target's edges go to its K nearest targets (the rest are stubs)."""
+
+
+@dataclass(frozen=True)
+class TourBound:
+    value: float
+    """The bound: never below W(N) of any plan."""
+    iterations: int
+    """LP solves."""
+    cuts: int
+    blocks: int
+    """Rounds with their legs modelled (the others keep the all-tours rows)."""
+    seconds: float
+    stopped: str = "converged"
+    """converged (no broken cut found), stalled (the LP barely moved over
+    the last solves), time, interrupted or lp (an LP not solved: the last
+    optimum stands)."""
+
+
+def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
+                  neighbours: int = NEIGHBOURS, max_iterations: int = 1000,
+                  stall: int = 10, stall_tolerance: float = 1e-4,
+                  progress: Any = None) -> TourBound:
+    """The tour LP of the module docstring, solved by cutting planes.
+
+    ``stall``: stop when ``stall`` solves in a row lowered the LP by less
+    than ``stall_tolerance`` of its value in all (the tail of a cutting-plane
+    run moves slowly; every value on the way is a bound).
+    ``progress(iteration, bound, seconds)`` is called after each solve.
+
+    Raises
+    ------
+    ValueError
+        For an energy model with no linear form.
+    """
+    from earlybird.solvers._highs import new_highs, pass_model
+
+    started = time.perf_counter()
+    budget = Budget(time_limit)
+    a, b = linear_form(scenario)
+    rounds = scenario.effective_rounds
+    if rounds == 0:
+        return TourBound(0.0, 0, 0, 0, 0.0)
+    cost = a[:, None] * scenario.hover_s[None, :] + b[:, None] * target_shares(scenario)
+    capacity = scenario.batteries - b * scenario.depot_distance_m.min(axis=1)
+    reach = scenario.reachable & (capacity[:, None] >= cost - 1e-12)
+    pair_u, pair_i = np.nonzero(reach)
+    n_pairs = len(pair_u)
+    if n_pairs == 0:
+        return TourBound(0.0, 0, 0, 0, time.perf_counter() - started)
+    targets = np.flatnonzero(reach.any(axis=0))
+    m = len(targets)
+    local = np.full(scenario.num_targets, -1)
+    local[targets] = np.arange(m)
+    pair_j = local[pair_i]  # each pair's target, 0..m-1
+    hover = scenario.hover_s[targets]
+    edges, length, stub = _graph(scenario.target_xy[targets], neighbours)
+    n_edges = len(edges)
+    weights = scenario.round_weights[:rounds]
+    gains = weights[:, None] * scenario.values[None, :]
+
+    # columns x[n, pair] = n * n_pairs + pair; rows: knapsack per (u, n), once per target
+    n_x = rounds * n_pairs
+    col_round = np.repeat(np.arange(rounds), n_pairs)
+    col_pair = np.tile(np.arange(n_pairs), rounds)
+    upper = np.ones(n_x)
+    release = scenario.release[pair_i]  # no plan inspects a target before its release
+    upper[(col_round + 1) < release[col_pair]] = 0.0
+    upper[~scenario.available[pair_u[col_pair], col_round]] = 0.0  # drones that do not fly
+    knapsack = sp.csr_matrix((cost[pair_u[col_pair], pair_i[col_pair]],
+                              (col_round * scenario.num_drones + pair_u[col_pair],
+                               np.arange(n_x))), shape=(rounds * scenario.num_drones, n_x))
+    once = sp.csr_matrix((np.ones(n_x), (pair_i[col_pair], np.arange(n_x))),
+                         shape=(scenario.num_targets, n_x))
+    matrix = sp.vstack([knapsack, once], format="csr")
+    row_upper = np.concatenate([np.tile(capacity, rounds), np.ones(scenario.num_targets)])
+    objective = gains[col_round, pair_i[col_pair]]
+    h = new_highs()
+    pass_model(h, objective, np.zeros(n_x), upper, matrix, np.full(len(row_upper), -np.inf),
+               row_upper, None)
+    # the y of target j in round n: x[n, pairs of j]
+    pairs_of = sp.csr_matrix((np.ones(n_pairs), (pair_j, np.arange(n_pairs))), shape=(m, n_pairs))
+    pairs_of.sort_indices()
+    blocks: dict[int, int] = {}  # round -> its block's first column
+    gains_integral = np.allclose(gains, np.round(gains), rtol=0, atol=1e-9)
+    trivial = float(scenario.values[targets].sum() * weights[0])
+
+    def y_cols(n: int, j: int) -> np.ndarray:
+        return n * n_pairs + pairs_of.indices[pairs_of.indptr[j]:pairs_of.indptr[j + 1]]
+
+    def add_block(n: int) -> None:
+        flying = np.flatnonzero(scenario.available[:, n])
+        first = h.getNumCol()
+        blocks[n] = first
+        # columns: edges, root edges, stubs (cost 0)
+        count = n_edges + 2 * m
+        col_upper = np.concatenate([np.ones(n_edges), np.full(2 * m, 2.0)])
+        h.addCols(count, np.zeros(count), np.zeros(count), col_upper, 0,
+                  np.zeros(0, np.int32), np.zeros(0, np.int32), np.zeros(0))
+        e_col = first + np.arange(n_edges)
+        r_col = first + n_edges + np.arange(m)
+        s_col = first + n_edges + m + np.arange(m)
+        rows: list[tuple[float, float, np.ndarray, np.ndarray]] = []
+        # degree: 2 y_j - x(edges at j) - r_j - s_j = 0
+        at = [[] for _ in range(m)]
+        for e, (i, j) in enumerate(edges):
+            at[i].append(e)
+            at[j].append(e)
+        for j in range(m):
+            ys = y_cols(n, j)
+            idx = np.concatenate([ys, e_col[at[j]], [r_col[j], s_col[j]]])
+            val = np.concatenate([np.full(len(ys), 2.0), -np.ones(len(at[j]) + 2)])
+            rows.append((0.0, 0.0, idx, val))
+        rows.append((-np.inf, 2.0 * len(flying), r_col, np.ones(m)))
+        if len(flying) == 0 or np.any(b[flying] <= 0):
+            # nobody flies (every x of the round is 0 already), or someone
+            # flies for free: no cap on metres, the degree rows alone
+            _add_rows(h, rows)
+            return
+        root = scenario.depot_distance_m[flying][:, targets].min(axis=0)
+        beta = float(np.max(scenario.batteries[flying] / b[flying]))
+        total = float(np.sum(scenario.batteries[flying] / b[flying]))
+        rho = float(np.min(a[flying] / b[flying]))
+        all_y = np.concatenate([y_cols(n, j) for j in range(m)])
+        y_hover = np.concatenate([np.full(len(y_cols(n, j)), rho * hover[j]) for j in range(m)])
+        legs = np.concatenate([e_col, r_col, s_col])
+        metres = np.concatenate([length, root, stub])
+        rows.append((-np.inf, 0.0, np.concatenate([legs, all_y]),
+                     np.concatenate([metres - np.concatenate([np.zeros(n_edges),
+                                                              np.full(m, beta / 2),
+                                                              np.zeros(m)]), y_hover])))
+        rows.append((-np.inf, total, np.concatenate([legs, all_y]),
+                     np.concatenate([metres, y_hover])))
+        for e, (i, j) in enumerate(edges):  # links: x_e <= y_i, x_e <= y_j
+            for end in (i, j):
+                ys = y_cols(n, end)
+                rows.append((-np.inf, 0.0, np.concatenate([[e_col[e]], ys]),
+                             np.concatenate([[1.0], -np.ones(len(ys))])))
+        _add_rows(h, rows)
+
+    best = trivial
+    iterations = cuts = 0
+    history: list[float] = []
+    stopped = "converged"
+    while iterations < max_iterations:
+        left = budget.left()
+        if left is not None:
+            h.setOptionValue("time_limit", max(left, 0.01))
+        h.run()
+        iterations += 1
+        if h.modelStatusToString(h.getModelStatus()) != "Optimal":
+            stopped = "interrupted" if interrupted() else ("time" if budget.exhausted() else "lp")
+            break
+        value = float(h.getInfo().objective_function_value)
+        best = min(best, value * (1 + 1e-7) + 1e-7)
+        history.append(value)
+        x = np.asarray(h.getSolution().col_value)
+        if progress is not None:
+            progress(iterations, best, time.perf_counter() - started)
+        _log.debug("tour LP %d: %.6g, %d cuts, %d blocks, %.1f s", iterations, value, cuts,
+                   len(blocks), time.perf_counter() - started)
+        if budget.exhausted():
+            stopped = "interrupted" if interrupted() else "time"
+            break
+        per_round = np.bincount(col_round, weights=x[:n_x], minlength=rounds)
+        fresh = [n for n in range(rounds) if n not in blocks and per_round[n] > 1e-6]
+        if fresh:  # rounds the LP now uses get their legs modelled
+            for n in fresh:
+                add_block(n)
+            continue
+        added = 0
+        for n, first in blocks.items():
+            y = np.asarray(pairs_of @ x[n * n_pairs:(n + 1) * n_pairs]).ravel()
+            for S, k in _broken_cuts(x[first:first + n_edges], x[first + n_edges:first + n_edges + m],
+                                     x[first + n_edges + m:first + n_edges + 2 * m], y,
+                                     edges, m):
+                inside = np.zeros(m, bool)
+                inside[S] = True
+                cross = np.flatnonzero(inside[edges[:, 0]] != inside[edges[:, 1]])
+                ys = y_cols(n, k)
+                idx = np.concatenate([first + cross, first + n_edges + S,
+                                      first + n_edges + m + S, ys])
+                val = np.concatenate([np.ones(len(cross) + 2 * len(S)), np.full(len(ys), -2.0)])
+                _add_rows(h, [(0.0, np.inf, idx, val)])
+                added += 1
+        cuts += added
+        if added == 0:
+            stopped = "converged"
+            break
+        if len(history) > stall and history[-1 - stall] - history[-1] < \
+                stall_tolerance * max(abs(history[-1]), 1.0):
+            stopped = "stalled"
+            break
+    else:
+        stopped = "iterations"
+    if gains_integral:  # W(N) is an integer: so may the bound be
+        best = float(np.floor(best + 1e-6 * max(1.0, best)))
+    return TourBound(value=min(best, trivial), iterations=iterations, cuts=cuts,
+                     blocks=len(blocks), seconds=time.perf_counter() - started, stopped=stopped)
+
+
+def _graph(xy: np.ndarray, neighbours: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Edges (each pair once) from each point to its ``neighbours`` nearest,
+    their lengths, and each point's stub cost d_K / 2 (module docstring;
+    with K or fewer others every pair is an edge, and no leg is a stub)."""
+    m = len(xy)
+    if m < 2:
+        return np.zeros((0, 2), np.int64), np.zeros(0), np.zeros(m)
+    k = min(neighbours, m - 1)
+    dist, near = cKDTree(xy).query(xy, k=k + 1)
+    # every column: with a duplicate point, the point itself need not come first
+    pairs = np.column_stack([np.repeat(np.arange(m), k + 1), near.ravel()])
+    pairs = np.unique(np.sort(pairs, axis=1), axis=0)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    length = np.hypot(*(xy[pairs[:, 0]] - xy[pairs[:, 1]]).T)
+    # a leg that is not an edge joins points that are not among each
+    # other's k + 1 nearest (the point included): at least that far from each
+    return pairs, length, dist[:, k] / 2
+
+
+def _broken_cuts(edge_x: np.ndarray, root_x: np.ndarray, stub_x: np.ndarray, y: np.ndarray,
+                 edges: np.ndarray, m: int, tolerance: float = 1e-4,
+                 max_flows: int = 60) -> list[tuple[np.ndarray, int]]:
+    """Sets S (without the root) and k in S with x(delta(S)) + r(S) + s(S)
+    < 2 y_k: the support graph's components first; when none is broken, a
+    maximum flow from the root to the targets of most y."""
+    from scipy.sparse.csgraph import breadth_first_order, connected_components, maximum_flow
+
+    out: list[tuple[np.ndarray, int]] = []
+    used = edge_x > 1e-9
+    support = sp.csr_matrix((np.ones(int(used.sum())), (edges[used, 0], edges[used, 1])),
+                            shape=(m, m))
+    count, label = connected_components(support, directed=False)
+    order = np.argsort(label, kind="stable")
+    bounds = np.searchsorted(label[order], np.arange(count + 1))
+    for c in range(count):
+        S = order[bounds[c]:bounds[c + 1]]
+        k = int(S[np.argmax(y[S])])
+        if y[k] < 10 * tolerance:
+            continue
+        if _cut_value(S, edge_x, root_x, stub_x, edges, m) < 2 * y[k] - tolerance:
+            out.append((S, k))
+    if out:
+        return out
+    # every component reaches the root: minimum cuts, from the root (node m)
+    scale = 1e6
+    out_cap = root_x + stub_x  # a stub may leave any S: an edge to the root
+    rows = np.concatenate([edges[used, 0], edges[used, 1], np.arange(m), np.full(m, m)])
+    cols = np.concatenate([edges[used, 1], edges[used, 0], np.full(m, m), np.arange(m)])
+    caps = np.concatenate([edge_x[used], edge_x[used], out_cap, out_cap])
+    graph = sp.csr_matrix((np.floor(caps * scale).astype(np.int32), (rows, cols)),
+                          shape=(m + 1, m + 1))
+    graph.sum_duplicates()
+    done = np.zeros(m, bool)
+    flows = 0
+    for k in np.argsort(-y, kind="stable"):
+        if y[k] < 0.05 or flows >= max_flows:
+            break
+        if done[k]:
+            continue
+        flows += 1
+        result = maximum_flow(graph, m, int(k))
+        if result.flow_value / scale >= 2 * y[k] - tolerance:
+            continue
+        residual = graph - result.flow
+        residual.data[residual.data < 0] = 0
+        residual.eliminate_zeros()
+        reached = breadth_first_order(residual, m, directed=True, return_predecessors=False)
+        S = np.setdiff1d(np.arange(m), reached)
+        if k not in S or _cut_value(S, edge_x, root_x, stub_x, edges, m) >= 2 * y[k] - tolerance:
+            continue  # (the rounding of capacities) not broken after all
+        out.append((S, int(k)))
+        done[S] = True
+    return out
+
+
+def _cut_value(S: np.ndarray, edge_x: np.ndarray, root_x: np.ndarray, stub_x: np.ndarray,
+               edges: np.ndarray, m: int) -> float:
+    inside = np.zeros(m, bool)
+    inside[S] = True
+    cross = inside[edges[:, 0]] != inside[edges[:, 1]]
+    return float(edge_x[cross].sum() + root_x[S].sum() + stub_x[S].sum())
+
+
+def _add_rows(h: Any, rows: list[tuple[float, float, np.ndarray, np.ndarray]]) -> None:
+    """Append rows (lower, upper, column indices, values) to the HiGHS model."""
+    if not rows:
+        return
+    lower = np.array([r[0] for r in rows], dtype=float)
+    upper = np.array([r[1] for r in rows], dtype=float)
+    starts = np.cumsum([0] + [len(r[2]) for r in rows[:-1]]).astype(np.int32)
+    index = np.concatenate([np.asarray(r[2], dtype=np.int32) for r in rows])
+    value = np.concatenate([np.asarray(r[3], dtype=float) for r in rows])
+    h.addRows(len(rows), lower, upper, len(index), starts, index, value)
