@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
-"""Certified gaps (issue #13): the route bound beside the all-tours bound.
+"""Certified gaps (issue #13): the route bound and the tour LP beside the all-tours bound.
 
 For each instance: our plan (``plan -a ils`` with a time limit), then
 ``earlybird bound SCENARIO PLAN --json --time-limit S`` as a whole process
-(its wall time and peak RSS), which computes the all-tours bound and the
-route bound in the same run. The certified gap is (bound - W) / bound of the
+(its wall time and peak RSS), which computes the all-tours bound, the tour
+LP (beyond 400 reachable targets, in half the time) and the route bound in
+the same run. The certified gap is (bound - W) / bound of the
 best valid bound. Families:
 
 - ``top``: the Team Orienteering set 7 (Chao, Golden and Wasil 1996), all 60
@@ -39,8 +40,11 @@ REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"
 TOP = SHARED / "benchmarks" / "top-set7"
 EARLYBIRD = [sys.executable, "-m", "earlybird.cli"]
-HEADER = ("| family | instance | plan W | all-tours bound | route bound | best | gap all-tours "
-          "(%) | certified gap (%) | bound wall (s) | peak RSS (MiB) | route bound stop |")
+HEADER = ("| family | instance | plan W | all-tours bound | route bound | tour LP bound | best | "
+          "gap all-tours (%) | certified gap (%) | bound wall (s) | peak RSS (MiB) | "
+          "route bound stop | tour LP stop |")
+NOTES = ("<!-- notes -->", "<!-- /notes -->")
+"""Text between these lines of the results file is kept when it is rewritten."""
 
 
 def _row(family: str, name: str, scn: Path, plan: Path, limit: float) -> str:
@@ -50,10 +54,22 @@ def _row(family: str, name: str, scn: Path, plan: Path, limit: float) -> str:
     w = json.loads(plan.read_text())["metrics"]["weighted_coverage"]
     at = data["bounds"].get("all_tours_bound", float("nan"))
     rb = data["bounds"].get("route_bound", float("nan"))
+    tb = data["bounds"].get("tour_lp_bound")
     gap_at = 100 * max(0.0, (at - w) / at) if at > 0 else 0.0
     stop = data.get("route_bound_run", {}).get("stopped", "")
-    return (f"| {family} | {name} | {w:.0f} | {at:.1f} | {rb:.1f} | {data['tight']} | "
-            f"{gap_at:.2f} | {100 * data['gap']:.2f} | {wall:.1f} | {rss:.0f} | {stop} |")
+    tour_stop = data.get("tour_lp_bound_run", {}).get("stopped", "-")
+    tour = "-" if tb is None else f"{tb:.1f}"
+    return (f"| {family} | {name} | {w:.0f} | {at:.1f} | {rb:.1f} | {tour} | {data['tight']} | "
+            f"{gap_at:.2f} | {100 * data['gap']:.2f} | {wall:.1f} | {rss:.0f} | {stop} | "
+            f"{tour_stop} |")
+
+
+def _cells(row: str) -> list[str]:
+    """A table row's cells; rows from before the tour LP column get "-" there."""
+    cells = [c.strip() for c in row.strip().strip("|").split("|")]
+    if len(cells) == 11:
+        cells = [*cells[:5], "-", *cells[5:], "-"]
+    return cells
 
 
 def _plan(scn: Path, out: Path, limit: float) -> None:
@@ -80,19 +96,20 @@ def _summary(rows: list[str]) -> list[str]:
     lines = []
     by_family: dict[str, list[list[str]]] = {}
     for row in rows:
-        cells = [c.strip() for c in row.strip("|").split("|")]
+        cells = _cells(row)
         by_family.setdefault(cells[0], []).append(cells)
     for family, cells in by_family.items():
-        gaps = [float(c[7]) for c in cells]
-        old = [float(c[6]) for c in cells]
-        walls = [float(c[8]) for c in cells]
+        gaps = [float(c[8]) for c in cells]
+        old = [float(c[7]) for c in cells]
+        walls = [float(c[9]) for c in cells]
         proven = sum(g <= 1e-9 for g in gaps)
-        route_tight = sum(c[5] == "route_bound" for c in cells)
+        tight = ", ".join(f"{key} {sum(c[6] == key for c in cells)}"
+                          for key in ("route_bound", "tour_lp_bound", "all_tours_bound"))
         lines.append(f"- {family} ({len(cells)} instances): certified gap mean "
                      f"{sum(gaps) / len(gaps):.2f} %, worst {max(gaps):.2f} % (all-tours alone: "
-                     f"mean {sum(old) / len(old):.2f} %, worst {max(old):.2f} %); route bound "
-                     f"the tighter on {route_tight}; proven optimal (gap 0) {proven}; bound "
-                     f"wall at most {max(walls):.1f} s.")
+                     f"mean {sum(old) / len(old):.2f} %, worst {max(old):.2f} %); the best "
+                     f"bound: {tight}; proven optimal (gap 0) {proven}; bound wall at most "
+                     f"{max(walls):.1f} s.")
     return lines
 
 
@@ -113,24 +130,30 @@ def main() -> None:
     args = ap.parse_args()
     out = Path(args.out)
     rows: list[str] = []
+    notes: list[str] = []
+    if out.exists():
+        text = out.read_text()
+        if NOTES[0] in text and NOTES[1] in text:
+            notes = [NOTES[0], *text.split(NOTES[0])[1].split(NOTES[1])[0].strip("\n")
+                     .splitlines(), NOTES[1], ""]
     if args.resume and out.exists():
-        rows = [line for line in out.read_text().splitlines()
+        rows = ["| " + " | ".join(_cells(line)) + " |" for line in out.read_text().splitlines()
                 if line.startswith("| ") and not line.startswith(("| family", "| ---"))]
-    done = {tuple(c.strip() for c in row.strip("|").split("|")[:2]) for row in rows}
+    done = {tuple(_cells(row)[:2]) for row in rows}
     limits = {"top": args.top_limit, "tight": args.tight_limit, "paper": args.paper_limit}
     started = time.time()
 
     def write() -> None:
-        lines = ["# Certified gaps: the route bound beside the all-tours bound", "",
+        lines = ["# Certified gaps: the route bound and the tour LP beside the all-tours bound", "",
                  f"Recorded {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by "
                  f"`benchmarks/bench_bounds.py` on {platform.machine()}, {os.cpu_count()} "
                  f"cores, Python {platform.python_version()}. Plan: `plan -a ils "
                  f"--time-limit {args.plan_limit:g}`; bound: `earlybird bound SCENARIO PLAN "
                  f"--json --time-limit S` as a whole process (S = {args.top_limit:g} s on TOP, "
                  f"{args.tight_limit:g} s on tight, {args.paper_limit:g} s on paper), which "
-                 "computes both bounds in one run; the certified gap is that of the best "
-                 "valid bound.", "", *_summary(rows), "", HEADER,
-                 "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |", *rows, ""]
+                 "computes every bound in one run; the certified gap is that of the best "
+                 "valid bound.", "", *notes, *_summary(rows), "", HEADER,
+                 "|" + " --- |" * 13, *rows, ""]
         out.write_text("\n".join(lines) + "\n")
 
     with TemporaryDirectory() as name:

@@ -438,9 +438,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         # the tour LP beyond the labelling's reach, then the route bound from
         # the plan's flights (docs/optimisation.md), in 30 s together
         with graceful_interrupt():
-            tour_run = _tour_lp(scenario, 30.0, bounds)
-            _route_bound(scenario, max(30.0 - float(tour_run.get("seconds", 0.0)), 0.0), result.plan,
-                         bounds)
+            _, spent = _tour_lp(scenario, 30.0, bounds)
+            _route_bound(scenario, max(30.0 - spent, 0.0), result.plan, bounds)
         result = replace(result, bounds=bounds)
     plan = result.plan
     report = check_plan(scenario, plan_to_dict(result, scenario), verify_bounds=False)
@@ -493,9 +492,8 @@ def _cmd_bound(args: argparse.Namespace) -> int:
     tour_run: dict[str, object] = {}
     if not args.no_routes:
         with graceful_interrupt():  # Ctrl-C stops both, each keeps a valid bound
-            tour_run = _tour_lp(scenario, args.time_limit, bounds)
-            left = (None if args.time_limit is None else
-                    max(args.time_limit - float(tour_run.get("seconds", 0.0)), 0.0))
+            tour_run, spent = _tour_lp(scenario, args.time_limit, bounds)
+            left = None if args.time_limit is None else max(args.time_limit - spent, 0.0)
             run, note = _route_bound(scenario, left, plan, bounds)
     valid = {k: v for k, v in bounds.items() if k != "candidate_lp_bound"}
     best_key = min(valid, key=lambda k: valid[k]) if valid else None
@@ -540,25 +538,28 @@ def _cmd_bound(args: argparse.Namespace) -> int:
 
 
 def _tour_lp(scenario: Scenario, time_limit: float | None,
-             bounds: dict[str, float]) -> dict[str, object]:
+             bounds: dict[str, float]) -> tuple[dict[str, object], float]:
     """The tour LP, when the route bound can only price by the knapsack
     (more than LABELLING_LIMIT reachable targets), in half the time limit;
-    into ``bounds``. Returns its run's summary ({} when not run)."""
+    into ``bounds``. Returns its run's summary ({} when not run) and the
+    seconds it took."""
     from earlybird.route_bound import LABELLING_LIMIT
 
     if int(scenario.reachable.any(axis=0).sum()) <= LABELLING_LIMIT:
-        return {}
+        return {}, 0.0
     from earlybird.tour_bound import tour_lp_bound
 
+    started = time.perf_counter()
     try:
         tb = tour_lp_bound(scenario, time_limit=None if time_limit is None else 0.5 * time_limit,
                            progress=_bound_progress("tour LP") if sys.stderr.isatty() else None)
     except ValueError as exc:
         print(f"earlybird: note: no tour LP bound: {exc}", file=sys.stderr)
-        return {}
+        return {}, time.perf_counter() - started
     bounds["tour_lp_bound"] = tb.value
-    return {"iterations": tb.iterations, "cuts": tb.cuts, "blocks": tb.blocks,
-            "seconds": round(tb.seconds, 3), "stopped": tb.stopped}
+    return ({"iterations": tb.iterations, "cuts": tb.cuts, "blocks": tb.blocks,
+             "seconds": round(tb.seconds, 3), "stopped": tb.stopped},
+            time.perf_counter() - started)
 
 
 def _route_bound(scenario: Scenario, time_limit: float | None, plan: Any,

@@ -186,7 +186,7 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
         s_col = first + n_edges + m + np.arange(m)
         rows: list[tuple[float, float, np.ndarray, np.ndarray]] = []
         # degree: 2 y_j - x(edges at j) - r_j - s_j = 0
-        at = [[] for _ in range(m)]
+        at: list[list[int]] = [[] for _ in range(m)]
         for e, (i, j) in enumerate(edges):
             at[i].append(e)
             at[j].append(e)
@@ -233,7 +233,10 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
         h.run()
         iterations += 1
         if h.modelStatusToString(h.getModelStatus()) != "Optimal":
-            stopped = "interrupted" if interrupted() else ("time" if budget.exhausted() else "lp")
+            # (HiGHS stops at the time left, a hair before the budget does)
+            left = budget.left()
+            stopped = ("interrupted" if interrupted() else
+                       "time" if left is not None and left < 1.0 else "lp")
             break
         value = float(h.getInfo().objective_function_value)
         best = min(best, value * (1 + 1e-7) + 1e-7)
@@ -255,9 +258,9 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
         added = 0
         for n, first in blocks.items():
             y = np.asarray(pairs_of @ x[n * n_pairs:(n + 1) * n_pairs]).ravel()
-            for S, k in _broken_cuts(x[first:first + n_edges], x[first + n_edges:first + n_edges + m],
-                                     x[first + n_edges + m:first + n_edges + 2 * m], y,
-                                     edges, m):
+            block = x[first:first + n_edges + 2 * m]
+            for S, k in _broken_cuts(block[:n_edges], block[n_edges:n_edges + m],
+                                     block[n_edges + m:], y, edges, m):
                 inside = np.zeros(m, bool)
                 inside[S] = True
                 cross = np.flatnonzero(inside[edges[:, 0]] != inside[edges[:, 1]])
