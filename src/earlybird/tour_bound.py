@@ -228,8 +228,8 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
     stopped = "converged"
     while iterations < max_iterations:
         left = budget.left()
-        if left is not None:
-            h.setOptionValue("time_limit", max(left, 0.01))
+        if left is not None:  # (HiGHS's clock adds up over the runs of one model)
+            h.setOptionValue("time_limit", h.getRunTime() + max(left, 0.01))
         h.run()
         iterations += 1
         if h.modelStatusToString(h.getModelStatus()) != "Optimal":
