@@ -55,12 +55,12 @@ a maximum flow from the root to each target (scipy's
 :func:`scipy.sparse.csgraph.maximum_flow`), the cut from its residual graph.
 
 How far it goes (tight family, 1000 targets, docs/optimisation.md): the
-bound drops from the all-tours 11015 to 10896 on seed 4, against plans of
-10504-10540. It cannot go much further: a fractional 2-matching that
-serves a dense field by halves charges about the nearest-neighbour spacing
-per target, a flight about 0.71 / sqrt(density) (the Beardwood-Halton-
-Hammersley constant), so a round's capacity stays some 20 % above what
-flights hold.
+bound drops from the all-tours 11015 to 10897 on seed 4, against plans of
+10504-10540; one round of it serves at most 289 targets, against 351 for
+the all-tours LP and 240 for the best plan found. It cannot go much
+further: the LP serves most targets of a dense field in part, and a
+half-weight tour through twice the targets of a region costs 1/sqrt(2) of
+a whole tour through half of them (a tour's length grows as sqrt(n A)).
 """
 
 from __future__ import annotations
@@ -138,8 +138,7 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
     local[targets] = np.arange(m)
     pair_j = local[pair_i]  # each pair's target, 0..m-1
     hover = scenario.hover_s[targets]
-    edges, length, stub = _graph(scenario.target_xy[targets], neighbours)
-    n_edges = len(edges)
+    xy = scenario.target_xy[targets]
     weights = scenario.round_weights[:rounds]
     gains = weights[:, None] * scenario.values[None, :]
 
@@ -162,65 +161,83 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
     h = new_highs()
     pass_model(h, objective, np.zeros(n_x), upper, matrix, np.full(len(row_upper), -np.inf),
                row_upper, None)
-    # the y of target j in round n: x[n, pairs of j]
-    pairs_of = sp.csr_matrix((np.ones(n_pairs), (pair_j, np.arange(n_pairs))), shape=(m, n_pairs))
-    pairs_of.sort_indices()
-    blocks: dict[int, int] = {}  # round -> its block's first column
+    blocks: list[_Block] = []
+    modelled: set[int] = set()
+    graphs: dict[tuple[int, ...], tuple[np.ndarray, ...]] = {}
     gains_integral = np.allclose(gains, np.round(gains), rtol=0, atol=1e-9)
     trivial = float(scenario.values[targets].sum() * weights[0])
 
-    def y_cols(n: int, j: int) -> np.ndarray:
-        return n * n_pairs + pairs_of.indices[pairs_of.indptr[j]:pairs_of.indptr[j + 1]]
-
-    def add_block(n: int) -> None:
-        flying = np.flatnonzero(scenario.available[:, n])
+    def add_block(n: int, group: np.ndarray) -> None:
+        """Round n's legs for the drones ``group`` (their depots one root)."""
+        ok = np.isin(pair_u, group)
+        members = np.unique(pair_j[ok])  # the targets they reach
+        key = tuple(int(u) for u in group)
+        if key not in graphs:  # (the same drones, the same graph in every round)
+            graphs[key] = (members, *_graph(xy[members], neighbours))
+        members, edges, length, stub = graphs[key]
+        mb, n_edges = len(members), len(edges)
+        where = np.full(m, -1)
+        where[members] = np.arange(mb)
+        # each member's y: the x of its pairs with the group's drones, in round n
+        picks = np.flatnonzero(ok)
+        owner = where[pair_j[picks]]
+        order = np.argsort(owner, kind="stable")
+        starts = np.searchsorted(owner[order], np.arange(mb + 1))
+        y_cols = [n * n_pairs + picks[order[starts[j]:starts[j + 1]]] for j in range(mb)]
         first = h.getNumCol()
-        blocks[n] = first
+        blocks.append(_Block(n, first, members, edges, y_cols))
         # columns: edges, root edges, stubs (cost 0)
-        count = n_edges + 2 * m
-        col_upper = np.concatenate([np.ones(n_edges), np.full(2 * m, 2.0)])
+        count = n_edges + 2 * mb
+        col_upper = np.concatenate([np.ones(n_edges), np.full(2 * mb, 2.0)])
         h.addCols(count, np.zeros(count), np.zeros(count), col_upper, 0,
                   np.zeros(0, np.int32), np.zeros(0, np.int32), np.zeros(0))
         e_col = first + np.arange(n_edges)
-        r_col = first + n_edges + np.arange(m)
-        s_col = first + n_edges + m + np.arange(m)
+        r_col = first + n_edges + np.arange(mb)
+        s_col = first + n_edges + mb + np.arange(mb)
         rows: list[tuple[float, float, np.ndarray, np.ndarray]] = []
         # degree: 2 y_j - x(edges at j) - r_j - s_j = 0
-        at: list[list[int]] = [[] for _ in range(m)]
+        at: list[list[int]] = [[] for _ in range(mb)]
         for e, (i, j) in enumerate(edges):
             at[i].append(e)
             at[j].append(e)
-        for j in range(m):
-            ys = y_cols(n, j)
+        for j in range(mb):
+            ys = y_cols[j]
             idx = np.concatenate([ys, e_col[at[j]], [r_col[j], s_col[j]]])
             val = np.concatenate([np.full(len(ys), 2.0), -np.ones(len(at[j]) + 2)])
             rows.append((0.0, 0.0, idx, val))
-        rows.append((-np.inf, 2.0 * len(flying), r_col, np.ones(m)))
-        if len(flying) == 0 or np.any(b[flying] <= 0):
-            # nobody flies (every x of the round is 0 already), or someone
-            # flies for free: no cap on metres, the degree rows alone
+        rows.append((-np.inf, 2.0 * len(group), r_col, np.ones(mb)))
+        if np.any(b[group] <= 0):  # someone flies for free: no cap on metres
             _add_rows(h, rows)
             return
-        root = scenario.depot_distance_m[flying][:, targets].min(axis=0)
-        beta = float(np.max(scenario.batteries[flying] / b[flying]))
-        total = float(np.sum(scenario.batteries[flying] / b[flying]))
-        rho = float(np.min(a[flying] / b[flying]))
-        all_y = np.concatenate([y_cols(n, j) for j in range(m)])
-        y_hover = np.concatenate([np.full(len(y_cols(n, j)), rho * hover[j]) for j in range(m)])
+        root = scenario.depot_distance_m[group][:, targets[members]].min(axis=0)
+        beta = float(np.max(scenario.batteries[group] / b[group]))
+        total = float(np.sum(scenario.batteries[group] / b[group]))
+        rho = float(np.min(a[group] / b[group]))
+        all_y = np.concatenate(y_cols)
+        y_hover = np.concatenate([np.full(len(y_cols[j]), rho * hover[members[j]])
+                                  for j in range(mb)])
         legs = np.concatenate([e_col, r_col, s_col])
         metres = np.concatenate([length, root, stub])
         rows.append((-np.inf, 0.0, np.concatenate([legs, all_y]),
                      np.concatenate([metres - np.concatenate([np.zeros(n_edges),
-                                                              np.full(m, beta / 2),
-                                                              np.zeros(m)]), y_hover])))
+                                                              np.full(mb, beta / 2),
+                                                              np.zeros(mb)]), y_hover])))
         rows.append((-np.inf, total, np.concatenate([legs, all_y]),
                      np.concatenate([metres, y_hover])))
         for e, (i, j) in enumerate(edges):  # links: x_e <= y_i, x_e <= y_j
             for end in (i, j):
-                ys = y_cols(n, end)
+                ys = y_cols[end]
                 rows.append((-np.inf, 0.0, np.concatenate([[e_col[e]], ys]),
                              np.concatenate([[1.0], -np.ones(len(ys))])))
         _add_rows(h, rows)
+
+    def model_round(n: int) -> None:
+        modelled.add(n)
+        flying = np.flatnonzero(scenario.available[:, n])
+        if len(flying) == 0:
+            return  # (every x of the round is 0 already)
+        add_block(n, flying)  # (a block per drone: 285 against 289 on one round of the
+        # tight family, in 60 s against 5: docs/optimisation.md)
 
     best = trivial
     iterations = cuts = 0
@@ -250,23 +267,25 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
             stopped = "interrupted" if interrupted() else "time"
             break
         per_round = np.bincount(col_round, weights=x[:n_x], minlength=rounds)
-        fresh = [n for n in range(rounds) if n not in blocks and per_round[n] > 1e-6]
+        fresh = [n for n in range(rounds) if n not in modelled and per_round[n] > 1e-6]
         if fresh:  # rounds the LP now uses get their legs modelled
             for n in fresh:
-                add_block(n)
+                model_round(n)
             continue
         added = 0
-        for n, first in blocks.items():
-            y = np.asarray(pairs_of @ x[n * n_pairs:(n + 1) * n_pairs]).ravel()
-            block = x[first:first + n_edges + 2 * m]
-            for S, k in _broken_cuts(block[:n_edges], block[n_edges:n_edges + m],
-                                     block[n_edges + m:], y, edges, m):
-                inside = np.zeros(m, bool)
+        for block in blocks:
+            y = np.array([x[cols].sum() for cols in block.y_cols])
+            mb, n_edges = len(block.members), len(block.edges)
+            part = x[block.first:block.first + n_edges + 2 * mb]
+            for S, k in _broken_cuts(part[:n_edges], part[n_edges:n_edges + mb],
+                                     part[n_edges + mb:], y, block.edges, mb):
+                inside = np.zeros(mb, bool)
                 inside[S] = True
-                cross = np.flatnonzero(inside[edges[:, 0]] != inside[edges[:, 1]])
-                ys = y_cols(n, k)
+                cross = np.flatnonzero(inside[block.edges[:, 0]] != inside[block.edges[:, 1]])
+                ys = block.y_cols[k]
+                first = block.first
                 idx = np.concatenate([first + cross, first + n_edges + S,
-                                      first + n_edges + m + S, ys])
+                                      first + n_edges + mb + S, ys])
                 val = np.concatenate([np.ones(len(cross) + 2 * len(S)), np.full(len(ys), -2.0)])
                 _add_rows(h, [(0.0, np.inf, idx, val)])
                 added += 1
@@ -283,7 +302,20 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
     if gains_integral:  # W(N) is an integer: so may the bound be
         best = float(np.floor(best + 1e-6 * max(1.0, best)))
     return TourBound(value=min(best, trivial), iterations=iterations, cuts=cuts,
-                     blocks=len(blocks), seconds=time.perf_counter() - started, stopped=stopped)
+                     blocks=len(modelled), seconds=time.perf_counter() - started, stopped=stopped)
+
+
+@dataclass
+class _Block:
+    """One round's legs for a group of drones: its first column, its targets
+    (indices into the reachable ones), its edges (between those, locally
+    numbered) and each target's y (the x columns that add up to it)."""
+
+    round: int
+    first: int
+    members: np.ndarray
+    edges: np.ndarray
+    y_cols: list[np.ndarray]
 
 
 def _graph(xy: np.ndarray, neighbours: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
