@@ -106,3 +106,23 @@ def test_the_delaunay_edges_hold_a_minimum_spanning_tree():
     assert len(rows) < 20 * len(xy)  # the triangulation, not every pair
     every = np.triu_indices(len(xy), 1)
     assert weight(rows, cols) == pytest.approx(weight(*every), rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_missions_in_progress_tighten_the_all_tours_bound_and_it_still_holds(seed):
+    """A drone that flies only rounds 2-3 and targets released late: the
+    knapsack LP gives that drone no capacity in round 1 and those targets no
+    weight before their release, and stays above the exhaustive optimum."""
+    from dataclasses import replace
+
+    from tests.conftest import random_scenario
+    from tests.test_route_bound import _exhaustive_optimum
+
+    s = random_scenario(seed, targets=7, drones=2, rounds=3)
+    drones = (replace(s.drones[0], rounds_available=(2, 3)), *s.drones[1:])
+    targets = tuple(replace(t, release_round=1 + k % 3) for k, t in enumerate(s.targets))
+    late = replace(s, drones=drones, targets=targets)
+    best = _exhaustive_optimum(late)
+    bound = all_tours_bound(late).value
+    assert bound >= best - 1e-6
+    assert bound < all_tours_bound(s).value - 1e-6  # the windows count

@@ -30,7 +30,8 @@ of the LP
     max  sum_{i,u,n} value_i w(n) x[i,u,n]
     s.t. sum_i c_u(i) x[i,u,n] <= b_u - b sigma_u   for every drone u and round n
          sum_{u,n} x[i,u,n] <= 1                    for every target i
-         0 <= x <= 1, x[i,u,n] = 0 where i is out of u's reach
+         0 <= x <= 1, x[i,u,n] = 0 where i is out of u's reach, u does not
+         fly in round n (rounds_available) or i is not released (release_round)
 
 (x[i,u,n] = 1 when u inspects i first, in round n), so the LP optimum is an
 upper bound on W(N) over all tours. Valid for heterogeneous drones (depot,
@@ -143,7 +144,11 @@ def all_tours_bound(scenario: Scenario, time_limit: float | None = None) -> Boun
     matrix = sp.vstack([knapsack, once], format="csr")
     row_upper = np.concatenate([np.tile(capacity, n_rounds), np.ones(n_targets)])
     objective = scenario.round_weights[col_round] * scenario.values[pairs_i[col_pair]]
-    value, x = maximise_x(objective, matrix, row_upper, np.ones(n_cols), time_limit)
+    # a drone flies only in its rounds, a target counts only from its release
+    col_upper = np.ones(n_cols)
+    col_upper[~scenario.available[pairs_u[col_pair], col_round]] = 0.0
+    col_upper[col_round + 1 < scenario.release[pairs_i[col_pair]]] = 0.0
+    value, x = maximise_x(objective, matrix, row_upper, col_upper, time_limit)
     # the spanning-tree rows (at most k_n targets first inspected in round n),
     # added where the optimum breaks them, until it breaks none (they seldom
     # bind, and the LP is slower with them: paper-650, 2 s against 12 s)
@@ -171,7 +176,7 @@ def all_tours_bound(scenario: Scenario, time_limit: float | None = None) -> Boun
         row_upper = np.concatenate([row_upper, k[broken]])
         left = None if time_limit is None else max(time_limit - (time.perf_counter() - started),
                                                     0.01)
-        value, x = maximise_x(objective, matrix, row_upper, np.ones(n_cols), left)
+        value, x = maximise_x(objective, matrix, row_upper, col_upper, left)
     # Never above "everything reachable, in round 1".
     trivial = float(scenario.values[reach.any(axis=0)].sum() * scenario.round_weights[0])
     # Inflate by the LP tolerances so that round-off never makes it invalid.
