@@ -236,6 +236,16 @@ def test_completion_pruning_never_loses_the_best_elementary_flight(seed, spread)
         late = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, 10**6,
                              0.0, 5, completion, 0.0, half, False, 0.0)
         assert not late[2] and max(late[0], late[6]) >= elementary - 1e-9
+        # the user's Ctrl-C, with no deadline at all: the same, at once
+        import earlybird.stopping
+
+        earlybird.stopping._INTERRUPTED.set()
+        try:
+            stopped = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos,
+                                    10**6, 0.0, 5, completion, 0.0, half)
+        finally:
+            earlybird.stopping._INTERRUPTED.clear()
+        assert not stopped[2] and max(stopped[0], stopped[6]) >= elementary - 1e-9
 
 
 def _flight(dist, route, hover, battery, prize):

@@ -148,7 +148,7 @@ def test_bound_command_runs_the_tour_lp_beyond_the_labelling(tmp_path, capsys, m
     scn, p = tmp_path / "s.json", tmp_path / "p.json"
     write_scenario(s, scn)
     write_plan(plan, s, p)
-    assert main(["bound", str(scn), str(p), "--json", "--time-limit", "10"]) == 0
+    assert main(["bound", str(scn), str(p), "--json", "--time-limit", "4"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out["bounds"]) == {"all_tours_bound", "tour_lp_bound", "route_bound"}
     assert out["bounds"]["tour_lp_bound"] >= plan.objective - 1e-6

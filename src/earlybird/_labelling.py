@@ -39,6 +39,7 @@ import numpy as np
 from numba import njit, objmode
 
 from earlybird.solvers._numba_cache import seed_user_cache
+from earlybird.stopping import interrupted
 
 NG = 8
 """Size of each target's ng-neighbourhood (itself included)."""
@@ -95,8 +96,9 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
     and compared without their memories, which makes the labelling a
     heuristic (its routes are flights, its prizes not bounds).
 
-    ``deadline`` (a ``time.perf_counter()`` time): past it, the labelling
-    stops as if cut short by the label cap. The join then tries at most
+    ``deadline`` (a ``time.perf_counter()`` time): past it, or at the user's
+    Ctrl-C (``earlybird.stopping``), the labelling stops as if cut short by
+    the label cap. The join then tries at most
     ``join_work`` pairs per label (-1: ``JOIN_WORK`` when the labelling was
     cut short, no limit when it is complete) and stops at the deadline too;
     a join stopped early makes the result cut short, its frontier covering
@@ -160,9 +162,8 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
         count += 1
     started = complete  # every first leg has its label
     head = 0
-    timed = deadline < np.inf
     while head < count and complete:
-        if timed and head % 1024 == 0 and _now() > deadline:
+        if head % 1024 == 0 and _stop(deadline):
             complete = False
             break
         if not lab_alive[head]:
@@ -327,7 +328,7 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
         per_label = join_work if join_work >= 0 else (JOIN_WORK if not complete else -1)
         budget = per_label * count if per_label >= 0 else np.iinfo(np.int64).max
         for a in range(count):
-            if work > budget or (timed and a % 1024 == 0 and _now() > deadline):
+            if work > budget or (a % 1024 == 0 and _stop(deadline)):
                 join_cut = True
                 break
             if not lab_alive[a]:
@@ -437,10 +438,17 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
 
 
 @njit(cache=True)
-def _now():
-    with objmode(now="float64"):
-        now = time.perf_counter()
-    return now
+def _stop(deadline):
+    """Past ``deadline`` (a ``time.perf_counter()`` time), or the user's
+    Ctrl-C (:func:`earlybird.stopping.interrupted`): read through object
+    mode, every 1024 labels."""
+    with objmode(stop="boolean"):
+        stop = _should_stop(deadline)
+    return stop
+
+
+def _should_stop(deadline: float) -> bool:
+    return time.perf_counter() > deadline or interrupted()
 
 
 @njit(cache=True)
