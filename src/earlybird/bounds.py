@@ -109,6 +109,66 @@ def target_shares(scenario: Scenario) -> np.ndarray:
     return shares
 
 
+@dataclass(frozen=True)
+class KnapsackLP:
+    """The all-tours LP (module docstring), ``max objective.x : matrix x <=
+    row_upper, 0 <= x <= col_upper``: column n * len(pair_u) + p is x[i, u, n]
+    for the p-th admissible pair (u, i) = (pair_u[p], pair_i[p]); rows, a
+    knapsack per drone and round (row n * |U| + u), then one per target."""
+
+    pair_u: np.ndarray
+    pair_i: np.ndarray
+    reach: np.ndarray
+    """reach[u, i]: the pair is admissible (i within u's reach and its share)."""
+    col_round: np.ndarray
+    col_pair: np.ndarray
+    matrix: sp.csr_matrix
+    row_upper: np.ndarray
+    objective: np.ndarray
+    col_upper: np.ndarray
+
+
+def knapsack_lp(scenario: Scenario) -> KnapsackLP | None:
+    """The all-tours LP; None when no round counts or nothing can be inspected.
+
+    Raises
+    ------
+    ValueError
+        For an energy model with no linear form (``linear_coefficients``).
+    """
+    a, b = linear_form(scenario)  # per drone; any model linear in hover and metres
+    n_rounds = scenario.effective_rounds
+    if n_rounds == 0:
+        return None
+    n_drones, n_targets = scenario.num_drones, scenario.num_targets
+    cost = a[:, None] * scenario.hover_s[None, :] + b[:, None] * target_shares(scenario)
+    capacity = scenario.batteries - b * scenario.depot_distance_m.min(axis=1)
+    reach = scenario.reachable & (capacity[:, None] >= cost - 1e-12)
+    pair_u, pair_i = np.nonzero(reach)  # admissible (drone, target) pairs
+    n_pairs = len(pair_u)
+    if n_pairs == 0:
+        return None
+    n_cols = n_rounds * n_pairs
+    col_round = np.repeat(np.arange(n_rounds), n_pairs)
+    col_pair = np.tile(np.arange(n_pairs), n_rounds)
+    knapsack = sp.csr_matrix(
+        (cost[pair_u[col_pair], pair_i[col_pair]],
+         (col_round * n_drones + pair_u[col_pair], np.arange(n_cols))),
+        shape=(n_rounds * n_drones, n_cols))
+    once = sp.csr_matrix((np.ones(n_cols), (pair_i[col_pair], np.arange(n_cols))),
+                         shape=(n_targets, n_cols))
+    # a drone flies only in its rounds, a target counts only from its release
+    col_upper = np.ones(n_cols)
+    col_upper[~scenario.available[pair_u[col_pair], col_round]] = 0.0
+    col_upper[col_round + 1 < scenario.release[pair_i[col_pair]]] = 0.0
+    return KnapsackLP(
+        pair_u=pair_u, pair_i=pair_i, reach=reach, col_round=col_round, col_pair=col_pair,
+        matrix=sp.vstack([knapsack, once], format="csr"),
+        row_upper=np.concatenate([np.tile(capacity, n_rounds), np.ones(n_targets)]),
+        objective=scenario.round_weights[col_round] * scenario.values[pair_i[col_pair]],
+        col_upper=col_upper)
+
+
 def all_tours_bound(scenario: Scenario, time_limit: float | None = None) -> Bound:
     """An upper bound on W(N) over every possible plan (module docstring).
 
@@ -118,36 +178,15 @@ def all_tours_bound(scenario: Scenario, time_limit: float | None = None) -> Boun
         For an energy model with no linear form (``linear_coefficients``).
     """
     started = time.perf_counter()
-    a, b = linear_form(scenario)  # per drone; any model linear in hover and metres
-    a, b = a[:, None], b[:, None]
+    lp = knapsack_lp(scenario)
+    if lp is None:
+        return Bound(0.0, "all-tours knapsack LP")
+    a, b = linear_form(scenario)
     n_rounds = scenario.effective_rounds
-    if n_rounds == 0:
-        return Bound(0.0, "all-tours knapsack LP")
-    n_drones, n_targets = scenario.num_drones, scenario.num_targets
-    cost = a * scenario.hover_s[None, :] + b * target_shares(scenario)  # (|U|, |Psi|)
-    capacity = scenario.batteries - b[:, 0] * scenario.depot_distance_m.min(axis=1)
-    reach = scenario.reachable & (capacity[:, None] >= cost - 1e-12)
-    pairs_u, pairs_i = np.nonzero(reach)  # admissible (drone, target) pairs
-    n_pairs = len(pairs_u)
-    if n_pairs == 0:
-        return Bound(0.0, "all-tours knapsack LP")
-    # Columns: x[n, pair]; rows: knapsack per (u, n), then once per target.
+    n_pairs = len(lp.pair_u)
     n_cols = n_rounds * n_pairs
-    col_round = np.repeat(np.arange(n_rounds), n_pairs)
-    col_pair = np.tile(np.arange(n_pairs), n_rounds)
-    knapsack = sp.csr_matrix(
-        (cost[pairs_u[col_pair], pairs_i[col_pair]],
-         (col_round * n_drones + pairs_u[col_pair], np.arange(n_cols))),
-        shape=(n_rounds * n_drones, n_cols))
-    once = sp.csr_matrix((np.ones(n_cols), (pairs_i[col_pair], np.arange(n_cols))),
-                         shape=(n_targets, n_cols))
-    matrix = sp.vstack([knapsack, once], format="csr")
-    row_upper = np.concatenate([np.tile(capacity, n_rounds), np.ones(n_targets)])
-    objective = scenario.round_weights[col_round] * scenario.values[pairs_i[col_pair]]
-    # a drone flies only in its rounds, a target counts only from its release
-    col_upper = np.ones(n_cols)
-    col_upper[~scenario.available[pairs_u[col_pair], col_round]] = 0.0
-    col_upper[col_round + 1 < scenario.release[pairs_i[col_pair]]] = 0.0
+    col_round, reach = lp.col_round, lp.reach
+    matrix, row_upper, objective, col_upper = lp.matrix, lp.row_upper, lp.objective, lp.col_upper
     value, x = maximise_x(objective, matrix, row_upper, col_upper, time_limit)
     # the spanning-tree rows (at most k_n targets first inspected in round n),
     # added where the optimum breaks them, until it breaks none (they seldom
@@ -158,7 +197,7 @@ def all_tours_bound(scenario: Scenario, time_limit: float | None = None) -> Boun
     for n in range(n_rounds):
         flying = tuple(int(u) for u in np.flatnonzero(scenario.available[:, n]))
         if flying not in caps:
-            caps[flying] = round_capacity(scenario, targets, list(flying), a[:, 0], b[:, 0])
+            caps[flying] = round_capacity(scenario, targets, list(flying), a, b)
         k[n] = caps[flying]
     rows: list[int] = []
     while True:

@@ -74,7 +74,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from earlybird.bounds import target_shares
+from earlybird.bounds import knapsack_lp
 from earlybird.energy import linear_form
 from earlybird.scenario import Scenario
 from earlybird.stopping import Budget, interrupted
@@ -121,18 +121,15 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
 
     started = time.perf_counter()
     budget = Budget(time_limit)
+    lp = knapsack_lp(scenario)  # the all-tours LP's columns and rows
+    if lp is None:
+        return TourBound(0.0, 0, 0, 0, time.perf_counter() - started)
     a, b = linear_form(scenario)
     rounds = scenario.effective_rounds
-    if rounds == 0:
-        return TourBound(0.0, 0, 0, 0, 0.0)
-    cost = a[:, None] * scenario.hover_s[None, :] + b[:, None] * target_shares(scenario)
-    capacity = scenario.batteries - b * scenario.depot_distance_m.min(axis=1)
-    reach = scenario.reachable & (capacity[:, None] >= cost - 1e-12)
-    pair_u, pair_i = np.nonzero(reach)
+    pair_u, pair_i, col_round = lp.pair_u, lp.pair_i, lp.col_round
     n_pairs = len(pair_u)
-    if n_pairs == 0:
-        return TourBound(0.0, 0, 0, 0, time.perf_counter() - started)
-    targets = np.flatnonzero(reach.any(axis=0))
+    n_x = rounds * n_pairs
+    targets = np.flatnonzero(lp.reach.any(axis=0))
     m = len(targets)
     local = np.full(scenario.num_targets, -1)
     local[targets] = np.arange(m)
@@ -141,26 +138,9 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
     xy = scenario.target_xy[targets]
     weights = scenario.round_weights[:rounds]
     gains = weights[:, None] * scenario.values[None, :]
-
-    # columns x[n, pair] = n * n_pairs + pair; rows: knapsack per (u, n), once per target
-    n_x = rounds * n_pairs
-    col_round = np.repeat(np.arange(rounds), n_pairs)
-    col_pair = np.tile(np.arange(n_pairs), rounds)
-    upper = np.ones(n_x)
-    release = scenario.release[pair_i]  # no plan inspects a target before its release
-    upper[(col_round + 1) < release[col_pair]] = 0.0
-    upper[~scenario.available[pair_u[col_pair], col_round]] = 0.0  # drones that do not fly
-    knapsack = sp.csr_matrix((cost[pair_u[col_pair], pair_i[col_pair]],
-                              (col_round * scenario.num_drones + pair_u[col_pair],
-                               np.arange(n_x))), shape=(rounds * scenario.num_drones, n_x))
-    once = sp.csr_matrix((np.ones(n_x), (pair_i[col_pair], np.arange(n_x))),
-                         shape=(scenario.num_targets, n_x))
-    matrix = sp.vstack([knapsack, once], format="csr")
-    row_upper = np.concatenate([np.tile(capacity, rounds), np.ones(scenario.num_targets)])
-    objective = gains[col_round, pair_i[col_pair]]
     h = new_highs()
-    pass_model(h, objective, np.zeros(n_x), upper, matrix, np.full(len(row_upper), -np.inf),
-               row_upper, None)
+    pass_model(h, lp.objective, np.zeros(n_x), lp.col_upper, lp.matrix,
+               np.full(len(lp.row_upper), -np.inf), lp.row_upper, None)
     blocks: list[_Block] = []
     modelled: set[int] = set()
     graphs: dict[tuple[int, ...], tuple[np.ndarray, ...]] = {}
