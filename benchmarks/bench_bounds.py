@@ -3,9 +3,9 @@
 
 For each instance: our plan (``plan -a ils`` with a time limit), then
 ``earlybird bound SCENARIO PLAN --json --time-limit S`` as a whole process
-(its wall time and peak RSS), which computes the all-tours bound, the tour
-LP (beyond 400 reachable targets, in half the time) and the route bound in
-the same run. The certified gap is (bound - W) / bound of the
+(its wall time and peak RSS), which computes the all-tours bound and the
+route bound, or beyond 400 reachable targets the tour LP instead, in the
+same run. The certified gap is (bound - W) / bound of the
 best valid bound. Families:
 
 - ``top``: the Team Orienteering set 7 (Chao, Golden and Wasil 1996), all 60
@@ -53,13 +53,15 @@ def _row(family: str, name: str, scn: Path, plan: Path, limit: float) -> str:
     data = json.loads(out)
     w = json.loads(plan.read_text())["metrics"]["weighted_coverage"]
     at = data["bounds"].get("all_tours_bound", float("nan"))
-    rb = data["bounds"].get("route_bound", float("nan"))
+    rb = data["bounds"].get("route_bound")
     tb = data["bounds"].get("tour_lp_bound")
     gap_at = 100 * max(0.0, (at - w) / at) if at > 0 else 0.0
     stop = data.get("route_bound_run", {}).get("stopped", "")
     tour_stop = data.get("tour_lp_bound_run", {}).get("stopped", "-")
     tour = "-" if tb is None else f"{tb:.1f}"
-    return (f"| {family} | {name} | {w:.0f} | {at:.1f} | {rb:.1f} | {tour} | {data['tight']} | "
+    route = "-" if rb is None else f"{rb:.1f}"
+    stop = stop or "-"
+    return (f"| {family} | {name} | {w:.0f} | {at:.1f} | {route} | {tour} | {data['tight']} | "
             f"{gap_at:.2f} | {100 * data['gap']:.2f} | {wall:.1f} | {rss:.0f} | {stop} | "
             f"{tour_stop} |")
 

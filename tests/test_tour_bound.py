@@ -133,9 +133,9 @@ def test_the_separation_finds_a_subtour_and_a_thin_connection():
 
 
 def test_bound_command_runs_the_tour_lp_beyond_the_labelling(tmp_path, capsys, monkeypatch):
-    """`earlybird bound` adds the tour LP where the route bound cannot label
-    (more than LABELLING_LIMIT targets: lowered here), and check holds a
-    plan's tour_lp_bound to its W."""
+    """`earlybird bound` runs the tour LP instead of the route bound where
+    the latter cannot label (more than LABELLING_LIMIT targets: lowered
+    here), and check holds a plan's tour_lp_bound to its W."""
     import json
 
     import earlybird.route_bound
@@ -150,11 +150,13 @@ def test_bound_command_runs_the_tour_lp_beyond_the_labelling(tmp_path, capsys, m
     write_plan(plan, s, p)
     assert main(["bound", str(scn), str(p), "--json", "--time-limit", "4"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out["bounds"]) == {"all_tours_bound", "tour_lp_bound", "route_bound"}
+    # (the route bound would price by the knapsack alone there: not run)
+    assert set(out["bounds"]) == {"all_tours_bound", "tour_lp_bound"}
     assert out["bounds"]["tour_lp_bound"] >= plan.objective - 1e-6
     assert out["tour_lp_bound_run"]["stopped"] in {"converged", "stalled", "time"}
     assert main(["bound", str(scn), str(p)]) == 0
-    assert "tour LP" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "tour LP" in text and "route bound: not run" in text
     # plan --bounds writes it; check refuses one below the plan's own W
     q = tmp_path / "q.json"
     assert main(["plan", str(scn), "--bounds", "-o", str(q)]) == 0

@@ -438,8 +438,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         # the tour LP beyond the labelling's reach, then the route bound from
         # the plan's flights (docs/optimisation.md), in 30 s together
         with graceful_interrupt():
-            _, spent = _tour_lp(scenario, 30.0, bounds)
-            _route_bound(scenario, max(30.0 - spent, 0.0), result.plan, bounds)
+            _long_bounds(scenario, 30.0, result.plan, bounds)
         result = replace(result, bounds=bounds)
     plan = result.plan
     report = check_plan(scenario, plan_to_dict(result, scenario), verify_bounds=False)
@@ -492,9 +491,7 @@ def _cmd_bound(args: argparse.Namespace) -> int:
     tour_run: dict[str, object] = {}
     if not args.no_routes:
         with graceful_interrupt():  # Ctrl-C stops both, each keeps a valid bound
-            tour_run, spent = _tour_lp(scenario, args.time_limit, bounds)
-            left = None if args.time_limit is None else max(args.time_limit - spent, 0.0)
-            run, note = _route_bound(scenario, left, plan, bounds)
+            tour_run, run, note = _long_bounds(scenario, args.time_limit, plan, bounds)
     valid = {k: v for k, v in bounds.items() if k != "candidate_lp_bound"}
     best_key = min(valid, key=lambda k: valid[k]) if valid else None
     if args.json:
@@ -537,29 +534,31 @@ def _cmd_bound(args: argparse.Namespace) -> int:
     return 0
 
 
-def _tour_lp(scenario: Scenario, time_limit: float | None,
-             bounds: dict[str, float]) -> tuple[dict[str, object], float]:
-    """The tour LP, when the route bound can only price by the knapsack
-    (more than LABELLING_LIMIT reachable targets), in half the time limit;
-    into ``bounds``. Returns its run's summary ({} when not run) and the
-    seconds it took."""
+def _long_bounds(scenario: Scenario, time_limit: float | None, plan: Any,
+                 bounds: dict[str, float]) -> tuple[dict[str, object], dict[str, object], str]:
+    """The bound that can do better than the all-tours one, into ``bounds``:
+    the route bound (from the plan's flights) where its labelling applies;
+    beyond LABELLING_LIMIT reachable targets, where it would price by the
+    knapsack alone and so never beat the all-tours bound (docs/optimisation.md),
+    the tour LP. Returns the tour LP's run ({} when not run), the route
+    bound's and a line about the latter."""
     from earlybird.route_bound import LABELLING_LIMIT
 
     if int(scenario.reachable.any(axis=0).sum()) <= LABELLING_LIMIT:
-        return {}, 0.0
+        return ({}, *_route_bound(scenario, time_limit, plan, bounds))
     from earlybird.tour_bound import tour_lp_bound
 
-    started = time.perf_counter()
+    note = (f"not run: more than {LABELLING_LIMIT} reachable targets, where it prices by the "
+            "knapsack alone and is never below the all-tours bound (the tour LP instead)")
     try:
-        tb = tour_lp_bound(scenario, time_limit=None if time_limit is None else 0.5 * time_limit,
+        tb = tour_lp_bound(scenario, time_limit=time_limit,
                            progress=_bound_progress("tour LP") if sys.stderr.isatty() else None)
     except ValueError as exc:
         print(f"earlybird: note: no tour LP bound: {exc}", file=sys.stderr)
-        return {}, time.perf_counter() - started
+        return {}, {}, note
     bounds["tour_lp_bound"] = tb.value
     return ({"iterations": tb.iterations, "cuts": tb.cuts, "blocks": tb.blocks,
-             "seconds": round(tb.seconds, 3), "stopped": tb.stopped},
-            time.perf_counter() - started)
+             "seconds": round(tb.seconds, 3), "stopped": tb.stopped}, {}, note)
 
 
 def _route_bound(scenario: Scenario, time_limit: float | None, plan: Any,

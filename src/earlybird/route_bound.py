@@ -105,7 +105,9 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
 
     ``plans``: tours (``tours[u][k]``) whose flights start the column pool.
     Pricing by ng-route labelling when at most ``ng_limit`` targets are
-    reachable (else the knapsack bound prices alone), at duals smoothed
+    reachable (else the knapsack bound prices alone, and the bound is then
+    never below the all-tours bound: use :mod:`earlybird.tour_bound`
+    there), at duals smoothed
     towards those of the best bound so far by ``smoothing`` (Wentges; 0: the
     LP's duals). Before each labelling, the ``heuristic_seeds`` columns of
     best reduced cost are improved by dropping and inserting targets
@@ -259,7 +261,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                 # class, improved by dropping and inserting targets; its best
                 # prize is a flight's, so the labelling need only beat it
                 found = 0.0
-                if mine:
+                if mine and not budget.exhausted():  # (columns only: skipped at the limit)
                     gains = [sum(prize[j] * t for j, t in columns[k][1]) for k in mine]
                     for k in np.argsort(gains)[::-1][:heuristic_seeds]:
                         route, got = _improve(orders[mine[k]], prize, dist, hover, float(b[u]),
