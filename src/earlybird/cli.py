@@ -110,10 +110,11 @@ def _parser() -> argparse.ArgumentParser:
                        help="also the LP bound over the candidate tours (--tsp order)")
     bound.add_argument("--tsp", choices=ORDER_METHODS, default="2opt")
     bound.add_argument("--time-limit", type=float, default=30.0, metavar="S",
-                       help="for the route bound's column generation and the tour LP's "
-                            "cuts (default 30; both are valid whenever they stop)")
+                       help="for the route bound's column generation, or beyond 400 "
+                            "reachable targets the tour LP's cuts (default 30; valid "
+                            "whenever they stop)")
     bound.add_argument("--no-routes", action="store_true",
-                       help="skip the route bound (column generation) and the tour LP")
+                       help="skip the route bound (column generation) or the tour LP")
     bound.add_argument("--json", action="store_true",
                        help="one JSON object: bound (the best), bounds (by name), gap")
     _force_arg(bound)
