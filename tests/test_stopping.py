@@ -26,6 +26,9 @@ def test_a_budget_expires_and_its_share_expires_first():
 
 
 def test_first_sigint_sets_the_flag_second_raises():
+    # (the handler it found, restored on leaving: the default one, or
+    # SIG_IGN when the tests run in a background job without job control)
+    before = signal.getsignal(signal.SIGINT)
     with graceful_interrupt():
         assert not interrupted()
         os.kill(os.getpid(), signal.SIGINT)
@@ -36,4 +39,4 @@ def test_first_sigint_sets_the_flag_second_raises():
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(0.05)
     assert not interrupted()  # cleared on leaving
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before
