@@ -110,6 +110,17 @@ def zoned_scenario(seed: int, targets: int = 14, drones: int = 2, rounds: int = 
                    name=f"zoned-{seed}" + ("-boundary" if boundary else ""))
 
 
+def written_case(tmp_path: Path, s: Scenario, plan: object) -> tuple[Path, Path]:
+    """``s`` and ``plan`` (a solver's Result) as files in ``tmp_path``, for
+    the command line: (scenario path, plan path)."""
+    from earlybird.io.formats import write_plan, write_scenario
+
+    scn, p = tmp_path / "s.json", tmp_path / "p.json"
+    write_scenario(s, scn)
+    write_plan(plan, s, p)
+    return scn, p
+
+
 def feasible_flights(s: Scenario) -> list[list[np.ndarray]]:
     """Every battery-feasible target set of each drone, flown in its best order
     (exhaustive: for scenarios of a handful of targets)."""

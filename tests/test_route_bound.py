@@ -11,7 +11,7 @@ from earlybird.bounds import all_tours_bound
 from earlybird.route_bound import route_bound
 from earlybird.solvers import SOLVERS, solve
 from earlybird.solvers.opt import solve_opt
-from tests.conftest import feasible_flights, make_scenario, random_scenario
+from tests.conftest import feasible_flights, make_scenario, random_scenario, written_case
 
 
 def _exhaustive_optimum(s):
@@ -71,13 +71,10 @@ def test_bound_command_json_names_every_bound_and_the_gap(tmp_path, capsys):
     import json
 
     from earlybird.cli import main
-    from earlybird.io.formats import write_plan, write_scenario
 
     s = random_scenario(3, targets=8, drones=2, rounds=2, heterogeneous=True)
     plan = solve(s, "ils", seed=1)
-    scn, p = tmp_path / "s.json", tmp_path / "p.json"
-    write_scenario(s, scn)
-    write_plan(plan, s, p)
+    scn, p = written_case(tmp_path, s, plan)
     assert main(["bound", str(scn), str(p), "--json", "--time-limit", "10"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out["bounds"]) == {"all_tours_bound", "route_bound"}

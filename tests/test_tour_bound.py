@@ -13,7 +13,7 @@ from earlybird.bounds import all_tours_bound
 from earlybird.solvers import SOLVERS, solve
 from earlybird.solvers.opt import solve_opt
 from earlybird.tour_bound import _broken_cuts, _graph, tour_lp_bound
-from tests.conftest import feasible_flights, make_scenario, random_scenario
+from tests.conftest import feasible_flights, make_scenario, random_scenario, written_case
 
 CASES = [dict(rounds=1), dict(rounds=2), dict(rounds=3, weights="tc"),
          dict(rounds=2, values=True), dict(rounds=2, heterogeneous=True),
@@ -140,14 +140,11 @@ def test_bound_command_runs_the_tour_lp_beyond_the_labelling(tmp_path, capsys, m
 
     import earlybird.route_bound
     from earlybird.cli import main
-    from earlybird.io.formats import write_plan, write_scenario
 
     monkeypatch.setattr(earlybird.route_bound, "LABELLING_LIMIT", 4)
     s = random_scenario(3, targets=10, drones=2, rounds=2)
     plan = solve(s, "ils", seed=1)
-    scn, p = tmp_path / "s.json", tmp_path / "p.json"
-    write_scenario(s, scn)
-    write_plan(plan, s, p)
+    scn, p = written_case(tmp_path, s, plan)
     assert main(["bound", str(scn), str(p), "--json", "--time-limit", "4"]) == 0
     out = json.loads(capsys.readouterr().out)
     # (the route bound would price by the knapsack alone there: not run)

@@ -121,7 +121,7 @@ class KnapsackLP:
     reach: np.ndarray
     """reach[u, i]: the pair is admissible (i within u's reach and its share)."""
     col_round: np.ndarray
-    col_pair: np.ndarray
+    """Each column's round n (0-based): a column is n * len(pair_u) + p."""
     matrix: sp.csr_matrix
     row_upper: np.ndarray
     objective: np.ndarray
@@ -162,7 +162,7 @@ def knapsack_lp(scenario: Scenario) -> KnapsackLP | None:
     col_upper[~scenario.available[pair_u[col_pair], col_round]] = 0.0
     col_upper[col_round + 1 < scenario.release[pair_i[col_pair]]] = 0.0
     return KnapsackLP(
-        pair_u=pair_u, pair_i=pair_i, reach=reach, col_round=col_round, col_pair=col_pair,
+        pair_u=pair_u, pair_i=pair_i, reach=reach, col_round=col_round,
         matrix=sp.vstack([knapsack, once], format="csr"),
         row_upper=np.concatenate([np.tile(capacity, n_rounds), np.ones(n_targets)]),
         objective=scenario.round_weights[col_round] * scenario.values[pair_i[col_pair]],

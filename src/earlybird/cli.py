@@ -436,8 +436,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
                                           runtime_s={"read": read_s, **result.runtime_s}))
     if args.bounds:
         bounds = _bounds(scenario, args.param_order or "2opt")
-        # the tour LP beyond the labelling's reach, then the route bound from
-        # the plan's flights (docs/optimisation.md), in 30 s together
+        # the route bound from the plan's flights, or beyond the labelling's
+        # reach the tour LP (docs/optimisation.md), in 30 s
         with graceful_interrupt():
             _long_bounds(scenario, 30.0, result.plan, bounds)
         result = replace(result, bounds=bounds)
@@ -487,12 +487,11 @@ def _cmd_bound(args: argparse.Namespace) -> int:
               "all_tours_bound": "all tours (knapsack LP, see earlybird.bounds)",
               "tour_lp_bound": "tour LP (legs of each round, cuts)",
               "route_bound": "LP over flights (column generation, ng-routes)"}
-    note = ""
-    run: dict[str, object] = {}
-    tour_run: dict[str, object] = {}
+    runs: dict[str, dict[str, object]] = {}
+    lines: list[str] = []
     if not args.no_routes:
-        with graceful_interrupt():  # Ctrl-C stops both, each keeps a valid bound
-            tour_run, run, note = _long_bounds(scenario, args.time_limit, plan, bounds)
+        with graceful_interrupt():  # Ctrl-C stops it, with a valid bound
+            runs, lines = _long_bounds(scenario, args.time_limit, plan, bounds)
     valid = {k: v for k, v in bounds.items() if k != "candidate_lp_bound"}
     best_key = min(valid, key=lambda k: valid[k]) if valid else None
     if args.json:
@@ -500,10 +499,8 @@ def _cmd_bound(args: argparse.Namespace) -> int:
         if best_key is not None:
             out["bound"] = _clean_bound(valid[best_key])
             out["tight"] = best_key
-        if run:
-            out["route_bound_run"] = run
-        if tour_run:
-            out["tour_lp_bound_run"] = tour_run
+        for key, run in runs.items():
+            out[f"{key}_run"] = run
         if plan is not None and best_key is not None:
             value = _clean_bound(valid[best_key])
             w = plan.metrics.weighted_coverage
@@ -517,13 +514,8 @@ def _cmd_bound(args: argparse.Namespace) -> int:
             line += f"   plan W = {plan.metrics.weighted_coverage:.6g}, " + _gap_text(
                 value, plan.metrics.weighted_coverage, key)
         print(line)
-    if note:
-        print(f"  route bound: {note}")
-    if tour_run:
-        print(f"  tour LP: {tour_run['iterations']} solves, {tour_run['cuts']} cuts, "
-              f"{tour_run['blocks']} rounds modelled, {tour_run['seconds']:.1f} s, "
-              + ("converged" if tour_run["stopped"] == "converged"
-                 else f"stopped early ({tour_run['stopped']}; still valid)"))
+    for line in lines:
+        print(f"  {line}")
     if best_key is not None:
         value = _clean_bound(valid[best_key])
         line = f"{'best bound (' + best_key + ')':<48} W <= {value:.6g}"
@@ -536,51 +528,52 @@ def _cmd_bound(args: argparse.Namespace) -> int:
 
 
 def _long_bounds(scenario: Scenario, time_limit: float | None, plan: Any,
-                 bounds: dict[str, float]) -> tuple[dict[str, object], dict[str, object], str]:
+                 bounds: dict[str, float]) -> tuple[dict[str, dict[str, object]], list[str]]:
     """The bound that can do better than the all-tours one, into ``bounds``:
     the route bound (from the plan's flights) where its labelling applies;
     beyond LABELLING_LIMIT reachable targets, where it would price by the
     knapsack alone and so never beat the all-tours bound (docs/optimisation.md),
-    the tour LP. Returns the tour LP's run ({} when not run), the route
-    bound's and a line about the latter."""
-    from earlybird.route_bound import LABELLING_LIMIT
+    the tour LP. Returns each run's summary by bound name, and a line about
+    each for the report."""
+    from earlybird.route_bound import LABELLING_LIMIT, route_bound
 
     if int(scenario.reachable.any(axis=0).sum()) <= LABELLING_LIMIT:
-        return ({}, *_route_bound(scenario, time_limit, plan, bounds))
+        try:
+            rb = route_bound(scenario, time_limit=time_limit,
+                             plans=(plan.tours,) if plan is not None else (),
+                             progress=_bound_progress("route bound")
+                             if sys.stderr.isatty() else None)
+        except ValueError as exc:
+            print(f"earlybird: note: no route bound: {exc}", file=sys.stderr)
+            return {}, []
+        bounds["route_bound"] = rb.value
+        run = {"iterations": rb.iterations, "columns": rb.columns,
+               "seconds": round(rb.seconds, 3), "stopped": rb.stopped, "proven": rb.proven}
+        return {"route_bound": run}, [
+            f"route bound: {rb.iterations} iterations, {rb.columns} columns, "
+            f"{rb.seconds:.1f} s, " + _how_it_stopped(rb.stopped, rb.proven)]
     from earlybird.tour_bound import tour_lp_bound
 
-    note = (f"not run: more than {LABELLING_LIMIT} reachable targets, where it prices by the "
-            "knapsack alone and is never below the all-tours bound (the tour LP instead)")
+    lines = [f"route bound: not run: more than {LABELLING_LIMIT} reachable targets, where it "
+             "prices by the knapsack alone and is never below the all-tours bound (the tour "
+             "LP instead)"]
     try:
         tb = tour_lp_bound(scenario, time_limit=time_limit,
                            progress=_bound_progress("tour LP") if sys.stderr.isatty() else None)
     except ValueError as exc:
         print(f"earlybird: note: no tour LP bound: {exc}", file=sys.stderr)
-        return {}, {}, note
+        return {}, lines
     bounds["tour_lp_bound"] = tb.value
-    return ({"iterations": tb.iterations, "cuts": tb.cuts, "blocks": tb.blocks,
-             "seconds": round(tb.seconds, 3), "stopped": tb.stopped}, {}, note)
+    run = {"iterations": tb.iterations, "cuts": tb.cuts, "blocks": tb.blocks,
+           "seconds": round(tb.seconds, 3), "stopped": tb.stopped}
+    return {"tour_lp_bound": run}, [
+        *lines, f"tour LP: {tb.iterations} solves, {tb.cuts} cuts, {tb.blocks} rounds "
+        f"modelled, {tb.seconds:.1f} s, "
+        + _how_it_stopped(tb.stopped, tb.stopped == "converged")]
 
 
-def _route_bound(scenario: Scenario, time_limit: float | None, plan: Any,
-                 bounds: dict[str, float]) -> tuple[dict[str, object], str]:
-    """The route bound from the plan's flights, into ``bounds``: its run's
-    summary and a line about it."""
-    from earlybird.route_bound import route_bound
-
-    try:
-        rb = route_bound(scenario, time_limit=time_limit,
-                         plans=(plan.tours,) if plan is not None else (),
-                         progress=_bound_progress("route bound") if sys.stderr.isatty() else None)
-    except ValueError as exc:
-        print(f"earlybird: note: no route bound: {exc}", file=sys.stderr)
-        return {}, ""
-    bounds["route_bound"] = rb.value
-    run = {"iterations": rb.iterations, "columns": rb.columns, "seconds": round(rb.seconds, 3),
-           "stopped": rb.stopped, "proven": rb.proven}
-    note = (f"{rb.iterations} iterations, {rb.columns} columns, {rb.seconds:.1f} s, "
-            + ("converged" if rb.proven else f"stopped early ({rb.stopped}; still valid)"))
-    return run, note
+def _how_it_stopped(stopped: str, proven: bool) -> str:
+    return "converged" if proven else f"stopped early ({stopped}; still valid)"
 
 
 def _bound_progress(what: str) -> Any:

@@ -56,8 +56,9 @@ _log = logging.getLogger(__name__)
 
 LABELLING_LIMIT = 400
 """Beyond this many reachable targets the route bound prices by the knapsack
-alone (the labelling is out of reach); ``earlybird bound`` then also runs
-the tour LP (:mod:`earlybird.tour_bound`)."""
+alone (the labelling is out of reach), which is never below the all-tours
+bound; ``earlybird bound`` then runs the tour LP (:mod:`earlybird.tour_bound`)
+instead."""
 
 _MORE = 30
 """Extra columns a labelling returns (the best elementary flight ending at

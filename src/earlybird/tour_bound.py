@@ -165,7 +165,7 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
         starts = np.searchsorted(owner[order], np.arange(mb + 1))
         y_cols = [n * n_pairs + picks[order[starts[j]:starts[j + 1]]] for j in range(mb)]
         first = h.getNumCol()
-        blocks.append(_Block(n, first, members, edges, y_cols))
+        blocks.append(_Block(first, members, edges, y_cols))
         # columns: edges, root edges, stubs (cost 0)
         count = n_edges + 2 * mb
         col_upper = np.concatenate([np.ones(n_edges), np.full(2 * mb, 2.0)])
@@ -291,7 +291,6 @@ class _Block:
     (indices into the reachable ones), its edges (between those, locally
     numbered) and each target's y (the x columns that add up to it)."""
 
-    round: int
     first: int
     members: np.ndarray
     edges: np.ndarray
