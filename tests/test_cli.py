@@ -279,6 +279,20 @@ def test_killed_experiment_leaves_no_workers(tmp_path):
      "argument --restarts: invalid int value: 'two'"),
     (["plan", "s.json"], "the following arguments are required: -o/--output"),
     (["nosuchcommand"], "invalid choice: 'nosuchcommand'"),
+    (["plan", "s.json", "--seed", "-1", "-o", "p.json"],
+     "argument --seed: must be in 0..2**63-1, got -1"),
+    (["generate", "--seed", "99999999999999999999", "-o", "s.json"],
+     "argument --seed: must be in 0..2**63-1, got 99999999999999999999"),
+    (["replan", "s", "p", "e", "-o", "x", "--scenario-out", "y", "--seed", "1.5"],
+     "argument --seed: must be an integer, got '1.5'"),
+    (["plan", "s.json", "--time-limit", "1e308", "-o", "p.json"],
+     "argument --time-limit: at most 604800 s (a week), got 1e+308"),
+    (["plan", "s.json", "--time-limit", "nan", "-o", "p.json"],
+     "argument --time-limit: must be > 0, got nan"),
+    (["bound", "s.json", "--time-limit", "-1"], "argument --time-limit: must be > 0, got -1"),
+    (["simulate", "s.json", "--time-limit", "x"],
+     "argument --time-limit: must be a number of seconds, got 'x'"),
+    (["serve", "--max-time-limit", "0"], "argument --max-time-limit: must be > 0, got 0"),
 ])
 def test_usage_errors_are_one_line_with_exit_2(capsys, argv, needle):
     with pytest.raises(SystemExit) as exc:
@@ -286,6 +300,17 @@ def test_usage_errors_are_one_line_with_exit_2(capsys, argv, needle):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and needle in err and err.startswith("earlybird")
+
+
+def test_the_largest_seed_plans_with_every_kernel(tmp_path, capsys):
+    scn, plan = tmp_path / "s.json", tmp_path / "p.json"
+    assert main(["generate", "--preset", "fig1", "--targets", "20", "--seed",
+                 str(2**63 - 1), "-o", str(scn)]) == 0
+    for method in ("ils", "gap", "opt", "tctpa"):
+        assert main(["plan", str(scn), "-a", method, "--seed", str(2**63 - 1), "-o",
+                     str(plan)]) == 0, method
+        assert main(["check", str(scn), str(plan)]) == 0
+    capsys.readouterr()
 
 
 @pytest.fixture

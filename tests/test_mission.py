@@ -183,12 +183,32 @@ def test_reserve_leaves_that_share_of_every_battery(planned):
                               "battery": float("nan")}), r"battery: must be a finite number"),
     (lambda s, p: _events(1, {"type": "targets_cancelled", "ids": ["ghost"]}),
      r"events\[0\] \(targets_cancelled\): unknown target 'ghost'"),
+    (lambda s, p: _events(5), r"after_round: 5 is the mission's last round: nothing is left"),
+    (lambda s, p: _events(1, {"type": "drone_lost", "drone": "u2"},
+                          {"type": "drone_lost", "drone": "u2"}),
+     r"events\[1\] \(drone_lost\): drone 'u2' is reported lost twice"),
+    (lambda s, p: _events(1, {"type": "drone_lost", "drone": "u2"},
+                          {"type": "battery", "drone": "u2", "battery": 100.0}),
+     r"events\[1\] \(battery\): drone 'u2' is lost \(an earlier event\)"),
+    (lambda s, p: _events(1, {"type": "targets_cancelled", "ids": ["t3", "t4", "t3"]}),
+     r"events\[0\] \(targets_cancelled\): target 't3' is cancelled twice"),
 ])
 def test_bad_events_are_one_line(planned, events, message):
     s, plan = planned
     with pytest.raises(InputError, match=message) as info:
         apply_events(s, plan, events(s, plan))
     assert "\n" not in str(info.value)
+
+
+def test_a_drone_lost_at_an_earlier_replan_cannot_be_lost_again(planned):
+    s, plan = planned
+    done = replan(s, plan, _events(1, {"type": "drone_lost", "drone": "u2"}))
+    again = _events(2, {"type": "drone_lost", "drone": "u2"})
+    with pytest.raises(InputError, match=r"drone 'u2' flies no more after round 1"):
+        apply_events(done.scenario, done.result.plan, again)
+    battery = _events(2, {"type": "battery", "drone": "u2", "battery": 50.0})
+    with pytest.raises(InputError, match=r"drone 'u2' flies no more after round 1"):
+        apply_events(done.scenario, done.result.plan, battery)
 
 
 def test_a_target_inspected_twice_is_refused(planned):

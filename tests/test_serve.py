@@ -23,6 +23,7 @@ from earlybird.serve.store import Store  # noqa: E402
 from tests.conftest import REPO, random_scenario  # noqa: E402
 
 ORIGIN = [8.54, 47.37]
+LOCAL = "http://127.0.0.1:8765"
 JSON = {"content-type": "application/json"}
 
 
@@ -68,7 +69,7 @@ def folder(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def client(folder):
-    with TestClient(create_app(folder, workers=1, max_upload_bytes=2_000_000)) as c:
+    with TestClient(create_app(folder, workers=1, max_upload_bytes=2_000_000), base_url=LOCAL) as c:
         yield c
 
 
@@ -292,7 +293,7 @@ def test_token_is_required_when_set(tmp_path):
     token, created = load_or_create_token(tmp_path)
     assert created and (tmp_path / "token").stat().st_mode & 0o777 == 0o600
     assert load_or_create_token(tmp_path) == (token, False)
-    with TestClient(create_app(tmp_path / "d", token=token)) as c:
+    with TestClient(create_app(tmp_path / "d", token=token), base_url=LOCAL) as c:
         r = c.get("/api/health")
         assert r.status_code == 401 and r.headers["www-authenticate"] == "Bearer"
         assert c.get("/").status_code == 401 and c.get("/static/app.js").status_code == 401
@@ -309,14 +310,14 @@ def test_token_is_required_when_set(tmp_path):
 
 def test_a_restart_loses_nothing(tmp_path):
     scenario = small(7)
-    with TestClient(create_app(tmp_path, workers=1)) as c:
+    with TestClient(create_app(tmp_path, workers=1), base_url=LOCAL) as c:
         sid, job = plan_job(c, scenario)
     # a job left running by a server that died, and one still queued
     store = Store(tmp_path)
     running = store.add_job(sid, "plan", {"method": "gap", "time_limit": None, "seed": 0,
                                           "reserve": 0.0})
     store.update(running, status="running")
-    with TestClient(create_app(tmp_path, workers=1)) as c:
+    with TestClient(create_app(tmp_path, workers=1), base_url=LOCAL) as c:
         again = c.get(f"/api/jobs/{job['id']}").json()
         assert again["status"] == "done" and again["plan"] == job["plan"]
         assert c.get(f"/api/jobs/{running}").json()["status"] == "interrupted"
@@ -344,11 +345,14 @@ def test_serve_command_errors_are_one_line(capsys, tmp_path):
 
 def test_a_dead_worker_fails_its_job_and_the_next_job_runs(tmp_path):
     """A planning process killed mid-job (as by the out-of-memory killer): its
-    job fails with a one-line reason, and the next job gets a fresh pool."""
+    job fails with a one-line reason; the job queued behind it, which never
+    started, runs on the fresh pool, and so does the next one."""
     import signal
 
-    with TestClient(create_app(tmp_path, workers=1)) as c:
+    with TestClient(create_app(tmp_path, workers=1), base_url=LOCAL) as c:
         _, jid = long_job(c, seed=5)
+        sid = c.post("/api/scenarios", json={"scenario": small(9)}).json()["id"]
+        queued = c.post("/api/jobs", json={"scenario_id": sid}).json()["id"]
         import psutil
 
         workers = [p for p in psutil.Process().children(recursive=True)
@@ -358,6 +362,8 @@ def test_a_dead_worker_fails_its_job_and_the_next_job_runs(tmp_path):
             os.kill(p.pid, signal.SIGKILL)
         job = wait(c, jid)
         assert job["status"] == "failed" and "worker stopped" in job["error"]
+        behind = wait(c, queued)
+        assert behind["status"] == "done" and behind["summary"]["check"] == "OK"
         sid2 = c.post("/api/scenarios", json={"scenario": small(8)}).json()["id"]
         again = wait(c, c.post("/api/jobs", json={"scenario_id": sid2}).json()["id"])
         assert again["status"] == "done"
@@ -368,10 +374,128 @@ def test_stopping_the_server_ends_its_workers(tmp_path):
     left behind, busy or idle."""
     import psutil
 
-    with TestClient(create_app(tmp_path, workers=2)) as c:
+    with TestClient(create_app(tmp_path, workers=2), base_url=LOCAL) as c:
         long_job(c, seed=9)
         workers = [p for p in psutil.Process().children(recursive=True)
                    if "spawn_main" in " ".join(p.cmdline())]
         assert len(workers) >= 2
     gone, alive = psutil.wait_procs(workers, timeout=10)
     assert alive == []
+
+
+def test_other_hosts_and_cross_site_posts_are_refused(client):
+    """DNS rebinding: a page on evil.example resolving to 127.0.0.1 sends its
+    own Host; a cross-site form or fetch sends its Origin."""
+    for host in ("evil.example:8765", "evil.example", "127.0.0.1.evil.example:8765", "",
+                 "[::1"):
+        r = client.get("/api/jobs", headers={"Host": host})
+        assert r.status_code == 421 and "is not served here" in r.json()["error"], host
+    for host in ("127.0.0.1:8765", "localhost:8765", "[::1]:8765", "LOCALHOST"):
+        assert client.get("/api/health", headers={"Host": host}).status_code == 200, host
+    body = {"scenario": small(1)}
+    r = client.post("/api/scenarios", json=body, headers={"Origin": "http://evil.example"})
+    assert r.status_code == 403 and "cross-site" in r.json()["error"]
+    r = client.post("/api/scenarios", json=body, headers={"Origin": "null"})
+    assert r.status_code == 403
+    r = client.post("/api/scenarios", json=body, headers={"Origin": LOCAL})  # the page's own
+    assert r.status_code == 201
+
+
+def test_allowed_hosts_follow_the_address_and_the_options():
+    from earlybird.serve import allowed_hosts
+    from earlybird.serve.app import _HostCheck
+
+    local = _HostCheck(allowed_hosts("127.0.0.1", 8765))
+    assert local.allows("127.0.0.1:8765") and local.allows("localhost:8765")
+    assert local.allows("[::1]:8765") and not local.allows("127.0.0.1:9999")
+    assert not local.allows("evil.example:8765")
+    named = _HostCheck(allowed_hosts("10.1.2.3", 80, ["planner.lan"]))
+    assert named.allows("10.1.2.3") and named.allows("planner.lan:1234")
+    assert not named.allows("evil.example")
+    assert allowed_hosts("0.0.0.0", 8765) == ["*"]  # the token is required there
+    with pytest.raises(ValueError, match="--allowed-host: not a host name"):
+        _HostCheck(["bad:port"])
+
+
+def test_a_non_ascii_token_is_401_not_500(tmp_path):
+    token, _ = load_or_create_token(tmp_path)
+    with TestClient(create_app(tmp_path / "d", token=token), base_url=LOCAL) as c:
+        assert c.get("/?token=éééé", follow_redirects=False).status_code == 401
+        r = c.get("/api/health", headers={"Authorization": "Bearer ééé".encode()})
+        assert r.status_code == 401
+        r = c.get("/api/health", headers={"Cookie": "earlybird_token=ñ".encode()})
+        assert r.status_code == 401
+
+
+def test_a_data_folder_open_to_others_is_tightened_or_named(tmp_path, capsys):
+    from earlybird.serve import tighten_folder
+
+    mine = tmp_path / "mine"
+    Store(mine)
+    mine.chmod(0o755)
+    assert "now 700" in tighten_folder(mine)
+    assert mine.stat().st_mode & 0o777 == 0o700
+    assert tighten_folder(mine) is None
+    shared = tmp_path / "shared"
+    shared.mkdir(mode=0o755)
+    (shared / "notes.txt").write_text("")
+    Store(shared)
+    shared.chmod(0o755)
+    assert "holds other files" in tighten_folder(shared)
+    assert shared.stat().st_mode & 0o777 == 0o755  # not ours to change
+
+
+def test_seeds_and_time_limits_have_limits(client):
+    sid = client.post("/api/scenarios", json={"scenario": small(1)}).json()["id"]
+    for params, code, text in [({"seed": 1e30}, 422, "seed: "), ({"seed": -1}, 422, "seed: "),
+                               ({"time_limit": 1e308}, 400,
+                                "time_limit: at most 3600 s on this server"),
+                               ({"time_limit": 3601}, 400, "--max-time-limit")]:
+        r = client.post("/api/jobs", json={"scenario_id": sid, **params})
+        assert r.status_code == code and text in r.json()["error"], (params, r.text)
+    big = 2**63 - 1  # the largest seed: the kernels take it mod 2**32
+    r = client.post("/api/jobs", json={"scenario_id": sid, "seed": big})
+    job = wait(client, r.json()["id"])
+    assert job["status"] == "done" and job["params"]["seed"] == big, job["error"]
+
+
+def test_the_server_time_limit_stops_a_job_that_set_none(tmp_path):
+    with TestClient(create_app(tmp_path, workers=1, max_time_limit=1.0), base_url=LOCAL) as c:
+        from earlybird.generate import generate_scenario
+
+        big = scenario_to_dict(generate_scenario("paper", seed=2, targets=1000, side_m=3000,
+                                                 battery=3600))  # ils: about 20 s unlimited
+        sid = c.post("/api/scenarios", json={"scenario": big}).json()["id"]
+        jid = c.post("/api/jobs", json={"scenario_id": sid}).json()["id"]
+        job = wait(c, jid)
+    assert job["status"] == "done", job["error"]
+    assert job["summary"]["stopped"] == "at the server's time limit (1 s)"
+    assert job["finished"] - job["started"] < 20
+    assert check_plan(scenario_from_dict(big), job["plan"]).ok
+
+
+def test_stopping_the_server_keeps_the_running_jobs_best_plan(tmp_path):
+    """Shut down mid-plan (Ctrl-C or SIGTERM: the same path): the running job
+    stores its best plan so far as interrupted; a queued one is interrupted."""
+    with TestClient(create_app(tmp_path, workers=1), base_url=LOCAL) as c:
+        big, jid = long_job(c, seed=4)
+        sid = c.post("/api/scenarios", json={"scenario": small(2)}).json()["id"]
+        queued = c.post("/api/jobs", json={"scenario_id": sid}).json()["id"]
+        time.sleep(1.0)
+    store = Store(tmp_path)
+    job = store.job(jid)
+    assert job["status"] == "interrupted" and "best plan so far is kept" in job["error"]
+    assert check_plan(scenario_from_dict(big), job["plan"]).ok
+    assert store.job(queued)["status"] == "interrupted"
+
+
+def test_one_server_per_data_folder(tmp_path):
+    from earlybird.serve.app import data_in_use
+
+    assert not data_in_use(tmp_path)
+    with TestClient(create_app(tmp_path, workers=1), base_url=LOCAL):
+        assert data_in_use(tmp_path)
+        with pytest.raises(ValueError, match="in use by another earlybird serve"), \
+                TestClient(create_app(tmp_path, workers=1), base_url=LOCAL):
+            pass
+    assert not data_in_use(tmp_path)

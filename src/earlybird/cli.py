@@ -60,6 +60,38 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} -h)\n")
 
 
+def _seed(text: str) -> int:
+    """``--seed``: an integer in 0..2**63-1 (docs: the kernels use it mod 2**32)."""
+    from earlybird.solvers.params import seed_ok
+
+    try:
+        return seed_ok(int(text))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("seed: ")
+                                         if "seed:" in str(exc)
+                                         else f"must be an integer, got {text!r}") from None
+
+
+def _seconds(text: str) -> float:
+    """``--time-limit``: a number of seconds in (0, a week]."""
+    from earlybird.solvers.params import time_limit_ok
+
+    try:
+        value = float(text)
+        time_limit_ok(value)
+    except ValueError as exc:
+        message = str(exc).removeprefix("time_limit: ")
+        raise argparse.ArgumentTypeError(message if "time_limit" in str(exc)
+                                         else f"must be a number of seconds, got {text!r}"
+                                         ) from None
+    return value
+
+
+def _seconds_or_zero(text: str) -> float:
+    """``bound --time-limit``: 0 (the quick bounds only) or as :func:`_seconds`."""
+    return 0.0 if text.strip() in ("0", "0.0") else _seconds(text)
+
+
 def _parser() -> argparse.ArgumentParser:
     from earlybird.solvers import SOLVERS
 
@@ -72,7 +104,7 @@ def _parser() -> argparse.ArgumentParser:
 
     gen = sub.add_parser("generate", help="write a random scenario (paper presets)")
     gen.add_argument("--preset", choices=sorted(PRESETS), default="paper")
-    gen.add_argument("--seed", type=int, default=0)
+    gen.add_argument("--seed", type=_seed, default=0, help="random seed, 0..2**63-1 (default 0)")
     for f in fields(ScenarioParams):
         kind = str if f.name == "weights" else (int if f.type in ("int", int) else float)
         defaults = ", ".join(f"{name} {getattr(params, f.name)}"
@@ -88,8 +120,8 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--objective", choices=["ac", "tc"], default=None,
                       help="override the scenario's weights (default: keep them)")
     _solver_flags(plan)
-    plan.add_argument("--seed", type=int, default=0)
-    plan.add_argument("--time-limit", type=float, default=None, metavar="S",
+    plan.add_argument("--seed", type=_seed, default=0, help="random seed, 0..2**63-1 (default 0)")
+    plan.add_argument("--time-limit", type=_seconds, default=None, metavar="S",
                       help="finish within about S seconds (everything included) with the "
                            "best plan so far")
     plan.add_argument("--bounds", action="store_true",
@@ -109,7 +141,7 @@ def _parser() -> argparse.ArgumentParser:
     bound.add_argument("--candidates", action="store_true",
                        help="also the LP bound over the candidate tours (--tsp order)")
     bound.add_argument("--tsp", choices=ORDER_METHODS, default="2opt")
-    bound.add_argument("--time-limit", type=float, default=30.0, metavar="S",
+    bound.add_argument("--time-limit", type=_seconds_or_zero, default=30.0, metavar="S",
                        help="for the route bound's column generation, or beyond 400 "
                             "reachable targets the tour LP's cuts (default 30; valid "
                             "whenever they stop)")
@@ -177,8 +209,9 @@ def _parser() -> argparse.ArgumentParser:
                     help="the updated scenario (rounds_available, release_round, new entries)")
     rp.add_argument("-a", "--algorithm", default="ils", choices=sorted(SOLVERS),
                     help="default ils, started from what is left of the old plan")
-    rp.add_argument("--time-limit", type=float, default=None, metavar="S")
-    rp.add_argument("--seed", type=int, default=0)
+    rp.add_argument("--time-limit", type=_seconds, default=None, metavar="S",
+                    help="finish within about S seconds with the best plan so far")
+    rp.add_argument("--seed", type=_seed, default=0, help="random seed, 0..2**63-1 (default 0)")
     rp.add_argument("--stable", nargs="?", type=float, const=-1.0, default=None,
                     metavar="PENALTY",
                     help="keep each drone's next flight unless changing it gains more than "
@@ -199,7 +232,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="static, replan or both, comma-separated (default both)")
     sim.add_argument("--seeds", type=int, default=10, metavar="K")
     sim.add_argument("-a", "--algorithm", default="ils", choices=sorted(SOLVERS))
-    sim.add_argument("--time-limit", type=float, default=1.0, metavar="S",
+    sim.add_argument("--time-limit", type=_seconds, default=1.0, metavar="S",
                      help="per plan and replan (default 1)")
     sim.add_argument("--plot", metavar="PNG", help="coverage per round and W(N) per policy")
     sim.add_argument("--json", metavar="OUT", help="every run and the summary as JSON")
@@ -242,6 +275,12 @@ def _parser() -> argparse.ArgumentParser:
                      help="largest request body (default 20 MiB; larger ones get 413)")
     srv.add_argument("--token", action="store_true",
                      help="require the API token on 127.0.0.1 too")
+    srv.add_argument("--allowed-host", action="append", default=[], metavar="NAME[:PORT]",
+                     help="also answer requests for this Host (a name the server is reached "
+                          "by, e.g. behind a proxy); others get 421 (repeatable)")
+    srv.add_argument("--max-time-limit", type=_seconds, default=3600.0, metavar="S",
+                     help="the longest a job may plan (default 3600 s; also for jobs that "
+                          "set no time limit)")
 
     plot = sub.add_parser("plot", help="draw a plan's flights and coverage curve")
     _scenario_arg(plot)
@@ -905,7 +944,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     from earlybird.serve import serve
 
     serve(host=args.host, port=args.port, data=args.data, workers=args.workers,
-          max_upload_mb=args.max_upload_mb, token=True if args.token else None)
+          max_upload_mb=args.max_upload_mb, token=True if args.token else None,
+          allowed=args.allowed_host, max_time_limit=args.max_time_limit)
     return 0
 
 

@@ -103,6 +103,9 @@ def apply_events(scenario: Scenario, plan: Plan, events: Events,
 
     if not 1 <= k <= n_rounds:
         raise fail(None, f"after_round: must be in [1, {n_rounds}], got {k}")
+    if k == n_rounds:
+        raise fail(None, f"after_round: {k} is the mission's last round: nothing is left "
+                         "to replan (earlybird check verifies the plan as flown)")
     if plan.fixed_rounds > k:
         raise fail(None, f"after_round {k}: the plan has {plan.fixed_rounds} rounds flown "
                          "already (fixed_rounds); events come after them")
@@ -125,6 +128,13 @@ def apply_events(scenario: Scenario, plan: Plan, events: Events,
             if drone_id not in drone_ids:
                 raise fail(j, f"unknown drone {short(drone_id)}")
             u = drone_ids[drone_id]
+            available = scenario.drones[u].rounds_available
+            if kind != "flown" and available is not None and available[1] <= k:
+                raise fail(j, f"drone {short(drone_id)} flies no more after round "
+                              f"{available[1]} (lost or out of service already)")
+            if kind == "battery" and u in lost:
+                raise fail(j, f"drone {short(drone_id)} is lost (an earlier event): it has "
+                              "no battery to change")
         if kind == "flown":
             n = event.get("round")
             if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= k:
@@ -153,6 +163,8 @@ def apply_events(scenario: Scenario, plan: Plan, events: Events,
                 flight.append(i)
             history[u][n - 1] = flight
         elif kind == "drone_lost":
+            if u in lost:
+                raise fail(j, f"drone {short(drone_id)} is reported lost twice")
             lost.add(u)
         elif kind == "battery":
             battery = event.get("battery")
@@ -201,6 +213,8 @@ def apply_events(scenario: Scenario, plan: Plan, events: Events,
             for tid in ids:
                 if tid not in target_ids:
                     raise fail(j, f"unknown target {short(tid)}")
+                if target_ids[tid] in cancelled:
+                    raise fail(j, f"target {short(tid)} is cancelled twice")
                 cancelled.add(target_ids[tid])
     # each target inspected at most once over the flown rounds
     first: dict[int, tuple[int, int]] = {}

@@ -10,12 +10,15 @@ from __future__ import annotations
 import ipaddress
 import os
 import secrets
+import sys
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 from earlybird.errors import InputError
 
-__all__ = ["create_app", "default_data_folder", "is_loopback", "load_or_create_token", "serve"]
+__all__ = ["allowed_hosts", "create_app", "default_data_folder", "is_loopback",
+           "load_or_create_token", "serve", "tighten_folder"]
 
 
 def create_app(*args: Any, **kwargs: Any) -> Any:
@@ -60,8 +63,42 @@ def load_or_create_token(folder: Path) -> tuple[str, bool]:
     return token, True
 
 
+def allowed_hosts(host: str, port: int, extra: Iterable[str] = ()) -> list[str]:
+    """The ``Host`` headers a server bound to ``host:port`` answers: the
+    loopback names with its port, ``host`` itself, each of ``extra`` (``name``
+    or ``name:port``); bound to every address (0.0.0.0, ::) with no ``extra``,
+    any host (the token is required there)."""
+    names = ["127.0.0.1", "localhost", "[::1]"]
+    if host not in ("0.0.0.0", "::"):
+        names.append(f"[{host}]" if ":" in host else host)
+    hosts = [f"{name}:{port}" for name in names]
+    if port == 80:
+        hosts += names
+    extra = list(extra)
+    if host in ("0.0.0.0", "::") and not extra:
+        return ["*"]
+    return hosts + extra
+
+
+def tighten_folder(folder: Path) -> str | None:
+    """A data folder that others may enter or read becomes 0700 when it holds
+    only the server's files; otherwise it is left as it is. Returns what to
+    tell the user, or None."""
+    mode = folder.stat().st_mode & 0o777
+    if not mode & 0o077:
+        return None
+    ours = {"earlybird.sqlite", "earlybird.sqlite-wal", "earlybird.sqlite-shm", "token",
+            "server.lock"}
+    if {p.name for p in folder.iterdir()} <= ours:
+        folder.chmod(0o700)
+        return f"--data: {folder} was mode {mode:o}, now 700 (its plans show where people wait)"
+    return (f"--data: {folder} is mode {mode:o} and holds other files: others may list it "
+            "(the database and token are 0600; chmod 700 it, or give a folder of its own)")
+
+
 def serve(host: str = "127.0.0.1", port: int = 8765, data: str | Path | None = None,
-          workers: int = 1, max_upload_mb: float = 20.0, token: bool | None = None) -> None:
+          workers: int = 1, max_upload_mb: float = 20.0, token: bool | None = None,
+          allowed: Iterable[str] = (), max_time_limit: float = 3600.0) -> None:
     """Run the web planner until Ctrl-C (the ``earlybird serve`` command)."""
     try:
         import uvicorn
@@ -76,6 +113,12 @@ def serve(host: str = "127.0.0.1", port: int = 8765, data: str | Path | None = N
         raise InputError(f"--workers: must be >= 1, got {workers}")
     if not max_upload_mb > 0:
         raise InputError(f"--max-upload-mb: must be > 0, got {max_upload_mb}")
+    from earlybird.solvers.params import MAX_TIME_LIMIT_S
+
+    if not 0 < max_time_limit <= MAX_TIME_LIMIT_S:
+        raise InputError(f"--max-time-limit: must be in (0, {MAX_TIME_LIMIT_S:.0f}] s, got "
+                         f"{max_time_limit:g}")
+    hosts = allowed_hosts(host, port, allowed)
     folder = Path(data) if data is not None else default_data_folder()
     if folder.exists() and not folder.is_dir():
         raise InputError(f"--data: {folder} is a file, not a folder")
@@ -83,9 +126,17 @@ def serve(host: str = "127.0.0.1", port: int = 8765, data: str | Path | None = N
         from earlybird.serve.store import Store
 
         Store(folder)  # made (0700) and writable, before anything is printed
+        note = tighten_folder(folder)
     except OSError as exc:
         raise InputError(f"--data: cannot keep data in {folder}: "
                          f"{exc.strerror or exc}") from None
+    if note:
+        print(f"earlybird: {note}", file=sys.stderr, flush=True)
+    from earlybird.serve.app import data_in_use
+
+    if data_in_use(folder):
+        raise InputError(f"--data: {folder} is in use by another earlybird serve (stop it, "
+                         "or give another --data)")
     needs_token = token if token is not None else not is_loopback(host)
     secret = None
     if needs_token:
@@ -96,14 +147,21 @@ def serve(host: str = "127.0.0.1", port: int = 8765, data: str | Path | None = N
         else:
             print(f"earlybird: requests need the API token stored in {folder / 'token'}",
                   flush=True)
-    app = make(folder, workers=workers, token=secret,
-               max_upload_bytes=int(max_upload_mb * 1024 * 1024))
     everywhere = host in ("0.0.0.0", "::")
     shown = "127.0.0.1" if everywhere else f"[{host}]" if ":" in host else host
     address = f"http://{shown}:{port}/"
-    print(f"earlybird: planner at {address}"
-          + ("?token=<the token> (the page then keeps it in a cookie)" if secret else "")
-          + (" and this machine's other addresses" if everywhere else "")
-          + f"  (API docs at {address}docs; data in {folder}; {workers} planning worker"
-          + ("s" if workers != 1 else "") + "; Ctrl-C stops)", flush=True)
+
+    def ready() -> None:
+        print(f"earlybird: planner at {address}"
+              + ("?token=<the token> (the page then keeps it in a cookie)" if secret else "")
+              + (" and this machine's other addresses" if everywhere else "")
+              + f"  (API docs at {address}docs; data in {folder}; {workers} planning worker"
+              + ("s" if workers != 1 else "") + f"; jobs at most {max_time_limit:g} s; "
+              "Ctrl-C stops)", flush=True)
+
+    app = make(folder, workers=workers, token=secret,
+               max_upload_bytes=int(max_upload_mb * 1024 * 1024), allowed_hosts=hosts,
+               max_time_limit=max_time_limit, on_ready=ready)
+    print(f"earlybird: starting {workers} planning worker" + ("s" if workers != 1 else "")
+          + " (loading the compiled kernels)...", flush=True)
     uvicorn.run(app, host=host, port=port, log_level="warning")

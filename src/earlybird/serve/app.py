@@ -29,10 +29,13 @@ import json
 import math
 import secrets
 import tempfile
+import threading
+import time
 import zipfile
 from collections import OrderedDict
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
-from contextlib import asynccontextmanager
+from contextlib import asynccontextmanager, contextmanager
 from dataclasses import replace
 from importlib.resources import files
 from pathlib import Path
@@ -49,12 +52,21 @@ from starlette.responses import StreamingResponse
 from earlybird import __version__
 from earlybird.errors import InputError, one_line, short
 from earlybird.serve.store import Store
+from earlybird.solvers.params import MAX_SEED
 
 STATIC = files("earlybird.serve") / "static"
 MAX_UPLOAD_BYTES = 20 * 1024 * 1024
 """Request bodies above this size get 413 (``earlybird serve --max-upload-mb``)."""
 TERMINAL = ("done", "failed", "cancelled", "interrupted")
 COOKIE = "earlybird_token"
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
+"""The ``Host`` headers a server answers by default (any port)."""
+MAX_TIME_LIMIT_S = 3600.0
+"""The longest job a request may ask for (``earlybird serve --max-time-limit``)."""
+UNSAFE_METHODS = ("POST", "PUT", "PATCH", "DELETE")
+SHUTDOWN_GRACE_S = 10.0
+"""A stopping server gives its running jobs this long to store their best
+plans (status interrupted) before it ends the workers."""
 CSP = ("default-src 'self'; img-src 'self' data: blob:; style-src 'self' 'unsafe-inline'; "
        "script-src 'self'; connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; "
        "form-action 'self'")
@@ -84,8 +96,9 @@ class ScenarioIn(BaseModel):
 class JobIn(BaseModel):
     scenario_id: str
     method: str = Field("ils", description="ils (default), gap, opt or tctpa")
-    time_limit: float | None = Field(None, description="seconds; none: the solver's default")
-    seed: int = 0
+    time_limit: float | None = Field(None, description="seconds, at most the server's "
+                                     "--max-time-limit; none: the solver's default within it")
+    seed: int = Field(0, ge=0, le=MAX_SEED, description="0..2**63-1")
     reserve: float = Field(0.0, description="plan each flight to use at most (1 - reserve) of "
                                             "its battery")
 
@@ -94,7 +107,7 @@ class ReplanIn(BaseModel):
     events: dict[str, Any] = Field(description="an earlybird.events/1 document")
     method: str = "ils"
     time_limit: float | None = None
-    seed: int = 0
+    seed: int = Field(0, ge=0, le=MAX_SEED, description="0..2**63-1")
     reserve: float = 0.0
     stable: bool = Field(False, description="keep next flights unless a change gains enough "
                                             "(the default penalty of replan --stable)")
@@ -105,12 +118,24 @@ class ReplanIn(BaseModel):
 
 def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
                max_upload_bytes: int = MAX_UPLOAD_BYTES,
-               executor: Executor | None = None) -> FastAPI:
-    """The application, storing under ``data``; ``token``: required on every
-    request when given; ``executor``: the job pool (default: ``workers``
-    spawned processes)."""
+               executor: Executor | None = None,
+               allowed_hosts: Iterable[str] = LOOPBACK_HOSTS,
+               max_time_limit: float = MAX_TIME_LIMIT_S,
+               on_ready: Callable[[], None] | None = None) -> FastAPI:
+    """The application, storing under ``data``.
+
+    ``token``: required on every request when given; ``executor``: the job
+    pool (default: ``workers`` spawned processes); ``allowed_hosts``: the
+    ``Host`` headers answered (``name`` or ``name:port``; ``*`` any), others
+    get 421 (DNS rebinding); ``max_time_limit``: the longest job a request
+    may ask for, in seconds (also the limit of a job that asks for none);
+    ``on_ready``: called once the workers are warm (the kernels loaded), as
+    the server starts answering.
+    """
     store = Store(data)
-    state: dict[str, Any] = {"pool": executor, "own": executor is None}
+    hosts = _HostCheck(allowed_hosts)
+    state: dict[str, Any] = {"pool": executor, "own": executor is None, "closing": False,
+                             "warm": []}
     scenarios: OrderedDict[str, Any] = OrderedDict()  # parsed, most recent last
 
     def scenario_obj(sid: str) -> Any:
@@ -136,15 +161,18 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         sid = job["result_scenario_id"] or job["scenario_id"]
         return job, sid, scenario_obj(sid)
 
+    lock = threading.Lock()  # one pool replaced at a time
+
     def new_pool() -> Executor:
         import multiprocessing
+        import os
 
-        from earlybird.serve.worker import warm_up
+        from earlybird.serve.worker import init_worker, warm_up
 
         pool = ProcessPoolExecutor(max_workers=max(1, workers),
-                                   mp_context=multiprocessing.get_context("spawn"))
-        for _ in range(max(1, workers)):
-            pool.submit(warm_up)
+                                   mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=init_worker, initargs=(os.getpid(),))
+        state["warm"] = [pool.submit(warm_up) for _ in range(max(1, workers))]
         return pool
 
     def submit(jid: str) -> None:
@@ -152,34 +180,49 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
 
         from earlybird.serve.worker import run_job
 
-        try:
-            future = state["pool"].submit(run_job, str(store.folder), jid)
-        except BrokenProcessPool:  # a worker died (out of memory?): a fresh pool
-            if not state["own"]:
-                raise
-            state["pool"] = new_pool()
-            future = state["pool"].submit(run_job, str(store.folder), jid)
+        with lock:
+            pool = state["pool"]
+            try:
+                future = pool.submit(run_job, str(store.folder), jid)
+            except BrokenProcessPool:  # a worker died (out of memory?): a fresh pool
+                if not state["own"]:
+                    raise
+                pool = state["pool"] = new_pool()
+                future = pool.submit(run_job, str(store.folder), jid)
 
         def finished(f: Any) -> None:
-            if f.cancelled() or f.exception() is not None:  # the worker died
-                job = store.job(jid)
-                if job is not None and job["status"] not in TERMINAL:
-                    store.update(jid, status="failed", error="internal error: the planning "
-                                 "worker stopped (out of memory?); restart the job")
+            if state["closing"] or not (f.cancelled() or f.exception() is not None):
+                return  # done, or the server stops (it marks its jobs interrupted)
+            job = store.job(jid)
+            if job is None or job["status"] in TERMINAL:
+                return
+            if job["status"] == "queued" and state["own"]:  # never started: run it anew
+                threading.Thread(target=submit, args=(jid,), daemon=True).start()
+                return
+            store.update(jid, status="failed", error="internal error: the planning worker "
+                         "stopped (out of memory?); restart the job")
 
         future.add_done_callback(finished)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> Any:
-        store.interrupt_unfinished()
-        own = state["own"] = state["pool"] is None
-        if own:
-            state["pool"] = new_pool()
-        try:
-            yield
-        finally:
+        with _data_lock(store.folder):  # one server per data folder
+            store.interrupt_unfinished()
+            own = state["own"] = state["pool"] is None
+            state["closing"] = False
             if own:
-                _stop_pool(state["pool"])
+                state["pool"] = new_pool()
+                await asyncio.to_thread(_wait_warm, state["warm"])
+            if on_ready is not None:
+                on_ready()
+            try:
+                yield
+            finally:
+                state["closing"] = True
+                if own:  # running jobs keep their best plans, then the workers end
+                    await asyncio.to_thread(_stop_jobs, store, SHUTDOWN_GRACE_S)
+                    _stop_pool(state["pool"])
+                store.interrupt_unfinished()
 
     app = FastAPI(title="earlybird", version=__version__, lifespan=lifespan, docs_url=None,
                   redoc_url=None,
@@ -219,10 +262,19 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
 
     @app.middleware("http")
     async def _guard(request: Request, call_next: Any) -> Response:
+        host = request.headers.get("host", "")
+        if not hosts.allows(host):  # a page elsewhere reaching us by DNS rebinding
+            return JSONResponse({"error": f"host {short(host)} is not served here (earlybird "
+                                 "serve --allowed-host NAME to add it)"}, status_code=421)
+        origin = request.headers.get("origin")
+        if request.method in UNSAFE_METHODS and origin is not None \
+                and not hosts.same_origin(origin, host):
+            return JSONResponse({"error": f"origin {short(origin)}: cross-site requests are "
+                                 "refused"}, status_code=403)
         if token is not None:
             given = request.query_params.get("token")
             if request.url.path == "/" and given is not None:
-                if not secrets.compare_digest(given, token):
+                if not _same_secret(given, token):
                     return JSONResponse({"error": "bad token"}, status_code=401)
                 response: Response = RedirectResponse("/", status_code=303)
                 response.set_cookie(COOKIE, token, httponly=True, samesite="strict")
@@ -230,7 +282,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
             header = request.headers.get("authorization", "")
             offered = header[7:] if header.lower().startswith("bearer ") else \
                 request.cookies.get(COOKIE, "")
-            if not secrets.compare_digest(offered.encode(), token.encode()):
+            if not _same_secret(offered, token):
                 return JSONResponse({"error": "a bearer token is required (Authorization: "
                                      "Bearer TOKEN; earlybird serve printed it)"},
                                     status_code=401, headers={"WWW-Authenticate": "Bearer"})
@@ -301,7 +353,8 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         """Queue a planning job for a stored scenario; follow it with
         ``GET /api/jobs/{id}`` or ``/api/jobs/{id}/events``."""
         scenario_obj(body.scenario_id)
-        params = _job_params(body.method, body.time_limit, body.seed, body.reserve)
+        params = _job_params(body.method, body.time_limit, body.seed, body.reserve,
+                             max_time_limit)
         jid = store.add_job(body.scenario_id, "plan", params)
         submit(jid)
         return {"id": jid, "status": "queued"}
@@ -389,7 +442,8 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
             apply_events(scenario, plan, events)
         except ValueError as exc:
             raise ApiError(400, one_line(f"replan: {exc}")) from None
-        params = _job_params(body.method, body.time_limit, body.seed, body.reserve)
+        params = _job_params(body.method, body.time_limit, body.seed, body.reserve,
+                             max_time_limit)
         if body.stable:
             from earlybird.replan import default_stability_penalty
 
@@ -509,6 +563,113 @@ class _BodyLimit:
         await self.app(scope, replay, send)
 
 
+def _same_secret(given: str, token: str) -> bool:
+    """A constant-time comparison that takes any text (non-ASCII: just wrong)."""
+    return secrets.compare_digest(given.encode("utf-8", "replace"), token.encode())
+
+
+def _split_host(text: str) -> tuple[str, int | None] | None:
+    """``name``, ``name:port``, ``[v6]`` or ``[v6]:port`` -> (name, port);
+    None when it is none of these."""
+    text = text.strip().lower()
+    if text.startswith("["):
+        end = text.find("]")
+        if end < 0:
+            return None
+        name, rest = text[1:end], text[end + 1:]
+        if rest and not rest.startswith(":"):
+            return None
+        port_text = rest[1:] if rest else None
+    elif text.count(":") > 1:  # a bare IPv6 address (as --allowed-host may give it)
+        name, port_text = text, None
+    else:
+        name, _, port_text = text.partition(":")
+        port_text = port_text or None
+    if port_text is not None and not (port_text.isdigit() and len(port_text) <= 5):
+        return None
+    return name.rstrip("."), None if port_text is None else int(port_text)
+
+
+class _HostCheck:
+    """The ``Host`` headers a server answers: ``name`` (any port), ``name:port``,
+    or ``*`` (any host: for a server that requires its token anyway)."""
+
+    def __init__(self, allowed: Iterable[str]) -> None:
+        self.any = False
+        self.allowed: set[tuple[str, int | None]] = set()
+        for entry in allowed:
+            if entry == "*":
+                self.any = True
+                continue
+            parsed = _split_host(entry)
+            if parsed is None or not parsed[0]:
+                raise InputError(f"--allowed-host: not a host name or address, got "
+                                 f"{short(entry)}")
+            self.allowed.add(parsed)
+
+    def allows(self, host: str) -> bool:
+        if self.any:
+            return True
+        parsed = _split_host(host)
+        if parsed is None:
+            return False
+        return parsed in self.allowed or (parsed[0], None) in self.allowed
+
+    def same_origin(self, origin: str, host: str) -> bool:
+        """An ``Origin`` header naming this very server (the page's own requests)."""
+        scheme, sep, rest = origin.partition("://")
+        return bool(sep) and scheme in ("http", "https") and rest.lower() == host.lower()
+
+
+@contextmanager
+def _data_lock(folder: Path) -> Iterator[None]:
+    """An exclusive lock on ``folder/server.lock`` while a server runs: a second
+    server on the same data would race with the first over its jobs."""
+    import fcntl
+    import os
+
+    fd = os.open(folder / "server.lock", os.O_RDWR | os.O_CREAT, 0o600)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise InputError(f"--data: {folder} is in use by another earlybird serve "
+                             "(stop it, or give another --data)") from None
+        yield
+    finally:
+        os.close(fd)
+
+
+def data_in_use(folder: Path) -> bool:
+    """Whether a running server holds ``folder``'s lock (:func:`_data_lock`)."""
+    try:
+        with _data_lock(folder):
+            return False
+    except InputError:
+        return True
+
+
+def _wait_warm(futures: list[Any]) -> None:
+    """Until every worker has loaded the kernels (a worker that failed to is
+    replaced when the first job finds the pool broken)."""
+    for future in futures:
+        try:
+            future.result()
+        except Exception:  # noqa: BLE001 - a broken pool: the next submit makes a new one
+            pass
+
+
+def _stop_jobs(store: Store, grace_s: float) -> None:
+    """Ask the running jobs to stop and wait (at most ``grace_s``) until
+    they have stored their best plans."""
+    running = store.stop_running()
+    ends = time.monotonic() + grace_s
+    while running and time.monotonic() < ends:
+        running = [j for j in running
+                   if (job := store.job(j)) is not None and job["status"] == "running"]
+        time.sleep(0.1)
+
+
 def _stop_pool(pool: Executor) -> None:
     """Shut the pool and end its processes now (a running plan would hold a
     plain shutdown). Their list is taken first: shutdown forgets it, and idle
@@ -522,8 +683,8 @@ def _stop_pool(pool: Executor) -> None:
         process.join(timeout=5)
 
 
-def _job_params(method: str, time_limit: float | None, seed: int, reserve: float
-                ) -> dict[str, Any]:
+def _job_params(method: str, time_limit: float | None, seed: int, reserve: float,
+                max_time_limit: float = MAX_TIME_LIMIT_S) -> dict[str, Any]:
     from earlybird.solvers import SOLVERS
 
     if method not in SOLVERS:
@@ -531,10 +692,13 @@ def _job_params(method: str, time_limit: float | None, seed: int, reserve: float
                             f"{', '.join(sorted(SOLVERS))})")
     if time_limit is not None and not (math.isfinite(time_limit) and time_limit > 0):
         raise ApiError(400, f"time_limit: must be > 0, got {short(time_limit)}")
+    if time_limit is not None and time_limit > max_time_limit:
+        raise ApiError(400, f"time_limit: at most {max_time_limit:g} s on this server "
+                            f"(earlybird serve --max-time-limit), got {time_limit:g}")
     if not (math.isfinite(reserve) and 0.0 <= reserve < 1.0):  # as plan --reserve
         raise ApiError(400, f"reserve: must be in [0, 1), got {short(reserve)}")
     return {"method": method, "time_limit": time_limit, "seed": int(seed),
-            "reserve": float(reserve)}
+            "reserve": float(reserve), "max_time_limit": float(max_time_limit)}
 
 
 def _job_or_404(store: Store, job_id: str) -> dict[str, Any]:

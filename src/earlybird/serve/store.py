@@ -59,6 +59,11 @@ CREATE TABLE IF NOT EXISTS jobs (
 """
 
 
+SHUTDOWN = 2
+"""The ``cancel`` value of a job that the server, stopping, asks to stop
+(1: a user's cancel): its best plan so far is kept, status interrupted."""
+
+
 def new_id() -> str:
     return secrets.token_hex(8)
 
@@ -157,10 +162,22 @@ class Store:
                              "status IN ('interrupted', 'failed', 'cancelled')", (jid,))
             return cur.rowcount == 1
 
-    def cancel_requested(self, jid: str) -> bool:
+    def cancel_requested(self, jid: str) -> int:
+        """0, 1 (a user's cancel) or :data:`SHUTDOWN`."""
         with self._db() as db:
             row = db.execute("SELECT cancel FROM jobs WHERE id = ?", (jid,)).fetchone()
-        return bool(row and row["cancel"])
+        return int(row["cancel"]) if row else 0
+
+    def stop_running(self) -> list[str]:
+        """The server stops: its queued jobs are interrupted (none starts now),
+        its running ones asked to stop and keep their best plans
+        (:data:`SHUTDOWN`); returns the running ones' ids."""
+        with self._db() as db:
+            db.execute("UPDATE jobs SET status = 'interrupted', finished = ? WHERE status = "
+                       "'queued'", (time.time(),))
+            rows = db.execute("SELECT id FROM jobs WHERE status = 'running'").fetchall()
+            db.execute("UPDATE jobs SET cancel = ? WHERE status = 'running'", (SHUTDOWN,))
+        return [row["id"] for row in rows]
 
     def interrupt_unfinished(self) -> int:
         """At start: jobs left queued or running by the last server are interrupted."""

@@ -16,17 +16,39 @@ import time
 import traceback
 from typing import Any
 
-from earlybird.serve.store import Store
+from earlybird.serve.store import SHUTDOWN, Store
 
 PROGRESS_EVERY_S = 0.25
+WATCH_PARENT_EVERY_S = 0.5
+
+
+def init_worker(server_pid: int) -> None:
+    """A worker process starts: it leaves Ctrl-C to the server (which stops
+    its jobs as on SIGTERM, keeping their best plans) and ends itself as soon
+    as the server is gone (killed with -9: no orphan goes on running jobs or
+    writing to the store a restarted server uses)."""
+    import os
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch_parent() -> None:
+        while True:
+            if os.getppid() != server_pid:
+                os._exit(1)
+            time.sleep(WATCH_PARENT_EVERY_S)
+
+    if os.getppid() != server_pid:
+        os._exit(1)
+    threading.Thread(target=watch_parent, daemon=True, name="watch-server").start()
 
 
 def warm_up() -> int:
-    """Load the compiled kernels once per worker (the first plan is then fast)."""
-    from earlybird.generate import generate_scenario
-    from earlybird.solvers import solve
+    """Load every compiled kernel variant once per worker (plans and replans,
+    with and without airspace), so that no job waits for it."""
+    from earlybird.solvers._warm import warm_kernels
 
-    solve(generate_scenario("paper", seed=1, targets=12), "ils")
+    warm_kernels()
     return 0
 
 
@@ -44,24 +66,38 @@ def run_job(folder: str, job_id: str) -> str:
     best: list[float] = []
     started = time.perf_counter()
     finished = threading.Event()
+    cap = job["params"].get("max_time_limit")  # the server's: for a job that set none
+    why: list[str] = []  # what stopped the solver early: "cancel", "cap" or "shutdown"
 
     def watch() -> None:
         shown = None
         while not finished.wait(PROGRESS_EVERY_S):
-            progress = {"w": best[-1] if best else None,
-                        "elapsed_s": round(time.perf_counter() - started, 2)}
+            elapsed = time.perf_counter() - started
+            progress = {"w": best[-1] if best else None, "elapsed_s": round(elapsed, 2)}
             if progress != shown:
                 store.update(job_id, progress=progress)
                 shown = progress
-            if store.cancel_requested(job_id):
-                stopping._INTERRUPTED.set()  # the solver stops as on Ctrl-C
+            if not why:
+                request = store.cancel_requested(job_id)
+                if request:
+                    why.append("shutdown" if request == SHUTDOWN else "cancel")
+                elif cap is not None and elapsed > cap:
+                    why.append("cap")
+                if why:
+                    stopping._INTERRUPTED.set()  # the solver stops as on Ctrl-C
 
     watcher = threading.Thread(target=watch, daemon=True)
     watcher.start()
     try:
         with stopping.progress_listener(best.append):
             outcome = _run(store, job)
-        status = "cancelled" if stopping.interrupted() else "done"
+        status = {"cancel": "cancelled", "shutdown": "interrupted"}.get(
+            why[0] if why else "", "done")
+        if why and why[0] == "cap":
+            outcome["summary"]["stopped"] = f"at the server's time limit ({cap:g} s)"
+        if status == "interrupted":
+            outcome["error"] = "the server stopped; its best plan so far is kept (restart " \
+                               "the job to plan again)"
         store.update(job_id, status=status, finished=time.time(),
                      progress={"w": outcome["summary"]["weighted_coverage"],
                                "elapsed_s": round(time.perf_counter() - started, 2)},

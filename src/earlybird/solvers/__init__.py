@@ -12,7 +12,7 @@ from typing import Any
 from earlybird.plan import Result, Status
 from earlybird.scenario import Scenario
 from earlybird.solvers.gap import greedy_selection, prune, solve_gap
-from earlybird.solvers.params import PARAMS, solver_params, time_limit_ok
+from earlybird.solvers.params import PARAMS, seed_ok, solver_params, time_limit_ok
 
 Solver = Callable[..., Result]
 
@@ -78,6 +78,7 @@ def solve(
         solver_params(method, **{k: v for k, v in params.items()
                                  if k not in ("candidates", "flights", "budget", "warm")})
     time_limit_ok(time_limit)
+    seed = seed_ok(seed)
     if "warm" in params and method != "ils":
         raise ValueError(f"warm: only ils starts from given tours, not {method}")
     if not fixed_rounds and params.get("warm") is None:

@@ -22,6 +22,24 @@ def compile_kernels() -> None:
     from earlybird.route_bound import route_bound
 
     route_bound(scenario, time_limit=60.0)  # the pricing kernels (earlybird/_labelling.py)
+    warm_kernels()
+
+
+def warm_kernels() -> None:
+    """The kernel variants of a plan with no-fly zones and of a replan (a
+    mission in progress: flown rounds, a lost drone, new targets), loaded
+    or compiled: the web planner's workers run this before they take jobs."""
+    from earlybird.generate import generate_scenario
+    from earlybird.replan import Events, plan_mission, replan
+
+    for no_fly in (0, 1):
+        scenario = generate_scenario("fig1", seed=1, targets=12, drones=2, rounds=3,
+                                     no_fly=no_fly)
+        first = plan_mission(scenario, "ils", iterations=300)
+        events = Events(after_round=1, events=(
+            {"type": "drone_lost", "drone": scenario.drones[1].id},
+            {"type": "targets_added", "targets": [{"id": "warm", "xy": [10.0, 10.0]}]}))
+        replan(scenario, first.plan, events, method="ils")
 
 
 if __name__ == "__main__":

@@ -57,7 +57,7 @@ from earlybird.scenario import Scenario
 from earlybird.solvers._pool import FlightPool
 from earlybird.solvers._result import solver_result
 from earlybird.solvers.gap import solve_gap
-from earlybird.solvers.params import IlsParams
+from earlybird.solvers.params import IlsParams, kernel_seed
 from earlybird.stopping import Budget, interrupted, report_progress
 from earlybird.tsp import improvement_threshold
 
@@ -243,7 +243,7 @@ def solve_ils(
                     stop = min(total, it + 256)
                     params = kernels.SearchParams(
                         it_from=it, it_to=stop, period=period,
-                        seed=(int(seed) + restart) * 1_000_003,
+                        seed=(kernel_seed(seed) + restart) * 1_000_003,
                         energy_price=float(energy_price if prices is None
                                            else prices[(restart // 4) % 2]),
                         t_start=t_start * scale,

@@ -11,7 +11,7 @@ heavy, so building the parser costs nothing.
 
 from __future__ import annotations
 
-import math
+import operator
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -150,8 +150,43 @@ def solver_params(method: str, **params: Any) -> Any:
     return cls(**params)
 
 
-def time_limit_ok(time_limit: float | None) -> None:
-    """The common ``time_limit`` argument: None or a number > 0."""
-    if time_limit is not None and not (is_finite_number(time_limit) and time_limit > 0
-                                       or time_limit == math.inf):
-        raise ValueError(f"time_limit: must be > 0, got {time_limit!r}")
+MAX_TIME_LIMIT_S = 7 * 86400.0
+"""The longest ``time_limit`` a solver takes (a week): a larger one is a
+typo, and ``ils`` would spend all of it (it restarts while time is left)."""
+
+MAX_SEED = 2**63 - 1
+"""Seeds are integers in 0..2**63-1 (what numpy and the command line hold);
+the search kernels use ``seed mod 2**32`` (:func:`kernel_seed`), so seeds
+below 2**32 each give their own plan."""
+
+
+def time_limit_ok(time_limit: float | None, name: str = "time_limit") -> None:
+    """The common ``time_limit`` argument: None or a number in (0, a week]."""
+    if time_limit is None:
+        return
+    if not (is_finite_number(time_limit) and time_limit > 0):
+        raise ValueError(f"{name}: must be > 0, got {time_limit!r}")
+    if time_limit > MAX_TIME_LIMIT_S:
+        raise ValueError(f"{name}: at most {MAX_TIME_LIMIT_S:.0f} s (a week), got "
+                         f"{time_limit:g}")
+
+
+def seed_ok(seed: Any, name: str = "seed") -> int:
+    """The common ``seed`` argument: an integer in 0..2**63-1."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np_integer()):
+        raise ValueError(f"{name}: must be an integer, got {seed!r}")
+    value = operator.index(seed)  # type: ignore[arg-type]
+    if not 0 <= value <= MAX_SEED:
+        raise ValueError(f"{name}: must be in 0..2**63-1, got {seed}")
+    return value
+
+
+def kernel_seed(seed: int) -> int:
+    """The seed as the compiled kernels take it: ``seed mod 2**32``."""
+    return int(seed) % 2**32
+
+
+def np_integer() -> type:
+    import numpy as np
+
+    return np.integer
