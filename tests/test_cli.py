@@ -1,8 +1,11 @@
 """The command line end to end: generate, plan, check, plot, and bad input."""
 
 import json
+import os
+import stat
 import subprocess
 import sys
+import threading
 
 import pytest
 
@@ -311,6 +314,55 @@ def test_the_largest_seed_plans_with_every_kernel(tmp_path, capsys):
                      str(plan)]) == 0, method
         assert main(["check", str(scn), str(plan)]) == 0
     capsys.readouterr()
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="replacing /dev/null needs root")
+def test_device_outputs_are_written_into_not_replaced(tmp_path, capsys):
+    scn = tmp_path / "s.json"
+    main(["generate", "--preset", "fig1", "--targets", "12", "-o", str(scn)])
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()))
+    reader.start()
+    assert main(["plan", str(scn), "-a", "gap", "-o", "/dev/null", "--plot", str(fifo)]) == 0
+    reader.join(timeout=30)
+    assert got and got[0][:4] == b"\x89PNG"  # the picture went through the FIFO
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode) and stat.S_ISFIFO(fifo.stat().st_mode)
+    assert main(["plan", str(scn), "-a", "gap", "-o", "/dev/full"]) == 2
+    assert "No space left" in capsys.readouterr().err
+    assert stat.S_ISCHR(os.stat("/dev/full").st_mode)
+
+
+@pytest.mark.parametrize("argv", [
+    ["plot", "{scn}", "{plan}", "-o", "{tmp}/noext"],
+    ["plot", "{scn}", "{plan}", "-o", "{tmp}/x.txt"],
+    ["plan", "{scn}", "-a", "gap", "-o", "{tmp}/q.json", "--plot", "{tmp}/p.json"],
+    ["timeline", "{scn}", "{plan}", "--gantt", "{tmp}/g"],
+    ["simulate", "{scn}", "--faults", "{tmp}/f.toml", "--plot", "{tmp}/sim.json",
+     "--seeds", "1"],
+])
+def test_image_outputs_need_an_image_suffix_before_any_work(capsys, planned_files, argv):
+    scn, plan = planned_files
+    tmp = scn.parent
+    (tmp / "f.toml").write_text("loss_per_flight = 0.1\n")
+    argv = [a.format(scn=scn, plan=plan, tmp=tmp) for a in argv]
+    before = sorted(p.name for p in tmp.iterdir())
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "the image format is named by the suffix" in err and err.count("\n") == 1
+    assert sorted(p.name for p in tmp.iterdir()) == before
+
+
+def test_two_outputs_are_never_one_file(capsys, planned_files, tmp_path):
+    scn, plan = planned_files
+    events = tmp_path / "e.json"
+    events.write_text(json.dumps({"format": "earlybird.events/1", "after_round": 1,
+                                  "events": []}))
+    same = tmp_path / "same.json"
+    assert main(["replan", str(scn), str(plan), str(events), "-o", str(same),
+                 "--scenario-out", str(same)]) == 2
+    assert "is also an input file" in capsys.readouterr().err and not same.exists()
 
 
 @pytest.fixture

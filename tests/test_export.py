@@ -75,7 +75,8 @@ def test_export_without_geographic_reference_is_one_line(tmp_path, capsys):
     main(["generate", "--preset", "fig1", "-o", str(scn)])
     main(["plan", str(scn), "-a", "gap", "-o", str(plan)])
     assert main(["export", str(scn), str(plan), "--format", "qgc", "-o", str(tmp_path)]) == 2
-    assert "no geographic reference" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "no geographic reference" in err and str(scn) in err  # names the file
     assert main(["export", str(scn), str(plan), "--format", "kml", "-o", str(tmp_path),
                  "--origin", "2.35,48.85"]) == 0
     assert main(["export", str(scn), str(plan), "--format", "kml", "-o", str(tmp_path),
@@ -257,3 +258,25 @@ def test_kml_reads_back_with_fastkml_and_geojson_with_shapely(tmp_path):
     assert len(lines) == len(plan.flights())
     assert all(line.coords[0] == line.coords[-1] for line in lines)  # back at the depot
     assert sum(g.geom_type == "Point" for g in shapes) == s.num_targets
+
+
+def test_export_never_overwrites_an_input(tmp_path, capsys):
+    """An input named like an output (plan.geojson, u1-round01.waypoints) in
+    the output folder: refused before anything is written."""
+    scn = tmp_path / "s.json"
+    main(["generate", "--preset", "fig1", "--targets", "12", "-o", str(scn)])
+    for name, fmt in (("plan.geojson", "geojson"), ("plan.kml", "kml"),
+                      ("u1-round01.waypoints", "wpl"), ("u1-round01.plan", "qgc")):
+        plan = tmp_path / name
+        assert main(["plan", str(scn), "-a", "gap", "-o", str(plan)]) == 0
+        before = plan.read_bytes()
+        capsys.readouterr()
+        code = main(["export", str(scn), str(plan), "--format", fmt, "--origin", "8.5,47.4",
+                     "-o", str(tmp_path)])
+        err = capsys.readouterr().err
+        assert code == 2 and "is also an input file" in err and name in err, (name, err)
+        assert plan.read_bytes() == before
+        written = [p.name for p in tmp_path.iterdir() if p.suffix in (".plan", ".waypoints",
+                                                                      ".kml", ".geojson")]
+        assert written == [name], written  # nothing else was written either
+        plan.unlink()

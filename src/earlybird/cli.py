@@ -449,7 +449,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     inputs = [p for p in (args.scenario, args.settings) if p]
     check_output(args.output, inputs)
     if args.plot:
-        check_output(args.plot, [*inputs, args.output], option="--plot")
+        check_output(args.plot, [*inputs, args.output], option="--plot", image=True)
     scenario = _read(args.scenario, args.settings)
     if args.objective is not None:
         scenario = replace(scenario, weights=args.objective)
@@ -723,13 +723,20 @@ def _origin(text: str) -> tuple[float, float]:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from earlybird.io.export import export_plan
+    from earlybird.io.export import export_file_names, export_plan
 
     out = check_output_folder(args.output)
     scenario = _read(args.scenario, args.settings)
     if args.origin:
         scenario = replace(scenario, geo_origin=_origin(args.origin))
+    elif scenario.geo_origin is None:
+        raise InputError(f"{args.scenario}: has no geographic reference (geo.lon_0, "
+                         "geo.lat_0) for map missions: give --origin LON,LAT, or convert it "
+                         "from GeoJSON")
     plan = _load_plan(scenario, args.plan, can_force=False)  # never a mission of a bad plan
+    inputs = [p for p in (args.scenario, args.settings, args.plan) if p]
+    for name in export_file_names(scenario, plan, args.format):  # before any is written
+        check_output(out / name, inputs)
     try:
         files = export_plan(scenario, plan, args.format, out, altitude_m=args.altitude,
                             firmware=args.firmware, vehicle=args.vehicle,
@@ -759,7 +766,8 @@ def _cmd_timeline(args: argparse.Namespace) -> int:
     if args.output:
         check_output(args.output, inputs)
     if args.gantt:
-        check_output(args.gantt, [*inputs, args.output or ""], option="--gantt")
+        check_output(args.gantt, [*inputs, args.output or ""], option="--gantt",
+                     image=True)
     scenario = _read(args.scenario, args.settings)
     plan = _load_plan(scenario, args.plan, args.force)
     print(timeline_text(scenario, plan))
@@ -821,7 +829,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     inputs = [p for p in (args.scenario, args.settings, args.faults) if p]
     for path, option in ((args.plot, "--plot"), (args.json, "--json")):
         if path:
-            check_output(path, inputs, option=option)
+            check_output(path, inputs, option=option, image=option == "--plot")
+            inputs.append(path)  # two outputs are never one file
     policies = [p.strip() for p in args.policy.split(",") if p.strip()]
     bad = [p for p in policies if p not in POLICIES]
     if bad or not policies:
@@ -932,7 +941,8 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from earlybird.plotting import save_plan_figure
 
-    check_output(args.output, [p for p in (args.scenario, args.settings, args.plan) if p])
+    check_output(args.output, [p for p in (args.scenario, args.settings, args.plan) if p],
+                 image=True)
     scenario = _read(args.scenario, args.settings)
     plan = _load_plan(scenario, args.plan, args.force)
     save_plan_figure(scenario, plan, args.output)

@@ -43,6 +43,16 @@ def mission_file_stems(scenario: Scenario, plan: Plan) -> dict[tuple[int, int], 
             for u, k, _ in plan.flights()}
 
 
+def export_file_names(scenario: Scenario, plan: Plan, fmt: str) -> list[str]:
+    """The names of the files :func:`export_plan` writes in ``fmt``, in order."""
+    if fmt in ("qgc", "wpl"):
+        stems = mission_file_stems(scenario, plan)
+        suffix = ".plan" if fmt == "qgc" else ".waypoints"
+        return [f"{stems[u, k]}{suffix}" for u, k, _ in plan.flights()
+                if k >= plan.fixed_rounds]
+    return ["plan.geojson" if fmt == "geojson" else "plan.kml"]
+
+
 def export_plan(scenario: Scenario, plan: Plan, fmt: str, directory: str | os.PathLike[str],
                 altitude_m: float = 50.0, firmware: str = "px4",
                 vehicle: str = "multirotor", heading_deg: float | None = None) -> list[Path]:
@@ -66,28 +76,28 @@ def export_plan(scenario: Scenario, plan: Plan, fmt: str, directory: str | os.Pa
     yaw = math.nan if heading_deg is None else float(heading_deg)
     fences = geofence_polygons(scenario) if fmt == "qgc" else []
     written: list[Path] = []
+    names = iter(export_file_names(scenario, plan, fmt))
     if fmt in ("qgc", "wpl"):
-        stems = mission_file_stems(scenario, plan)
         for u, k, flight in plan.flights():
             if k < plan.fixed_rounds:
                 continue  # flown already (a mission in progress): no mission to fly
             items = _mission_items(scenario, u, flight, depots, targets, altitude_m, yaw)
             if fmt == "qgc":
-                path = inside(out, f"{stems[u, k]}.plan")
+                path = inside(out, next(names))
                 text = json.dumps(_qgc_plan(scenario, u, depots, items, FIRMWARE[firmware],
                                             VEHICLE[vehicle], fences), indent=1,
                                   allow_nan=False)
             else:
-                path = inside(out, f"{stems[u, k]}.waypoints")
+                path = inside(out, next(names))
                 text = _wpl(depots[u], items)
             atomic_write(path, text)
             written.append(path)
     elif fmt == "geojson":
-        path = inside(out, "plan.geojson")
+        path = inside(out, next(names))
         atomic_write(path, json.dumps(plan_geojson(scenario, plan), indent=1, allow_nan=False))
         written.append(path)
     else:
-        path = inside(out, "plan.kml")
+        path = inside(out, next(names))
         atomic_write(path, plan_kml(scenario, plan))
         written.append(path)
     return written

@@ -63,17 +63,27 @@ def inside(folder: Path, name: str) -> Path:
     return path
 
 
+IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".jpg", ".jpeg", ".tif", ".tiff", ".webp",
+                  ".eps", ".ps")
+"""The image formats that the figures are written in (by matplotlib), by suffix."""
+
+
 def check_output(path: str | os.PathLike[str], inputs: Iterable[str | os.PathLike[str]] = (),
-                 option: str = "-o") -> Path:
+                 option: str = "-o", image: bool = False) -> Path:
     """Check, before any work, that ``path`` can be written as a file.
 
     Refuses a folder, a path equal to one of ``inputs`` (it would overwrite
-    an input), and a folder that cannot be created or written. Creates the
-    missing parent folders.
+    an input), and a folder that cannot be created or written; with
+    ``image``, a suffix that is no image format (:data:`IMAGE_SUFFIXES`).
+    Creates the missing parent folders. An existing device, FIFO or socket
+    (``/dev/null``) is written into, never replaced (:func:`atomic_path`).
     """
     target = Path(path)
     if target.is_dir():
         raise InputError(f"{option}: {short(str(path))} is a folder; give a file name")
+    if image and target.suffix.lower() not in IMAGE_SUFFIXES and not _special(target):
+        raise InputError(f"{option}: {short(str(path))}: the image format is named by the "
+                         f"suffix, one of {', '.join(IMAGE_SUFFIXES)}")
     for source in inputs:
         if _same_file(target, Path(source)):
             raise InputError(f"{option}: {short(str(path))} is also an input file; refusing to "
@@ -108,18 +118,48 @@ def check_output_folder(path: str | os.PathLike[str], option: str = "-o") -> Pat
 
 
 def _same_file(a: Path, b: Path) -> bool:
+    """Whether two paths name one file (also one that does not exist yet)."""
     try:
+        if a.resolve() == b.resolve():
+            return True
         return a.exists() and b.exists() and os.path.samefile(a, b)
     except OSError:
-        return a.resolve() == b.resolve()
+        return False
+
+
+def _special(path: Path) -> bool:
+    """An existing file that is not a regular one: a device, a FIFO, a socket."""
+    try:
+        return path.exists() and not path.is_file()
+    except OSError:
+        return False
 
 
 @contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """A new, uniquely named temporary path beside ``path`` (same suffix, so
     that writers which go by the extension work) that replaces ``path`` when
-    the block ends without an error, and is removed otherwise."""
+    the block ends without an error, and is removed otherwise.
+
+    An existing target that is not a regular file (``/dev/null``, a FIFO) is
+    never renamed over: the temporary file is made in the temporary folder and
+    its bytes are then written into the target.
+    """
     target = Path(path)
+    if _special(target):
+        import shutil
+        import tempfile
+
+        fd, name = tempfile.mkstemp(suffix=target.suffix or ".tmp", prefix=".earlybird.")
+        os.close(fd)
+        tmp = Path(name)
+        try:
+            yield tmp
+            with tmp.open("rb") as src, target.open("wb") as out:
+                shutil.copyfileobj(src, out)
+        finally:
+            tmp.unlink(missing_ok=True)
+        return
     while True:
         tmp = target.with_name(f".{target.stem[:40]}.{secrets.token_hex(6)}{target.suffix}")
         try:  # created here, exclusively, with the user's umask

@@ -7,10 +7,11 @@ saving one never changes matplotlib's global backend or state.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 from typing import Any
 
 from earlybird.colours import DRONE_COLOURS
-from earlybird.io.files import atomic_path
+from earlybird.io.files import IMAGE_SUFFIXES, atomic_path
 
 
 def label(text: str) -> str:
@@ -30,6 +31,8 @@ def new_figure(**kwargs: Any) -> Any:
 
 
 def save_figure(fig: Any, path: str | os.PathLike[str], dpi: int = 110) -> None:
-    """Write ``fig`` to ``path`` (format from its extension) atomically."""
+    """Write ``fig`` to ``path`` (format from its extension, PNG for a device
+    such as ``/dev/null``) atomically."""
+    suffix = Path(path).suffix.lower().lstrip(".")
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi)
+        fig.savefig(tmp, dpi=dpi, format=suffix if f".{suffix}" in IMAGE_SUFFIXES else "png")
