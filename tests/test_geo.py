@@ -135,6 +135,13 @@ def test_a_null_id_is_no_id():
     assert [t.id for t in s.targets] == ["t1", "t2", "named"]
 
 
+def test_made_up_ids_never_collide_with_given_ones():
+    data = _collection(0, extra=[_feature(id=None), _feature(id="t1", coords=(LON0, LAT0 + 0.01)),
+                                 _feature(id=None, coords=(LON0 + 0.01, LAT0))])
+    s = scenario_from_geojson(data, "in.geojson", SETTINGS)
+    assert [t.id for t in s.targets] == ["t2", "t1", "t3"]
+
+
 @pytest.mark.parametrize(("crs", "named"), [
     ({"type": "name", "properties": {"name": "urn:ogc:def:crs:EPSG::28355"}}, "EPSG:28355"),
     ({"type": "name", "properties": {"name": "EPSG:3857"}}, "EPSG:3857"),

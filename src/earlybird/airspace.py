@@ -119,6 +119,11 @@ class Airspace:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "no_fly", tuple(self.no_fly))
+        from earlybird.scenario import MAX_ZONES
+
+        if len(self.no_fly) > MAX_ZONES:
+            raise ValueError(f"no_fly: at most {MAX_ZONES:,} zones (the leg matrix grows with "
+                             f"them), got {len(self.no_fly):,}")
         seen: set[str] = set()
         for zone in self.no_fly:
             if not isinstance(zone, Zone):

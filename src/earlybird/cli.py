@@ -43,6 +43,9 @@ def _read(path: str, settings: str | None = None, rounds: int | None = None) -> 
         from earlybird.io.geo import load_settings, read_geojson
 
         return read_geojson(path, load_settings(settings), rounds=rounds)
+    if settings:
+        raise InputError(f"--settings: applies to GeoJSON input only, and {path} is an "
+                         "earlybird.scenario/1 file (edit it instead)")
     return read_scenario(path)
 
 
@@ -85,6 +88,18 @@ def _seconds(text: str) -> float:
                                          else f"must be a number of seconds, got {text!r}"
                                          ) from None
     return value
+
+
+def _weights(text: str) -> str | tuple[float, ...]:
+    """``--weights``: ac, tc, or one weight per round (``3,2,1`` or ``[3, 2, 1]``)."""
+    if text.strip().lower() in ("ac", "tc"):
+        return text.strip().lower()
+    items = [item.strip() for item in text.strip().strip("[]").split(",") if item.strip()]
+    try:
+        return tuple(float(item) for item in items)
+    except ValueError:
+        raise InputError(f"--weights: expected ac, tc or numbers such as 3,2,1, got "
+                         f"{text!r}") from None
 
 
 def _seconds_or_zero(text: str) -> float:
@@ -248,12 +263,16 @@ def _parser() -> argparse.ArgumentParser:
                         help="SQLite results store (default results/experiments.sqlite)")
         p_.add_argument("--small", action="store_true",
                         help="the quick version: <= 30 targets, 2 seeds, 5 s limits")
-    exp_run.add_argument("--seeds", type=int, default=None, metavar="K")
-    exp_run.add_argument("--workers", type=int, default=None, metavar="W")
+    exp_run.add_argument("--seeds", type=int, default=None, metavar="K",
+                         help="seeds 1..K of every scenario (default: the definition's)")
+    exp_run.add_argument("--workers", type=int, default=None, metavar="W",
+                         help="local processes (default and at most: the cores, and no more "
+                              "than the runs left)")
     exp_run.add_argument("--dask", metavar="ADDRESS", help="tcp://host:8786: run on Dask")
     exp_run.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
                          help="--dask: seconds to wait for the scheduler (default 10)")
-    exp_run.add_argument("--retry-failed", action="store_true")
+    exp_run.add_argument("--retry-failed", action="store_true",
+                         help="run again the runs stored as failed (default: keep them)")
     exp_run.add_argument("--baseline", action="store_true",
                          help="also run the VRP baseline pyvrp_rounds.py (1 s per round)")
     exp_run.add_argument("--peer", metavar="PATH",
@@ -431,6 +450,8 @@ def reach_hint(scenario: Scenario) -> str:
 def _cmd_generate(args: argparse.Namespace) -> int:
     check_output(args.output)
     overrides = {f.name: getattr(args, f.name) for f in fields(ScenarioParams)}
+    if overrides["weights"] is not None:
+        overrides["weights"] = _weights(overrides["weights"])
     try:
         scenario = generate_scenario(args.preset, seed=args.seed, **overrides)
     except ValueError as exc:
@@ -896,12 +917,16 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
                 raise InputError(f"--peer: the baseline script pyvrp_rounds.py is needed for "
                                  f"--baseline, got {peer!r} (--peer PATH or EARLYBIRD_PEER)")
             os.environ["EARLYBIRD_PEER"] = os.path.abspath(peer)  # read by the workers
-    else:
-        check_output_folder(args.output)
     exp = load_experiment(args.name)
     if args.small:
         exp = exp.small()
-    store = ResultStore(args.store)
+    store = ResultStore(args.store, create=args.experiment_command == "run")
+    if args.experiment_command == "report":
+        try:
+            check_output_folder(args.output)
+        except InputError:
+            store.close()
+            raise
     try:
         if args.experiment_command == "run":
             from earlybird.experiments.runner import pending_tasks, run_experiment

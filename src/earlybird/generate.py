@@ -72,6 +72,14 @@ def generate_scenario(preset: str = "paper", seed: int = 0, **overrides: Any) ->
         raise ValueError(f"side_m: must be > 0, got {p.side_m}")
     if p.no_fly < 0:
         raise ValueError(f"no_fly: must be >= 0, got {p.no_fly}")
+    from earlybird.scenario import MAX_DRONES, MAX_ROUNDS, MAX_TARGETS, MAX_ZONES
+
+    for what, count, limit in (("targets", p.targets, MAX_TARGETS),
+                               ("drones", p.drones, MAX_DRONES),
+                               ("rounds", p.rounds, MAX_ROUNDS),
+                               ("no_fly", p.no_fly, MAX_ZONES)):
+        if count > limit:  # before anything is drawn
+            raise ValueError(f"{what}: at most {limit:,}, got {count:,}")
     rng = np.random.default_rng(seed)
     xy = rng.uniform(0.0, p.side_m, size=(p.targets, 2))
     drones = tuple(

@@ -13,7 +13,6 @@ plan repaired) and reports what changed in each drone's next flight.
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -39,14 +38,9 @@ class Events:
 
 
 def read_events(path: str | os.PathLike[str]) -> Events:
-    source = str(path)
-    try:
-        data = json.loads(open(path, encoding="utf-8").read())
-    except OSError as exc:
-        raise InputError(f"{source}: cannot read ({exc.strerror or exc})") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{source}: not valid JSON ({exc})") from None
-    return events_from_dict(data, source)
+    from earlybird.io.inputs import load_json
+
+    return events_from_dict(load_json(path), str(path))
 
 
 def events_from_dict(data: Any, source: str = "<events>") -> Events:

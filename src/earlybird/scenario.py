@@ -91,6 +91,16 @@ class Target:
                 raise ValueError(f"{owner}: {name} must be >= 0, got {short(value)}")
 
 
+MAX_ROUNDS = 1000
+"""The most rounds a scenario may have (solvers keep per-round arrays)."""
+MAX_DRONES = 10_000
+"""The most drones a scenario may have."""
+MAX_TARGETS = 1_000_000
+"""The most targets a scenario may have."""
+MAX_ZONES = 10_000
+"""The most no-fly zones an airspace may have (its leg matrix grows with them)."""
+
+
 def round_weights(weights: Weights, rounds: int) -> NDArray[np.float64]:
     """The weights w(1..N) of Eq. (1) as an array of length ``rounds``.
 
@@ -145,6 +155,12 @@ class Scenario:
             raise ValueError(f"rounds: must be an integer >= 1, got {short(self.rounds)}")
         if self.rounds < 1:
             raise ValueError(f"rounds: must be an integer >= 1, got {short(self.rounds)}")
+        for what, count, limit in (("rounds", self.rounds, MAX_ROUNDS),
+                                   ("drones", len(self.drones), MAX_DRONES),
+                                   ("targets", len(self.targets), MAX_TARGETS)):
+            if count > limit:
+                raise ValueError(f"{what}: at most {limit:,} (every solver's time and memory "
+                                 f"grow with it), got {count:,}")
         if not self.drones:
             raise ValueError("drones: a scenario needs at least one drone, got none")
         if not self.targets:

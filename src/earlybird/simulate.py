@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
@@ -56,6 +55,9 @@ from earlybird.validate import is_finite_number
 
 POLICIES = ("static", "replan")
 
+
+MAX_NEW_TARGETS_PER_HOUR = 1000.0
+"""The most targets a simulation reports per hour (each is planned for)."""
 
 @dataclass(frozen=True)
 class Faults:
@@ -80,6 +82,9 @@ class Faults:
         for name in ("energy_sigma", "new_targets_per_hour", "new_target_value"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must be >= 0, got {short(getattr(self, name))}")
+        if self.new_targets_per_hour > MAX_NEW_TARGETS_PER_HOUR:
+            raise ValueError(f"new_targets_per_hour: at most {MAX_NEW_TARGETS_PER_HOUR:g}, got "
+                             f"{short(self.new_targets_per_hour)}")
         if not 0.0 <= self.reserve < 1.0:
             raise ValueError(f"reserve: must be in [0, 1), got {short(self.reserve)}")
 
@@ -99,15 +104,9 @@ class Faults:
 
 
 def read_faults(path: str | os.PathLike[str]) -> Faults:
-    source = str(path)
-    try:
-        with open(path, "rb") as handle:
-            data = tomllib.load(handle)
-    except OSError as exc:
-        raise InputError(f"{source}: cannot read ({exc.strerror or exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{source}: not valid TOML ({exc})") from None
-    return Faults.from_dict(data, source)
+    from earlybird.io.inputs import load_toml
+
+    return Faults.from_dict(load_toml(path), str(path))
 
 
 @dataclass

@@ -193,7 +193,8 @@ def run_experiment(experiment: Experiment, store: ResultStore, *, seeds: int | N
 def _local(payloads: list[dict[str, Any]], workers: int | None) -> Iterable[dict[str, Any]]:
     if not payloads:
         return
-    workers = workers or os.cpu_count() or 1
+    # no more processes than the machine has cores and the run has tasks
+    workers = max(1, min(workers or os.cpu_count() or 1, os.cpu_count() or 1, len(payloads)))
     if workers == 1:
         for payload in payloads:
             yield run_task(payload)

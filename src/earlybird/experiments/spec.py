@@ -100,11 +100,13 @@ def list_experiments() -> list[Experiment]:
 def load_experiment(name: str) -> Experiment:
     """A shipped experiment by name, or a definition file by path."""
     definitions = _definitions()
+    from earlybird.io.inputs import load_json
+
     if name in definitions:
         data = json.loads(definitions[name].read_text())
         source = f"definitions/{name}.json"
     elif Path(name).is_file():
-        data = json.loads(Path(name).read_text())
+        data = load_json(name)
         source = name
     else:
         raise InputError(f"experiment: unknown experiment {name!r} "

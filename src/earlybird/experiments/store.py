@@ -40,10 +40,13 @@ CREATE INDEX IF NOT EXISTS runs_experiment ON runs (experiment);
 class ResultStore:
     """Runs of experiments, one row each, in an SQLite file."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, create: bool = True):
         self.path = Path(path)
         if self.path.is_dir():
             raise InputError(f"--store: {path} is a folder; give an SQLite file")
+        if not create and not self.path.is_file():
+            raise InputError(f"--store: {path}: no such results store (experiment run "
+                             "makes it)")
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._db = sqlite3.connect(self.path, timeout=30)

@@ -25,9 +25,7 @@ farther than :data:`MAX_RADIUS_M` from the centre are refused.
 
 from __future__ import annotations
 
-import json
 import os
-import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -75,16 +73,10 @@ def load_settings(path: str | os.PathLike[str] | None) -> dict[str, Any]:
     """Settings from a JSON or TOML file (by extension; JSON otherwise)."""
     if path is None:
         return {}
+    from earlybird.io.inputs import load_json, load_toml
+
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"{source}: cannot read ({exc.strerror or exc})") from None
-    try:
-        data = tomllib.loads(text) if source.endswith(".toml") else json.loads(text)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"{source}: not valid {'TOML' if source.endswith('.toml') else 'JSON'}"
-                         f" ({exc})") from None
+    data = load_toml(path) if source.endswith(".toml") else load_json(path)
     if not isinstance(data, dict):
         raise InputError(f"{source}: settings must be an object, got {short(data)}")
     return data
@@ -93,17 +85,10 @@ def load_settings(path: str | os.PathLike[str] | None) -> dict[str, Any]:
 def read_geojson(path: str | os.PathLike[str], settings: Mapping[str, Any] | None = None,
                  **overrides: Any) -> Scenario:
     """A planar :class:`Scenario` from a GeoJSON FeatureCollection (module docstring)."""
+    from earlybird.io.inputs import load_json
+
     source = str(path)
-    try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{source}: not UTF-8 text (byte {exc.start}: {exc.reason}); GeoJSON "
-                         "is UTF-8 (RFC 7946)") from None
-    except OSError as exc:
-        raise InputError(f"{source}: cannot read ({exc.strerror or exc})") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{source}: not valid GeoJSON (JSON error at line {exc.lineno}: "
-                         f"{exc.msg})") from None
+    data = load_json(path, "GeoJSON")
     return scenario_from_geojson(data, source, settings, **overrides)
 
 
@@ -176,6 +161,16 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
     default_hover = conf.get("hover_s", 0.0)
     drones: list[Drone] = []
     targets: list[Target] = []
+    given = {str(p["id"]) for _, p in props if p.get("id") is not None}
+
+    def new_id(prefix: str, count: int) -> str:
+        """``prefix`` + the next number, never an id given in the file."""
+        k = count + 1
+        while f"{prefix}{k}" in given:
+            k += 1
+        given.add(f"{prefix}{k}")
+        return f"{prefix}{k}"
+
     for k, ((where, p), role) in enumerate(zip(props, roles, strict=True)):
         xy = (float(x[k]), float(y[k]))
         if role == "depot":
@@ -190,7 +185,8 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
             battery = _num(source, where, "battery", spec["battery"])
             speed = _num(source, where, "speed_mps", spec["speed_mps"])
             try:
-                drones.append(Drone(id=str(p.get("id", f"u{len(drones) + 1}")), depot=xy,
+                drones.append(Drone(id=str(p["id"]) if "id" in p else new_id("u", len(drones)),
+                                    depot=xy,
                                     battery=battery, speed_mps=speed))
             except ValueError as exc:
                 raise InputError(f"{source}: {where}: {exc}") from None
@@ -198,7 +194,8 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
             hover = _num(source, where, "hover_s", p.get("hover_s", default_hover))
             value = _num(source, where, "value", p.get("value", 1.0))
             try:
-                targets.append(Target(id=str(p.get("id", f"t{len(targets) + 1}")), xy=xy,
+                targets.append(Target(id=str(p["id"]) if "id" in p
+                                      else new_id("t", len(targets)), xy=xy,
                                       hover_s=hover, value=value))
             except ValueError as exc:
                 raise InputError(f"{source}: {where}: {exc}") from None
@@ -353,12 +350,10 @@ def is_geojson(path: str | os.PathLike[str]) -> bool:
     """Whether a file holds GeoJSON rather than ``earlybird.scenario/1``."""
     if str(path).lower().endswith((".geojson", ".geo.json")):
         return True
-    try:
-        with open(path, encoding="utf-8") as handle:
-            head = handle.read(4096)
-    except (OSError, UnicodeDecodeError):  # the reader then says what is wrong
-        return False
-    return '"FeatureCollection"' in head and "earlybird.scenario/1" not in head
+    from earlybird.io.inputs import head
+
+    start = head(path)  # '' when unreadable: the reader then says what is wrong
+    return '"FeatureCollection"' in start and "earlybird.scenario/1" not in start
 
 
 def _point(lonlat: np.ndarray, properties: dict[str, Any]) -> dict[str, Any]:

@@ -20,10 +20,9 @@ from earlybird.scenario import Drone, Scenario, Target
 def read_top(path: str | os.PathLike[str]) -> Scenario:
     """Read a TOP instance as a one-round ``tc`` scenario."""
     source = str(path)
-    try:
-        lines = [ln.split() for ln in Path(path).read_text().splitlines() if ln.strip()]
-    except OSError as exc:
-        raise InputError(f"{source}: cannot read ({exc.strerror or exc})") from None
+    from earlybird.io.inputs import read_text
+
+    lines = [ln.split() for ln in read_text(path, "TOP").splitlines() if ln.strip()]
     header: dict[str, float] = {}
     for k, key in enumerate(("n", "m", "tmax")):
         if k >= len(lines) or len(lines[k]) != 2 or lines[k][0] != key:
@@ -31,6 +30,11 @@ def read_top(path: str | os.PathLike[str]) -> Scenario:
                              f"{' '.join(lines[k]) if k < len(lines) else 'end of file'!r}")
         header[key] = _number(source, k + 1, key, lines[k][1])
     n, m, tmax = int(header["n"]), int(header["m"]), header["tmax"]
+    from earlybird.scenario import MAX_DRONES
+
+    if not 1 <= m <= MAX_DRONES:
+        raise InputError(f"{source}: m: the number of vehicles must be in 1..{MAX_DRONES:,}, "
+                         f"got {m:,}")
     rows = lines[3:]
     if len(rows) != n or n < 3:
         raise InputError(f"{source}: n: the header says {n} points, the file has {len(rows)}")

@@ -111,6 +111,10 @@ def serve(host: str = "127.0.0.1", port: int = 8765, data: str | Path | None = N
         raise InputError(f"--port: must be in 1..65535, got {port}")
     if workers < 1:
         raise InputError(f"--workers: must be >= 1, got {workers}")
+    cores = os.cpu_count() or 1
+    if workers > 4 * cores:
+        raise InputError(f"--workers: at most {4 * cores} on this machine ({cores} cores; each "
+                         f"worker plans on one), got {workers}")
     if not max_upload_mb > 0:
         raise InputError(f"--max-upload-mb: must be > 0, got {max_upload_mb}")
     from earlybird.solvers.params import MAX_TIME_LIMIT_S
