@@ -411,7 +411,21 @@ def test_commands_refuse_a_plan_the_checker_rejects(tmp_path, capsys, planned_fi
         capsys.readouterr()
     else:
         assert "--force" in err
-        assert run(capsys, *argv, "--force")[0] == 0
+        code, stdout, err = run(capsys, *argv, "--force")
+        assert code == 0 and "is infeasible" in err and "shown anyway (--force)" in err
+
+
+def test_forced_infeasible_plans_say_so_and_get_no_gap(tmp_path, capsys, planned_files):
+    scn, plan = planned_files
+    _infeasible(plan, "battery")
+    code, stdout, _ = run(capsys, "bound", scn, plan, "--force", "--no-routes", "--json")
+    out = json.loads(stdout)
+    assert code == 0 and out["gap"] is None and out["plan_feasible"] is False
+    code, stdout, _ = run(capsys, "bound", scn, plan, "--force", "--no-routes")
+    assert "no gap: the plan is infeasible" in stdout and "certified" not in stdout
+    html = tmp_path / "r.html"
+    assert run(capsys, "report", scn, plan, "-o", html, "--force")[0] == 0
+    assert "This plan is infeasible" in html.read_text()
 
 
 def test_output_equal_to_an_input_is_refused(capsys, planned_files):

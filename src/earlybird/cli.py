@@ -539,7 +539,8 @@ def _cmd_bound(args: argparse.Namespace) -> int:
     import json
 
     scenario = _read(args.scenario, args.settings)
-    plan = _load_plan(scenario, args.plan, args.force) if args.plan else None
+    problems: list[str] = []
+    plan = _load_plan(scenario, args.plan, args.force, problems=problems) if args.plan else None
     if args.time_limit is not None and not args.time_limit >= 0:
         raise InputError(f"--time-limit: must be >= 0, got {args.time_limit}")
     bounds = _bounds(scenario, args.tsp, candidates=args.candidates)
@@ -561,18 +562,22 @@ def _cmd_bound(args: argparse.Namespace) -> int:
             out["tight"] = best_key
         for key, run in runs.items():
             out[f"{key}_run"] = run
+        if plan is not None:
+            out["plan_feasible"] = not problems
         if plan is not None and best_key is not None:
             value = _clean_bound(valid[best_key])
             w = plan.metrics.weighted_coverage
-            out["gap"] = 0.0 if value <= 0 else max(0.0, (value - w) / value)
+            out["gap"] = None if problems else (0.0 if value <= 0
+                                                else max(0.0, (value - w) / value))
         print(json.dumps(out))
         return 0 if valid else EXIT_BAD_INPUT
     for key, value in bounds.items():
         value = _clean_bound(value)
         line = f"{labels[key]:<48} W <= {value:.6g}"
         if plan is not None:
-            line += f"   plan W = {plan.metrics.weighted_coverage:.6g}, " + _gap_text(
-                value, plan.metrics.weighted_coverage, key)
+            line += f"   plan W = {plan.metrics.weighted_coverage:.6g}, " + (
+                "no gap (the plan is infeasible)" if problems
+                else _gap_text(value, plan.metrics.weighted_coverage, key))
         print(line)
     for line in lines:
         print(f"  {line}")
@@ -580,7 +585,8 @@ def _cmd_bound(args: argparse.Namespace) -> int:
         value = _clean_bound(valid[best_key])
         line = f"{'best bound (' + best_key + ')':<48} W <= {value:.6g}"
         if plan is not None:
-            line += "   " + _gap_text(value, plan.metrics.weighted_coverage, best_key)
+            line += "   " + ("no gap: the plan is infeasible" if problems
+                             else _gap_text(value, plan.metrics.weighted_coverage, best_key))
         print(line)
     if not bounds:
         return EXIT_BAD_INPUT
@@ -665,9 +671,10 @@ def _gap_text(bound: float, w: float, key: str) -> str:
 
 
 def _load_plan(scenario: Scenario, path: str, force: bool = False,
-               can_force: bool = True) -> Plan:
+               can_force: bool = True, problems: list[str] | None = None) -> Plan:
     """A plan file, checked against the scenario first: a plan that fails the
-    checker is refused (one line, the first problem) unless ``force``."""
+    checker is refused (one line, the first problem) unless ``force``; then
+    a warning says so on stderr, and ``problems`` (when given) gets them."""
     from earlybird.check import check_plan
 
     data = read_plan_dict(path)
@@ -679,6 +686,11 @@ def _load_plan(scenario: Scenario, path: str, force: bool = False,
                          f"{report.problems[0]}" + (f" (and {more} more)" if more else "")
                          + "; see earlybird check"
                          + (", or --force to inspect it anyway" if can_force else ""))
+    if report.problems:
+        print(f"earlybird: warning: {path} is infeasible ({report.problems[0]}); shown "
+              "anyway (--force)", file=sys.stderr)
+        if problems is not None:
+            problems.extend(str(p) for p in report.problems)
     return plan
 
 
@@ -775,7 +787,9 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
     check_output(args.output, [p for p in (args.scenario, args.settings, args.plan) if p])
     scenario = _read(args.scenario, args.settings)
-    write_plan_report(scenario, _load_plan(scenario, args.plan, args.force), args.output)
+    problems: list[str] = []
+    plan = _load_plan(scenario, args.plan, args.force, problems=problems)
+    write_plan_report(scenario, plan, args.output, problems)
     print(f"wrote {args.output}")
     return 0
 

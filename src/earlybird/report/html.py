@@ -8,6 +8,8 @@ all; targets have tooltips with their round, drone and inspection time.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import html
 import json
 import os
@@ -29,7 +31,7 @@ body{font:14px system-ui,sans-serif;margin:0;display:flex;height:100vh}
 table{border-collapse:collapse;width:100%}td{padding:2px 4px;border-bottom:1px solid #eee}
 .legend span{display:inline-block;width:12px;height:12px;margin-right:4px}
 </style></head><body>
-<div id="side"><h3>__TITLE__</h3>
+<div id="side"><h3>__TITLE__</h3>__WARNING__
 <label>Round <select id="round"></select></label>
 <p id="status"></p><table id="metrics"></table><h4>Drones</h4><div class="legend" id="legend"></div>
 </div><div id="map"><svg id="svg" xmlns="http://www.w3.org/2000/svg"></svg></div>
@@ -95,8 +97,9 @@ show(h ? h[1] : 0);
 """
 
 
-def plan_report_html(scenario: Scenario, plan: Plan) -> str:
-    """The report as one HTML string."""
+def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = ()) -> str:
+    """The report as one HTML string; ``problems``: what the checker found
+    wrong with the plan (a report made with ``--force``), shown at the top."""
     times = flight_times(scenario, plan)
     first: dict[int, tuple[int, int, float]] = {}
     flights = []
@@ -143,9 +146,16 @@ def plan_report_html(scenario: Scenario, plan: Plan) -> str:
                .replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026"))
     title = html.escape(f"{scenario.name or 'earlybird plan'}: {plan.algorithm}")
     # One pass, so that a name containing "__DATA__" stays text.
-    fill = {"__TITLE__": title, "__DATA__": payload}
-    return re.sub("__TITLE__|__DATA__", lambda m: fill[m.group(0)], _TEMPLATE)
+    warning = ""
+    if problems:
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        warning = ('<p id="infeasible" style="background:#fdd;border:1px solid #c00;padding:6px">'
+                   "<b>This plan is infeasible</b>: the checker refuses it, so it cannot be "
+                   f"flown as shown. {html.escape(problems[0])}{more}</p>")
+    fill = {"__TITLE__": title, "__DATA__": payload, "__WARNING__": warning}
+    return re.sub("__TITLE__|__DATA__|__WARNING__", lambda m: fill[m.group(0)], _TEMPLATE)
 
 
-def write_plan_report(scenario: Scenario, plan: Plan, path: str | os.PathLike[str]) -> None:
-    atomic_write(path, plan_report_html(scenario, plan))
+def write_plan_report(scenario: Scenario, plan: Plan, path: str | os.PathLike[str],
+                      problems: Sequence[str] = ()) -> None:
+    atomic_write(path, plan_report_html(scenario, plan, problems))
