@@ -153,8 +153,10 @@ def test_gap_flag_is_for_opt_only(tmp_path, capsys):
     run(capsys, "generate", "--preset", "fig1", "-o", scn)
     code, _, err = run(capsys, "plan", scn, "-a", "gap", "--gap", 0.1, "-o", tmp_path / "p")
     assert code == 2 and "--gap: applies to -a opt only" in err
-    code, _, err = run(capsys, "plan", scn, "-a", "opt", "--time-limit", -1, "-o", tmp_path / "p")
-    assert code == 2 and "--time-limit: must be > 0, got -1.0" in err
+    with pytest.raises(SystemExit) as exc:  # a usage error, as argparse says them
+        run(capsys, "plan", scn, "-a", "opt", "--time-limit", -1, "-o", tmp_path / "p")
+    assert exc.value.code == 2
+    assert "argument --time-limit: must be > 0, got -1" in capsys.readouterr().err
 
 
 def _interrupt(argv, after_s, signals=1):

@@ -499,3 +499,32 @@ def test_one_server_per_data_folder(tmp_path):
                 TestClient(create_app(tmp_path, workers=1), base_url=LOCAL):
             pass
     assert not data_in_use(tmp_path)
+
+
+def test_the_openapi_document_says_what_errors_really_look_like(client):
+    spec = client.get("/openapi.json").json()
+    assert "HTTPValidationError" not in spec["components"]["schemas"]
+    error_schema = spec["components"]["schemas"]["ErrorOut"]
+    assert error_schema["required"] == ["error"]
+    sid = client.post("/api/scenarios", json={"scenario": small(1)}).json()["id"]
+    cases = [  # (method, path template, the concrete request, the code it gets)
+        ("post", "/api/scenarios", dict(json={"scenario": {"format": "x"}}), 400),
+        ("post", "/api/scenarios", dict(json={}), 422),
+        ("post", "/api/scenarios", dict(content=b"[" + b"1," * 1_100_000 + b"1]",
+                                        headers=JSON), 413),
+        ("post", "/api/scenarios", dict(json={"scenario": small(1)},
+                                        headers={"Origin": "http://evil.example"}), 403),
+        ("get", "/api/jobs", dict(headers={"Host": "evil.example"}), 421),
+        ("get", "/api/jobs/{job_id}", dict(), 404),
+        ("post", "/api/jobs", dict(json={"scenario_id": sid, "method": "x"}), 400),
+    ]
+    for method, template, kwargs, code in cases:
+        path = template.replace("{job_id}", "0123456789abcdef")
+        r = getattr(client, method)(path, **kwargs)
+        assert r.status_code == code, (template, r.text)
+        documented = spec["paths"][template][method]["responses"]
+        assert str(code) in documented, (template, code)
+        assert documented[str(code)]["content"]["application/json"]["schema"] == {
+            "$ref": "#/components/schemas/ErrorOut"}
+        body = r.json()
+        assert set(body) == {"error"} and isinstance(body["error"], str), body

@@ -114,7 +114,9 @@ def test_load_plan_rounds_zone_replan_and_missions(server, browser, tmp_path):
     pw.expect(page.locator("#progress")).to_contain_text("done")
     print(f"paper-650: Plan pressed to plan drawn in {shown_s:.2f} s")
     pw.expect(page.locator("#metrics")).to_contain_text("650 of 650")
-    assert page.locator("#round option").count() == 21  # all, 1..20
+    job = _api(server, f"/api/jobs/{page.evaluate('state.job.id')}/flights")
+    last = max(f["round"] for f in job["flights"])  # options up to it, never all N
+    assert page.locator("#round option").count() == 1 + last  # all, 1..last
     all_rounds = _paths_without_fill(page)
     page.select_option("#round", "1")
     first_round = _paths_without_fill(page)
@@ -202,4 +204,30 @@ def test_hostile_ids_stay_text(server, browser, tmp_path):
     assert page.evaluate("window.__pwned") is None
     assert page.locator("img[src=x], #side b, .leaflet-tooltip b").count() == 0
     assert "<script>window.__pwned=2</script>" in page.locator("#drones").text_content()
+    page.close()
+
+
+def test_missions_without_a_map_origin_say_so_then_take_one(server, browser, tmp_path):
+    """A planar scenario planned with no origin: Missions shows why it cannot
+    download; the origin typed afterwards serves that same job."""
+    from earlybird.generate import generate_scenario
+    from earlybird.io.formats import scenario_to_dict
+
+    path = tmp_path / "planar.json"
+    path.write_text(json.dumps(scenario_to_dict(generate_scenario("fig1", seed=3,
+                                                                   targets=10))))
+    page = browser.new_page(viewport={"width": 1366, "height": 768}, accept_downloads=True)
+    page.goto(server)
+    pw.expect(page.locator("#server")).to_contain_text("v")
+    page.set_input_files("#file", str(path))
+    page.click("#plan")
+    pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
+    page.click("#dl-missions")
+    pw.expect(page.locator("#message")).to_contain_text("missions need a map origin")
+    page.fill("#origin", "8.54, 47.37")
+    with page.expect_download() as download:
+        page.click("#dl-missions")
+    saved = tmp_path / "m.zip"
+    download.value.save_as(saved)
+    assert any(n.endswith(".plan") for n in zipfile.ZipFile(saved).namelist())
     page.close()

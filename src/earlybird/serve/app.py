@@ -41,7 +41,7 @@ from importlib.resources import files
 from pathlib import Path
 from typing import Any, Literal
 
-from fastapi import FastAPI, Request
+from fastapi import FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import HTMLResponse, JSONResponse, RedirectResponse, Response
 from fastapi.staticfiles import StaticFiles
@@ -79,6 +79,27 @@ class ApiError(Exception):
         super().__init__(message)
         self.status = status
         self.message = message
+
+
+# error bodies -------------------------------------------------------------
+class ErrorOut(BaseModel):
+    """Every refusal: the command line's one-line message."""
+
+    error: str = Field(description="one line saying what is wrong (the field, the value)")
+
+
+ERRORS: dict[int | str, dict[str, Any]] = {
+    code: {"model": ErrorOut, "description": text} for code, text in (
+        (400, "bad input: a scenario, settings, events or job parameter the command line "
+              "would refuse"),
+        (401, "a token server: no or a wrong token"),
+        (403, "a state-changing request from another site (Origin)"),
+        (404, "no such scenario or job"),
+        (409, "the job is not in a state that allows this"),
+        (413, "the request body is over --max-upload-mb"),
+        (421, "a Host this server does not answer (DNS rebinding)"),
+        (422, "a body that is not JSON or does not have the documented shape"))}
+"""The error responses every endpoint documents (all ``{"error": ...}``)."""
 
 
 # request bodies ----------------------------------------------------------
@@ -225,7 +246,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
                 store.interrupt_unfinished()
 
     app = FastAPI(title="earlybird", version=__version__, lifespan=lifespan, docs_url=None,
-                  redoc_url=None,
+                  redoc_url=None, responses=ERRORS,
                   description="Plan multi-round drone inspection flights that see targets "
                               "early: create a scenario, start a planning job, follow it, "
                               "download its missions, replan between rounds.")
@@ -477,13 +498,23 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
     @app.get("/api/jobs/{job_id}/download/{name}", tags=["results"])
     def download(job_id: str,
                  name: Literal["plan.json", "scenario.json", "missions.zip", "report.html",
-                               "plan.geojson", "plan.kml"]) -> Response:
+                               "plan.geojson", "plan.kml"],
+                 origin: str | None = Query(
+                     None, description="LON,LAT: the map origin for a scenario in metres "
+                                       "that has none (map downloads need one)")) -> Response:
         """The plan, its scenario, the missions (a zip of QGC ``.plan`` and WPL
         files per drone and round still to fly, KML, GeoJSON, the plan and
         the scenario), or the HTML report."""
         from earlybird.io.formats import plan_from_dict, scenario_to_dict
 
         job, sid, scenario = with_plan(job_id)
+        if origin is not None:
+            lonlat = _parse_origin(origin)
+            if scenario.geo_origin is not None and \
+                    tuple(scenario.geo_origin) != lonlat:
+                raise ApiError(400, "origin: the scenario has its own map origin "
+                                    f"{list(scenario.geo_origin)}; its coordinates depend on it")
+            scenario = replace(scenario, geo_origin=lonlat)
         stem = f"earlybird-{job_id}"
         if name == "plan.json":
             return _attachment(json.dumps(job["plan"], indent=1), f"{stem}-plan.json",
@@ -561,6 +592,18 @@ class _BodyLimit:
             return await receive()
 
         await self.app(scope, replay, send)
+
+
+def _parse_origin(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        lon, lat = (float(p) for p in parts)
+    except ValueError:
+        raise ApiError(400, f"origin: expected LON,LAT in degrees, got {short(text)}") from None
+    if not (math.isfinite(lon) and math.isfinite(lat) and -180 <= lon <= 180
+            and -90 <= lat <= 90):
+        raise ApiError(400, f"origin: expected LON,LAT in degrees, got {short(text)}")
+    return lon, lat
 
 
 def _same_secret(given: str, token: str) -> bool:

@@ -399,9 +399,15 @@ function follow(jobId) {
   source.onmessage = async (e) => {
     const ev = JSON.parse(e.data);
     const p = ev.progress || {};
-    if (ev.status === 'running' || ev.status === 'queued') {
-      $('progress').textContent = `${ev.status}: incumbent W(N) ${p.w == null ? '–' : fmt(p.w, 0)}, ` +
-        `${fmt(p.elapsed_s ?? 0)} s`;
+    if (ev.status === 'queued') {
+      $('progress').textContent = 'queued: waiting for a free planning worker (a job ahead of ' +
+        'it, or the worker loading its compiled kernels)…';
+      return;
+    }
+    if (ev.status === 'running') {
+      $('progress').textContent = p.w == null
+        ? `running: building the first plan (candidate flights, construction), ${fmt(p.elapsed_s ?? 0)} s…`
+        : `running: searching; best W(N) so far ${fmt(p.w, 0)}, ${fmt(p.elapsed_s ?? 0)} s`;
       return;
     }
     source.close(); state.events = null;
@@ -432,7 +438,9 @@ async function showJob(jobId) {
   showScenario();
   const rounds = $('round');
   rounds.replaceChildren(el('option', {value: 'all', text: 'all rounds'}));
-  for (let k = 1; k <= scenario.rounds; k += 1) {
+  // rounds 1 to the last one with a flight (never N options for a huge N)
+  const last = Math.max(1, ...state.flights.map((f) => f.round));
+  for (let k = 1; k <= last; k += 1) {
     rounds.append(el('option', {value: String(k), text: `round ${k}` + (k <= (job.plan.fixed_rounds || 0) ? ' (flown)' : '')}));
   }
   rounds.value = 'all';
@@ -444,6 +452,7 @@ async function showJob(jobId) {
     $(id).href = `/api/jobs/${jobId}/download/${name}`;
   }
   $('dl-missions').title = scenario.geo ? '' : 'needs a map origin: set it in 1. Scenario';
+  state.jobGeo = Boolean(scenario.geo);  // the job's own scenario, whatever is edited since
   $('result').hidden = false;
   showBetween();
   draw();
@@ -516,7 +525,9 @@ function showBetween() {
   const plan = state.job.plan, fixed = plan.fixed_rounds || 0, N = state.scenario.rounds;
   const after = $('after');
   after.replaceChildren();
-  for (let k = fixed + 1; k < N; k += 1) after.append(el('option', {value: String(k), text: `1 to ${k}`}));
+  // after rounds fixed+1 .. the last with a flight (bounded by the plan, not by N)
+  const last = Math.min(N - 1, Math.max(fixed + 1, ...state.flights.map((f) => f.round)));
+  for (let k = fixed + 1; k <= last; k += 1) after.append(el('option', {value: String(k), text: `1 to ${k}`}));
   $('between').hidden = after.children.length === 0;
   showFlown();
   showNewTargets();
@@ -627,3 +638,42 @@ api('GET', '/api/health').then((h) => {
   for (const opt of $('method').options) opt.disabled = !h.solvers.includes(opt.value);
   refreshJobs();
 }).catch((err) => say(err.message));
+
+// Downloads go through fetch, so that a refusal (missions without a map
+// origin) is shown, not saved as a file; the origin typed in 1. Scenario
+// applies to an existing job's downloads too.
+async function download(event) {
+  event.preventDefault();
+  const link = event.currentTarget;
+  if (!link.href || link.getAttribute('href') === '#') return;
+  const url = new URL(link.href);
+  if (state.job && !state.jobGeo && link.id === 'dl-missions') {
+    const origin = parseOrigin();
+    if (origin === false) return;
+    if (!origin) {
+      say('missions need a map origin: enter it as "lon, lat" under 1. Scenario, then download again');
+      $('origin').focus();
+      return;
+    }
+    url.searchParams.set('origin', origin.join(','));
+  }
+  try {
+    const res = await fetch(url, {credentials: 'same-origin'});
+    if (!res.ok) {
+      const data = await res.json().catch(() => ({error: `HTTP ${res.status}`}));
+      say(`download: ${data.error || res.status}`);
+      return;
+    }
+    const blob = await res.blob();
+    const name = (res.headers.get('content-disposition') || '').match(/filename="([^"]+)"/);
+    const a = el('a', {href: URL.createObjectURL(blob), download: name ? name[1] : 'download'});
+    document.body.append(a);
+    a.click();
+    a.remove();
+    setTimeout(() => URL.revokeObjectURL(a.href), 10000);
+    say(`downloaded ${name ? name[1] : ''}`, true);
+  } catch (err) { say(`download: ${err.message}`); }
+}
+for (const id of ['dl-missions', 'dl-plan', 'dl-report', 'dl-scenario']) {
+  $(id).addEventListener('click', download);
+}
