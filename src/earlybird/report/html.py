@@ -8,12 +8,11 @@ all; targets have tooltips with their round, drone and inspection time.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import html
 import json
 import os
 import re
+from collections.abc import Sequence
 from typing import Any
 
 from earlybird.colours import DRONE_COLOURS
