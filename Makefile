@@ -11,6 +11,8 @@ $(STAMP): pyproject.toml requirements.lock requirements-dev.lock
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet -r requirements.lock -r requirements-dev.lock
 	$(BIN)/python -m pip install --quiet --no-deps -e .
+	@echo "compiling the search kernels once (about a minute; later runs load them)"
+	$(BIN)/python -m earlybird.solvers._warm
 	@touch $(STAMP)
 
 demo: $(STAMP)

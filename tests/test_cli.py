@@ -511,6 +511,48 @@ def test_an_unreachable_dask_scheduler_is_one_line_within_the_timeout(tmp_path, 
     assert time.monotonic() - started < 30
 
 
+@pytest.mark.parametrize(("address", "needle"), [
+    ("foo://bar", "the scheme must be tcp:// or tls://, got 'foo://bar'"),
+    ("tcp://[::1", "--dask: not an address"),
+    ("tcp://host", "expected tcp://HOST:PORT"),
+])
+def test_a_malformed_dask_address_is_one_line(tmp_path, capsys, address, needle):
+    code, _, err = run(capsys, "experiment", "run", "fig5", "--small", "--store",
+                       tmp_path / "s.sqlite", "--dask", address)
+    assert code == 2 and needle in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("peer", ["http", "garbage"])
+def test_a_dask_peer_that_is_no_scheduler_is_one_line_within_the_timeout(tmp_path, capsys,
+                                                                         peer):
+    """A local web server (never answers the handshake) or a server that
+    sends bytes Dask would read as a huge frame length."""
+    import http.server
+    import socketserver
+    import time
+
+    class Garbage(socketserver.BaseRequestHandler):
+        def handle(self):
+            self.request.sendall(b"\xff" * 64)
+            time.sleep(5)
+
+    handler = http.server.SimpleHTTPRequestHandler if peer == "http" else Garbage
+    server = socketserver.ThreadingTCPServer(("127.0.0.1", 0), handler)
+    server.daemon_threads = True
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        started = time.monotonic()
+        code, _, err = run(capsys, "experiment", "run", "fig5", "--small", "--store",
+                           tmp_path / "s.sqlite", "--dask",
+                           f"tcp://127.0.0.1:{server.server_address[1]}",
+                           "--connect-timeout", "1")
+        assert code == 2 and err.count("\n") == 1 and "Traceback" not in err
+        assert "Dask scheduler" in err
+        assert time.monotonic() - started < 15
+    finally:
+        server.shutdown()
+
+
 def test_nothing_reachable_says_why_and_bound_prints_zero(tmp_path, capsys, write_json):
     scn = write_json("s.json", {"format": "earlybird.scenario/1", "rounds": 3,
                                 "drones": [{"id": "u1", "depot": [0, 0], "battery": 89,

@@ -921,8 +921,13 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             raise InputError(f"--workers: must be >= 1, got {args.workers}")
         if args.seeds is not None and args.seeds < 1:
             raise InputError(f"--seeds: must be >= 1, got {args.seeds}")
-        if not args.connect_timeout > 0:
-            raise InputError(f"--connect-timeout: must be > 0, got {args.connect_timeout}")
+        if not 0 < args.connect_timeout <= 600:
+            raise InputError(f"--connect-timeout: must be in (0, 600] s, got "
+                             f"{args.connect_timeout}")
+        if args.dask:
+            from earlybird.experiments.runner import dask_address
+
+            args.dask = dask_address(args.dask)
         if args.baseline:
             import os
 

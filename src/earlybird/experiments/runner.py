@@ -19,7 +19,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any, TextIO
 
-from earlybird.errors import InputError
+from earlybird.errors import InputError, short
 from earlybird.experiments.spec import BASELINE, Experiment, Task
 from earlybird.experiments.store import ResultStore
 
@@ -215,6 +215,57 @@ def _local(payloads: list[dict[str, Any]], workers: int | None) -> Iterable[dict
             raise
 
 
+def dask_address(text: str) -> str:
+    """``--dask``: ``tcp://HOST:PORT``, ``tls://HOST:PORT`` or ``HOST:PORT``
+    (an IPv6 host in brackets), checked for its form before connecting."""
+    from urllib.parse import urlsplit
+
+    shown = short(text)
+    full = text if "://" in text else f"tcp://{text}"
+    try:
+        parts = urlsplit(full)
+        port = parts.port
+    except ValueError as exc:
+        raise InputError(f"--dask: not an address ({exc}), got {shown}") from None
+    if parts.scheme not in ("tcp", "tls"):
+        raise InputError(f"--dask: the scheme must be tcp:// or tls://, got {shown}")
+    if not parts.hostname or port is None or parts.path not in ("", "/") or parts.query:
+        raise InputError(f"--dask: expected tcp://HOST:PORT, got {shown}")
+    return full
+
+
+def _connect(client_class: Any, address: str, timeout: float) -> Any:
+    """A Dask client for ``address``, or one line saying why not, within
+    ``timeout`` (plus 2 s) whatever answers there: a server that is no
+    scheduler may never complete the handshake, or send what Dask would
+    read as a gigantic message."""
+    import threading
+
+    box: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            box["client"] = client_class(address, timeout=timeout)
+        except BaseException as exc:  # noqa: BLE001 - reported below, in one line
+            box["error"] = exc
+
+    thread = threading.Thread(target=connect, daemon=True, name="dask-connect")
+    thread.start()
+    thread.join(timeout + 2.0)
+    if thread.is_alive():
+        raise InputError(f"--dask: no Dask scheduler answered at {address!r} within "
+                         f"{timeout:g} s (is it a scheduler's port? --connect-timeout S)")
+    error = box.get("error")
+    if isinstance(error, OSError | TimeoutError):
+        raise InputError(f"--dask: cannot reach the scheduler at {address!r} within "
+                         f"{timeout:g} s ({type(error).__name__}); is it running? "
+                         "(--connect-timeout S)")
+    if error is not None:
+        raise InputError(f"--dask: {address!r} does not answer as a Dask scheduler "
+                         f"({type(error).__name__})")
+    return box["client"]
+
+
 def _dask(payloads: list[dict[str, Any]], address: Any, connect_timeout: float = 10.0
           ) -> Iterable[dict[str, Any]]:
     try:
@@ -225,12 +276,7 @@ def _dask(payloads: list[dict[str, Any]], address: Any, connect_timeout: float =
     if not payloads:
         return
     if isinstance(address, str):
-        try:
-            client = Client(address, timeout=connect_timeout)
-        except (OSError, TimeoutError) as exc:
-            raise InputError(f"--dask: cannot reach the scheduler at {address!r} within "
-                             f"{connect_timeout:g} s ({type(exc).__name__}); is it running? "
-                             "(--connect-timeout S)") from None
+        client = _connect(Client, address, connect_timeout)
     else:
         client = address
     try:
