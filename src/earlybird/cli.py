@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import fields, replace
 from typing import Any, NoReturn
 
@@ -100,6 +102,39 @@ def _weights(text: str) -> str | tuple[float, ...]:
     except ValueError:
         raise InputError(f"--weights: expected ac, tc or numbers such as 3,2,1, got "
                          f"{text!r}") from None
+
+
+@contextmanager
+def _live_progress(method: str) -> Iterator[None]:
+    """On a terminal, one status line on stderr while a solver runs: the time
+    so far and the best W(N) it has reported (as the web planner shows);
+    cleared at the end. Elsewhere (a pipe, a log, a test) nothing."""
+    from earlybird.stopping import progress_listener
+
+    if not sys.stderr.isatty():
+        yield
+        return
+    started = time.perf_counter()
+    best: list[float] = []
+    done = threading.Event()
+
+    def show() -> None:
+        while not done.wait(0.5):
+            w = f"best W(N) so far {best[-1]:.6g}" if best else "building the first plan"
+            sys.stderr.write(f"\r\033[Kearlybird: {method}: {w}, "
+                             f"{time.perf_counter() - started:.0f} s (Ctrl-C: stop with it)")
+            sys.stderr.flush()
+
+    shower = threading.Thread(target=show, daemon=True)
+    with progress_listener(best.append):
+        shower.start()
+        try:
+            yield
+        finally:
+            done.set()
+            shower.join()
+            sys.stderr.write("\r\033[K")
+            sys.stderr.flush()
 
 
 def _seconds_or_zero(text: str) -> float:
@@ -489,7 +524,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         with_reserve(scenario, args.reserve)  # a bad reserve: one line, before planning
     except ValueError as exc:
         raise InputError(str(exc)) from None
-    with graceful_interrupt():  # Ctrl-C: the best plan so far, status interrupted
+    with graceful_interrupt(), _live_progress(args.algorithm):  # Ctrl-C: the best so far
         result = plan_mission(scenario, args.algorithm, time_limit=time_limit,
                               seed=args.seed, reserve=args.reserve, **params)
     result = replace(result, plan=replace(result.plan,
