@@ -280,3 +280,10 @@ def test_export_never_overwrites_an_input(tmp_path, capsys):
                                                                       ".kml", ".geojson")]
         assert written == [name], written  # nothing else was written either
         plan.unlink()
+
+
+def test_drone_colours_do_not_repeat_within_thirty_drones():
+    from earlybird.colours import DRONE_COLOURS, UNINSPECTED
+
+    assert len(DRONE_COLOURS) == 30
+    assert len({c.lower() for c in DRONE_COLOURS} | {UNINSPECTED}) == 31

@@ -175,7 +175,8 @@ def _parser() -> argparse.ArgumentParser:
                       help="finish within about S seconds (everything included) with the "
                            "best plan so far")
     plan.add_argument("--bounds", action="store_true",
-                      help="also compute the candidate LP, all-tours and route bounds")
+                      help="also compute the candidate LP and all-tours bounds, and in 30 s "
+                           "the route bound (beyond 400 reachable targets the tour LP)")
     plan.add_argument("--reserve", type=float, default=0.0, metavar="F",
                       help="plan every flight to use at most (1 - F) of its battery")
     plan.add_argument("-o", "--output", required=True, help="plan JSON to write")
