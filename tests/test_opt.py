@@ -121,3 +121,17 @@ def test_zero_weight_rounds_are_dropped_but_plan_is_still_valid():
     result = solve_opt(s)
     assert result.status is Status.OPTIMAL and check_plan(s, result.plan).ok
     assert all(len(rounds) <= 1 for rounds in result.plan.tours)
+
+
+def test_a_model_slower_to_load_than_the_time_left_is_not_built(monkeypatch):
+    from earlybird.solvers import opt
+
+    monkeypatch.setattr(opt, "BUILD_RATE", 1.0)  # as if loading took hours
+    s = random_scenario(3, targets=20)
+    result = solve_opt(s, time_limit=5.0)
+    assert result.status is Status.TIME_LIMIT
+    assert result.plan.extras["model"].startswith("not built: loading")
+    assert check_plan(s, result.plan).ok
+    gap = solve_gap(s).plan.metrics.weighted_coverage
+    assert result.plan.metrics.weighted_coverage >= gap - 1e-9  # the warm start at least
+    assert solve_opt(s).status is Status.OPTIMAL  # no limit: built and solved

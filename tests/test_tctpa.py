@@ -137,3 +137,39 @@ def test_depots_far_from_a_short_tree_are_covered():
                  targets=tuple(Target(f"t{k}", (10.0 + k, 10.0)) for k in range(4)), rounds=2)
     result = solve_tctpa(s)
     assert result.objective == 8.0  # all four in round 1 (w = 2)
+
+
+def test_a_graph_too_large_is_refused_before_it_is_built(monkeypatch):
+    from earlybird.solvers import tctpa
+
+    monkeypatch.setattr(tctpa, "MAX_NODES", 50)
+    s = generate_scenario("fig1", seed=1, targets=60)
+    with pytest.raises(ValueError, match=r"-a tctpa: its graph would have \d+ nodes .* at most 50"):
+        solve_tctpa(s)
+
+
+def test_the_time_limit_and_ctrl_c_stop_the_bisection_with_a_valid_cover(monkeypatch):
+    from earlybird import stopping
+    from earlybird.plan import Status
+
+    s = generate_scenario("paper", seed=1, targets=300)
+    calls = []
+    real = rooted_tree_cover
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            stopping._INTERRUPTED.set()  # as the first Ctrl-C does
+        return real(*args, **kwargs)
+
+    from earlybird.solvers import tctpa
+
+    monkeypatch.setattr(tctpa, "rooted_tree_cover", counted)
+    try:
+        result = solve_tctpa(s)
+    finally:
+        stopping._INTERRUPTED.clear()
+    assert result.status is Status.INTERRUPTED and len(calls) == 3  # stopped at once
+    assert check_plan(s, result.plan).ok  # a valid plan from the cover accepted so far
+    timed = solve_tctpa(s, time_limit=0.01)
+    assert timed.status is Status.TIME_LIMIT and check_plan(s, timed.plan).ok

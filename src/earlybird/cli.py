@@ -435,6 +435,9 @@ def _summary(scenario: Scenario, result: Result) -> str:
             value = _clean_bound(result.bounds[key])
             lines.append(f"  bound {label:<21} {value:.6g} ("
                          f"{_gap_text(value, m.weighted_coverage, key)})")
+    if isinstance(plan.extras.get("model"), str):
+        lines.append(f"  model              {plan.extras['model']} (the GaP warm start is the "
+                     "plan; give more time for the exact model)")
     if plan.extras.get("dropped"):
         lines.append(f"  dropped            {plan.extras['dropped']} targets left out: their "
                      "tree's flight exceeded the battery (try --split)")

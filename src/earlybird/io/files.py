@@ -81,13 +81,13 @@ def check_output(path: str | os.PathLike[str], inputs: Iterable[str | os.PathLik
     target = Path(path)
     if target.is_dir():
         raise InputError(f"{option}: {short(str(path))} is a folder; give a file name")
-    if image and target.suffix.lower() not in IMAGE_SUFFIXES and not _special(target):
-        raise InputError(f"{option}: {short(str(path))}: the image format is named by the "
-                         f"suffix, one of {', '.join(IMAGE_SUFFIXES)}")
     for source in inputs:
         if _same_file(target, Path(source)):
             raise InputError(f"{option}: {short(str(path))} is also an input file; refusing to "
                              "overwrite it (write to another file)")
+    if image and target.suffix.lower() not in IMAGE_SUFFIXES and not _special(target):
+        raise InputError(f"{option}: {short(str(path))}: the image format is named by the "
+                         f"suffix, one of {', '.join(IMAGE_SUFFIXES)}")
     parent = target.parent
     try:
         parent.mkdir(parents=True, exist_ok=True)

@@ -52,6 +52,12 @@ from earlybird.solvers.gap import greedy_selection, prune
 from earlybird.solvers.params import OptParams
 from earlybird.stopping import Budget
 
+BUILD_RATE = 4e6
+"""Nonzeros per second that building and loading the model takes (measured
+on a 2-core machine: 4.1-6.3 million/s). With a time limit, a model that
+would take longer to load than the time left is not built: the warm start
+(GaP) is returned with status TIME_LIMIT and the trivial bound."""
+
 MAX_NONZEROS = 50_000_000
 """Largest model ``opt`` builds (a few GB with HiGHS's copies); beyond it the
 run is refused at once rather than after minutes of building."""
@@ -239,7 +245,10 @@ def solve_opt(
         flights = candidate_flights(candidates)
     runtime["candidates"] = time.perf_counter() - t0 - runtime.get("order", 0.0)
     algorithm = f"{scenario.weights_label}-opt"
-    check_model_size(scenario, flights)
+    nonzeros = check_model_size(scenario, flights)
+    extras: dict[str, Any] = {}
+    build_s = nonzeros / BUILD_RATE  # loading the model is one call HiGHS cannot stop
+    left = budget.left()
     t1 = time.perf_counter()
     # Warm start: GaP when the flights are candidate windows, else nothing.
     chosen: list[list[int]] = [[] for _ in flights]
@@ -260,6 +269,10 @@ def solve_opt(
     status, bound, tours = Status.OPTIMAL, trivial, prune(scenario, start_tours)
     if budget.exhausted():  # the candidates used the time: the warm start is the answer
         status = budget.stop_status()
+    elif left is not None and build_s > left:  # the model would overrun the limit
+        status = Status.TIME_LIMIT
+        extras["model"] = (f"not built: loading {nonzeros:,} nonzeros would take about "
+                           f"{build_s:.1f} s, {left:.1f} s were left")
     elif (trivial - incumbent > 1e-9 * objective_scale(scenario)
           and scenario.effective_rounds > 0):
         h = new_highs(budget.left(), quiet=not verbose, seed=seed)
@@ -293,11 +306,13 @@ def solve_opt(
     return solver_result(scenario, tours, solver="opt", status=status, bound=bound,
                          runtime_s={**runtime, "solve": t2 - t1, "total": t2 - t0},
                          params={"order": order, "gap": gap,
-                                 "candidates": sum(len(per) for per in flights)})
+                                 "candidates": sum(len(per) for per in flights)},
+                         extras=extras)
 
 
-def check_model_size(scenario: Scenario, flights: Flights) -> None:
-    """Refuse at once a model too large to build (:data:`MAX_NONZEROS`)."""
+def check_model_size(scenario: Scenario, flights: Flights) -> int:
+    """Refuse at once a model too large to build (:data:`MAX_NONZEROS`);
+    returns its number of nonzeros."""
     n_rounds = scenario.effective_rounds
     members = sum(len(f) for per in flights for f in per)
     n_cand = sum(len(per) for per in flights)
@@ -310,6 +325,7 @@ def check_model_size(scenario: Scenario, flights: Flights) -> None:
             f"columns and about {nonzeros:,} nonzeros ({n_rounds} rounds x {n_cand:,} "
             f"candidates over {scenario.num_targets:,} targets), more than the "
             f"{MAX_NONZEROS:,} that fit in memory: use -a ils (or gap)")
+    return nonzeros
 
 
 # HiGHS model statuses, faithfully (python-mip style): a limit that stopped a

@@ -37,15 +37,16 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import linear_sum_assignment
 from scipy.sparse.csgraph import minimum_spanning_tree
 
 from earlybird.distances import finite_lengths
+from earlybird.errors import InputError
 from earlybird.mission import released_only
 from earlybird.plan import Result, Status
 from earlybird.scenario import Scenario
 from earlybird.solvers._result import solver_result
 from earlybird.solvers.params import TctpaParams
+from earlybird.stopping import UNLIMITED, Budget
 
 Edge = tuple[int, int]
 
@@ -64,6 +65,11 @@ class TreeCover:
     targets: list[list[int]]
     edges: list[list[Edge]]
     weights: NDArray[np.float64]
+
+
+MAX_NODES = 12_000
+"""The largest graph (targets + clone roots) the baseline builds: its dense
+distance matrices grow with the square (about 3.2 GiB at this size)."""
 
 
 def _weights(scenario: Scenario, stops: NDArray[np.intp], nodes: NDArray[np.float64]
@@ -207,6 +213,8 @@ def rooted_tree_cover(edge_w: NDArray[np.float64], node_w: NDArray[np.float64],
         # attachments (deterministic, and it spreads pieces over the depots
         # near them instead of the first roots in index order).
         cost = np.where(reach, distance, 1e3 * (distance.max() + 1) * len(pieces))
+        from scipy.optimize import linear_sum_assignment  # 1.6 s to import: only here
+
         rows, cols = linear_sum_assignment(cost)
         if not reach[rows, cols].all():
             return None
@@ -260,12 +268,15 @@ def _component(root: int, children: list[list[int]], alive: NDArray[np.bool_]) -
 
 
 def min_max_tree_cover(edge_w: NDArray[np.float64], node_w: NDArray[np.float64],
-                       roots: NDArray[np.intp], rel_tol: float = 1e-3) -> TreeCover:
+                       roots: NDArray[np.intp], rel_tol: float = 1e-3,
+                       budget: Budget = UNLIMITED) -> TreeCover:
     """Bisection on B for the smallest guess the procedure accepts.
 
     Every B >= OPT (the optimal min-max tree weight) is accepted (Even et
     al. 2004), so the bisection ends with B < OPT + tolerance, and every
-    tree weighs <= 4 B: a 4-approximation.
+    tree weighs <= 4 B: a 4-approximation. When ``budget`` runs out the
+    bisection stops at the smallest guess accepted so far (a valid cover,
+    with a weaker guarantee).
     """
     n = len(node_w)
     # The whole graph as one tree: every target, its spanning tree and the
@@ -277,7 +288,7 @@ def min_max_tree_cover(edge_w: NDArray[np.float64], node_w: NDArray[np.float64],
     best = rooted_tree_cover(edge_w, node_w, roots, hi)
     assert best is not None, "the whole graph as one tree is always accepted"
     lo = 0.0
-    while hi - lo > rel_tol * hi:
+    while hi - lo > rel_tol * hi and not budget.exhausted():
         mid = (lo + hi) / 2
         cover = rooted_tree_cover(edge_w, node_w, roots, mid)
         if cover is None:
@@ -350,7 +361,8 @@ def solve_tctpa(
     TctpaParams(round_order=round_order, split=split, tour=tour)  # raises on a bad value
     if round_order not in ROUND_ORDERS:
         raise ValueError(f"unknown round order {round_order!r} (known: most-targets, built)")
-    t0 = time.perf_counter()
+    budget = Budget(time_limit)
+    t0 = budget.start
     n_rounds, n_drones = scenario.rounds, scenario.num_drones
     reachable = np.flatnonzero(scenario.reachable.any(axis=0))
     n = len(reachable)
@@ -363,6 +375,12 @@ def solve_tctpa(
             status=Status.FEASIBLE, runtime_s={"total": time.perf_counter() - t0},
             params={"round_order": round_order, "split": split, "tour": tour},
             extras={"tree_bound": 0.0, "dropped": 0})
+    nodes = n + len(active) * roots_per_drone
+    if nodes > MAX_NODES:  # its dense graph: refused before it is built
+        raise InputError(f"-a tctpa: its graph would have {nodes:,} nodes ({n:,} targets and "
+                         f"{len(active)} drones x {roots_per_drone} rounds of clone roots), "
+                         f"about {3 * 8 * nodes**2 / 2**30:.3g} GiB of dense matrices; at most "
+                         f"{MAX_NODES:,} nodes: use -a ils (or gap)")
     stops = np.concatenate([reachable, scenario.num_targets + active])
     edge_w, node_w = _weights(scenario, stops, scenario.hover_s[reachable])
     # clone r -> drone active[r // N]
@@ -371,12 +389,15 @@ def solve_tctpa(
     full_rows = np.concatenate([np.arange(n), root_rows])
     edge_full = edge_w[np.ix_(full_rows, full_rows)]
     k = len(root_rows)
-    cover = min_max_tree_cover(edge_full, node_w, np.arange(n, n + k))
+    cover = min_max_tree_cover(edge_full, node_w, np.arange(n, n + k), budget=budget)
+    stopped = budget.exhausted()
     t1 = time.perf_counter()
     flights: list[list[list[int]]] = [[] for _ in range(n_drones)]
     for r in range(k):
         u = int(active[r // roots_per_drone])
-        walk = tree_to_tour(n + r, cover.edges[r], set(cover.targets[r]), edge_full, tour)
+        # out of time: the doubled tree (linear) instead of a matching per tree
+        method = "double" if stopped or budget.exhausted() else tour
+        walk = tree_to_tour(n + r, cover.edges[r], set(cover.targets[r]), edge_full, method)
         flights[u].append([int(reachable[v]) for v in walk])
     dropped: list[int] = []
     tours: list[list[list[int]]] = []
@@ -398,8 +419,9 @@ def solve_tctpa(
     if scenario.in_progress:  # the baseline knows no windows: keep what they allow
         tours = released_only(scenario, tours)
     t2 = time.perf_counter()
+    status = budget.stop_status() if stopped or budget.exhausted() else Status.FEASIBLE
     return solver_result(
-        scenario, tours, solver="tctpa", algorithm="tctpa", status=Status.FEASIBLE,
+        scenario, tours, solver="tctpa", algorithm="tctpa", status=status,
         runtime_s={"tree_cover": t1 - t0, "tours": t2 - t1, "total": t2 - t0},
         params={"round_order": round_order, "split": split, "tour": tour},
         extras={"tree_bound": cover.bound, "dropped": len(set(dropped))})
