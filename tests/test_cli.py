@@ -236,6 +236,7 @@ def test_a_second_ctrl_c_is_not_swallowed(monkeypatch):
         stopping._INTERRUPTED.clear()
 
 
+@pytest.mark.slow
 def test_far_apart_targets_still_end(tmp_path, capsys, write_json):
     """Coordinates near the planar limit: improvement loops compare gains with a
     threshold relative to the extent, so round-off never looks like a gain."""
@@ -254,6 +255,7 @@ def test_far_apart_targets_still_end(tmp_path, capsys, write_json):
         assert run(capsys, "check", scn, tmp_path / f"{method}.json")[0] == 0
 
 
+@pytest.mark.slow
 def test_killed_experiment_leaves_no_workers(tmp_path):
     """kill -9 of the coordinator: its pool workers exit by themselves."""
     import signal

@@ -178,6 +178,7 @@ def _best_elementary(dist, prize, hover, battery):
     return best
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 10_000), st.floats(0.0, 1.0))
 def test_completion_pruning_never_loses_the_best_elementary_flight(seed, spread):

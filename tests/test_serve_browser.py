@@ -84,6 +84,7 @@ def _paths_without_fill(page) -> int:
                          ".length")
 
 
+@pytest.mark.slow
 def test_load_plan_rounds_zone_replan_and_missions(server, browser, tmp_path):
     page = browser.new_page(viewport={"width": 1366, "height": 768}, accept_downloads=True)
     errors: list[str] = []

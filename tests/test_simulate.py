@@ -95,6 +95,7 @@ def test_simulate_command_reports_and_draws(tmp_path, capsys):
     assert main(["simulate", str(scn), "--faults", str(faults), "--policy", "chaos"]) == 2
 
 
+@pytest.mark.slow
 def test_the_simulation_is_an_experiment(tmp_path):
     from earlybird.experiments import ResultStore, load_experiment
     from earlybird.experiments.report import report_experiment

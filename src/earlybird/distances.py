@@ -39,6 +39,7 @@ MAX_AIRSPACE_STOPS = 12_000
 have: its leg-length matrix then takes 1.2 GB."""
 
 _CHUNK = 100_000  # lines per shapely call
+_EDGE_RUN = 16  # ring edges per bounding box in the crossing test
 
 
 class Legs:
@@ -148,7 +149,10 @@ class AirspaceLegs(_MatrixLegs):
 
     @cached_property
     def _rings(self) -> list[tuple[NDArray[np.float64], NDArray[np.float64], tuple]]:
-        """The edges of the free region's rings, (starts, ends, bounding box) per ring."""
+        """The edges of the free region's rings in runs of at most
+        :data:`_EDGE_RUN` consecutive edges: (starts, ends, bounding box) per
+        run. A long ring (zones merged into one outline of hundreds of edges)
+        then costs a segment only the runs near it, not all its edges."""
         from earlybird.airspace import shapely_module
 
         shapely = shapely_module()
@@ -156,8 +160,10 @@ class AirspaceLegs(_MatrixLegs):
         for polygon in shapely.get_parts(self._free):
             for ring in [polygon.exterior, *polygon.interiors]:
                 xy = np.asarray(ring.coords)
-                lo, hi = xy.min(axis=0), xy.max(axis=0)
-                out.append((xy[:-1], xy[1:], (lo[0], lo[1], hi[0], hi[1])))
+                for first in range(0, len(xy) - 1, _EDGE_RUN):
+                    run = xy[first:first + _EDGE_RUN + 1]
+                    lo, hi = run.min(axis=0), run.max(axis=0)
+                    out.append((run[:-1], run[1:], (lo[0], lo[1], hi[0], hi[1])))
         return out
 
     @cached_property
