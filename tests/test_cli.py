@@ -191,6 +191,20 @@ def test_ctrl_c_stops_opt_with_the_best_plan_so_far(tmp_path):
     assert main(["check", str(scn), str(plan)]) == 0
 
 
+@pytest.mark.slow
+def test_ctrl_c_stops_bound_at_once_with_a_valid_bound(tmp_path):
+    """SIGINT while the bounds run (the tour LP beyond 400 targets polls the
+    flag during each HiGHS solve): exit 0 within seconds, valid JSON."""
+    scn = tmp_path / "s.json"
+    main(["generate", "--targets", "1000", "--side-m", "3000", "--battery", "3600",
+          "--seed", "31", "-o", str(scn)])
+    code, stopped_s, out = _interrupt(["bound", scn, "--json", "--time-limit", "60"], 6.0)
+    assert code == 0, out
+    assert stopped_s < 5
+    data = json.loads(out)
+    assert data["interrupted"] is True and data["bound"] > 0
+
+
 def test_ctrl_c_stops_ils_with_the_best_plan_so_far(tmp_path):
     scn, plan, gap = tmp_path / "s.json", tmp_path / "p.json", tmp_path / "g.json"
     main(["generate", "--targets", "300", "--seed", "3", "-o", str(scn)])

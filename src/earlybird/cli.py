@@ -575,13 +575,20 @@ def _bounds(scenario: Scenario, order: str, candidates: bool = True) -> dict[str
 
 
 def _cmd_bound(args: argparse.Namespace) -> int:
-    import json
 
     scenario = _read(args.scenario, args.settings)
     problems: list[str] = []
     plan = _load_plan(scenario, args.plan, args.force, problems=problems) if args.plan else None
     if args.time_limit is not None and not args.time_limit >= 0:
         raise InputError(f"--time-limit: must be >= 0, got {args.time_limit}")
+    with graceful_interrupt():  # Ctrl-C: the bounds so far, all valid
+        return _bound_report(args, scenario, plan, problems)
+
+
+def _bound_report(args: argparse.Namespace, scenario: Scenario, plan: Plan | None,
+                  problems: list[str]) -> int:
+    import json
+
     bounds = _bounds(scenario, args.tsp, candidates=args.candidates)
     labels = {"candidate_lp_bound": f"LP over the candidate tours ({args.tsp})",
               "all_tours_bound": "all tours (knapsack LP, see earlybird.bounds)",
@@ -589,9 +596,8 @@ def _cmd_bound(args: argparse.Namespace) -> int:
               "route_bound": "LP over flights (column generation, ng-routes)"}
     runs: dict[str, dict[str, object]] = {}
     lines: list[str] = []
-    if not args.no_routes:
-        with graceful_interrupt():  # Ctrl-C stops it, with a valid bound
-            runs, lines = _long_bounds(scenario, args.time_limit, plan, bounds)
+    if not args.no_routes and not interrupted():
+        runs, lines = _long_bounds(scenario, args.time_limit, plan, bounds)
     valid = {k: v for k, v in bounds.items() if k != "candidate_lp_bound"}
     best_key = min(valid, key=lambda k: valid[k]) if valid else None
     if args.json:
@@ -608,6 +614,8 @@ def _cmd_bound(args: argparse.Namespace) -> int:
             w = plan.metrics.weighted_coverage
             out["gap"] = None if problems else (0.0 if value <= 0
                                                 else max(0.0, (value - w) / value))
+        if interrupted():
+            out["interrupted"] = True  # Ctrl-C: the bounds so far (each valid)
         print(json.dumps(out))
         return 0 if valid else EXIT_BAD_INPUT
     for key, value in bounds.items():
@@ -627,6 +635,8 @@ def _cmd_bound(args: argparse.Namespace) -> int:
             line += "   " + ("no gap: the plan is infeasible" if problems
                              else _gap_text(value, plan.metrics.weighted_coverage, best_key))
         print(line)
+    if interrupted():
+        print("interrupted (Ctrl-C): the bounds above are those computed so far, each valid")
     if not bounds:
         return EXIT_BAD_INPUT
     return 0

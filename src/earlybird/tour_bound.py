@@ -117,7 +117,7 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
     ValueError
         For an energy model with no linear form.
     """
-    from earlybird.solvers._highs import new_highs, pass_model
+    from earlybird.solvers._highs import new_highs, pass_model, run_interruptible
 
     started = time.perf_counter()
     budget = Budget(time_limit)
@@ -227,7 +227,9 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
         left = budget.left()
         if left is not None:  # (HiGHS's clock adds up over the runs of one model)
             h.setOptionValue("time_limit", h.getRunTime() + max(left, 0.01))
-        h.run()
+        if not run_interruptible(h):  # Ctrl-C and HiGHS would not stop: the best so far
+            stopped = "interrupted"
+            break
         iterations += 1
         if h.modelStatusToString(h.getModelStatus()) != "Optimal":
             # (HiGHS stops at the time left, a hair before the budget does)

@@ -125,6 +125,31 @@ class RunOutcome:
     """The last MIP dual bound the callbacks saw (NaN: none yet)."""
 
 
+def run_interruptible(h: Any, grace_s: float = 1.0, poll_s: float = 0.05) -> bool:
+    """``h.run()`` that Ctrl-C (the :mod:`earlybird.stopping` flag) cancels
+    within ``poll_s``; for the LPs of the bounds, whose time limit HiGHS
+    keeps itself. Returns whether HiGHS returned (a solver that would not
+    stop is left running and kept alive until the process ends)."""
+    from earlybird.stopping import interrupted
+
+    thread = h.startSolve()
+    try:
+        while True:
+            done, _ = h.wait(poll_s)
+            if done:
+                return True
+            if interrupted():
+                h.cancelSolve()
+                done, _ = h.wait(grace_s)
+                if not done:
+                    _ABANDONED.append((h, thread))
+                return bool(done)
+    except BaseException:  # a second Ctrl-C: leave HiGHS, keep it alive until exit
+        h.cancelSolve()
+        _ABANDONED.append((h, thread))
+        raise
+
+
 def run_until(h: Any, budget: Budget, grace_s: float = 1.0, poll_s: float = 0.05
               ) -> RunOutcome:
     """Solve with HiGHS until it finishes or ``budget`` is exhausted (module docstring)."""
