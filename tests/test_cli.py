@@ -552,7 +552,11 @@ def test_a_dask_peer_that_is_no_scheduler_is_one_line_within_the_timeout(tmp_pat
             self.request.sendall(b"\xff" * 64)
             time.sleep(5)
 
-    handler = http.server.SimpleHTTPRequestHandler if peer == "http" else Garbage
+    class Web(http.server.SimpleHTTPRequestHandler):
+        def log_message(self, *args):  # quiet: the test reads only the CLI's output
+            pass
+
+    handler = Web if peer == "http" else Garbage
     server = socketserver.ThreadingTCPServer(("127.0.0.1", 0), handler)
     server.daemon_threads = True
     threading.Thread(target=server.serve_forever, daemon=True).start()
