@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml requirements.lock requirements-dev.lock
 	$(BIN)/python -m pip install --quiet -r requirements.lock -r requirements-dev.lock
 	$(BIN)/python -m pip install --quiet --no-deps -e .
 	@echo "compiling the search kernels once (about a minute; later runs load them)"
-	$(BIN)/python -m earlybird.solvers._warm
+	$(BIN)/python -m earlybird._warm
 	@touch $(STAMP)
 
 demo: $(STAMP)

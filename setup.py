@@ -1,4 +1,4 @@
-"""Build hook: compile the ils kernels into the wheel (see earlybird/solvers/_warm.py).
+"""Build hook: compile the ils kernels into the wheel (see earlybird/_warm.py).
 
 Everything else is in pyproject.toml. The hook never fails a build: without
 numba in the build environment, or on any error, the kernels are compiled
@@ -23,7 +23,7 @@ class BuildPyWithKernels(build_py):
         path = [os.path.abspath(self.build_lib), *sys.path]
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in path if p)}
         try:
-            subprocess.run([sys.executable, "-m", "earlybird.solvers._warm"], env=env,
+            subprocess.run([sys.executable, "-m", "earlybird._warm"], env=env,
                            check=True, timeout=900, capture_output=True)
             print("earlybird: ils kernels compiled into the build")
         except (OSError, subprocess.SubprocessError) as exc:

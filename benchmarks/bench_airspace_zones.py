@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from earlybird import distances
-from earlybird.generate import generate_scenario
+from earlybird.model import distances
+from earlybird.model.generate import generate_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -5,7 +5,7 @@ A fresh virtual environment, ``pip install .`` of a clean copy of the
 project (its wheel build compiles the ils kernels: ``setup.py``), then the
 default plan of ``examples/paper-650.json`` twice, whole-process wall times.
 Then the same with the installed package made read-only (numba then caches
-in the user's cache folder: ``earlybird/solvers/_numba_cache.py``), run as an
+in the user's cache folder: ``earlybird/engines/numba_cache.py``), run as an
 unprivileged user when this runs as root (root writes anywhere).
 Target: the first run at most 3 s slower than the second, and no compile
 notice on stderr, in both cases.

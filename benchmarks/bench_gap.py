@@ -149,7 +149,7 @@ def _has_pyvrp() -> bool:
 
 
 def _tsp_lengths() -> list[str]:
-    from earlybird.tsp import cyclic_tour, tour_length
+    from earlybird.tours.tsp import cyclic_tour, tour_length
 
     rng = np.random.default_rng(1)
     xy = np.vstack([[200.0, -100.0], rng.uniform(0, 2000, size=(650, 2))])

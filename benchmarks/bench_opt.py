@@ -32,9 +32,9 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def worker(case: dict) -> dict:
-    from earlybird.bounds import all_tours_bound
+    from earlybird.bounds.all_tours import all_tours_bound
     from earlybird.check import check_plan
-    from earlybird.generate import generate_scenario
+    from earlybird.model.generate import generate_scenario
     from earlybird.solvers.gap import solve_gap
     from earlybird.solvers.opt import candidate_lp_bound, solve_opt
 
@@ -84,7 +84,7 @@ def main() -> None:
         "",
         "Columns: GaP and OPT values of W(N) (AC weights), OPT status and time (the "
         "solve alone, after candidates), the bound HiGHS proved, the LP bound over the "
-        "same candidates, the all-tours bound (`earlybird.bounds`), and the process's "
+        "same candidates, the all-tours bound (`earlybird.bounds.all_tours`), and the process's "
         "wall time and peak RSS.",
         "",
     ]

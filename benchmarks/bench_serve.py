@@ -141,8 +141,8 @@ def burst(requests: int) -> tuple[int, int, float, float, list[float]]:
         tmp = Path(name)
         server = Server(tmp / "data", workers=2)
         try:
-            from earlybird.generate import generate_scenario
             from earlybird.io.formats import scenario_to_dict
+            from earlybird.model.generate import generate_scenario
 
             sids = []
             for seed in range(requests):

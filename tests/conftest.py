@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from earlybird.energy import LinearEnergy
-from earlybird.generate import generate_scenario
-from earlybird.scenario import Drone, Scenario, Target
+from earlybird.model.energy import LinearEnergy
+from earlybird.model.generate import generate_scenario
+from earlybird.model.scenario import Drone, Scenario, Target
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -87,7 +87,7 @@ def zoned_scenario(seed: int, targets: int = 14, drones: int = 2, rounds: int = 
     a zone's edge; with ``boundary``, an L-shaped operating area too."""
     from dataclasses import replace
 
-    from earlybird.airspace import Airspace, Zone
+    from earlybird.model.airspace import Airspace, Zone
 
     base = random_scenario(seed, targets=targets, drones=drones, rounds=rounds)
     square = Zone("square", ((20.0, 20.0), (45.0, 20.0), (45.0, 45.0), (20.0, 45.0)))
@@ -124,7 +124,7 @@ def written_case(tmp_path: Path, s: Scenario, plan: object) -> tuple[Path, Path]
 def feasible_flights(s: Scenario) -> list[list[np.ndarray]]:
     """Every battery-feasible target set of each drone, flown in its best order
     (exhaustive: for scenarios of a handful of targets)."""
-    from earlybird.metrics import flight_stats
+    from earlybird.model.metrics import flight_stats
 
     out = []
     for u in range(s.num_drones):

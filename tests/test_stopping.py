@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from earlybird.plan import Status
+from earlybird.model.plan import Status
 from earlybird.stopping import Budget, graceful_interrupt, interrupted
 
 

@@ -2,7 +2,7 @@
 
 It reads a plan at the level of ids, as any outside tool would, and trusts
 nothing a solver reported: every flight's energy is recomputed with the
-scenario's energy model and every metric with :mod:`earlybird.metrics`.
+scenario's energy model and every metric with :mod:`earlybird.model.metrics`.
 """
 
 from __future__ import annotations
@@ -17,16 +17,16 @@ import numpy as np
 
 from earlybird.errors import short
 from earlybird.io.formats import plan_to_dict
-from earlybird.metrics import Metrics, compute_metrics, flight_stats
-from earlybird.plan import OPTIMAL_GAP, Plan
-from earlybird.scenario import Scenario
+from earlybird.model.metrics import Metrics, compute_metrics, flight_stats
+from earlybird.model.plan import OPTIMAL_GAP, Plan
+from earlybird.model.scenario import Scenario
 from earlybird.validate import is_finite_number
 
 BATTERY_RTOL = 1e-9
 """A flight is feasible when energy <= battery * (1 + BATTERY_RTOL) (formats.md)."""
 METRIC_RTOL = 1e-6
 STATUSES = ("optimal", "feasible", "time_limit", "interrupted", "infeasible", "error")
-"""The values of :class:`earlybird.plan.Status`, as plan files carry them."""
+"""The values of :class:`earlybird.model.plan.Status`, as plan files carry them."""
 
 
 class Kind(enum.Enum):
@@ -253,7 +253,7 @@ def _claims(scenario: Scenario, data: Mapping[str, Any], metrics: Metrics,
             out.append(f"all_tours_bound: {short(claimed)} is below the plan's own weighted "
                        f"coverage {w:.6g}")
         elif verify_bounds:
-            from earlybird.bounds import all_tours_bound
+            from earlybird.bounds.all_tours import all_tours_bound
 
             try:
                 true_bound = all_tours_bound(scenario).value

@@ -131,7 +131,7 @@ class Budget:
 
     def stop_status(self) -> Any:
         """The status of a run this budget stopped: INTERRUPTED or TIME_LIMIT."""
-        from earlybird.plan import Status
+        from earlybird.model.plan import Status
 
         return Status.INTERRUPTED if interrupted() else Status.TIME_LIMIT
 

@@ -94,7 +94,7 @@ def _simulation(experiment: Experiment, rows: list[dict[str, Any]], png: Path, s
     import json
 
     from earlybird.io.files import atomic_write
-    from earlybird.simulate import Outcome, save_simulation_figure, summarise
+    from earlybird.operations.simulate import Outcome, save_simulation_figure, summarise
 
     outcomes = [Outcome(**{**r["metrics"], "policy": r["algorithm"]}) for r in rows]
     stats = summarise(outcomes)
@@ -161,8 +161,8 @@ def _quartiles(rows: list[dict[str, Any]], algorithms: list[str], vary_key: str 
 
 
 def _flights(experiment: Experiment, rows: list[dict[str, Any]], algorithms: list[str]) -> Any:
-    from earlybird.generate import generate_scenario
     from earlybird.io.formats import plan_from_dict
+    from earlybird.model.generate import generate_scenario
     from earlybird.plotting._figure import new_figure
 
     fig = new_figure(figsize=(6 * len(algorithms), 6))

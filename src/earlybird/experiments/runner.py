@@ -32,8 +32,8 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     from dataclasses import replace
 
     from earlybird.check import check_plan
-    from earlybird.generate import generate_scenario
     from earlybird.io.formats import plan_to_dict, read_plan_dict, write_scenario
+    from earlybird.model.generate import generate_scenario
     from earlybird.solvers import solve
 
     record = dict(task, error=None, status=None, metrics=None, plan=None, runtime_s=None)
@@ -73,14 +73,14 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
 
 
 SIMULATE = "simulate"
-"""Pseudo-method: a simulated mission under faults (:mod:`earlybird.simulate`)."""
+"""Pseudo-method: a simulated mission under faults (:mod:`earlybird.operations.simulate`)."""
 
 
 def _simulate_task(task: dict[str, Any], record: dict[str, Any]) -> dict[str, Any]:
     """One simulated mission: the algorithm names the policy, the faults and the
     planner; the record's metrics are the mission's outcome."""
-    from earlybird.generate import generate_scenario
-    from earlybird.simulate import Faults, simulate_mission
+    from earlybird.model.generate import generate_scenario
+    from earlybird.operations.simulate import Faults, simulate_mission
 
     algorithm = task["algorithm"]
     try:

@@ -17,9 +17,9 @@ from xml.sax.saxutils import escape
 from earlybird.colours import DRONE_COLOURS, UNINSPECTED, kml_colour
 from earlybird.io.files import atomic_write, check_output_folder, inside, safe_names
 from earlybird.io.geo import to_lonlat
-from earlybird.plan import Plan
-from earlybird.scenario import Scenario
-from earlybird.timeline import flight_times
+from earlybird.model.plan import Plan
+from earlybird.model.scenario import Scenario
+from earlybird.model.timeline import flight_times
 
 EXPORT_FORMATS = ("qgc", "wpl", "geojson", "kml")
 

@@ -11,12 +11,12 @@ import os
 from collections.abc import Mapping
 from typing import Any
 
-from earlybird.airspace import Airspace
-from earlybird.energy import energy_model_from_dict
 from earlybird.errors import InputError, short
 from earlybird.io.files import atomic_write
-from earlybird.plan import Plan, Result
-from earlybird.scenario import Drone, Scenario, Target
+from earlybird.model.airspace import Airspace
+from earlybird.model.energy import energy_model_from_dict
+from earlybird.model.plan import Plan, Result
+from earlybird.model.scenario import Drone, Scenario, Target
 from earlybird.validate import is_finite_number, is_number
 
 SCENARIO_FORMAT = "earlybird.scenario/1"

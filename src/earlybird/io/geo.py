@@ -32,9 +32,9 @@ from typing import Any
 
 import numpy as np
 
-from earlybird.energy import energy_model_from_dict
 from earlybird.errors import InputError, printable, short
-from earlybird.scenario import Drone, Scenario, Target
+from earlybird.model.energy import energy_model_from_dict
+from earlybird.model.scenario import Drone, Scenario, Target
 from earlybird.validate import is_finite_number
 
 DEFAULT_CLEARANCE_M = 10.0
@@ -245,7 +245,7 @@ def _polygons(source: str, where: str, geometry: Any) -> list[list[Any]]:
 def _airspace(source: str, areas: list[tuple[str, str, dict[str, Any], list[list[Any]]]],
               forward: Any, conf: Mapping[str, Any]) -> Any:
     """Planar, buffered no-fly zones and boundary (module docstring)."""
-    from earlybird.airspace import Airspace, Zone, shapely_module
+    from earlybird.model.airspace import Airspace, Zone, shapely_module
 
     shapely = shapely_module()
     clearance = conf.get("clearance_m", DEFAULT_CLEARANCE_M)

@@ -12,9 +12,9 @@ import math
 import os
 from pathlib import Path
 
-from earlybird.energy import LinearEnergy
 from earlybird.errors import InputError
-from earlybird.scenario import Drone, Scenario, Target
+from earlybird.model.energy import LinearEnergy
+from earlybird.model.scenario import Drone, Scenario, Target
 
 
 def read_top(path: str | os.PathLike[str]) -> Scenario:
@@ -30,7 +30,7 @@ def read_top(path: str | os.PathLike[str]) -> Scenario:
                              f"{' '.join(lines[k]) if k < len(lines) else 'end of file'!r}")
         header[key] = _number(source, k + 1, key, lines[k][1])
     n, m, tmax = int(header["n"]), int(header["m"]), header["tmax"]
-    from earlybird.scenario import MAX_DRONES
+    from earlybird.model.limits import MAX_DRONES
 
     if not 1 <= m <= MAX_DRONES:
         raise InputError(f"{source}: m: the number of vehicles must be in 1..{MAX_DRONES:,}, "

@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from earlybird.plan import Plan
+from earlybird.model.plan import Plan
+from earlybird.model.scenario import Scenario
 from earlybird.plotting._figure import drone_colour, label, new_figure, save_figure
-from earlybird.scenario import Scenario
 
 _ROUND_STYLES = ["-", "--", ":", "-."]
 

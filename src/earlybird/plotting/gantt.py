@@ -5,10 +5,10 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from earlybird.plan import Plan
+from earlybird.model.plan import Plan
+from earlybird.model.scenario import Scenario
+from earlybird.model.timeline import flight_times
 from earlybird.plotting._figure import drone_colour, label, new_figure, save_figure
-from earlybird.scenario import Scenario
-from earlybird.timeline import flight_times
 
 
 def plot_gantt(scenario: Scenario, plan: Plan, ax: Any) -> Any:

@@ -17,9 +17,9 @@ from typing import Any
 
 from earlybird.colours import DRONE_COLOURS
 from earlybird.io.files import atomic_write
-from earlybird.plan import Plan
-from earlybird.scenario import Scenario
-from earlybird.timeline import clock_text, flight_times
+from earlybird.model.plan import Plan
+from earlybird.model.scenario import Scenario
+from earlybird.model.timeline import clock_text, flight_times
 
 _TEMPLATE = """<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>__TITLE__</title>

@@ -441,7 +441,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         plan and plan the rounds left (as ``earlybird replan``): a new job,
         whose result has its own scenario (``result_scenario_id``)."""
         from earlybird.io.formats import plan_from_dict
-        from earlybird.replan import apply_events, events_from_dict
+        from earlybird.operations.replan import apply_events, events_from_dict
 
         job = _job_or_404(store, job_id)
         if job["status"] not in ("done", "cancelled") or job["plan"] is None:
@@ -466,7 +466,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         params = _job_params(body.method, body.time_limit, body.seed, body.reserve,
                              max_time_limit)
         if body.stable:
-            from earlybird.replan import default_stability_penalty
+            from earlybird.operations.replan import default_stability_penalty
 
             params["stable"] = default_stability_penalty(scenario, events.after_round)
         jid = store.add_job(sid, "replan", params, parent=job_id, events=body.events)
@@ -479,7 +479,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         it flies in scenario metres (corners around no-fly zones included),
         take-off and landing times and energy; for the map and the timeline."""
         from earlybird.io.formats import plan_from_dict
-        from earlybird.timeline import flight_times
+        from earlybird.model.timeline import flight_times
 
         job, sid, scenario = with_plan(job_id)
         plan = plan_from_dict(job["plan"], scenario, source="plan")

@@ -46,7 +46,7 @@ def init_worker(server_pid: int) -> None:
 def warm_up() -> int:
     """Load every compiled kernel variant once per worker (plans and replans,
     with and without airspace), so that no job waits for it."""
-    from earlybird.solvers._warm import warm_kernels
+    from earlybird._warm import warm_kernels
 
     warm_kernels()
     return 0
@@ -125,7 +125,8 @@ def _run(store: Store, job: dict[str, Any]) -> dict[str, Any]:
         scenario_from_dict,
         scenario_to_dict,
     )
-    from earlybird.replan import events_from_dict, plan_mission, replan
+    from earlybird.operations.planning import plan_mission
+    from earlybird.operations.replan import events_from_dict, replan
 
     body = store.scenario(job["scenario_id"])
     scenario = scenario_from_dict(body, source="scenario")

@@ -9,8 +9,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from earlybird.plan import Result, Status
-from earlybird.scenario import Scenario
+from earlybird.model.plan import Result, Status
+from earlybird.model.scenario import Scenario
 from earlybird.solvers.gap import greedy_selection, prune, solve_gap
 from earlybird.solvers.params import PARAMS, seed_ok, solver_params, time_limit_ok
 
@@ -63,7 +63,7 @@ def solve(
 
     A mission in progress: ``history[u]`` holds drone u's first
     ``fixed_rounds`` flights as flown; they stay as they are, and the solver
-    plans rounds ``fixed_rounds + 1 .. N`` (:mod:`earlybird.mission`). With
+    plans rounds ``fixed_rounds + 1 .. N`` (:mod:`earlybird.model.mission`). With
     ``warm`` (``ils`` only: full-scenario tours of those rounds,
     ``warm[u][0]`` being round ``fixed_rounds + 1``) the search starts there.
 
@@ -90,11 +90,11 @@ def solve(
 
 def _solve_future(scenario: Scenario, method: str, time_limit: float | None, seed: int,
                   history: Any, fixed_rounds: int, params: dict[str, Any]) -> Result:
-    """Rounds k+1..N after the k flown (:func:`earlybird.mission.future_problem`)."""
+    """Rounds k+1..N after the k flown (:func:`earlybird.model.mission.future_problem`)."""
     import time
 
-    from earlybird.metrics import compute_metrics
-    from earlybird.mission import future_problem
+    from earlybird.model.metrics import compute_metrics
+    from earlybird.model.mission import future_problem
     from earlybird.solvers._result import solver_result
 
     started = time.perf_counter()

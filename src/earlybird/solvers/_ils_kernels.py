@@ -29,7 +29,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from earlybird.solvers._numba_cache import seed_user_cache
+from earlybird.engines.numba_cache import seed_user_cache
 
 OR_OPT_MAX = 200
 """Or-opt polishes a start's flights up to this many targets (2-opt all of them)."""

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from earlybird.scenario import Scenario
+from earlybird.model.scenario import Scenario
 
 
 class FlightPool:

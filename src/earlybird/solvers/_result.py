@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from earlybird.plan import Plan, Result, Status
-from earlybird.scenario import Scenario
+from earlybird.model.plan import Plan, Result, Status
+from earlybird.model.scenario import Scenario
 
 
 def solver_result(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]], *,

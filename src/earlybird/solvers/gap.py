@@ -8,12 +8,12 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from earlybird.candidates import CandidateSet, candidate_tours, drone_orders
-from earlybird.plan import Result, Status
-from earlybird.scenario import Scenario
+from earlybird.model.plan import Result, Status
+from earlybird.model.scenario import Scenario
 from earlybird.solvers._result import solver_result
 from earlybird.solvers.params import GapParams
 from earlybird.stopping import Budget
+from earlybird.tours.candidates import CandidateSet, candidate_tours, drone_orders
 
 
 def greedy_selection(scenario: Scenario, candidates: CandidateSet,
@@ -149,7 +149,7 @@ def solve_gap(
     O(N |U| (|U| |Psi| + |X|)).
 
     ``order`` names how each drone's visiting order is computed (see
-    :func:`earlybird.candidates.drone_orders`). GaP is deterministic; a
+    :func:`earlybird.tours.candidates.drone_orders`). GaP is deterministic; a
     ``time_limit`` (or ``budget``, a caller's) only cuts the 2-opt of the
     visiting order short, after which the greedy runs to completion (status
     TIME_LIMIT then). ``seed`` is accepted for the common solver signature.

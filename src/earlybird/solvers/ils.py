@@ -50,16 +50,17 @@ from typing import Any
 
 import numpy as np
 
-from earlybird.energy import linear_form
-from earlybird.neighbours import nearest_neighbours
-from earlybird.plan import Result, Status
-from earlybird.scenario import Scenario
+from earlybird.engines.numba_cache import compiled
+from earlybird.model.energy import linear_form
+from earlybird.model.plan import Result, Status
+from earlybird.model.scenario import Scenario
 from earlybird.solvers._pool import FlightPool
 from earlybird.solvers._result import solver_result
 from earlybird.solvers.gap import solve_gap
 from earlybird.solvers.params import IlsParams, kernel_seed
 from earlybird.stopping import Budget, interrupted, report_progress
-from earlybird.tsp import improvement_threshold
+from earlybird.tours.neighbours import nearest_neighbours
+from earlybird.tours.tsp import improvement_threshold
 
 
 def _kernels() -> Any:
@@ -67,23 +68,13 @@ def _kernels() -> Any:
         from earlybird.solvers import _ils_kernels
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError("the ils solver needs numba: pip install numba") from exc
-    if not _compiled(_ils_kernels.search) or not _compiled(_ils_kernels.build_start):
+    if not compiled(_ils_kernels.search) or not compiled(_ils_kernels.build_start):
         import sys
 
         where = getattr(getattr(_ils_kernels.search, "_cache", None), "cache_path", "numba's cache")
         print("earlybird: compiling the ils kernels (once after installation or an upgrade, "
               f"about 20 s; cached in {where})", file=sys.stderr, flush=True)
     return _ils_kernels
-
-
-def _compiled(dispatcher: Any) -> bool:
-    """Whether numba's cache holds compiled code of this function's current source
-    (numba keeps its cache beside the package, or in the user's cache folder
-    when the package folder is read-only)."""
-    try:
-        return bool(dispatcher._cache._cache_file._load_index())
-    except Exception:  # noqa: BLE001 - numba internals moved: say nothing rather than wrong
-        return True
 
 
 PORTFOLIO_RESTART = 50_000
@@ -344,7 +335,7 @@ def _objective(state: tuple[np.ndarray, ...], values: np.ndarray, weights: np.nd
 
 def _result(scenario: Scenario, tours: Any, gap: Result, runtime: dict[str, float], t0: float,
             status: Status, iterations: int, seed: int) -> Result:
-    from earlybird.metrics import compute_metrics, flight_stats
+    from earlybird.model.metrics import compute_metrics, flight_stats
 
     tours = [[_repair(scenario, u, f, flight_stats) for f in rounds] for u, rounds in
              enumerate(tours)]
@@ -359,8 +350,8 @@ def repair(scenario: Scenario, tours: Any) -> list[list[list[int]]]:
     """Tours made feasible by removal only: targets not yet released and flights
     where the drone may not fly dropped, repeated targets kept in their first
     flight, then targets from the end of each flight over its battery."""
-    from earlybird.metrics import flight_stats
-    from earlybird.mission import released_only
+    from earlybird.model.metrics import flight_stats
+    from earlybird.model.mission import released_only
 
     tours = released_only(scenario, [list(r)[: scenario.rounds] for r in
                                      list(tours)[: scenario.num_drones]])

@@ -21,7 +21,7 @@ Eq. (7) (Lemma IV.2); the paper's big-M constraints (b1)/(b2) are not
 needed. The ordering constraint only removes symmetric copies: moving a
 drone's flights to its earliest rounds keeps each target's first round or
 makes it earlier. Only inclusion-maximal candidates are used: they lose
-nothing (see :mod:`earlybird.candidates`). Rounds with w(n) = 0 are dropped
+nothing (see :mod:`earlybird.tours.candidates`). Rounds with w(n) = 0 are dropped
 (N' = the last round with a positive weight): no flight there adds value.
 
 The LP relaxation (z in [0, 1]) bounds every plan over the same candidates
@@ -39,18 +39,18 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from earlybird.candidates import CandidateSet, candidate_tours, drone_orders
+from earlybird.bounds.lp import maximise
+from earlybird.engines.highs import import_highspy, new_highs, pass_model, run_until
 from earlybird.errors import InputError
-from earlybird.lp import maximise
-from earlybird.metrics import compute_metrics
-from earlybird.mission import released_only
-from earlybird.plan import OPTIMAL_GAP, Plan, Result, Status
-from earlybird.scenario import Scenario
-from earlybird.solvers._highs import import_highspy, new_highs, pass_model, run_until
+from earlybird.model.metrics import compute_metrics
+from earlybird.model.mission import released_only
+from earlybird.model.plan import OPTIMAL_GAP, Plan, Result, Status
+from earlybird.model.scenario import Scenario
 from earlybird.solvers._result import solver_result
 from earlybird.solvers.gap import greedy_selection, prune
 from earlybird.solvers.params import OptParams
 from earlybird.stopping import Budget
+from earlybird.tours.candidates import CandidateSet, candidate_tours, drone_orders
 
 BUILD_RATE = 4e6
 """Nonzeros per second that building and loading the model takes (measured

@@ -15,7 +15,7 @@ import operator
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from earlybird.candidates import ORDER_METHODS
+from earlybird.tours.candidates import ORDER_METHODS
 from earlybird.validate import is_finite_number
 
 

@@ -39,11 +39,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import minimum_spanning_tree
 
-from earlybird.distances import finite_lengths
 from earlybird.errors import InputError
-from earlybird.mission import released_only
-from earlybird.plan import Result, Status
-from earlybird.scenario import Scenario
+from earlybird.model.distances import finite_lengths
+from earlybird.model.mission import released_only
+from earlybird.model.plan import Result, Status
+from earlybird.model.scenario import Scenario
 from earlybird.solvers._result import solver_result
 from earlybird.solvers.params import TctpaParams
 from earlybird.stopping import UNLIMITED, Budget

@@ -1,0 +1,47 @@
+"""Compile the ``ils`` kernels once, into numba's cache (``python -m earlybird._warm``).
+
+Run while a wheel is built (``setup.py``'s ``build_py``), it leaves the
+compiled kernels in the package's ``__pycache__``: numba keys its cache by
+the source's content hash, the function's bytecode, the numba version and
+the CPU, so after ``pip install .`` on the same machine the first plan
+loads them instead of compiling for 20 s. Anywhere else the cache simply
+does not match and the first run compiles (and says so).
+"""
+
+from __future__ import annotations
+
+
+def compile_kernels() -> None:
+    """Plan a tiny scenario with ``ils`` and bound it: compiles every kernel
+    with the types real runs use (the types do not depend on the size)."""
+    from earlybird.model.generate import generate_scenario
+    from earlybird.solvers.ils import solve_ils
+
+    scenario = generate_scenario("fig1", seed=1, targets=12, drones=2, rounds=2)
+    solve_ils(scenario, iterations=300, restarts=2)
+    from earlybird.bounds.route import route_bound
+
+    route_bound(scenario, time_limit=60.0)  # the pricing kernels (earlybird/bounds/_labelling.py)
+    warm_kernels()
+
+
+def warm_kernels() -> None:
+    """The kernel variants of a plan with no-fly zones and of a replan (a
+    mission in progress: flown rounds, a lost drone, new targets), loaded
+    or compiled: the web planner's workers run this before they take jobs."""
+    from earlybird.model.generate import generate_scenario
+    from earlybird.operations.planning import plan_mission
+    from earlybird.operations.replan import Events, replan
+
+    for no_fly in (0, 1):
+        scenario = generate_scenario("fig1", seed=1, targets=12, drones=2, rounds=3,
+                                     no_fly=no_fly)
+        first = plan_mission(scenario, "ils", iterations=300)
+        events = Events(after_round=1, events=(
+            {"type": "drone_lost", "drone": scenario.drones[1].id},
+            {"type": "targets_added", "targets": [{"id": "warm", "xy": [10.0, 10.0]}]}))
+        replan(scenario, first.plan, events, method="ils")
+
+
+if __name__ == "__main__":
+    compile_kernels()

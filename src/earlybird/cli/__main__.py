@@ -1,0 +1,7 @@
+"""``python -m earlybird.cli``."""
+
+import sys
+
+from earlybird.cli import main
+
+sys.exit(main())

@@ -1,0 +1,360 @@
+"""What every command shares: reading scenarios and plans, the option
+types and their limits, solver flags, the plan summary, bounds and
+progress on a terminal."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import fields
+from typing import Any, NoReturn
+
+from earlybird.errors import InputError, printable
+from earlybird.io.formats import (
+    plan_from_dict,
+    read_plan_dict,
+    read_scenario,
+)
+from earlybird.model.distances import AirspaceLegs
+from earlybird.model.plan import Plan, Result
+from earlybird.model.scenario import Scenario
+
+EXIT_BAD_INPUT = 2
+EXIT_VIOLATIONS = 1
+
+
+def _read(path: str, settings: str | None = None, rounds: int | None = None) -> Scenario:
+    """A scenario from earlybird.scenario/1 or GeoJSON (with its settings)."""
+    from earlybird.io.geo import is_geojson
+
+    if is_geojson(path):
+        from earlybird.io.geo import load_settings, read_geojson
+
+        return read_geojson(path, load_settings(settings), rounds=rounds)
+    if settings:
+        raise InputError(f"--settings: applies to GeoJSON input only, and {path} is an "
+                         "earlybird.scenario/1 file (edit it instead)")
+    return read_scenario(path)
+
+
+def _scenario_arg(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", help="earlybird.scenario/1 JSON or GeoJSON")
+    parser.add_argument("--settings", metavar="FILE",
+                        help="GeoJSON input: rounds, weights, energy, profiles (JSON or TOML)")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (argparse prints the whole usage
+    first) and exits with the bad-input code; subcommands inherit it."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} -h)\n")
+
+
+def _seed(text: str) -> int:
+    """``--seed``: an integer in 0..2**63-1 (docs: the kernels use it mod 2**32)."""
+    from earlybird.solvers.params import seed_ok
+
+    try:
+        return seed_ok(int(text))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("seed: ")
+                                         if "seed:" in str(exc)
+                                         else f"must be an integer, got {text!r}") from None
+
+
+def _seconds(text: str) -> float:
+    """``--time-limit``: a number of seconds in (0, a week]."""
+    from earlybird.solvers.params import time_limit_ok
+
+    try:
+        value = float(text)
+        time_limit_ok(value)
+    except ValueError as exc:
+        message = str(exc).removeprefix("time_limit: ")
+        raise argparse.ArgumentTypeError(message if "time_limit" in str(exc)
+                                         else f"must be a number of seconds, got {text!r}"
+                                         ) from None
+    return value
+
+
+def _weights(text: str) -> str | tuple[float, ...]:
+    """``--weights``: ac, tc, or one weight per round (``3,2,1`` or ``[3, 2, 1]``)."""
+    if text.strip().lower() in ("ac", "tc"):
+        return text.strip().lower()
+    items = [item.strip() for item in text.strip().strip("[]").split(",") if item.strip()]
+    try:
+        return tuple(float(item) for item in items)
+    except ValueError:
+        raise InputError(f"--weights: expected ac, tc or numbers such as 3,2,1, got "
+                         f"{text!r}") from None
+
+
+@contextmanager
+def _live_progress(method: str) -> Iterator[None]:
+    """On a terminal, one status line on stderr while a solver runs: the time
+    so far and the best W(N) it has reported (as the web planner shows);
+    cleared at the end. Elsewhere (a pipe, a log, a test) nothing."""
+    from earlybird.stopping import progress_listener
+
+    if not sys.stderr.isatty():
+        yield
+        return
+    started = time.perf_counter()
+    best: list[float] = []
+    done = threading.Event()
+
+    def show() -> None:
+        while not done.wait(0.5):
+            w = f"best W(N) so far {best[-1]:.6g}" if best else "building the first plan"
+            sys.stderr.write(f"\r\033[Kearlybird: {method}: {w}, "
+                             f"{time.perf_counter() - started:.0f} s (Ctrl-C: stop with it)")
+            sys.stderr.flush()
+
+    shower = threading.Thread(target=show, daemon=True)
+    with progress_listener(best.append):
+        shower.start()
+        try:
+            yield
+        finally:
+            done.set()
+            shower.join()
+            sys.stderr.write("\r\033[K")
+            sys.stderr.flush()
+
+
+def _seconds_or_zero(text: str) -> float:
+    """``bound --time-limit``: 0 (the quick bounds only) or as :func:`_seconds`."""
+    return 0.0 if text.strip() in ("0", "0.0") else _seconds(text)
+
+
+def _flag_table() -> dict[str, tuple[str, Any, list[str]]]:
+    """Every solver option: flag -> (parameter name, its dataclass field, solvers)."""
+    from earlybird.solvers.params import PARAMS
+
+    table: dict[str, tuple[str, Any, list[str]]] = {}
+    for method, cls in PARAMS.items():
+        for f in fields(cls):
+            flag = f.metadata.get("flag")
+            if flag is None:
+                continue
+            if flag in table:
+                table[flag][2].append(method)
+            else:
+                table[flag] = (f.name, f, [method])
+    return table
+
+
+def _solver_flags(parser: argparse.ArgumentParser) -> None:
+    """``plan``'s solver options, made from the solvers' parameter classes."""
+    for flag, (name, f, methods) in _flag_table().items():
+        meta = f.metadata
+        where = "-a " + "/".join(methods)
+        kwargs: dict[str, Any] = {"dest": f"param_{name}", "default": None,
+                                  "help": f"{where}: {meta['help']}"}
+        if "choices" in meta:
+            kwargs["choices"] = meta["choices"]
+        elif "type" in meta:
+            kwargs.update(type=meta["type"], metavar=meta.get("metavar"))
+        else:  # a switch
+            kwargs.update(action="store_const", const=True)
+        parser.add_argument(flag, **kwargs)
+
+
+def _solver_params(args: argparse.Namespace) -> dict[str, Any]:
+    """The options given on the command line, as the chosen solver's parameters."""
+    from earlybird.solvers.params import solver_params
+
+    params: dict[str, Any] = {}
+    flag_of = {}
+    for flag, (name, f, methods) in _flag_table().items():
+        value = getattr(args, f"param_{name}")
+        if value is None:
+            continue
+        if args.algorithm not in methods:
+            if flag == "--tsp" and args.bounds:
+                continue  # the order of the candidate bound
+            raise InputError(f"{flag}: applies to -a {' or '.join(methods)} only, got "
+                             f"-a {args.algorithm}")
+        params[name] = f.metadata.get("values", {}).get(value, value)
+        flag_of[name] = flag
+    try:
+        solver_params(args.algorithm, **params)
+    except ValueError as exc:
+        name, _, rest = str(exc).partition(": ")
+        raise InputError(f"{flag_of.get(name, name)}: {rest}") from None
+    return params
+
+
+def _force_arg(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--force", action="store_true",
+                        help="read a plan that fails the checker anyway, to inspect it "
+                             "(never for export)")
+
+
+def _summary(scenario: Scenario, result: Result) -> str:
+    plan, m = result.plan, result.plan.metrics
+    n = scenario.num_targets
+    lines = [
+        f"{plan.algorithm} on {printable(scenario.name or 'scenario')}: {n} targets, "
+        f"{scenario.num_drones} drones, N = {scenario.rounds}",
+        f"  new per round      {m.new_per_round}",
+        f"  covered            {m.total_coverage}/{n} "
+        f"({100.0 * m.total_coverage / n:.1f} %) by round {m.completion_round}",
+        f"  weighted coverage  {m.weighted_coverage:.6g}",
+        f"  accumulative cov.  {m.accumulative_coverage} (max {n * scenario.rounds})",
+        f"  avg delay          {m.avg_delay_rounds:.3f} rounds, {m.avg_delay_s:.1f} s",
+        f"  energy / flight    {m.energy_total:.6g} / {m.flight_time_s:.1f} s",
+    ]
+    status = f"  status             {result.status.value}"
+    if result.bound is not None and result.gap is not None:
+        status += f", bound {result.bound:.6g}, gap {100 * result.gap:.3f} %"
+    lines.append(status)
+    for key, label in (("candidate_lp_bound", "over these candidates"),
+                       ("all_tours_bound", "over all tours"),
+                       ("tour_lp_bound", "tour LP"),
+                       ("route_bound", "over flights (LP)")):
+        if key in result.bounds:
+            value = _clean_bound(result.bounds[key])
+            lines.append(f"  bound {label:<21} {value:.6g} ("
+                         f"{_gap_text(value, m.weighted_coverage, key)})")
+    if isinstance(plan.extras.get("model"), str):
+        lines.append(f"  model              {plan.extras['model']} (the GaP warm start is the "
+                     "plan; give more time for the exact model)")
+    if plan.extras.get("dropped"):
+        lines.append(f"  dropped            {plan.extras['dropped']} targets left out: their "
+                     "tree's flight exceeded the battery (try --split)")
+    unreachable = plan.extras.get("unreachable", [])
+    if unreachable:
+        lines.append(f"  unreachable        {len(unreachable)} targets no drone can "
+                     "reach and return from")
+        blocked = scenario.blocked_targets
+        if blocked:
+            ids = ", ".join(f"{printable(scenario.targets[i].id, 20)} ({printable(zone, 20)})"
+                            for i, zone in list(blocked.items())[:5])
+            more = f" and {len(blocked) - 5} more" if len(blocked) > 5 else ""
+            lines.append(f"  in no-fly airspace {len(blocked)} of them: {ids}{more}")
+        if len(unreachable) == n:
+            lines.append("  hint               " + reach_hint(scenario))
+    if "candidates" in result.params:
+        lines.append(f"  candidates         {result.params['candidates']} maximal subtours")
+    legs = scenario.legs
+    if isinstance(legs, AirspaceLegs) and scenario.airspace is not None:
+        zones = len(scenario.airspace.no_fly)
+        lines.append(f"  airspace           {zones} no-fly zone{'s' if zones != 1 else ''}"
+                     + (" and a boundary" if scenario.airspace.boundary else "")
+                     + f": legs around them over {len(legs.corners)} corners, "
+                     f"{legs.build_s:.3f} s")
+    phases = ", ".join(f"{k} {v:.3f} s" for k, v in plan.runtime_s.items())
+    lines.append(f"  time               {phases}")
+    return "\n".join(lines)
+
+
+def reach_hint(scenario: Scenario) -> str:
+    """Why nothing is reachable: the cheapest round trip against the battery."""
+    best_energy, best_u, best_i = float("inf"), 0, 0
+    for u, drone in enumerate(scenario.drones):
+        energy = scenario.energy.tour_energy(2.0 * scenario.depot_distance_m[u],
+                                             scenario.hover_s, drone)
+        i = int(energy.argmin())
+        if energy[i] < best_energy:
+            best_energy, best_u, best_i = float(energy[i]), u, i
+    drone = scenario.drones[best_u]
+    units = ("Wh" if scenario.energy.name == "rotary-wing" else
+             "hover_cost x hover_s + distance_cost x metres" if scenario.energy.name == "linear"
+             else f"the {scenario.energy.name} model's units")
+    return (f"no target is reachable: the cheapest round trip (drone "
+            f"{printable(drone.id, 30)} to target {printable(scenario.targets[best_i].id, 30)} "
+            f"and back) needs {best_energy:.6g}, its battery is {drone.battery:.6g} ({units}); "
+            "is the battery in the energy model's units?")
+
+
+def _best_bound(scenario: Scenario, plan: Plan | None, time_limit: float | None, *,
+                order: str = "2opt", candidates: bool = True, long: bool = True) -> Any:
+    """:func:`earlybird.bounds.best_bound` (with, when asked, the LP over the
+    ``order`` candidate tours first), its notes on stderr, its progress on a
+    terminal."""
+    from earlybird.bounds import BestBound, best_bound
+
+    found = BestBound()
+    if candidates:
+        from earlybird.solvers.opt import candidate_lp_bound
+        from earlybird.tours.candidates import candidate_tours
+
+        found.bounds["candidate_lp_bound"] = candidate_lp_bound(
+            scenario, candidate_tours(scenario, order))
+    valid = best_bound(scenario, plan, time_limit, long=long,
+                       progress=_bound_progress if sys.stderr.isatty() else None)
+    found.bounds.update(valid.bounds)
+    found.runs, found.lines, found.notes = valid.runs, valid.lines, valid.notes
+    for note in found.notes:
+        print(f"earlybird: note: {note}", file=sys.stderr)
+    return found
+
+
+def _bound_progress(what: str) -> Any:
+    """Every 5 s on a terminal: the bound so far (Ctrl-C keeps it)."""
+    last = [time.perf_counter()]
+
+    def show(iteration: int, bound: float, seconds: float) -> None:
+        if time.perf_counter() - last[0] >= 5.0:
+            last[0] = time.perf_counter()
+            print(f"earlybird: {what} {bound:.6g} after {iteration} iterations, "
+                  f"{seconds:.0f} s (Ctrl-C stops; still valid)", file=sys.stderr, flush=True)
+
+    return show
+
+
+def _clean_bound(value: float) -> float:
+    """A bound inflated against round-off (1e-7) prints as 0 when it is 0."""
+    return 0.0 if value <= 1e-6 else value
+
+
+def _gap_text(bound: float, w: float, key: str) -> str:
+    if bound <= 0:
+        return "no gap (nothing can be inspected)"
+    gap = 100 * (bound - w) / bound
+    if gap < -1e-7 and key == "candidate_lp_bound":
+        return (f"{-gap:.2f} % above the candidate bound (the plan flies tours beyond the "
+                "candidates)")
+    return f"certified gap {max(gap, 0.0):.2f} %"
+
+
+def _load_plan(scenario: Scenario, path: str, force: bool = False,
+               can_force: bool = True, problems: list[str] | None = None) -> Plan:
+    """A plan file, checked against the scenario first: a plan that fails the
+    checker is refused (one line, the first problem) unless ``force``; then
+    a warning says so on stderr, and ``problems`` (when given) gets them."""
+    from earlybird.check import check_plan
+
+    data = read_plan_dict(path)
+    plan = plan_from_dict(data, scenario, source=path)  # unknown ids: the field's path
+    report = check_plan(scenario, data, verify_bounds=False)
+    if report.problems and not force:
+        more = len(report.problems) - 1
+        raise InputError(f"{path}: refusing a plan that fails the checker: "
+                         f"{report.problems[0]}" + (f" (and {more} more)" if more else "")
+                         + "; see earlybird check"
+                         + (", or --force to inspect it anyway" if can_force else ""))
+    if report.problems:
+        print(f"earlybird: warning: {path} is infeasible ({report.problems[0]}); shown "
+              "anyway (--force)", file=sys.stderr)
+        if problems is not None:
+            problems.extend(str(p) for p in report.problems)
+    return plan
+
+
+def _origin(text: str) -> tuple[float, float]:
+    try:
+        lon, lat = (float(v) for v in text.split(","))
+    except ValueError:
+        raise InputError(f"--origin: expected LON,LAT, got {text!r}") from None
+    if not (-180 <= lon <= 180 and -90 <= lat <= 90):
+        raise InputError(f"--origin: {text!r} is outside [-180, 180] x [-90, 90]")
+    return lon, lat
+
+

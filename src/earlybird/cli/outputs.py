@@ -1,0 +1,185 @@
+"""``earlybird`` convert, export, report, timeline and plot: formats, missions and pictures."""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+from typing import Any
+
+from earlybird.cli._common import (
+    _force_arg,
+    _load_plan,
+    _origin,
+    _read,
+    _scenario_arg,
+)
+from earlybird.errors import InputError
+from earlybird.io.files import check_output, check_output_folder
+from earlybird.io.formats import (
+    read_scenario,
+    write_scenario,
+)
+
+
+def add_commands(sub: Any) -> None:
+    """Register this module's commands on the ``earlybird`` parser."""
+    convert = sub.add_parser("convert", help="convert scenarios between formats")
+    convert.add_argument("input")
+    convert.add_argument("--from", dest="source_format", choices=["top", "geojson", "scenario"],
+                         required=True,
+                         help="top: Team Orienteering instance (Chao et al. 1996); geojson: "
+                              "points with role target/depot, polygons with role no-fly/boundary; "
+                              "scenario: earlybird.scenario/1")
+    convert.add_argument("--to", dest="target_format", choices=["scenario", "geojson"],
+                         default="scenario")
+    convert.add_argument("--settings", metavar="FILE",
+                         help="--from geojson: rounds, weights, energy, profiles (JSON/TOML)")
+    convert.add_argument("--rounds", type=int, default=None, help="--from geojson: N")
+    convert.add_argument("--clearance", type=float, default=None, metavar="METRES",
+                         help="--from geojson: margin kept from no-fly zones and the boundary "
+                              "(default: the settings' clearance_m, else 10)")
+    convert.add_argument("--origin", metavar="LON,LAT",
+                         help="--to geojson of a planar scenario: its (0, 0) at LON,LAT")
+    convert.add_argument("-o", "--output", required=True, help="file to write")
+
+    export = sub.add_parser("export", help="missions for ground stations (QGC, WPL, GeoJSON, KML)")
+    _scenario_arg(export)
+    export.add_argument("plan")
+    export.add_argument("--format", required=True, choices=["qgc", "wpl", "geojson", "kml"])
+    export.add_argument("-o", "--output", required=True, metavar="DIR")
+    export.add_argument("--altitude", type=float, default=50.0, metavar="M",
+                        help="flight altitude above the take-off point (default 50 m)")
+    export.add_argument("--firmware", choices=["px4", "ardupilot", "generic"], default="px4")
+    export.add_argument("--vehicle", choices=["multirotor", "fixed-wing", "vtol"],
+                        default="multirotor")
+    export.add_argument("--origin", metavar="LON,LAT",
+                        help="place a planar scenario on the map: its (0, 0) at LON,LAT")
+    export.add_argument("--heading", type=float, default=None, metavar="DEG",
+                        help="yaw at take-off and every waypoint, degrees clockwise from north "
+                             "(default: none, the vehicle keeps its yaw mode)")
+
+    report = sub.add_parser("report", help="one self-contained interactive HTML map of a plan")
+    _scenario_arg(report)
+    report.add_argument("plan")
+    report.add_argument("-o", "--output", required=True, metavar="HTML")
+    _force_arg(report)
+
+    timeline = sub.add_parser("timeline", help="take-off, landing and inspection times")
+    _scenario_arg(timeline)
+    timeline.add_argument("plan")
+    timeline.add_argument("-o", "--output", metavar="CSV", help="write every event as CSV")
+    timeline.add_argument("--gantt", metavar="PNG", help="draw a Gantt chart")
+    _force_arg(timeline)
+
+    plot = sub.add_parser("plot", help="draw a plan's flights and coverage curve")
+    _scenario_arg(plot)
+    plot.add_argument("plan")
+    plot.add_argument("-o", "--output", required=True, help="PNG to write")
+    _force_arg(plot)
+
+
+def _cmd_convert(args: argparse.Namespace) -> int:
+    from earlybird.io.formats import write_json
+    from earlybird.io.geo import load_settings, read_geojson, scenario_to_geojson
+    from earlybird.io.top import read_top
+
+    check_output(args.output, [p for p in (args.input, args.settings) if p])
+    if args.origin and args.target_format != "geojson":
+        raise InputError("--origin: applies to --to geojson only")
+    if args.source_format == "top":
+        scenario = read_top(args.input)
+    elif args.source_format == "geojson":
+        scenario = read_geojson(args.input, load_settings(args.settings), rounds=args.rounds,
+                                clearance_m=args.clearance)
+    else:
+        scenario = read_scenario(args.input)
+    if args.target_format == "geojson":
+        if args.origin:
+            scenario = replace(scenario, geo_origin=_origin(args.origin))
+        write_json(scenario_to_geojson(scenario), args.output)
+        print(f"wrote {args.output}: {scenario.num_targets} targets, "
+              f"{scenario.num_drones} depots")
+        return 0
+    write_scenario(scenario, args.output)
+    print(f"wrote {args.output}: {scenario.num_targets} targets, {scenario.num_drones} drones, "
+          f"N = {scenario.rounds}")
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from earlybird.io.export import export_file_names, export_plan
+
+    out = check_output_folder(args.output)
+    scenario = _read(args.scenario, args.settings)
+    if args.origin:
+        scenario = replace(scenario, geo_origin=_origin(args.origin))
+    elif scenario.geo_origin is None:
+        raise InputError(f"{args.scenario}: has no geographic reference (geo.lon_0, "
+                         "geo.lat_0) for map missions: give --origin LON,LAT, or convert it "
+                         "from GeoJSON")
+    plan = _load_plan(scenario, args.plan, can_force=False)  # never a mission of a bad plan
+    inputs = [p for p in (args.scenario, args.settings, args.plan) if p]
+    for name in export_file_names(scenario, plan, args.format):  # before any is written
+        check_output(out / name, inputs)
+    try:
+        files = export_plan(scenario, plan, args.format, out, altitude_m=args.altitude,
+                            firmware=args.firmware, vehicle=args.vehicle,
+                            heading_deg=args.heading)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    print(f"wrote {len(files)} file(s) to {args.output}"
+          + (f" (rounds {plan.fixed_rounds + 1} on: 1..{plan.fixed_rounds} are flown)"
+             if plan.fixed_rounds and args.format in ("qgc", "wpl") else ""))
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from earlybird.report import write_plan_report
+
+    check_output(args.output, [p for p in (args.scenario, args.settings, args.plan) if p])
+    scenario = _read(args.scenario, args.settings)
+    problems: list[str] = []
+    plan = _load_plan(scenario, args.plan, args.force, problems=problems)
+    write_plan_report(scenario, plan, args.output, problems)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _cmd_timeline(args: argparse.Namespace) -> int:
+    from earlybird.io.timeline import write_timeline_csv
+    from earlybird.model.timeline import timeline_text
+
+    inputs = [p for p in (args.scenario, args.settings, args.plan) if p]
+    if args.output:
+        check_output(args.output, inputs)
+    if args.gantt:
+        check_output(args.gantt, [*inputs, args.output or ""], option="--gantt",
+                     image=True)
+    scenario = _read(args.scenario, args.settings)
+    plan = _load_plan(scenario, args.plan, args.force)
+    print(timeline_text(scenario, plan))
+    if args.output:
+        write_timeline_csv(scenario, plan, args.output)
+        print(f"wrote {args.output}")
+    if args.gantt:
+        from earlybird.plotting import save_gantt
+
+        save_gantt(scenario, plan, args.gantt)
+        print(f"wrote {args.gantt}")
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from earlybird.plotting import save_plan_figure
+
+    check_output(args.output, [p for p in (args.scenario, args.settings, args.plan) if p],
+                 image=True)
+    scenario = _read(args.scenario, args.settings)
+    plan = _load_plan(scenario, args.plan, args.force)
+    save_plan_figure(scenario, plan, args.output)
+    print(f"wrote {args.output}")
+    return 0
+
+
+COMMANDS = {"convert": _cmd_convert, "export": _cmd_export, "report": _cmd_report,
+            "timeline": _cmd_timeline, "plot": _cmd_plot}

@@ -1,0 +1,402 @@
+"""Leg lengths: the one place earlybird asks how far apart two stops are.
+
+The stops of a scenario are numbered as nodes: targets ``0 .. |Psi| - 1``,
+then depots (drone u's depot is node ``|Psi| + u``). :attr:`Scenario.legs`
+is one of:
+
+:class:`StraightLegs`
+    Straight lines (the paper's model, and the fast path): lengths computed
+    when asked, O(1) memory.
+:class:`AirspaceLegs`
+    With restricted airspace (``no_fly``, ``boundary``): the length of the
+    shortest path between two stops that never enters a zone's interior and
+    never leaves the boundary (``formats.md``). Shortest paths among polygonal
+    obstacles bend only at obstacle vertices, and only at those where the
+    free space is reflex (a zone's convex corners, the boundary's concave
+    ones); so the lengths come from a visibility graph over those vertices
+    (Lozano-Perez and Wesley, CACM 22(10), 1979). Every pair of stops is
+    computed once, when first asked: O(S^2) memory for S stops.
+
+Solvers, metrics, bounds and the checker ask :meth:`Legs.between`,
+:meth:`Legs.rows` or :meth:`Legs.along`; exports and pictures ask
+:meth:`Legs.path` for the corner points a leg bends at.
+"""
+
+from __future__ import annotations
+
+import time
+from functools import cached_property
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from earlybird.model.airspace import Airspace
+
+MAX_AIRSPACE_STOPS = 12_000
+"""Most stops (targets and depots) a scenario with restricted airspace may
+have: its leg-length matrix then takes 1.2 GB."""
+
+_CHUNK = 100_000  # lines per shapely call
+_EDGE_RUN = 16  # ring edges per bounding box in the crossing test
+
+
+class Legs:
+    """Straight-line leg lengths (see the module docstring for the numbering)."""
+
+    restricted = False
+
+    def __init__(self, points: NDArray[np.float64]) -> None:
+        self.points = np.ascontiguousarray(points, dtype=float)
+        self.points.setflags(write=False)
+
+    @property
+    def num_nodes(self) -> int:
+        return len(self.points)
+
+    def between(self, a: Any, b: Any) -> NDArray[np.float64]:
+        """Lengths of the legs a[k] -> b[k] (arrays of node indices, broadcast)."""
+        pa, pb = self.points[np.asarray(a)], self.points[np.asarray(b)]
+        return np.hypot(pa[..., 0] - pb[..., 0], pa[..., 1] - pb[..., 1])
+
+    def rows(self, a: Any, b: Any) -> NDArray[np.float64]:
+        """The matrix of lengths from each node of ``a`` to each node of ``b``."""
+        a, b = np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp)
+        return self.between(a[:, None], b[None, :])
+
+    def along(self, nodes: Any) -> NDArray[np.float64]:
+        """Lengths of the consecutive legs of the path through ``nodes``."""
+        nodes = np.asarray(nodes, dtype=np.intp)
+        return self.between(nodes[:-1], nodes[1:])
+
+    def kernel_matrix(self) -> NDArray[np.float64]:
+        """What compiled kernels read leg lengths from: an empty matrix means
+        straight lines from the coordinates."""
+        return np.zeros((0, 0))
+
+    def path(self, a: int, b: int) -> NDArray[np.float64]:
+        """The points of the leg a -> b, both ends included (straight: two)."""
+        return self.points[[a, b]]
+
+    def subset(self, nodes: Any) -> Legs:
+        """The same lengths over ``nodes`` only (renumbered 0, 1, ...)."""
+        return Legs(self.points[np.asarray(nodes, dtype=np.intp)])
+
+    def polyline(self, nodes: Any) -> NDArray[np.float64]:
+        """The points flown through ``nodes`` in order, corners included."""
+        nodes = [int(v) for v in nodes]
+        if len(nodes) < 2:
+            return self.points[nodes]
+        parts = [self.path(a, b)[:-1] for a, b in zip(nodes[:-1], nodes[1:], strict=True)]
+        return np.vstack([*parts, self.points[nodes[-1:]]])
+
+
+StraightLegs = Legs
+
+
+def finite_lengths(matrix: NDArray[np.float64], stops: int) -> NDArray[np.float64]:
+    """``matrix`` with every infinite length (no path: restricted airspace)
+    replaced by one longer than any tour over ``stops`` stops, for methods
+    that need numbers (a TSP, a tree cover): such a leg is never worth flying."""
+    finite = np.isfinite(matrix)
+    if finite.all():
+        return matrix
+    return np.where(finite, matrix, 4.0 * float(matrix[finite].max(initial=1.0)) * stops)
+
+
+class _MatrixLegs(Legs):
+    """Leg lengths read from a matrix over the stops (``matrix``)."""
+
+    restricted = True
+
+    @property
+    def matrix(self) -> NDArray[np.float64]:
+        """Leg lengths between every two stops, read-only."""
+        raise NotImplementedError
+
+    def between(self, a: Any, b: Any) -> NDArray[np.float64]:
+        return self.matrix[np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp)]
+
+    def rows(self, a: Any, b: Any) -> NDArray[np.float64]:
+        return self.matrix[np.ix_(np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp))]
+
+    def kernel_matrix(self) -> NDArray[np.float64]:
+        return self.matrix
+
+
+class AirspaceLegs(_MatrixLegs):
+    """Obstacle-aware leg lengths over a visibility graph (module docstring).
+
+    ``inf`` between stops no path joins (a stop inside a zone or outside the
+    boundary, or zones that cut one off).
+    """
+
+    def __init__(self, points: NDArray[np.float64], airspace: Airspace) -> None:
+        super().__init__(points)
+        if len(self.points) > MAX_AIRSPACE_STOPS:
+            raise ValueError(
+                f"restricted airspace: {len(self.points)} stops (targets and depots) is more "
+                f"than the {MAX_AIRSPACE_STOPS} whose obstacle-aware leg lengths fit in memory")
+        self.airspace = airspace
+        self.build_s = 0.0
+
+    # -- geometry (shapely) ------------------------------------------------
+
+    @cached_property
+    def _free(self) -> Any:
+        return self.airspace.free_region(self.points)
+
+    @cached_property
+    def _rings(self) -> list[tuple[NDArray[np.float64], NDArray[np.float64], tuple]]:
+        """The edges of the free region's rings in runs of at most
+        :data:`_EDGE_RUN` consecutive edges: (starts, ends, bounding box) per
+        run. A long ring (zones merged into one outline of hundreds of edges)
+        then costs a segment only the runs near it, not all its edges."""
+        from earlybird.model.airspace import shapely_module
+
+        shapely = shapely_module()
+        out = []
+        for polygon in shapely.get_parts(self._free):
+            for ring in [polygon.exterior, *polygon.interiors]:
+                xy = np.asarray(ring.coords)
+                for first in range(0, len(xy) - 1, _EDGE_RUN):
+                    run = xy[first:first + _EDGE_RUN + 1]
+                    lo, hi = run.min(axis=0), run.max(axis=0)
+                    out.append((run[:-1], run[1:], (lo[0], lo[1], hi[0], hi[1])))
+        return out
+
+    @cached_property
+    def _extent(self) -> float:
+        rings = [a for a, _, _ in self._rings]
+        return max(1.0, float(np.ptp(np.vstack([self.points, *rings]), axis=0).max()))
+
+    @cached_property
+    def _tolerance(self) -> float:
+        """Orientation determinants below this may have the wrong sign (round-off)."""
+        return 1e-9 * self._extent ** 2
+
+    @cached_property
+    def _margin(self) -> float:
+        """Boxes grow by this before the slab test: far above its round-off."""
+        return 1e-6 * self._extent
+
+    def _classify(self, p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.int8]:
+        """Per segment: 0 meets no edge of the free region (by a margin above
+        round-off), 1 properly crosses one (so leaves the free region), 2
+        neither for sure (touches, runs along or passes near a vertex): only
+        shapely can tell."""
+        out = np.zeros(len(p), dtype=np.int8)
+        tol = self._tolerance
+        lo, hi = np.minimum(p, q), np.maximum(p, q)
+        for a, b, box in self._rings:
+            x0, y0, x1, y1 = box
+            near = (hi[:, 0] >= x0) & (lo[:, 0] <= x1) & (hi[:, 1] >= y0) & (lo[:, 1] <= y1)
+            idx = np.flatnonzero(near & (out != 1))
+            if len(idx):  # the segment itself must meet the (slightly grown) box
+                idx = idx[_meets_box(p[idx], q[idx], box, self._margin)]
+            for part in range(0, len(idx), 20_000):  # (lines x edges) arrays stay small
+                sub = idx[part:part + 20_000]
+                pp, qq = p[sub][:, None, :], q[sub][:, None, :]
+                d = b - a  # (e, 2)
+                o1 = d[:, 0] * (pp[..., 1] - a[:, 1]) - d[:, 1] * (pp[..., 0] - a[:, 0])
+                o2 = d[:, 0] * (qq[..., 1] - a[:, 1]) - d[:, 1] * (qq[..., 0] - a[:, 0])
+                e = qq - pp  # (c, 1, 2)
+                o3 = e[..., 0] * (a[:, 1] - pp[..., 1]) - e[..., 1] * (a[:, 0] - pp[..., 0])
+                o4 = e[..., 0] * (b[:, 1] - pp[..., 1]) - e[..., 1] * (b[:, 0] - pp[..., 0])
+                apart = (((o1 > tol) & (o2 > tol)) | ((o1 < -tol) & (o2 < -tol))
+                         | ((o3 > tol) & (o4 > tol)) | ((o3 < -tol) & (o4 < -tol)))
+                cross = ((((o1 > tol) & (o2 < -tol)) | ((o1 < -tol) & (o2 > tol)))
+                         & (((o3 > tol) & (o4 < -tol)) | ((o3 < -tol) & (o4 > tol))))
+                blocked = cross.any(axis=1)
+                unsure = ~(apart | cross).all(axis=1) & ~blocked
+                out[sub[blocked]] = 1
+                out[sub[unsure]] = np.maximum(out[sub[unsure]], 2)
+        return out
+
+    def visible(self, p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Whether the straight segments p[k] -> q[k] stay in the free region
+        (their ends must be in it: :attr:`free_stops`, or corners).
+
+        Exact: a segment that meets no edge of the free region stays on one
+        side of all of them, and one that properly crosses an edge leaves the
+        region (both decided in numpy with a margin above round-off); every
+        other segment (touching, along an edge, through a vertex) is decided
+        by shapely (GEOS ``covers``, exact on these coordinates).
+        """
+        from earlybird.model.airspace import shapely_module
+
+        shapely = shapely_module()
+        p, q = np.asarray(p, float).reshape(-1, 2), np.asarray(q, float).reshape(-1, 2)
+        out = np.empty(len(p), dtype=bool)
+        for lo in range(0, len(p), _CHUNK):
+            a, b = p[lo:lo + _CHUNK], q[lo:lo + _CHUNK]
+            kind = self._classify(a, b)
+            result = kind == 0
+            todo = np.flatnonzero(kind == 2)
+            if len(todo):
+                same = np.all(a[todo] == b[todo], axis=1)
+                lines = shapely.linestrings(np.stack([a[todo], b[todo]], axis=1))
+                hit = shapely.covers(self._free, lines)
+                if same.any():  # a zero-length leg: its point must be free
+                    pts = a[todo][same]
+                    hit[same] = shapely.intersects_xy(self._free, pts[:, 0], pts[:, 1])
+                result[todo] = hit
+            out[lo:lo + _CHUNK] = result
+        return out
+
+    @cached_property
+    def free_stops(self) -> NDArray[np.bool_]:
+        """Stops in the free region (on a zone's edge counts as free)."""
+        from earlybird.model.airspace import shapely_module
+
+        shapely = shapely_module()
+        return shapely.intersects_xy(self._free, self.points[:, 0], self.points[:, 1])
+
+    @cached_property
+    def corners(self) -> NDArray[np.float64]:
+        """The vertices shortest paths may bend at: reflex for the free space."""
+        from earlybird.model.airspace import shapely_module
+
+        shapely = shapely_module()
+        free = shapely.orient_polygons(self._free)  # exteriors CCW, holes CW
+        found = []
+        for polygon in shapely.get_parts(free):
+            for ring in [polygon.exterior, *polygon.interiors]:
+                xy = np.asarray(ring.coords)[:-1]
+                if len(xy) < 3:
+                    continue
+                before, after = np.roll(xy, 1, axis=0), np.roll(xy, -1, axis=0)
+                u, v = xy - before, after - xy
+                turn = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+                found.append(xy[turn < 0])  # a right turn: free space on both sides
+        return np.unique(np.vstack(found), axis=0) if found else np.zeros((0, 2))
+
+    # -- the visibility graph ----------------------------------------------
+
+    @cached_property
+    def _graph(self) -> tuple[Any, ...]:
+        """(corner distances D, predecessors, stop->corner straight lengths A,
+        stop->corner shortest G, direct visibility, the stop matrix)."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import shortest_path
+
+        started = time.perf_counter()
+        pts, corners = self.points, self.corners
+        s, k = len(pts), len(corners)
+        # corners among themselves
+        ia, ib = np.triu_indices(k, 1)
+        see = self.visible(corners[ia], corners[ib])
+        length = np.hypot(*(corners[ia[see]] - corners[ib[see]]).T)
+        graph = coo_matrix((np.maximum(length, 1e-300), (ia[see], ib[see])), shape=(k, k))
+        if k:
+            dist, pred = shortest_path(graph.tocsr(), directed=False, return_predecessors=True)
+        else:
+            dist, pred = np.zeros((0, 0)), np.zeros((0, 0), dtype=np.int32)
+        # stops to corners
+        si, ci = np.repeat(np.arange(s), k), np.tile(np.arange(k), s)
+        reach = np.full((s, k), np.inf)
+        if k:
+            ok = self.visible(pts[si], corners[ci]) & self.free_stops[si]
+            reach[si[ok], ci[ok]] = np.hypot(*(pts[si[ok]] - corners[ci[ok]]).T)
+        via = _min_plus(reach, dist)  # via[s, b]: shortest s -> corner b
+        # stops among themselves
+        matrix = np.full((s, s), np.inf)
+        direct = np.zeros((s, s), dtype=bool)
+        ia, ib = np.triu_indices(s, 1)
+        for lo in range(0, len(ia), 4 * _CHUNK):
+            a, b = ia[lo:lo + 4 * _CHUNK], ib[lo:lo + 4 * _CHUNK]
+            ok = self.visible(pts[a], pts[b]) & self.free_stops[a] & self.free_stops[b]
+            direct[a[ok], b[ok]] = True
+            matrix[a[ok], b[ok]] = np.hypot(*(pts[a[ok]] - pts[b[ok]]).T)
+        direct |= direct.T
+        np.fill_diagonal(direct, True)
+        if k:  # blocked pairs bend at corners: min_b via[s, b] + reach[t, b]
+            for row in range(s):
+                if not self.free_stops[row]:
+                    continue
+                cols = np.flatnonzero(~direct[row, row + 1:]) + row + 1
+                if len(cols):
+                    matrix[row, cols] = (via[row][None, :] + reach[cols]).min(axis=1)
+        matrix = np.minimum(matrix, matrix.T)
+        np.fill_diagonal(matrix, 0.0)
+        matrix.setflags(write=False)
+        self.build_s = time.perf_counter() - started
+        return dist, pred, reach, via, direct, matrix
+
+    @property
+    def matrix(self) -> NDArray[np.float64]:
+        """Leg lengths between every two stops, shape (S, S), read-only."""
+        return self._graph[5]
+
+    def subset(self, nodes: Any) -> Legs:
+        return SubsetLegs(self, np.asarray(nodes, dtype=np.intp))
+
+    def path(self, a: int, b: int) -> NDArray[np.float64]:
+        dist, pred, reach, via, direct, matrix = self._graph
+        a, b = int(a), int(b)
+        if direct[a, b] or not np.isfinite(matrix[a, b]):
+            return self.points[[a, b]]
+        last = int(np.argmin(via[a] + reach[b]))  # the corner before b
+        first = int(np.argmin(reach[a] + dist[:, last]))  # the corner after a
+        chain = [last]
+        while chain[-1] != first:
+            chain.append(int(pred[first, chain[-1]]))
+        return np.vstack([self.points[a], self.corners[chain[::-1]], self.points[b]])
+
+
+def _meets_box(a: NDArray[np.float64], b: NDArray[np.float64], box: tuple,
+               margin: float) -> NDArray[np.bool_]:
+    """Whether each segment a[k] -> b[k] meets the box grown by ``margin`` (slab test)."""
+    x0, y0, x1, y1 = box
+    lo_t, hi_t = np.zeros(len(a)), np.ones(len(a))
+    d = b - a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for axis, (bmin, bmax) in enumerate(((x0 - margin, x1 + margin),
+                                             (y0 - margin, y1 + margin))):
+            da, aa = d[:, axis], a[:, axis]
+            t1, t2 = (bmin - aa) / da, (bmax - aa) / da
+            flat = da == 0
+            inside = (aa >= bmin) & (aa <= bmax)
+            lo_t = np.maximum(lo_t, np.where(flat, np.where(inside, -np.inf, np.inf),
+                                             np.minimum(t1, t2)))
+            hi_t = np.minimum(hi_t, np.where(flat, np.where(inside, np.inf, -np.inf),
+                                             np.maximum(t1, t2)))
+    return lo_t <= hi_t
+
+
+class SubsetLegs(_MatrixLegs):
+    """The lengths of restricted airspace over some of its stops, read from the
+    full matrix (a mission's future problem: no second computation)."""
+
+    def __init__(self, parent: AirspaceLegs, nodes: NDArray[np.intp]) -> None:
+        super().__init__(parent.points[nodes])
+        self.parent, self.nodes = parent, np.asarray(nodes, dtype=np.intp)
+        self.build_s = 0.0
+
+    @cached_property
+    def matrix(self) -> NDArray[np.float64]:
+        out = self.parent.matrix[np.ix_(self.nodes, self.nodes)]
+        out.setflags(write=False)
+        return out
+
+    @property
+    def corners(self) -> NDArray[np.float64]:
+        return self.parent.corners
+
+    def path(self, a: int, b: int) -> NDArray[np.float64]:
+        return self.parent.path(int(self.nodes[a]), int(self.nodes[b]))
+
+    def subset(self, nodes: Any) -> Legs:
+        return SubsetLegs(self.parent, self.nodes[np.asarray(nodes, dtype=np.intp)])
+
+
+def _min_plus(left: NDArray[np.float64], right: NDArray[np.float64]) -> NDArray[np.float64]:
+    """out[i, j] = min_k left[i, k] + right[k, j], in row blocks."""
+    out = np.full((left.shape[0], right.shape[1]), np.inf)
+    if right.shape[0] == 0:
+        return out
+    step = max(1, 4_000_000 // max(1, right.size))
+    for lo in range(0, left.shape[0], step):
+        out[lo:lo + step] = (left[lo:lo + step, :, None] + right[None, :, :]).min(axis=1)
+    return out

@@ -1,0 +1,363 @@
+"""The problem: drones with depots and batteries, targets, rounds, weights.
+
+Everything is checked once, when built; a bad value raises ``ValueError``
+naming the field and the value. Solvers refer to drones and targets by their
+index in :attr:`Scenario.drones` and :attr:`Scenario.targets`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import NDArray
+
+from earlybird.errors import short
+from earlybird.model.airspace import Airspace
+from earlybird.model.distances import MAX_AIRSPACE_STOPS, AirspaceLegs, Legs
+from earlybird.model.energy import EnergyModel, LinearEnergy
+from earlybird.model.limits import MAX_DRONES, MAX_ROUNDS, MAX_TARGETS
+from earlybird.validate import MAX_COORDINATE_M
+from earlybird.validate import is_finite_number as _finite
+
+Weights = str | tuple[float, ...]
+
+
+def _check_point(owner: str, name: str, point: tuple[float, float]) -> None:
+    if len(point) != 2 or not all(_finite(c) for c in point):
+        raise ValueError(f"{owner}: {name} must be two finite numbers, got {short(list(point))}")
+    if max(abs(point[0]), abs(point[1])) > MAX_COORDINATE_M:
+        raise ValueError(f"{owner}: {name} {short(list(point))} is beyond the planar range "
+                         f"of +-{MAX_COORDINATE_M:g} m (convert map coordinates with "
+                         "earlybird convert --from geojson)")
+
+
+@dataclass(frozen=True)
+class Drone:
+    """One drone: its home depot (metres), battery per flight, cruise speed."""
+
+    id: str
+    depot: tuple[float, float]
+    battery: float
+    speed_mps: float
+    rounds_available: tuple[int, int] | None = None
+    """[first, last] (1-based, inclusive): the rounds it may fly in (a mission
+    in progress: lost after round k means last = k, joined in round k means
+    first = k); None: every round. first = last + 1: no round at all."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.id, str) or not self.id:
+            raise ValueError(f"drone id must be a non-empty string, got {short(self.id)}")
+        owner = f"drone {short(self.id)}"
+        _check_point(owner, "depot", self.depot)
+        window = self.rounds_available
+        if window is not None:
+            if (not isinstance(window, (tuple, list)) or len(window) != 2
+                    or not all(isinstance(v, int) and not isinstance(v, bool) for v in window)
+                    or window[0] < 1 or window[1] < window[0] - 1):
+                raise ValueError(f"{owner}: rounds_available must be [first, last] with "
+                                 f"1 <= first <= last + 1, got {short(window)}")
+            object.__setattr__(self, "rounds_available", (int(window[0]), int(window[1])))
+        for name in ("battery", "speed_mps"):
+            value = getattr(self, name)
+            if not _finite(value) or value <= 0:
+                raise ValueError(f"{owner}: {name} must be > 0, got {short(value)}")
+
+
+@dataclass(frozen=True)
+class Target:
+    """One target point (metres), its hover (inspection) time and its value."""
+
+    id: str
+    xy: tuple[float, float]
+    hover_s: float = 0.0
+    value: float = 1.0
+    release_round: int = 1
+    """The first round it may be inspected in (it became known during the mission)."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.id, str) or not self.id:
+            raise ValueError(f"target id must be a non-empty string, got {short(self.id)}")
+        owner = f"target {short(self.id)}"
+        _check_point(owner, "xy", self.xy)
+        if (not isinstance(self.release_round, int) or isinstance(self.release_round, bool)
+                or self.release_round < 1):
+            raise ValueError(f"{owner}: release_round must be an integer >= 1, got "
+                             f"{short(self.release_round)}")
+        for name in ("hover_s", "value"):
+            value = getattr(self, name)
+            if not _finite(value) or value < 0:
+                raise ValueError(f"{owner}: {name} must be >= 0, got {short(value)}")
+
+
+def round_weights(weights: Weights, rounds: int) -> NDArray[np.float64]:
+    """The weights w(1..N) of Eq. (1) as an array of length ``rounds``.
+
+    ``"ac"`` is accumulative coverage, w(k) = N - k + 1 (Obs. II.1, Eq. 3);
+    ``"tc"`` is total coverage, w(k) = 1 (Eq. 2).
+    """
+    if weights == "ac":
+        return np.arange(rounds, 0, -1, dtype=float)
+    if weights == "tc":
+        return np.ones(rounds)
+    return np.asarray(weights, dtype=float)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete multi-round inspection problem (paper Sec. II and V-A).
+
+    Parameters
+    ----------
+    drones, targets
+        The squad and the target points; ids unique within each.
+    rounds
+        N, the number of consecutive flights each drone may make.
+    weights
+        ``"ac"``, ``"tc"`` or N non-negative, non-increasing numbers.
+    energy
+        The energy model every solver and the checker use.
+    recharge_s
+        Ground time between two flights of one drone.
+    name
+        Carried into plans so a plan names the scenario it answers.
+    """
+
+    drones: tuple[Drone, ...]
+    targets: tuple[Target, ...]
+    rounds: int
+    weights: Weights = "ac"
+    energy: EnergyModel = field(default_factory=LinearEnergy)
+    recharge_s: float = 0.0
+    name: str = ""
+    geo_origin: tuple[float, float] | None = None
+    """(lon, lat) of the origin of an azimuthal-equidistant projection when the
+    planar coordinates came from a map (see :mod:`earlybird.io.geo`)."""
+    airspace: Airspace | None = None
+    """No-fly zones and the operating boundary (:mod:`earlybird.model.airspace`);
+    None (or empty): the whole plane, straight legs."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "drones", tuple(self.drones))
+        object.__setattr__(self, "targets", tuple(self.targets))
+        if isinstance(self.rounds, bool) or not isinstance(self.rounds, int):
+            raise ValueError(f"rounds: must be an integer >= 1, got {short(self.rounds)}")
+        if self.rounds < 1:
+            raise ValueError(f"rounds: must be an integer >= 1, got {short(self.rounds)}")
+        for what, count, limit in (("rounds", self.rounds, MAX_ROUNDS),
+                                   ("drones", len(self.drones), MAX_DRONES),
+                                   ("targets", len(self.targets), MAX_TARGETS)):
+            if count > limit:
+                raise ValueError(f"{what}: at most {limit:,} (every solver's time and memory "
+                                 f"grow with it), got {count:,}")
+        if not self.drones:
+            raise ValueError("drones: a scenario needs at least one drone, got none")
+        if not self.targets:
+            raise ValueError("targets: a scenario needs at least one target, got none")
+        for kind, items in (("drone", self.drones), ("target", self.targets)):
+            seen: set[str] = set()
+            for item in items:
+                if item.id in seen:
+                    raise ValueError(f"{kind}s: duplicate id {item.id!r}")
+                seen.add(item.id)
+        for drone in self.drones:
+            if drone.rounds_available is not None and drone.rounds_available[1] > self.rounds:
+                raise ValueError(f"drone {short(drone.id)}: rounds_available "
+                                 f"{list(drone.rounds_available)} ends after round {self.rounds}")
+        for target in self.targets:
+            if target.release_round > self.rounds:
+                raise ValueError(f"target {short(target.id)}: release_round "
+                                 f"{target.release_round} is after the last round {self.rounds}")
+        if not _finite(self.recharge_s) or self.recharge_s < 0:
+            raise ValueError(f"recharge_s: must be >= 0, got {short(self.recharge_s)}")
+        if self.geo_origin is not None:
+            lon, lat = self.geo_origin
+            if not (_finite(lon) and _finite(lat) and -180 <= lon <= 180 and -90 <= lat <= 90):
+                raise ValueError(f"geo.origin: must be [lon, lat] in range, got "
+                                 f"{list(self.geo_origin)!r}")
+        if not isinstance(self.energy, EnergyModel):
+            raise ValueError(f"energy: not an energy model, got {short(self.energy)}")
+        self._check_weights()
+        if self.airspace is not None and not isinstance(self.airspace, Airspace):
+            raise ValueError(f"airspace: not an Airspace, got {short(self.airspace)}")
+        if self.airspace is not None and self.airspace.empty:
+            object.__setattr__(self, "airspace", None)
+        if self.airspace is not None:
+            stops = self.num_targets + self.num_drones
+            if stops > MAX_AIRSPACE_STOPS:
+                raise ValueError(
+                    f"no_fly: {stops} stops (targets and depots) with restricted airspace is "
+                    f"more than the {MAX_AIRSPACE_STOPS} whose leg lengths fit in memory "
+                    "(split the area)")
+            blocked = self.airspace.blocking_zone(self.depot_xy)
+            for drone, zone in zip(self.drones, blocked, strict=True):
+                if zone == "boundary":
+                    raise ValueError(f"drone {short(drone.id)}: depot {list(drone.depot)} is "
+                                     "outside the boundary")
+                if zone is not None:
+                    raise ValueError(f"drone {short(drone.id)}: depot {list(drone.depot)} is "
+                                     f"inside no-fly zone {zone!r}")
+
+    def _check_weights(self) -> None:
+        weights: object = self.weights
+        if isinstance(weights, str):
+            if weights not in ("ac", "tc"):
+                raise ValueError(
+                    f"weights: must be 'ac', 'tc' or a list of numbers, got {short(weights)}"
+                )
+            return
+        if not isinstance(weights, Sequence):
+            raise ValueError(f"weights: must be 'ac', 'tc' or a list, got {short(weights)}")
+        items = tuple(weights)
+        if len(items) != self.rounds:
+            raise ValueError(
+                f"weights: needs one weight per round ({self.rounds}), got {len(items)}"
+            )
+        for k, w in enumerate(items):
+            if not _finite(w) or w < 0:
+                raise ValueError(f"weights[{k}]: must be a number >= 0, got {short(w)}")
+            if k and w > items[k - 1]:
+                raise ValueError(
+                    f"weights[{k}]: weights must be non-increasing, got {short(w)} "
+                    f"after {short(items[k - 1])}"
+                )
+        object.__setattr__(self, "weights", tuple(float(w) for w in items))
+
+    @property
+    def weights_label(self) -> str:
+        """``"ac"``, ``"tc"`` or ``"custom"``: the prefix of plan algorithm names."""
+        return self.weights if isinstance(self.weights, str) else "custom"
+
+    @property
+    def effective_rounds(self) -> int:
+        """N' = the last round with a positive weight (later rounds add nothing)."""
+        positive = np.flatnonzero(self.round_weights > 0)
+        return int(positive[-1]) + 1 if len(positive) else 0
+
+    @property
+    def objective_scale(self) -> float:
+        """The largest weight times the largest value (1 when that is 0): the
+        scale of W(N), in which solver tolerances are absolute."""
+        scale = float(self.round_weights.max(initial=0.0) * self.values.max(initial=0.0))
+        return scale if scale > 0 else 1.0
+
+    # Hot data, computed once (the dataclass is frozen, so caching is safe).
+
+    @property
+    def num_drones(self) -> int:
+        return len(self.drones)
+
+    @property
+    def num_targets(self) -> int:
+        return len(self.targets)
+
+    @cached_property
+    def target_xy(self) -> NDArray[np.float64]:
+        """Target coordinates, shape (|Psi|, 2), read-only."""
+        return _frozen(np.array([t.xy for t in self.targets], dtype=float))
+
+    @cached_property
+    def depot_xy(self) -> NDArray[np.float64]:
+        """Depot coordinates, shape (|U|, 2), read-only."""
+        return _frozen(np.array([d.depot for d in self.drones], dtype=float))
+
+    @cached_property
+    def hover_s(self) -> NDArray[np.float64]:
+        return _frozen(np.array([t.hover_s for t in self.targets], dtype=float))
+
+    @cached_property
+    def values(self) -> NDArray[np.float64]:
+        return _frozen(np.array([t.value for t in self.targets], dtype=float))
+
+    @cached_property
+    def batteries(self) -> NDArray[np.float64]:
+        return _frozen(np.array([d.battery for d in self.drones], dtype=float))
+
+    @cached_property
+    def available(self) -> NDArray[np.bool_]:
+        """available[u, k]: drone u may fly in round k + 1 (``rounds_available``)."""
+        out = np.ones((self.num_drones, self.rounds), dtype=bool)
+        for u, drone in enumerate(self.drones):
+            if drone.rounds_available is not None:
+                first, last = drone.rounds_available
+                out[u, : first - 1] = False
+                out[u, last:] = False
+        return _frozen(out)
+
+    @cached_property
+    def release(self) -> NDArray[np.intp]:
+        """release[i]: the first round (1-based) target i may be inspected in."""
+        return _frozen(np.array([t.release_round for t in self.targets], dtype=np.intp))
+
+    @property
+    def in_progress(self) -> bool:
+        """Whether any drone has a round window or any target a release round."""
+        return bool((~self.available).any() or (self.release > 1).any())
+
+    @cached_property
+    def round_weights(self) -> NDArray[np.float64]:
+        """w(1), ..., w(N) (Eq. 1)."""
+        return _frozen(round_weights(self.weights, self.rounds))
+
+    @cached_property
+    def legs(self) -> Legs:
+        """Leg lengths between stops (:mod:`earlybird.model.distances`): nodes are the
+        targets, then the depots (drone u's depot is node |Psi| + u)."""
+        points = np.vstack([self.target_xy, self.depot_xy])
+        if self.airspace is None:
+            return Legs(points)
+        return AirspaceLegs(points, self.airspace)
+
+    def depot_node(self, drone: int) -> int:
+        """The node of drone ``drone``'s depot in :attr:`legs`."""
+        return self.num_targets + int(drone)
+
+    @cached_property
+    def depot_distance_m(self) -> NDArray[np.float64]:
+        """Leg length from each depot to each target, shape (|U|, |Psi|)."""
+        return _frozen(np.ascontiguousarray(self.legs.rows(
+            self.num_targets + np.arange(self.num_drones), np.arange(self.num_targets))))
+
+    @cached_property
+    def distance_m(self) -> NDArray[np.float64]:
+        """Target-to-target leg lengths, shape (|Psi|, |Psi|), computed on first use.
+
+        Only the exact and small-instance methods need the full matrix; the
+        default pipeline works from neighbour lists and distances along orders.
+        """
+        n = np.arange(self.num_targets)
+        return _frozen(np.ascontiguousarray(self.legs.rows(n, n)))
+
+    @cached_property
+    def blocked_targets(self) -> dict[int, str]:
+        """Targets inside a no-fly zone (its id) or outside the boundary
+        (``"boundary"``): unreachable whatever the battery."""
+        if self.airspace is None:
+            return {}
+        found = self.airspace.blocking_zone(self.target_xy)
+        return {i: zone for i, zone in enumerate(found) if zone is not None}
+
+    @cached_property
+    def reachable(self) -> NDArray[np.bool_]:
+        """reachable[u, i]: drone u can fly depot -> i -> depot within its battery."""
+        out = np.empty((self.num_drones, self.num_targets), dtype=bool)
+        for u, drone in enumerate(self.drones):
+            to_depot = self.depot_distance_m[u]
+            finite = np.isfinite(to_depot)  # restricted airspace: no path at all
+            energy = self.energy.tour_energy(
+                2.0 * np.where(finite, to_depot, 0.0), self.hover_s, drone
+            )
+            out[u] = finite & (energy <= drone.battery)
+        return _frozen(out)
+
+    @cached_property
+    def unreachable_targets(self) -> NDArray[np.intp]:
+        """Indices of targets no drone can visit and return from in one flight."""
+        return _frozen(np.flatnonzero(~self.reachable.any(axis=0)))
+
+
+def _frozen(array: NDArray) -> NDArray:
+    array.setflags(write=False)
+    return array

@@ -1,0 +1,259 @@
+"""Candidate tours (paper Sec. V-B): contiguous pieces of one order per drone.
+
+For each drone u a visiting order s = <v_1, ..., v_m> over the targets is
+computed (:func:`drone_orders`), and the candidates are the subtours
+<d_u, v_i, ..., v_j, d_u> whose energy fits the battery b_u. They are kept as
+arrays: a start and an end position on the drone's order (inclusive), with
+the energy, length and hover time of each.
+
+Only inclusion-maximal windows are kept (:func:`maximal_subtours`). This
+loses nothing for weighted coverage: if a plan flies window p in some round
+and p is contained in a feasible window p' of the same drone, flying p'
+instead lowers (or keeps) the first inspection round tau_i of every target,
+and since w is non-increasing, W(N) = sum_i value_i w(tau_i) cannot
+decrease. So the optimum over the maximal windows equals the optimum over
+all windows (Problem 2 keeps its value), and the greedy argmax of
+Algorithm 1 (line 4) is always attained by a maximal window: a superset
+never has a smaller marginal gain. Feasibility is monotone along an order
+because energy models are non-decreasing in metres and hover seconds and
+shortcutting never lengthens a Euclidean tour, so window [i, j] fits when
+[i, j + 1] does; each start i therefore has one longest window, found by
+a vectorised bisection over all starts at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from earlybird.model.distances import finite_lengths
+from earlybird.model.scenario import Scenario
+from earlybird.stopping import Budget
+from earlybird.tours.tsp import cyclic_tour
+
+ORDER_METHODS = ("2opt", "christofides", "christofides-per-drone")
+
+
+def drone_orders(scenario: Scenario, method: str = "2opt",
+                 budget: Budget | None = None) -> list[NDArray[np.intp]]:
+    """One visiting order over all targets for each drone.
+
+    ``"2opt"`` and ``"christofides"`` build a single cyclic tour (over the
+    targets, resp. the targets and all depots) and read it, for each drone,
+    from its own depot: the cycle is cut at the edge where inserting the depot
+    costs least (resp. at the depot, other depots shortcut).
+    ``"christofides-per-drone"`` is the paper to the letter: one Christofides
+    tour over Psi and d_u for each drone (|U| times slower). ``budget`` cuts
+    the 2-opt improvement short when exhausted (the orders stay valid).
+    """
+    if method not in ORDER_METHODS:
+        raise ValueError(
+            f"unknown order method {method!r} (known: {', '.join(ORDER_METHODS)})"
+        )
+    xy, depots = scenario.target_xy, scenario.depot_xy
+    n = scenario.num_targets
+    targets = np.arange(n)
+    if method == "christofides-per-drone":
+        orders = []
+        for u in range(scenario.num_drones):
+            stops = np.append(targets, scenario.depot_node(u))
+            cycle = cyclic_tour(np.vstack([xy, depots[u : u + 1]]), "christofides",
+                                matrix=_tsp_matrix(scenario, stops))
+            orders.append(_read_from(cycle, n))
+        return _reachable_only(scenario, orders)
+    if method == "christofides":
+        stops = np.arange(n + scenario.num_drones)  # targets, then depots: the nodes
+        cycle = cyclic_tour(np.vstack([xy, depots]), "christofides",
+                            matrix=_tsp_matrix(scenario, stops))
+        orders = []
+        for u in range(scenario.num_drones):
+            order = _read_from(cycle, n + u)
+            orders.append(order[order < n])
+        return _reachable_only(scenario, orders)
+    cycle = cyclic_tour(xy, "2opt", budget, matrix=_tsp_matrix(scenario, targets))
+    nxt = np.roll(cycle, -1)
+    edge = scenario.legs.between(cycle, nxt)
+    orders = []
+    for u in range(scenario.num_drones):
+        to_depot = scenario.depot_distance_m[u]
+        with np.errstate(invalid="ignore"):
+            insertion = to_depot[cycle] + to_depot[nxt] - edge
+        insertion = np.where(np.isfinite(insertion), insertion, np.inf)
+        cut = int(np.argmin(insertion))  # depot goes between cycle[cut] and cycle[cut+1]
+        orders.append(np.roll(cycle, -(cut + 1)))
+    return _reachable_only(scenario, orders)
+
+
+def _reachable_only(scenario: Scenario, orders: list[NDArray[np.intp]]
+                    ) -> list[NDArray[np.intp]]:
+    """Restricted airspace: each order without the targets no path joins to
+    its drone's depot (inside a zone, or cut off). Any two targets left are
+    joined (through the depot at worst), so every leg along the order is finite."""
+    if not scenario.legs.restricted:
+        return orders
+    return [order[np.isfinite(scenario.depot_distance_m[u][order])]
+            for u, order in enumerate(orders)]
+
+
+def _tsp_matrix(scenario: Scenario, stops: NDArray[np.intp]) -> NDArray[np.float64] | None:
+    """Leg lengths among ``stops`` for the TSP when they are not straight lines
+    (None: straight). Pairs no path joins get a length longer than any tour
+    (their targets are unreachable anyway)."""
+    if not scenario.legs.restricted:
+        return None
+    return finite_lengths(scenario.legs.rows(stops, stops), len(stops))
+
+
+def _read_from(cycle: NDArray[np.intp], start: int) -> NDArray[np.intp]:
+    at = int(np.flatnonzero(cycle == start)[0])
+    return np.concatenate([cycle[at + 1 :], cycle[:at]])
+
+
+@dataclass(frozen=True)
+class DroneCandidates:
+    """The candidate windows of one drone on its order (arrays of equal length).
+
+    With ``cyclic`` orders a window may run past the end of the order and
+    continue from its start: positions then index the order repeated twice
+    (``end < start + len(order)``).
+    """
+
+    order: NDArray[np.intp]
+    start: NDArray[np.intp]
+    end: NDArray[np.intp]
+    """Inclusive end position: the window visits positions start .. end."""
+    distance_m: NDArray[np.float64]
+    hover_s: NDArray[np.float64]
+    energy: NDArray[np.float64]
+    cyclic: bool = False
+
+    def __len__(self) -> int:
+        return len(self.start)
+
+    def targets(self, c: int) -> NDArray[np.intp]:
+        """Target indices of candidate ``c`` in visiting order."""
+        return np.take(self.order, np.arange(self.start[c], self.end[c] + 1), mode="wrap")
+
+    @property
+    def positions(self) -> NDArray[np.intp]:
+        """The order as windows index it: repeated twice when cyclic."""
+        return np.concatenate([self.order, self.order]) if self.cyclic else self.order
+
+
+@dataclass(frozen=True)
+class CandidateSet:
+    """Candidates for all drones."""
+
+    per_drone: tuple[DroneCandidates, ...]
+
+    @property
+    def size(self) -> int:
+        return sum(len(c) for c in self.per_drone)
+
+
+def window_stats(
+    scenario: Scenario, drone: int, positions: NDArray[np.intp],
+    start: NDArray[np.intp], end: NDArray[np.intp],
+    prefix: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Metres flown and seconds hovered by the windows [start, end] of ``positions``.
+
+    ``prefix``: :func:`window_prefix` of ``positions``, when the caller asks
+    for many windows of the same order.
+    """
+    along, hover = prefix if prefix is not None else window_prefix(scenario, positions)
+    to_depot = scenario.depot_distance_m[drone][positions]
+    distance = to_depot[start] + along[end] - along[start] + to_depot[end]
+    return distance, hover[end + 1] - hover[start]
+
+
+def window_prefix(scenario: Scenario, positions: NDArray[np.intp]
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Prefix sums along ``positions``: metres from position 0 to k, and hovers."""
+    legs = scenario.legs.along(positions)
+    along = np.concatenate(([0.0], np.cumsum(legs)))  # along[k]: from position 0 to k
+    hover = np.concatenate(([0.0], np.cumsum(scenario.hover_s[positions])))
+    return along, hover
+
+
+def longest_windows(scenario: Scenario, drone: int, order: NDArray[np.intp],
+                    cyclic: bool = False) -> NDArray[np.intp]:
+    """For each start i, the last end j with window [i, j] within battery (i-1: none).
+
+    Bisection over all starts at once: O(m log m) energy evaluations.
+    """
+    m = len(order)
+    positions = np.concatenate([order, order]) if cyclic else order
+    prefix = window_prefix(scenario, positions)
+    spec = scenario.drones[drone]
+    starts = np.arange(m)
+    lo = starts - 1  # largest end known feasible (i - 1: the empty window)
+    hi = starts + m if cyclic else np.full(m, m)  # smallest end known infeasible
+    while True:
+        open_ = hi - lo > 1
+        if not open_.any():
+            return lo
+        mid = (lo + hi) // 2
+        idx = np.flatnonzero(open_)
+        distance, hover = window_stats(scenario, drone, positions, starts[idx], mid[idx],
+                                       prefix)
+        fits = scenario.energy.tour_energy(distance, hover, spec) <= spec.battery
+        lo[idx] = np.where(fits, mid[idx], lo[idx])
+        hi[idx] = np.where(fits, hi[idx], mid[idx])
+
+
+def maximal_subtours(scenario: Scenario, drone: int, order: NDArray[np.intp],
+                     cyclic: bool = False) -> DroneCandidates:
+    """The inclusion-maximal battery-feasible windows of ``order`` for ``drone``.
+
+    A window [i, j*(i)] is maximal unless the window of start i-1 contains
+    it, that is unless j*(i) <= j*(i-1) (cyclically, start 0 follows start
+    m-1). Windows are sorted by start.
+    """
+    order = np.asarray(order, dtype=np.intp)
+    m = len(order)
+    if m == 0:  # nothing this drone can reach (restricted airspace cut it off)
+        empty = np.zeros(0, dtype=np.intp)
+        return DroneCandidates(order=order, start=empty, end=empty.copy(),
+                               distance_m=np.zeros(0), hover_s=np.zeros(0),
+                               energy=np.zeros(0), cyclic=cyclic)
+    last = longest_windows(scenario, drone, order, cyclic)
+    starts = np.arange(m)
+    if cyclic:
+        previous = np.concatenate(([last[-1] - m], last[:-1]))
+    else:
+        previous = np.concatenate(([-1], last[:-1]))
+    keep = (last >= starts) & (last > previous)
+    full = last - starts + 1 >= m
+    if full.any():  # the whole order fits: one window, not m rotations of it
+        keep = starts == np.flatnonzero(full)[0]
+        last = np.where(keep, starts + m - 1, last)
+    start, end = starts[keep], last[keep]
+    positions = np.concatenate([order, order]) if cyclic else order
+    distance, hover = window_stats(scenario, drone, positions, start, end)
+    energy = scenario.energy.tour_energy(distance, hover, scenario.drones[drone])
+    return DroneCandidates(order=order, start=start, end=end, distance_m=distance,
+                           hover_s=hover, energy=energy, cyclic=cyclic)
+
+
+def candidate_tours(
+    scenario: Scenario, order: str = "2opt", orders: list[NDArray[np.intp]] | None = None
+) -> CandidateSet:
+    """Inclusion-maximal contiguous subtours of each drone's order (Sec. V-B).
+
+    ``"christofides-per-drone"`` keeps the paper's windows exactly: pieces of
+    the order read from the depot, never across it. The shared-cycle orders
+    (``"2opt"``, ``"christofides"``) take every piece of the cycle, also those
+    across the point where the drone's order was cut: a superset of the
+    linear windows of the same cycle, so never a worse optimum. ``orders``,
+    when given, are the result of ``drone_orders(scenario, order)``.
+    """
+    if orders is None:
+        orders = drone_orders(scenario, order)
+    cyclic = order != "christofides-per-drone"
+    return CandidateSet(tuple(
+        maximal_subtours(scenario, u, orders[u], cyclic)
+        for u in range(scenario.num_drones)
+    ))

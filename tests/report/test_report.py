@@ -1,0 +1,117 @@
+"""The interactive HTML report: self-contained, and it works in a real browser."""
+
+import re
+import shutil
+import subprocess
+
+import pytest
+
+from earlybird.cli import main
+from earlybird.model.generate import generate_scenario
+from earlybird.report import plan_report_html
+from earlybird.solvers import solve
+
+
+def _planned():
+    s = generate_scenario("fig1", seed=5, targets=40, battery=1500.0)
+    return s, solve(s, "gap").plan
+
+
+def test_report_is_self_contained():
+    s, plan = _planned()
+    page = plan_report_html(s, plan)
+    assert not re.search(r"(src|href)=\"https?://", page)  # no CDN, no tiles
+    assert "<script" in page and '"flights"' in page and "t1" in page
+    assert page.count("<html") == 1
+
+
+def _chromium():
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.mark.skipif(_chromium() is None, reason="Debian's chromium is not installed "
+                    "(make test installs it when run as root)")
+@pytest.mark.parametrize("round_shown", [0, 1, 2])
+def test_report_renders_and_the_round_selector_works_in_chromium(tmp_path, round_shown):
+    s, plan = _planned()
+    scn, plan_path, page = tmp_path / "s.json", tmp_path / "p.json", tmp_path / "plan.html"
+    from earlybird.io.formats import write_plan, write_scenario
+
+    write_scenario(s, scn)
+    write_plan(plan, s, plan_path)
+    assert main(["report", str(scn), str(plan_path), "-o", str(page)]) == 0
+    url = page.as_uri() + (f"#round={round_shown}" if round_shown else "")
+    proc = subprocess.run(
+        [_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+         "--no-first-run", "--disable-background-networking", "--disable-component-update",
+         "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}", "--dump-dom", url],
+        capture_output=True, text=True, timeout=120)
+    dom = proc.stdout
+    assert 'id="svg"' in dom, proc.stderr[-2000:]
+    expected = sum(1 for _, k, _ in plan.flights() if round_shown in (0, k + 1))
+    where = f" of round {round_shown}" if round_shown else " of all rounds"
+    assert f"showing {expected} flight(s){where}" in dom
+    assert dom.count("<polyline") == len(plan.flights())
+    svg_tag = re.search(r"<svg[^>]*>", dom).group(0)
+    assert f'data-round="{round_shown}"' in svg_tag
+
+
+@pytest.mark.skipif(_chromium() is None, reason="Debian's chromium is not installed "
+                    "(make test installs it when run as root)")
+def test_hostile_ids_stay_text_in_chromium(tmp_path):
+    """Ids that are markup (a closing script tag, a bold tag, an image with an
+    onerror handler) are shown as text in the rendered page: no element comes
+    from them and no script of theirs runs."""
+    from dataclasses import replace
+
+    s, _ = _planned()
+    evil = '</script><img src=x onerror="document.title=\'pwned\'"><b>x</b>'
+    s = replace(s, name="<b>name</b>", drones=(replace(s.drones[0], id=evil), *s.drones[1:]),
+                targets=(replace(s.targets[0], id=evil + "t"), *s.targets[1:]))
+    plan = solve(s, "gap").plan
+    page = tmp_path / "plan.html"
+    page.write_text(plan_report_html(s, plan), encoding="utf-8")
+    proc = subprocess.run(
+        [_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         f"--user-data-dir={tmp_path / 'profile'}", "--dump-dom", page.as_uri()],
+        capture_output=True, text=True, timeout=120)
+    dom = proc.stdout
+    assert 'id="svg"' in dom, proc.stderr[-2000:]
+    assert "<img" not in dom and "<b>" not in dom and "pwned" not in dom.split("</title>")[0]
+    assert "&lt;b&gt;x&lt;/b&gt;" in dom  # the id, as text (legend and tooltips)
+
+
+@pytest.mark.skipif(_chromium() is None, reason="Debian's chromium is not installed "
+                    "(make test installs it when run as root)")
+def test_zones_render_in_chromium_and_hostile_zone_ids_stay_text(tmp_path):
+    """Restricted airspace: every zone is one SVG path, the boundary another,
+    flights carry their corner points; a zone id that is markup stays text."""
+    from dataclasses import replace
+
+    from earlybird.model.airspace import Airspace
+    from tests.conftest import zoned_scenario
+
+    s = zoned_scenario(4, boundary=True)
+    evil = '<img src=x onerror="document.title=\'pwned\'">'
+    zones = (replace(s.airspace.no_fly[0], id=evil), s.airspace.no_fly[1])
+    s = replace(s, airspace=Airspace(no_fly=zones, boundary=s.airspace.boundary))
+    plan = solve(s, "ils", seed=1).plan
+    page = tmp_path / "plan.html"
+    from earlybird.report.html import write_plan_report
+
+    write_plan_report(s, plan, page)
+    proc = subprocess.run(
+        [_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+         "--no-first-run", "--disable-background-networking", "--disable-component-update",
+         "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}", "--dump-dom",
+         page.as_uri()], capture_output=True, text=True, timeout=120)
+    dom = proc.stdout
+    assert 'id="svg"' in dom, proc.stderr[-2000:]
+    assert dom.count('class="zone"') == 2 and dom.count('class="boundary"') == 1
+    assert "<img" not in dom and "pwned" not in dom.split("</title>")[0]
+    assert "no-fly zone &lt;img" in dom
+    points = sum(len(re.search(r'points="([^"]*)"', m).group(1).split())
+                 for m in re.findall(r"<polyline[^>]*>", dom))
+    stops = sum(len(f) + 2 for _, _, f in plan.flights())
+    assert points > stops  # corners drawn

@@ -1,0 +1,234 @@
+"""The web planner in a real browser: Playwright driving Debian's headless
+Chromium against ``earlybird serve`` in its own process. Open the page, load
+``examples/``, plan, switch rounds, draw a no-fly zone and replan, download
+the mission zip and read its ``.plan`` files; hostile ids stay text."""
+
+from __future__ import annotations
+
+import io
+import json
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+import zipfile
+
+import pytest
+
+from tests.conftest import REPO
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+try:
+    import playwright.sync_api as pw
+except ImportError:  # pragma: no cover - make test installs it
+    pw = None
+
+pytestmark = [
+    pytest.mark.skipif(pw is None, reason="playwright is not installed (make test installs it "
+                                          "from requirements-dev.lock)"),
+    pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (make test "
+                                                "installs it when run as root with apt-get; "
+                                                "elsewhere: apt-get install chromium)"),
+]
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    data = tmp_path_factory.mktemp("serve-data")
+    port = _free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "earlybird.cli", "serve", "--port", str(port),
+                             "--data", str(data)], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    url = f"http://127.0.0.1:{port}"
+    ends = time.monotonic() + 60
+    while time.monotonic() < ends:
+        try:
+            with urllib.request.urlopen(f"{url}/api/health", timeout=1) as r:
+                if json.load(r)["ok"]:
+                    break
+        except OSError:
+            time.sleep(0.2)
+    else:
+        proc.kill()
+        raise AssertionError(f"earlybird serve did not start: {proc.stdout.read()}")
+    yield url
+    proc.terminate()
+    proc.wait(timeout=20)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with pw.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield b
+        b.close()
+
+
+def _api(url: str, path: str) -> dict:
+    with urllib.request.urlopen(f"{url}{path}", timeout=10) as r:
+        return json.load(r)
+
+
+def _paths_without_fill(page) -> int:
+    return page.evaluate("document.querySelectorAll('.leaflet-overlay-pane path[fill=\"none\"]')"
+                         ".length")
+
+
+@pytest.mark.slow
+def test_load_plan_rounds_zone_replan_and_missions(server, browser, tmp_path):
+    page = browser.new_page(viewport={"width": 1366, "height": 768}, accept_downloads=True)
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.goto(server)
+    pw.expect(page.locator("#server")).to_contain_text("v")
+    page.fill("#origin", "8.54, 47.37")
+    page.set_input_files("#file", str(REPO / "examples" / "paper-650.json"))
+    pw.expect(page.locator("#scn-summary")).to_contain_text("650 targets")
+    # every control has a label (keyboard and screen-reader reachable)
+    unlabelled = page.evaluate("""[...document.querySelectorAll('input, select')]
+        .filter(e => e.type !== 'file' && !e.labels?.length && !e.getAttribute('aria-label'))
+        .map(e => e.id)""")
+    assert unlabelled == []
+    # keyboard: Tab from the top reaches the file picker and the Plan button
+    reached = set()
+    page.click("h1")  # the sequential focus starting point: the top of the page
+    for _ in range(60):
+        page.keyboard.press("Tab")
+        reached.add(page.evaluate("document.activeElement.id"))
+    assert {"file", "origin", "method", "plan"} <= reached
+    assert "finish-shape" not in reached  # hidden until a shape is being drawn
+    pressed = time.perf_counter()
+    page.click("#plan")
+    pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
+    shown_s = time.perf_counter() - pressed
+    pw.expect(page.locator("#progress")).to_contain_text("done")
+    print(f"paper-650: Plan pressed to plan drawn in {shown_s:.2f} s")
+    pw.expect(page.locator("#metrics")).to_contain_text("650 of 650")
+    job = _api(server, f"/api/jobs/{page.evaluate('state.job.id')}/flights")
+    last = max(f["round"] for f in job["flights"])  # options up to it, never all N
+    assert page.locator("#round option").count() == 1 + last  # all, 1..last
+    all_rounds = _paths_without_fill(page)
+    page.select_option("#round", "1")
+    first_round = _paths_without_fill(page)
+    assert 0 < first_round < all_rounds  # one round's flights only
+    assert page.locator("#timeline rect").count() > 0
+    # draw a no-fly zone on the map (four clicks, then finish) and replan after round 1
+    page.click("[data-tool=no_fly]")
+    box = page.locator("#map").bounding_box()
+    cx, cy = box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.45
+    for dx, dy in ((-40, -40), (40, -40), (40, 40), (-40, 40)):
+        page.mouse.click(cx + dx, cy + dy)
+    page.click("#finish-shape")
+    pw.expect(page.locator("#zones")).to_contain_text("no-fly zone1")
+    # move one corner of it by dragging its handle
+    page.click("[data-tool=edit]")
+    before = page.evaluate("state.scenario.no_fly[0].polygon[0].slice()")
+    handle = page.locator(".corner-handle").first.bounding_box()
+    page.mouse.move(handle["x"] + 6, handle["y"] + 6)
+    page.mouse.down()
+    page.mouse.move(handle["x"] + 26, handle["y"] + 16, steps=5)
+    page.mouse.up()
+    after = page.evaluate("state.scenario.no_fly[0].polygon[0]")
+    assert after[0] > before[0] and after[1] < before[1]  # right and down (y grows up)
+    page.click("[data-tool=pan]")
+    page.select_option("#after", "1")
+    first_job = page.evaluate("state.job.id")
+    page.click("#replan")
+    page.wait_for_function("(old) => state.job && state.job.id !== old", arg=first_job,
+                           timeout=60_000)
+    pw.expect(page.locator("#progress")).to_contain_text("done")
+    job = _api(server, f"/api/jobs/{page.evaluate('state.job.id')}")
+    assert job["kind"] == "replan" and job["plan"]["fixed_rounds"] == 1
+    assert job["summary"]["check"] == "OK"
+    scenario = _api(server, f"/api/scenarios/{job['result_scenario_id']}")
+    assert [z["id"] for z in scenario["no_fly"]] == ["zone1"]
+    assert "(flown)" in page.locator("#round option").nth(1).text_content()
+    # the missions of the rounds still to fly, as QGroundControl reads them
+    with page.expect_download() as download:
+        page.click("#dl-missions")
+    path = tmp_path / "missions.zip"
+    download.value.save_as(path)
+    archive = zipfile.ZipFile(io.BytesIO(path.read_bytes()))
+    plans = [n for n in archive.namelist() if n.endswith(".plan")]
+    assert plans and all(n.startswith("qgc/") for n in plans)
+    flights_left = sum(1 for d in job["plan"]["tours"] for k, r in enumerate(d["rounds"])
+                       if r and k >= 1)
+    assert len(plans) == flights_left
+    for name in plans:
+        data = json.loads(archive.read(name))
+        assert data["fileType"] == "Plan" and data["mission"]["items"]
+        fences = data["geoFence"]["polygons"]
+        assert any(not f["inclusion"] for f in fences)  # the zone drawn, as an exclusion
+    # a tablet-sized window: the layout stacks, the Plan button stays reachable
+    page.set_viewport_size({"width": 768, "height": 1024})
+    page.locator("#plan").scroll_into_view_if_needed()
+    assert page.locator("#plan").is_visible()
+    assert page.locator("#map").bounding_box()["height"] > 300
+    assert errors == []
+    page.close()
+
+
+def test_hostile_ids_stay_text(server, browser, tmp_path):
+    from earlybird.io.formats import scenario_to_dict
+    from earlybird.model.generate import generate_scenario
+
+    scenario = scenario_to_dict(generate_scenario("fig1", seed=2, targets=12))
+    scenario["name"] = "<img src=x onerror=window.__pwned=1>"
+    scenario["drones"][0]["id"] = "<script>window.__pwned=2</script>"
+    scenario["targets"][0]["id"] = "<b onmouseover=window.__pwned=3>t</b>"
+    path = tmp_path / "hostile.json"
+    path.write_text(json.dumps(scenario))
+    page = browser.new_page(viewport={"width": 1366, "height": 768})
+    page.goto(server)
+    pw.expect(page.locator("#server")).to_contain_text("v")
+    page.set_input_files("#file", str(path))
+    pw.expect(page.locator("#scn-summary")).to_contain_text("12 targets")
+    page.click("#plan")
+    pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
+    # hover every target and depot: tooltips show the ids as text
+    for marker in page.locator(".leaflet-overlay-pane path.leaflet-interactive").all()[:40]:
+        try:
+            marker.hover(timeout=500)
+        except pw.Error:
+            pass
+    assert page.evaluate("window.__pwned") is None
+    assert page.locator("img[src=x], #side b, .leaflet-tooltip b").count() == 0
+    assert "<script>window.__pwned=2</script>" in page.locator("#drones").text_content()
+    page.close()
+
+
+def test_missions_without_a_map_origin_say_so_then_take_one(server, browser, tmp_path):
+    """A planar scenario planned with no origin: Missions shows why it cannot
+    download; the origin typed afterwards serves that same job."""
+    from earlybird.io.formats import scenario_to_dict
+    from earlybird.model.generate import generate_scenario
+
+    path = tmp_path / "planar.json"
+    path.write_text(json.dumps(scenario_to_dict(generate_scenario("fig1", seed=3,
+                                                                   targets=10))))
+    page = browser.new_page(viewport={"width": 1366, "height": 768}, accept_downloads=True)
+    page.goto(server)
+    pw.expect(page.locator("#server")).to_contain_text("v")
+    page.set_input_files("#file", str(path))
+    page.click("#plan")
+    pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
+    page.click("#dl-missions")
+    pw.expect(page.locator("#message")).to_contain_text("missions need a map origin")
+    page.fill("#origin", "8.54, 47.37")
+    with page.expect_download() as download:
+        page.click("#dl-missions")
+    saved = tmp_path / "m.zip"
+    download.value.save_as(saved)
+    assert any(n.endswith(".plan") for n in zipfile.ZipFile(saved).namelist())
+    page.close()

@@ -1,0 +1,150 @@
+"""The ils solver: never worse than GaP, reproducible, anytime, and the TOP reader."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from earlybird.check import check_plan
+from earlybird.cli import main
+from earlybird.errors import InputError
+from earlybird.io.top import read_top
+from earlybird.model.generate import generate_scenario
+from earlybird.model.plan import Status
+from earlybird.solvers.gap import solve_gap
+from earlybird.solvers.ils import solve_ils
+from tests.conftest import REPO, make_scenario, random_scenario
+
+TOP = REPO / "tests" / "data" / "top"  # a few instances of shared/benchmarks/top-set7
+
+
+@pytest.mark.parametrize("weights", ["ac", "tc", (5.0, 3.0, 3.0, 1.0)])
+@pytest.mark.parametrize("seed", range(3))
+def test_never_worse_than_gap_on_any_objective(seed, weights):
+    s = random_scenario(seed, targets=40, drones=3, rounds=4, weights=weights, values=True,
+                        heterogeneous=True)
+    result = solve_ils(s, seed=seed, iterations=300)
+    assert check_plan(s, result.plan).ok
+    assert result.objective >= solve_gap(s).objective - 1e-9
+
+
+def test_beats_gap_where_contiguous_pieces_are_a_poor_fit():
+    # The paper setting with 300 targets: GaP leaves targets to round 2 that
+    # free-form flights take in round 1.
+    s = generate_scenario("paper", seed=1, targets=300)
+    gap, ils = solve_gap(s), solve_ils(s, iterations=1500)
+    assert ils.plan.metrics.new_per_round[0] > gap.plan.metrics.new_per_round[0]
+    assert ils.objective > gap.objective
+
+
+def test_same_seed_same_plan_and_more_iterations_never_worse():
+    s = random_scenario(7, targets=60, drones=3, rounds=3)
+    a, b = solve_ils(s, seed=3, iterations=400), solve_ils(s, seed=3, iterations=400)
+    assert a.plan.tours == b.plan.tours
+    longer = solve_ils(s, seed=3, iterations=1200)
+    assert longer.objective >= a.objective
+
+
+def test_time_limit_stops_with_the_best_plan():
+    s = generate_scenario("paper", seed=2, targets=400)
+    result = solve_ils(s, iterations=10**7, time_limit=1.0)
+    assert result.status is Status.TIME_LIMIT
+    assert result.plan.runtime_s["total"] < 10
+    assert check_plan(s, result.plan).ok
+
+
+def test_heterogeneous_drones_and_values():
+    s = make_scenario([(10.0 * i, 5.0 * (i % 3)) for i in range(12)], [(0, 0), (120, 0)],
+                      battery=[90.0, 200.0], rounds=2, hover_s=1.0,
+                      values=[float(1 + i % 4) for i in range(12)], speed_mps=2.0)
+    result = solve_ils(s, iterations=500)
+    assert check_plan(s, result.plan).ok
+    assert result.objective >= solve_gap(s).objective
+
+
+def test_top_reader_maps_an_instance_to_a_one_round_scenario():
+    s = read_top(TOP / "p7.2.a.txt")
+    assert (s.rounds, s.weights, s.num_drones, s.num_targets) == (1, "tc", 2, 100)
+    assert s.drones[0].battery == 10.0 and s.energy.hover_cost == 0.0
+    assert s.targets[0].value == 26.0 and s.targets[0].xy == (15.0, 30.0)
+
+
+@pytest.mark.parametrize("name", ["p7.2.e", "p7.3.h", "p7.4.j"])
+def test_reaches_chao_1996_on_small_top_instances(name):
+    import csv
+
+    reference = {r["instance"]: int(r["chao1996_score"])
+                 for r in csv.DictReader((TOP / "chao1996.csv").open())}
+    s = read_top(TOP / f"{name}.txt")
+    result = solve_ils(s, iterations=20000, restarts=2)
+    assert check_plan(s, result.plan).ok
+    assert result.objective >= reference[name]
+
+
+def test_convert_from_top_and_bad_top_files(tmp_path, capsys):
+    out = tmp_path / "s.json"
+    assert main(["convert", "--from", "top", str(TOP / "p7.3.b.txt"), "-o", str(out)]) == 0
+    assert json.loads(out.read_text())["rounds"] == 1
+    bad = tmp_path / "bad.txt"
+    bad.write_text("n 3\nm 1\ntmax abc\n0 0 0\n1 1 5\n0 0 0\n")
+    with pytest.raises(InputError, match=r"bad.txt: line 3: tmax: expected a number, got 'abc'"):
+        read_top(bad)
+    assert main(["convert", "--from", "top", str(bad), "-o", str(out)]) == 2
+    assert "line 3: tmax" in capsys.readouterr().err
+    Path(bad).write_text("n 4\nm 1\ntmax 5\n0 0 0\n1 1 5\n0 0 0\n")
+    with pytest.raises(InputError, match="the header says 4 points, the file has 3"):
+        read_top(bad)
+
+
+def test_recombine_option_on_the_command_line(tmp_path):
+    scn, out = tmp_path / "s.json", tmp_path / "p.json"
+    assert main(["convert", "--from", "top", str(TOP / "p7.3.h.txt"), "-o", str(scn)]) == 0
+    scores = {}
+    for flag in ("off", "on"):
+        assert main(["plan", str(scn), "--restarts", "2", "--iterations", "2000",
+                     "--recombine", flag, "-o", str(out)]) == 0
+        assert main(["check", str(scn), str(out)]) == 0
+        plan = json.loads(out.read_text())
+        assert ("recombine" in plan["runtime_s"]) == (flag == "on")
+        scores[flag] = plan["metrics"]["weighted_coverage"]
+    assert scores["on"] >= scores["off"]
+
+
+class SpeedDependentEnergy:
+    """A pluggable model: hover power and cruise energy per metre depend on the drone."""
+
+    name = "speed-dependent"
+
+    def tour_energy(self, distance_m, hover_s, drone):
+        import numpy as np
+
+        a, b = self.linear_coefficients(drone)
+        return a * np.asarray(hover_s, dtype=float) + b * np.asarray(distance_m, dtype=float)
+
+    def linear_coefficients(self, drone):
+        return 2.0, 0.5 + 0.1 * drone.speed_mps
+
+    def to_dict(self):
+        return {"model": self.name}
+
+
+def test_any_energy_model_with_a_linear_form():
+    from dataclasses import replace
+
+    base = random_scenario(5, targets=30, drones=2, rounds=3, heterogeneous=True)
+    drones = (replace(base.drones[0], speed_mps=2.0), replace(base.drones[1], speed_mps=6.0))
+    s = replace(base, drones=drones, energy=SpeedDependentEnergy())
+    result = solve_ils(s, iterations=500)
+    assert check_plan(s, result.plan).ok  # the checker applies the same model
+    assert result.objective >= solve_gap(s).objective
+
+
+def test_energy_model_without_a_linear_form_is_refused_clearly():
+    from dataclasses import replace
+
+    class Opaque(SpeedDependentEnergy):
+        linear_coefficients = None
+
+    s = replace(random_scenario(1, targets=8), energy=Opaque())
+    with pytest.raises(ValueError, match="needs an energy model linear in hover seconds"):
+        solve_ils(s, iterations=10)
