@@ -147,3 +147,11 @@ def mavsdk_import(folder: Path) -> list[dict]:
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+
+
+def exhaustive_optimum(s: Scenario) -> float:
+    """The best W(N) over all plans: an exact ILP over every feasible target set
+    of each drone (in its best order), any set per drone and round."""
+    from earlybird.solvers.opt import solve_opt
+
+    return solve_opt(s, flights=feasible_flights(s)).objective

@@ -70,12 +70,12 @@ def test_round_capacity_is_never_below_what_one_round_can_hold(seed):
 
     from earlybird.bounds.all_tours import round_capacity
     from earlybird.model.energy import linear_form
-    from tests.test_route_bound import _exhaustive_optimum
+    from tests.conftest import exhaustive_optimum
 
     s = random_scenario(seed, targets=8, drones=2, rounds=1, weights="tc",
                         heterogeneous=True)
     a, b = linear_form(s)
-    most = _exhaustive_optimum(s)
+    most = exhaustive_optimum(s)
     reach = np.flatnonzero(s.reachable.any(axis=0))
     assert round_capacity(s, reach, [0, 1], a, b) >= most - 1e-9
     assert all_tours_bound(s).value >= most - 1e-9
@@ -115,14 +115,13 @@ def test_missions_in_progress_tighten_the_all_tours_bound_and_it_still_holds(see
     weight before their release, and stays above the exhaustive optimum."""
     from dataclasses import replace
 
-    from tests.conftest import random_scenario
-    from tests.test_route_bound import _exhaustive_optimum
+    from tests.conftest import exhaustive_optimum, random_scenario
 
     s = random_scenario(seed, targets=7, drones=2, rounds=3)
     drones = (replace(s.drones[0], rounds_available=(2, 3)), *s.drones[1:])
     targets = tuple(replace(t, release_round=1 + k % 3) for k, t in enumerate(s.targets))
     late = replace(s, drones=drones, targets=targets)
-    best = _exhaustive_optimum(late)
+    best = exhaustive_optimum(late)
     bound = all_tours_bound(late).value
     assert bound >= best - 1e-6
     assert bound < all_tours_bound(s).value - 1e-6  # the windows count

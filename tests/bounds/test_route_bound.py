@@ -10,14 +10,12 @@ from hypothesis import strategies as st
 from earlybird.bounds.all_tours import all_tours_bound
 from earlybird.bounds.route import route_bound
 from earlybird.solvers import SOLVERS, solve
-from earlybird.solvers.opt import solve_opt
-from tests.conftest import feasible_flights, make_scenario, random_scenario, written_case
-
-
-def _exhaustive_optimum(s):
-    """The best W(N) over all plans: an exact ILP over every feasible target set
-    of each drone (in its best order), any set per drone and round."""
-    return solve_opt(s, flights=feasible_flights(s)).objective
+from tests.conftest import (
+    exhaustive_optimum,
+    make_scenario,
+    random_scenario,
+    written_case,
+)
 
 
 def _tiny(seed, rounds, weights="ac", values=False, heterogeneous=False, targets=6):
@@ -32,9 +30,9 @@ CASES = [dict(rounds=1), dict(rounds=2), dict(rounds=3, weights="tc"),
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: "-".join(f"{k}{v}" for k, v in c.items()))
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_never_below_the_exhaustive_optimum(case, seed):
+def test_never_below_theexhaustive_optimum(case, seed):
     s = _tiny(seed, **case)
-    best = _exhaustive_optimum(s)
+    best = exhaustive_optimum(s)
     bound = route_bound(s)
     assert bound.value >= best - 1e-6
     assert bound.proven  # tiny: the ng pricing completes and the LP converges
@@ -51,7 +49,7 @@ def test_top_like_single_round_is_tighter_than_the_all_tours_bound():
     s = make_scenario([(10.0 * k, 40.0 + 5 * (k % 3)) for k in range(8)],
                       [(0.0, 0.0), (0.0, 0.0)], battery=[120.0, 120.0], rounds=1,
                       weights="tc", hover_s=0.0, values=[3, 1, 4, 1, 5, 9, 2, 6])
-    best = _exhaustive_optimum(s)
+    best = exhaustive_optimum(s)
     bound = route_bound(s)
     assert bound.value >= best - 1e-6
     assert bound.value <= all_tours_bound(s).value + 1e-6
@@ -113,7 +111,7 @@ def test_the_simplex_and_the_interior_point_master_bound_alike(seed):
     crossover, dual feasible only to a tolerance, which the Lagrangian bound
     pays for): both bounds hold the optimum and converge to the same LP."""
     s = _tiny(seed, rounds=2, values=True, targets=8)
-    best = _exhaustive_optimum(s)
+    best = exhaustive_optimum(s)
     central = route_bound(s, central_duals=True, time_limit=None)
     vertex = route_bound(s, central_duals=False, time_limit=None)
     assert central.proven and vertex.proven
@@ -147,7 +145,7 @@ def test_a_labelling_cut_short_still_bounds_the_optimum(seed, max_labels, bidire
     """With a label cap that stops every pricing early, the bound rests on the
     labels left (their completion bounds): still never below the optimum."""
     s = _tiny(seed, rounds=2, values=True, targets=8)
-    best = _exhaustive_optimum(s)
+    best = exhaustive_optimum(s)
     bound = route_bound(s, max_labels=max_labels, heuristic_seeds=0, smoothing=0.0,
                         bidirectional=bidirectional)
     assert bound.value >= best - 1e-6
@@ -301,7 +299,7 @@ def test_never_below_the_optimum_with_zones_windows_and_releases(seed):
     drones = (replace(s.drones[0], rounds_available=(2, 3)), *s.drones[1:])
     targets = tuple(replace(t, release_round=1 + k % 3) for k, t in enumerate(s.targets))
     s = replace(s, drones=drones, targets=targets)
-    best = _exhaustive_optimum(s)
+    best = exhaustive_optimum(s)
     bound = route_bound(s)
     assert bound.proven and bound.value >= best - 1e-6
     assert route_bound(s, time_limit=1e-9).value >= best - 1e-6

@@ -87,7 +87,8 @@ def test_page_docs_and_assets_are_served_with_no_network(client):
             "/api/jobs/{job_id}/download/{name}"} <= set(spec["paths"])
     # nothing the page or the docs load comes from elsewhere
     static = REPO / "src" / "earlybird" / "serve" / "static"
-    for name in ("index.html", "docs.html", "app.js", "docs.js", "app.css"):
+    for name in ("index.html", "docs.html", "app.js", "api.js", "dom.js", "map.js", "state.js",
+                 "docs.js", "app.css"):
         assert not re.search(r"(src|href)=\"(https?:)?//", (static / name).read_text()), name
         assert "https://" not in (static / name).read_text() or name == "app.css", name
 

@@ -73,7 +73,7 @@ def _kernels() -> Any:
 
         where = getattr(getattr(_ils_kernels.search, "_cache", None), "cache_path", "numba's cache")
         print("earlybird: compiling the ils kernels (once after installation or an upgrade, "
-              f"about 20 s; cached in {where})", file=sys.stderr, flush=True)
+              f"about a minute on 2 cores; cached in {where})", file=sys.stderr, flush=True)
     return _ils_kernels
 
 

@@ -1,171 +1,13 @@
 // earlybird web planner: load, edit, plan, follow, download, replan.
 // Everything from a scenario or plan (ids, names) is shown with textContent
 // or as Leaflet tooltips built from text nodes: never as markup.
-'use strict';
-
-const $ = (id) => document.getElementById(id);
-const state = {
-  scenario: null,      // the earlybird.scenario/1 document being edited
-  scenarioId: null,    // its stored id once sent (null after an edit)
-  job: null,           // the job shown (with its plan)
-  flights: [],         // that job's flights (from /api/jobs/{id}/flights)
-  tool: 'pan',
-  shape: [],           // points of the polygon being drawn, [x, y]
-  newTargets: [],      // targets added since the shown plan (for a replan)
-  colours: ['#1f77b4'],
-  events: null,        // the EventSource following a job
-  following: null,     // the id of the job it follows
-  started: 0,          // when that job was asked for (performance.now())
-};
+import {api} from './api.js';
+import {$, clock, cssId, el, fmt, say} from './dom.js';
+import {draw, fit, hooks, layers, ll, map, tooltip} from './map.js';
+import {colour, state} from './state.js';
 
 // ---------------------------------------------------------------- helpers
-function el(tag, attrs = {}, ...children) {
-  const node = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) {
-    if (k === 'text') node.textContent = v;
-    else if (k.startsWith('on')) node.addEventListener(k.slice(2), v);
-    else node.setAttribute(k, v);
-  }
-  for (const c of children) node.append(c);
-  return node;
-}
-
-function say(text, ok = false) {
-  const m = $('message');
-  m.textContent = text;
-  m.className = ok ? 'message ok' : 'message';
-  m.hidden = !text;
-}
-
-async function api(method, path, body) {
-  const opts = {method, headers: {}, credentials: 'same-origin'};
-  if (body !== undefined) {
-    opts.headers['Content-Type'] = 'application/json';
-    opts.body = JSON.stringify(body);
-  }
-  const res = await fetch(path, opts);
-  const data = await res.json().catch(() => ({error: `HTTP ${res.status}`}));
-  if (!res.ok) throw new Error(data.error || `HTTP ${res.status}`);
-  return data;
-}
-
-function fmt(x, digits = 1) {
-  return typeof x === 'number' && isFinite(x) ? x.toFixed(digits) : '–';
-}
-
-function clock(s) {
-  const h = Math.floor(s / 3600), m = Math.floor((s % 3600) / 60), sec = Math.round(s % 60);
-  return (h ? `${h}:${String(m).padStart(2, '0')}` : `${m}`) + `:${String(sec).padStart(2, '0')}`;
-}
-
-function colour(droneIndex) { return state.colours[droneIndex % state.colours.length]; }
-
 // ---------------------------------------------------------------- the map
-const map = L.map('map', {crs: L.CRS.Simple, minZoom: -6, maxZoom: 6, zoomSnap: 0.25,
-                          attributionControl: false, doubleClickZoom: false});
-map.setView([0, 0], 0);
-const layers = {
-  zones: L.layerGroup().addTo(map), flights: L.layerGroup().addTo(map),
-  targets: L.layerGroup().addTo(map), depots: L.layerGroup().addTo(map),
-  shape: L.layerGroup().addTo(map),
-};
-const ll = ([x, y]) => [y, x];
-L.control.scale({imperial: false, metric: true}).addTo(map);  // CRS.Simple: units are metres
-window.addEventListener('resize', () => map.invalidateSize());
-
-function fit() {
-  const s = state.scenario;
-  if (!s) return;
-  const pts = [...s.targets.map((t) => t.xy), ...s.drones.map((d) => d.depot)];
-  if (s.boundary) pts.push(...s.boundary);
-  if (!pts.length) return;
-  map.fitBounds(L.latLngBounds(pts.map(ll)).pad(0.05));
-}
-
-function tooltip(lines) {
-  const box = el('div');
-  lines.forEach((line, k) => { if (k) box.append(el('br')); box.append(document.createTextNode(line)); });
-  return box;
-}
-
-function inspections() {
-  // target id -> {round, drone index, time}
-  const seen = new Map();
-  const index = new Map(state.scenario.drones.map((d, k) => [d.id, k]));
-  for (const f of state.flights) {
-    f.targets.forEach((t, k) => {
-      if (!seen.has(t)) seen.set(t, {round: f.round, drone: index.get(f.drone) ?? 0,
-                                     droneId: f.drone, time: f.arrival_s[k]});
-    });
-  }
-  return seen;
-}
-
-function draw() {
-  const s = state.scenario;
-  for (const g of Object.values(layers)) g.clearLayers();
-  if (!s) return;
-  for (const z of s.no_fly || []) {
-    L.polygon(z.polygon.map(ll), {color: '#8b0000', weight: 2, fillOpacity: 0.25, dashArray: '4 3'})
-      .bindTooltip(tooltip([`no-fly zone ${z.id}`])).addTo(layers.zones);
-  }
-  if (s.boundary) {
-    L.polygon(s.boundary.map(ll), {color: '#1f3d7a', weight: 2, fill: false, dashArray: '8 4'})
-      .bindTooltip(tooltip(['boundary'])).addTo(layers.zones);
-  }
-  const shown = $('round').value;
-  const seen = state.flights.length ? inspections() : new Map();
-  for (const f of state.flights) {
-    if (shown !== 'all' && String(f.round) !== shown) continue;
-    const k = s.drones.findIndex((d) => d.id === f.drone);
-    L.polyline(f.polyline.map(ll), {color: colour(k), weight: 2, opacity: 0.85})
-      .bindTooltip(tooltip([`${f.drone}, round ${f.round}`, `${f.targets.length} targets, ` +
-                            `${clock(f.takeoff_s)} to ${clock(f.landing_s)}`]))
-      .addTo(layers.flights);
-  }
-  for (const t of state.newTargets) {
-    L.circleMarker(ll(t.xy), {radius: 6, color: '#000', weight: 2, fillColor: '#fff', fillOpacity: 1})
-      .bindTooltip(tooltip([`new target ${t.id}`, 'joins the next replan'])).addTo(layers.targets);
-  }
-  for (const t of s.targets) {
-    const info = seen.get(t.id);
-    const visible = !info || shown === 'all' || String(info.round) === shown;
-    const c = info ? colour(info.drone) : '#999999';
-    const lines = [`target ${t.id}`, `value ${t.value ?? 1}, hover ${t.hover_s ?? 0} s`];
-    if (info) lines.push(`round ${info.round} by ${info.droneId} at ${clock(info.time)}`);
-    else if (state.flights.length) lines.push('not inspected');
-    L.circleMarker(ll(t.xy), {radius: 4, color: c, weight: 1,
-                              fillColor: c, fillOpacity: visible ? 0.9 : 0.15,
-                              opacity: visible ? 1 : 0.3})
-      .bindTooltip(tooltip(lines)).addTo(layers.targets);
-  }
-  s.drones.forEach((d, k) => {
-    L.circleMarker(ll(d.depot), {radius: 7, color: '#000', weight: 2, fillColor: colour(k), fillOpacity: 1})
-      .bindTooltip(tooltip([`depot of ${d.id}`, `battery ${d.battery} J, ${d.speed_mps} m/s`]))
-      .addTo(layers.depots);
-  });
-  if (state.tool === 'edit') {  // a draggable handle on every corner of every zone
-    const rings = [...(s.no_fly || []).map((z) => z.polygon), ...(s.boundary ? [s.boundary] : [])];
-    for (const ring of rings) {
-      ring.forEach((corner, k) => {
-        const handle = L.marker(ll(corner), {draggable: true, keyboard: false,
-          icon: L.divIcon({className: 'corner-handle', iconSize: [12, 12]})});
-        handle.on('dragend', () => {
-          const at = handle.getLatLng();
-          ring[k] = [Math.round(at.lng * 10) / 10, Math.round(at.lat * 10) / 10];
-          edited();
-        });
-        handle.addTo(layers.shape);
-      });
-    }
-  }
-  if (state.shape.length) {
-    const style = {color: state.tool === 'boundary' ? '#1f3d7a' : '#8b0000', weight: 2};
-    L.polyline(state.shape.map(ll), style).addTo(layers.shape);
-    for (const p of state.shape) L.circleMarker(ll(p), {radius: 3, ...style}).addTo(layers.shape);
-  }
-}
-
 map.on('click', (e) => {
   if (!state.scenario) return;
   const xy = [Math.round(e.latlng.lng * 10) / 10, Math.round(e.latlng.lat * 10) / 10];
@@ -178,6 +20,8 @@ map.on('click', (e) => {
 map.on('dblclick', () => { if (state.shape.length >= 3) finishShape(); });
 
 // ---------------------------------------------------------------- editing
+hooks.edited = () => edited();
+
 function edited() {
   state.scenarioId = null;  // sent again at the next Plan
   showScenario();
@@ -558,8 +402,6 @@ function showFlown() {
     box.append(set);
   }
 }
-
-function cssId(text) { return text.replace(/[^A-Za-z0-9_-]/g, '_'); }
 
 function showNewTargets() {
   const list = $('new-targets');

@@ -1,0 +1,112 @@
+// earlybird web planner: the map (Leaflet, planar metres in CRS.Simple)
+// and what it draws: zones, the boundary, flights, targets, depots.
+import {$, clock, el} from './dom.js';
+import {colour, state} from './state.js';
+
+/* global L */
+export const hooks = {edited: () => {}};  // the editor's: a zone corner was dragged
+
+export const map = L.map('map', {crs: L.CRS.Simple, minZoom: -6, maxZoom: 6, zoomSnap: 0.25,
+                          attributionControl: false, doubleClickZoom: false});
+map.setView([0, 0], 0);
+export const layers = {
+  zones: L.layerGroup().addTo(map), flights: L.layerGroup().addTo(map),
+  targets: L.layerGroup().addTo(map), depots: L.layerGroup().addTo(map),
+  shape: L.layerGroup().addTo(map),
+};
+export const ll = ([x, y]) => [y, x];
+L.control.scale({imperial: false, metric: true}).addTo(map);  // CRS.Simple: units are metres
+window.addEventListener('resize', () => map.invalidateSize());
+
+export function fit() {
+  const s = state.scenario;
+  if (!s) return;
+  const pts = [...s.targets.map((t) => t.xy), ...s.drones.map((d) => d.depot)];
+  if (s.boundary) pts.push(...s.boundary);
+  if (!pts.length) return;
+  map.fitBounds(L.latLngBounds(pts.map(ll)).pad(0.05));
+}
+
+export function tooltip(lines) {
+  const box = el('div');
+  lines.forEach((line, k) => { if (k) box.append(el('br')); box.append(document.createTextNode(line)); });
+  return box;
+}
+
+export function inspections() {
+  // target id -> {round, drone index, time}
+  const seen = new Map();
+  const index = new Map(state.scenario.drones.map((d, k) => [d.id, k]));
+  for (const f of state.flights) {
+    f.targets.forEach((t, k) => {
+      if (!seen.has(t)) seen.set(t, {round: f.round, drone: index.get(f.drone) ?? 0,
+                                     droneId: f.drone, time: f.arrival_s[k]});
+    });
+  }
+  return seen;
+}
+
+export function draw() {
+  const s = state.scenario;
+  for (const g of Object.values(layers)) g.clearLayers();
+  if (!s) return;
+  for (const z of s.no_fly || []) {
+    L.polygon(z.polygon.map(ll), {color: '#8b0000', weight: 2, fillOpacity: 0.25, dashArray: '4 3'})
+      .bindTooltip(tooltip([`no-fly zone ${z.id}`])).addTo(layers.zones);
+  }
+  if (s.boundary) {
+    L.polygon(s.boundary.map(ll), {color: '#1f3d7a', weight: 2, fill: false, dashArray: '8 4'})
+      .bindTooltip(tooltip(['boundary'])).addTo(layers.zones);
+  }
+  const shown = $('round').value;
+  const seen = state.flights.length ? inspections() : new Map();
+  for (const f of state.flights) {
+    if (shown !== 'all' && String(f.round) !== shown) continue;
+    const k = s.drones.findIndex((d) => d.id === f.drone);
+    L.polyline(f.polyline.map(ll), {color: colour(k), weight: 2, opacity: 0.85})
+      .bindTooltip(tooltip([`${f.drone}, round ${f.round}`, `${f.targets.length} targets, ` +
+                            `${clock(f.takeoff_s)} to ${clock(f.landing_s)}`]))
+      .addTo(layers.flights);
+  }
+  for (const t of state.newTargets) {
+    L.circleMarker(ll(t.xy), {radius: 6, color: '#000', weight: 2, fillColor: '#fff', fillOpacity: 1})
+      .bindTooltip(tooltip([`new target ${t.id}`, 'joins the next replan'])).addTo(layers.targets);
+  }
+  for (const t of s.targets) {
+    const info = seen.get(t.id);
+    const visible = !info || shown === 'all' || String(info.round) === shown;
+    const c = info ? colour(info.drone) : '#999999';
+    const lines = [`target ${t.id}`, `value ${t.value ?? 1}, hover ${t.hover_s ?? 0} s`];
+    if (info) lines.push(`round ${info.round} by ${info.droneId} at ${clock(info.time)}`);
+    else if (state.flights.length) lines.push('not inspected');
+    L.circleMarker(ll(t.xy), {radius: 4, color: c, weight: 1,
+                              fillColor: c, fillOpacity: visible ? 0.9 : 0.15,
+                              opacity: visible ? 1 : 0.3})
+      .bindTooltip(tooltip(lines)).addTo(layers.targets);
+  }
+  s.drones.forEach((d, k) => {
+    L.circleMarker(ll(d.depot), {radius: 7, color: '#000', weight: 2, fillColor: colour(k), fillOpacity: 1})
+      .bindTooltip(tooltip([`depot of ${d.id}`, `battery ${d.battery} J, ${d.speed_mps} m/s`]))
+      .addTo(layers.depots);
+  });
+  if (state.tool === 'edit') {  // a draggable handle on every corner of every zone
+    const rings = [...(s.no_fly || []).map((z) => z.polygon), ...(s.boundary ? [s.boundary] : [])];
+    for (const ring of rings) {
+      ring.forEach((corner, k) => {
+        const handle = L.marker(ll(corner), {draggable: true, keyboard: false,
+          icon: L.divIcon({className: 'corner-handle', iconSize: [12, 12]})});
+        handle.on('dragend', () => {
+          const at = handle.getLatLng();
+          ring[k] = [Math.round(at.lng * 10) / 10, Math.round(at.lat * 10) / 10];
+          hooks.edited();
+        });
+        handle.addTo(layers.shape);
+      });
+    }
+  }
+  if (state.shape.length) {
+    const style = {color: state.tool === 'boundary' ? '#1f3d7a' : '#8b0000', weight: 2};
+    L.polyline(state.shape.map(ll), style).addTo(layers.shape);
+    for (const p of state.shape) L.circleMarker(ll(p), {radius: 3, ...style}).addTo(layers.shape);
+  }
+}

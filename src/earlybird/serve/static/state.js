@@ -1,0 +1,18 @@
+// earlybird web planner: what the page holds, shared by its modules.
+
+export const state = {
+  scenario: null,      // the earlybird.scenario/1 document being edited
+  scenarioId: null,    // its stored id once sent (null after an edit)
+  job: null,           // the job shown (with its plan)
+  flights: [],         // that job's flights (from /api/jobs/{id}/flights)
+  tool: 'pan',
+  shape: [],           // points of the polygon being drawn, [x, y]
+  newTargets: [],      // targets added since the shown plan (for a replan)
+  colours: ['#1f77b4'],
+  events: null,        // the EventSource following a job
+  following: null,     // the id of the job it follows
+  started: 0,          // when that job was asked for (performance.now())
+};
+window.state = state;  // for the console (and the browser tests)
+
+export function colour(droneIndex) { return state.colours[droneIndex % state.colours.length]; }
