@@ -614,3 +614,17 @@ def test_a_missing_optional_dependency_is_one_line(tmp_path, capsys, monkeypatch
     code, _, err = run(capsys, "export", scn, plan, "--format", "kml", "--origin", "2,48",
                        "-o", tmp_path / "out")
     assert code == 2 and err.count("\n") == 1 and "pip install 'earlybird[geo]'" in err
+
+
+def test_a_time_limit_below_what_a_first_plan_needs_is_refused_at_once(tmp_path, capsys,
+                                                                        monkeypatch):
+    from earlybird.cli import planning
+
+    scn = tmp_path / "s.json"
+    main(["generate", "--preset", "fig1", "--targets", "20", "-o", str(scn)])
+    monkeypatch.setattr(planning, "FIRST_PLAN_S_PER_TARGET", {"ils": 1.0})  # 20 s for 20
+    code, _, err = run(capsys, "plan", scn, "--time-limit", "2", "-o", tmp_path / "p.json")
+    assert code == 2 and "20 targets need about 20 s before -a ils has a first plan" in err
+    assert "give at least" in err and not (tmp_path / "p.json").exists()
+    assert run(capsys, "plan", scn, "-a", "gap", "--time-limit", "2", "-o",
+               tmp_path / "p.json")[0] == 0  # gap's own estimate is far below

@@ -41,6 +41,13 @@ from earlybird.model.scenario import Scenario
 from earlybird.stopping import graceful_interrupt, interrupted
 from earlybird.tours.candidates import ORDER_METHODS
 
+FIRST_PLAN_S_PER_TARGET = {"gap": 3e-5, "ils": 8e-5}
+"""What a solver needs per target before it has any plan, in phases that run
+to their end: ``gap``'s visiting orders and candidate tours (measured on 2
+cores: 1.6 s for 50,000 targets, 4.2 s for 200,000), and for ``ils`` also
+its first construction (2.9 s for 50,000). A time limit well below it is
+refused at once rather than overrun (README, "Limits")."""
+
 
 def add_commands(sub: Any) -> None:
     """Register this module's commands on the ``earlybird`` parser."""
@@ -133,6 +140,14 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     time_limit = (None if args.time_limit is None
                   else max(args.time_limit - (time.perf_counter() - args.started)
                            - min(1.0, 0.1 * args.time_limit), 0.01))
+    first = FIRST_PLAN_S_PER_TARGET.get(args.algorithm, 0.0) * scenario.num_targets
+    if time_limit is not None and first > time_limit + 1.0:
+        spent = time.perf_counter() - args.started
+        raise InputError(
+            f"--time-limit {args.time_limit:g}: {scenario.num_targets:,} targets need about "
+            f"{first:.0f} s before -a {args.algorithm} has a first plan (phases that cannot "
+            f"stop midway), and {time_limit:.1f} s are left after reading the "
+            f"scenario ({spent:.1f} s): give at least {first + spent + 2:.0f} s")
     from earlybird.operations.planning import plan_mission, with_reserve
 
     try:
