@@ -76,9 +76,9 @@ SearchParams = namedtuple(
 def _dist(a, b, x, y, m):
     """Length of the leg between nodes a and b (targets, then depots): the
     scenario's matrix when it has one (restricted airspace), else straight."""
-    if m.shape[0] > 0:
-        return m[a, b]
-    return math.sqrt((x[a] - x[b]) ** 2 + (y[a] - y[b]) ** 2)
+    if m is None:  # decided when numba compiles: two variants, no test per leg
+        return math.sqrt((x[a] - x[b]) ** 2 + (y[a] - y[b]) ** 2)
+    return m[a, b]
 
 
 @njit(cache=True)

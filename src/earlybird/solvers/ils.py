@@ -157,7 +157,8 @@ def solve_ils(
         scenario.target_xy, min(40, n), scenario.distance_m if legs.restricted else None)
     problem = kernels.Problem(
         x=np.ascontiguousarray(legs.points[:, 0]), y=np.ascontiguousarray(legs.points[:, 1]),
-        matrix=np.ascontiguousarray(legs.kernel_matrix(), dtype=float), depot0=n,
+        matrix=np.ascontiguousarray(legs.kernel_matrix(), dtype=float) if legs.restricted
+        else None, depot0=n,
         hover_s=np.ascontiguousarray(scenario.hover_s, dtype=float), values=values,
         hover_cost=hover_cost, distance_cost=distance_cost,
         route_cap=np.ascontiguousarray(np.where(
