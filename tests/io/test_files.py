@@ -119,3 +119,11 @@ def test_a_read_only_output_folder_is_one_line_for_every_writing_command(tmp_pat
             assert proc.stderr.count("\n") == 1 and "permission denied" in proc.stderr, argv
     finally:
         shutil.rmtree(base, ignore_errors=True)
+
+
+def test_a_write_that_cannot_start_names_the_output_not_its_temporary_file():
+    from earlybird.errors import InputError
+    from earlybird.io.files import atomic_write
+
+    with pytest.raises(InputError, match=r"^/proc/plan\.json: cannot write \("):
+        atomic_write("/proc/plan.json", "{}")  # /proc takes no new files, even as root

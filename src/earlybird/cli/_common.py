@@ -278,19 +278,18 @@ def _best_bound(scenario: Scenario, plan: Plan | None, time_limit: float | None,
     """:func:`earlybird.bounds.best_bound` (with, when asked, the LP over the
     ``order`` candidate tours first), its notes on stderr, its progress on a
     terminal."""
-    from earlybird.bounds import BestBound, best_bound
+    from earlybird.bounds import best_bound
 
-    found = BestBound()
+    extra = {}
     if candidates:
         from earlybird.solvers.opt import candidate_lp_bound
         from earlybird.tours.candidates import candidate_tours
 
-        found.bounds["candidate_lp_bound"] = candidate_lp_bound(
-            scenario, candidate_tours(scenario, order))
-    valid = best_bound(scenario, plan, time_limit, long=long,
+        extra["candidate_lp_bound"] = candidate_lp_bound(scenario,
+                                                         candidate_tours(scenario, order))
+    found = best_bound(scenario, plan, time_limit, long=long,
                        progress=_bound_progress if sys.stderr.isatty() else None)
-    found.bounds.update(valid.bounds)
-    found.runs, found.lines, found.notes = valid.runs, valid.lines, valid.notes
+    found.bounds = {**extra, **found.bounds}  # the candidate LP first, as printed
     for note in found.notes:
         print(f"earlybird: note: {note}", file=sys.stderr)
     return found

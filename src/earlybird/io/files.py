@@ -167,6 +167,8 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
             break
         except FileExistsError:
             continue
+        except OSError as exc:  # named by the output asked for, not the temporary name
+            raise InputError(f"{target}: cannot write ({exc.strerror or exc})") from None
     try:
         yield tmp
         os.replace(tmp, target)

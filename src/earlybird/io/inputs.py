@@ -20,6 +20,7 @@ import os
 import stat
 import sys
 import tomllib
+from pathlib import Path
 from typing import Any
 
 from earlybird.errors import InputError
@@ -81,11 +82,15 @@ def read_text(path: str | os.PathLike[str], kind: str = "text") -> str:
 
 
 def head(path: str | os.PathLike[str], size: int = 4096) -> str:
-    """The first ``size`` characters of a file, '' when it cannot be read
-    (the reader proper then says why)."""
+    """The first ``size`` bytes of a file as text, '' when it cannot be read
+    (the reader proper then says why). A regular file is read that far only;
+    a pipe is read whole once (:func:`read_bytes` keeps it for the reader)."""
     try:
+        if str(path) != "-" and str(path) not in _PIPED and Path(path).is_file():
+            with open(path, "rb") as handle:
+                return handle.read(size).decode("utf-8", "replace")
         return read_bytes(path)[:size].decode("utf-8", "replace")
-    except InputError:
+    except (InputError, OSError):
         return ""
 
 

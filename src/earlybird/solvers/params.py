@@ -11,7 +11,7 @@ heavy, so building the parser costs nothing.
 
 from __future__ import annotations
 
-import operator
+import numbers
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -173,9 +173,9 @@ def time_limit_ok(time_limit: float | None, name: str = "time_limit") -> None:
 
 def seed_ok(seed: Any, name: str = "seed") -> int:
     """The common ``seed`` argument: an integer in 0..2**63-1."""
-    if isinstance(seed, bool) or not isinstance(seed, int | np_integer()):
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
         raise ValueError(f"{name}: must be an integer, got {seed!r}")
-    value = operator.index(seed)  # type: ignore[arg-type]
+    value = int(seed)
     if not 0 <= value <= MAX_SEED:
         raise ValueError(f"{name}: must be in 0..2**63-1, got {seed}")
     return value
@@ -184,9 +184,3 @@ def seed_ok(seed: Any, name: str = "seed") -> int:
 def kernel_seed(seed: int) -> int:
     """The seed as the compiled kernels take it: ``seed mod 2**32``."""
     return int(seed) % 2**32
-
-
-def np_integer() -> type:
-    import numpy as np
-
-    return np.integer
