@@ -106,9 +106,15 @@ def route_edges(nodes, length, edge, r, x, y, m, dn):
     return total + e
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def best_position(nodes, length, edge, r, i, x, y, m, dn):
-    """Cheapest insertion position of target i in route r and its added metres."""
+    """Cheapest insertion position of target i in route r and its added metres.
+
+    Inlined by numba into :func:`recreate` (``inline="always"``): it is the
+    search's innermost loop, and once ``recreate`` grew (availability and
+    release rounds) LLVM stopped inlining it on its own; the call, with its
+    twenty arguments on the stack, made the search 20 % slower (issue 27,
+    ``benchmarks/bench_search_guard.py``)."""
     best, best_p = np.inf, -1
     d_prev = _dist(dn, i, x, y, m)  # carried over: each node's distance to i once
     for p in range(length[r] + 1):
