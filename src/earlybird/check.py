@@ -48,6 +48,8 @@ class Kind(enum.Enum):
     or a target inspected before its ``release_round``."""
     AIRSPACE = "airspace"
     """A stop inside a no-fly zone or outside the boundary, or a leg no path joins."""
+    WIND = "wind"
+    """A leg that needs an airspeed above the drone's ``max_airspeed_mps``."""
     MISSING_METRICS = "missing_metrics"
     METRIC = "metric"
     """A reported metric differs from the recomputed one."""
@@ -178,15 +180,25 @@ def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any],
                       + ("outside the boundary" if zone == "boundary"
                          else f"inside no-fly zone {short(zone)}"))
             if known and not blocked:
-                stats = flight_stats(scenario, u, known)
+                stats = flight_stats(scenario, u, known, round_index=k)
                 if not np.isfinite(stats.distance_m):
                     found(Kind.AIRSPACE, f"{where}: no path around the no-fly zones joins its "
                                          "stops")
                     continue
                 battery = scenario.drones[u].battery
-                if stats.energy > battery * (1 + BATTERY_RTOL):
-                    found(Kind.BATTERY, f"{where}: energy {stats.energy:.6g} exceeds battery "
-                                        f"{battery:.6g}")
+                if not np.isfinite(stats.worst_energy):
+                    found(Kind.WIND, f"{where}: a leg needs an airspeed above max_airspeed_mps "
+                                     f"{scenario.drones[u].max_airspeed_mps:g} in "
+                                     f"{_members(stats, lambda e: not np.isfinite(e))}")
+                elif stats.worst_energy > battery * (1 + BATTERY_RTOL):
+                    if len(stats.energy_members) > 1:
+                        limit = battery * (1 + BATTERY_RTOL)
+                        which = _members(stats, lambda e, cap=limit: e > cap)
+                        found(Kind.BATTERY, f"{where}: energy {stats.worst_energy:.6g} exceeds "
+                              f"battery {battery:.6g} in {which}")
+                    else:
+                        found(Kind.BATTERY, f"{where}: energy {stats.energy:.6g} exceeds "
+                                            f"battery {battery:.6g}")
     metrics = compute_metrics(scenario, tours, fixed if isinstance(fixed, int) else 0)
     if is_file and "metrics" not in data:
         found(Kind.MISSING_METRICS, "no metrics block: a plan reports its metrics "
@@ -198,6 +210,13 @@ def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any],
 
 
 _number = is_finite_number
+
+
+def _members(stats: Any, bad: Any) -> str:
+    """Which wind members a check fails in: 'the nominal wind', 'ensemble member 2'..."""
+    names = [("the nominal wind" if j == 0 else f"ensemble member {j}")
+             for j, e in enumerate(stats.energy_members) if bad(e)]
+    return ", ".join(names) if names else "the nominal wind"
 
 
 

@@ -17,6 +17,7 @@ from earlybird.model.airspace import Airspace
 from earlybird.model.energy import energy_model_from_dict
 from earlybird.model.plan import Plan, Result
 from earlybird.model.scenario import Drone, Scenario, Target
+from earlybird.model.wind import wind_from_dict
 from earlybird.validate import is_finite_number, is_number
 
 SCENARIO_FORMAT = "earlybird.scenario/1"
@@ -100,6 +101,8 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
             battery=r.number(r.get(item, "battery", where), f"{where}.battery"),
             speed_mps=r.number(r.get(item, "speed_mps", where), f"{where}.speed_mps"),
             rounds_available=_window(r, item, where),
+            max_airspeed_mps=(r.number(item["max_airspeed_mps"], f"{where}.max_airspeed_mps")
+                              if "max_airspeed_mps" in item else None),
         )))
     targets = []
     for k, item in enumerate(r.array(r.get(data, "targets", "targets"), "targets")):
@@ -131,6 +134,12 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
         airspace = Airspace.from_dict(data)
     except ValueError as exc:
         raise InputError(f"{source}: {exc}") from None
+    wind = None
+    if "wind" in data:
+        try:
+            wind = wind_from_dict(r.obj(data["wind"], "wind"), rounds)
+        except ValueError as exc:
+            raise InputError(f"{source}: {exc}") from None
     try:
         return Scenario(
             drones=tuple(drones),
@@ -142,6 +151,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
             name=name,
             geo_origin=geo_origin,
             airspace=airspace,
+            wind=wind,
         )
     except ValueError as exc:
         raise InputError(f"{source}: {exc}") from None
@@ -192,6 +202,8 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
             {"id": d.id, "depot": list(d.depot), "battery": d.battery,
              "speed_mps": d.speed_mps}
             | ({"rounds_available": list(d.rounds_available)} if d.rounds_available else {})
+            | ({"max_airspeed_mps": d.max_airspeed_mps} if d.max_airspeed_mps is not None
+               else {})
             for d in scenario.drones
         ],
         "targets": [
@@ -199,7 +211,8 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
             | ({"release_round": t.release_round} if t.release_round != 1 else {})
             for t in scenario.targets
         ],
-    } | (scenario.airspace.to_dict() if scenario.airspace is not None else {})
+    } | (scenario.airspace.to_dict() if scenario.airspace is not None else {}) | (
+        {"wind": scenario.wind.to_dict()} if scenario.wind is not None else {})
 
 
 def read_scenario(path: str | os.PathLike[str]) -> Scenario:

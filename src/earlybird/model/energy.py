@@ -89,6 +89,15 @@ class LinearEnergy:
         """(a, b): the same for every drone."""
         return self.hover_cost, self.distance_cost
 
+    def hover_rate(self, wind_speed_mps: ArrayLike, drone: Drone) -> NDArray[np.float64]:
+        """Energy per second of hovering in a wind of this speed: ``hover_cost``."""
+        return np.full(np.shape(wind_speed_mps), self.hover_cost)
+
+    def ground_metre_rate(self, airspeed_mps: ArrayLike, drone: Drone) -> NDArray[np.float64]:
+        """Energy per ground metre flown at the drone's ground speed s when that
+        needs airspeed V: ``distance_cost * V / s`` (metres through the air)."""
+        return self.distance_cost * np.asarray(airspeed_mps, dtype=float) / drone.speed_mps
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "model": "linear",
@@ -197,8 +206,9 @@ class RotaryWingEnergy:
     def name(self) -> str:
         return "rotary-wing"
 
-    def power_w(self, speed_mps: float) -> float:
-        """Propulsion power (W) at airspeed ``speed_mps``, Eq. (12)."""
+    def power_w(self, speed_mps: Any) -> Any:
+        """Propulsion power (W) at airspeed ``speed_mps`` (a number or an
+        array), Eq. (12)."""
         rho, s, area = self.air_density, self.solidity, self.disc_area_m2
         omega, radius = self.rotor_speed_rad_s, self.rotor_radius_m
         weight = self.mass_kg * 9.80665
@@ -206,14 +216,34 @@ class RotaryWingEnergy:
         pi = (1 + self.induced_correction) * weight**1.5 / math.sqrt(2 * rho * area)
         tip = omega * radius
         v0 = math.sqrt(weight / (2 * rho * area))
-        v = speed_mps
-        induced = math.sqrt(math.sqrt(1 + v**4 / (4 * v0**4)) - v**2 / (2 * v0**2))
-        return (p0 * (1 + 3 * v**2 / tip**2) + pi * induced
-                + 0.5 * self.fuselage_drag_ratio * rho * s * area * v**3)
+        v = np.asarray(speed_mps, dtype=float)
+        # sqrt(1 + x^2) - x with x = v^2 / (2 v0^2), written as 1 / (sqrt(1 + x^2) + x):
+        # the same number without the cancellation at high airspeed
+        x = v**2 / (2 * v0**2)
+        induced = np.sqrt(1.0 / (np.sqrt(1 + x**2) + x))
+        out = (p0 * (1 + 3 * v**2 / tip**2) + pi * induced
+               + 0.5 * self.fuselage_drag_ratio * rho * s * area * v**3)
+        return float(out) if out.ndim == 0 else out
+
+    def hover_rate(self, wind_speed_mps: ArrayLike, drone: Drone) -> NDArray[np.float64]:
+        """Wh per second of holding position in a wind of speed |W|: the power
+        at airspeed |W| (a hovering drone flies through the moving air)."""
+        return np.asarray(self.power_w(wind_speed_mps), dtype=float) * self._scale
+
+    def ground_metre_rate(self, airspeed_mps: ArrayLike, drone: Drone) -> NDArray[np.float64]:
+        """Wh per ground metre at the drone's ground speed s needing airspeed
+        V: P(V) * (1 / s seconds a metre)."""
+        return (np.asarray(self.power_w(airspeed_mps), dtype=float) / drone.speed_mps
+                * self._scale)
+
+    @property
+    def _scale(self) -> float:
+        """Watts over seconds to watt-hours of battery (efficiency, reserve)."""
+        return 1.0 / (3600.0 * self.efficiency * (1.0 - self.reserve))
 
     def linear_coefficients(self, drone: Drone) -> tuple[float, float]:
         """(Wh per second of hover, Wh per metre at the drone's cruise speed)."""
-        scale = 1.0 / (3600.0 * self.efficiency * (1.0 - self.reserve))
+        scale = self._scale
         return self.power_w(0.0) * scale, self.power_w(drone.speed_mps) / drone.speed_mps * scale
 
     def tour_energy(self, distance_m: ArrayLike, hover_s: ArrayLike, drone: Drone

@@ -30,11 +30,24 @@ class FlightStats:
     duration_s: float
     arrival_s: NDArray[np.float64]
     """Seconds from take-off until the drone reaches each target of the flight."""
+    energy_members: tuple[float, ...] = ()
+    """In wind: the energy under each member of the round's forecast, the
+    nominal first (``energy`` is the nominal); empty in still air."""
+
+    @property
+    def worst_energy(self) -> float:
+        """The energy the battery must hold: the largest over the members."""
+        return max(self.energy_members) if self.energy_members else self.energy
 
 
 def flight_stats(scenario: Scenario, drone: int, flight: Flight,
-                 flown: bool = False) -> FlightStats:
+                 flown: bool = False, round_index: int = 0) -> FlightStats:
     """Length, hover, energy, duration and arrival times of one flight.
+
+    ``round_index``: the flight's round (from 0), whose forecast prices it in
+    wind (:attr:`Scenario.windy`): ``energy`` at the nominal wind, and
+    ``energy_members`` under every member (infinite where a leg needs an
+    airspeed above the drone's limit).
 
     ``flown``: a flight of the plan's ``fixed_rounds``, as it was flown. A
     leg that the scenario's airspace now blocks (a zone drawn after that
@@ -55,7 +68,14 @@ def flight_stats(scenario: Scenario, drone: int, flight: Flight,
     hover = scenario.hover_s[idx]
     distance = float(legs.sum())
     hover_total = float(hover.sum())
-    energy = float(scenario.energy.tour_energy(distance, hover_total, spec))
+    members: tuple[float, ...] = ()
+    if scenario.windy and len(idx):
+        members = tuple(float(e) for e in scenario.wind_costs.flight_energy(
+            drone, round_index, idx))
+        if flown and not np.isfinite(members[0]):
+            members = ()  # flown as recorded: history stays finite
+    energy = members[0] if members else float(
+        scenario.energy.tour_energy(distance, hover_total, spec))
     # Arrival at target j: legs 0..j flown and the hovers of targets 0..j-1.
     arrival = np.cumsum(legs[:-1]) / spec.speed_mps + np.concatenate(
         ([0.0], np.cumsum(hover)[:-1])
@@ -66,6 +86,7 @@ def flight_stats(scenario: Scenario, drone: int, flight: Flight,
         energy=energy,
         duration_s=distance / spec.speed_mps + hover_total,
         arrival_s=arrival,
+        energy_members=members,
     )
 
 
@@ -86,7 +107,7 @@ def flight_schedule(scenario: Scenario, tours: Tours, fixed_rounds: int = 0
             if flown:
                 clock += scenario.recharge_s
             flown = True
-            stats = flight_stats(scenario, u, flight, flown=k < fixed_rounds)
+            stats = flight_stats(scenario, u, flight, flown=k < fixed_rounds, round_index=k)
             yield u, k, flight, clock, stats
             clock += stats.duration_s
 

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.model.scenario import Scenario
+from earlybird.model.wind import Wind
 
 Tours = Sequence[Sequence[Sequence[int]]]
 
@@ -114,7 +115,16 @@ def future_problem(scenario: Scenario, history: Tours, fixed_rounds: int) -> Fut
     future = Scenario(drones=tuple(drones), targets=future_targets, rounds=n_future,
                       weights=label, energy=scenario.energy,
                       recharge_s=scenario.recharge_s, name=scenario.name,
-                      geo_origin=scenario.geo_origin, airspace=scenario.airspace)
+                      geo_origin=scenario.geo_origin, airspace=scenario.airspace,
+                      wind=_future_wind(scenario, k))
     nodes = np.concatenate([targets, scenario.num_targets + np.arange(scenario.num_drones)])
     future.__dict__["legs"] = scenario.legs.subset(nodes)  # no second leg computation
     return Future(scenario=future, targets=targets, fixed_rounds=k, history=tuple(kept))
+
+
+def _future_wind(scenario: Scenario, k: int) -> Wind | None:
+    """The forecast of rounds k+1..N (``by_round`` sliced)."""
+    wind = scenario.wind
+    if wind is None or wind.by_round is None or k == 0:
+        return wind
+    return Wind(nominal=wind.nominal, by_round=wind.by_round[k:])

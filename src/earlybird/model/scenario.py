@@ -19,6 +19,7 @@ from earlybird.model.airspace import Airspace
 from earlybird.model.distances import MAX_AIRSPACE_STOPS, AirspaceLegs, Legs
 from earlybird.model.energy import EnergyModel, LinearEnergy
 from earlybird.model.limits import MAX_DRONES, MAX_ROUNDS, MAX_TARGETS
+from earlybird.model.wind import Wind, WindCosts
 from earlybird.validate import MAX_COORDINATE_M
 from earlybird.validate import is_finite_number as _finite
 
@@ -46,11 +47,18 @@ class Drone:
     """[first, last] (1-based, inclusive): the rounds it may fly in (a mission
     in progress: lost after round k means last = k, joined in round k means
     first = k); None: every round. first = last + 1: no round at all."""
+    max_airspeed_mps: float | None = None
+    """The fastest it can fly through the air (wind); None: no limit."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.id, str) or not self.id:
             raise ValueError(f"drone id must be a non-empty string, got {short(self.id)}")
         owner = f"drone {short(self.id)}"
+        limit = self.max_airspeed_mps
+        if limit is not None and (not _finite(limit) or not _finite(self.speed_mps)
+                                  or limit < self.speed_mps):
+            raise ValueError(f"{owner}: max_airspeed_mps must be a number >= speed_mps "
+                             f"({short(self.speed_mps)}), got {short(limit)}")
         _check_point(owner, "depot", self.depot)
         window = self.rounds_available
         if window is not None:
@@ -138,6 +146,8 @@ class Scenario:
     airspace: Airspace | None = None
     """No-fly zones and the operating boundary (:mod:`earlybird.model.airspace`);
     None (or empty): the whole plane, straight legs."""
+    wind: Wind | None = None
+    """The forecast (:mod:`earlybird.model.wind`); None or calm: still air."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "drones", tuple(self.drones))
@@ -184,6 +194,14 @@ class Scenario:
             raise ValueError(f"airspace: not an Airspace, got {short(self.airspace)}")
         if self.airspace is not None and self.airspace.empty:
             object.__setattr__(self, "airspace", None)
+        if self.wind is not None:
+            if not isinstance(self.wind, Wind):
+                raise ValueError(f"wind: not a Wind, got {short(self.wind)}")
+            if self.wind.by_round is not None and len(self.wind.by_round) != self.rounds:
+                raise ValueError(f"wind.by_round: needs one wind per round ({self.rounds}), "
+                                 f"got {len(self.wind.by_round)}")
+            if self.windy:
+                self.wind_costs  # noqa: B018 (checks the forecast against the drones)
         if self.airspace is not None:
             stops = self.num_targets + self.num_drones
             if stops > MAX_AIRSPACE_STOPS:
@@ -310,6 +328,19 @@ class Scenario:
             return Legs(points)
         return AirspaceLegs(points, self.airspace)
 
+    @property
+    def windy(self) -> bool:
+        """Whether legs are flown in wind (a forecast with a non-zero member, or
+        an airspeed limit): energies then come from :attr:`wind_costs`."""
+        if any(d.max_airspeed_mps is not None for d in self.drones):
+            return True
+        return self.wind is not None and not self.wind.calm
+
+    @cached_property
+    def wind_costs(self) -> WindCosts:
+        """Directed leg energies in wind (:class:`earlybird.model.wind.WindCosts`)."""
+        return WindCosts(self)
+
     def depot_node(self, drone: int) -> int:
         """The node of drone ``drone``'s depot in :attr:`legs`."""
         return self.num_targets + int(drone)
@@ -343,6 +374,16 @@ class Scenario:
     def reachable(self) -> NDArray[np.bool_]:
         """reachable[u, i]: drone u can fly depot -> i -> depot within its battery."""
         out = np.empty((self.num_drones, self.num_targets), dtype=bool)
+        if self.windy:  # in some round it may fly, under every member
+            costs, n = self.wind_costs, self.num_targets
+            for u, drone in enumerate(self.drones):
+                depot, ok = n + u, np.zeros(n, dtype=bool)
+                for key in costs.drone_keys(u):
+                    m = costs.matrix(int(key))
+                    energy = costs.hover_rate(int(key)) * self.hover_s + m[depot, :n] + m[:n, depot]
+                    ok |= energy <= drone.battery
+                out[u] = ok
+            return _frozen(out)
         for u, drone in enumerate(self.drones):
             to_depot = self.depot_distance_m[u]
             finite = np.isfinite(to_depot)  # restricted airspace: no path at all

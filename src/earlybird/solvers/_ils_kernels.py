@@ -27,7 +27,8 @@ import math
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from earlybird.engines.numba_cache import seed_user_cache
 
@@ -41,6 +42,7 @@ Problem = namedtuple(
         "x",
         "y",
         "matrix",
+        "route_key",
         "depot0",
         "hover_s",
         "values",
@@ -79,6 +81,19 @@ def _dist(a, b, x, y, m):
     if m is None:  # decided when numba compiles: two variants, no test per leg
         return math.sqrt((x[a] - x[b]) ** 2 + (y[a] - y[b]) ** 2)
     return m[a, b]
+
+
+def _mat(m, k):
+    """Route class k's leg matrix (wind: one per drone class and forecast), or
+    None for straight legs (chosen when numba compiles: :func:`_mat_impl`)."""
+    return None if m is None else m[k]
+
+
+@overload(_mat, inline="always")
+def _mat_impl(m, k):
+    if isinstance(m, types.NoneType):
+        return lambda m, k: None
+    return lambda m, k: m[k]
 
 
 @njit(cache=True)
@@ -123,7 +138,10 @@ def best_position(nodes, length, edge, r, i, x, y, m, dn):
         delta = d_prev + d_next - edge[r, p]
         if delta < best:
             best, best_p = delta, p
-        d_prev = d_next
+        if m is None:
+            d_prev = d_next  # straight legs: b -> i is i -> b
+        else:
+            d_prev = _dist(b, i, x, y, m)  # a matrix may be directed (wind)
     return best, best_p
 
 
@@ -172,9 +190,9 @@ def remove_span(nodes, length, rdist, rhover, where, edge, r, p, q, x, y, m, dn,
 @njit(cache=True)
 def two_opt(nodes, length, rdist, edge, r, x, y, m, dn, eps):
     """First-improvement 2-opt on route r (depot fixed at both ends); a move must
-    gain more than ``eps``, so the loop ends. Leg lengths may be asymmetric
-    only in rounding (a matrix of shortest paths is symmetric), so reversing
-    a segment keeps its inner length."""
+    gain more than ``eps``, so the loop ends. With a leg matrix (airspace,
+    wind) legs may be directed: the reversed segment's own legs are priced
+    both ways (``inner`` and ``outer``, carried along j)."""
     n = length[r]
     improved = True
     while improved:
@@ -183,10 +201,16 @@ def two_opt(nodes, length, rdist, edge, r, x, y, m, dn, eps):
             a = _pn(nodes, length, r, i, dn)
             b = _pn(nodes, length, r, i + 1, dn)
             d_ab = _dist(a, b, x, y, m)
+            fwd, rev = 0.0, 0.0  # segment i+1..j flown forwards, backwards
             for j in range(i + 2, n):
                 c = _pn(nodes, length, r, j, dn)
                 e = _pn(nodes, length, r, j + 1, dn)
                 delta = _dist(a, c, x, y, m) + _dist(b, e, x, y, m) - d_ab - _dist(c, e, x, y, m)
+                if m is not None:
+                    p = _pn(nodes, length, r, j - 1, dn)
+                    fwd += _dist(p, c, x, y, m)
+                    rev += _dist(c, p, x, y, m)
+                    delta += rev - fwd
                 if delta < -eps:
                     lo, hi = i + 1, j
                     while lo < hi:
@@ -199,6 +223,7 @@ def two_opt(nodes, length, rdist, edge, r, x, y, m, dn, eps):
                     improved = True
                     b = _pn(nodes, length, r, i + 1, dn)
                     d_ab = _dist(a, b, x, y, m)
+                    fwd, rev = rev, fwd
     rdist[r] = route_edges(nodes, length, edge, r, x, y, m, dn)
 
 
@@ -222,6 +247,11 @@ def or_opt(nodes, length, rdist, edge, r, x, y, m, dn, eps):
                 if gain <= eps:
                     continue
                 best, best_k, best_flip = -eps, -2, False
+                turn = 0.0  # a flipped segment's own legs, backwards minus forwards
+                if m is not None:
+                    for k in range(p, q):
+                        g, h = nodes[r, k], nodes[r, k + 1]
+                        turn += _dist(h, g, x, y, m) - _dist(g, h, x, y, m)
                 for k in range(-1, n):
                     if k >= p - 1 and k <= q:
                         continue
@@ -229,7 +259,7 @@ def or_opt(nodes, length, rdist, edge, r, x, y, m, dn, eps):
                     e = _pn(nodes, length, r, k + 1, dn)
                     base = _dist(c, e, x, y, m)
                     plain = _dist(c, f, x, y, m) + _dist(la, e, x, y, m) - base - gain
-                    flip = _dist(c, la, x, y, m) + _dist(f, e, x, y, m) - base - gain
+                    flip = _dist(c, la, x, y, m) + _dist(f, e, x, y, m) - base - gain + turn
                     if plain < best:
                         best, best_k, best_flip = plain, k, False
                     if flip < best:
@@ -356,6 +386,7 @@ def search(s, best, p, q, best_w, best_e):
         p.x,
         p.y,
         p.matrix,
+        p.route_key,
         p.depot0,
         p.hover_s,
         p.values,
@@ -399,6 +430,7 @@ def _search(
     x,
     y,
     m,
+    route_key,
     d0,
     hover_s,
     values,
@@ -510,7 +542,7 @@ def _search(
                 stop,
                 x,
                 y,
-                m,
+                _mat(m, route_key[r]),
                 d0 + u,
                 hover_s,
             )
@@ -540,6 +572,7 @@ def _search(
             x,
             y,
             m,
+            route_key,
             d0,
             hover_s,
             hover_cost,
@@ -579,7 +612,7 @@ def _search(
                         r,
                         x,
                         y,
-                        m,
+                        _mat(m, route_key[r]),
                         d0 + u,
                         eps,
                     )
@@ -592,7 +625,7 @@ def _search(
                             r,
                             x,
                             y,
-                            m,
+                            _mat(m, route_key[r]),
                             d0 + u,
                             eps,
                         )
@@ -650,6 +683,7 @@ def recreate(
     x,
     y,
     m,
+    route_key,
     d0,
     hover_s,
     hover_cost,
@@ -715,7 +749,7 @@ def recreate(
             if slack < 0.0 or (w == best_w and hover_cost[u] * hover_s[i] >= best_e):
                 continue  # no room for the hover alone, or cannot beat the best found
             delta, p = best_position(
-                nodes, length, edge, r, i, x, y, m, d0 + u
+                nodes, length, edge, r, i, x, y, _mat(m, route_key[r]), d0 + u
             )
             if distance_cost[u] * delta > slack:
                 continue
@@ -754,7 +788,7 @@ def recreate(
                 hover_s,
                 x,
                 y,
-                m,
+                _mat(m, route_key[best_r]),
                 d0 + u,
             )
             touched[best_r] = True
@@ -775,23 +809,24 @@ def build_start(s, p, near):
         s.where,
         s.edge,
     )
-    x, y, m, d0 = p.x, p.y, p.matrix, p.depot0
+    x, y, m, route_key, d0 = p.x, p.y, p.matrix, p.route_key, p.depot0
     hover_s, values, hover_cost, distance_cost = p.hover_s, p.values, p.hover_cost, p.distance_cost
     route_cap, release, n_rounds = p.route_cap, p.release, p.n_rounds
     weights, eps = p.weights, p.eps
     n_routes = length.shape[0]
     for r in range(n_routes):
         u = r // n_rounds
-        rdist[r] = route_edges(nodes, length, edge, r, x, y, m, d0 + u)
+        mr = _mat(m, route_key[r])
+        rdist[r] = route_edges(nodes, length, edge, r, x, y, mr, d0 + u)
         total = 0.0
         for k in range(length[r]):
             total += hover_s[nodes[r, k]]
         rhover[r] = total
         if length[r] > 2:
-            two_opt(nodes, length, rdist, edge, r, x, y, m, d0 + u, eps)
+            two_opt(nodes, length, rdist, edge, r, x, y, mr, d0 + u, eps)
             if length[r] <= OR_OPT_MAX:  # O(L^2) a move: minutes on 450-target flights
                 or_opt(
-                    nodes, length, rdist, edge, r, x, y, m, d0 + u, eps
+                    nodes, length, rdist, edge, r, x, y, mr, d0 + u, eps
                 )
     left = np.flatnonzero(where < 0)
     by_near = left[np.argsort(near[left], kind="mergesort")]
@@ -808,6 +843,7 @@ def build_start(s, p, near):
         x,
         y,
         m,
+        route_key,
         d0,
         hover_s,
         hover_cost,

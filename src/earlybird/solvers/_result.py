@@ -39,6 +39,8 @@ def solver_result(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]], 
             if seen[idx].any() or len(np.unique(idx)) != len(idx):
                 raise RuntimeError(f"{solver}: a target in two flights ({list(flight)})")
             seen[idx] = True
+    if scenario.windy:
+        tours = _fit_in_wind(scenario, tours, fixed_rounds)
     keys: dict[str, Any] = dict(extras or {})
     unreachable = scenario.unreachable_targets
     if len(unreachable):
@@ -47,3 +49,28 @@ def solver_result(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]], 
                            runtime_s=runtime_s, extras=keys, fixed_rounds=fixed_rounds)
     return Result(plan=plan, objective=plan.metrics.weighted_coverage, status=status,
                   solver=solver, params=dict(params or {}), bound=bound)
+
+
+def _fit_in_wind(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]],
+                 fixed_rounds: int) -> list[list[list[int]]]:
+    """In wind, targets dropped from the end of any planned flight that the
+    exact evaluation (every member of its round's forecast) finds over its
+    battery. Solvers plan conservatively, so this only acts where removing a
+    target made a flight heavier (no triangle inequality: airspace with wind,
+    or a power curve that is not convex) or on round-off."""
+    from earlybird.model.metrics import flight_stats
+
+    out = []
+    for u, rounds in enumerate(tours):
+        battery = scenario.drones[u].battery
+        kept = []
+        for k, flight in enumerate(rounds):
+            flight = list(flight)
+            while flight and k >= fixed_rounds:
+                stats = flight_stats(scenario, u, flight, round_index=k)
+                if np.isfinite(stats.distance_m) and stats.worst_energy <= battery:
+                    break
+                flight.pop()
+            kept.append(flight)
+        out.append(kept)
+    return out

@@ -155,10 +155,11 @@ def solve_ils(
     legs = scenario.legs  # straight lines, or a matrix of obstacle-aware lengths
     nn_dist, neighbours = nearest_neighbours(
         scenario.target_xy, min(40, n), scenario.distance_m if legs.restricted else None)
+    matrix, route_key, hover_cost, distance_cost = _kernel_legs(
+        scenario, n_rounds, hover_cost, distance_cost)
     problem = kernels.Problem(
         x=np.ascontiguousarray(legs.points[:, 0]), y=np.ascontiguousarray(legs.points[:, 1]),
-        matrix=np.ascontiguousarray(legs.kernel_matrix(), dtype=float) if legs.restricted
-        else None, depot0=n,
+        matrix=matrix, route_key=route_key, depot0=n,
         hover_s=np.ascontiguousarray(scenario.hover_s, dtype=float), values=values,
         hover_cost=hover_cost, distance_cost=distance_cost,
         route_cap=np.ascontiguousarray(np.where(
@@ -187,8 +188,8 @@ def solve_ils(
         energy_price = (0.35 if one_round else 0.1) * scale / max(insertion, 1e-9)
         if portfolio and one_round:  # restarts 4-7, 12-15, ... try a higher price
             prices = (energy_price, energy_price * 0.5 / 0.35)
-    if recombine is None:
-        recombine = one_round
+    if recombine is None:  # (in wind a pooled flight may not fit another round's forecast)
+        recombine = one_round and not scenario.windy
     # Annealing from t_start to t_end (times the value scale). One-round plans
     # alternate a hotter schedule with the usual one across restarts (see docs).
     schedules = ([temperature] if temperature is not None
@@ -338,13 +339,44 @@ def _result(scenario: Scenario, tours: Any, gap: Result, runtime: dict[str, floa
             status: Status, iterations: int, seed: int) -> Result:
     from earlybird.model.metrics import compute_metrics, flight_stats
 
-    tours = [[_repair(scenario, u, f, flight_stats) for f in rounds] for u, rounds in
-             enumerate(tours)]
+    tours = [[_repair(scenario, u, f, flight_stats, k) for k, f in enumerate(rounds)]
+             for u, rounds in enumerate(tours)]
     if compute_metrics(scenario, tours).weighted_coverage < gap.objective:
         tours = [list(r) for r in gap.plan.tours]  # never worse than GaP
     runtime["total"] = time.perf_counter() - t0
     return solver_result(scenario, tours, solver="ils", status=status, runtime_s=runtime,
                          params={"seed": seed, "iterations": iterations})
+
+
+def _kernel_legs(scenario: Scenario, n_rounds: int, hover_cost: np.ndarray,
+                 distance_cost: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray]:
+    """What the kernels price legs with: (matrix (classes, S, S) or None for
+    straight lines, each route's class, hover and distance coefficients).
+
+    In wind the leg matrix of each drone class and forecast holds the leg
+    energies at their worst member (:meth:`WindCosts.matrix`) divided by the
+    drone's calm energy per metre, so ``distance_cost * metres`` is that
+    energy and the kernels' battery test is the conservative one; hovers
+    are priced at the worst member over the drone's rounds.
+    """
+    routes = scenario.num_drones * n_rounds
+    if not scenario.windy:
+        if not scenario.legs.restricted:
+            return None, np.zeros(routes, dtype=np.int64), hover_cost, distance_cost
+        matrix = np.ascontiguousarray(scenario.legs.kernel_matrix(), dtype=float)[None]
+        return matrix, np.zeros(routes, dtype=np.int64), hover_cost, distance_cost
+    costs = scenario.wind_costs
+    keys = costs.keys[:, :n_rounds]
+    used = np.unique(keys)
+    per_metre = np.where(distance_cost > 0, distance_cost, 1.0)
+    stops = scenario.legs.num_nodes
+    matrix = np.empty((len(used), stops, stops))
+    for j, key in enumerate(used):
+        u = costs.drone_of_key[int(key)]
+        matrix[j] = costs.matrix(int(key)) / per_metre[u]
+    route_key = np.searchsorted(used, keys).astype(np.int64).ravel()
+    hover = np.array([costs.drone_hover_rate(u) for u in range(scenario.num_drones)])
+    return matrix, np.ascontiguousarray(route_key), hover, per_metre
 
 
 def repair(scenario: Scenario, tours: Any) -> list[list[list[int]]]:
@@ -361,19 +393,26 @@ def repair(scenario: Scenario, tours: Any) -> list[list[list[int]]]:
     out = []
     for u, rounds in enumerate(tours):
         kept = []
-        for flight in rounds:
+        for k, flight in enumerate(rounds):
             fresh = [i for i in flight if i not in seen]
-            fresh = _repair(scenario, u, fresh, flight_stats)
+            fresh = _repair(scenario, u, fresh, flight_stats, k)
             seen.update(fresh)
             kept.append(fresh)
         out.append(kept)
     return out
 
 
-def _repair(scenario: Scenario, drone: int, flight: list[int], flight_stats: Any) -> list[int]:
+def _repair(scenario: Scenario, drone: int, flight: list[int], flight_stats: Any,
+            round_index: int = 0) -> list[int]:
     # Incremental sums can drift by round-off: drop targets from the end of a
-    # flight that the exact recomputation finds over the battery (never seen).
+    # flight that the exact recomputation finds over the battery (never seen;
+    # in wind, under any member of the round's forecast). A flight whose
+    # legs are not all flyable is emptied.
     flight = list(flight)
-    while flight and flight_stats(scenario, drone, flight).energy > scenario.drones[drone].battery:
+    battery = scenario.drones[drone].battery
+    while flight:
+        stats = flight_stats(scenario, drone, flight, round_index=round_index)
+        if np.isfinite(stats.distance_m) and stats.worst_energy <= battery:
+            break
         flight.pop()
     return flight

@@ -90,11 +90,28 @@ def _reachable_only(scenario: Scenario, orders: list[NDArray[np.intp]]
                     ) -> list[NDArray[np.intp]]:
     """Restricted airspace: each order without the targets no path joins to
     its drone's depot (inside a zone, or cut off). Any two targets left are
-    joined (through the depot at worst), so every leg along the order is finite."""
-    if not scenario.legs.restricted:
-        return orders
-    return [order[np.isfinite(scenario.depot_distance_m[u][order])]
-            for u, order in enumerate(orders)]
+    joined (through the depot at worst), so every leg along the order is finite.
+    In wind, each order is also flown in its cheaper direction."""
+    if scenario.legs.restricted:
+        orders = [order[np.isfinite(scenario.depot_distance_m[u][order])]
+                  for u, order in enumerate(orders)]
+    if scenario.windy:
+        orders = [_cheaper_direction(scenario, u, order) for u, order in enumerate(orders)]
+    return orders
+
+
+def _cheaper_direction(scenario: Scenario, drone: int, order: NDArray[np.intp]
+                       ) -> NDArray[np.intp]:
+    """``order`` or its reverse, whichever closed tour from the drone's depot
+    costs less energy in its wind (directed legs: :meth:`WindCosts.drone_matrix`)."""
+    if len(order) < 2:
+        return order
+    matrix = scenario.wind_costs.drone_matrix(drone)
+    with np.errstate(invalid="ignore"):
+        cycle = np.concatenate(([scenario.depot_node(drone)], order, [scenario.depot_node(drone)]))
+        ahead = float(np.nansum(np.where(np.isfinite(m := matrix[cycle[:-1], cycle[1:]]), m, 0)))
+        back = float(np.nansum(np.where(np.isfinite(m := matrix[cycle[1:], cycle[:-1]]), m, 0)))
+    return order[::-1].copy() if back < ahead else order
 
 
 def _tsp_matrix(scenario: Scenario, stops: NDArray[np.intp]) -> NDArray[np.float64] | None:
@@ -178,6 +195,40 @@ def window_prefix(scenario: Scenario, positions: NDArray[np.intp]
     return along, hover
 
 
+def window_energy(
+    scenario: Scenario, drone: int, positions: NDArray[np.intp],
+    start: NDArray[np.intp], end: NDArray[np.intp],
+    prefix: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+    wind_prefix: NDArray[np.float64] | None = None,
+) -> NDArray[np.float64]:
+    """Energy of the windows [start, end] of ``positions`` flown in that order.
+
+    In wind (:attr:`Scenario.windy`) each directed leg costs its energy at
+    the worst member of the worst round the drone may fly
+    (:meth:`WindCosts.drone_matrix`): a window that fits then fits in every
+    round and member, whichever round GaP gives it. ``wind_prefix``:
+    :func:`wind_window_prefix` of ``positions``.
+    """
+    distance, hover = window_stats(scenario, drone, positions, start, end, prefix)
+    if not scenario.windy:
+        return scenario.energy.tour_energy(distance, hover, scenario.drones[drone])
+    costs = scenario.wind_costs
+    matrix = costs.drone_matrix(drone)
+    along = wind_prefix if wind_prefix is not None else wind_window_prefix(
+        scenario, drone, positions)
+    depot = scenario.depot_node(drone)
+    legs = matrix[depot, positions[start]] + along[end] - along[start] + matrix[
+        positions[end], depot]
+    return costs.drone_hover_rate(drone) * hover + legs
+
+
+def wind_window_prefix(scenario: Scenario, drone: int, positions: NDArray[np.intp]
+                       ) -> NDArray[np.float64]:
+    """Prefix sums of the directed leg energies along ``positions`` (wind)."""
+    matrix = scenario.wind_costs.drone_matrix(drone)
+    return np.concatenate(([0.0], np.cumsum(matrix[positions[:-1], positions[1:]])))
+
+
 def longest_windows(scenario: Scenario, drone: int, order: NDArray[np.intp],
                     cyclic: bool = False) -> NDArray[np.intp]:
     """For each start i, the last end j with window [i, j] within battery (i-1: none).
@@ -187,6 +238,7 @@ def longest_windows(scenario: Scenario, drone: int, order: NDArray[np.intp],
     m = len(order)
     positions = np.concatenate([order, order]) if cyclic else order
     prefix = window_prefix(scenario, positions)
+    wind = wind_window_prefix(scenario, drone, positions) if scenario.windy else None
     spec = scenario.drones[drone]
     starts = np.arange(m)
     lo = starts - 1  # largest end known feasible (i - 1: the empty window)
@@ -197,9 +249,8 @@ def longest_windows(scenario: Scenario, drone: int, order: NDArray[np.intp],
             return lo
         mid = (lo + hi) // 2
         idx = np.flatnonzero(open_)
-        distance, hover = window_stats(scenario, drone, positions, starts[idx], mid[idx],
-                                       prefix)
-        fits = scenario.energy.tour_energy(distance, hover, spec) <= spec.battery
+        fits = window_energy(scenario, drone, positions, starts[idx], mid[idx], prefix,
+                             wind) <= spec.battery
         lo[idx] = np.where(fits, mid[idx], lo[idx])
         hi[idx] = np.where(fits, hi[idx], mid[idx])
 
@@ -233,7 +284,7 @@ def maximal_subtours(scenario: Scenario, drone: int, order: NDArray[np.intp],
     start, end = starts[keep], last[keep]
     positions = np.concatenate([order, order]) if cyclic else order
     distance, hover = window_stats(scenario, drone, positions, start, end)
-    energy = scenario.energy.tour_energy(distance, hover, scenario.drones[drone])
+    energy = window_energy(scenario, drone, positions, start, end)
     return DroneCandidates(order=order, start=start, end=end, distance_m=distance,
                            hover_s=hover, energy=energy, cyclic=cyclic)
 

@@ -1,0 +1,453 @@
+"""Wind: the forecast a plan must hold in, and the energy of legs flown in it.
+
+The scenario's optional ``wind`` key (``formats.md``, "Optional keys: wind"):
+a nominal wind, an ``ensemble`` of other winds every flight must also
+survive, or one such forecast per round (``by_round``). A drone flies every
+leg at its ground speed s along the leg's path (straight, or around the
+no-fly zones); on a straight piece of length L and unit direction h, in air
+moving with velocity W, it needs the air velocity v = s h - W. So it flies
+L |v| / s metres through the air at airspeed |v|, and legs are directed:
+a -> b and b -> a differ.
+
+Energy in wind comes from the energy model's two rates
+(:meth:`~earlybird.model.energy.LinearEnergy.hover_rate` and
+:meth:`~earlybird.model.energy.LinearEnergy.ground_metre_rate`): a flight
+costs ``hover_rate(|W|) * hover seconds + sum over pieces of L *
+ground_metre_rate(|v|)``. For the linear model that is ``hover_cost * hover
++ distance_cost * metres through the air``, as the spec says.
+
+:class:`WindCosts` computes, per drone class (speed, airspeed limit) and
+round forecast, the directed leg energies over all stops under every member
+(nominal first). Solvers plan against the member-wise maximum of each leg
+(:meth:`WindCosts.plan_matrix`), which is conservative: a flight whose
+energy with every leg at its worst member fits the battery fits it under
+every member, so the plan passes the exact check (:meth:`flight_energy`,
+every member separately). Bounds use a relaxation instead
+(:meth:`WindCosts.relaxed`), so they stay above every feasible plan.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from earlybird.errors import short
+from earlybird.validate import is_finite_number as _finite
+
+if TYPE_CHECKING:
+    from earlybird.model.scenario import Scenario
+
+MAX_WIND_MATRIX_BYTES = 3 * 2**30
+"""Most memory the directed leg-energy matrices of a windy scenario may take
+(one (S, S) matrix of float64 per drone class and round forecast, S stops)."""
+
+
+@dataclass(frozen=True)
+class WindVector:
+    """A wind: its speed and the direction it blows FROM, degrees clockwise
+    from north (+y), as weather reports give it."""
+
+    speed_mps: float = 0.0
+    from_deg: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not _finite(self.speed_mps) or self.speed_mps < 0:
+            raise ValueError(f"speed_mps: must be a number >= 0, got {short(self.speed_mps)}")
+        if not _finite(self.from_deg) or not 0 <= self.from_deg < 360:
+            raise ValueError(f"from_deg: must be in [0, 360), got {short(self.from_deg)}")
+
+    @property
+    def velocity(self) -> tuple[float, float]:
+        """W = -speed * (sin from, cos from): where the air moves (x east, y north)."""
+        rad = math.radians(self.from_deg)
+        return (-self.speed_mps * math.sin(rad), -self.speed_mps * math.cos(rad))
+
+    def to_dict(self) -> dict[str, float]:
+        return {"speed_mps": self.speed_mps, "from_deg": self.from_deg}
+
+
+@dataclass(frozen=True)
+class RoundWind:
+    """The forecast for one round: the nominal wind and its ensemble."""
+
+    nominal: WindVector = WindVector()
+    ensemble: tuple[WindVector, ...] = ()
+
+    @property
+    def members(self) -> tuple[WindVector, ...]:
+        """The nominal wind first, then the ensemble."""
+        return (self.nominal, *self.ensemble)
+
+    @property
+    def velocities(self) -> NDArray[np.float64]:
+        """(members, 2) air velocities, the nominal first."""
+        return np.array([m.velocity for m in self.members], dtype=float).reshape(-1, 2)
+
+    @property
+    def calm(self) -> bool:
+        return all(m.speed_mps == 0 for m in self.members)
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = self.nominal.to_dict()
+        if self.ensemble:
+            out["ensemble"] = [m.to_dict() for m in self.ensemble]
+        return out
+
+
+@dataclass(frozen=True)
+class Wind:
+    """A scenario's wind: one forecast for every round, or one per round."""
+
+    nominal: RoundWind = RoundWind()
+    by_round: tuple[RoundWind, ...] | None = None
+
+    def at(self, round_index: int) -> RoundWind:
+        """The forecast of round ``round_index + 1``."""
+        if self.by_round is not None:
+            return self.by_round[round_index]
+        return self.nominal
+
+    @property
+    def calm(self) -> bool:
+        """No wind in any member of any round."""
+        rounds = self.by_round if self.by_round is not None else (self.nominal,)
+        return all(r.calm for r in rounds)
+
+    @property
+    def max_speed_mps(self) -> float:
+        rounds = self.by_round if self.by_round is not None else (self.nominal,)
+        return max(m.speed_mps for r in rounds for m in r.members)
+
+    def to_dict(self) -> dict[str, Any]:
+        out = self.nominal.to_dict()
+        if self.by_round is not None:
+            out["by_round"] = [r.to_dict() for r in self.by_round]
+        return out
+
+    def with_rounds_from(self, after_round: int, forecast: Wind, rounds: int) -> Wind:
+        """This wind for rounds 1..after_round, ``forecast`` for the later ones
+        (a ``wind`` event): always carried as ``by_round``."""
+        kept = [self.at(k) for k in range(after_round)]
+        later = [forecast.at(k) if forecast.by_round is None else forecast.by_round[k]
+                 for k in range(rounds - after_round)]
+        return Wind(nominal=self.nominal, by_round=tuple(kept + later))
+
+
+def _vector(data: Any, where: str) -> WindVector:
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{where}: expected an object {{speed_mps, from_deg}}, got {short(data)}")
+    unknown = set(data) - {"speed_mps", "from_deg", "ensemble", "by_round"}
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} "
+                         "(known: speed_mps, from_deg, ensemble, by_round)")
+    speed = data.get("speed_mps", 0.0)
+    if not _finite(speed) or speed < 0:
+        raise ValueError(f"{where}.speed_mps: must be a number >= 0, got {short(speed)}")
+    if "from_deg" not in data and speed > 0:
+        raise ValueError(f"{where}.from_deg: missing (the direction the wind blows from, "
+                         "degrees clockwise from north)")
+    direction = data.get("from_deg", 0.0)
+    if not _finite(direction) or not 0 <= direction < 360:
+        raise ValueError(f"{where}.from_deg: must be in [0, 360), got {short(direction)}")
+    return WindVector(float(speed), float(direction))
+
+
+def _round(data: Any, where: str) -> RoundWind:
+    nominal = _vector(data, where)
+    members = data.get("ensemble", [])
+    if not isinstance(members, list):
+        raise ValueError(f"{where}.ensemble: expected a list of winds, got {short(members)}")
+    if len(members) > MAX_ENSEMBLE:
+        raise ValueError(f"{where}.ensemble: at most {MAX_ENSEMBLE} members, got {len(members)}")
+    ensemble = []
+    for k, item in enumerate(members):
+        if isinstance(item, Mapping) and ({"ensemble", "by_round"} & set(item)):
+            raise ValueError(f"{where}.ensemble[{k}]: a member is {{speed_mps, from_deg}} only")
+        ensemble.append(_vector(item, f"{where}.ensemble[{k}]"))
+    return RoundWind(nominal, tuple(ensemble))
+
+
+MAX_CLOSURE_STOPS = 1500
+"""Up to this many stops, the bounds' relaxation takes the shortest-path
+closure of the relaxed leg lengths (Dijkstra from every stop, O(S^3))."""
+
+MAX_ENSEMBLE = 64
+"""Most ensemble members a round's forecast may have."""
+
+
+def wind_from_dict(data: Any, rounds: int) -> Wind:
+    """The ``wind`` object of a scenario (``formats.md``), checked.
+
+    Raises
+    ------
+    ValueError
+        Naming the field (``wind.speed_mps``, ``wind.by_round[3].from_deg``...).
+    """
+    nominal = _round(data, "wind")
+    by_round = None
+    if "by_round" in data:
+        items = data["by_round"]
+        if not isinstance(items, list):
+            raise ValueError(f"wind.by_round: expected a list of {rounds} winds, got "
+                             f"{short(items)}")
+        if len(items) != rounds:
+            raise ValueError(f"wind.by_round: needs one wind per round ({rounds}), got "
+                             f"{len(items)}")
+        out = []
+        for k, item in enumerate(items):
+            if isinstance(item, Mapping) and "by_round" in item:
+                raise ValueError(f"wind.by_round[{k}]: a round's wind has no by_round")
+            out.append(_round(item, f"wind.by_round[{k}]"))
+        by_round = tuple(out)
+    return Wind(nominal, by_round)
+
+
+def air_metres(pieces: NDArray[np.float64], speed_mps: float,
+               velocities: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Airspeeds and ground lengths of straight pieces in each wind.
+
+    ``pieces``: (..., 2) ground displacements; ``velocities``: (J, 2). Returns
+    (airspeed (J, ...), length (...)): the airspeed |s h - W| each piece needs
+    in each wind, and its ground length (metres through the air = length *
+    airspeed / s).
+    """
+    length = np.hypot(pieces[..., 0], pieces[..., 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        hx = np.where(length > 0, pieces[..., 0] / length, 0.0)
+        hy = np.where(length > 0, pieces[..., 1] / length, 0.0)
+    wx = velocities[:, 0].reshape((-1,) + (1,) * length.ndim)
+    wy = velocities[:, 1].reshape((-1,) + (1,) * length.ndim)
+    airspeed = np.hypot(speed_mps * hx - wx, speed_mps * hy - wy)
+    return airspeed, length
+
+
+@dataclass(frozen=True)
+class _Key:
+    speed_mps: float
+    max_airspeed_mps: float | None
+    forecast: RoundWind
+
+
+class WindCosts:
+    """Directed leg energies of a windy scenario (module docstring).
+
+    ``keys[u, n]`` names the cost class of drone u in round n + 1 (drones with
+    the same speed and airspeed limit share one per forecast); the matrices
+    are over all stops (:attr:`Scenario.legs` numbering), in the energy
+    model's units, ``inf`` where a leg cannot be flown (no path, or an
+    airspeed above the drone's limit).
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        wind = scenario.wind if scenario.wind is not None else Wind()
+        self.scenario = scenario
+        self.wind = wind
+        classes: dict[_Key, int] = {}
+        keys = np.empty((scenario.num_drones, scenario.rounds), dtype=np.int64)
+        self.drone_of_key: list[int] = []
+        for u, drone in enumerate(scenario.drones):
+            for n in range(scenario.rounds):
+                key = _Key(drone.speed_mps, drone.max_airspeed_mps, wind.at(n))
+                if key not in classes:
+                    classes[key] = len(classes)
+                    self.drone_of_key.append(u)
+                keys[u, n] = classes[key]
+        keys.setflags(write=False)
+        self.keys = keys
+        self._classes = list(classes)
+        stops = scenario.num_targets + scenario.num_drones
+        need = len(classes) * stops * stops * 8
+        if need > MAX_WIND_MATRIX_BYTES:
+            raise ValueError(
+                f"wind: {len(classes)} drone speed and forecast classes over {stops:,} stops "
+                f"need {need / 2**30:.1f} GiB of directed leg energies, more than "
+                f"{MAX_WIND_MATRIX_BYTES / 2**30:.0f} GiB (fewer targets, fewer distinct "
+                "by_round winds or drone speeds)")
+        for n in range(scenario.rounds):
+            for member in wind.at(n).members:
+                if all(d.max_airspeed_mps is not None
+                       and d.speed_mps + member.speed_mps > d.max_airspeed_mps
+                       for d in scenario.drones):
+                    where = "wind" if wind.by_round is None else f"wind.by_round[{n}]"
+                    raise ValueError(
+                        f"{where}: no drone can fly against {member.speed_mps:g} m/s from "
+                        f"{member.from_deg:g} deg (round {n + 1}): ground speed plus wind is "
+                        "above every drone's max_airspeed_mps")
+
+    @property
+    def num_keys(self) -> int:
+        return len(self._classes)
+
+    def forecast(self, key: int) -> RoundWind:
+        return self._classes[key].forecast
+
+    # -- exact energies (the checker, metrics) -----------------------------
+
+    def _rates(self, key: int) -> tuple[Any, Any]:
+        drone = self.scenario.drones[self.drone_of_key[key]]
+        energy = self.scenario.energy
+        hover, metre = (getattr(energy, "hover_rate", None),
+                        getattr(energy, "ground_metre_rate", None))
+        if hover is None or metre is None:
+            raise ValueError(f"energy.model: {energy.name!r} has no form in wind (it needs "
+                             "hover_rate and ground_metre_rate)")
+        return (lambda v: hover(v, drone)), (lambda v: metre(v, drone))
+
+    def piece_energy(self, key: int, pieces: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(J, ...) energies of straight ground displacements ``pieces`` (..., 2)
+        under each member of class ``key``; inf above the airspeed limit."""
+        spec = self._classes[key]
+        airspeed, length = air_metres(pieces, spec.speed_mps, spec.forecast.velocities)
+        _, metre = self._rates(key)
+        out = np.asarray(metre(airspeed), dtype=float) * length
+        if spec.max_airspeed_mps is not None:
+            out = np.where((airspeed > spec.max_airspeed_mps * (1 + 1e-12)) & (length > 0),
+                           np.inf, out)
+        return out
+
+    def hover_rates(self, key: int) -> NDArray[np.float64]:
+        """(J,) energy per hover second under each member (hover at airspeed |W|)."""
+        hover, _ = self._rates(key)
+        speeds = np.array([m.speed_mps for m in self._classes[key].forecast.members])
+        return np.broadcast_to(np.asarray(hover(speeds), dtype=float), speeds.shape).copy()
+
+    def leg_energy(self, key: int, a: Any, b: Any) -> NDArray[np.float64]:
+        """(J, len) energies of the directed legs a[k] -> b[k] (node indices)."""
+        a = np.atleast_1d(np.asarray(a, dtype=np.intp))
+        b = np.atleast_1d(np.asarray(b, dtype=np.intp))
+        legs = self.scenario.legs
+        points = legs.points
+        out = self.piece_energy(key, points[b] - points[a])
+        if legs.restricted:
+            lengths = legs.between(a, b)
+            straight = np.hypot(*(points[b] - points[a]).T)
+            bent = np.flatnonzero(~np.isclose(lengths, straight, rtol=1e-12, atol=1e-9))
+            for k in bent:
+                if not np.isfinite(lengths[k]):
+                    out[:, k] = np.inf
+                    continue
+                path = legs.path(int(a[k]), int(b[k]))
+                out[:, k] = self.piece_energy(key, np.diff(path, axis=0)).sum(axis=1)
+        return out
+
+    def flight_energy(self, drone: int, round_index: int, flight: Sequence[int]
+                      ) -> NDArray[np.float64]:
+        """(J,) energy of drone ``drone``'s flight in round ``round_index + 1``
+        under each member of its forecast (the nominal first)."""
+        key = int(self.keys[drone, min(round_index, self.scenario.rounds - 1)])
+        depot = self.scenario.depot_node(drone)
+        nodes = np.concatenate(([depot], np.asarray(flight, dtype=np.intp), [depot]))
+        hover = float(self.scenario.hover_s[np.asarray(flight, dtype=np.intp)].sum())
+        if len(nodes) == 2:
+            return np.zeros(len(self.forecast(key).members))
+        if key in self._member_matrices:
+            per_member = self._member_matrices[key][:, nodes[:-1], nodes[1:]].sum(axis=1)
+        else:
+            per_member = self.leg_energy(key, nodes[:-1], nodes[1:]).sum(axis=1)
+        return self.hover_rates(key) * hover + per_member
+
+    # -- what solvers plan with --------------------------------------------
+
+    @cached_property
+    def _matrices(self) -> dict[int, NDArray[np.float64]]:
+        return {}
+
+    @cached_property
+    def _member_matrices(self) -> dict[int, NDArray[np.float64]]:
+        return {}
+
+    def member_matrices(self, key: int) -> NDArray[np.float64]:
+        """(J, S, S) directed leg energies under each member of class ``key``."""
+        if key not in self._member_matrices:
+            stops = self.scenario.legs.num_nodes
+            a, b = np.divmod(np.arange(stops * stops), stops)
+            out = np.empty((len(self.forecast(key).members), stops * stops))
+            for lo in range(0, len(a), 1 << 20):
+                out[:, lo:lo + (1 << 20)] = self.leg_energy(key, a[lo:lo + (1 << 20)],
+                                                            b[lo:lo + (1 << 20)])
+            out = out.reshape(-1, stops, stops)
+            for j in range(len(out)):
+                np.fill_diagonal(out[j], 0.0)
+            out.setflags(write=False)
+            self._member_matrices[key] = out
+        return self._member_matrices[key]
+
+    def matrix(self, key: int) -> NDArray[np.float64]:
+        """(S, S) directed leg energies of class ``key``, each leg at its worst
+        member: what solvers plan with (conservative, module docstring)."""
+        if key not in self._matrices:
+            out = self.member_matrices(key).max(axis=0)
+            out.setflags(write=False)
+            self._matrices[key] = out
+        return self._matrices[key]
+
+    def hover_rate(self, key: int) -> float:
+        """The worst member's energy per hover second (planning)."""
+        return float(self.hover_rates(key).max())
+
+    def drone_keys(self, drone: int) -> NDArray[np.int64]:
+        """The classes of the rounds drone ``drone`` may fly in (all if none)."""
+        rounds = np.flatnonzero(self.scenario.available[drone])
+        return np.unique(self.keys[drone, rounds if len(rounds) else slice(None)])
+
+    def drone_matrix(self, drone: int) -> NDArray[np.float64]:
+        """(S, S) leg energies a flight of drone ``drone`` fits in whichever
+        round it is flown: the worst over its rounds (round-blind methods)."""
+        keys = self.drone_keys(drone)
+        out = self.matrix(int(keys[0]))
+        for k in keys[1:]:
+            out = np.maximum(out, self.matrix(int(k)))
+        return out
+
+    def drone_hover_rate(self, drone: int) -> float:
+        return max(self.hover_rate(int(k)) for k in self.drone_keys(drone))
+
+    # -- bounds ------------------------------------------------------------
+
+    def relaxed(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """A calm relaxation for bounds: (metres (S, S), a (U,), b (U,)).
+
+        Energy ``a[u] * hover + b[u] * sum of metres`` is at most the flight's
+        nominal energy in any round, for every flight and order: ``a[u]`` is
+        the least nominal hover rate over u's rounds, ``b[u]`` its calm rate
+        per metre, and ``metres`` the shortest-path closure of the symmetric
+        minimum over directions, classes and drones of the nominal leg
+        energy divided by b. So every plan feasible in wind is feasible in
+        the relaxation, and a bound on it bounds the windy optimum. The
+        closure makes the metres a metric (triangle inequality), which the
+        bounds' arguments use.
+        """
+        from scipy.sparse.csgraph import shortest_path
+
+        scenario = self.scenario
+        from earlybird.model.energy import linear_form
+
+        _, b = linear_form(scenario)
+        b = np.where(b > 0, b, 1.0)
+        stops = scenario.legs.num_nodes
+        metres = np.full((stops, stops), np.inf)
+        a = np.empty(scenario.num_drones)
+        for u in range(scenario.num_drones):
+            keys = self.drone_keys(u)
+            a[u] = min(float(self.hover_rates(int(k))[0]) for k in keys)
+            for k in keys:
+                nominal = self.member_matrices(int(k))[0] / b[u]
+                metres = np.minimum(metres, np.minimum(nominal, nominal.T))
+        np.fill_diagonal(metres, 0.0)
+        finite = np.isfinite(metres)
+        if stops <= MAX_CLOSURE_STOPS:
+            graph = np.where(finite, np.maximum(metres, 1e-300), np.inf)
+            np.fill_diagonal(graph, 0.0)
+            metres = np.minimum(metres, shortest_path(graph, method="D", directed=False))
+        else:  # too many stops for a closure: scaled ground lengths (a metric)
+            ground = scenario.legs.rows(np.arange(stops), np.arange(stops))
+            ok = finite & (ground > 0)
+            factor = float((metres[ok] / ground[ok]).min(initial=1.0))
+            metres = max(0.0, factor) * ground
+        return metres, a, b
