@@ -177,6 +177,9 @@ def all_tours_bound(scenario: Scenario, time_limit: float | None = None) -> Boun
     ValueError
         For an energy model with no linear form (``linear_coefficients``).
     """
+    from earlybird.model.wind import calm_relaxation
+
+    scenario = calm_relaxation(scenario)  # wind: a relaxation, valid (its docstring)
     started = time.perf_counter()
     lp = knapsack_lp(scenario)
     if lp is None:

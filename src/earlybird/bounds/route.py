@@ -133,6 +133,10 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     from scipy.optimize import linprog
     from scipy.sparse import coo_matrix
 
+    from earlybird.model.wind import calm_relaxation
+
+    scenario = calm_relaxation(scenario)  # wind: a relaxation, valid (its docstring)
+
     from earlybird.bounds._labelling import best_ng_route, ng_neighbourhoods
     from earlybird.bounds.all_tours import target_shares
     from earlybird.engines.numba_cache import compiled

@@ -118,7 +118,9 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
         For an energy model with no linear form.
     """
     from earlybird.engines.highs import new_highs, pass_model, run_interruptible
+    from earlybird.model.wind import calm_relaxation
 
+    scenario = calm_relaxation(scenario)  # wind: a relaxation, valid (its docstring)
     started = time.perf_counter()
     budget = Budget(time_limit)
     lp = knapsack_lp(scenario)  # the all-tours LP's columns and rows

@@ -249,9 +249,25 @@ def _summary(scenario: Scenario, result: Result) -> str:
                      + (" and a boundary" if scenario.airspace.boundary else "")
                      + f": legs around them over {len(legs.corners)} corners, "
                      f"{legs.build_s:.3f} s")
+    if scenario.windy:
+        lines.append("  wind               " + wind_summary(scenario))
     phases = ", ".join(f"{k} {v:.3f} s" for k, v in plan.runtime_s.items())
     lines.append(f"  time               {phases}")
     return "\n".join(lines)
+
+
+def wind_summary(scenario: Scenario) -> str:
+    """One line about the forecast a plan holds in."""
+    wind = scenario.wind
+    if wind is None:
+        return "still air (airspeed limits only)"
+    first = wind.at(0)
+    members = len(first.ensemble)
+    text = (f"{first.nominal.speed_mps:g} m/s from {first.nominal.from_deg:g} deg"
+            + (f" and {members} ensemble member{'s' if members != 1 else ''}" if members else "")
+            + (", by round" if wind.by_round is not None else "")
+            + "; every flight fits its battery under each member")
+    return text
 
 
 def reach_hint(scenario: Scenario) -> str:

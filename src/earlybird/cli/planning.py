@@ -49,6 +49,20 @@ its first construction (2.9 s for 50,000). A time limit well below it is
 refused at once rather than overrun (README, "Limits")."""
 
 
+def _wind_arg(text: str) -> tuple[float, float]:
+    """``--wind SPEED,FROM``: checked like the scenario's wind (one line, exit 2)."""
+    from earlybird.model.wind import WindVector
+
+    parts = text.split(",")
+    try:
+        speed, direction = (float(p) for p in parts)
+        vector = WindVector(speed, direction)
+    except ValueError as exc:
+        detail = str(exc) if len(parts) == 2 else f"expected SPEED,FROM, got {text!r}"
+        raise argparse.ArgumentTypeError(detail) from None
+    return vector.speed_mps, vector.from_deg
+
+
 def add_commands(sub: Any) -> None:
     """Register this module's commands on the ``earlybird`` parser."""
     from earlybird.solvers import SOLVERS
@@ -57,6 +71,12 @@ def add_commands(sub: Any) -> None:
     gen.add_argument("--preset", choices=sorted(PRESETS), default="paper")
     gen.add_argument("--seed", type=_seed, default=0, help="random seed, 0..2**63-1 (default 0)")
     for f in fields(ScenarioParams):
+        if f.name == "wind":
+            gen.add_argument("--wind", type=_wind_arg, default=None, metavar="SPEED,FROM",
+                             help="a nominal wind for every round: its speed (m/s) and the "
+                                  "direction it blows from (degrees clockwise from north), "
+                                  "for example 6,250 (default: still air)")
+            continue
         kind = str if f.name == "weights" else (int if f.type in ("int", int) else float)
         defaults = ", ".join(f"{name} {getattr(params, f.name)}"
                              for name, params in sorted(PRESETS.items()))
@@ -116,7 +136,9 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     write_scenario(scenario, args.output)
     print(f"wrote {args.output}: {scenario.num_targets} targets, "
           f"{scenario.num_drones} drones, N = {scenario.rounds}"
-          + (f", {len(scenario.airspace.no_fly)} no-fly zones" if scenario.airspace else ""))
+          + (f", {len(scenario.airspace.no_fly)} no-fly zones" if scenario.airspace else "")
+          + (f", wind {scenario.wind.nominal.nominal.speed_mps:g} m/s from "
+             f"{scenario.wind.nominal.nominal.from_deg:g} deg" if scenario.wind else ""))
     return 0
 
 

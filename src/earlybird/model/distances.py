@@ -125,6 +125,24 @@ class _MatrixLegs(Legs):
         return self.matrix
 
 
+class FixedLegs(_MatrixLegs):
+    """Leg lengths given as a matrix (the bounds' calm relaxation of wind:
+    :func:`earlybird.model.wind.calm_relaxation`)."""
+
+    def __init__(self, points: NDArray[np.float64], matrix: NDArray[np.float64]) -> None:
+        super().__init__(points)
+        self._matrix = np.ascontiguousarray(matrix, dtype=float)
+        self._matrix.setflags(write=False)
+
+    @property
+    def matrix(self) -> NDArray[np.float64]:
+        return self._matrix
+
+    def subset(self, nodes: Any) -> Legs:
+        nodes = np.asarray(nodes, dtype=np.intp)
+        return FixedLegs(self.points[nodes], self._matrix[np.ix_(nodes, nodes)])
+
+
 class AirspaceLegs(_MatrixLegs):
     """Obstacle-aware leg lengths over a visibility graph (module docstring).
 

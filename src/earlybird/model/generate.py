@@ -10,6 +10,7 @@ import numpy as np
 from earlybird.model.airspace import Airspace, Zone
 from earlybird.model.energy import LinearEnergy
 from earlybird.model.scenario import Drone, Scenario, Target
+from earlybird.model.wind import wind_from_dict
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,8 @@ class ScenarioParams:
     weights: str = "ac"
     recharge_s: float = 0.0
     no_fly: int = 0
+    wind: tuple[float, float] | None = None
+    """(speed m/s, from degrees): a nominal wind for every round."""
 
 
 PRESETS: dict[str, ScenarioParams] = {
@@ -106,8 +109,11 @@ def generate_scenario(preset: str = "paper", seed: int = 0, **overrides: Any) ->
         energy=LinearEnergy(hover_cost=float(p.hover_cost),
                             distance_cost=float(p.distance_cost)),
         recharge_s=float(p.recharge_s),
-        name=f"{preset}-{p.targets}-seed{seed}" + (f"-nofly{p.no_fly}" if p.no_fly else ""),
+        name=f"{preset}-{p.targets}-seed{seed}" + (f"-nofly{p.no_fly}" if p.no_fly else "")
+        + (f"-wind{p.wind[0]:g}" if p.wind else ""),
         airspace=airspace,
+        wind=None if p.wind is None else wind_from_dict(
+            {"speed_mps": p.wind[0], "from_deg": p.wind[1]}, int(p.rounds)),
     )
 
 

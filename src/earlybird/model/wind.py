@@ -271,14 +271,13 @@ class WindCosts:
                 "by_round winds or drone speeds)")
         for n in range(scenario.rounds):
             for member in wind.at(n).members:
-                if all(d.max_airspeed_mps is not None
-                       and d.speed_mps + member.speed_mps > d.max_airspeed_mps
+                if all(d.max_airspeed_mps is not None and member.speed_mps > d.max_airspeed_mps
                        for d in scenario.drones):
                     where = "wind" if wind.by_round is None else f"wind.by_round[{n}]"
                     raise ValueError(
-                        f"{where}: no drone can fly against {member.speed_mps:g} m/s from "
-                        f"{member.from_deg:g} deg (round {n + 1}): ground speed plus wind is "
-                        "above every drone's max_airspeed_mps")
+                        f"{where}: {member.speed_mps:g} m/s (round {n + 1}) is faster than "
+                        "every drone can fly against (max_airspeed_mps): none could hold "
+                        "position over a target, let alone come back")
 
     @property
     def num_keys(self) -> int:
@@ -451,3 +450,62 @@ class WindCosts:
             factor = float((metres[ok] / ground[ok]).min(initial=1.0))
             metres = max(0.0, factor) * ground
         return metres, a, b
+
+
+@dataclass(frozen=True)
+class RelaxedEnergy:
+    """A calm linear energy per drone (the bounds' relaxation of a windy
+    scenario, :func:`calm_relaxation`): ``a[id] * hover_s + b[id] * metres``."""
+
+    coefficients: tuple[tuple[str, float, float], ...]
+
+    @property
+    def name(self) -> str:
+        return "linear"
+
+    def linear_coefficients(self, drone: Any) -> tuple[float, float]:
+        for drone_id, a, b in self.coefficients:
+            if drone_id == drone.id:
+                return a, b
+        raise KeyError(drone.id)
+
+    def tour_energy(self, distance_m: Any, hover_s: Any, drone: Any) -> NDArray[np.float64]:
+        a, b = self.linear_coefficients(drone)
+        return a * np.asarray(hover_s, dtype=float) + b * np.asarray(distance_m, dtype=float)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"model": "linear-relaxed"}
+
+
+def calm_relaxation(scenario: Scenario) -> Scenario:
+    """The still-air scenario every bound works on when ``scenario`` is windy
+    (``scenario`` itself otherwise).
+
+    Its legs are :meth:`WindCosts.relaxed`'s metres (a symmetric metric) and
+    its energy a calm linear model per drone, so that each flight costs at
+    most its nominal energy in wind in any round. Proof of validity: a plan
+    feasible in wind has every flight's nominal energy within the battery,
+    hence every flight's relaxed energy too, so it is feasible in the
+    relaxation with the same weighted coverage; the optimum of the
+    relaxation is then at least the windy optimum, and every bound on the
+    relaxation (each valid for every plan of a still-air scenario, with a
+    metric) is a bound on the windy scenario.
+    """
+    if not scenario.windy:
+        return scenario
+    cached = scenario.__dict__.get("_calm_relaxation")
+    if cached is not None:
+        return cached
+    import dataclasses
+
+    from earlybird.model.distances import FixedLegs
+
+    metres, a, b = scenario.wind_costs.relaxed()
+    energy = RelaxedEnergy(tuple((d.id, float(a[u]), float(b[u]))
+                                 for u, d in enumerate(scenario.drones)))
+    drones = tuple(dataclasses.replace(d, max_airspeed_mps=None) for d in scenario.drones)
+    relaxed = dataclasses.replace(scenario, drones=drones, energy=energy, wind=None,
+                                  airspace=None)
+    relaxed.__dict__["legs"] = FixedLegs(scenario.legs.points, metres)
+    scenario.__dict__["_calm_relaxation"] = relaxed
+    return relaxed

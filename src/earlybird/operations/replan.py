@@ -21,11 +21,12 @@ from earlybird.errors import InputError, short
 from earlybird.model.metrics import compute_metrics
 from earlybird.model.plan import Plan, Result, Status
 from earlybird.model.scenario import Drone, Scenario, Target
+from earlybird.model.wind import Wind, wind_from_dict
 from earlybird.operations.planning import with_reserve
 from earlybird.validate import is_finite_number
 
 EVENTS_FORMAT = "earlybird.events/1"
-EVENT_TYPES = ("flown", "drone_lost", "drone_added", "battery", "targets_added",
+EVENT_TYPES = ("flown", "drone_lost", "drone_added", "battery", "wind", "targets_added",
                "targets_cancelled")
 
 
@@ -116,6 +117,8 @@ def apply_events(scenario: Scenario, plan: Plan, events: Events,
     cancelled: set[int] = set()
     lost: set[int] = set()
     reported: set[tuple[int, int]] = set()
+    wind = scenario.wind
+    forecast_given = False
     for j, event in enumerate(events.events):
         kind = event["type"]
         if kind in ("flown", "drone_lost", "battery"):
@@ -157,6 +160,29 @@ def apply_events(scenario: Scenario, plan: Plan, events: Events,
                                   "accepts it)")
                 flight.append(i)
             history[u][n - 1] = flight
+            for key in ("energy_used",):
+                if key in event and (not is_finite_number(event[key]) or event[key] < 0):
+                    raise fail(j, f"{key}: must be a finite number >= 0, got "
+                                  f"{short(event[key])}")
+            if "track" in event:
+                track = event["track"]
+                if not isinstance(track, list) or not all(
+                        isinstance(p, list) and len(p) == 2 and all(
+                            is_finite_number(c) for c in p) for p in track):
+                    raise fail(j, "track: expected [[x, y], ...] (planar metres), got "
+                                  f"{short(track)}")
+        elif kind == "wind":
+            if forecast_given:
+                raise fail(j, "a second wind event (one forecast per replan)")
+            forecast_given = True
+            data = event.get("wind")
+            try:
+                if not isinstance(data, dict):
+                    raise ValueError(f"wind: expected an object, got {short(data)}")
+                forecast = wind_from_dict(data, n_rounds - k)
+            except ValueError as exc:
+                raise fail(j, str(exc)) from None
+            wind = (wind or Wind()).with_rounds_from(k, forecast, n_rounds)
         elif kind == "drone_lost":
             if u in lost:
                 raise fail(j, f"drone {short(drone_id)} is reported lost twice")
@@ -177,7 +203,8 @@ def apply_events(scenario: Scenario, plan: Plan, events: Events,
                 added_drones.append(Drone(
                     id=get("id"), depot=tuple(get("depot", ())),
                     battery=get("battery"), speed_mps=get("speed_mps"),
-                    rounds_available=(k + 1, n_rounds) if k < n_rounds else (k + 1, k)))
+                    rounds_available=(k + 1, n_rounds) if k < n_rounds else (k + 1, k),
+                    max_airspeed_mps=get("max_airspeed_mps")))
             except (ValueError, TypeError) as exc:
                 raise fail(j, str(exc)) from None
         elif kind == "targets_added":
@@ -229,9 +256,12 @@ def apply_events(scenario: Scenario, plan: Plan, events: Events,
     # targets: cancelled ones leave unless already inspected (the record stays)
     keep = [i for i in range(scenario.num_targets) if i not in cancelled or i in first]
     index = {old: new for new, old in enumerate(keep)}
-    new_scenario = replace(scenario, drones=tuple(drones) + tuple(added_drones),
-                           targets=tuple(scenario.targets[i] for i in keep)
-                           + tuple(added_targets))
+    try:
+        new_scenario = replace(scenario, drones=tuple(drones) + tuple(added_drones),
+                               targets=tuple(scenario.targets[i] for i in keep)
+                               + tuple(added_targets), wind=wind)
+    except ValueError as exc:  # the drones against the new forecast
+        raise fail(None, str(exc)) from None
     new_history = [[[index[i] for i in flight] for flight in rounds] for rounds in history]
     new_history += [[[] for _ in range(k)] for _ in added_drones]
     warm: list[list[list[int]]] = []

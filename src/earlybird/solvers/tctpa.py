@@ -78,6 +78,11 @@ def _weights(scenario: Scenario, stops: NDArray[np.intp], nodes: NDArray[np.floa
     :attr:`Scenario.legs`) and node weights (hover energy)."""
     drone = scenario.drones[0]
     energy = scenario.energy
+    if scenario.windy:  # a tree edge costs a leg's worst direction, round and member
+        costs = scenario.wind_costs
+        matrix = costs.drone_matrix(0)[np.ix_(stops, stops)]
+        edge = finite_lengths(np.maximum(matrix, matrix.T), len(stops))
+        return np.asarray(edge, dtype=float), costs.drone_hover_rate(0) * np.asarray(nodes, float)
     base = float(energy.tour_energy(0.0, 0.0, drone))
     # restricted airspace: a leg no path joins is never a tree edge
     dist = finite_lengths(scenario.legs.rows(stops, stops), len(stops))
@@ -433,16 +438,30 @@ def _battery_pieces(scenario: Scenario, drone: int, flight: list[int], split: bo
     spec = scenario.drones[drone]
     depot = scenario.depot_node(drone)
     legs = scenario.legs
+    if scenario.windy:  # directed leg energies, hovers at the worst member (conservative)
+        matrix = scenario.wind_costs.drone_matrix(drone)
+        rate = scenario.wind_costs.drone_hover_rate(drone)
+
+        def leg(a: int, b: int) -> float:
+            return float(matrix[a, b])
+
+        def energy_of(legs_total: float, hover_total: float) -> float:
+            return rate * hover_total + legs_total
+    else:
+        def leg(a: int, b: int) -> float:
+            return float(legs.between(a, b))
+
+        def energy_of(legs_total: float, hover_total: float) -> float:
+            return float(scenario.energy.tour_energy(legs_total, hover_total, spec))
     pieces: list[list[int]] = []
     current: list[int] = []
     distance = hover = 0.0
     position = depot
     for t in flight:
-        step = float(legs.between(position, t))
-        back = float(legs.between(t, depot))
-        energy = scenario.energy.tour_energy(distance + step + back,
-                                             hover + scenario.hover_s[t], spec)
-        if float(energy) <= spec.battery:
+        step = leg(position, t)
+        back = leg(t, depot)
+        energy = energy_of(distance + step + back, hover + scenario.hover_s[t])
+        if energy <= spec.battery:
             current.append(t)
             distance += step
             hover += float(scenario.hover_s[t])
@@ -453,7 +472,7 @@ def _battery_pieces(scenario: Scenario, drone: int, flight: list[int], split: bo
         if not split:
             return pieces
         # Start a new flight at t (reachable: out and back fits the battery).
-        current, distance, hover, position = [t], float(legs.between(depot, t)), float(
+        current, distance, hover, position = [t], leg(depot, t), float(
             scenario.hover_s[t]), t
     if current:
         pieces.append(current)

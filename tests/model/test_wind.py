@@ -1,0 +1,250 @@
+"""Wind (formats.md, "Optional keys: wind"): reading, leg energies, the
+checker, every solver and every bound with directed legs."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from earlybird.check import Kind, check_plan
+from earlybird.errors import InputError
+from earlybird.io.formats import scenario_from_dict, scenario_to_dict
+from earlybird.model.energy import RotaryWingEnergy
+from earlybird.model.generate import generate_scenario
+from earlybird.model.metrics import compute_metrics, flight_stats
+from earlybird.model.scenario import Drone, Scenario, Target
+from earlybird.model.wind import RoundWind, Wind, WindVector, wind_from_dict
+
+
+def _scenario(wind=None, **drone) -> Scenario:
+    return Scenario(
+        drones=(Drone("u1", (0.0, 0.0), 10_000.0, 8.0, **drone),),
+        targets=(Target("east", (1000.0, 0.0)), Target("north", (0.0, 1000.0))),
+        rounds=2, wind=wind)
+
+
+def _wind(speed, from_deg, ensemble=()) -> Wind:
+    return Wind(RoundWind(WindVector(speed, from_deg),
+                          tuple(WindVector(s, d) for s, d in ensemble)))
+
+
+def test_air_metres_follow_the_wind_triangle():
+    # wind from the west (270) blows east: a tailwind out east, a headwind back
+    s = _scenario(_wind(2.0, 270.0))
+    out, back = s.wind_costs.leg_energy(0, [2], [0])[0, 0], s.wind_costs.leg_energy(
+        0, [0], [2])[0, 0]
+    assert out == pytest.approx(1000.0 * (8 - 2) / 8)
+    assert back == pytest.approx(1000.0 * (8 + 2) / 8)
+    north = s.wind_costs.leg_energy(0, [2], [1])[0, 0]  # crosswind: crab into it
+    assert north == pytest.approx(1000.0 * math.hypot(8, 2) / 8)
+
+
+def test_a_flight_and_its_reverse_cost_differently_but_take_as_long():
+    s = _scenario(_wind(3.0, 200.0))
+    ahead, behind = flight_stats(s, 0, [0, 1]), flight_stats(s, 0, [1, 0])
+    assert ahead.energy != pytest.approx(behind.energy)
+    assert ahead.duration_s == pytest.approx(behind.duration_s)  # ground speed is fixed
+    calm = flight_stats(_scenario(), 0, [0, 1])
+    assert ahead.duration_s == pytest.approx(calm.duration_s)
+
+
+def test_the_direction_is_where_the_wind_comes_from():
+    assert WindVector(5.0, 0.0).velocity == pytest.approx((0.0, -5.0))  # from north: south
+    assert WindVector(5.0, 90.0).velocity == pytest.approx((-5.0, 0.0))  # from east: west
+
+
+def test_wind_round_trips_through_the_scenario_json():
+    wind = Wind(RoundWind(WindVector(6.0, 250.0), (WindVector(9.0, 230.0),)),
+                by_round=(RoundWind(WindVector(1.0, 10.0)),
+                          RoundWind(WindVector(2.0, 20.0), (WindVector(3.0, 30.0),))))
+    s = _scenario(wind, max_airspeed_mps=20.0)
+    data = json.loads(json.dumps(scenario_to_dict(s)))
+    assert data["wind"]["by_round"][1]["ensemble"] == [{"speed_mps": 3.0, "from_deg": 30.0}]
+    assert data["drones"][0]["max_airspeed_mps"] == 20.0
+    back = scenario_from_dict(data)
+    assert back.wind == wind and back.drones == s.drones
+
+
+@pytest.mark.parametrize("wind, message", [
+    ({"speed_mps": -1.0, "from_deg": 0.0}, "wind.speed_mps: must be a number >= 0, got -1"),
+    ({"speed_mps": 5.0, "from_deg": 360.0}, "wind.from_deg: must be in [0, 360), got 360"),
+    ({"speed_mps": 5.0}, "wind.from_deg: missing"),
+    ({"speed_mps": 1.0, "from_deg": 0.0, "by_round": [{}]},
+     "wind.by_round: needs one wind per round (2), got 1"),
+    ({"speed_mps": 1.0, "from_deg": 0.0, "ensemble": [{"speed_mps": "x"}]},
+     "wind.ensemble[0].speed_mps: must be a number >= 0"),
+    ({"speed_mps": 1.0, "from_deg": 0.0, "gust": 3}, "wind: unknown key(s) gust"),
+    ({"speed_mps": 21.0, "from_deg": 0.0}, "wind: 21 m/s (round 1) is faster than every "
+                                           "drone can fly against"),
+])
+def test_bad_wind_is_one_line_naming_the_field(wind, message):
+    data = scenario_to_dict(_scenario(max_airspeed_mps=20.0))
+    data["wind"] = wind
+    with pytest.raises(InputError) as err:
+        scenario_from_dict(data, "s.json")
+    assert str(err.value).startswith("s.json: ") and message in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_max_airspeed_below_the_ground_speed_is_refused():
+    with pytest.raises(ValueError, match="max_airspeed_mps must be a number >= speed_mps"):
+        Drone("u1", (0.0, 0.0), 1.0, 8.0, max_airspeed_mps=7.0)
+
+
+def test_check_prices_every_member_and_reports_which_fails():
+    # 2000 m out and back north: calm 2000; a 4 m/s member from the east is a
+    # crosswind both ways (out and back against a head- and tailwind would cancel)
+    s = _scenario(_wind(0.0, 0.0, ensemble=[(4.0, 90.0)]))
+    s = replace(s, drones=(replace(s.drones[0], battery=2100.0),))
+    stats = flight_stats(s, 0, [1])
+    assert stats.energy == pytest.approx(2000.0)  # the nominal (calm) member
+    assert stats.worst_energy == pytest.approx(2 * 1000 * math.hypot(8, 4) / 8)
+    plan = {"format": "earlybird.plan/1", "scenario": s.name,
+            "tours": [{"drone": "u1", "rounds": [["north"], []]}]}
+    report = check_plan(s, plan)
+    found = [v for v in report.problems if v.kind in (Kind.BATTERY, Kind.WIND)]
+    assert [v.kind for v in found] == [Kind.BATTERY]
+    assert "ensemble member 1" in found[0].message and "nominal" not in found[0].message
+    assert compute_metrics(s, [[[1], []]]).energy_total == pytest.approx(2000.0)
+
+
+def test_a_leg_above_the_airspeed_limit_cannot_be_flown():
+    s = _scenario(_wind(3.0, 90.0), max_airspeed_mps=10.0)  # east needs 11 m/s of air
+    assert not np.isfinite(flight_stats(s, 0, [0]).worst_energy)
+    report = check_plan(s, {"format": "earlybird.plan/1", "scenario": s.name,
+                            "tours": [{"drone": "u1", "rounds": [["east"], []]}]})
+    assert [v.kind for v in report.problems if v.kind in (Kind.BATTERY, Kind.WIND)] == [
+        Kind.WIND]
+    assert np.isfinite(flight_stats(s, 0, [1]).worst_energy)  # north: sqrt(64 + 9) < 10
+
+
+def test_rotary_wing_power_at_the_airspeed_and_hover_at_the_wind_speed():
+    energy = RotaryWingEnergy()
+    drone = Drone("u1", (0.0, 0.0), 89.0, 10.0)
+    a, b = energy.linear_coefficients(drone)
+    assert energy.hover_rate(0.0, drone) == pytest.approx(a)  # calm: the same numbers
+    assert energy.ground_metre_rate(10.0, drone) == pytest.approx(b)
+    scale = 1 / (3600 * energy.efficiency * (1 - energy.reserve))
+    assert energy.hover_rate(5.0, drone) == pytest.approx(energy.power_w(5.0) * scale)
+    s = Scenario(drones=(drone,), targets=(Target("t", (500.0, 0.0), hover_s=30.0),),
+                 rounds=1, energy=energy, wind=_wind(5.0, 90.0))
+    expected = (energy.power_w(5.0) * 30 + energy.power_w(15.0) * 50
+                + energy.power_w(5.0) * 50) * scale
+    assert flight_stats(s, 0, [0]).energy == pytest.approx(expected)
+
+
+def test_a_wind_event_replaces_the_later_rounds():
+    wind = _wind(2.0, 10.0)
+    later = wind_from_dict({"speed_mps": 7.0, "from_deg": 100.0}, 3)
+    merged = wind.with_rounds_from(2, later, 5)
+    assert [merged.at(k).nominal.speed_mps for k in range(5)] == [2.0, 2.0, 7.0, 7.0, 7.0]
+
+
+def _windy(seed: int, targets: int = 6, *, ensemble=True, by_round=False) -> Scenario:
+    s = generate_scenario("fig1", seed=seed, targets=targets, drones=2, rounds=2,
+                          battery=1500.0, side_m=400.0)
+    members = [(5.0, (seed * 37.0 + 40) % 360)] if ensemble else []
+    wind = _wind(3.0, (seed * 53.0) % 360, members)
+    if by_round:
+        wind = Wind(wind.nominal, (wind.nominal, RoundWind(WindVector(4.0, 0.0))))
+    return replace(s, wind=wind)
+
+
+def _exhaustive(s: Scenario) -> float:
+    """The windy optimum of a one-forecast scenario: every target set of each
+    drone in its cheapest order under every member, any set in any round."""
+    from earlybird.solvers.opt import solve_opt
+
+    flights = []
+    for u in range(s.num_drones):
+        per = []
+        for k in range(1, s.num_targets + 1):
+            for subset in itertools.combinations(range(s.num_targets), k):
+                best = min(itertools.permutations(subset),
+                           key=lambda order: flight_stats(s, u, order).worst_energy)
+                if flight_stats(s, u, best).worst_energy <= s.drones[u].battery:
+                    per.append(np.array(best))
+        flights.append(per)
+    return solve_opt(s, flights=flights).objective
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_bounds_stay_above_the_windy_optimum(seed):
+    from earlybird.bounds.all_tours import all_tours_bound
+    from earlybird.bounds.route import route_bound
+    from earlybird.bounds.tour_lp import tour_lp_bound
+
+    s = _windy(seed)
+    optimum = _exhaustive(s)
+    assert optimum > 0
+    tol = 1e-6 * max(1.0, optimum)
+    assert all_tours_bound(s).value >= optimum - tol
+    assert route_bound(s, time_limit=30).value >= optimum - tol
+    assert tour_lp_bound(s, time_limit=30).value >= optimum - tol
+
+
+@pytest.mark.parametrize("method", ["ils", "gap", "opt", "tctpa"])
+@pytest.mark.parametrize("by_round", [False, True])
+def test_every_solver_plans_what_the_checker_accepts_in_wind(method, by_round):
+    from earlybird.solvers import solve
+
+    s = _windy(4, targets=14, by_round=by_round)
+    result = solve(s, method, seed=0, time_limit=20)
+    report = check_plan(s, result.plan)
+    assert report.ok, report.problems
+    assert result.objective > 0
+
+
+def test_planning_in_wind_beats_the_calm_plan_that_fails_in_it():
+    from earlybird.solvers import solve
+
+    calm = generate_scenario("fig1", seed=5, targets=30, drones=2, rounds=3)
+    windy = replace(calm, wind=_wind(5.0, 90.0, [(7.0, 60.0)]))
+    calm_plan = solve(calm, "ils", seed=0).plan
+    failed = [v for v in check_plan(windy, calm_plan).problems if v.kind == Kind.BATTERY]
+    assert failed  # the still-air plan does not come back in this wind
+    windy_plan = solve(windy, "ils", seed=0)
+    assert check_plan(windy, windy_plan.plan).ok
+    assert windy_plan.objective <= solve(calm, "ils", seed=0).objective + 1e-9
+
+
+def test_ils_2opt_uses_the_cheaper_direction():
+    # one drone, targets on a ring, strong wind: the flight ils keeps costs no
+    # more than the same targets flown the other way round
+    from earlybird.solvers import solve
+
+    ring = tuple(Target(f"t{k}", (500 * math.cos(a), 500 + 500 * math.sin(a)))
+                 for k, a in enumerate(np.linspace(0, 2 * math.pi, 9)[:-1]))
+    s = Scenario(drones=(Drone("u1", (0.0, 0.0), 20_000.0, 8.0),), targets=ring, rounds=1,
+                 wind=_wind(6.0, 300.0))
+    flight = solve(s, "ils", seed=0).plan.tours[0][0]
+    assert len(flight) == len(ring)
+    assert flight_stats(s, 0, flight).energy <= flight_stats(s, 0, flight[::-1]).energy + 1e-6
+
+
+def test_same_seed_same_plan_in_wind():
+    from earlybird.solvers import solve
+
+    s = _windy(6, targets=20)
+    assert solve(s, "ils", seed=3).plan.tours == solve(s, "ils", seed=3).plan.tours
+
+
+def test_wind_with_no_fly_zones_prices_each_piece_of_the_detour():
+    s = generate_scenario("fig1", seed=2, targets=10, drones=2, rounds=2, no_fly=2)
+    s = replace(s, wind=_wind(4.0, 45.0))
+    legs = s.legs
+    bent = [(a, b) for a in range(s.num_targets) for b in range(s.num_targets)
+            if len(legs.path(a, b)) > 2]
+    assert bent, "the zones bend no leg: pick another seed"
+    a, b = bent[0]
+    pieces = np.diff(legs.path(a, b), axis=0)
+    expected = s.wind_costs.piece_energy(0, pieces).sum(axis=1)
+    assert s.wind_costs.leg_energy(0, [a], [b])[:, 0] == pytest.approx(expected)
+    from earlybird.solvers import solve
+
+    assert check_plan(s, solve(s, "ils", seed=0).plan).ok
