@@ -165,3 +165,18 @@ def test_convert_to_geojson_takes_an_origin(tmp_path, capsys):
                  "13.4,52.5", "-o", str(out)]) == 0
     back = read_geojson(out)
     assert back.num_targets == 5 and abs(back.geo_origin[1] - 52.5) < 0.05
+
+
+def test_wind_settings_and_airspeed_profiles_travel_through_geojson(tmp_path):
+    settings = {"rounds": 3, "wind": {"speed_mps": 6.0, "from_deg": 250.0,
+                                      "ensemble": [{"speed_mps": 9.0, "from_deg": 230.0}]},
+                "profiles": {"quad": {"battery": 30000.0, "speed_mps": 10.0,
+                                      "max_airspeed_mps": 18.0}}}
+    s = scenario_from_geojson(_collection(10), "a.geojson", settings)
+    assert s.windy and s.wind.nominal.ensemble[0].speed_mps == 9.0
+    assert s.drones[0].max_airspeed_mps == 18.0
+    again = scenario_from_geojson(scenario_to_geojson(s), "b.geojson")
+    assert again.wind == s.wind and again.drones[0].max_airspeed_mps == 18.0
+    bad = dict(settings, wind={"speed_mps": 6.0, "from_deg": 400.0})
+    with pytest.raises(InputError, match=r"a.geojson: settings.wind.from_deg: must be in"):
+        scenario_from_geojson(_collection(10), "a.geojson", bad)

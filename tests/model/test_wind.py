@@ -248,3 +248,19 @@ def test_wind_with_no_fly_zones_prices_each_piece_of_the_detour():
     from earlybird.solvers import solve
 
     assert check_plan(s, solve(s, "ils", seed=0).plan).ok
+
+
+def test_air_metres_satisfy_the_triangle_inequality_in_uniform_wind():
+    # docs/wind.md proves it; pruning and the maximal windows rely on it
+    from earlybird.model.wind import air_metres
+
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        w = WindVector(float(rng.uniform(0, 12)), float(rng.uniform(0, 360)))
+        d1, d2 = rng.normal(size=(2, 5000, 2)) * 100
+
+        def f(d, w=w):
+            speed, length = air_metres(d, 8.0, np.array([w.velocity]))
+            return (speed[0] * length / 8.0)
+
+        assert np.all(f(d1 + d2) <= f(d1) + f(d2) + 1e-9)

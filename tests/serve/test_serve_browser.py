@@ -232,3 +232,41 @@ def test_missions_without_a_map_origin_say_so_then_take_one(server, browser, tmp
     download.value.save_as(saved)
     assert any(n.endswith(".plan") for n in zipfile.ZipFile(saved).namelist())
     page.close()
+
+
+def test_wind_inputs_draw_an_arrow_and_plans_hold_in_the_wind(server, browser, tmp_path):
+    """Wind speed and direction typed on the page: an arrow on the map points
+    where the air goes, the stored scenario carries the wind, and the plan
+    passes the checker in it."""
+    from earlybird.check import check_plan
+    from earlybird.io.formats import scenario_from_dict, scenario_to_dict
+    from earlybird.model.generate import generate_scenario
+
+    path = tmp_path / "calm.json"
+    path.write_text(json.dumps(scenario_to_dict(generate_scenario("fig1", seed=4,
+                                                                   targets=20))))
+    page = browser.new_page(viewport={"width": 1366, "height": 768})
+    page.goto(server)
+    pw.expect(page.locator("#server")).to_contain_text("v")
+    page.set_input_files("#file", str(path))
+    pw.expect(page.locator("#scn-summary")).to_contain_text("20 targets")
+    assert page.locator(".wind-arrow").is_hidden()
+    page.fill("#wind-speed", "5")
+    page.fill("#wind-from", "250")
+    page.locator("#wind-from").dispatch_event("change")
+    pw.expect(page.locator(".wind-arrow")).to_be_visible()
+    pw.expect(page.locator(".wind-arrow")).to_contain_text("5 m/s from 250")
+    # the arrow points where the air goes: from 250 deg, towards 70 deg
+    assert "rotate(70deg)" in page.locator(".wind-shaft").get_attribute("style")
+    page.click("#plan")
+    pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
+    job = _api(server, "/api/jobs")[0]
+    stored = _api(server, f"/api/scenarios/{job['scenario_id']}")
+    assert stored["wind"] == {"speed_mps": 5.0, "from_deg": 250.0}
+    plan = _api(server, f"/api/jobs/{job['id']}")["plan"]
+    scenario = scenario_from_dict(stored)
+    assert scenario.windy and check_plan(scenario, plan).ok
+    page.fill("#wind-speed", "-3")
+    page.locator("#wind-speed").dispatch_event("change")
+    pw.expect(page.locator("#wind-note")).to_contain_text("a speed >= 0")
+    page.close()

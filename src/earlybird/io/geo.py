@@ -7,6 +7,11 @@ drone profile of the settings). Scenario-wide settings (``rounds``,
 ``weights``, ``energy``, ``recharge_s``, ``hover_s`` default, ``profiles``)
 come from a small JSON or TOML file and/or keyword overrides.
 
+Wind: the setting ``wind`` (``{speed_mps, from_deg, ensemble, by_round}``,
+as the planar scenario's ``wind``; ``from_deg`` from true north, which is
+the projection's grid north at its centre) and the depot property or
+profile key ``max_airspeed_mps``.
+
 Restricted airspace: ``Polygon`` or ``MultiPolygon`` features with ``role``
 ``"no-fly"`` (optional ``id``, ``name``; holes allowed) and at most one with
 ``role`` ``"boundary"``. The setting ``clearance_m`` (default
@@ -178,16 +183,19 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
             if "profile" in p and p["profile"] not in profiles:
                 raise InputError(f"{source}: {where}: unknown drone profile {short(p['profile'])} "
                                  f"(known: {', '.join(sorted(profiles)) or 'none'})")
-            spec.update({key: p[key] for key in ("battery", "speed_mps") if key in p})
+            spec.update({key: p[key] for key in ("battery", "speed_mps", "max_airspeed_mps")
+                         if key in p})
             for key in ("battery", "speed_mps"):
                 if key not in spec:
                     raise InputError(f"{source}: {where}: depot needs {key} (or a profile)")
             battery = _num(source, where, "battery", spec["battery"])
             speed = _num(source, where, "speed_mps", spec["speed_mps"])
+            limit = (_num(source, where, "max_airspeed_mps", spec["max_airspeed_mps"])
+                     if "max_airspeed_mps" in spec else None)
             try:
                 drones.append(Drone(id=str(p["id"]) if "id" in p else new_id("u", len(drones)),
-                                    depot=xy,
-                                    battery=battery, speed_mps=speed))
+                                    depot=xy, battery=battery, speed_mps=speed,
+                                    max_airspeed_mps=limit))
             except ValueError as exc:
                 raise InputError(f"{source}: {where}: {exc}") from None
         else:
@@ -202,13 +210,24 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
     if "rounds" not in conf:
         raise InputError(f"{source}: settings: missing 'rounds' (a settings file or --rounds)")
     airspace = _airspace(source, areas, forward, conf) if areas else None
+    wind = None
+    if "wind" in conf:  # degrees from grid north of the local projection: true north
+        from earlybird.model.wind import wind_from_dict  # at its centre
+
+        if not isinstance(conf["wind"], Mapping):
+            raise InputError(f"{source}: settings.wind: expected an object "
+                             f"{{speed_mps, from_deg, ensemble}}, got {short(conf['wind'])}")
+        try:
+            wind = wind_from_dict(conf["wind"], conf["rounds"])
+        except (ValueError, TypeError) as exc:
+            raise InputError(f"{source}: settings.{exc}") from None
     try:
         energy = energy_model_from_dict(conf.get("energy"))
         return Scenario(drones=tuple(drones), targets=tuple(targets), rounds=conf["rounds"],
                         weights=conf.get("weights", "ac"), energy=energy,
                         recharge_s=float(conf.get("recharge_s", 0.0)),
                         name=str(conf.get("name", Path(source).stem)),
-                        geo_origin=(lon_0, lat_0), airspace=airspace)
+                        geo_origin=(lon_0, lat_0), airspace=airspace, wind=wind)
     except (ValueError, TypeError) as exc:
         raise InputError(f"{source}: {exc}") from None
 
@@ -317,7 +336,9 @@ def scenario_to_geojson(scenario: Scenario) -> dict[str, Any]:
     depots = to_lonlat(scenario, scenario.depot_xy)
     targets = to_lonlat(scenario, scenario.target_xy)
     features = [_point(depots[u], {"role": "depot", "id": d.id, "battery": d.battery,
-                                   "speed_mps": d.speed_mps})
+                                   "speed_mps": d.speed_mps}
+                        | ({"max_airspeed_mps": d.max_airspeed_mps}
+                           if d.max_airspeed_mps is not None else {}))
                 for u, d in enumerate(scenario.drones)]
     features += [_point(targets[i], {"role": "target", "id": t.id, "hover_s": t.hover_s,
                                      "value": t.value})
@@ -342,6 +363,8 @@ def scenario_to_geojson(scenario: Scenario) -> dict[str, Any]:
                 "energy": scenario.energy.to_dict(), "recharge_s": scenario.recharge_s}
     if airspace is not None:
         settings["clearance_m"] = 0.0  # the polygons above are buffered already
+    if scenario.wind is not None:
+        settings["wind"] = scenario.wind.to_dict()
     # RFC 7946 allows foreign members: the settings travel with the points.
     return {"type": "FeatureCollection", "features": features, "earlybird": settings}
 

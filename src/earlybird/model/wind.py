@@ -335,7 +335,7 @@ class WindCosts:
                 out[:, k] = self.piece_energy(key, np.diff(path, axis=0)).sum(axis=1)
         return out
 
-    def flight_energy(self, drone: int, round_index: int, flight: Sequence[int]
+    def flight_energy(self, drone: int, round_index: int, flight: Sequence[int] | NDArray[Any]
                       ) -> NDArray[np.float64]:
         """(J,) energy of drone ``drone``'s flight in round ``round_index + 1``
         under each member of its forecast (the nominal first)."""
@@ -365,12 +365,13 @@ class WindCosts:
         """(J, S, S) directed leg energies under each member of class ``key``."""
         if key not in self._member_matrices:
             stops = self.scenario.legs.num_nodes
-            a, b = np.divmod(np.arange(stops * stops), stops)
-            out = np.empty((len(self.forecast(key).members), stops * stops))
-            for lo in range(0, len(a), 1 << 20):
-                out[:, lo:lo + (1 << 20)] = self.leg_energy(key, a[lo:lo + (1 << 20)],
-                                                            b[lo:lo + (1 << 20)])
-            out = out.reshape(-1, stops, stops)
+            out = np.empty((len(self.forecast(key).members), stops, stops))
+            step = max(1, (1 << 20) // max(1, stops))  # rows per block: ~1M legs
+            columns = np.arange(stops)
+            for lo in range(0, stops, step):
+                rows = np.arange(lo, min(stops, lo + step))
+                a, b = np.repeat(rows, stops), np.tile(columns, len(rows))
+                out[:, rows, :] = self.leg_energy(key, a, b).reshape(-1, len(rows), stops)
             for j in range(len(out)):
                 np.fill_diagonal(out[j], 0.0)
             out.setflags(write=False)

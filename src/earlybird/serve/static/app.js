@@ -93,11 +93,45 @@ $('rounds').addEventListener('change', () => {
 $('weights').addEventListener('change', () => {
   if (state.scenario) { state.scenario.weights = $('weights').value; edited(); }
 });
+for (const id of ['wind-speed', 'wind-from']) $(id).addEventListener('change', setWind);
+
+function setWind() {
+  // the scenario's nominal wind (formats.md): a speed >= 0 and the direction it blows
+  // FROM in [0, 360); an ensemble or by_round from a loaded file is kept as it is
+  const s = state.scenario;
+  if (!s) return;
+  const speed = $('wind-speed').value === '' ? 0 : Number($('wind-speed').value);
+  const from = $('wind-from').value === '' ? 0 : Number($('wind-from').value);
+  if (!Number.isFinite(speed) || speed < 0 || !Number.isFinite(from) || from < 0 || from >= 360) {
+    $('wind-note').textContent = 'wind: a speed >= 0 m/s and a direction in [0, 360) degrees';
+    return;
+  }
+  const rest = s.wind ? {...s.wind} : {};
+  delete rest.speed_mps; delete rest.from_deg;
+  if (speed === 0 && !Object.keys(rest).length) delete s.wind;
+  else s.wind = {speed_mps: speed, from_deg: from, ...rest};
+  showWind();
+  edited();
+}
+
+function showWind() {
+  const w = state.scenario && state.scenario.wind;
+  $('wind-speed').value = w && w.speed_mps ? w.speed_mps : '';
+  $('wind-from').value = w && w.speed_mps ? w.from_deg : '';
+  const extra = w ? [w.ensemble && w.ensemble.length ? `${w.ensemble.length} ensemble members` : '',
+                     w.by_round ? 'a forecast per round' : ''].filter(Boolean) : [];
+  $('wind-note').textContent = w
+    ? `plans hold in ${fmtWind(w)}` + (extra.length ? ` and ${extra.join(', ')} (from the file)` : '')
+    : '';
+}
+
+function fmtWind(w) { return `${w.speed_mps} m/s from ${w.from_deg}\u00b0`; }
 
 function showScenario() {
   const s = state.scenario;
   $('rounds').value = s.rounds;
   $('weights').value = typeof s.weights === 'string' ? s.weights : 'ac';
+  showWind();
   const body = $('drones').tBodies[0];
   body.replaceChildren();
   s.drones.forEach((d, k) => {

@@ -18,6 +18,30 @@ export const ll = ([x, y]) => [y, x];
 L.control.scale({imperial: false, metric: true}).addTo(map);  // CRS.Simple: units are metres
 window.addEventListener('resize', () => map.invalidateSize());
 
+// The nominal wind as an arrow in a corner: it points where the air goes
+// (from_deg is where it comes from, clockwise from north, as weather reports say).
+const WindControl = L.Control.extend({
+  onAdd() {
+    const box = el('div', {class: 'wind-arrow', role: 'img'});
+    box.hidden = true;
+    box.append(el('div', {class: 'wind-shaft', text: '\u2191'}), el('div', {class: 'wind-text'}));
+    return box;
+  },
+});
+const windControl = new WindControl({position: 'topright'}).addTo(map);
+
+export function drawWind(wind) {
+  const box = windControl.getContainer();
+  const on = Boolean(wind && wind.speed_mps > 0);
+  box.hidden = !on;
+  if (!on) return;
+  const towards = (Number(wind.from_deg) + 180) % 360;
+  box.querySelector('.wind-shaft').style.transform = `rotate(${towards}deg)`;
+  const text = `wind ${wind.speed_mps} m/s from ${wind.from_deg}\u00b0`;
+  box.querySelector('.wind-text').textContent = text;
+  box.setAttribute('aria-label', text);
+}
+
 export function fit() {
   const s = state.scenario;
   if (!s) return;
@@ -49,6 +73,7 @@ export function inspections() {
 export function draw() {
   const s = state.scenario;
   for (const g of Object.values(layers)) g.clearLayers();
+  drawWind(s && s.wind);
   if (!s) return;
   for (const z of s.no_fly || []) {
     L.polygon(z.polygon.map(ll), {color: '#8b0000', weight: 2, fillOpacity: 0.25, dashArray: '4 3'})

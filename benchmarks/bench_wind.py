@@ -1,0 +1,172 @@
+#!/usr/bin/env python3
+"""Planning in wind (issue 23): what it costs, and what ignoring it costs.
+
+For ``generate --preset paper --targets 650`` (seeds 1-3) in a 6 m/s wind
+from 250 deg with a two-member ensemble (9 m/s from 230, 4 m/s from 280):
+
+1. the default ``plan`` as a whole process beside the same scenario in still
+   air (alternating, median of the runs; target: <= 2x), every windy plan
+   checked by ``earlybird check`` (which prices every flight under every
+   member);
+2. the still-air plan checked in the wind: how many flights would not come
+   back (over the battery under some member);
+3. the price of safety: W(N) of the windy plan against the still-air plan's
+   in still air;
+4. beside the peer: ``shared/peers/pyvrp_rounds.py --matrix`` given the
+   directed metres through the air (each leg at its worst member, what our
+   planner also plans with), 1 s per round; its plan checked in the wind.
+
+Results go to ``benchmarks/results/wind.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _measure import run_child  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+PEER = REPO.parent / "shared" / "peers" / "pyvrp_rounds.py"
+EARLYBIRD = [sys.executable, "-m", "earlybird.cli"]
+WIND = {"speed_mps": 6.0, "from_deg": 250.0,
+        "ensemble": [{"speed_mps": 9.0, "from_deg": 230.0}, {"speed_mps": 4.0, "from_deg": 280.0}]}
+
+
+def _scenarios(tmp: Path, seed: int) -> tuple[Path, Path]:
+    calm = tmp / f"calm-{seed}.json"
+    subprocess.run([*EARLYBIRD, "generate", "--targets", "650", "--seed", str(seed), "-o",
+                    str(calm)], check=True, capture_output=True)
+    data = json.loads(calm.read_text())
+    data["wind"] = WIND
+    data["name"] += "-wind"
+    windy = tmp / f"wind-{seed}.json"
+    windy.write_text(json.dumps(data))
+    return calm, windy
+
+
+def _plan(scenario: Path, out: Path, args: list[str] = ()) -> tuple[float, dict]:
+    wall, _, _ = run_child([*EARLYBIRD, "plan", str(scenario), "-o", str(out), *args])
+    return wall, json.loads(out.read_text())
+
+
+def _check(scenario: Path, plan: Path) -> tuple[bool, int, int]:
+    """(passes, flights over the battery or airspeed in the wind, flights)."""
+    from earlybird.check import Kind, check_plan
+    from earlybird.io.formats import read_plan_dict, read_scenario
+
+    s = read_scenario(scenario)
+    report = check_plan(s, read_plan_dict(plan))
+    failed = {v.message.split(":")[0] for v in report.problems
+              if v.kind in (Kind.BATTERY, Kind.WIND)}
+    flights = sum(1 for t in read_plan_dict(plan)["tours"] for f in t["rounds"] if f)
+    return report.ok, len(failed), flights
+
+
+def _peer_matrix(scenario: Path, out: Path) -> None:
+    """Metres through the air, each leg at its worst member, depots first."""
+    from earlybird.io.formats import read_scenario
+
+    s = read_scenario(scenario)
+    costs = s.wind_costs
+    metres = costs.matrix(0) / s.energy.distance_cost
+    order = np.concatenate([s.num_targets + np.arange(s.num_drones), np.arange(s.num_targets)])
+    np.save(out, metres[np.ix_(order, order)])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", default="1,2,3")
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--out", default=str(REPO / "benchmarks/results/wind.md"))
+    args = parser.parse_args()
+    rows, peers = [], []
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        for seed in (int(s) for s in args.seeds.split(",")):
+            calm, windy = _scenarios(tmp, seed)
+            _plan(calm, tmp / "warm.json")  # kernels loaded once before timing
+            walls: dict[str, list[float]] = {"calm": [], "wind": []}
+            plans: dict[str, dict] = {}
+            for _ in range(args.repeats):
+                for key, path in (("calm", calm), ("wind", windy)):
+                    wall, plans[key] = _plan(path, tmp / f"{key}-{seed}.plan.json")
+                    walls[key].append(wall)
+            calm_plan, wind_plan = plans["calm"], plans["wind"]
+            ok, _, flights = _check(windy, tmp / f"wind-{seed}.plan.json")
+            calm_ok, calm_failed, calm_flights = _check(windy, tmp / f"calm-{seed}.plan.json")
+            calm_s, wind_s = statistics.median(walls["calm"]), statistics.median(walls["wind"])
+            w_calm = calm_plan["metrics"]["weighted_coverage"]
+            w_wind = wind_plan["metrics"]["weighted_coverage"]
+            rows.append((seed, calm_s, wind_s, wind_s / calm_s, ok, flights, w_calm, w_wind,
+                         calm_failed, calm_flights))
+            print(f"seed {seed}: plan {calm_s:.2f} s calm, {wind_s:.2f} s wind "
+                  f"({wind_s / calm_s:.2f}x), wind plan check {'OK' if ok else 'FAILED'}; "
+                  f"the calm plan fails {calm_failed}/{calm_flights} flights in the wind; "
+                  f"W {w_calm:.0f} calm, {w_wind:.0f} wind", flush=True)
+            matrix = tmp / f"air-{seed}.npy"
+            _peer_matrix(windy, matrix)
+            out = tmp / f"peer-{seed}.json"
+            wall, _, _ = run_child([sys.executable, str(PEER), str(windy), "--time-per-round",
+                                    "1", "--seed", str(seed), "--matrix", str(matrix),
+                                    "-o", str(out)])
+            peer_ok, peer_failed, _ = _check(windy, out)
+            from earlybird.io.formats import plan_from_dict, read_plan_dict, read_scenario
+            from earlybird.model.metrics import compute_metrics
+
+            s = read_scenario(windy)
+            peer_metrics = compute_metrics(s, plan_from_dict(read_plan_dict(out), s).tours)
+            peers.append((seed, wind_plan["metrics"]["accumulative_coverage"], wind_s,
+                          peer_metrics.accumulative_coverage, wall, peer_ok, peer_failed))
+            print(f"  peer: AC {peer_metrics.accumulative_coverage} in {wall:.1f} s "
+                  f"(ours {wind_plan['metrics']['accumulative_coverage']}), check "
+                  f"{'OK' if peer_ok else f'FAILED ({peer_failed} flights)'}", flush=True)
+    _write(rows, peers, args.out)
+
+
+def _write(rows: list[tuple], peers: list[tuple], out: str) -> None:
+    wind = (f"{WIND['speed_mps']:g} m/s from {WIND['from_deg']:g} deg, ensemble "
+            + ", ".join(f"{m['speed_mps']:g} m/s from {m['from_deg']:g}" for m in WIND["ensemble"]))
+    lines = [
+        "# Planning in wind", "",
+        f"Recorded {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by "
+        f"`benchmarks/bench_wind.py` on {platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}. `generate --preset paper --targets 650 --seed S`, "
+        f"wind {wind}; default `plan` as whole processes (median of the runs, alternating).",
+        "", "## Time, safety and its price", "",
+        "| seed | plan calm (s) | plan wind (s) | ratio (target <= 2) | wind plan check | "
+        "calm plan in the wind: flights that fail | W(N) calm plan, still air | "
+        "W(N) wind plan | price of safety |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        *(f"| {seed} | {c:.2f} | {w:.2f} | {r:.2f} | {'OK' if ok else 'FAILED'} "
+          f"({flights} flights) | {cf} of {cn} | {wc:.0f} | {ww:.0f} | "
+          f"{100 * (wc - ww) / wc:.1f} % |"
+          for seed, c, w, r, ok, flights, wc, ww, cf, cn in rows),
+        "", "A flight fails when its energy under some member of the forecast exceeds the "
+        "battery (`earlybird check`); the still-air plan flies most of its flights at "
+        "95-100 % of the battery, so almost any wind breaks them.",
+        "", "## Beside the peer", "",
+        "`shared/peers/pyvrp_rounds.py --matrix`: the directed metres through the air, each "
+        "leg at its worst member (what earlybird plans with), 1 s per round.", "",
+        "| seed | AC earlybird | wall (s) | AC PyVRP rounds | wall (s) | PyVRP check |",
+        "| --- | --- | --- | --- | --- | --- |",
+        *(f"| {seed} | {ours} | {ow:.1f} | {theirs} | {tw:.1f} | "
+          f"{'OK' if ok else f'FAILED ({failed} flights)'} |"
+          for seed, ours, ow, theirs, tw, ok, failed in peers), ""]
+    Path(out).write_text("\n".join(lines))
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
