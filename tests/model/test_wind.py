@@ -245,6 +245,12 @@ def test_wind_with_no_fly_zones_prices_each_piece_of_the_detour():
     pieces = np.diff(legs.path(a, b), axis=0)
     expected = s.wind_costs.piece_energy(0, pieces).sum(axis=1)
     assert s.wind_costs.leg_energy(0, [a], [b])[:, 0] == pytest.approx(expected)
+    # the whole matrix (built along the corner graph's trees) agrees leg by leg
+    n = s.legs.num_nodes
+    rows, cols = np.divmod(np.arange(n * n), n)
+    off = rows != cols
+    np.testing.assert_allclose(s.wind_costs.member_matrices(0)[:, rows[off], cols[off]],
+                               s.wind_costs.leg_energy(0, rows[off], cols[off]), rtol=1e-12)
     from earlybird.solvers import solve
 
     assert check_plan(s, solve(s, "ils", seed=0).plan).ok

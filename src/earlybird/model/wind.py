@@ -208,6 +208,19 @@ def wind_from_dict(data: Any, rounds: int) -> Wind:
     return Wind(nominal, by_round)
 
 
+def _visibility(legs: Any) -> tuple[Any, NDArray[np.intp]] | None:
+    """(the visibility-graph legs, node indices into them) when ``legs``
+    bend around zones (:class:`AirspaceLegs` or a subset of one); None when
+    every leg is straight or its path is not known here."""
+    from earlybird.model.distances import AirspaceLegs, SubsetLegs
+
+    if isinstance(legs, AirspaceLegs):
+        return legs, np.arange(legs.num_nodes)
+    if isinstance(legs, SubsetLegs):
+        return legs.parent, legs.nodes
+    return None
+
+
 def air_metres(pieces: NDArray[np.float64], speed_mps: float,
                velocities: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Airspeeds and ground lengths of straight pieces in each wind.
@@ -368,15 +381,72 @@ class WindCosts:
             out = np.empty((len(self.forecast(key).members), stops, stops))
             step = max(1, (1 << 20) // max(1, stops))  # rows per block: ~1M legs
             columns = np.arange(stops)
+            around = _visibility(self.scenario.legs)
             for lo in range(0, stops, step):
                 rows = np.arange(lo, min(stops, lo + step))
                 a, b = np.repeat(rows, stops), np.tile(columns, len(rows))
-                out[:, rows, :] = self.leg_energy(key, a, b).reshape(-1, len(rows), stops)
+                if around is None:
+                    block = self.leg_energy(key, a, b)
+                else:
+                    block = self._around(key, around, a, b)
+                out[:, rows, :] = block.reshape(-1, len(rows), stops)
             for j in range(len(out)):
                 np.fill_diagonal(out[j], 0.0)
             out.setflags(write=False)
             self._member_matrices[key] = out
         return self._member_matrices[key]
+
+    def _around(self, key: int, around: tuple[Any, NDArray[np.intp]], a: NDArray[np.intp],
+                b: NDArray[np.intp]) -> NDArray[np.float64]:
+        """:meth:`leg_energy` of many legs around zones at once: the straight
+        ones directly, the bent ones as first piece + corner chain + last
+        piece, choosing the corners exactly as :meth:`AirspaceLegs.path` does."""
+        parent, nodes = around
+        dist, pred, reach, via, direct, matrix = parent._graph
+        corners, points = parent.corners, parent.points
+        pa, pb = nodes[a], nodes[b]
+        out = self.piece_energy(key, points[pb] - points[pa])
+        bent = ~direct[pa, pb]
+        out[:, bent & ~np.isfinite(matrix[pa, pb])] = np.inf
+        bent &= np.isfinite(matrix[pa, pb])
+        if not bent.any():
+            return out
+        chain = self._corner_chains(key, parent)  # (J, k, k)
+        idx = np.flatnonzero(bent)
+        for lo in range(0, len(idx), 4096):
+            part = idx[lo:lo + 4096]
+            sa, sb = pa[part], pb[part]
+            last = np.argmin(via[sa] + reach[sb], axis=1)
+            first = np.argmin(reach[sa] + dist[:, last].T, axis=1)
+            out[:, part] = (self.piece_energy(key, corners[first] - points[sa])
+                            + chain[:, first, last]
+                            + self.piece_energy(key, points[sb] - corners[last]))
+        return out
+
+    def _corner_chains(self, key: int, parent: Any) -> NDArray[np.float64]:
+        """(J, k, k): the energy of the shortest corner-to-corner paths of the
+        visibility graph (the chains legs bend along), flown in wind; built
+        along each source's shortest-path tree in order of distance."""
+        cache = self.__dict__.setdefault("_chains", {})
+        if key in cache:
+            return cache[key]
+        dist, pred = parent._graph[0], parent._graph[1]
+        corners = parent.corners
+        k = len(corners)
+        members = len(self.forecast(key).members)
+        step = self.piece_energy(key, corners[None, :, :] - corners[:, None, :])  # (J, k, k)
+        out = np.zeros((members, k, k))
+        order = np.argsort(dist, axis=1, kind="stable")
+        rows = np.arange(k)
+        for rank in range(1, k):
+            j = order[:, rank]
+            p = pred[rows, j]
+            ok = p >= 0
+            r, jj, pp = rows[ok], j[ok], p[ok]
+            out[:, r, jj] = out[:, r, pp] + step[:, pp, jj]
+            out[:, rows[~ok], j[~ok]] = np.inf
+        cache[key] = out
+        return out
 
     def matrix(self, key: int) -> NDArray[np.float64]:
         """(S, S) directed leg energies of class ``key``, each leg at its worst
