@@ -63,6 +63,11 @@ def _plan(scenario: Path, out: Path, args: list[str] = ()) -> tuple[float, dict]
 
 def _check(scenario: Path, plan: Path) -> tuple[bool, int, int]:
     """(passes, flights over the battery or airspeed in the wind, flights)."""
+    return _check_all(scenario, plan)[:3]
+
+
+def _check_all(scenario: Path, plan: Path) -> tuple[bool, int, int, int]:
+    """:func:`_check` and the number of violations (metric mismatches aside)."""
     from earlybird.check import Kind, check_plan
     from earlybird.io.formats import read_plan_dict, read_scenario
 
@@ -71,7 +76,8 @@ def _check(scenario: Path, plan: Path) -> tuple[bool, int, int]:
     failed = {v.message.split(":")[0] for v in report.problems
               if v.kind in (Kind.BATTERY, Kind.WIND)}
     flights = sum(1 for t in read_plan_dict(plan)["tours"] for f in t["rounds"] if f)
-    return report.ok, len(failed), flights
+    violations = sum(1 for v in report.problems if v.kind not in (Kind.METRIC,))
+    return report.ok, len(failed), flights, violations
 
 
 def _peer_matrix(scenario: Path, out: Path) -> None:
@@ -121,7 +127,8 @@ def main() -> None:
             wall, _, _ = run_child([sys.executable, str(PEER), str(windy), "--time-per-round",
                                     "1", "--seed", str(seed), "--matrix", str(matrix),
                                     "-o", str(out)])
-            peer_ok, peer_failed, _ = _check(windy, out)
+            _, peer_failed, _, violations = _check_all(windy, out)
+            peer_ok = violations == 0
             from earlybird.io.formats import plan_from_dict, read_plan_dict, read_scenario
             from earlybird.model.metrics import compute_metrics
 
@@ -130,8 +137,8 @@ def main() -> None:
             peers.append((seed, wind_plan["metrics"]["accumulative_coverage"], wind_s,
                           peer_metrics.accumulative_coverage, wall, peer_ok, peer_failed))
             print(f"  peer: AC {peer_metrics.accumulative_coverage} in {wall:.1f} s "
-                  f"(ours {wind_plan['metrics']['accumulative_coverage']}), check "
-                  f"{'OK' if peer_ok else f'FAILED ({peer_failed} flights)'}", flush=True)
+                  f"(ours {wind_plan['metrics']['accumulative_coverage']}), flights "
+                  f"{'feasible' if peer_ok else f'{violations} violations'}", flush=True)
     _write(rows, peers, args.out)
 
 
@@ -147,22 +154,26 @@ def _write(rows: list[tuple], peers: list[tuple], out: str) -> None:
         "", "## Time, safety and its price", "",
         "| seed | plan calm (s) | plan wind (s) | ratio (target <= 2) | wind plan check | "
         "calm plan in the wind: flights that fail | W(N) calm plan, still air | "
-        "W(N) wind plan | price of safety |",
+        "W(N) wind plan | W lost to the wind |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         *(f"| {seed} | {c:.2f} | {w:.2f} | {r:.2f} | {'OK' if ok else 'FAILED'} "
           f"({flights} flights) | {cf} of {cn} | {wc:.0f} | {ww:.0f} | "
           f"{100 * (wc - ww) / wc:.1f} % |"
           for seed, c, w, r, ok, flights, wc, ww, cf, cn in rows),
         "", "A flight fails when its energy under some member of the forecast exceeds the "
-        "battery (`earlybird check`); the still-air plan flies most of its flights at "
-        "95-100 % of the battery, so almost any wind breaks them.",
+        "battery (`earlybird check`). The last column is the weighted coverage the wind "
+        "costs: the windy plan against the still-air plan in still air (what the squad "
+        "would have had without wind, not a plan it could fly in this one).",
         "", "## Beside the peer", "",
         "`shared/peers/pyvrp_rounds.py --matrix`: the directed metres through the air, each "
-        "leg at its worst member (what earlybird plans with), 1 s per round.", "",
-        "| seed | AC earlybird | wall (s) | AC PyVRP rounds | wall (s) | PyVRP check |",
+        "leg at its worst member (what earlybird plans with), 1 s per round. Its flights are "
+        "checked in the wind by `earlybird check` (feasible: no violation); the metrics it "
+        "reports take the matrix for ground metres (durations, the worst member's energy), "
+        "so they are recomputed here.", "",
+        "| seed | AC earlybird | wall (s) | AC PyVRP rounds | wall (s) | PyVRP flights |",
         "| --- | --- | --- | --- | --- | --- |",
         *(f"| {seed} | {ours} | {ow:.1f} | {theirs} | {tw:.1f} | "
-          f"{'OK' if ok else f'FAILED ({failed} flights)'} |"
+          f"{'feasible' if ok else f'{failed} over the battery'} |"
           for seed, ours, ow, theirs, tw, ok, failed in peers), ""]
     Path(out).write_text("\n".join(lines))
     print(f"wrote {out}")

@@ -150,8 +150,10 @@ def solve_ils(
     weights = np.ascontiguousarray(scenario.round_weights[:n_rounds], dtype=float)
     if start not in ("auto", "gap", "empty"):
         raise ValueError(f"unknown start {start!r} (known: auto, gap, empty)")
-    if start == "auto":  # insertion from scratch builds better flights, until
-        start = "empty" if n <= 2000 else "gap"  # flights get long; then GaP's
+    if start == "auto":  # insertion from scratch builds better flights, until flights
+        # get long; then GaP's. In wind GaP's (each order flown in its cheaper direction):
+        # paper-650, 6 m/s and an ensemble, W 12614-12669 against 12594-12656 from empty
+        start = "empty" if n <= 2000 and not scenario.windy else "gap"
     legs = scenario.legs  # straight lines, or a matrix of obstacle-aware lengths
     nn_dist, neighbours = nearest_neighbours(
         scenario.target_xy, min(40, n), scenario.distance_m if legs.restricted else None)
