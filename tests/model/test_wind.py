@@ -270,3 +270,31 @@ def test_air_metres_satisfy_the_triangle_inequality_in_uniform_wind():
             return (speed[0] * length / 8.0)
 
         assert np.all(f(d1 + d2) <= f(d1) + f(d2) + 1e-9)
+
+
+def test_replan_takes_a_wind_event_for_the_rounds_left():
+    from earlybird.operations.replan import events_from_dict, replan
+    from earlybird.solvers import solve
+
+    s = generate_scenario("fig1", seed=7, targets=25, drones=2, rounds=3)
+    plan = solve(s, "ils", seed=0).plan
+    events = events_from_dict({"format": "earlybird.events/1", "after_round": 1, "events": [
+        {"type": "wind", "wind": {"speed_mps": 6.0, "from_deg": 180.0,
+                                  "ensemble": [{"speed_mps": 8.0, "from_deg": 200.0}]}},
+        {"type": "flown", "drone": "u1", "round": 1, "inspected": list(
+            s.targets[i].id for i in plan.tours[0][0]), "energy_used": 1234.5,
+         "track": [[0.0, 0.0], [10.0, 5.0]]}]})
+    done = replan(s, plan, events, seed=0)
+    wind = done.scenario.wind
+    assert wind is not None and wind.by_round is not None
+    assert [w.nominal.speed_mps for w in wind.by_round] == [0.0, 6.0, 6.0]
+    assert check_plan(done.scenario, done.result.plan).ok  # rounds 2-3 hold in the new wind
+    # the round flown keeps its still-air energy
+    assert flight_stats(done.scenario, 0, done.result.plan.tours[0][0],
+                        round_index=0).energy == pytest.approx(
+        flight_stats(s, 0, plan.tours[0][0]).energy)
+    bad = {"format": "earlybird.events/1", "after_round": 1, "events": [
+        {"type": "wind", "wind": {"speed_mps": 6.0, "from_deg": 180.0, "by_round": [{}]}}]}
+    with pytest.raises(InputError, match=r"events\[0\] \(wind\): wind.by_round: needs one wind "
+                                         r"per round \(2\), got 1"):
+        replan(s, plan, events_from_dict(bad), seed=0)
