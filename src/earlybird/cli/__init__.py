@@ -1,6 +1,6 @@
 """The ``earlybird`` command line: one module per command group
 (:mod:`~earlybird.cli.planning`, :mod:`~earlybird.cli.outputs`,
-:mod:`~earlybird.cli.mission`, :mod:`~earlybird.cli.experiment`,
+:mod:`~earlybird.cli.mission`, :mod:`~earlybird.cli.logs`, :mod:`~earlybird.cli.experiment`,
 :mod:`~earlybird.cli.serve`), what they share in :mod:`~earlybird.cli._common`.
 
 Bad input ends with one line on stderr naming the file, field and value,
@@ -17,11 +17,11 @@ import time
 from collections.abc import Sequence
 
 from earlybird import __version__
-from earlybird.cli import experiment, mission, outputs, planning, serve
+from earlybird.cli import experiment, logs, mission, outputs, planning, serve
 from earlybird.cli._common import EXIT_BAD_INPUT, _Parser
 from earlybird.errors import InputError, one_line
 
-GROUPS = (planning, outputs, mission, experiment, serve)
+GROUPS = (planning, outputs, mission, logs, experiment, serve)
 COMMANDS = {name: run for group in GROUPS for name, run in group.COMMANDS.items()}
 
 

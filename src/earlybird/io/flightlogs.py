@@ -1,0 +1,350 @@
+"""Flight logs in: PX4 ULog (pyulog) and MAVLink telemetry logs (pymavlink).
+
+:func:`read_log` turns a log into a :class:`FlightLog`: time series on the
+log's own clock (seconds from its first sample) of what calibration and
+the events of a round need, whatever the autopilot called them:
+
+- battery: voltage and current (power = V I), or the energy consumed
+  (ULog ``battery_status.discharged_mah`` times the voltage; MAVLink
+  ``BATTERY_STATUS.energy_consumed`` or ``current_consumed``);
+- position and velocity: ULog ``vehicle_local_position`` (north, east,
+  down), MAVLink ``LOCAL_POSITION_NED``, or ``GLOBAL_POSITION_INT`` (lat,
+  lon, velocities) projected on a local plane;
+- wind estimates where logged (ULog ``wind_estimate``, MAVLink ``WIND``);
+- whether the drone was in the air (ULog ``vehicle_land_detected``,
+  MAVLink ``EXTENDED_SYS_STATE``, else armed and moving or above the ground).
+
+Planar axes are x east and y north (formats.md), converted from NED.
+Readers are imported lazily: ``pip install 'earlybird[logs]'``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from earlybird.errors import InputError
+
+LOG_SUFFIXES = {".ulg": "ulog", ".tlog": "tlog"}
+"""Known log kinds by file suffix (case-insensitive)."""
+
+
+@dataclass
+class FlightLog:
+    """What a flight log says, resampled on its own clock (seconds)."""
+
+    source: str
+    kind: str
+    t: NDArray[np.float64]
+    """Sample times (s from the log's first sample), increasing."""
+    xy: NDArray[np.float64]
+    """(n, 2) position, x east and y north (m) in the log's local frame,
+    or projected from lat/lon when ``lonlat`` is set."""
+    velocity: NDArray[np.float64]
+    """(n, 2) ground velocity (east, north), m/s."""
+    altitude: NDArray[np.float64]
+    """Height above the take-off point (m), or NaN."""
+    in_air: NDArray[np.bool_]
+    power_w: NDArray[np.float64] | None = None
+    """Battery power V * I (W), or None if the log has no current."""
+    energy_wh: NDArray[np.float64] | None = None
+    """Energy used since the log began (Wh), or None."""
+    wind: NDArray[np.float64] | None = None
+    """(n, 2) the air's velocity (east, north), m/s, where the log estimates it."""
+    lonlat: NDArray[np.float64] | None = None
+    """(n, 2) lon/lat where the log has a global position."""
+    system_id: int | None = None
+    battery_wh: float | None = None
+    """The battery's capacity where the log states it (Wh)."""
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def used_wh(self) -> NDArray[np.float64]:
+        """Energy used since the start (Wh): the integral of the power where the
+        log has a current (finer than the counters, which count in 0.1 kJ or
+        mAh), else the logged counter."""
+        if self.power_w is None or not np.isfinite(self.power_w).any():
+            assert self.energy_wh is not None
+            return np.nan_to_num(self.energy_wh)
+        power = np.nan_to_num(self.power_w)
+        steps = np.diff(self.t) * 0.5 * (power[1:] + power[:-1]) / 3600.0
+        return np.concatenate(([0.0], np.cumsum(steps)))
+
+
+def read_log(path: str | os.PathLike[str], *, need_battery: bool = True,
+             need_position: bool = True) -> FlightLog:
+    """Read a ``.ulg`` or ``.tlog`` flight log.
+
+    Raises
+    ------
+    InputError
+        In one line naming the file: an unknown kind, an unreadable log, or
+        what a use needs and the log lacks (battery, position).
+    """
+    source = str(path)
+    if not Path(path).is_file():
+        raise InputError(f"{source}: no such file")
+    kind = LOG_SUFFIXES.get(Path(path).suffix.lower())
+    if kind is None:
+        raise InputError(f"{source}: not a known flight log (known: "
+                         f"{', '.join(sorted(LOG_SUFFIXES))}; ArduPilot DataFlash .bin is not "
+                         "read yet: convert it to a .tlog with MAVProxy or Mission Planner)")
+    try:
+        log = _read_ulog(path, source) if kind == "ulog" else _read_tlog(path, source)
+    except InputError:
+        raise
+    except ImportError as exc:
+        raise InputError(f"{source}: reading {kind} logs needs {exc.name} "
+                         "(pip install 'earlybird[logs]')") from None
+    except Exception as exc:  # a corrupt log: the reader's own complaint, one line
+        raise InputError(f"{source}: cannot read this {kind} log ({type(exc).__name__}: "
+                         f"{str(exc).splitlines()[0] if str(exc) else 'no detail'})") from None
+    missing = []
+    if need_battery and log.power_w is None and log.energy_wh is None:
+        missing.append("battery (voltage and current, or the energy consumed)")
+    if need_position and not np.isfinite(log.xy).any():
+        missing.append("position (local or global)")
+    if missing:
+        raise InputError(f"{source}: the log has no {' and no '.join(missing)}")
+    return log
+
+
+# -- PX4 ULog ---------------------------------------------------------------
+
+
+def _read_ulog(path: Any, source: str) -> FlightLog:
+    from pyulog import ULog
+
+    names = ["battery_status", "vehicle_local_position", "vehicle_global_position",
+             "wind_estimate", "wind", "vehicle_land_detected", "vehicle_status"]
+    ulog = ULog(str(path), names, disable_str_exceptions=True)
+    start = ulog.start_timestamp
+
+    def topic(name: str) -> dict[str, NDArray[Any]] | None:
+        for d in ulog.data_list:
+            if d.name == name and d.multi_id == 0:
+                return d.data
+        return None
+
+    def secs(data: dict[str, NDArray[Any]]) -> NDArray[np.float64]:
+        return (data["timestamp"].astype(np.int64) - start) / 1e6
+
+    local, battery = topic("vehicle_local_position"), topic("battery_status")
+    clocks = [secs(d) for d in (local, battery) if d is not None and len(d["timestamp"])]
+    if not clocks:
+        return _empty(source, "ulog")
+    t = np.unique(np.concatenate(clocks))
+    out = _empty(source, "ulog", t)
+    if local is not None:
+        tl = secs(local)
+        out.xy = np.column_stack([_at(t, tl, local["y"]), _at(t, tl, local["x"])])  # NED
+        out.velocity = np.column_stack([_at(t, tl, local["vy"]), _at(t, tl, local["vx"])])
+        out.altitude = _at(t, tl, -(local["z"] - local["z"][0]))
+    if battery is not None:
+        tb = secs(battery)
+        volts = battery["voltage_v"].astype(float)
+        amps = battery["current_a"].astype(float)
+        if np.all(amps < 0):  # -1: not measured
+            amps = np.full_like(volts, np.nan)
+        if np.isfinite(amps).any():
+            out.power_w = _at(t, tb, volts * amps)
+        mah = battery.get("discharged_mah")
+        if mah is not None and np.any(mah > 0):
+            out.energy_wh = _at(t, tb, (mah - mah[0]) * np.nanmean(volts) / 1000.0)
+        cap = battery.get("capacity")
+        if cap is not None and np.nanmax(cap) > 0:
+            out.battery_wh = float(np.nanmax(cap)) * float(np.nanmean(volts)) / 1000.0
+    wind = topic("wind_estimate") or topic("wind")
+    if wind is not None and len(wind["timestamp"]):
+        tw = secs(wind)
+        out.wind = np.column_stack([_at(t, tw, wind["windspeed_east"]),
+                                    _at(t, tw, wind["windspeed_north"])])
+    land = topic("vehicle_land_detected")
+    if land is not None and len(land["timestamp"]):
+        out.in_air = _at(t, secs(land), 1.0 - land["landed"].astype(float), "previous") > 0.5
+    else:
+        status = topic("vehicle_status")
+        armed = (_at(t, secs(status), (status["arming_state"] == 2).astype(float), "previous")
+                 > 0.5) if status is not None else np.ones(len(t), dtype=bool)
+        out.in_air = armed & _moving(out)
+    return out
+
+
+# -- MAVLink telemetry logs ---------------------------------------------------
+
+
+def _read_tlog(path: Any, source: str) -> FlightLog:
+    from pymavlink import mavutil
+
+    kinds = ["SYS_STATUS", "BATTERY_STATUS", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT",
+             "HEARTBEAT", "WIND", "EXTENDED_SYS_STATE"]
+    log = mavutil.mavlink_connection(str(path), dialect="ardupilotmega")
+    rows: dict[str, list[tuple[float, Any]]] = {k: [] for k in kinds}
+    system_id = None
+    while True:
+        msg = log.recv_match(type=kinds)
+        if msg is None:
+            break
+        kind = msg.get_type()
+        if msg.get_srcComponent() not in (1, 0) and kind != "HEARTBEAT":
+            continue  # the autopilot's messages, not a camera's or a gimbal's
+        if kind == "HEARTBEAT":
+            if msg.type in (6, 18):  # a ground station or an onboard computer
+                continue
+            system_id = system_id if system_id is not None else msg.get_srcSystem()
+        rows[kind].append((float(getattr(msg, "_timestamp", 0.0)), msg))
+    log.close()
+    clocks = [t for k in ("SYS_STATUS", "BATTERY_STATUS", "LOCAL_POSITION_NED",
+                          "GLOBAL_POSITION_INT") for t, _ in rows[k]]
+    if not clocks:
+        return _empty(source, "tlog")
+    origin = min(clocks)
+    t = np.unique(np.asarray(clocks) - origin)
+    out = _empty(source, "tlog", t)
+    out.system_id = system_id
+
+    def series(kind: str, *fields: str) -> tuple[NDArray[np.float64], list[NDArray[Any]]]:
+        times = np.array([tm - origin for tm, _ in rows[kind]])
+        return times, [np.array([float(getattr(m, f)) for _, m in rows[kind]]) for f in fields]
+
+    if rows["LOCAL_POSITION_NED"]:
+        tl, (x, y, z, vx, vy) = series("LOCAL_POSITION_NED", "x", "y", "z", "vx", "vy")
+        out.xy = np.column_stack([_at(t, tl, y), _at(t, tl, x)])
+        out.velocity = np.column_stack([_at(t, tl, vy), _at(t, tl, vx)])
+        out.altitude = _at(t, tl, -(z - z[0]))
+    if rows["GLOBAL_POSITION_INT"]:
+        tg, (lat, lon, rel, vx, vy) = series("GLOBAL_POSITION_INT", "lat", "lon",
+                                             "relative_alt", "vx", "vy")
+        ok = (lat != 0) | (lon != 0)
+        if ok.any():
+            out.lonlat = np.column_stack([_at(t, tg[ok], lon[ok] / 1e7),
+                                          _at(t, tg[ok], lat[ok] / 1e7)])
+            if not np.isfinite(out.xy).any():  # a local plane about the first fix
+                lon0, lat0 = out.lonlat[0]
+                k = math.cos(math.radians(lat0))
+                out.xy = np.column_stack([(out.lonlat[:, 0] - lon0) * 111_320.0 * k,
+                                          (out.lonlat[:, 1] - lat0) * 110_574.0])
+                out.velocity = np.column_stack([_at(t, tg, vy / 100.0), _at(t, tg, vx / 100.0)])
+                out.altitude = _at(t, tg, rel / 1000.0)
+    if rows["SYS_STATUS"]:
+        ts, (mv, ca) = series("SYS_STATUS", "voltage_battery", "current_battery")
+        good = (ca >= 0) & (mv > 0) & (mv < 65535)
+        if good.any():
+            out.power_w = _at(t, ts[good], mv[good] / 1000.0 * ca[good] / 100.0)
+    if rows["BATTERY_STATUS"]:
+        tb, (hj, mah) = series("BATTERY_STATUS", "energy_consumed", "current_consumed")
+        if np.any(hj > 0):
+            out.energy_wh = _at(t, tb, (hj - hj[0]) * 100.0 / 3600.0)
+        elif np.any(mah > 0) and out.power_w is not None and rows["SYS_STATUS"]:
+            _, (mv,) = series("SYS_STATUS", "voltage_battery")
+            volts = float(np.median(mv[(mv > 0) & (mv < 65535)])) / 1000.0
+            out.energy_wh = _at(t, tb, (mah - mah[0]) * volts / 1000.0)
+    if rows["WIND"]:
+        tw, (direction, speed) = series("WIND", "direction", "speed")
+        rad = np.radians(direction)  # where it blows from, clockwise from north
+        out.wind = np.column_stack([_at(t, tw, -speed * np.sin(rad)),
+                                    _at(t, tw, -speed * np.cos(rad))])
+    if rows["EXTENDED_SYS_STATE"]:
+        te, (landed,) = series("EXTENDED_SYS_STATE", "landed_state")
+        out.in_air = _at(t, te, (landed >= 2).astype(float), "previous") > 0.5
+    else:
+        armed = np.ones(len(t), dtype=bool)
+        if rows["HEARTBEAT"]:
+            th, (mode,) = series("HEARTBEAT", "base_mode")
+            armed = _at(t, th, ((mode.astype(int) & 128) > 0).astype(float), "previous") > 0.5
+        out.in_air = armed & _moving(out)
+    return out
+
+
+# -- helpers ------------------------------------------------------------------
+
+
+def _empty(source: str, kind: str, t: NDArray[np.float64] | None = None) -> FlightLog:
+    t = np.zeros(0) if t is None else t
+    nan2 = np.full((len(t), 2), np.nan)
+    return FlightLog(source=source, kind=kind, t=t, xy=nan2, velocity=nan2.copy(),
+                     altitude=np.full(len(t), np.nan), in_air=np.zeros(len(t), dtype=bool))
+
+
+def _at(t: NDArray[np.float64], ts: NDArray[np.float64], values: Any,
+        how: str = "linear") -> NDArray[np.float64]:
+    """``values`` sampled at ``ts`` read at times ``t`` (linear, or the
+    previous sample for states); NaN outside the samples' span."""
+    ts = np.asarray(ts, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if len(ts) == 0:
+        return np.full(len(t), np.nan)
+    order = np.argsort(ts, kind="stable")
+    ts, values = ts[order], values[order]
+    if how == "previous":
+        k = np.searchsorted(ts, t, side="right") - 1
+        return np.where(k >= 0, values[np.clip(k, 0, len(ts) - 1)], values[0])
+    out = np.interp(t, ts, values)
+    return np.where((t < ts[0] - 1.0) | (t > ts[-1] + 1.0), np.nan, out)
+
+
+def _moving(log: FlightLog) -> NDArray[np.bool_]:
+    """In the air, for logs that do not say: above 1 m or faster than 0.5 m/s."""
+    high = np.nan_to_num(log.altitude, nan=0.0) > 1.0
+    fast = np.nan_to_num(np.hypot(log.velocity[:, 0], log.velocity[:, 1]), nan=0.0) > 0.5
+    return high | fast
+
+
+def write_tlog(path: str | os.PathLike[str], t: Any, xy: Any, velocity: Any, *,
+               power_w: Any = None, voltage_v: float = 22.2, wind: Any = None,
+               armed: Any = None, system_id: int = 1, start_us: int = 1_700_000_000_000_000,
+               lonlat: Any = None) -> None:
+    """Write a MAVLink telemetry log (``.tlog``: each message after its 8-byte
+    big-endian microsecond time) with pymavlink's own encoder, as a ground
+    station records one: HEARTBEAT (armed), SYS_STATUS (voltage, current),
+    BATTERY_STATUS (energy consumed), LOCAL_POSITION_NED, optionally
+    GLOBAL_POSITION_INT (``lonlat``) and WIND. ``xy`` and ``velocity`` are
+    (east, north); ``wind`` the air's velocity (east, north). For tests and
+    benchmarks: flights whose energy model is known."""
+    import struct
+
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    t = np.asarray(t, dtype=float)
+    xy, velocity = np.asarray(xy, dtype=float), np.asarray(velocity, dtype=float)
+    n = len(t)
+    power = np.zeros(n) if power_w is None else np.asarray(power_w, dtype=float)
+    armed = np.ones(n, dtype=bool) if armed is None else np.asarray(armed, dtype=bool)
+    mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=1)
+    used_j = np.concatenate(([0.0], np.cumsum(np.diff(t) * 0.5 * (power[1:] + power[:-1]))))
+    with open(path, "wb") as out:
+        def put(k: int, msg: Any) -> None:
+            out.write(struct.pack(">Q", start_us + int(round(t[k] * 1e6))) + msg.pack(mav))
+
+        for k in range(n):
+            ms = int(round(t[k] * 1000)) & 0xFFFFFFFF
+            if k % 10 == 0:
+                base = 1 | (128 if armed[k] else 0)
+                put(k, mavlink.MAVLink_heartbeat_message(2, 3, base, 0, 4, 3))
+            amps = power[k] / voltage_v
+            put(k, mavlink.MAVLink_sys_status_message(
+                0, 0, 0, 500, int(round(voltage_v * 1000)), int(round(amps * 100)), -1,
+                0, 0, 0, 0, 0, 0))
+            put(k, mavlink.MAVLink_battery_status_message(
+                0, 1, 1, 2500, [int(voltage_v * 1000)] + [65535] * 9, int(round(amps * 100)),
+                int(used_j[k] / 3600.0 / voltage_v * 1000), int(used_j[k] / 100.0), -1))
+            put(k, mavlink.MAVLink_local_position_ned_message(
+                ms, float(xy[k, 1]), float(xy[k, 0]), -10.0 if armed[k] else 0.0,
+                float(velocity[k, 1]), float(velocity[k, 0]), 0.0))
+            if lonlat is not None:
+                put(k, mavlink.MAVLink_global_position_int_message(
+                    ms, int(round(lonlat[k][1] * 1e7)), int(round(lonlat[k][0] * 1e7)), 10_000,
+                    10_000 if armed[k] else 0, int(velocity[k, 1] * 100),
+                    int(velocity[k, 0] * 100), 0, 0))
+            if wind is not None:
+                we, wn = (float(v) for v in np.asarray(wind, dtype=float).reshape(-1, 2)[
+                    min(k, len(np.asarray(wind).reshape(-1, 2)) - 1)])
+                speed = math.hypot(we, wn)
+                direction = math.degrees(math.atan2(-we, -wn)) % 360.0  # where it comes from
+                put(k, mavlink.MAVLink_wind_message(direction, speed, 0.0))

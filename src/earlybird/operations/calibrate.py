@@ -1,0 +1,320 @@
+"""Energy models fitted from flight logs (``earlybird calibrate``).
+
+A log (:mod:`earlybird.io.flightlogs`) is cut into its flights (the spans in
+the air, at least :data:`MIN_FLIGHT_S` long) and each flight into windows of
+``window_s`` seconds. In each window the battery energy used (the logged
+counter, or the integral of V * I) is what both models must explain:
+
+- **linear** (the paper's, Sec. V-A): E = a * (seconds slower than
+  :data:`HOVER_BELOW_MPS`) + b * (metres flown faster), by non-negative
+  least squares over the windows: ``hover_cost`` a and ``distance_cost`` b;
+- **rotary-wing** (Zeng, Xu and Zhang 2019, Eq. (12), as
+  :class:`~earlybird.model.energy.RotaryWingEnergy`): battery power
+  P(V) / efficiency = c1 (1 + 3 V^2 / U^2) + c2 induced(V) + c3 V^3 at the
+  airspeed V = |ground velocity - wind| (the logged wind estimate, else
+  still air), with the tip speed U and the hover induced velocity v0 from the
+  airframe's mass, rotor and air (the preset unless given). The window
+  energies are linear in (c1, c2, c3), fitted by non-negative least squares
+  and mapped back to the model's ``profile_drag``, ``induced_correction``
+  and ``fuselage_drag_ratio``.
+
+Quality: R^2 and the RMS residual over the windows, and each flight's energy
+predicted by a fit that left it out, against what it used (percent error);
+with a single flight, its two halves stand in for flights.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from earlybird.errors import InputError
+from earlybird.io.flightlogs import FlightLog
+from earlybird.model.energy import RotaryWingEnergy
+
+MIN_FLIGHT_S = 30.0
+"""A span in the air shorter than this is not a flight (a hop, a glitch)."""
+HOVER_BELOW_MPS = 1.0
+"""Ground speeds below this count as hovering for the linear model."""
+UNITS = {"Wh": 1.0, "J": 3600.0, "kJ": 3.6}
+"""Energy units the linear profile can be written in (per Wh)."""
+
+
+@dataclass
+class Window:
+    flight: int
+    start_s: float
+    end_s: float
+    used_wh: float
+    hover_s: float
+    metres: float
+    features: NDArray[np.float64]
+    """The rotary-wing model's three features integrated over the window (Wh units)."""
+
+
+@dataclass
+class Calibration:
+    """What :func:`calibrate` fitted, and how well."""
+
+    linear: dict[str, float]
+    """``hover_cost`` (Wh/s) and ``distance_cost`` (Wh/m)."""
+    rotary_wing: dict[str, float] | None
+    fit: dict[str, dict[str, float]]
+    validation: list[dict[str, Any]]
+    flights: list[dict[str, Any]]
+    windows: list[Window] = field(repr=False, default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def to_dict(self, units: str = "Wh") -> dict[str, Any]:
+        scale = UNITS[units]
+        return {
+            "format": "earlybird.energy-profile/1",
+            "units": units,
+            "linear": {"model": "linear", "hover_cost": self.linear["hover_cost"] * scale,
+                       "distance_cost": self.linear["distance_cost"] * scale},
+            "rotary_wing": self.rotary_wing,
+            "fit": self.fit,
+            "validation": self.validation,
+            "flights": self.flights,
+            "notes": self.notes,
+        }
+
+
+def calibrate(logs: list[FlightLog], *, window_s: float = 10.0,
+              airframe: RotaryWingEnergy | None = None) -> Calibration:
+    """Fit both energy models to ``logs`` (module docstring).
+
+    Raises
+    ------
+    InputError
+        When the logs hold no flight, or too little variety to fit (no
+        forward flight, no hover), in one line saying what is missing.
+    """
+    if not window_s > 0:
+        raise InputError(f"--window: must be > 0 s, got {window_s}")
+    frame = airframe or RotaryWingEnergy()
+    flights: list[dict[str, Any]] = []
+    windows: list[Window] = []
+    for log in logs:
+        spans = _flights(log)
+        if not spans:
+            raise InputError(f"{log.source}: no flight in this log (never in the air for "
+                             f"{MIN_FLIGHT_S:g} s)")
+        for lo, hi in spans:
+            k = len(flights)
+            used = log.used_wh
+            flights.append({"log": log.source, "start_s": float(log.t[lo]),
+                            "end_s": float(log.t[hi]),
+                            "used_wh": float(used[hi] - used[lo])})
+            windows += _windows(log, lo, hi, k, window_s, frame)
+    if len(windows) < 3:
+        raise InputError("calibrate: fewer than 3 windows of flight in all: a longer log, "
+                         "or a shorter --window")
+    used = np.array([w.used_wh for w in windows])
+    lin_x = np.array([[w.hover_s, w.metres] for w in windows])
+    if lin_x[:, 1].max() <= 0:
+        raise InputError(f"calibrate: no forward flight (ground speed above "
+                         f"{HOVER_BELOW_MPS:g} m/s) in the logs: distance_cost cannot be fitted")
+    notes = []
+    if lin_x[:, 0].max() <= 0:
+        notes.append("no hover in the logs: hover_cost is fitted from nothing (0)")
+    a, b = _nnls(lin_x, used)
+    rot_x = np.array([w.features for w in windows])
+    coeffs = _nnls(rot_x, used)
+    rotary = _rotary_profile(frame, coeffs, notes)
+    fit = {"linear": _quality(lin_x @ np.array([a, b]), used),
+           "rotary_wing": _quality(rot_x @ coeffs, used)}
+    validation = _validate(windows, lin_x, rot_x, used, flights)
+    for f in flights:
+        f["duration_s"] = f["end_s"] - f["start_s"]
+    return Calibration(linear={"hover_cost": float(a), "distance_cost": float(b)},
+                       rotary_wing=rotary, fit=fit, validation=validation, flights=flights,
+                       windows=windows, notes=notes)
+
+
+def _flights(log: FlightLog) -> list[tuple[int, int]]:
+    """Index spans [lo, hi] of the log in the air for at least MIN_FLIGHT_S."""
+    air = log.in_air.astype(int)
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], air, [0]))))
+    out = []
+    for lo, hi in zip(edges[::2], edges[1::2] - 1, strict=True):
+        if hi > lo and log.t[hi] - log.t[lo] >= MIN_FLIGHT_S:
+            out.append((int(lo), int(hi)))
+    return out
+
+
+def _windows(log: FlightLog, lo: int, hi: int, flight: int, window_s: float,
+             frame: RotaryWingEnergy) -> list[Window]:
+    t = log.t[lo:hi + 1]
+    used = log.used_wh[lo:hi + 1]
+    velocity = np.nan_to_num(log.velocity[lo:hi + 1])
+    wind = np.zeros_like(velocity) if log.wind is None else np.nan_to_num(log.wind[lo:hi + 1])
+    speed = np.hypot(velocity[:, 0], velocity[:, 1])
+    airspeed = np.hypot(velocity[:, 0] - wind[:, 0], velocity[:, 1] - wind[:, 1])
+    feats = _features(frame, airspeed)  # (n, 3) battery watts per unit coefficient
+    dt = np.diff(t)
+    mid_speed = 0.5 * (speed[1:] + speed[:-1])
+    mid_feat = 0.5 * (feats[1:] + feats[:-1])
+    hovering = mid_speed < HOVER_BELOW_MPS
+    out = []
+    edges = np.arange(t[0], t[-1] + 1e-9, window_s)
+    for start in edges[:-1] if len(edges) > 1 else []:
+        end = start + window_s
+        inside = (t[:-1] >= start) & (t[1:] <= end + 1e-9)
+        if not inside.any():
+            continue
+        k0, k1 = np.flatnonzero(inside)[[0, -1]]
+        out.append(Window(
+            flight=flight, start_s=float(t[k0]), end_s=float(t[k1 + 1]),
+            used_wh=float(used[k1 + 1] - used[k0]),
+            hover_s=float(dt[inside & hovering].sum()),
+            metres=float((mid_speed * dt)[inside & ~hovering].sum()),
+            features=(mid_feat[inside] * dt[inside, None]).sum(axis=0) / 3600.0))
+    return out
+
+
+def _features(frame: RotaryWingEnergy, airspeed: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The three terms of Eq. (12) at each airspeed, unscaled: (1 + 3V^2/U^2),
+    induced(V) and V^3 (watts per unit of c1, c2, c3)."""
+    rho, area = frame.air_density, frame.disc_area_m2
+    weight = frame.mass_kg * 9.80665
+    tip = frame.rotor_speed_rad_s * frame.rotor_radius_m
+    v0 = math.sqrt(weight / (2 * rho * area))
+    x = airspeed**2 / (2 * v0**2)
+    induced = np.sqrt(1.0 / (np.sqrt(1 + x**2) + x))
+    return np.column_stack([1 + 3 * airspeed**2 / tip**2, induced, airspeed**3])
+
+
+def _rotary_profile(frame: RotaryWingEnergy, c: NDArray[np.float64],
+                    notes: list[str]) -> dict[str, float] | None:
+    """The fitted (c1, c2, c3) as RotaryWingEnergy parameters (module docstring)."""
+    rho, s, area = frame.air_density, frame.solidity, frame.disc_area_m2
+    omega, radius, eta = frame.rotor_speed_rad_s, frame.rotor_radius_m, frame.efficiency
+    weight = frame.mass_kg * 9.80665
+    p0, pi, d = c * eta
+    if p0 <= 0 or pi <= 0:
+        notes.append("rotary-wing: the logs do not separate profile and induced power (no "
+                     "hover or no forward flight): no rotary-wing profile")
+        return None
+    delta = 8 * p0 / (rho * s * area * omega**3 * radius**3)
+    k = pi * math.sqrt(2 * rho * area) / weight**1.5 - 1.0
+    if k <= 0:
+        notes.append(f"rotary-wing: induced power below the ideal ({1 + k:.3f} of it): "
+                     "induced_correction set to 1e-6; check mass_kg and disc_area_m2")
+        k = 1e-6
+    fitted = replace(frame, profile_drag=float(delta), induced_correction=float(k),
+                     fuselage_drag_ratio=float(2 * d / (rho * s * area)))
+    out = fitted.to_dict()
+    out["fitted_power_w"] = {"profile_p0": float(p0), "induced_pi": float(pi),
+                             "parasite_per_v3": float(d)}
+    return out
+
+
+def _nnls(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+    from scipy.optimize import nnls
+
+    scale = np.where(x.max(axis=0) > 0, x.max(axis=0), 1.0)  # columns of like size
+    coef, _ = nnls(x / scale, y)
+    return coef / scale
+
+
+def _quality(predicted: NDArray[np.float64], used: NDArray[np.float64]) -> dict[str, float]:
+    residual = used - predicted
+    total = float(((used - used.mean()) ** 2).sum())
+    return {"r2": 1.0 - float((residual**2).sum()) / total if total > 0 else 1.0,
+            "rms_wh": float(np.sqrt((residual**2).mean())),
+            "windows": len(used)}
+
+
+def _validate(windows: list[Window], lin_x: NDArray[np.float64], rot_x: NDArray[np.float64],
+              used: NDArray[np.float64], flights: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each flight (or, with one, each half) predicted by a fit without it."""
+    group = np.array([w.flight for w in windows])
+    label = [f"flight {k + 1} ({f['log']})" for k, f in enumerate(flights)]
+    if len(flights) == 1:
+        group = (np.arange(len(windows)) >= len(windows) // 2).astype(int)
+        label = ["first half of the flight", "second half of the flight"]
+    out = []
+    for g in np.unique(group):
+        out_of, kept = group == g, group != g
+        if kept.sum() < 2:
+            continue
+        row: dict[str, Any] = {"left_out": label[int(g)], "used_wh": float(used[out_of].sum())}
+        for name, x in (("linear", lin_x), ("rotary_wing", rot_x)):
+            predicted = float(x[out_of].sum(axis=0) @ _nnls(x[kept], used[kept]))
+            row[f"{name}_wh"] = predicted
+            row[f"{name}_error_pct"] = (100.0 * (predicted - row["used_wh"]) / row["used_wh"]
+                                        if row["used_wh"] > 0 else float("nan"))
+        out.append(row)
+    return out
+
+
+def airframe_from(args: dict[str, Any]) -> RotaryWingEnergy:
+    """The rotary-wing preset with the given physical parameters (mass_kg...)."""
+    known = {f.name for f in fields(RotaryWingEnergy)}
+    chosen = {k: v for k, v in args.items() if k in known and v is not None}
+    try:
+        return RotaryWingEnergy(**chosen)
+    except ValueError as exc:
+        raise InputError(f"calibrate: {exc}") from None
+
+
+def report(cal: Calibration, units: str = "Wh") -> str:
+    """A short text report of a calibration."""
+    scale = UNITS[units]
+    lin, fit = cal.linear, cal.fit
+    total_s = sum(f["duration_s"] for f in cal.flights)
+    lines = [f"flights            {len(cal.flights)} ({total_s / 60:.1f} min in the air, "
+             f"{fit['linear']['windows']} windows)",
+             f"linear             hover_cost {lin['hover_cost'] * scale:.6g} {units}/s, "
+             f"distance_cost {lin['distance_cost'] * scale:.6g} {units}/m "
+             f"(R^2 {fit['linear']['r2']:.3f}, RMS {fit['linear']['rms_wh']:.3g} Wh a window)"]
+    if cal.rotary_wing is not None:
+        rw = cal.rotary_wing
+        lines.append(f"rotary-wing        profile_drag {rw['profile_drag']:.4g}, "
+                     f"induced_correction {rw['induced_correction']:.4g}, "
+                     f"fuselage_drag_ratio {rw['fuselage_drag_ratio']:.4g} (Wh; R^2 "
+                     f"{fit['rotary_wing']['r2']:.3f})")
+    for row in cal.validation:
+        lines.append(f"left out: {row['left_out']}: used {row['used_wh']:.3g} Wh, predicted "
+                     f"{row['linear_wh']:.3g} (linear, {row['linear_error_pct']:+.1f} %), "
+                     f"{row['rotary_wing_wh']:.3g} (rotary-wing, "
+                     f"{row['rotary_wing_error_pct']:+.1f} %)")
+    lines += [f"note: {n}" for n in cal.notes]
+    return "\n".join(lines)
+
+
+def plot(cal: Calibration, path: str) -> None:
+    """Measured against predicted power, window by window, over time."""
+    from earlybird.plotting._figure import new_figure, save_figure
+
+    fig = new_figure(figsize=(10, 4))
+    ax = fig.add_subplot()
+    offset = 0.0
+    a, b = cal.linear["hover_cost"], cal.linear["distance_cost"]
+    rot = None
+    if cal.rotary_wing is not None:
+        p = cal.rotary_wing["fitted_power_w"]
+        eta = cal.rotary_wing["efficiency"]
+        rot = np.array([p["profile_p0"], p["induced_pi"], p["parasite_per_v3"]]) / eta
+    for k in sorted({w.flight for w in cal.windows}):
+        ws = [w for w in cal.windows if w.flight == k]
+        t = np.array([0.5 * (w.start_s + w.end_s) for w in ws]) - ws[0].start_s + offset
+        span = np.array([max(w.end_s - w.start_s, 1e-9) for w in ws]) / 3600.0
+        ax.plot(t, [w.used_wh for w in ws] / span, color="black", lw=1,
+                label="measured" if k == 0 else None)
+        ax.plot(t, [a * w.hover_s + b * w.metres for w in ws] / span, color="tab:blue", lw=1,
+                label="linear" if k == 0 else None)
+        if rot is not None:
+            ax.plot(t, [w.features @ rot for w in ws] / span, color="tab:orange", lw=1,
+                    label="rotary-wing" if k == 0 else None)
+        offset = t[-1] + 30.0
+    ax.set_xlabel("time in the air (s, flights end to end)")
+    ax.set_ylabel("battery power (W)")
+    ax.legend()
+    fig.tight_layout()
+    save_figure(fig, path)
