@@ -172,7 +172,7 @@ def _read_ulog(path: Any, source: str) -> FlightLog:
         status = topic("vehicle_status")
         armed = (_at(t, secs(status), (status["arming_state"] == 2).astype(float), "previous")
                  > 0.5) if status is not None else np.ones(len(t), dtype=bool)
-        out.in_air = armed & _moving(out)
+        out.in_air = armed & _moving(out, armed)
     return out
 
 
@@ -180,45 +180,38 @@ def _read_ulog(path: Any, source: str) -> FlightLog:
 
 
 def _read_tlog(path: Any, source: str) -> FlightLog:
-    from pymavlink import mavutil
-
     kinds = ["SYS_STATUS", "BATTERY_STATUS", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT",
              "HEARTBEAT", "WIND", "EXTENDED_SYS_STATE"]
-    log = mavutil.mavlink_connection(str(path), dialect="ardupilotmega")
-    rows: dict[str, list[tuple[float, Any]]] = {k: [] for k in kinds}
-    system_id = None
-    while True:
-        msg = log.recv_match(type=kinds)
-        if msg is None:
-            break
-        kind = msg.get_type()
-        if msg.get_srcComponent() not in (1, 0) and kind != "HEARTBEAT":
-            continue  # the autopilot's messages, not a camera's or a gimbal's
-        if kind == "HEARTBEAT":
-            if msg.type in (6, 18):  # a ground station or an onboard computer
-                continue
-            system_id = system_id if system_id is not None else msg.get_srcSystem()
-        rows[kind].append((float(getattr(msg, "_timestamp", 0.0)), msg))
-    log.close()
-    clocks = [t for k in ("SYS_STATUS", "BATTERY_STATUS", "LOCAL_POSITION_NED",
-                          "GLOBAL_POSITION_INT") for t, _ in rows[k]]
-    if not clocks:
+    frames = _tlog_messages(path, kinds)
+    beats = frames["HEARTBEAT"]
+    vehicle = ~np.isin(beats["type"], (6, 18))  # not a ground station, an onboard computer
+    system_id = int(beats["_sysid"][vehicle][0]) if vehicle.any() else None
+    rows: dict[str, dict[str, NDArray[Any]]] = {}
+    for kind, table in frames.items():  # the autopilot's, not a camera's or a gimbal's
+        keep = np.isin(table["_compid"], (0, 1)) if kind != "HEARTBEAT" else vehicle
+        if system_id is not None:
+            keep &= table["_sysid"] == system_id
+        rows[kind] = {k: v[keep] for k, v in table.items()}
+    clocks = np.concatenate([rows[k]["_t"] for k in ("SYS_STATUS", "BATTERY_STATUS",
+                                                     "LOCAL_POSITION_NED",
+                                                     "GLOBAL_POSITION_INT")])
+    if not len(clocks):
         return _empty(source, "tlog")
-    origin = min(clocks)
-    t = np.unique(np.asarray(clocks) - origin)
+    origin = float(clocks.min())
+    t = np.unique(clocks - origin)
     out = _empty(source, "tlog", t)
     out.system_id = system_id
 
     def series(kind: str, *fields: str) -> tuple[NDArray[np.float64], list[NDArray[Any]]]:
-        times = np.array([tm - origin for tm, _ in rows[kind]])
-        return times, [np.array([float(getattr(m, f)) for _, m in rows[kind]]) for f in fields]
+        table = rows[kind]
+        return table["_t"] - origin, [table[f].astype(float) for f in fields]
 
-    if rows["LOCAL_POSITION_NED"]:
+    if len(rows["LOCAL_POSITION_NED"]["_t"]):
         tl, (x, y, z, vx, vy) = series("LOCAL_POSITION_NED", "x", "y", "z", "vx", "vy")
         out.xy = np.column_stack([_at(t, tl, y), _at(t, tl, x)])
         out.velocity = np.column_stack([_at(t, tl, vy), _at(t, tl, vx)])
         out.altitude = _at(t, tl, -(z - z[0]))
-    if rows["GLOBAL_POSITION_INT"]:
+    if len(rows["GLOBAL_POSITION_INT"]["_t"]):
         tg, (lat, lon, rel, vx, vy) = series("GLOBAL_POSITION_INT", "lat", "lon",
                                              "relative_alt", "vx", "vy")
         ok = (lat != 0) | (lon != 0)
@@ -232,33 +225,115 @@ def _read_tlog(path: Any, source: str) -> FlightLog:
                                           (out.lonlat[:, 1] - lat0) * 110_574.0])
                 out.velocity = np.column_stack([_at(t, tg, vy / 100.0), _at(t, tg, vx / 100.0)])
                 out.altitude = _at(t, tg, rel / 1000.0)
-    if rows["SYS_STATUS"]:
+    if len(rows["SYS_STATUS"]["_t"]):
         ts, (mv, ca) = series("SYS_STATUS", "voltage_battery", "current_battery")
         good = (ca >= 0) & (mv > 0) & (mv < 65535)
         if good.any():
             out.power_w = _at(t, ts[good], mv[good] / 1000.0 * ca[good] / 100.0)
-    if rows["BATTERY_STATUS"]:
+    if len(rows["BATTERY_STATUS"]["_t"]):
         tb, (hj, mah) = series("BATTERY_STATUS", "energy_consumed", "current_consumed")
         if np.any(hj > 0):
             out.energy_wh = _at(t, tb, (hj - hj[0]) * 100.0 / 3600.0)
-        elif np.any(mah > 0) and out.power_w is not None and rows["SYS_STATUS"]:
+        elif np.any(mah > 0) and out.power_w is not None and len(rows["SYS_STATUS"]["_t"]):
             _, (mv,) = series("SYS_STATUS", "voltage_battery")
             volts = float(np.median(mv[(mv > 0) & (mv < 65535)])) / 1000.0
             out.energy_wh = _at(t, tb, (mah - mah[0]) * volts / 1000.0)
-    if rows["WIND"]:
+    if len(rows["WIND"]["_t"]):
         tw, (direction, speed) = series("WIND", "direction", "speed")
         rad = np.radians(direction)  # where it blows from, clockwise from north
         out.wind = np.column_stack([_at(t, tw, -speed * np.sin(rad)),
                                     _at(t, tw, -speed * np.cos(rad))])
-    if rows["EXTENDED_SYS_STATE"]:
+    if len(rows["EXTENDED_SYS_STATE"]["_t"]):
         te, (landed,) = series("EXTENDED_SYS_STATE", "landed_state")
         out.in_air = _at(t, te, (landed >= 2).astype(float), "previous") > 0.5
     else:
         armed = np.ones(len(t), dtype=bool)
-        if rows["HEARTBEAT"]:
+        if len(rows["HEARTBEAT"]["_t"]):
             th, (mode,) = series("HEARTBEAT", "base_mode")
             armed = _at(t, th, ((mode.astype(int) & 128) > 0).astype(float), "previous") > 0.5
-        out.in_air = armed & _moving(out)
+        out.in_air = armed & _moving(out, armed)
+    return out
+
+
+_NUMPY = {"B": "u1", "b": "i1", "H": "<u2", "h": "<i2", "I": "<u4", "i": "<i4", "Q": "<u8",
+          "q": "<i8", "f": "<f4", "d": "<f8", "c": "S1", "s": "S1"}
+
+
+def _tlog_messages(path: Any, kinds: list[str]) -> dict[str, dict[str, NDArray[Any]]]:
+    """The messages of ``kinds`` in a telemetry log, as columns per field plus
+    ``_t`` (s), ``_sysid`` and ``_compid``.
+
+    A ``.tlog`` is each MAVLink frame after its 8-byte big-endian time (us).
+    The frames are walked by their headers (MAVLink 1 and 2, signed or not);
+    the payloads of the kinds asked for are decoded all at once with numpy,
+    field by field as pymavlink's definitions (ardupilotmega, which includes
+    common) lay them out, MAVLink 2's truncated zeros restored. Frames are
+    not CRC-checked: a ground station records those it accepted.
+    """
+    import re
+
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    classes = {getattr(mavlink, f"MAVLINK_MSG_ID_{k}"): mavlink.mavlink_map[
+        getattr(mavlink, f"MAVLINK_MSG_ID_{k}")] for k in kinds}
+    data = Path(path).read_bytes()
+    where: dict[int, list[int]] = {m: [] for m in classes}
+    heads: dict[int, list[int]] = {m: [] for m in classes}
+    i, end = 0, len(data)
+    while i + 8 + 8 <= end:
+        magic = data[i + 8]
+        if magic == 0xFD:
+            length, flags = data[i + 9], data[i + 10]
+            msgid = data[i + 15] | data[i + 16] << 8 | data[i + 17] << 16
+            head, size = 10, 12 + length + (13 if flags & 1 else 0)
+        elif magic == 0xFE:
+            length, msgid, head, size = data[i + 9], data[i + 13], 6, 8 + data[i + 9]
+        else:  # not a frame: resynchronise on the next byte
+            i += 1
+            continue
+        if i + 8 + size > end:
+            break
+        if msgid in where:
+            where[msgid].append(i)
+            heads[msgid].append(head)
+        i += 8 + size
+    buffer = np.frombuffer(data, dtype=np.uint8)
+    out: dict[str, dict[str, NDArray[Any]]] = {}
+    for msgid, cls in classes.items():
+        starts = np.asarray(where[msgid], dtype=np.int64)
+        fmt = cls.unpacker.format
+        codes = re.findall(r"(\d*)([a-zA-Z])", fmt.lstrip("<"))
+        fields = []
+        for name, (count, code) in zip(cls.ordered_fieldnames, codes, strict=True):
+            base = _NUMPY[code]
+            fields.append((name, base, (int(count),)) if count and code not in "cs"
+                          else (name, f"S{count or 1}" if code in "cs" else base))
+        dtype = np.dtype(fields)
+        table: dict[str, NDArray[Any]] = {}
+        if len(starts):
+            stamp = buffer[starts[:, None] + np.arange(8)].astype(np.uint64)
+            shifts = (np.arange(7, -1, -1) * 8).astype(np.uint64)
+            table["_t"] = (stamp << shifts).sum(axis=1).astype(float) / 1e6
+            v2 = buffer[starts + 8] == 0xFD
+            offset = np.where(v2, 5, 3)
+            table["_sysid"] = buffer[starts + 8 + offset].astype(int)
+            table["_compid"] = buffer[starts + 9 + offset].astype(int)
+            lengths = buffer[starts + 9].astype(int)
+            payload_at = starts + 8 + np.asarray(heads[msgid])
+            full = np.zeros((len(starts), dtype.itemsize), dtype=np.uint8)
+            columns = np.arange(dtype.itemsize)
+            take = columns[None, :] < lengths[:, None]
+            index = np.minimum(payload_at[:, None] + columns[None, :], len(buffer) - 1)
+            full[take] = buffer[index][take]
+            records = full.view(dtype).reshape(-1)
+            for name in cls.ordered_fieldnames:
+                table[name] = records[name]
+        else:
+            table["_t"] = np.zeros(0)
+            table["_sysid"] = table["_compid"] = np.zeros(0, dtype=int)
+            for name in cls.ordered_fieldnames:
+                table[name] = np.zeros(0)
+        out[cls.msgname] = table
     return out
 
 
@@ -289,9 +364,16 @@ def _at(t: NDArray[np.float64], ts: NDArray[np.float64], values: Any,
     return np.where((t < ts[0] - 1.0) | (t > ts[-1] + 1.0), np.nan, out)
 
 
-def _moving(log: FlightLog) -> NDArray[np.bool_]:
-    """In the air, for logs that do not say: above 1 m or faster than 0.5 m/s."""
-    high = np.nan_to_num(log.altitude, nan=0.0) > 1.0
+def _moving(log: FlightLog, armed: NDArray[np.bool_] | None = None) -> NDArray[np.bool_]:
+    """In the air, for logs that do not say: more than 1 m above the ground
+    (the height while disarmed, else the lowest) or faster than 0.5 m/s."""
+    height = log.altitude
+    ground = 0.0
+    if np.isfinite(height).any():
+        resting = np.isfinite(height) & (~armed if armed is not None else False)
+        ground = float(np.median(height[resting])) if np.any(resting) else float(
+            np.nanmin(height))
+    high = np.nan_to_num(height - ground, nan=0.0) > 1.0
     fast = np.nan_to_num(np.hypot(log.velocity[:, 0], log.velocity[:, 1]), nan=0.0) > 0.5
     return high | fast
 
@@ -299,14 +381,15 @@ def _moving(log: FlightLog) -> NDArray[np.bool_]:
 def write_tlog(path: str | os.PathLike[str], t: Any, xy: Any, velocity: Any, *,
                power_w: Any = None, voltage_v: float = 22.2, wind: Any = None,
                armed: Any = None, system_id: int = 1, start_us: int = 1_700_000_000_000_000,
-               lonlat: Any = None) -> None:
+               lonlat: Any = None, battery: bool = True, position: bool = True) -> None:
     """Write a MAVLink telemetry log (``.tlog``: each message after its 8-byte
     big-endian microsecond time) with pymavlink's own encoder, as a ground
     station records one: HEARTBEAT (armed), SYS_STATUS (voltage, current),
     BATTERY_STATUS (energy consumed), LOCAL_POSITION_NED, optionally
     GLOBAL_POSITION_INT (``lonlat``) and WIND. ``xy`` and ``velocity`` are
-    (east, north); ``wind`` the air's velocity (east, north). For tests and
-    benchmarks: flights whose energy model is known."""
+    (east, north); ``wind`` the air's velocity (east, north). ``battery`` and
+    ``position`` False leave those messages out. For tests and benchmarks:
+    flights whose energy model is known."""
     import struct
 
     from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -328,15 +411,18 @@ def write_tlog(path: str | os.PathLike[str], t: Any, xy: Any, velocity: Any, *,
                 base = 1 | (128 if armed[k] else 0)
                 put(k, mavlink.MAVLink_heartbeat_message(2, 3, base, 0, 4, 3))
             amps = power[k] / voltage_v
-            put(k, mavlink.MAVLink_sys_status_message(
-                0, 0, 0, 500, int(round(voltage_v * 1000)), int(round(amps * 100)), -1,
-                0, 0, 0, 0, 0, 0))
-            put(k, mavlink.MAVLink_battery_status_message(
-                0, 1, 1, 2500, [int(voltage_v * 1000)] + [65535] * 9, int(round(amps * 100)),
-                int(used_j[k] / 3600.0 / voltage_v * 1000), int(used_j[k] / 100.0), -1))
-            put(k, mavlink.MAVLink_local_position_ned_message(
-                ms, float(xy[k, 1]), float(xy[k, 0]), -10.0 if armed[k] else 0.0,
-                float(velocity[k, 1]), float(velocity[k, 0]), 0.0))
+            if battery:
+                put(k, mavlink.MAVLink_sys_status_message(
+                    0, 0, 0, 500, int(round(voltage_v * 1000)), int(round(amps * 100)), -1,
+                    0, 0, 0, 0, 0, 0))
+                put(k, mavlink.MAVLink_battery_status_message(
+                    0, 1, 1, 2500, [int(voltage_v * 1000)] + [65535] * 9,
+                    int(round(amps * 100)), int(used_j[k] / 3600.0 / voltage_v * 1000),
+                    int(used_j[k] / 100.0), -1))
+            if position:
+                put(k, mavlink.MAVLink_local_position_ned_message(
+                    ms, float(xy[k, 1]), float(xy[k, 0]), -10.0 if armed[k] else 0.0,
+                    float(velocity[k, 1]), float(velocity[k, 0]), 0.0))
             if lonlat is not None:
                 put(k, mavlink.MAVLink_global_position_int_message(
                     ms, int(round(lonlat[k][1] * 1e7)), int(round(lonlat[k][0] * 1e7)), 10_000,

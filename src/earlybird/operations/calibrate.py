@@ -62,7 +62,7 @@ class Calibration:
 
     linear: dict[str, float]
     """``hover_cost`` (Wh/s) and ``distance_cost`` (Wh/m)."""
-    rotary_wing: dict[str, float] | None
+    rotary_wing: dict[str, Any] | None
     fit: dict[str, dict[str, float]]
     validation: list[dict[str, Any]]
     flights: list[dict[str, Any]]
@@ -190,7 +190,7 @@ def _features(frame: RotaryWingEnergy, airspeed: NDArray[np.float64]) -> NDArray
 
 
 def _rotary_profile(frame: RotaryWingEnergy, c: NDArray[np.float64],
-                    notes: list[str]) -> dict[str, float] | None:
+                    notes: list[str]) -> dict[str, Any] | None:
     """The fitted (c1, c2, c3) as RotaryWingEnergy parameters (module docstring)."""
     rho, s, area = frame.air_density, frame.solidity, frame.disc_area_m2
     omega, radius, eta = frame.rotor_speed_rad_s, frame.rotor_radius_m, frame.efficiency

@@ -49,9 +49,9 @@ def events_from_logs(scenario: Scenario, plan: Plan, paths: Sequence[str], round
             raise InputError(f"{name}: must be > 0 m, got {value}")
     named = dict(named or {})
     ids = {d.id: u for u, d in enumerate(scenario.drones)}
-    for path, drone in named.items():
-        if drone not in ids:
-            raise InputError(f"--drone: unknown drone {short(drone)} (for {path})")
+    for path, drone_id in named.items():
+        if drone_id not in ids:
+            raise InputError(f"--drone: unknown drone {short(drone_id)} (for {path})")
     logs = [read_log(p, need_battery=False) for p in paths]
     owner: dict[int, FlightLog] = {}
     for path, log in zip(paths, logs, strict=True):
@@ -71,7 +71,7 @@ def events_from_logs(scenario: Scenario, plan: Plan, paths: Sequence[str], round
     for u in sorted(owner):
         log, drone = owner[u], scenario.drones[u]
         xy = _planar(scenario, u, log)
-        span = _flight_span(log)
+        span = np.arange(len(log.t))  # the round's log is its flight
         planned = list(plan.tours[u][round_ - 1]) if round_ - 1 < len(plan.tours[u]) else []
         inspected = _inspected(scenario, planned, log.t[span], xy[span], inspect_radius)
         event: dict[str, Any] = {"type": "flown", "drone": drone.id, "round": round_,
@@ -105,14 +105,6 @@ def _planar(scenario: Scenario, u: int, log: FlightLog) -> NDArray[np.float64]:
         raise InputError(f"{log.source}: the log has no position")
     start = log.xy[np.flatnonzero(np.isfinite(log.xy[:, 0]))[0]]
     return log.xy - start + np.asarray(scenario.drones[u].depot)
-
-
-def _flight_span(log: FlightLog) -> NDArray[np.intp]:
-    """Indices from the first to the last sample in the air (all if none is)."""
-    air = np.flatnonzero(log.in_air)
-    if not len(air):
-        return np.arange(len(log.t))
-    return np.arange(air[0], air[-1] + 1)
 
 
 def _inspected(scenario: Scenario, planned: list[int], t: NDArray[np.float64],
