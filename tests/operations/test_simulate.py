@@ -141,3 +141,22 @@ def test_ctrl_c_summarises_the_seeds_done(tmp_path):
     assert "interrupted: the" in err
     runs = json.loads((tmp_path / "sim.json").read_text())["runs"]
     assert 2 <= len(runs) < 1000 and len(runs) % 2 == 0
+
+
+def test_wind_plans_that_ignore_it_crash_and_an_ensemble_holds():
+    from earlybird.operations.simulate import Faults, simulate_mission
+
+    s = generate_scenario("fig1", seed=1, targets=60, drones=3, rounds=4, wind=(5.0, 250.0))
+    faults = Faults(wind_error_mps=2.0, gust_mps=2.0)
+    runs = {pw: simulate_mission(s, faults, "static", seed=1, plan_wind=pw)
+            for pw in ("ignore", "forecast", "ensemble")}
+    assert runs["ignore"].crashes > 0  # still-air flights do not come back
+    assert runs["ensemble"].crashes == 0 and runs["ensemble"].aborted == 0
+    assert runs["ensemble"].weighted_coverage > runs["ignore"].weighted_coverage
+    # same seed, same faults: the same mission
+    again = simulate_mission(s, faults, "static", seed=1, plan_wind="ensemble")
+    assert again.to_dict() == runs["ensemble"].to_dict()
+    with pytest.raises(ValueError, match="wind_error_mps: must be >= 0"):
+        Faults(wind_error_mps=-1.0)
+    with pytest.raises(ValueError, match="plan_wind: must be one of"):
+        simulate_mission(s, faults, "static", plan_wind="guess")

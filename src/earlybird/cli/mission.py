@@ -56,13 +56,18 @@ def add_commands(sub: Any) -> None:
     _scenario_arg(sim)
     sim.add_argument("--faults", required=True, metavar="FAULTS.toml",
                      help="loss_per_flight, energy_sigma, inspection_failure, "
-                          "new_targets_per_hour, new_target_value, reserve (all default 0)")
+                          "new_targets_per_hour, new_target_value, reserve, wind_error_mps, "
+                          "gust_mps (all default 0)")
     sim.add_argument("--policy", default="static,replan",
                      help="static, replan or both, comma-separated (default both)")
     sim.add_argument("--seeds", type=int, default=10, metavar="K")
     sim.add_argument("-a", "--algorithm", default="ils", choices=sorted(SOLVERS))
     sim.add_argument("--time-limit", type=_seconds, default=1.0, metavar="S",
                      help="per plan and replan (default 1)")
+    sim.add_argument("--plan-wind", choices=["ignore", "forecast", "ensemble"],
+                     default="forecast", help="what plans know of the wind: still air, the "
+                     "scenario's forecast (default), or its nominal wind plus eight members "
+                     "at wind_error_mps")
     sim.add_argument("--plot", metavar="PNG", help="coverage per round and W(N) per policy")
     sim.add_argument("--json", metavar="OUT", help="every run and the summary as JSON")
 
@@ -130,7 +135,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         with graceful_interrupt():
             for seed in range(1, args.seeds + 1):
                 runs = [simulate_mission(scenario, faults, policy, seed, method=args.algorithm,
-                                         time_limit=args.time_limit) for policy in policies]
+                                         time_limit=args.time_limit, plan_wind=args.plan_wind)
+                        for policy in policies]
                 if interrupted():  # a mission cut short by Ctrl-C is not a mission
                     raise KeyboardInterrupt
                 outcomes += runs  # both policies of a seed, or neither: paired

@@ -89,7 +89,8 @@ def _simulate_task(task: dict[str, Any], record: dict[str, Any]) -> dict[str, An
         outcome = simulate_mission(
             scenario, Faults(**algorithm.get("faults", {})), algorithm["policy"],
             seed=task["seed"], method=algorithm.get("solver", "ils"),
-            time_limit=algorithm.get("time_limit"))
+            time_limit=algorithm.get("time_limit"),
+            plan_wind=algorithm.get("plan_wind", "forecast"))
         record["runtime_s"] = time.perf_counter() - start
         record.update(status="simulated", metrics=outcome.to_dict())
     except Exception as exc:  # noqa: BLE001 - recorded, retried on request

@@ -28,6 +28,21 @@ The faults (all optional, default 0; :class:`Faults`):
     The share of every battery kept in reserve: flights are planned to use
     at most (1 - reserve) of it (``--reserve`` of ``earlybird replan``), and
     the turn-back rule above keeps it.
+``wind_error_mps``
+    The true wind of each round is the forecast's nominal wind (the
+    scenario's ``wind``; still air without one) plus a vector of this size
+    in a uniformly random direction, drawn per round; every flight's
+    energy comes from the true wind (formats.md, "Optional keys: wind").
+``gust_mps``
+    On each leg, a further vector of uniformly random size up to this and
+    random direction.
+
+What the plans know of the wind (``plan_wind`` of :func:`simulate_mission`,
+``--plan-wind``): ``ignore`` plans in still air, ``forecast`` (the default)
+for the scenario's forecast as it is, ``ensemble`` for its nominal wind plus
+an ensemble of eight members, the nominal plus ``wind_error_mps`` every
+45 degrees. The drone's turn-back check uses its plan's energies (the
+forecast's nominal wind, or still air when the plan ignores it).
 
 Policies: ``static`` flies the first plan as it is (missed targets are
 lost, new ones never flown); ``replan`` calls :func:`earlybird.operations.replan.replan`
@@ -35,7 +50,7 @@ lost, new ones never flown); ``replan`` calls :func:`earlybird.operations.replan
 happened. Both policies meet the same faults: every random draw is keyed by
 (seed, round, drone) or (seed, target), and the arrivals are drawn once per
 seed. The energy model must be linear in hover time and metres (every leg's
-energy is then known).
+energy is then known), or have a form in wind.
 """
 
 from __future__ import annotations
@@ -54,6 +69,8 @@ from earlybird.model.scenario import Scenario, Target
 from earlybird.validate import is_finite_number
 
 POLICIES = ("static", "replan")
+PLAN_WIND = ("ignore", "forecast", "ensemble")
+"""What plans know of the wind (module docstring)."""
 
 
 MAX_NEW_TARGETS_PER_HOUR = 1000.0
@@ -69,6 +86,8 @@ class Faults:
     new_targets_per_hour: float = 0.0
     new_target_value: float = 1.0
     reserve: float = 0.0
+    wind_error_mps: float = 0.0
+    gust_mps: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -79,7 +98,8 @@ class Faults:
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name}: a probability must be in [0, 1], got "
                                  f"{short(getattr(self, name))}")
-        for name in ("energy_sigma", "new_targets_per_hour", "new_target_value"):
+        for name in ("energy_sigma", "new_targets_per_hour", "new_target_value",
+                     "wind_error_mps", "gust_mps"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must be >= 0, got {short(getattr(self, name))}")
         if self.new_targets_per_hour > MAX_NEW_TARGETS_PER_HOUR:
@@ -137,14 +157,21 @@ def _key(text: str) -> int:
 
 
 def simulate_mission(scenario: Scenario, faults: Faults, policy: str, seed: int = 0, *,
-                     method: str = "ils", time_limit: float | None = None) -> Outcome:
-    """Fly ``scenario`` round by round under ``faults`` with ``policy`` (module docstring)."""
+                     method: str = "ils", time_limit: float | None = None,
+                     plan_wind: str = "forecast") -> Outcome:
+    """Fly ``scenario`` round by round under ``faults`` with ``policy``, plans
+    knowing ``plan_wind`` of the wind (module docstring)."""
     from earlybird.operations.planning import with_reserve
     from earlybird.operations.replan import Events, replan
     from earlybird.solvers import solve
 
     if policy not in POLICIES:
         raise ValueError(f"policy: must be one of {', '.join(POLICIES)}, got {short(policy)}")
+    if plan_wind not in PLAN_WIND:
+        raise ValueError(f"plan_wind: must be one of {', '.join(PLAN_WIND)}, got "
+                         f"{short(plan_wind)}")
+    world = scenario.wind  # the forecast the true wind departs from
+    scenario = _planning_view(scenario, faults, plan_wind)
     a, b = linear_form(scenario)
     n_rounds = scenario.rounds
     first = solve(with_reserve(scenario, faults.reserve), method, seed=seed,
@@ -165,6 +192,7 @@ def simulate_mission(scenario: Scenario, faults: Faults, policy: str, seed: int 
         events: list[dict[str, Any]] = []
         round_end = clock
         legs = current.legs
+        true_wind = _true_wind(world, n - 1, faults, seed)
         for u, drone in enumerate(current.drones):
             planned = list(plan.tours[u][n - 1]) if n - 1 < len(plan.tours[u]) else []
             if drone.id in lost or not planned:
@@ -178,16 +206,18 @@ def simulate_mission(scenario: Scenario, faults: Faults, policy: str, seed: int 
             budget = drone.battery * (1.0 - faults.reserve)
             used, position, seconds, done = 0.0, depot, 0.0, []
             turned_back = crashed = False
+            fly = _Flight(current, u, n - 1, a[u], b[u], true_wind,
+                          np.random.default_rng([seed, 5, n, _key(drone.id)]), faults.gust_mps)
             for j, t in enumerate(planned):
                 if j >= prefix:
                     break  # lost on the way
-                out, home = float(legs.between(position, t)), float(legs.between(t, depot))
+                out = float(legs.between(position, t))
                 hover = float(current.hover_s[t])
-                planned_need = a[u] * hover + b[u] * (out + home)
+                planned_need = fly.planned(position, t, hover) + fly.planned(t, depot, 0.0)
                 if used + planned_need > budget + 1e-9:
                     turned_back = True
                     break
-                used += factor * (a[u] * hover + b[u] * out)
+                used += factor * fly.true(position, t, hover)
                 seconds += out / drone.speed_mps + hover
                 if used > drone.battery:
                     crashed = True
@@ -201,7 +231,7 @@ def simulate_mission(scenario: Scenario, faults: Faults, policy: str, seed: int 
                 position = t
             if not crashed and not (lose and prefix < len(planned)):
                 back = float(legs.between(position, depot))
-                used += factor * b[u] * back
+                used += factor * fly.true(position, depot, 0.0)
                 seconds += back / drone.speed_mps
                 crashed = bool(used > drone.battery)
             lost_now = crashed or (lose and prefix < len(planned))
@@ -245,6 +275,85 @@ def simulate_mission(scenario: Scenario, faults: Faults, policy: str, seed: int 
     outcome.inspected = metrics.total_coverage
     outcome.targets = final.num_targets
     return outcome
+
+
+def _planning_view(scenario: Scenario, faults: Faults, plan_wind: str) -> Scenario:
+    """The scenario the plans are made for (module docstring: ``plan_wind``)."""
+    from earlybird.model.wind import RoundWind, Wind, WindVector
+
+    if plan_wind == "forecast" or (plan_wind == "ignore" and scenario.wind is None):
+        return scenario
+    if plan_wind == "ignore":
+        return replace(scenario, wind=None)
+    base = scenario.wind or Wind()
+    error = faults.wind_error_mps
+
+    def spread(forecast: RoundWind) -> RoundWind:
+        w = np.array(forecast.nominal.velocity)
+        members = []
+        for k in range(8 if error > 0 else 0):
+            angle = math.radians(45.0 * k)
+            v = w + error * np.array([math.sin(angle), math.cos(angle)])
+            speed = float(np.hypot(*v))
+            members.append(WindVector(speed, float(math.degrees(math.atan2(-v[0], -v[1]))
+                                                   % 360.0) if speed > 0 else 0.0))
+        return RoundWind(forecast.nominal, tuple(members))
+
+    by_round = None if base.by_round is None else tuple(spread(r) for r in base.by_round)
+    return replace(scenario, wind=Wind(spread(base.nominal), by_round))
+
+
+def _true_wind(world: Any, round_index: int, faults: Faults, seed: int) -> np.ndarray:
+    """The air's true velocity in a round: the forecast's nominal wind plus
+    ``wind_error_mps`` in a random direction (module docstring)."""
+    nominal = np.zeros(2) if world is None else np.array(world.at(round_index).nominal.velocity)
+    if faults.wind_error_mps <= 0:
+        return nominal
+    angle = np.random.default_rng([seed, 4, round_index]).uniform(0, 2 * math.pi)
+    return nominal + faults.wind_error_mps * np.array([math.sin(angle), math.cos(angle)])
+
+
+class _Flight:
+    """Energies of one simulated flight: what its plan expects (the planning
+    scenario: its forecast's nominal wind, or still air) and what it really
+    uses (the true wind, gusts per leg)."""
+
+    def __init__(self, scenario: Scenario, u: int, round_index: int, a: float, b: float,
+                 wind: np.ndarray, rng: np.random.Generator, gust: float) -> None:
+        self.scenario, self.u, self.a, self.b = scenario, u, a, b
+        self.wind, self.rng, self.gust = wind, rng, gust
+        self.key = None
+        if scenario.windy:
+            costs = scenario.wind_costs
+            self.key = int(costs.keys[u, min(round_index, scenario.rounds - 1)])
+            self.nominal = costs.member_matrices(self.key)[0]
+            self.nominal_hover = float(costs.hover_rates(self.key)[0])
+        self.calm = not np.any(wind) and gust <= 0
+
+    def planned(self, p: int, q: int, hover: float) -> float:
+        if self.key is None:
+            return self.a * hover + self.b * float(self.scenario.legs.between(p, q))
+        return self.nominal_hover * hover + float(self.nominal[p, q])
+
+    def true(self, p: int, q: int, hover: float) -> float:
+        """The energy really used flying p -> q and then hovering ``hover`` s."""
+        if self.calm:
+            return self.a * hover + self.b * float(self.scenario.legs.between(p, q))
+        w = self.wind
+        if self.gust > 0:
+            size, angle = self.rng.uniform(0, self.gust), self.rng.uniform(0, 2 * math.pi)
+            w = w + size * np.array([math.sin(angle), math.cos(angle)])
+        from earlybird.model.wind import air_metres
+
+        energy, drone = self.scenario.energy, self.scenario.drones[self.u]
+        pieces = np.diff(self.scenario.legs.path(p, q), axis=0)
+        airspeed, length = air_metres(pieces, drone.speed_mps, w[None, :])
+        metre = getattr(energy, "ground_metre_rate", None)
+        hover_rate = getattr(energy, "hover_rate", None)
+        if metre is None or hover_rate is None:
+            raise ValueError(f"energy.model: {energy.name!r} has no form in wind")
+        legs = float((np.asarray(metre(airspeed[0], drone)) * length).sum())
+        return float(hover_rate(float(np.hypot(*w)), drone)) * hover + legs
 
 
 def _arrivals(scenario: Scenario, faults: Faults, seed: int
