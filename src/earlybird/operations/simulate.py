@@ -438,9 +438,16 @@ def save_simulation_figure(summary: dict[str, dict[str, Any]], path: str | os.Pa
     colours = ["0.6" if "static" in name else "#1f77b4" for name in names]
     right.bar(names, means, yerr=spread, capsize=6, color=colours)
     right.set_ylabel("W(N): mean and standard deviation")
+    if len(names) > 3:  # long run names side by side: slanted, not overlapping
+        right.tick_params(axis="x", labelrotation=25)
+        for tick in right.get_xticklabels():
+            tick.set_horizontalalignment("right")
     for x, m in enumerate(means):
         right.annotate(f"{m:.0f}", (x, m), ha="center", va="bottom", fontsize=9,
                        xytext=(0, 4), textcoords="offset points")
-    fig.suptitle(title or "simulated missions under faults")
+    import textwrap
+
+    fig.suptitle("\n".join(textwrap.wrap(title or "simulated missions under faults", 110)),
+                 fontsize=10)
     fig.tight_layout()
     save_figure(fig, path)
