@@ -122,8 +122,8 @@ def test_a_log_without_battery_or_position_says_what_is_missing(tmp_path, capsys
 
 
 def test_unknown_and_corrupt_logs_are_one_line(tmp_path, capsys):
-    (tmp_path / "a.bin").write_bytes(b"\x00" * 100)
-    assert main(["calibrate", str(tmp_path / "a.bin")]) == 2
+    (tmp_path / "a.log").write_bytes(b"\x00" * 100)
+    assert main(["calibrate", str(tmp_path / "a.log")]) == 2
     assert "not a known flight log" in capsys.readouterr().err
     (tmp_path / "b.ulg").write_bytes(b"not a ulog at all" * 10)
     assert main(["calibrate", str(tmp_path / "b.ulg")]) == 2
@@ -226,3 +226,57 @@ def test_events_from_logs_refuse_what_they_cannot_place(tmp_path, capsys):
     assert "--drone: expected ID=LOG" in capsys.readouterr().err
     assert main([*base[:4], "9", *base[5:], "--drone", "u1=" + str(tmp_path / "x.tlog")]) == 2
     assert "--round: must be in [1, 2], got 9" in capsys.readouterr().err
+
+
+def _write_dataflash(path, t, xy, v, power, armed, wind=(0.0, 0.0), sysid=1, volts=22.2):
+    """An ArduPilot DataFlash log as the autopilot writes one: FMT messages
+    describing BAT, XKF1, XKF2, ARM and PARM, then the samples (0xA3 0x95
+    and the type before each message)."""
+    import struct
+
+    def fmt(type_id, name, form, columns):
+        size = 3 + struct.calcsize("<" + form.replace("n", "4s").replace("N", "16s")
+                                   .replace("Z", "64s"))
+        return (bytes([0xA3, 0x95, 0x80]) + struct.pack("<BB4s16s64s", type_id, size,
+                name.encode(), form.encode(), columns.encode()))
+
+    out = bytearray()
+    out += fmt(0x80, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns")
+    out += fmt(130, "BAT", "QBffffff", "TimeUS,Inst,Volt,VoltR,Curr,CurrTot,EnrgTot,Temp")
+    out += fmt(131, "XKF1", "QBffffffff", "TimeUS,C,Roll,Pitch,Yaw,VN,VE,PN,PE,PD")
+    out += fmt(132, "XKF2", "QBff", "TimeUS,C,VWN,VWE")
+    out += fmt(133, "ARM", "QB", "TimeUS,ArmState")
+    out += fmt(134, "PARM", "QNf", "TimeUS,Name,Value")
+    out += bytes([0xA3, 0x95, 134]) + struct.pack("<Q16sf", 1, b"SYSID_THISMAV", sysid)
+    used = np.concatenate(([0.0], np.cumsum(np.diff(t) * 0.5 * (power[1:] + power[:-1]))))
+    state = None
+    for k in range(len(t)):
+        us = 1_000_000 + int(round(t[k] * 1e6))
+        if armed[k] != state:
+            state = armed[k]
+            out += bytes([0xA3, 0x95, 133]) + struct.pack("<QB", us, int(state))
+        amps = power[k] / volts
+        out += bytes([0xA3, 0x95, 130]) + struct.pack(
+            "<QBffffff", us, 0, volts, volts, amps, used[k] / 3.6 / volts, used[k] / 3600, 25)
+        out += bytes([0xA3, 0x95, 131]) + struct.pack(
+            "<QBffffffff", us, 0, 0, 0, 0, v[k, 1], v[k, 0], xy[k, 1], xy[k, 0],
+            -10.0 if armed[k] else 0.0)
+        out += bytes([0xA3, 0x95, 132]) + struct.pack("<QBff", us, 0, wind[1], wind[0])
+    path.write_bytes(bytes(out))
+
+
+def test_calibrate_reads_ardupilot_dataflash_logs(tmp_path):
+    a_w, b = 200.0, 30.0
+    t, xy, v, p, air = _survey(8, 12, _linear_power(a_w, b))
+    _write_dataflash(tmp_path / "f.bin", t, xy, v, p, air, wind=(1.5, -0.5), sysid=3)
+    log = read_log(tmp_path / "f.bin")
+    assert log.kind == "dataflash" and log.system_id == 3
+    assert np.allclose(np.nanmedian(log.wind, axis=0), (1.5, -0.5), atol=1e-4)
+    from earlybird.operations.calibrate import calibrate
+
+    cal = calibrate([log])
+    assert cal.linear["hover_cost"] == pytest.approx(a_w / 3600, rel=0.05)
+    assert cal.linear["distance_cost"] == pytest.approx(b / 3600, rel=0.05)
+    (tmp_path / "bad.bin").write_bytes(b"\x00\x01" * 50)
+    with pytest.raises(InputError, match="bad.bin: not an ArduPilot DataFlash log"):
+        read_log(tmp_path / "bad.bin")

@@ -16,9 +16,10 @@ from earlybird.io.files import check_output
 def add_commands(sub: Any) -> None:
     """Register this module's commands on the ``earlybird`` parser."""
     cal = sub.add_parser("calibrate", help="fit an airframe's energy model from flight logs "
-                                           "(.ulg, .tlog; needs earlybird[logs])")
-    cal.add_argument("logs", nargs="+", metavar="LOG", help="PX4 ULog (.ulg) or MAVLink "
-                                                            "telemetry (.tlog) logs")
+                                           "(.ulg, .tlog, .bin; needs earlybird[logs])")
+    cal.add_argument("logs", nargs="+", metavar="LOG", help="PX4 ULog (.ulg), MAVLink "
+                                                            "telemetry (.tlog) or ArduPilot "
+                                                            "DataFlash (.bin) logs")
     cal.add_argument("-o", "--output", help="the profile JSON to write (its 'linear' and "
                                             "'rotary_wing' objects are scenario energy models)")
     cal.add_argument("--json", action="store_true", help="print the profile as JSON instead "
@@ -42,7 +43,7 @@ def add_commands(sub: Any) -> None:
     ev.add_argument("scenario", help="scenario JSON (or GeoJSON with --settings)")
     ev.add_argument("plan", help="the plan that was flown")
     ev.add_argument("--from-log", dest="logs", nargs="+", required=True, metavar="LOG",
-                    help="the round's logs, one per drone (.ulg, .tlog)")
+                    help="the round's logs, one per drone (.ulg, .tlog, .bin)")
     ev.add_argument("--round", type=int, required=True, dest="round_",
                     help="the round the logs are of (after_round)")
     ev.add_argument("--drone", action="append", default=[], metavar="ID=LOG",

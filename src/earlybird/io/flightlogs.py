@@ -1,4 +1,5 @@
-"""Flight logs in: PX4 ULog (pyulog) and MAVLink telemetry logs (pymavlink).
+"""Flight logs in: PX4 ULog (pyulog), MAVLink telemetry logs and ArduPilot
+DataFlash logs (pymavlink).
 
 :func:`read_log` turns a log into a :class:`FlightLog`: time series on the
 log's own clock (seconds from its first sample) of what calibration and
@@ -31,7 +32,7 @@ from numpy.typing import NDArray
 
 from earlybird.errors import InputError
 
-LOG_SUFFIXES = {".ulg": "ulog", ".tlog": "tlog"}
+LOG_SUFFIXES = {".ulg": "ulog", ".tlog": "tlog", ".bin": "dataflash"}
 """Known log kinds by file suffix (case-insensitive)."""
 
 
@@ -93,10 +94,10 @@ def read_log(path: str | os.PathLike[str], *, need_battery: bool = True,
     kind = LOG_SUFFIXES.get(Path(path).suffix.lower())
     if kind is None:
         raise InputError(f"{source}: not a known flight log (known: "
-                         f"{', '.join(sorted(LOG_SUFFIXES))}; ArduPilot DataFlash .bin is not "
-                         "read yet: convert it to a .tlog with MAVProxy or Mission Planner)")
+                         f"{', '.join(sorted(LOG_SUFFIXES))})")
+    readers = {"ulog": _read_ulog, "tlog": _read_tlog, "dataflash": _read_dataflash}
     try:
-        log = _read_ulog(path, source) if kind == "ulog" else _read_tlog(path, source)
+        log = readers[kind](path, source)
     except InputError:
         raise
     except ImportError as exc:
@@ -334,6 +335,79 @@ def _tlog_messages(path: Any, kinds: list[str]) -> dict[str, dict[str, NDArray[A
             for name in cls.ordered_fieldnames:
                 table[name] = np.zeros(0)
         out[cls.msgname] = table
+    return out
+
+
+# -- ArduPilot DataFlash -------------------------------------------------------
+
+
+def _read_dataflash(path: Any, source: str) -> FlightLog:
+    """An ArduPilot DataFlash log (``.bin``) through pymavlink's DFReader:
+    ``BAT`` (Volt, Curr, EnrgTot Wh or CurrTot mAh), ``XKF1`` (the EKF's PN,
+    PE, PD and VN, VE; ``NKF1`` on older firmware), else ``POS``/``GPS``,
+    ``XKF2`` (VWN, VWE: wind), ``ARM`` (ArmState) and the ``SYSID_THISMAV``
+    parameter for the MAVLink system id."""
+    from pymavlink import DFReader
+
+    if Path(path).read_bytes()[:2] != bytes([0xA3, 0x95]):
+        raise InputError(f"{source}: not an ArduPilot DataFlash log (no 0xA3 0x95 header)")
+    log = DFReader.DFReader_binary(str(path), zero_time_base=False)
+    kinds = ["BAT", "XKF1", "NKF1", "XKF2", "NKF2", "POS", "GPS", "ARM", "PARM"]
+    rows: dict[str, list[Any]] = {k: [] for k in kinds}
+    system_id = None
+    while True:
+        msg = log.recv_match(type=kinds)
+        if msg is None:
+            break
+        kind = msg.get_type()
+        if kind == "PARM":
+            if msg.Name == "SYSID_THISMAV":
+                system_id = int(msg.Value)
+            continue
+        if kind in ("XKF1", "NKF1", "XKF2", "NKF2") and getattr(msg, "C", 0) != 0:
+            continue  # the first EKF core only
+        if kind == "BAT" and getattr(msg, "Inst", getattr(msg, "Instance", 0)) != 0:
+            continue
+        rows[kind].append(msg)
+    clocks = [m.TimeUS / 1e6 for k in ("BAT", "XKF1", "NKF1", "POS", "GPS") for m in rows[k]]
+    if not clocks:
+        return _empty(source, "dataflash")
+    origin = min(clocks)
+    t = np.unique(np.asarray(clocks) - origin)
+    out = _empty(source, "dataflash", t)
+    out.system_id = system_id
+
+    def series(kind: str, *fields: str) -> tuple[NDArray[np.float64], list[NDArray[Any]]]:
+        times = np.array([m.TimeUS / 1e6 - origin for m in rows[kind]])
+        return times, [np.array([float(getattr(m, f)) for m in rows[kind]]) for f in fields]
+
+    ekf = "XKF1" if rows["XKF1"] else "NKF1"
+    if rows[ekf]:
+        te, (pn, pe, pd, vn, ve) = series(ekf, "PN", "PE", "PD", "VN", "VE")
+        out.xy = np.column_stack([_at(t, te, pe), _at(t, te, pn)])
+        out.velocity = np.column_stack([_at(t, te, ve), _at(t, te, vn)])
+        out.altitude = _at(t, te, -(pd - pd[0]))
+    if rows["POS"]:
+        tp, (lat, lon, alt) = series("POS", "Lat", "Lng", "Alt")
+        out.lonlat = np.column_stack([_at(t, tp, lon), _at(t, tp, lat)])
+    if rows["BAT"]:
+        tb, (volts, amps) = series("BAT", "Volt", "Curr")
+        if np.isfinite(amps).any() and np.any(amps != 0):
+            out.power_w = _at(t, tb, volts * amps)
+        if hasattr(rows["BAT"][0], "EnrgTot"):
+            _, (wh,) = series("BAT", "EnrgTot")
+            if np.any(wh > 0):
+                out.energy_wh = _at(t, tb, wh - wh[0])
+    wind = "XKF2" if rows["XKF2"] else "NKF2"
+    if rows[wind]:
+        tw, (wn, we) = series(wind, "VWN", "VWE")
+        out.wind = np.column_stack([_at(t, tw, we), _at(t, tw, wn)])
+    armed = np.ones(len(t), dtype=bool)
+    if rows["ARM"]:  # state changes: disarmed before the first one that arms
+        ta, (state,) = series("ARM", "ArmState")
+        ta, state = np.concatenate(([-np.inf], ta)), np.concatenate(([0.0], state))
+        armed = _at(t, ta, (state > 0).astype(float), "previous") > 0.5
+    out.in_air = armed & _moving(out, armed)
     return out
 
 
