@@ -529,3 +529,46 @@ def test_the_openapi_document_says_what_errors_really_look_like(client):
             "$ref": "#/components/schemas/ErrorOut"}
         body = r.json()
         assert set(body) == {"error"} and isinstance(body["error"], str), body
+
+
+def test_events_from_flight_logs_then_replan(client, tmp_path):
+    """A round's logs uploaded (base64): the events of what was really flown,
+    which /replan takes; bad logs and names are one-line 400s."""
+    import base64
+
+    pytest.importorskip("pymavlink")
+    from earlybird.io.flightlogs import write_tlog
+    from earlybird.model.generate import generate_scenario
+    from tests.operations.test_logs import _fly
+
+    s = generate_scenario("fig1", seed=3, targets=80, drones=3, rounds=3)
+    sid, job = plan_job(client, scenario_to_dict(s), origin=None)
+    assert job["status"] == "done"
+    ids = {t.id: i for i, t in enumerate(s.targets)}
+    flights = [[ids[t] for t in d["rounds"][0]] for d in job["plan"]["tours"]]
+    logs = []
+    for u in range(3):
+        t, xy, v, p, air = _fly(s, u, flights[u], stop_after=2 if u == 1 else None)
+        path = tmp_path / f"../u{u}.tlog"  # a name with a path: it never becomes one
+        write_tlog(tmp_path / f"u{u}.tlog", t, xy, v, power_w=p, armed=air, system_id=u + 1)
+        logs.append({"name": str(path), "data": base64.b64encode(
+            (tmp_path / f"u{u}.tlog").read_bytes()).decode()})
+    r = client.post(f"/api/jobs/{job['id']}/events-from-logs", json={"round": 1, "logs": logs})
+    assert r.status_code == 200, r.text
+    doc = r.json()
+    flown = {e["drone"]: e["inspected"] for e in doc["events"] if e["type"] == "flown"}
+    assert flown["u2"] == job["plan"]["tours"][1]["rounds"][0][:2]
+    assert flown["u1"] == job["plan"]["tours"][0]["rounds"][0]
+    r = client.post(f"/api/jobs/{job['id']}/replan", json={"events": doc})
+    assert r.status_code == 202, r.text
+    assert wait(client, r.json()["id"])["status"] == "done"
+    bad = [{"name": "x.exe", "data": "AAAA"}]
+    r = client.post(f"/api/jobs/{job['id']}/events-from-logs", json={"round": 1, "logs": bad})
+    assert r.status_code == 400 and "logs[0].name" in r.json()["error"]
+    bad = [{"name": "x.tlog", "data": "not base64!"}]
+    r = client.post(f"/api/jobs/{job['id']}/events-from-logs", json={"round": 1, "logs": bad})
+    assert r.status_code == 400 and "not base64" in r.json()["error"]
+    bad = [{"name": "x.ulg", "data": base64.b64encode(b"junk" * 10).decode()}]
+    r = client.post(f"/api/jobs/{job['id']}/events-from-logs", json={"round": 1, "logs": bad})
+    assert r.status_code == 400 and "logs[0] (x.ulg)" in r.json()["error"]
+    assert "/tmp" not in r.json()["error"]  # no server path in the message

@@ -270,3 +270,35 @@ def test_wind_inputs_draw_an_arrow_and_plans_hold_in_the_wind(server, browser, t
     page.locator("#wind-speed").dispatch_event("change")
     pw.expect(page.locator("#wind-note")).to_contain_text("a speed >= 0")
     page.close()
+
+
+def test_flight_logs_tick_what_a_round_really_inspected(server, browser, tmp_path):
+    """Between rounds, the round's logs (here: drone u2 turned back after two
+    targets) untick what its flight did not inspect."""
+    from earlybird.io.flightlogs import write_tlog
+    from earlybird.io.formats import scenario_to_dict
+    from earlybird.model.generate import generate_scenario
+    from tests.operations.test_logs import _fly
+
+    s = generate_scenario("fig1", seed=3, targets=80, drones=3, rounds=3)
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(scenario_to_dict(s)))
+    page = browser.new_page(viewport={"width": 1366, "height": 768})
+    page.goto(server)
+    pw.expect(page.locator("#server")).to_contain_text("v")
+    page.set_input_files("#file", str(path))
+    page.click("#plan")
+    pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
+    job = _api(server, "/api/jobs")[0]
+    plan = _api(server, f"/api/jobs/{job['id']}")["plan"]
+    ids = {t.id: i for i, t in enumerate(s.targets)}
+    second = [ids[t] for t in plan["tours"][1]["rounds"][0]]
+    t, xy, v, p, air = _fly(s, 1, second, stop_after=2)
+    write_tlog(tmp_path / "u2.tlog", t, xy, v, power_w=p, armed=air, system_id=2)
+    pw.expect(page.locator("#between")).to_be_visible()
+    page.set_input_files("#round-logs", str(tmp_path / "u2.tlog"))
+    pw.expect(page.locator("#logs-note")).to_contain_text("1 flights read", timeout=30_000)
+    boxes = page.locator('fieldset[data-drone="u2"] input[data-target]')
+    ticked = [b.get_attribute("data-target") for b in boxes.all() if b.is_checked()]
+    assert ticked == plan["tours"][1]["rounds"][0][:2]
+    page.close()

@@ -50,7 +50,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.responses import StreamingResponse
 
 from earlybird import __version__
-from earlybird.errors import InputError, one_line, short
+from earlybird.errors import InputError, one_line, printable, short
 from earlybird.serve.store import Store
 from earlybird.solvers.params import MAX_SEED
 
@@ -135,6 +135,20 @@ class ReplanIn(BaseModel):
     scenario: dict[str, Any] | None = Field(
         None, description="the scenario edited (no-fly zones drawn, drones or rounds "
                           "changed; the same targets): replan on it instead")
+
+
+class LogIn(BaseModel):
+    name: str = Field(description="the file's name: its suffix says the kind (.ulg, .tlog, .bin)")
+    drone: str | None = Field(None, description="the drone that flew it (else its MAVLink "
+                                               "system id k names the k-th drone)")
+    data: str = Field(description="the log's bytes, base64")
+
+
+class LogsIn(BaseModel):
+    round: int = Field(ge=1, description="the round the logs are of (after_round)")
+    logs: list[LogIn] = Field(min_length=1, max_length=64)
+    inspect_radius: float = Field(10.0, gt=0, description="metres (events --inspect-radius)")
+    home_radius: float = Field(25.0, gt=0, description="metres (events --home-radius)")
 
 
 def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
@@ -472,6 +486,52 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         jid = store.add_job(sid, "replan", params, parent=job_id, events=body.events)
         submit(jid)
         return {"id": jid, "status": "queued"}
+
+    @app.post("/api/jobs/{job_id}/events-from-logs", tags=["jobs"])
+    def events_from_job_logs(job_id: str, body: LogsIn) -> dict[str, Any]:
+        """A round's flight logs (one per drone, base64) to the
+        earlybird.events/1 document of that round, as ``earlybird events
+        --from-log``: what was really inspected, lost drones, energy used.
+        Give it to ``/replan``. Needs earlybird[logs]."""
+        import base64
+        import binascii
+        import tempfile
+
+        from earlybird.io.flightlogs import LOG_SUFFIXES
+        from earlybird.io.formats import plan_from_dict
+        from earlybird.operations.from_logs import events_from_logs
+
+        job = _job_or_404(store, job_id)
+        if job["plan"] is None:
+            raise ApiError(409, f"job {job_id} has no plan ({job['status']})")
+        scenario = scenario_obj(job["result_scenario_id"] or job["scenario_id"])
+        plan = plan_from_dict(job["plan"], scenario, source="plan")
+        with tempfile.TemporaryDirectory(prefix="earlybird-logs-") as tmp:
+            paths, named, shown = [], {}, {}
+            for k, item in enumerate(body.logs):
+                suffix = Path(item.name).suffix.lower()  # the name never becomes a path
+                if suffix not in LOG_SUFFIXES:
+                    raise ApiError(400, f"logs[{k}].name: {short(item.name)} is not a known "
+                                        f"flight log (known: {', '.join(sorted(LOG_SUFFIXES))})")
+                try:
+                    raw = base64.b64decode(item.data, validate=True)
+                except (binascii.Error, ValueError):
+                    raise ApiError(400, f"logs[{k}].data: not base64") from None
+                path = str(Path(tmp) / f"log{k}{suffix}")
+                Path(path).write_bytes(raw)
+                paths.append(path)
+                shown[path] = f"logs[{k}] ({printable(item.name, 60)})"
+                if item.drone is not None:
+                    named[path] = item.drone
+            try:
+                return events_from_logs(scenario, plan, paths, body.round, named=named,
+                                        inspect_radius=body.inspect_radius,
+                                        home_radius=body.home_radius)
+            except (InputError, ValueError) as exc:
+                message = str(exc)
+                for path, label in shown.items():
+                    message = message.replace(path, label)
+                raise ApiError(400, one_line(message)) from None
 
     @app.get("/api/jobs/{job_id}/flights", tags=["results"])
     def job_flights(job_id: str) -> dict[str, Any]:

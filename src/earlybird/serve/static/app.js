@@ -437,6 +437,46 @@ function showFlown() {
   }
 }
 
+$('round-logs').addEventListener('change', readLogs);
+
+async function readLogs() {
+  // the logs of round k (the last round flown chosen): what they say ticks the boxes
+  const files = [...$('round-logs').files];
+  if (!state.job || !files.length) return;
+  const k = Number($('after').value);
+  $('logs-note').textContent = `reading ${files.length} log${files.length > 1 ? 's' : ''}…`;
+  try {
+    const logs = [];
+    for (const file of files) logs.push({name: file.name, data: await base64(file)});
+    const doc = await api('POST', `/api/jobs/${state.job.id}/events-from-logs`, {round: k, logs});
+    let changed = 0;
+    for (const e of doc.events) {
+      const set = [...$('flown').querySelectorAll('fieldset')].find((f) => f.dataset.drone === e.drone);
+      if (!set) continue;
+      if (e.type === 'drone_lost') { set.querySelector('input[data-lost]').checked = true; changed += 1; }
+      if (e.type !== 'flown') continue;
+      const group = [...set.querySelectorAll('[data-round]')].find((g) => Number(g.dataset.round) === e.round);
+      if (!group) continue;
+      const seen = new Set(e.inspected);
+      for (const box of group.querySelectorAll('input[data-target]')) {
+        box.checked = seen.has(box.dataset.target);
+        if (!box.checked) changed += 1;
+      }
+    }
+    $('logs-note').textContent = `round ${k} from ${files.length} log${files.length > 1 ? 's' : ''}: ` +
+      `${doc.events.filter((e) => e.type === 'flown').length} flights read, ${changed} changes ticked below`;
+  } catch (err) {
+    $('logs-note').textContent = err.message;
+  }
+}
+
+async function base64(file) {
+  const bytes = new Uint8Array(await file.arrayBuffer());
+  let text = '';
+  for (let i = 0; i < bytes.length; i += 0x8000) text += String.fromCharCode(...bytes.subarray(i, i + 0x8000));
+  return btoa(text);
+}
+
 function showNewTargets() {
   const list = $('new-targets');
   list.replaceChildren();
