@@ -75,13 +75,27 @@ def new_highs(time_limit: float | None = None, quiet: bool = True, seed: int = 0
     return h
 
 
+LOAD_CHUNK_NONZEROS = 2_000_000
+"""Rows are loaded in pieces of about this many nonzeros when the load may
+be stopped (:func:`pass_model`'s ``stop``)."""
+
+
 def pass_model(h: Any, cost: Any, lower: Any, upper: Any, matrix: Any, row_lower: Any,
-               row_upper: Any, integer: Any | None, maximise: bool = True) -> None:
-    """Load ``max cost.x : row_lower <= matrix x <= row_upper, lower <= x <= upper``."""
+               row_upper: Any, integer: Any | None, maximise: bool = True,
+               stop: Any = None) -> bool:
+    """Load ``max cost.x : row_lower <= matrix x <= row_upper, lower <= x <= upper``.
+
+    ``stop`` (a function returning True to give up, for example a budget's
+    ``exhausted``): the columns first, then the rows in pieces of
+    :data:`LOAD_CHUNK_NONZEROS`, asking ``stop`` between pieces, since one
+    ``passModel`` call of a huge model cannot be interrupted (Ctrl-C would
+    wait for it). Returns whether the whole model was loaded.
+    """
     import numpy as np
 
     highspy = import_highspy()
-    csc = matrix.tocsc()
+    chunked = stop is not None and matrix.nnz > LOAD_CHUNK_NONZEROS
+    csc = (matrix[:0] if chunked else matrix).tocsc()
     csc.sort_indices()
     lp = highspy.HighsLp()
     lp.num_col_ = csc.shape[1]
@@ -89,8 +103,8 @@ def pass_model(h: Any, cost: Any, lower: Any, upper: Any, matrix: Any, row_lower
     lp.col_cost_ = np.asarray(cost, dtype=float)
     lp.col_lower_ = np.asarray(lower, dtype=float)
     lp.col_upper_ = np.asarray(upper, dtype=float)
-    lp.row_lower_ = np.asarray(row_lower, dtype=float)
-    lp.row_upper_ = np.asarray(row_upper, dtype=float)
+    lp.row_lower_ = np.asarray(row_lower, dtype=float)[: csc.shape[0]]
+    lp.row_upper_ = np.asarray(row_upper, dtype=float)[: csc.shape[0]]
     lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
     lp.a_matrix_.num_col_ = csc.shape[1]
     lp.a_matrix_.num_row_ = csc.shape[0]
@@ -102,6 +116,24 @@ def pass_model(h: Any, cost: Any, lower: Any, upper: Any, matrix: Any, row_lower
         kinds = [highspy.HighsVarType.kContinuous, highspy.HighsVarType.kInteger]
         lp.integrality_ = [kinds[int(flag)] for flag in integer]
     h.passModel(lp)
+    if not chunked:
+        return True
+    csr = matrix.tocsr()
+    csr.sort_indices()
+    lo_all, hi_all = np.asarray(row_lower, dtype=float), np.asarray(row_upper, dtype=float)
+    row, rows = 0, csr.shape[0]
+    while row < rows:
+        if stop():
+            return False
+        end = int(np.searchsorted(csr.indptr, csr.indptr[row] + LOAD_CHUNK_NONZEROS,
+                                  side="right")) - 1
+        end = min(rows, max(end, row + 1))
+        first, last = csr.indptr[row], csr.indptr[end]
+        h.addRows(end - row, lo_all[row:end], hi_all[row:end], int(last - first),
+                  (csr.indptr[row:end] - first).astype(np.int32),
+                  csr.indices[first:last].astype(np.int32), csr.data[first:last].astype(float))
+        row = end
+    return True
 
 
 _ABANDONED: list[Any] = []

@@ -108,17 +108,26 @@ class ModelArrays:
     row_upper: NDArray[np.float64]
 
 
-def build_model(h: Any, scenario: Scenario, flights: Flights, integral: bool) -> CoverageModel:
-    """Load the model above into the HiGHS instance ``h``."""
+_NOT_BUILT: Any = object()
+"""No model was built (the warm start was already optimal, or no time)."""
+
+
+def build_model(h: Any, scenario: Scenario, flights: Flights, integral: bool,
+                stop: Any = None) -> CoverageModel | None:
+    """Load the model above into the HiGHS instance ``h``; None when ``stop``
+    (time or Ctrl-C) ended the load midway (:func:`pass_model`)."""
     model = model_arrays(scenario, flights)
     n_rounds, n_cand = model.layout.rounds, model.layout.num_candidates
     integer = None
     if integral:
         integer = np.concatenate([np.ones(n_rounds * n_cand, bool),
                                   np.zeros(n_rounds * scenario.num_targets, bool)])
-    pass_model(h, model.cost, np.zeros(len(model.cost)), model.upper, model.matrix,
-               np.full(len(model.row_upper), -np.inf), model.row_upper, integer)
-    return model.layout
+    if stop is not None and stop():
+        return None
+    loaded = pass_model(h, model.cost, np.zeros(len(model.cost)), model.upper, model.matrix,
+                        np.full(len(model.row_upper), -np.inf), model.row_upper, integer,
+                        stop=stop)
+    return model.layout if loaded else None
 
 
 def model_arrays(scenario: Scenario, flights: Flights) -> ModelArrays:
@@ -247,7 +256,7 @@ def solve_opt(
     algorithm = f"{scenario.weights_label}-opt"
     nonzeros = check_model_size(scenario, flights)
     extras: dict[str, Any] = {}
-    build_s = nonzeros / BUILD_RATE  # loading the model is one call HiGHS cannot stop
+    build_s = nonzeros / BUILD_RATE  # the expected load time (rows in pieces, stoppable)
     left = budget.left()
     t1 = time.perf_counter()
     # Warm start: GaP when the flights are candidate windows, else nothing.
@@ -267,6 +276,7 @@ def solve_opt(
     trivial = float(scenario.values[coverable].sum() * (scenario.round_weights[0]
                                                        if scenario.rounds else 0.0))
     status, bound, tours = Status.OPTIMAL, trivial, prune(scenario, start_tours)
+    layout: Any = _NOT_BUILT
     if budget.exhausted():  # the candidates used the time: the warm start is the answer
         status = budget.stop_status()
     elif left is not None and build_s > left:  # the model would overrun the limit
@@ -278,8 +288,13 @@ def solve_opt(
         h = new_highs(budget.left(), quiet=not verbose, seed=seed)
         h.setOptionValue("mip_rel_gap", float(gap))
         h.setOptionValue("mip_abs_gap", 1e-7)
-        layout = build_model(h, scenario, flights, integral=True)
+        layout = build_model(h, scenario, flights, integral=True, stop=budget.exhausted)
         runtime["model"] = time.perf_counter() - t1
+    if layout is None:  # the load was stopped (time limit or Ctrl-C): the warm start
+        status = budget.stop_status()
+        extras["model"] = (f"loading stopped after {runtime['model']:.1f} s of about "
+                           f"{build_s:.1f} s ({nonzeros:,} nonzeros)")
+    elif layout is not _NOT_BUILT:
         if any(chosen):
             highspy = import_highspy()
             solution = highspy.HighsSolution()
