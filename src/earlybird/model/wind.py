@@ -44,8 +44,9 @@ if TYPE_CHECKING:
     from earlybird.model.scenario import Scenario
 
 MAX_WIND_MATRIX_BYTES = 3 * 2**30
-"""Most memory the directed leg-energy matrices of a windy scenario may take
-(one (S, S) matrix of float64 per drone class and round forecast, S stops)."""
+"""Most memory the directed leg-energy matrices of a windy scenario may take:
+per drone class and round forecast, one (S, S) matrix of float64 per member,
+their maximum and the search kernels' copy (S stops)."""
 
 
 @dataclass(frozen=True)
@@ -275,7 +276,9 @@ class WindCosts:
         self.keys = keys
         self._classes = list(classes)
         stops = scenario.num_targets + scenario.num_drones
-        need = len(classes) * stops * stops * 8
+        # per class: one matrix per member, their maximum, and the kernels' copy
+        layers = sum(len(c.forecast.members) + 2 for c in classes)
+        need = layers * stops * stops * 8
         if need > MAX_WIND_MATRIX_BYTES:
             raise ValueError(
                 f"wind: {len(classes)} drone speed and forecast classes over {stops:,} stops "
