@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import time
 from dataclasses import replace
 from typing import Any
 
@@ -13,7 +14,7 @@ from earlybird.cli._common import (
     _read,
     _scenario_arg,
 )
-from earlybird.errors import InputError
+from earlybird.errors import InputError, printable
 from earlybird.io.files import check_output, check_output_folder
 from earlybird.io.formats import (
     read_scenario,
@@ -23,6 +24,10 @@ from earlybird.io.formats import (
 
 def add_commands(sub: Any) -> None:
     """Register this module's commands on the ``earlybird`` parser."""
+    areas = sub.add_parser("areas", help="split a scenario's search areas into inspection "
+                                         "points (targets), lanes along each area")
+    areas.add_argument("scenario", help="scenario JSON with an 'areas' key")
+    areas.add_argument("-o", "--output", required=True, help="the scenario with the points")
     convert = sub.add_parser("convert", help="convert scenarios between formats")
     convert.add_argument("input")
     convert.add_argument("--from", dest="source_format", choices=["top", "geojson", "scenario"],
@@ -181,5 +186,28 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {"convert": _cmd_convert, "export": _cmd_export, "report": _cmd_report,
-            "timeline": _cmd_timeline, "plot": _cmd_plot}
+def _cmd_areas(args: argparse.Namespace) -> int:
+    from earlybird.io.formats import read_scenario, write_scenario
+    from earlybird.operations.areas import coverage, derive_points
+
+    check_output(args.output, [args.scenario])
+    started = time.perf_counter()
+    scenario = read_scenario(args.scenario)
+    if not scenario.areas:
+        raise InputError(f"{args.scenario}: areas: the scenario has no search areas")
+    derived, report = derive_points(scenario)
+    write_scenario(derived, args.output)
+    for item in report:
+        seen = coverage(derived, item.area)
+        print(f"area {printable(item.area, 40)}: {item.points} points for "
+              f"{item.region_m2 / 1e4:.2f} ha ({item.points / max(item.ideal, 1e-9):.2f}x the "
+              f"ideal lattice's {item.ideal:.0f}), discs cover {100 * seen:.2f} %")
+        for note in item.notes:
+            print(f"  note: {note}")
+    print(f"wrote {args.output}: {derived.num_targets} targets "
+          f"({time.perf_counter() - started:.2f} s)")
+    return 0
+
+
+COMMANDS = {"areas": _cmd_areas, "convert": _cmd_convert, "export": _cmd_export,
+            "report": _cmd_report, "timeline": _cmd_timeline, "plot": _cmd_plot}

@@ -14,6 +14,7 @@ from typing import Any
 from earlybird.errors import InputError, short
 from earlybird.io.files import atomic_write
 from earlybird.model.airspace import Airspace
+from earlybird.model.areas import areas_from_dict
 from earlybird.model.energy import energy_model_from_dict
 from earlybird.model.plan import Plan, Result
 from earlybird.model.scenario import Drone, Scenario, Target
@@ -114,6 +115,9 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
             hover_s=r.number(r.get(item, "hover_s", where, 0.0), f"{where}.hover_s"),
             value=r.number(r.get(item, "value", where, 1.0), f"{where}.value"),
             release_round=_integer(r, item, "release_round", where, 1),
+            area=r.string(item["area"], f"{where}.area") if "area" in item else None,
+            radius_m=(r.number(item["radius_m"], f"{where}.radius_m") if "radius_m" in item
+                      else None),
         )))
     try:
         energy = energy_model_from_dict(data.get("energy"))
@@ -134,6 +138,10 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
         airspace = Airspace.from_dict(data)
     except ValueError as exc:
         raise InputError(f"{source}: {exc}") from None
+    try:
+        areas = areas_from_dict(data)
+    except ValueError as exc:
+        raise InputError(f"{source}: {exc}") from None
     wind = None
     if "wind" in data:
         try:
@@ -152,6 +160,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
             geo_origin=geo_origin,
             airspace=airspace,
             wind=wind,
+            areas=areas,
         )
     except ValueError as exc:
         raise InputError(f"{source}: {exc}") from None
@@ -209,10 +218,13 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         "targets": [
             {"id": t.id, "xy": list(t.xy), "hover_s": t.hover_s, "value": t.value}
             | ({"release_round": t.release_round} if t.release_round != 1 else {})
+            | ({"area": t.area} if t.area is not None else {})
+            | ({"radius_m": t.radius_m} if t.radius_m is not None else {})
             for t in scenario.targets
         ],
     } | (scenario.airspace.to_dict() if scenario.airspace is not None else {}) | (
-        {"wind": scenario.wind.to_dict()} if scenario.wind is not None else {})
+        {"wind": scenario.wind.to_dict()} if scenario.wind is not None else {}) | (
+        {"areas": [a.to_dict() for a in scenario.areas]} if scenario.areas else {})
 
 
 def read_scenario(path: str | os.PathLike[str]) -> Scenario:

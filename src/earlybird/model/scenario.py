@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from earlybird.errors import short
 from earlybird.model.airspace import Airspace
+from earlybird.model.areas import Area
 from earlybird.model.distances import MAX_AIRSPACE_STOPS, AirspaceLegs, Legs
 from earlybird.model.energy import EnergyModel, LinearEnergy
 from earlybird.model.limits import MAX_DRONES, MAX_ROUNDS, MAX_TARGETS
@@ -84,11 +85,19 @@ class Target:
     value: float = 1.0
     release_round: int = 1
     """The first round it may be inspected in (it became known during the mission)."""
+    area: str | None = None
+    """The search area this inspection point belongs to (:mod:`earlybird.model.areas`)."""
+    radius_m: float | None = None
+    """The radius of the ground disc its inspection sees."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.id, str) or not self.id:
             raise ValueError(f"target id must be a non-empty string, got {short(self.id)}")
         owner = f"target {short(self.id)}"
+        if self.area is not None and (not isinstance(self.area, str) or not self.area):
+            raise ValueError(f"{owner}: area must be a non-empty string, got {short(self.area)}")
+        if self.radius_m is not None and (not _finite(self.radius_m) or self.radius_m <= 0):
+            raise ValueError(f"{owner}: radius_m must be > 0, got {short(self.radius_m)}")
         _check_point(owner, "xy", self.xy)
         if (not isinstance(self.release_round, int) or isinstance(self.release_round, bool)
                 or self.release_round < 1):
@@ -148,6 +157,8 @@ class Scenario:
     None (or empty): the whole plane, straight legs."""
     wind: Wind | None = None
     """The forecast (:mod:`earlybird.model.wind`); None or calm: still air."""
+    areas: tuple[Area, ...] = ()
+    """Search areas (:mod:`earlybird.model.areas`); their points are targets."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "drones", tuple(self.drones))
@@ -194,6 +205,15 @@ class Scenario:
             raise ValueError(f"airspace: not an Airspace, got {short(self.airspace)}")
         if self.airspace is not None and self.airspace.empty:
             object.__setattr__(self, "airspace", None)
+        object.__setattr__(self, "areas", tuple(self.areas))
+        if self.areas:
+            known = {a.id for a in self.areas}
+            if len(known) != len(self.areas):
+                raise ValueError("areas: duplicate area id")
+            for target in self.targets:
+                if target.area is not None and target.area not in known:
+                    raise ValueError(f"target {short(target.id)}: area {short(target.area)} "
+                                     "is not one of the scenario's areas")
         if self.wind is not None:
             if not isinstance(self.wind, Wind):
                 raise ValueError(f"wind: not a Wind, got {short(self.wind)}")

@@ -1,0 +1,102 @@
+"""Search areas (formats.md, "Optional keys: search areas").
+
+An area is a polygon to search (holes allowed, rings as for ``no_fly``),
+with its total priority ``value`` and the ``footprint_m`` of the sensor (the
+diameter of the ground disc it sees). It is searched through inspection
+points, ordinary targets that carry ``area`` and ``radius_m``
+(:func:`earlybird.operations.areas.derive_points` makes them), so every
+solver, bound and check works on it unchanged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+from earlybird.errors import short
+from earlybird.model.airspace import Ring, _reason, _ring, _simple, shapely_module
+from earlybird.validate import is_finite_number
+
+
+@dataclass(frozen=True)
+class Area:
+    """One search area: polygon, holes, total value and sensor footprint."""
+
+    id: str
+    polygon: Ring
+    value: float
+    footprint_m: float
+    holes: tuple[Ring, ...] = ()
+    name: str = ""
+    hover_s: float = 0.0
+    """Seconds at each inspection point (0: pictures on the fly)."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.id, str) or not self.id:
+            raise ValueError(f"areas: area id must be a non-empty string, got {short(self.id)}")
+        owner = f"areas[{self.id}]"
+        object.__setattr__(self, "polygon", _ring(f"{owner}.polygon", self.polygon))
+        if not isinstance(self.holes, (list, tuple)):
+            raise ValueError(f"{owner}.holes: must be a list of rings, got {short(self.holes)}")
+        object.__setattr__(self, "holes", tuple(
+            _ring(f"{owner}.holes[{k}]", hole) for k, hole in enumerate(self.holes)))
+        for name in ("value", "hover_s"):
+            value = getattr(self, name)
+            if not is_finite_number(value) or value < 0:
+                raise ValueError(f"{owner}.{name}: must be a number >= 0, got {short(value)}")
+        if not is_finite_number(self.footprint_m) or self.footprint_m <= 0:
+            raise ValueError(f"{owner}.footprint_m: must be a number > 0, got "
+                             f"{short(self.footprint_m)}")
+        _simple(f"{owner}.polygon", self.polygon)
+        for k, hole in enumerate(self.holes):
+            _simple(f"{owner}.holes[{k}]", hole)
+        reason = shapely_module().is_valid_reason(self.geometry)
+        if reason != "Valid Geometry":
+            raise ValueError(f"{owner}: invalid polygon ({_reason(reason)})")
+
+    @cached_property
+    def geometry(self) -> Any:
+        return shapely_module().Polygon(self.polygon, self.holes)
+
+    @property
+    def radius_m(self) -> float:
+        return self.footprint_m / 2.0
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"id": self.id, "polygon": [list(v) for v in self.polygon],
+                               "value": self.value, "footprint_m": self.footprint_m}
+        if self.holes:
+            out["holes"] = [[list(v) for v in hole] for hole in self.holes]
+        if self.name:
+            out["name"] = self.name
+        if self.hover_s:
+            out["hover_s"] = self.hover_s
+        return out
+
+
+def areas_from_dict(data: Mapping[str, Any]) -> tuple[Area, ...]:
+    """The ``areas`` of a scenario document (empty without the key)."""
+    raw = data.get("areas", [])
+    if not isinstance(raw, list):
+        raise ValueError(f"areas: must be a list of areas, got {short(raw)}")
+    out, seen = [], set()
+    for k, item in enumerate(raw):
+        if not isinstance(item, dict):
+            raise ValueError(f"areas[{k}]: must be an object, got {short(item)}")
+        unknown = set(item) - {"id", "polygon", "holes", "value", "footprint_m", "name",
+                               "hover_s"}
+        if unknown:
+            raise ValueError(f"areas[{k}]: unknown key {sorted(unknown)[0]!r}")
+        for key in ("id", "polygon", "value", "footprint_m"):
+            if key not in item:
+                raise ValueError(f"areas[{k}]: missing key {key!r}")
+        area = Area(id=item["id"], polygon=item["polygon"], value=item["value"],
+                    footprint_m=item["footprint_m"], holes=item.get("holes", ()),
+                    name=str(item.get("name", "")), hover_s=item.get("hover_s", 0.0))
+        if area.id in seen:
+            raise ValueError(f"areas: duplicate area id {area.id!r}")
+        seen.add(area.id)
+        out.append(area)
+    return tuple(out)

@@ -1,0 +1,236 @@
+"""Search areas split into inspection points (``earlybird areas``).
+
+For each area, the region to see is the polygon minus its holes, minus the
+no-fly zones, inside the boundary. It is covered by the discs of radius r
+(half the footprint) around the points of a triangular lattice laid along
+the area's longest side (the long side of its minimum rotated rectangle):
+lanes spaced 1.5 r apart, points along a lane sqrt(3) r apart, every other
+lane shifted by half of that. Each point's Voronoi cell is then a regular
+hexagon of circumradius r, inside its disc, and the cells tile the plane,
+so the discs cover everything: the thinnest covering of the plane by equal
+discs (Kershner 1939), 2 / (3 sqrt 3) = 0.385 points per r^2, 23 % fewer
+than a square grid. The lanes are what a boustrophedon flight follows.
+
+A lattice point is kept when its cell meets the region; its value is the
+area's value times the share of the region its cell holds (so an area's
+points add up to its value). A point whose lattice position is outside
+the free region (in a zone, a hole, past the boundary) moves to the point
+of its piece of cell nearest to it; if its disc then misses part of that
+piece, the rest gets a point of its own (values split by area), until the
+piece is covered. An area smaller than one cell becomes one point.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from earlybird.errors import InputError, short
+from earlybird.model.airspace import shapely_module
+from earlybird.model.areas import Area
+from earlybird.model.limits import MAX_TARGETS
+from earlybird.model.scenario import Scenario, Target
+
+IDEAL_POINTS_PER_R2 = 2.0 / (3.0 * math.sqrt(3.0))
+"""Points per r^2 of the thinnest covering lattice (the triangular one)."""
+
+
+@dataclass(frozen=True)
+class AreaPoints:
+    """What :func:`derive_points` made of one area."""
+
+    area: str
+    points: int
+    region_m2: float
+    ideal: float
+    """The lattice count the region's size asks for: region / (1.5 sqrt(3) r^2)."""
+    notes: tuple[str, ...] = ()
+
+
+def derive_points(scenario: Scenario) -> tuple[Scenario, list[AreaPoints]]:
+    """The scenario with each area's inspection points as targets (replacing
+    the points it had), and what was made of each area.
+
+    Raises
+    ------
+    InputError
+        An area with nothing to inspect (inside the no-fly zones or outside
+        the boundary), or more points than the limits allow (said at once,
+        with the number).
+    """
+    shapely = shapely_module()
+    kept = [t for t in scenario.targets if t.area is None
+            or t.area not in {a.id for a in scenario.areas}]
+    taken = {t.id for t in kept}
+    blocked = None
+    if scenario.airspace is not None:
+        air = scenario.airspace
+        blocked = air.zones if air.no_fly else None
+        if air.boundary is not None:
+            outside = shapely.box(*_box(air.boundary_geometry, scenario.areas)).difference(
+                air.boundary_geometry)
+            blocked = outside if blocked is None else shapely.union(blocked, outside)
+    expected = 0.0
+    regions = []
+    for area in scenario.areas:
+        region = area.geometry if blocked is None else area.geometry.difference(blocked)
+        if region.is_empty or region.area <= 0:
+            raise InputError(f"areas[{area.id}]: nothing to inspect: the area lies entirely "
+                             "inside the no-fly zones or outside the boundary")
+        regions.append(region)
+        expected += region.area / (1.5 * math.sqrt(3) * area.radius_m**2)
+    if len(kept) + 1.3 * expected > MAX_TARGETS:
+        raise InputError(f"areas: about {int(expected):,} inspection points (and "
+                         f"{len(kept):,} targets) is more than the {MAX_TARGETS:,} targets a "
+                         "scenario may have: a larger footprint_m or smaller areas")
+    made: list[Target] = []
+    report = []
+    for area, region in zip(scenario.areas, regions, strict=True):
+        points, values, notes = _lattice(area, region)
+        digits = max(4, len(str(len(points))))
+        for k, ((x, y), value) in enumerate(zip(points, values, strict=True)):
+            pid = f"{area.id}/{k + 1:0{digits}d}"
+            while pid in taken:
+                pid += "'"
+            taken.add(pid)
+            made.append(Target(id=pid, xy=(round(float(x), 3), round(float(y), 3)),
+                               hover_s=area.hover_s, value=float(value), area=area.id,
+                               radius_m=area.radius_m))
+        ideal = region.area / (1.5 * math.sqrt(3) * area.radius_m**2)
+        report.append(AreaPoints(area.id, len(points), float(region.area), ideal, tuple(notes)))
+    return replace(scenario, targets=tuple(kept) + tuple(made)), report
+
+
+def _box(geometry: Any, areas: tuple[Area, ...]) -> tuple[float, float, float, float]:
+    """A box around ``geometry`` and every area."""
+    shapely = shapely_module()
+    parts = [geometry, *[a.geometry for a in areas]]
+    lo = np.min([shapely.bounds(g)[:2] for g in parts], axis=0) - 1.0
+    hi = np.max([shapely.bounds(g)[2:] for g in parts], axis=0) + 1.0
+    return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
+
+
+def lane_angle(geometry: Any) -> float:
+    """The direction (radians) of the longest side of the minimum rotated
+    rectangle of ``geometry``: the lanes' direction."""
+    shapely = shapely_module()
+    rect = shapely.minimum_rotated_rectangle(geometry)
+    xy = np.asarray(rect.exterior.coords)[:4] if rect.geom_type == "Polygon" else np.asarray(
+        shapely.get_coordinates(rect))[:2]
+    if len(xy) < 2:
+        return 0.0
+    sides = np.diff(np.vstack([xy, xy[:1]]), axis=0)
+    longest = sides[int(np.argmax(np.hypot(sides[:, 0], sides[:, 1])))]
+    return float(math.atan2(longest[1], longest[0]))
+
+
+def _lattice(area: Area, region: Any) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """(points (n, 2), values (n,), notes) for one area's region (module docstring)."""
+    shapely = shapely_module()
+    r = area.radius_m
+    notes: list[str] = []
+    theta = lane_angle(region)
+    c, s = math.cos(theta), math.sin(theta)
+    rot = np.array([[c, -s], [s, c]])  # lattice frame (u along lanes, v across) -> plane
+    coords = shapely.get_coordinates(region)
+    origin = coords.mean(axis=0)
+    local = (coords - origin) @ rot  # plane -> lattice frame
+    umin, vmin = local.min(axis=0) - 2 * r
+    umax, vmax = local.max(axis=0) + 2 * r
+    du, dv = math.sqrt(3) * r, 1.5 * r
+    lanes = np.arange(math.floor(vmin / dv), math.ceil(vmax / dv) + 1)
+    centres = []
+    for j in lanes:
+        shift = 0.5 * du if j % 2 else 0.0
+        u = np.arange(math.floor((umin - shift) / du), math.ceil((umax - shift) / du) + 1) * du
+        u = u + shift
+        if j % 2:  # boustrophedon order: every other lane backwards
+            u = u[::-1]
+        centres.append(np.column_stack([u, np.full(len(u), j * dv)]))
+    grid = np.vstack(centres)
+    # hexagonal cells (pointy along v): circumradius r
+    angles = np.radians(30.0 + 60.0 * np.arange(6))
+    hexagon = np.column_stack([r * np.cos(angles), r * np.sin(angles)])
+    plane = grid @ rot.T + origin
+    cells = shapely.polygons((grid[:, None, :] + hexagon[None, :, :]) @ rot.T + origin)
+    shapely.prepare(region)
+    meets = shapely.intersects(cells, region)
+    total = region.area
+    points, values = [], []
+    pieces = shapely.intersection(cells[meets], region)
+    for centre, piece in zip(plane[meets], pieces, strict=True):
+        if piece.is_empty or piece.area <= 1e-9 * total:
+            continue
+        if shapely.intersects_xy(region, centre[0], centre[1]):
+            points.append(centre)
+            values.append(piece.area)
+            continue
+        _cover(piece, centre, r, points, values, shapely)
+    if not points:  # smaller than any cell's share: one point inside it
+        p = region.representative_point()
+        points, values = [np.array([p.x, p.y])], [total]
+    if len(points) == 1 and total < math.pi * r * r:
+        notes.append(f"smaller than one footprint ({total:.0f} m^2 against "
+                     f"{math.pi * r * r:.0f}): one point")
+    weights = np.asarray(values, dtype=float)
+    return np.asarray(points), area.value * weights / weights.sum(), notes
+
+
+def _cover(piece: Any, centre: np.ndarray, r: float, points: list, values: list,
+           shapely: Any) -> None:
+    """Points inside ``piece`` whose discs cover it, starting nearest ``centre``."""
+    from shapely.ops import nearest_points
+
+    rest = piece
+    for _ in range(8):
+        if rest.is_empty or rest.area <= 1e-6 * piece.area:
+            return
+        near = nearest_points(rest, shapely.Point(centre))[0]
+        point = _inside(rest, np.array([near.x, near.y]), shapely)
+        disc = shapely.Point(point).buffer(r, quad_segs=16)
+        seen = shapely.intersection(rest, disc)
+        points.append(point)
+        values.append(seen.area)
+        rest = shapely.difference(rest, disc)
+    if not rest.is_empty and rest.area > 0:  # what is left: a last point in it
+        p = rest.representative_point()
+        points.append(np.array([p.x, p.y]))
+        values.append(rest.area)
+
+
+def _inside(piece: Any, point: np.ndarray, shapely: Any, step: float = 0.05) -> np.ndarray:
+    """``point`` (on the edge of ``piece``, next to a zone) moved ``step``
+    metres into the piece, so that rounding the coordinates never puts it
+    inside the zone."""
+    inner = piece.representative_point()
+    towards = np.array([inner.x, inner.y]) - point
+    length = float(np.hypot(*towards))
+    moved = point + towards * min(1.0, step / length) if length > 0 else point
+    rounded = np.round(moved, 3)
+    return rounded if shapely.intersects_xy(piece, rounded[0], rounded[1]) else np.array(
+        [inner.x, inner.y])
+
+
+def coverage(scenario: Scenario, area_id: str) -> float:
+    """The share of an area's region (minus no-fly zones) that the discs of
+    its points cover (shapely union)."""
+    shapely = shapely_module()
+    area = next((a for a in scenario.areas if a.id == area_id), None)
+    if area is None:
+        raise ValueError(f"no area {short(area_id)}")
+    region = area.geometry
+    if scenario.airspace is not None and scenario.airspace.no_fly:
+        region = region.difference(scenario.airspace.zones)
+    if scenario.airspace is not None and scenario.airspace.boundary is not None:
+        region = region.intersection(scenario.airspace.boundary_geometry)
+    idx = [i for i, t in enumerate(scenario.targets) if t.area == area_id]
+    if not idx or region.area <= 0:
+        return 0.0
+    xy = scenario.target_xy[idx]
+    radius = np.array([scenario.targets[i].radius_m or area.radius_m for i in idx])
+    discs = shapely.buffer(shapely.points(xy), radius, quad_segs=32)
+    seen = shapely.intersection(shapely.unary_union(discs), region)
+    return float(seen.area / region.area)

@@ -1,0 +1,158 @@
+"""Search areas split into inspection points: coverage, lattice size, lanes,
+values, airspace, bad input (issue 25, first part)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from earlybird.cli import main
+from earlybird.errors import InputError
+from earlybird.io.formats import scenario_from_dict, scenario_to_dict
+from earlybird.model.generate import generate_scenario
+
+shapely = pytest.importorskip("shapely")
+
+
+def _with(areas, no_fly=None, targets=5):
+    data = scenario_to_dict(generate_scenario("fig1", seed=1, targets=targets, rounds=3))
+    data["areas"] = areas
+    if no_fly:
+        data["no_fly"] = no_fly
+    return scenario_from_dict(data, "s.json")
+
+
+def _rotated(cx, cy, length, width, degrees):
+    a = math.radians(degrees)
+    u, v = np.array([math.cos(a), math.sin(a)]), np.array([-math.sin(a), math.cos(a)])
+    c = np.array([cx, cy])
+    return [list(c + su * length / 2 * u + sv * width / 2 * v)
+            for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+
+
+def test_points_cover_the_area_with_few_points_and_share_its_value():
+    from earlybird.operations.areas import coverage, derive_points
+
+    s = _with([{"id": "a", "polygon": [[0, 0], [600, 0], [600, 400], [0, 400]],
+                "value": 10.0, "footprint_m": 40.0}])
+    derived, report = derive_points(s)
+    points = [t for t in derived.targets if t.area == "a"]
+    assert report[0].points == len(points) <= 1.3 * report[0].ideal
+    assert coverage(derived, "a") >= 0.995
+    assert sum(t.value for t in points) == pytest.approx(10.0)
+    assert all(t.radius_m == 20.0 for t in points)
+    assert len(derived.targets) == len(s.targets) + len(points)  # the point targets stay
+
+
+def test_lanes_follow_the_longest_side():
+    from earlybird.operations.areas import derive_points, lane_angle
+
+    polygon = _rotated(500, 500, 1200, 300, 30.0)
+    s = _with([{"id": "strip", "polygon": polygon, "value": 1.0, "footprint_m": 50.0}])
+    assert math.degrees(lane_angle(s.areas[0].geometry)) % 180 == pytest.approx(30.0, abs=1e-6)
+    derived, _ = derive_points(s)
+    xy = np.array([t.xy for t in derived.targets if t.area == "strip"])
+    # consecutive points (lane after lane, boustrophedon) step along the strip's direction
+    steps = np.diff(xy, axis=0)
+    angles = np.degrees(np.arctan2(steps[:, 1], steps[:, 0])) % 180
+    along = np.isclose(angles, 30.0, atol=0.01) & np.isclose(np.hypot(*steps.T),
+                                                              math.sqrt(3) * 25.0, rtol=1e-3)
+    assert along.mean() > 0.8
+
+
+def test_no_point_in_a_no_fly_zone_and_the_rest_still_covered():
+    from earlybird.operations.areas import coverage, derive_points
+
+    zone = {"id": "z1", "polygon": [[180, 130], [430, 150], [400, 330], [200, 300]]}
+    s = _with([{"id": "a", "polygon": [[0, 0], [600, 0], [600, 400], [0, 400]],
+                "value": 5.0, "footprint_m": 30.0}], no_fly=[zone])
+    derived, _ = derive_points(s)
+    points = [i for i, t in enumerate(derived.targets) if t.area == "a"]
+    assert not [i for i in points if i in derived.blocked_targets]
+    assert coverage(derived, "a") >= 0.995
+    assert sum(derived.targets[i].value for i in points) == pytest.approx(5.0)
+
+
+def test_derived_points_are_ordinary_targets_for_every_tool(tmp_path):
+    from earlybird.check import check_plan
+    from earlybird.operations.areas import derive_points
+    from earlybird.solvers import solve
+
+    s = _with([{"id": "a", "polygon": [[100, 100], [400, 100], [400, 250], [100, 250]],
+                "value": 3.0, "footprint_m": 60.0, "hover_s": 1.0}])
+    derived, _ = derive_points(s)
+    again = scenario_from_dict(json.loads(json.dumps(scenario_to_dict(derived))))
+    assert again.targets == derived.targets and again.areas == derived.areas
+    plain = scenario_to_dict(derived)
+    del plain["areas"]  # a tool that ignores the keys still has a valid scenario
+    assert scenario_from_dict(plain).num_targets == derived.num_targets
+    for method in ("gap", "ils"):
+        assert check_plan(derived, solve(derived, method, seed=0).plan).ok
+    # deriving again replaces the points, it does not add more
+    twice, _ = derive_points(derived)
+    assert twice.targets == derived.targets
+
+
+def test_an_area_smaller_than_one_footprint_is_one_point():
+    from earlybird.operations.areas import derive_points
+
+    s = _with([{"id": "tiny", "polygon": [[10, 10], [25, 10], [25, 22]], "value": 2.0,
+                "footprint_m": 40.0}])
+    derived, report = derive_points(s)
+    points = [t for t in derived.targets if t.area == "tiny"]
+    assert len(points) == 1 and points[0].value == 2.0 and "one point" in report[0].notes[0]
+
+
+def test_an_area_inside_a_no_fly_zone_has_nothing_to_inspect():
+    from earlybird.operations.areas import derive_points
+
+    s = _with([{"id": "a", "polygon": [[10, 10], [50, 10], [50, 50], [10, 50]], "value": 1.0,
+                "footprint_m": 10.0}],
+              no_fly=[{"id": "z", "polygon": [[0, 0], [100, 0], [100, 100], [0, 100]]}])
+    with pytest.raises(InputError, match=r"areas\[a\]: nothing to inspect"):
+        derive_points(s)
+
+
+@pytest.mark.parametrize("area, message", [
+    ({"id": "a", "polygon": [[0, 0], [10, 10], [10, 0], [0, 10]], "value": 1.0,
+      "footprint_m": 5.0}, "areas[a].polygon: the ring is not simple (self-intersection at"),
+    ({"id": "a", "polygon": [[0, 0], [10, 0], [10, 10]], "value": 1.0, "footprint_m": 0.0},
+     "areas[a].footprint_m: must be a number > 0, got 0"),
+    ({"id": "a", "polygon": [[0, 0], [10, 0], [10, 10]], "value": -1.0, "footprint_m": 5.0},
+     "areas[a].value: must be a number >= 0"),
+    ({"id": "a", "polygon": [[0, 0], [10, 0]], "value": 1.0, "footprint_m": 5.0},
+     "a ring needs at least 3 distinct vertices"),
+    ({"polygon": [[0, 0], [10, 0], [10, 10]], "value": 1.0, "footprint_m": 5.0},
+     "areas[0]: missing key 'id'"),
+])
+def test_bad_areas_are_one_line(area, message):
+    with pytest.raises(InputError) as err:
+        _with([area])
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_more_points_than_the_limits_allow_is_refused_at_once():
+    from earlybird.operations.areas import derive_points
+
+    s = _with([{"id": "huge", "polygon": [[0, 0], [1e6, 0], [1e6, 1e6], [0, 1e6]],
+                "value": 1.0, "footprint_m": 10.0}])
+    with pytest.raises(InputError, match=r"areas: about [\d,]+ inspection points"):
+        derive_points(s)
+
+
+def test_the_areas_command(tmp_path, capsys):
+    s = _with([{"id": "a", "polygon": [[0, 0], [300, 0], [300, 300], [0, 300]],
+                "value": 1.0, "footprint_m": 40.0}])
+    path, out = tmp_path / "s.json", tmp_path / "p.json"
+    path.write_text(json.dumps(scenario_to_dict(s)))
+    assert main(["areas", str(path), "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "area a:" in printed and "discs cover 100.00 %" in printed
+    assert any(t.get("area") == "a" for t in json.loads(out.read_text())["targets"])
+    calm = tmp_path / "none.json"
+    calm.write_text(json.dumps(scenario_to_dict(generate_scenario("fig1", seed=1))))
+    assert main(["areas", str(calm), "-o", str(out)]) == 2
+    assert "has no search areas" in capsys.readouterr().err
