@@ -175,7 +175,7 @@ class Scenario:
                                  f"grow with it), got {count:,}")
         if not self.drones:
             raise ValueError("drones: a scenario needs at least one drone, got none")
-        if not self.targets:
+        if not self.targets and not self.areas:  # (areas: points still to derive)
             raise ValueError("targets: a scenario needs at least one target, got none")
         for kind, items in (("drone", self.drones), ("target", self.targets)):
             seen: set[str] = set()
