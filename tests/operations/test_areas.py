@@ -156,3 +156,25 @@ def test_the_areas_command(tmp_path, capsys):
     calm.write_text(json.dumps(scenario_to_dict(generate_scenario("fig1", seed=1))))
     assert main(["areas", str(calm), "-o", str(out)]) == 2
     assert "has no search areas" in capsys.readouterr().err
+
+
+def test_timeline_says_when_each_area_is_half_and_fully_seen():
+    from earlybird.model.timeline import area_progress, timeline_text
+    from earlybird.operations.areas import derive_points
+    from earlybird.solvers import solve
+
+    s = _with([{"id": "a", "polygon": [[0, 0], [500, 0], [500, 300], [0, 300]],
+                "value": 4.0, "footprint_m": 40.0}])
+    derived, _ = derive_points(s)
+    plan = solve(derived, "gap").plan
+    half, full = area_progress(derived, plan)
+    assert half.share == 0.5 and full.share == 1.0
+    points = [i for i, t in enumerate(derived.targets) if t.area == "a"]
+    from earlybird.model.metrics import inspection_rounds
+
+    tau = inspection_rounds(derived, plan.tours)[points]
+    if (tau <= derived.rounds).all():
+        assert full.round == int(tau.max())
+    assert half.round is not None and half.round <= (full.round or derived.rounds + 1)
+    assert half.time_s <= (full.time_s if full.time_s is not None else float("inf"))
+    assert "area a: 50 % of its value seen: round" in timeline_text(derived, plan)
