@@ -88,7 +88,8 @@ def _feature(role="target", coords=(LON0, LAT0), **props):
 @pytest.mark.parametrize(("data", "message"), [
     ({"type": "Feature"}, "expected a FeatureCollection"),
     (_collection(2, extra=[_feature(role="hangar", id="h1")]),
-     "features[3] (h1): role must be 'target', 'depot', 'no-fly' or 'boundary', got 'hangar'"),
+     "features[3] (h1): role must be 'target', 'depot', 'no-fly', 'boundary' or 'area', got "
+     "'hangar'"),
     (_collection(2, extra=[{"type": "Feature", "properties": {"role": "target", "id": "x"},
                             "geometry": {"type": "Point"}}]),
      "features[3] (x): coordinates must be [lon, lat], got None"),
@@ -180,3 +181,37 @@ def test_wind_settings_and_airspeed_profiles_travel_through_geojson(tmp_path):
     bad = dict(settings, wind={"speed_mps": 6.0, "from_deg": 400.0})
     with pytest.raises(InputError, match=r"a.geojson: settings.wind.from_deg: must be in"):
         scenario_from_geojson(_collection(10), "a.geojson", bad)
+
+
+def test_search_areas_in_geojson_become_points_with_the_camera_footprint(tmp_path):
+    pytest.importorskip("shapely")
+    area = {"type": "Feature", "properties": {"role": "area", "id": "park", "value": 10.0},
+            "geometry": {"type": "Polygon", "coordinates": [[
+                [LON0 - 0.004, LAT0 - 0.002], [LON0 + 0.004, LAT0 - 0.002],
+                [LON0 + 0.004, LAT0 + 0.003], [LON0 - 0.004, LAT0 + 0.003],
+                [LON0 - 0.004, LAT0 - 0.002]]]}}
+    geo = tmp_path / "a.geojson"
+    geo.write_text(json.dumps(_collection(3, span_deg=(0.01, 0.01), extra=[area])))
+    settings = tmp_path / "s.toml"
+    settings.write_text('rounds = 3\naltitude_m = 60\nsensor_width_mm = 13.2\n'
+                        'focal_length_mm = 8.8\n[profiles.quad]\nbattery = 30000.0\n'
+                        'speed_mps = 10.0\n')
+    out = tmp_path / "s.json"
+    assert main(["convert", "--from", "geojson", str(geo), "--settings", str(settings),
+                 "-o", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["areas"][0]["footprint_m"] == pytest.approx(60 * 13.2 / 8.8)
+    points = [t for t in data["targets"] if t.get("area") == "park"]
+    assert points and sum(t["value"] for t in points) == pytest.approx(10.0)
+    assert all(t["radius_m"] == pytest.approx(45.0) for t in points)
+    # back to GeoJSON and in again: the points are kept, not derived twice
+    back = tmp_path / "b.geojson"
+    assert main(["convert", "--from", "scenario", str(out), "--to", "geojson", "-o",
+                 str(back)]) == 0
+    again = tmp_path / "again.json"
+    assert main(["convert", "--from", "geojson", str(back), "-o", str(again)]) == 0
+    assert len(json.loads(again.read_text())["targets"]) == len(data["targets"])
+    # no footprint anywhere: one line
+    with pytest.raises(InputError, match=r"\(park\): footprint_m: give it on the area"):
+        read_geojson(geo, {"rounds": 3, "profiles": {"quad": {"battery": 30000.0,
+                                                              "speed_mps": 10.0}}})

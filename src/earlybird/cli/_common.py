@@ -34,11 +34,21 @@ def _read(path: str, settings: str | None = None, rounds: int | None = None) -> 
     if is_geojson(path):
         from earlybird.io.geo import load_settings, read_geojson
 
-        return read_geojson(path, load_settings(settings), rounds=rounds)
+        return with_area_points(read_geojson(path, load_settings(settings), rounds=rounds))
     if settings:
         raise InputError(f"--settings: applies to GeoJSON input only, and {path} is an "
                          "earlybird.scenario/1 file (edit it instead)")
     return read_scenario(path)
+
+
+def with_area_points(scenario: Scenario) -> Scenario:
+    """A scenario whose search areas have no points yet, with their points
+    (GeoJSON input: the areas are derived as it is read)."""
+    if not any(not any(t.area == a.id for t in scenario.targets) for a in scenario.areas):
+        return scenario
+    from earlybird.operations.areas import derive_points
+
+    return derive_points(scenario)[0]
 
 
 def _scenario_arg(parser: argparse.ArgumentParser) -> None:

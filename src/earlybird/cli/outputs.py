@@ -94,8 +94,10 @@ def _cmd_convert(args: argparse.Namespace) -> int:
     if args.source_format == "top":
         scenario = read_top(args.input)
     elif args.source_format == "geojson":
-        scenario = read_geojson(args.input, load_settings(args.settings), rounds=args.rounds,
-                                clearance_m=args.clearance)
+        from earlybird.cli._common import with_area_points
+
+        scenario = with_area_points(read_geojson(args.input, load_settings(args.settings),
+                                                 rounds=args.rounds, clearance_m=args.clearance))
     else:
         scenario = read_scenario(args.input)
     if args.target_format == "geojson":

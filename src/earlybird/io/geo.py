@@ -7,6 +7,14 @@ drone profile of the settings). Scenario-wide settings (``rounds``,
 ``weights``, ``energy``, ``recharge_s``, ``hover_s`` default, ``profiles``)
 come from a small JSON or TOML file and/or keyword overrides.
 
+Search areas: ``Polygon``/``MultiPolygon`` features with ``role`` ``"area"``
+and properties ``id``, ``name``, ``value`` (the area's total priority;
+default 1 per hectare), ``footprint_m`` (default: the settings'
+``footprint_m``, or altitude_m * sensor_width_mm / focal_length_mm from the
+settings' flying height and camera), ``hover_s`` (default 0). Reading a
+file derives their inspection points (``earlybird areas``) unless its
+targets already hold them (``area`` and ``radius_m`` properties).
+
 Wind: the setting ``wind`` (``{speed_mps, from_deg, ensemble, by_round}``,
 as the planar scenario's ``wind``; ``from_deg`` from true north, which is
 the projection's grid north at its centre) and the depot property or
@@ -114,6 +122,7 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
         raise InputError(f"{source}: features: expected a list, got {_short(features)}")
     points, roles, props = [], [], []
     areas: list[tuple[str, str, dict[str, Any], list[list[Any]]]] = []
+    search: list[tuple[str, dict[str, Any], list[list[Any]]]] = []
     for k, feature in enumerate(features):
         where = f"features[{k}]"
         if not isinstance(feature, dict) or feature.get("type") != "Feature":
@@ -125,13 +134,17 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
             properties = {k: v for k, v in properties.items() if k != "id"}
         name = printable(str(properties.get("id", where)), 60)
         role = properties.get("role")
+        if role == "area":
+            search.append((where, properties,
+                           _polygons(source, f"{where} ({name})", feature.get("geometry"))))
+            continue
         if role in AIRSPACE_ROLES:
             areas.append((where, role, properties,
                           _polygons(source, f"{where} ({name})", feature.get("geometry"))))
             continue
         if role not in ("target", "depot"):
             raise InputError(f"{source}: {where} ({name}): role must be 'target', 'depot', "
-                             f"'no-fly' or 'boundary', got {short(role)}")
+                             f"'no-fly', 'boundary' or 'area', got {short(role)}")
         geometry = feature.get("geometry")
         if not isinstance(geometry, dict) or geometry.get("type") != "Point":
             raise InputError(f"{source}: {where} ({name}): geometry must be a Point, got "
@@ -151,7 +164,8 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
     if not points:
         raise InputError(f"{source}: features: no points")
     lonlat = np.array(points)
-    lon_0, lat_0 = _centre(lonlat)
+    corners = [c[:2] for _, _, polys in search for poly in polys for ring in poly for c in ring]
+    lon_0, lat_0 = _centre(np.vstack([lonlat, np.array(corners, dtype=float).reshape(-1, 2)]))
     forward, _ = _projection(lon_0, lat_0)
     x, y = forward.transform(lonlat[:, 0], lonlat[:, 1])
     radius = np.hypot(x, y)
@@ -204,12 +218,17 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
             try:
                 targets.append(Target(id=str(p["id"]) if "id" in p
                                       else new_id("t", len(targets)), xy=xy,
-                                      hover_s=hover, value=value))
+                                      hover_s=hover, value=value,
+                                      area=str(p["area"]) if p.get("area") is not None
+                                      else None,
+                                      radius_m=(_num(source, where, "radius_m", p["radius_m"])
+                                                if p.get("radius_m") is not None else None)))
             except ValueError as exc:
                 raise InputError(f"{source}: {where}: {exc}") from None
     if "rounds" not in conf:
         raise InputError(f"{source}: settings: missing 'rounds' (a settings file or --rounds)")
     airspace = _airspace(source, areas, forward, conf) if areas else None
+    search_areas = _search_areas(source, search, forward, conf) if search else ()
     wind = None
     if "wind" in conf:  # degrees from grid north of the local projection: true north
         from earlybird.model.wind import wind_from_dict  # at its centre
@@ -227,9 +246,75 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
                         weights=conf.get("weights", "ac"), energy=energy,
                         recharge_s=float(conf.get("recharge_s", 0.0)),
                         name=str(conf.get("name", Path(source).stem)),
-                        geo_origin=(lon_0, lat_0), airspace=airspace, wind=wind)
+                        geo_origin=(lon_0, lat_0), airspace=airspace, wind=wind,
+                        areas=search_areas)
     except (ValueError, TypeError) as exc:
         raise InputError(f"{source}: {exc}") from None
+
+
+def footprint_from_settings(conf: Mapping[str, Any], source: str) -> float | None:
+    """The sensor footprint (m) the settings give: ``footprint_m``, or from
+    the flying height and the camera: altitude_m * sensor_width_mm /
+    focal_length_mm (the image's ground width, pinhole camera, nadir)."""
+    if "footprint_m" in conf:
+        return _num(source, "settings", "footprint_m", conf["footprint_m"])
+    keys = ("altitude_m", "sensor_width_mm", "focal_length_mm")
+    if all(k in conf for k in keys):
+        altitude, width, focal = (_num(source, "settings", k, conf[k]) for k in keys)
+        if min(altitude, width, focal) <= 0:
+            raise InputError(f"{source}: settings: altitude_m, sensor_width_mm and "
+                             "focal_length_mm must be > 0")
+        return altitude * width / focal
+    return None
+
+
+def _search_areas(source: str, found: list[tuple[str, dict[str, Any], list[list[Any]]]],
+                  forward: Any, conf: Mapping[str, Any]) -> tuple[Any, ...]:
+    """Planar search areas from ``role: "area"`` polygons (module docstring)."""
+    from earlybird.model.areas import Area
+
+    default = footprint_from_settings(conf, source)
+    out = []
+    for k, (where, props, polygons) in enumerate(found):
+        name = printable(str(props.get("id", where)), 60)
+        footprint = props.get("footprint_m", default)
+        if footprint is None:
+            raise InputError(f"{source}: {where} ({name}): footprint_m: give it on the area "
+                             "or in the settings (footprint_m, or altitude_m with "
+                             "sensor_width_mm and focal_length_mm)")
+        for p, polygon in enumerate(polygons):
+            rings = []
+            for ring in polygon:
+                lon = np.array([float(c[0]) for c in ring])
+                lat = np.array([float(c[1]) for c in ring])
+                x, y = forward.transform(lon, lat)
+                rings.append(tuple(zip(np.asarray(x, float).tolist(),
+                                       np.asarray(y, float).tolist(), strict=True)))
+            base = str(props.get("id", f"area{k + 1}"))
+            area_id = base if len(polygons) == 1 else f"{base}-{p + 1}"
+            try:
+                shell = Area(id=area_id, polygon=rings[0], value=0.0, footprint_m=1.0,
+                             holes=tuple(rings[1:]))
+                hectares = shell.geometry.area / 1e4
+                value = props.get("value", hectares)  # default: 1 per hectare
+                if len(polygons) > 1 and "value" in props:  # a multipolygon shares it
+                    total = sum(Area(id="x", polygon=_planar(pp[0], forward), value=0.0,
+                                     footprint_m=1.0).geometry.area for pp in polygons)
+                    value = float(props["value"]) * shell.geometry.area / total
+                out.append(Area(id=area_id, polygon=rings[0], holes=tuple(rings[1:]),
+                                value=value, footprint_m=footprint,
+                                name=str(props.get("name", "")),
+                                hover_s=props.get("hover_s", 0.0)))
+            except ValueError as exc:
+                raise InputError(f"{source}: {where} ({name}): {exc}") from None
+    return tuple(out)
+
+
+def _planar(ring: list[Any], forward: Any) -> tuple[tuple[float, float], ...]:
+    lon = np.array([float(c[0]) for c in ring])
+    lat = np.array([float(c[1]) for c in ring])
+    x, y = forward.transform(lon, lat)
+    return tuple(zip(np.asarray(x, float).tolist(), np.asarray(y, float).tolist(), strict=True))
 
 
 def _polygons(source: str, where: str, geometry: Any) -> list[list[Any]]:
@@ -341,14 +426,24 @@ def scenario_to_geojson(scenario: Scenario) -> dict[str, Any]:
                            if d.max_airspeed_mps is not None else {}))
                 for u, d in enumerate(scenario.drones)]
     features += [_point(targets[i], {"role": "target", "id": t.id, "hover_s": t.hover_s,
-                                     "value": t.value})
+                                     "value": t.value}
+                        | ({"area": t.area} if t.area is not None else {})
+                        | ({"radius_m": t.radius_m} if t.radius_m is not None else {}))
                  for i, t in enumerate(scenario.targets)]
+
+    def closed(ring: Any) -> list[list[float]]:
+        lonlat = to_lonlat(scenario, ring).tolist()
+        return [*lonlat, lonlat[0]]
+
+    for area in scenario.areas:
+        features.append({"type": "Feature", "properties": {
+            "role": "area", "id": area.id, "value": area.value, "footprint_m": area.footprint_m}
+            | ({"name": area.name} if area.name else {})
+            | ({"hover_s": area.hover_s} if area.hover_s else {}),
+            "geometry": {"type": "Polygon", "coordinates": [
+                closed(r) for r in (area.polygon, *area.holes)]}})
     airspace = scenario.airspace
     if airspace is not None:
-        def closed(ring: Any) -> list[list[float]]:
-            lonlat = to_lonlat(scenario, ring).tolist()
-            return [*lonlat, lonlat[0]]
-
         for zone in airspace.no_fly:
             features.append({"type": "Feature", "properties": {"role": "no-fly", "id": zone.id},
                              "geometry": {"type": "Polygon", "coordinates": [
