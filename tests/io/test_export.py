@@ -287,3 +287,63 @@ def test_drone_colours_do_not_repeat_within_thirty_drones():
 
     assert len(DRONE_COLOURS) == 30
     assert len({c.lower() for c in DRONE_COLOURS} | {UNINSPECTED}) == 31
+
+
+def test_area_points_take_a_picture_in_qgc_and_wpl_missions(tmp_path):
+    pytest.importorskip("shapely")
+    from pymavlink import mavwp
+
+    from earlybird.io.formats import scenario_from_dict, scenario_to_dict
+    from earlybird.operations.areas import derive_points
+
+    data = scenario_to_dict(replace(generate_scenario("fig1", seed=2, targets=3),
+                                    geo_origin=(-3.70, 40.42)))
+    data["areas"] = [{"id": "a", "polygon": [[100, 100], [300, 100], [300, 200], [100, 200]],
+                      "value": 1.0, "footprint_m": 60.0}]
+    s, _ = derive_points(scenario_from_dict(data))
+    plan = solve(s, "gap").plan
+    out = tmp_path / "qgc"
+    export_plan(s, plan, "qgc", out)
+    area_points = {i for i, t in enumerate(s.targets) if t.area == "a"}
+    shots = sum(1 for _, _, f in plan.flights() for i in f if i in area_points)
+    imported = mavsdk_import(out)  # MAVSDK takes the capture items
+    commands = [c for row in imported for c in row["commands"]]
+    assert commands.count(2000) == shots > 0
+    for row in imported:  # each capture right after a waypoint
+        c = row["commands"]
+        assert all(c[k - 1] == 16 for k in range(len(c)) if c[k] == 2000)
+    wpl = tmp_path / "wpl"
+    files = export_plan(s, plan, "wpl", wpl)
+    loader = mavwp.MAVWPLoader()
+    count = 0
+    for f in files:
+        loader.load(str(f))
+        count += sum(1 for k in range(loader.count()) if loader.wp(k).command == 2000)
+    assert count == shots
+
+
+def test_geojson_and_kml_draw_the_areas_with_when_they_are_seen(tmp_path):
+    pytest.importorskip("shapely")
+    import fastkml
+    import shapely.geometry
+
+    from earlybird.io.export import plan_geojson, plan_kml
+    from earlybird.io.formats import scenario_from_dict, scenario_to_dict
+    from earlybird.operations.areas import derive_points
+
+    data = scenario_to_dict(replace(generate_scenario("fig1", seed=2, targets=3),
+                                    geo_origin=(-3.70, 40.42)))
+    data["areas"] = [{"id": "a<&>", "polygon": [[100, 100], [300, 100], [300, 200],
+                                                [100, 200]], "value": 2.0, "footprint_m": 60.0}]
+    s, _ = derive_points(scenario_from_dict(data))
+    plan = solve(s, "gap").plan
+    geo = plan_geojson(s, plan)
+    areas = [f for f in geo["features"] if f["properties"].get("role") == "area"]
+    assert len(areas) == 1 and shapely.geometry.shape(areas[0]["geometry"]).is_valid
+    share = areas[0]["properties"]["seen_by_round"]
+    assert share == sorted(share) and share[-1] == 1.0  # gap covers this small area
+    assert areas[0]["properties"]["fully_seen_round"] == share.index(1.0) + 1
+    doc = fastkml.kml.KML.from_string(plan_kml(s, plan).encode())
+    assert "area a<&>" in plan_kml(s, plan).replace("&lt;", "<").replace("&amp;", "&") \
+        .replace("&gt;", ">")
+    assert doc is not None

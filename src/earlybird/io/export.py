@@ -26,6 +26,8 @@ EXPORT_FORMATS = ("qgc", "wpl", "geojson", "kml")
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
 MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_IMAGE_START_CAPTURE = 2000
+MAV_FRAME_MISSION = 2
 MAV_FRAME_GLOBAL = 0
 MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
 FIRMWARE = {"px4": 12, "ardupilot": 3, "generic": 0}
@@ -113,6 +115,9 @@ def _mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...], depo
     With restricted airspace, every leg that bends around a zone gets a plain
     waypoint (hold 0) at each corner point, the return leg too: the vehicle
     then returns to launch from the last corner, in a straight free line.
+    A search area's point (a target with ``area``) is followed by
+    MAV_CMD_IMAGE_START_CAPTURE (camera 0: all, one image), which PX4,
+    ArduPilot and QGroundControl take in missions: a picture at each point.
     """
     lon, lat = depots[drone]
     items = [(MAV_CMD_NAV_TAKEOFF, MAV_FRAME_GLOBAL_RELATIVE_ALT,
@@ -131,6 +136,9 @@ def _mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...], depo
         hold = float(scenario.targets[b].hover_s)
         items.append((MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL_RELATIVE_ALT,
                       [hold, 0.0, 0.0, yaw, float(tt), float(tl), altitude]))
+        if scenario.targets[b].area is not None:  # a search area's point: one picture
+            items.append((MAV_CMD_IMAGE_START_CAPTURE, MAV_FRAME_MISSION,
+                          [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0]))
     items.append((MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_FRAME_GLOBAL_RELATIVE_ALT,
                   [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
     return items
@@ -205,6 +213,13 @@ def plan_geojson(scenario: Scenario, plan: Plan) -> dict[str, Any]:
         features.append({"type": "Feature", "properties": {"id": ring_id, "role": ring_role},
                          "geometry": {"type": "Polygon", "coordinates": [
                              _closed_lonlat(scenario, ring) for ring in rings]}})
+    for area, share, half, full in _area_rounds(scenario, plan):
+        features.append({"type": "Feature", "properties": {
+            "id": area.id, "role": "area", "name": area.name, "value": area.value,
+            "footprint_m": area.footprint_m, "seen_by_round": share,
+            "half_seen_round": half, "fully_seen_round": full},
+            "geometry": {"type": "Polygon", "coordinates": [
+                _closed_lonlat(scenario, ring) for ring in (area.polygon, *area.holes)]}})
     for f in flight_times(scenario, plan):
         drone = scenario.drones[f.drone]
         coords = flown_lonlat(scenario, f.drone, f.targets).tolist()
@@ -225,6 +240,27 @@ def plan_geojson(scenario: Scenario, plan: Plan) -> dict[str, Any]:
         features.append({"type": "Feature", "properties": props,
                          "geometry": {"type": "Point", "coordinates": targets[i].tolist()}})
     return {"type": "FeatureCollection", "features": features}
+
+
+def _area_rounds(scenario: Scenario, plan: Plan) -> list[tuple[Any, list[float], Any, Any]]:
+    """Per search area: the share of its value seen by the end of each round,
+    and the rounds in which half and all of it is seen (None: never)."""
+    from earlybird.model.metrics import inspection_rounds
+    from earlybird.model.timeline import area_progress
+
+    if not scenario.areas:
+        return []
+    tau = inspection_rounds(scenario, plan.tours)
+    progress = {(p.area, p.share): p.round for p in area_progress(scenario, plan)}
+    out = []
+    for area in scenario.areas:
+        idx = [i for i, t in enumerate(scenario.targets) if t.area == area.id]
+        values = scenario.values[idx]
+        total = float(values.sum()) or 1.0
+        share = [round(float(values[tau[idx] <= n].sum()) / total, 4)
+                 for n in range(1, scenario.rounds + 1)]
+        out.append((area, share, progress.get((area.id, 0.5)), progress.get((area.id, 1.0))))
+    return out
 
 
 def airspace_rings(scenario: Scenario) -> list[tuple[str, str | None, list[Any]]]:
@@ -280,6 +316,8 @@ def plan_kml(scenario: Scenario, plan: Plan) -> str:
                  "</LineStyle><PolyStyle><color>4d0000cc</color></PolyStyle></Style>")
     parts.append('<Style id="boundary"><LineStyle><color>ff333333</color><width>2</width>'
                  "</LineStyle><PolyStyle><fill>0</fill></PolyStyle></Style>")
+    parts.append('<Style id="area"><LineStyle><color>ff00a0ff</color><width>2</width>'
+                 "</LineStyle><PolyStyle><color>3300a0ff</color></PolyStyle></Style>")
     for role, ring_id, rings in airspace_rings(scenario):
         loops = []
         for k, ring in enumerate(rings):
@@ -290,6 +328,19 @@ def plan_kml(scenario: Scenario, plan: Plan) -> str:
         name = "boundary" if role == "boundary" else f"no-fly zone {ring_id}"
         parts.append(f"<Placemark><name>{_xml(name)}</name><styleUrl>#{role}</styleUrl>"
                      f"<Polygon>{''.join(loops)}</Polygon></Placemark>")
+    for area, _, half, full in _area_rounds(scenario, plan):
+        loops = []
+        for k, ring in enumerate((area.polygon, *area.holes)):
+            text = " ".join(f"{x:.8f},{y:.8f},0" for x, y in _closed_lonlat(scenario, ring))
+            tag = "outerBoundaryIs" if k == 0 else "innerBoundaryIs"
+            loops.append(f"<{tag}><LinearRing><coordinates>{text}</coordinates></LinearRing>"
+                         f"</{tag}>")
+        when = (f"half seen in round {half}" if half else "never half seen") + (
+            f", all in round {full}" if full else "")
+        parts.append(f"<Placemark><name>{_xml(f'area {area.id}')}</name>"
+                     f"<description>{_xml(f'value {area.value:g}, {when}')}</description>"
+                     f"<styleUrl>#area</styleUrl><Polygon>{''.join(loops)}</Polygon>"
+                     "</Placemark>")
     for f in flights:
         coords = " ".join(f"{x:.8f},{y:.8f},0" for x, y in
                           flown_lonlat(scenario, f.drone, f.targets))
