@@ -335,10 +335,11 @@ def plan_kml(scenario: Scenario, plan: Plan) -> str:
             tag = "outerBoundaryIs" if k == 0 else "innerBoundaryIs"
             loops.append(f"<{tag}><LinearRing><coordinates>{text}</coordinates></LinearRing>"
                          f"</{tag}>")
-        when = (f"half seen in round {half}" if half else "never half seen") + (
+        seen_text = (f"half seen in round {half}" if half else "never half seen") + (
             f", all in round {full}" if full else "")
         parts.append(f"<Placemark><name>{_xml(f'area {area.id}')}</name>"
-                     f"<description>{_xml(f'value {area.value:g}, {when}')}</description>"
+                     f"<description>{_xml(f'value {area.value:g}, {seen_text}')}"
+                     "</description>"
                      f"<styleUrl>#area</styleUrl><Polygon>{''.join(loops)}</Polygon>"
                      "</Placemark>")
     for f in flights:
