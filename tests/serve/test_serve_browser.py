@@ -302,3 +302,38 @@ def test_flight_logs_tick_what_a_round_really_inspected(server, browser, tmp_pat
     ticked = [b.get_attribute("data-target") for b in boxes.all() if b.is_checked()]
     assert ticked == plan["tours"][1]["rounds"][0][:2]
     page.close()
+
+
+def test_a_search_area_drawn_on_the_map_is_planned_as_points(server, browser, tmp_path):
+    """Draw a search area with its priority and footprint: the plan covers
+    its inspection points (made by the server) and the area is listed."""
+    from earlybird.io.formats import scenario_to_dict
+    from earlybird.model.generate import generate_scenario
+
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(scenario_to_dict(generate_scenario("fig1", seed=5,
+                                                                   targets=5))))
+    page = browser.new_page(viewport={"width": 1366, "height": 768})
+    page.goto(server)
+    pw.expect(page.locator("#server")).to_contain_text("v")
+    page.set_input_files("#file", str(path))
+    pw.expect(page.locator("#scn-summary")).to_contain_text("5 targets")
+    page.click('[data-tool="area"]')
+    pw.expect(page.locator("#area-tools")).to_be_visible()
+    page.fill("#area-value", "7")
+    page.fill("#area-footprint", "60")
+    box = page.locator("#map").bounding_box()
+    for fx, fy in ((0.42, 0.42), (0.58, 0.42), (0.58, 0.58), (0.42, 0.58)):
+        page.mouse.click(box["x"] + fx * box["width"], box["y"] + fy * box["height"])
+    page.click("#finish-shape")
+    pw.expect(page.locator("#areas")).to_contain_text("area area1: value 7, footprint 60 m")
+    page.click("#plan")
+    pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
+    job = _api(server, "/api/jobs")[0]
+    stored = _api(server, f"/api/scenarios/{job['scenario_id']}")
+    points = [t for t in stored["targets"] if t.get("area") == "area1"]
+    assert points and abs(sum(t["value"] for t in points) - 7.0) < 1e-6
+    plan = _api(server, f"/api/jobs/{job['id']}")["plan"]
+    flown = {t for d in plan["tours"] for f in d["rounds"] for t in f}
+    assert {t["id"] for t in points} & flown
+    page.close()

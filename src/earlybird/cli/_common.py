@@ -42,13 +42,13 @@ def _read(path: str, settings: str | None = None, rounds: int | None = None) -> 
 
 
 def with_area_points(scenario: Scenario) -> Scenario:
-    """A scenario whose search areas have no points yet, with their points
-    (GeoJSON input: the areas are derived as it is read)."""
-    if not any(not any(t.area == a.id for t in scenario.targets) for a in scenario.areas):
+    """GeoJSON input: the search areas' points derived as it is read
+    (:func:`earlybird.operations.areas.with_area_points`)."""
+    if not scenario.areas:
         return scenario
-    from earlybird.operations.areas import derive_points
+    from earlybird.operations.areas import with_area_points as derive
 
-    return derive_points(scenario)[0]
+    return derive(scenario)
 
 
 def _scenario_arg(parser: argparse.ArgumentParser) -> None:

@@ -104,6 +104,14 @@ def derive_points(scenario: Scenario) -> tuple[Scenario, list[AreaPoints]]:
     return replace(scenario, targets=tuple(kept) + tuple(made)), report
 
 
+def with_area_points(scenario: Scenario) -> Scenario:
+    """The scenario with points for every search area that has none yet
+    (GeoJSON input, an area drawn in the web planner); as it is otherwise."""
+    if not any(not any(t.area == a.id for t in scenario.targets) for a in scenario.areas):
+        return scenario
+    return derive_points(scenario)[0]
+
+
 def _box(geometry: Any, areas: tuple[Area, ...]) -> tuple[float, float, float, float]:
     """A box around ``geometry`` and every area."""
     shapely = shapely_module()

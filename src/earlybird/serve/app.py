@@ -371,6 +371,10 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
                 raise ApiError(400, f"origin: expected (lon, lat) in degrees, got "
                                     f"{short(list(body.origin))}")
             scenario = replace(scenario, geo_origin=(float(lon), float(lat)))
+        if scenario.areas:  # areas drawn or imported: their points, as `earlybird areas`
+            from earlybird.operations.areas import with_area_points
+
+            scenario = with_area_points(scenario)
         normalised = scenario_to_dict(scenario)
         sid = store.add_scenario(normalised)
         return {"id": sid, "scenario": normalised, "summary": _scenario_summary(scenario)}

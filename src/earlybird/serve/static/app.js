@@ -12,7 +12,7 @@ map.on('click', (e) => {
   if (!state.scenario) return;
   const xy = [Math.round(e.latlng.lng * 10) / 10, Math.round(e.latlng.lat * 10) / 10];
   if (state.tool === 'target') addTarget(xy);
-  else if (state.tool === 'no_fly' || state.tool === 'boundary') {
+  else if (state.tool === 'no_fly' || state.tool === 'boundary' || state.tool === 'area') {
     state.shape.push(xy);
     draw();
   }
@@ -32,7 +32,8 @@ function setTool(tool) {
   for (const b of document.querySelectorAll('[data-tool]')) {
     b.setAttribute('aria-pressed', String(b.dataset.tool === tool));
   }
-  $('shape-tools').hidden = !(tool === 'no_fly' || tool === 'boundary');
+  $('shape-tools').hidden = !(tool === 'no_fly' || tool === 'boundary' || tool === 'area');
+  $('area-tools').hidden = tool !== 'area';
   state.shape = [];
   map.getContainer().style.cursor = tool === 'pan' || tool === 'edit' ? '' : 'crosshair';
   draw();
@@ -75,7 +76,15 @@ function finishShape() {
   if (state.shape.length < 3) return say('a zone needs at least 3 points');
   const s = state.scenario;
   if (state.tool === 'boundary') s.boundary = state.shape.slice();
-  else {
+  else if (state.tool === 'area') {
+    const value = Number($('area-value').value), footprint = Number($('area-footprint').value);
+    if (!Number.isFinite(value) || value < 0) return say('area priority: a number >= 0');
+    if (!Number.isFinite(footprint) || footprint <= 0) return say('sensor footprint: a number > 0 (metres)');
+    s.areas = s.areas || [];
+    s.areas.push({id: freshId('area', new Set(s.areas.map((a) => a.id))), polygon: state.shape.slice(),
+                  value, footprint_m: footprint});
+    // the server makes its inspection points when the scenario is sent (earlybird areas)
+  } else {
     s.no_fly = s.no_fly || [];
     s.no_fly.push({id: freshId('zone', new Set(s.no_fly.map((z) => z.id))), polygon: state.shape.slice()});
   }
@@ -162,6 +171,21 @@ function showScenario() {
                     onclick: () => { delete s.boundary; edited(); }})));
   }
   if (!zones.children.length) zones.append(el('li', {class: 'muted', text: 'no zones'}));
+  const areas = $('areas');
+  areas.replaceChildren();
+  for (const a of s.areas || []) {
+    const points = s.targets.filter((t) => t.area === a.id).length;
+    areas.append(el('li', {}, el('span', {text: `area ${a.id}: value ${a.value}, footprint ${a.footprint_m} m, ` +
+                                             (points ? `${points} points` : 'points made when planned')}),
+      el('button', {type: 'button', text: 'Remove', 'aria-label': `remove search area ${a.id}`,
+                    onclick: () => {
+                      s.areas = s.areas.filter((o) => o !== a);
+                      s.targets = s.targets.filter((t) => t.area !== a.id);
+                      if (!s.areas.length) delete s.areas;
+                      edited();
+                    }})));
+  }
+  if (!areas.children.length) areas.append(el('li', {class: 'muted', text: 'no search areas'}));
   $('scn-summary').textContent = `${s.name || 'scenario'}: ${s.targets.length} targets, ` +
     `${s.drones.length} drones, ${s.rounds} rounds` + (s.geo ? ', on the map' : ', metres (no map origin)');
   draw();

@@ -83,6 +83,12 @@ export function draw() {
     L.polygon(s.boundary.map(ll), {color: '#1f3d7a', weight: 2, fill: false, dashArray: '8 4'})
       .bindTooltip(tooltip(['boundary'])).addTo(layers.zones);
   }
+  for (const a of s.areas || []) {
+    const rings = [a.polygon, ...(a.holes || [])].map((r) => r.map(ll));
+    L.polygon(rings, {color: '#e07b00', weight: 2, fillOpacity: 0.08})
+      .bindTooltip(tooltip([`search area ${a.id}`, `value ${a.value}, footprint ${a.footprint_m} m`]))
+      .addTo(layers.zones);
+  }
   const shown = $('round').value;
   const seen = state.flights.length ? inspections() : new Map();
   for (const f of state.flights) {
@@ -130,7 +136,7 @@ export function draw() {
     }
   }
   if (state.shape.length) {
-    const style = {color: state.tool === 'boundary' ? '#1f3d7a' : '#8b0000', weight: 2};
+    const style = {color: state.tool === 'boundary' ? '#1f3d7a' : state.tool === 'area' ? '#e07b00' : '#8b0000', weight: 2};
     L.polyline(state.shape.map(ll), style).addTo(layers.shape);
     for (const p of state.shape) L.circleMarker(ll(p), {radius: 3, ...style}).addTo(layers.shape);
   }
