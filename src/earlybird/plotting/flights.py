@@ -58,12 +58,22 @@ def plot_flights(scenario: Scenario, plan: Plan, ax: Any = None,
 
 
 def _draw_airspace(scenario: Scenario, ax: Any) -> None:
-    """No-fly zones as red patches (holes left open), the boundary dashed."""
+    """No-fly zones as red patches (holes left open), the boundary dashed,
+    search areas as orange outlines."""
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path
+
+    for n, area in enumerate(scenario.areas):
+        rings = [np.asarray(r, dtype=float) for r in (area.polygon, *area.holes)]
+        vertices = np.vstack([np.vstack([r, r[:1]]) for r in rings])
+        codes = np.concatenate([[Path.MOVETO, *[Path.LINETO] * (len(r) - 1), Path.CLOSEPOLY]
+                                for r in rings])
+        ax.add_patch(PathPatch(Path(vertices, codes), facecolor="#e07b00", alpha=0.08,
+                               edgecolor="#e07b00", lw=1.0,
+                               label="search area" if n == 0 else None))
     airspace = scenario.airspace
     if airspace is None:
         return
-    from matplotlib.patches import PathPatch
-    from matplotlib.path import Path
 
     for n, zone in enumerate(airspace.no_fly):
         rings = [np.asarray(r, dtype=float) for r in (zone.polygon, *zone.holes)]

@@ -55,6 +55,9 @@ const ringPath = rings => rings.map(r => 'M' + r.map(p => `${p[0]},${-p[1]}`).jo
 if (D.boundary) el('path', {d: ringPath([D.boundary]), fill: 'none', stroke: '#333',
   'stroke-width': 1.2 * unit, 'stroke-dasharray': `${6 * unit} ${4 * unit}`, class: 'boundary'},
   null, 'operating boundary');
+(D.areas || []).forEach(a => el('path', {d: ringPath(a.rings), 'fill-rule': 'evenodd',
+  fill: '#e07b00', 'fill-opacity': 0.08, stroke: '#e07b00', 'stroke-width': unit, class: 'area'},
+  null, `search area ${a.id} (value ${a.value})`));
 D.zones.forEach(z => el('path', {d: ringPath(z.rings), 'fill-rule': 'evenodd', fill: '#d62728',
   'fill-opacity': 0.18, stroke: '#d62728', 'stroke-width': unit, class: 'zone'}, null,
   `no-fly zone ${z.id}`));
@@ -132,7 +135,10 @@ def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = (
     data = {"rounds": max((f.round for f in times), default=0), "flights": flights,
             "targets": targets, "colours": list(DRONE_COLOURS),
             "depots": [{"id": d.id, "xy": list(d.depot)} for d in scenario.drones],
-            "metrics": metrics, "zones": [], "boundary": None}
+            "metrics": metrics, "zones": [], "boundary": None,
+            "areas": [{"id": a.id, "value": a.value,
+                       "rings": [list(map(list, r)) for r in (a.polygon, *a.holes)]}
+                      for a in scenario.areas]}
     if scenario.airspace is not None:
         data["zones"] = [{"id": z.id, "rings": [list(map(list, r)) for r in (z.polygon, *z.holes)]}
                          for z in scenario.airspace.no_fly]
