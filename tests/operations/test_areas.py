@@ -178,3 +178,27 @@ def test_timeline_says_when_each_area_is_half_and_fully_seen():
     assert half.round is not None and half.round <= (full.round or derived.rounds + 1)
     assert half.time_s <= (full.time_s if full.time_s is not None else float("inf"))
     assert "area a: 50 % of its value seen: round" in timeline_text(derived, plan)
+
+
+def test_a_probability_map_splits_the_value_instead_of_the_surface(tmp_path, capsys):
+    s = _with([{"id": "a", "polygon": [[0, 0], [400, 0], [400, 200], [0, 200]],
+                "value": 10.0, "footprint_m": 40.0}])
+    cells = {"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {"value": 9.0},
+         "geometry": {"type": "Polygon", "coordinates": [[[0, 0], [200, 0], [200, 200],
+                                                          [0, 200], [0, 0]]]}},
+        {"type": "Feature", "properties": {"value": 1.0},
+         "geometry": {"type": "Polygon", "coordinates": [[[200, 0], [400, 0], [400, 200],
+                                                          [200, 200], [200, 0]]]}}]}
+    path, prio, out = tmp_path / "s.json", tmp_path / "p.geojson", tmp_path / "o.json"
+    path.write_text(json.dumps(scenario_to_dict(s)))
+    prio.write_text(json.dumps(cells))
+    assert main(["areas", str(path), "--priority", str(prio), "-o", str(out)]) == 0
+    points = [t for t in json.loads(out.read_text())["targets"] if t.get("area") == "a"]
+    west = sum(t["value"] for t in points if t["xy"][0] < 200)
+    assert sum(t["value"] for t in points) == pytest.approx(10.0)
+    assert west == pytest.approx(9.0, abs=0.3)  # cells straddling x = 200 share both
+    cells["features"][0]["properties"]["value"] = -1
+    prio.write_text(json.dumps(cells))
+    assert main(["areas", str(path), "--priority", str(prio), "-o", str(out)]) == 2
+    assert "features[0]: value: expected a number >= 0" in capsys.readouterr().err

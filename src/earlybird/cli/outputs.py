@@ -28,6 +28,10 @@ def add_commands(sub: Any) -> None:
                                          "points (targets), lanes along each area")
     areas.add_argument("scenario", help="scenario JSON with an 'areas' key")
     areas.add_argument("-o", "--output", required=True, help="the scenario with the points")
+    areas.add_argument("--priority", metavar="CELLS.geojson",
+                       help="a probability map: polygons with a 'value' each (lon/lat when the "
+                            "scenario has a map origin, else its metres) that split each "
+                            "area's value instead of its surface")
     convert = sub.add_parser("convert", help="convert scenarios between formats")
     convert.add_argument("input")
     convert.add_argument("--from", dest="source_format", choices=["top", "geojson", "scenario"],
@@ -192,12 +196,15 @@ def _cmd_areas(args: argparse.Namespace) -> int:
     from earlybird.io.formats import read_scenario, write_scenario
     from earlybird.operations.areas import coverage, derive_points
 
-    check_output(args.output, [args.scenario])
+    check_output(args.output, [p for p in (args.scenario, args.priority) if p])
     started = time.perf_counter()
     scenario = read_scenario(args.scenario)
     if not scenario.areas:
         raise InputError(f"{args.scenario}: areas: the scenario has no search areas")
-    derived, report = derive_points(scenario)
+    from earlybird.operations.areas import read_priority
+
+    cells = read_priority(args.priority, scenario) if args.priority else None
+    derived, report = derive_points(scenario, cells)
     write_scenario(derived, args.output)
     for item in report:
         seen = coverage(derived, item.area)

@@ -50,9 +50,16 @@ class AreaPoints:
     notes: tuple[str, ...] = ()
 
 
-def derive_points(scenario: Scenario) -> tuple[Scenario, list[AreaPoints]]:
+def derive_points(scenario: Scenario, priority: list[tuple[Any, float]] | None = None
+                  ) -> tuple[Scenario, list[AreaPoints]]:
     """The scenario with each area's inspection points as targets (replacing
     the points it had), and what was made of each area.
+
+    ``priority``: (polygon, value) cells of a probability map (planar
+    shapely polygons). A point's share of its area's value is then the sum
+    over cells of the cell's value times the share of the cell its piece of
+    the area covers, instead of its share of the area; an area no cell
+    meets keeps the uniform split (said).
 
     Raises
     ------
@@ -89,7 +96,7 @@ def derive_points(scenario: Scenario) -> tuple[Scenario, list[AreaPoints]]:
     made: list[Target] = []
     report = []
     for area, region in zip(scenario.areas, regions, strict=True):
-        points, values, notes = _lattice(area, region)
+        points, values, notes = _lattice(area, region, priority)
         digits = max(4, len(str(len(points))))
         for k, ((x, y), value) in enumerate(zip(points, values, strict=True)):
             pid = f"{area.id}/{k + 1:0{digits}d}"
@@ -102,6 +109,47 @@ def derive_points(scenario: Scenario) -> tuple[Scenario, list[AreaPoints]]:
         ideal = region.area / (1.5 * math.sqrt(3) * area.radius_m**2)
         report.append(AreaPoints(area.id, len(points), float(region.area), ideal, tuple(notes)))
     return replace(scenario, targets=tuple(kept) + tuple(made)), report
+
+
+def read_priority(path: str, scenario: Scenario) -> list[tuple[Any, float]]:
+    """Priority cells from a GeoJSON file: Polygon or MultiPolygon features
+    with a ``value`` each, in lon/lat when the scenario has a map origin
+    (projected like the scenario), else in its planar metres."""
+    from earlybird.io.inputs import load_json
+
+    shapely = shapely_module()
+    data = load_json(path)
+    features = data.get("features") if isinstance(data, dict) else None
+    if not isinstance(features, list):
+        raise InputError(f"{path}: expected a GeoJSON FeatureCollection of polygons with a "
+                         "'value' each")
+    forward = None
+    if scenario.geo_origin is not None:
+        from earlybird.io.geo import _projection
+
+        forward, _ = _projection(*scenario.geo_origin)
+    cells = []
+    for k, feature in enumerate(features):
+        where = f"{path}: features[{k}]"
+        props = (feature.get("properties") or {}) if isinstance(feature, dict) else {}
+        value = props.get("value") if isinstance(props, dict) else None
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or not (
+                math.isfinite(value) and value >= 0):
+            raise InputError(f"{where}: value: expected a number >= 0, got {short(value)}")
+        try:
+            geometry = shapely.geometry.shape(feature.get("geometry"))
+        except Exception as exc:  # noqa: BLE001 - shapely's complaint, one line
+            raise InputError(f"{where}: geometry: {exc}") from None
+        if geometry.geom_type not in ("Polygon", "MultiPolygon") or geometry.is_empty:
+            raise InputError(f"{where}: geometry: expected a Polygon or MultiPolygon, got "
+                             f"{geometry.geom_type}")
+        if forward is not None:
+            geometry = shapely.transform(geometry, lambda xy: np.column_stack(
+                forward.transform(xy[:, 0], xy[:, 1])))
+        if not geometry.is_valid or geometry.area <= 0:
+            raise InputError(f"{where}: geometry: not a valid polygon of positive area")
+        cells.append((geometry, float(value)))
+    return cells
 
 
 def with_area_points(scenario: Scenario) -> Scenario:
@@ -135,7 +183,8 @@ def lane_angle(geometry: Any) -> float:
     return float(math.atan2(longest[1], longest[0]))
 
 
-def _lattice(area: Area, region: Any) -> tuple[np.ndarray, np.ndarray, list[str]]:
+def _lattice(area: Area, region: Any, priority: list[tuple[Any, float]] | None = None
+             ) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """(points (n, 2), values (n,), notes) for one area's region (module docstring)."""
     shapely = shapely_module()
     r = area.radius_m
@@ -174,16 +223,27 @@ def _lattice(area: Area, region: Any) -> tuple[np.ndarray, np.ndarray, list[str]
             continue
         if shapely.intersects_xy(region, centre[0], centre[1]):
             points.append(centre)
-            values.append(piece.area)
+            values.append(piece)
             continue
         _cover(piece, centre, r, points, values, shapely)
     if not points:  # smaller than any cell's share: one point inside it
         p = region.representative_point()
-        points, values = [np.array([p.x, p.y])], [total]
+        points, values = [np.array([p.x, p.y])], [region]
     if len(points) == 1 and total < math.pi * r * r:
         notes.append(f"smaller than one footprint ({total:.0f} m^2 against "
                      f"{math.pi * r * r:.0f}): one point")
-    weights = np.asarray(values, dtype=float)
+    weights = shapely.area(np.asarray(values, dtype=object))
+    if priority:
+        weighted = np.zeros(len(values))
+        for cell, value in priority:
+            if value <= 0 or not shapely.intersects(cell, region):
+                continue
+            weighted += value * shapely.area(shapely.intersection(
+                np.asarray(values, dtype=object), cell)) / cell.area
+        if weighted.sum() > 0:
+            weights = weighted
+        else:
+            notes.append("no priority cell meets it: its value is split by area")
     return np.asarray(points), area.value * weights / weights.sum(), notes
 
 
@@ -201,12 +261,12 @@ def _cover(piece: Any, centre: np.ndarray, r: float, points: list, values: list,
         disc = shapely.Point(point).buffer(r, quad_segs=16)
         seen = shapely.intersection(rest, disc)
         points.append(point)
-        values.append(seen.area)
+        values.append(seen)
         rest = shapely.difference(rest, disc)
     if not rest.is_empty and rest.area > 0:  # what is left: a last point in it
         p = rest.representative_point()
         points.append(np.array([p.x, p.y]))
-        values.append(rest.area)
+        values.append(rest)
 
 
 def _inside(piece: Any, point: np.ndarray, shapely: Any, step: float = 0.05) -> np.ndarray:
