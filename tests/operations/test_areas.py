@@ -202,3 +202,66 @@ def test_a_probability_map_splits_the_value_instead_of_the_surface(tmp_path, cap
     prio.write_text(json.dumps(cells))
     assert main(["areas", str(path), "--priority", str(prio), "-o", str(out)]) == 2
     assert "features[0]: value: expected a number >= 0" in capsys.readouterr().err
+
+
+def test_a_geotiff_probability_raster_splits_the_value(tmp_path):
+    rasterio = pytest.importorskip("rasterio")
+    from rasterio.transform import from_origin
+
+    from earlybird.operations.areas import derive_points, read_priority
+
+    s = _with([{"id": "a", "polygon": [[-300, -200], [300, -200], [300, 200], [-300, 200]],
+                "value": 10.0, "footprint_m": 40.0}])
+    from dataclasses import replace
+
+    s = replace(s, geo_origin=(8.54, 47.37))
+    # a lon/lat raster over the area: 4 in its east half, 1 in its west half
+    lon0, lat0, step = 8.54 - 0.01, 47.37 + 0.01, 0.0002
+    band = np.ones((100, 100), dtype="float32")
+    band[:, 50:] = 4.0
+    tif = tmp_path / "p.tif"
+    with rasterio.open(tif, "w", driver="GTiff", height=100, width=100, count=1,
+                       dtype="float32", crs="EPSG:4326",
+                       transform=from_origin(lon0, lat0, step, step)) as dst:
+        dst.write(band, 1)
+    derived, _ = derive_points(s, read_priority(str(tif), s))
+    points = [t for t in derived.targets if t.area == "a"]
+    east = sum(t.value for t in points if t.xy[0] > 0)
+    assert sum(t.value for t in points) == pytest.approx(10.0)
+    assert east == pytest.approx(8.0, abs=0.3)  # 4 : 1 by surface halves
+    planar = replace(s, geo_origin=None)
+    with pytest.raises(InputError, match="needs the scenario's map origin"):
+        read_priority(str(tif), planar)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_coverage_on_random_polygons_with_holes_and_zones(seed):
+    """Property: whatever the polygon, hole and zone, the discs cover >= 99.5 %
+    of the area minus the zone, no point lies in the zone, and the values add
+    up to the area's."""
+    from earlybird.operations.areas import coverage, derive_points
+
+    rng = np.random.default_rng(seed)
+    angles = np.sort(rng.uniform(0, 2 * np.pi, 14))
+    radii = rng.uniform(200, 500, 14)
+    ring = np.column_stack([500 + radii * np.cos(angles), 500 + radii * np.sin(angles)])
+    hole = (500 + np.array([[-60, -60], [60, -60], [60, 60], [-60, 60]])
+            * rng.uniform(0.5, 1.5)).tolist()
+    cx, cy = rng.uniform(300, 700, 2)
+    zone = [[cx - 90, cy - 70], [cx + 110, cy - 50], [cx + 70, cy + 90], [cx - 80, cy + 60]]
+    footprint = float(rng.uniform(30, 90))
+    try:
+        s = _with([{"id": "a", "polygon": ring.round(2).tolist(), "holes": [hole],
+                    "value": 3.0, "footprint_m": footprint}],
+                  no_fly=[{"id": "z", "polygon": zone}])
+    except InputError:
+        pytest.skip("this draw's hole is not inside its polygon")
+    derived, report = derive_points(s)
+    points = [i for i, t in enumerate(derived.targets) if t.area == "a"]
+    assert coverage(derived, "a") >= 0.995
+    assert not [i for i in points if i in derived.blocked_targets]
+    assert sum(derived.targets[i].value for i in points) == pytest.approx(3.0)
+    # the ideal count ignores the edges: allow one cell per lattice step of the perimeter
+    region = s.areas[0].geometry.difference(s.airspace.zones)
+    edge_cells = region.length / (3 ** 0.5 * footprint / 2)
+    assert report[0].points <= 1.3 * report[0].ideal + edge_cells

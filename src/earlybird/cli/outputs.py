@@ -28,10 +28,11 @@ def add_commands(sub: Any) -> None:
                                          "points (targets), lanes along each area")
     areas.add_argument("scenario", help="scenario JSON with an 'areas' key")
     areas.add_argument("-o", "--output", required=True, help="the scenario with the points")
-    areas.add_argument("--priority", metavar="CELLS.geojson",
-                       help="a probability map: polygons with a 'value' each (lon/lat when the "
-                            "scenario has a map origin, else its metres) that split each "
-                            "area's value instead of its surface")
+    areas.add_argument("--priority", metavar="MAP",
+                       help="a probability map that splits each area's value instead of its "
+                            "surface: a GeoTIFF (band 1; needs earlybird[raster]) or GeoJSON "
+                            "polygons with a 'value' each (lon/lat when the scenario has a map "
+                            "origin, else its metres)")
     convert = sub.add_parser("convert", help="convert scenarios between formats")
     convert.add_argument("input")
     convert.add_argument("--from", dest="source_format", choices=["top", "geojson", "scenario"],

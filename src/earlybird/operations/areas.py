@@ -11,11 +11,13 @@ so the discs cover everything: the thinnest covering of the plane by equal
 discs (Kershner 1939), 2 / (3 sqrt 3) = 0.385 points per r^2, 23 % fewer
 than a square grid. The lanes are what a boustrophedon flight follows.
 
-A lattice point is kept when its cell meets the region; its value is the
-area's value times the share of the region its cell holds (so an area's
-points add up to its value). A point whose lattice position is outside
-the free region (in a zone, a hole, past the boundary) moves to the point
-of its piece of cell nearest to it; if its disc then misses part of that
+A lattice point in the free region is kept; its value is the area's value
+times the share of the region its cell holds (so an area's points add up
+to its value). A cell whose lattice point is outside the free region (in a
+zone, a hole, past the boundary) but meets it: when the discs of the kept
+points already see its piece (a sliver along the edge), the piece goes to
+the nearest of them; otherwise a point moves to the part of the piece
+nearest the lattice position, and if its disc then misses part of the
 piece, the rest gets a point of its own (values split by area), until the
 piece is covered. An area smaller than one cell becomes one point.
 """
@@ -50,16 +52,17 @@ class AreaPoints:
     notes: tuple[str, ...] = ()
 
 
-def derive_points(scenario: Scenario, priority: list[tuple[Any, float]] | None = None
+def derive_points(scenario: Scenario, priority: Any = None
                   ) -> tuple[Scenario, list[AreaPoints]]:
     """The scenario with each area's inspection points as targets (replacing
     the points it had), and what was made of each area.
 
     ``priority``: (polygon, value) cells of a probability map (planar
-    shapely polygons). A point's share of its area's value is then the sum
-    over cells of the cell's value times the share of the cell its piece of
-    the area covers, instead of its share of the area; an area no cell
-    meets keeps the uniform split (said).
+    shapely polygons), or a raster's sampling function (:func:`read_raster`).
+    A point's share of its area's value is then the sum over cells of the
+    cell's value times the share of the cell its piece of the area covers
+    (for a raster: the raster's integral over its piece), instead of its
+    share of the area; an area the map misses keeps the uniform split (said).
 
     Raises
     ------
@@ -111,12 +114,79 @@ def derive_points(scenario: Scenario, priority: list[tuple[Any, float]] | None =
     return replace(scenario, targets=tuple(kept) + tuple(made)), report
 
 
-def read_priority(path: str, scenario: Scenario) -> list[tuple[Any, float]]:
-    """Priority cells from a GeoJSON file: Polygon or MultiPolygon features
-    with a ``value`` each, in lon/lat when the scenario has a map origin
-    (projected like the scenario), else in its planar metres."""
+def _raster_mass(piece: Any, sample: Any, r: float, shapely: Any) -> float:
+    """The integral of a raster's density over ``piece``: its mean at the
+    points of a grid (spacing r / 4) inside the piece, times the piece's area."""
+    lo_x, lo_y, hi_x, hi_y = piece.bounds
+    step = r / 4.0
+    xs = np.arange(lo_x + step / 2, hi_x, step)
+    ys = np.arange(lo_y + step / 2, hi_y, step)
+    gx, gy = np.meshgrid(xs if len(xs) else [0.5 * (lo_x + hi_x)],
+                         ys if len(ys) else [0.5 * (lo_y + hi_y)])
+    inside = shapely.contains_xy(piece, gx.ravel(), gy.ravel())
+    if not inside.any():
+        p = piece.representative_point()
+        values = sample(np.array([[p.x, p.y]]))
+    else:
+        values = sample(np.column_stack([gx.ravel()[inside], gy.ravel()[inside]]))
+    return float(np.nanmean(np.clip(values, 0, None))) * piece.area if len(values) else 0.0
+
+
+def read_raster(path: str, scenario: Scenario) -> Any:
+    """A GeoTIFF probability raster (band 1, rasterio) as a function from
+    planar points of the scenario to the raster's value there (0 outside it
+    and at nodata). The scenario needs its map origin: the points are
+    projected to lon/lat, then into the raster's CRS (pyproj)."""
+    try:
+        import rasterio
+    except ImportError:
+        raise InputError(f"{path}: reading a GeoTIFF needs rasterio "
+                         "(pip install 'earlybird[raster]')") from None
+    if scenario.geo_origin is None:
+        raise InputError(f"{path}: a raster needs the scenario's map origin (geo): the "
+                         "scenario is in planar metres only")
+    from pyproj import Transformer
+
+    from earlybird.io.geo import _projection
+
+    try:
+        with rasterio.open(path) as src:
+            band = src.read(1, masked=True).astype(float).filled(0.0)
+            transform, crs = src.transform, src.crs
+    except Exception as exc:  # noqa: BLE001 - rasterio's complaint, one line
+        raise InputError(f"{path}: cannot read this raster ({type(exc).__name__}: "
+                         f"{str(exc).splitlines()[0] if str(exc) else 'no detail'})") from None
+    if crs is None:
+        raise InputError(f"{path}: the raster has no coordinate reference system")
+    _, inverse = _projection(*scenario.geo_origin)  # planar -> lon/lat
+    to_raster = Transformer.from_crs("EPSG:4326", crs.to_wkt(), always_xy=True)
+    rows, cols = band.shape
+    if np.any(band < 0):
+        raise InputError(f"{path}: band 1 has negative values (a probability map is >= 0)")
+    back = ~transform
+
+    def sample(xy: np.ndarray) -> np.ndarray:
+        lon, lat = inverse.transform(xy[:, 0], xy[:, 1])
+        x, y = to_raster.transform(lon, lat)
+        col, row = back @ (np.asarray(x), np.asarray(y))
+        col, row = np.floor(col).astype(int), np.floor(row).astype(int)
+        ok = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
+        out = np.zeros(len(xy))
+        out[ok] = band[row[ok], col[ok]]
+        return out
+
+    return sample
+
+
+def read_priority(path: str, scenario: Scenario) -> Any:
+    """Priority from a file: a GeoTIFF (``.tif``, ``.tiff``: :func:`read_raster`),
+    or GeoJSON cells, Polygon or MultiPolygon features with a ``value`` each,
+    in lon/lat when the scenario has a map origin (projected like the
+    scenario), else in its planar metres."""
     from earlybird.io.inputs import load_json
 
+    if str(path).lower().endswith((".tif", ".tiff")):
+        return read_raster(path, scenario)
     shapely = shapely_module()
     data = load_json(path)
     features = data.get("features") if isinstance(data, dict) else None
@@ -183,7 +253,7 @@ def lane_angle(geometry: Any) -> float:
     return float(math.atan2(longest[1], longest[0]))
 
 
-def _lattice(area: Area, region: Any, priority: list[tuple[Any, float]] | None = None
+def _lattice(area: Area, region: Any, priority: Any = None
              ) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """(points (n, 2), values (n,), notes) for one area's region (module docstring)."""
     shapely = shapely_module()
@@ -218,14 +288,26 @@ def _lattice(area: Area, region: Any, priority: list[tuple[Any, float]] | None =
     total = region.area
     points, values = [], []
     pieces = shapely.intersection(cells[meets], region)
-    for centre, piece in zip(plane[meets], pieces, strict=True):
-        if piece.is_empty or piece.area <= 1e-9 * total:
-            continue
-        if shapely.intersects_xy(region, centre[0], centre[1]):
-            points.append(centre)
-            values.append(piece)
-            continue
-        _cover(piece, centre, r, points, values, shapely)
+    centres = plane[meets]
+    keep = ~shapely.is_empty(pieces) & (shapely.area(pieces) > 1e-9 * total)
+    anchored = keep & shapely.intersects_xy(region, centres[:, 0], centres[:, 1])
+    for k in np.flatnonzero(anchored):  # lattice points in the free region stay
+        points.append(centres[k])
+        values.append(pieces[k])
+    discs = shapely.buffer(shapely.points(centres[anchored]), r, quad_segs=16)
+    tree = shapely.STRtree(discs)
+    anchors = np.flatnonzero(anchored)
+    for k in np.flatnonzero(keep & ~anchored):
+        piece = pieces[k]
+        near = tree.query(piece, predicate="intersects")
+        if len(near):  # a sliver the neighbours' discs already see: theirs
+            rest = shapely.difference(piece, shapely.union_all(discs[near]))
+            if rest.is_empty or rest.area <= 1e-6 * piece.area:
+                d = np.hypot(*(centres[anchors[near]] - centres[k]).T)
+                j = int(near[int(np.argmin(d))])
+                values[j] = shapely.union(values[j], piece)
+                continue
+        _cover(piece, centres[k], r, points, values, shapely)
     if not points:  # smaller than any cell's share: one point inside it
         p = region.representative_point()
         points, values = [np.array([p.x, p.y])], [region]
@@ -233,7 +315,13 @@ def _lattice(area: Area, region: Any, priority: list[tuple[Any, float]] | None =
         notes.append(f"smaller than one footprint ({total:.0f} m^2 against "
                      f"{math.pi * r * r:.0f}): one point")
     weights = shapely.area(np.asarray(values, dtype=object))
-    if priority:
+    if callable(priority):  # a raster: its density sampled over each piece
+        weighted = np.array([_raster_mass(piece, priority, r, shapely) for piece in values])
+        if weighted.sum() > 0:
+            weights = weighted
+        else:
+            notes.append("the raster is 0 (or absent) over it: its value is split by area")
+    elif priority:
         weighted = np.zeros(len(values))
         for cell, value in priority:
             if value <= 0 or not shapely.intersects(cell, region):
