@@ -123,7 +123,8 @@ def written_case(tmp_path: Path, s: Scenario, plan: object) -> tuple[Path, Path]
 
 def feasible_flights(s: Scenario) -> list[list[np.ndarray]]:
     """Every battery-feasible target set of each drone, flown in its best order
-    (exhaustive: for scenarios of a handful of targets)."""
+    (exhaustive: for scenarios of a handful of targets; in wind, feasible
+    under every member, for scenarios without ``by_round``)."""
     from earlybird.model.metrics import flight_stats
 
     out = []
@@ -131,9 +132,11 @@ def feasible_flights(s: Scenario) -> list[list[np.ndarray]]:
         per = []
         for k in range(1, s.num_targets + 1):
             for subset in itertools.combinations(range(s.num_targets), k):
+                # worst_energy: the energy in still air, the largest over the
+                # forecast's members in wind (one forecast for every round)
                 best = min(itertools.permutations(subset),
-                           key=lambda order: flight_stats(s, u, order).energy)
-                if flight_stats(s, u, best).energy <= s.drones[u].battery:
+                           key=lambda order: flight_stats(s, u, order).worst_energy)
+                if flight_stats(s, u, best).worst_energy <= s.drones[u].battery:
                     per.append(np.array(best))
         out.append(per)
     return out

@@ -3,7 +3,6 @@ checker, every solver and every bound with directed legs."""
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
 from dataclasses import replace
@@ -19,6 +18,7 @@ from earlybird.model.generate import generate_scenario
 from earlybird.model.metrics import compute_metrics, flight_stats
 from earlybird.model.scenario import Drone, Scenario, Target
 from earlybird.model.wind import RoundWind, Wind, WindVector, wind_from_dict
+from tests.conftest import exhaustive_optimum
 
 
 def _scenario(wind=None, **drone) -> Scenario:
@@ -155,24 +155,6 @@ def _windy(seed: int, targets: int = 6, *, ensemble=True, by_round=False) -> Sce
     return replace(s, wind=wind)
 
 
-def _exhaustive(s: Scenario) -> float:
-    """The windy optimum of a one-forecast scenario: every target set of each
-    drone in its cheapest order under every member, any set in any round."""
-    from earlybird.solvers.opt import solve_opt
-
-    flights = []
-    for u in range(s.num_drones):
-        per = []
-        for k in range(1, s.num_targets + 1):
-            for subset in itertools.combinations(range(s.num_targets), k):
-                best = min(itertools.permutations(subset),
-                           key=lambda order: flight_stats(s, u, order).worst_energy)
-                if flight_stats(s, u, best).worst_energy <= s.drones[u].battery:
-                    per.append(np.array(best))
-        flights.append(per)
-    return solve_opt(s, flights=flights).objective
-
-
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_bounds_stay_above_the_windy_optimum(seed):
     from earlybird.bounds.all_tours import all_tours_bound
@@ -180,7 +162,7 @@ def test_bounds_stay_above_the_windy_optimum(seed):
     from earlybird.bounds.tour_lp import tour_lp_bound
 
     s = _windy(seed)
-    optimum = _exhaustive(s)
+    optimum = exhaustive_optimum(s)  # every member: conftest's feasible_flights
     assert optimum > 0
     tol = 1e-6 * max(1.0, optimum)
     assert all_tours_bound(s).value >= optimum - tol

@@ -60,33 +60,33 @@ def plot_flights(scenario: Scenario, plan: Plan, ax: Any = None,
 def _draw_airspace(scenario: Scenario, ax: Any) -> None:
     """No-fly zones as red patches (holes left open), the boundary dashed,
     search areas as orange outlines."""
-    from matplotlib.patches import PathPatch
-    from matplotlib.path import Path
-
     for n, area in enumerate(scenario.areas):
-        rings = [np.asarray(r, dtype=float) for r in (area.polygon, *area.holes)]
-        vertices = np.vstack([np.vstack([r, r[:1]]) for r in rings])
-        codes = np.concatenate([[Path.MOVETO, *[Path.LINETO] * (len(r) - 1), Path.CLOSEPOLY]
-                                for r in rings])
-        ax.add_patch(PathPatch(Path(vertices, codes), facecolor="#e07b00", alpha=0.08,
-                               edgecolor="#e07b00", lw=1.0,
-                               label="search area" if n == 0 else None))
+        _patch(ax, (area.polygon, *area.holes), "#e07b00", 0.08, 1.0,
+               "search area" if n == 0 else None)
     airspace = scenario.airspace
     if airspace is None:
         return
-
     for n, zone in enumerate(airspace.no_fly):
-        rings = [np.asarray(r, dtype=float) for r in (zone.polygon, *zone.holes)]
-        vertices = np.vstack([np.vstack([r, r[:1]]) for r in rings])
-        codes = np.concatenate([[Path.MOVETO, *[Path.LINETO] * (len(r) - 1), Path.CLOSEPOLY]
-                                for r in rings])
-        ax.add_patch(PathPatch(Path(vertices, codes), facecolor="#d62728", alpha=0.2,
-                               edgecolor="#d62728", lw=0.8,
-                               label="no-fly zone" if n == 0 else None))
+        _patch(ax, (zone.polygon, *zone.holes), "#d62728", 0.2, 0.8,
+               "no-fly zone" if n == 0 else None)
     if airspace.boundary is not None:
         ring = np.asarray(airspace.boundary, dtype=float)
         ring = np.vstack([ring, ring[:1]])
         ax.plot(ring[:, 0], ring[:, 1], "--", color="0.2", lw=1.0, label="boundary")
+
+
+def _patch(ax: Any, rings: Any, colour: str, alpha: float, width: float,
+           name: str | None) -> None:
+    """A polygon (exterior ring, then holes left open) as a filled patch."""
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path
+
+    arrays = [np.asarray(r, dtype=float) for r in rings]
+    vertices = np.vstack([np.vstack([r, r[:1]]) for r in arrays])
+    codes = np.concatenate([[Path.MOVETO, *[Path.LINETO] * (len(r) - 1), Path.CLOSEPOLY]
+                            for r in arrays])
+    ax.add_patch(PathPatch(Path(vertices, codes), facecolor=colour, alpha=alpha,
+                           edgecolor=colour, lw=width, label=name))
 
 
 def plot_coverage(scenario: Scenario, plans: list[Plan], ax: Any = None) -> Any:
