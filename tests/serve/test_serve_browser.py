@@ -221,6 +221,7 @@ def test_missions_without_a_map_origin_say_so_then_take_one(server, browser, tmp
     page.goto(server)
     pw.expect(page.locator("#server")).to_contain_text("v")
     page.set_input_files("#file", str(path))
+    pw.expect(page.locator("#scn-summary")).to_contain_text("10 targets")  # loaded first
     page.click("#plan")
     pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
     page.click("#dl-missions")
@@ -287,6 +288,7 @@ def test_flight_logs_tick_what_a_round_really_inspected(server, browser, tmp_pat
     page.goto(server)
     pw.expect(page.locator("#server")).to_contain_text("v")
     page.set_input_files("#file", str(path))
+    pw.expect(page.locator("#scn-summary")).to_contain_text("80 targets")  # loaded first
     page.click("#plan")
     pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
     job = _api(server, "/api/jobs")[0]
