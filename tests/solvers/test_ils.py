@@ -148,3 +148,21 @@ def test_energy_model_without_a_linear_form_is_refused_clearly():
     s = replace(random_scenario(1, targets=8), energy=Opaque())
     with pytest.raises(ValueError, match="needs an energy model linear in hover seconds"):
         solve_ils(s, iterations=10)
+
+
+def test_no_time_for_a_start_returns_gaps_plan_within_the_limit(monkeypatch):
+    """A start is one kernel call that cannot stop (issue 24, item 21): with
+    less time left than it needs, ils returns GaP's plan at once, status
+    time_limit, instead of overrunning."""
+    import time
+
+    from earlybird.model.generate import generate_scenario
+    from earlybird.solvers import ils, solve
+
+    s = generate_scenario("fig1", seed=4, targets=60)
+    monkeypatch.setattr(ils, "CONSTRUCT_S_PER_TARGET", 1.0)  # 60 s for 60 targets
+    started = time.perf_counter()
+    result = solve(s, "ils", time_limit=5.0)
+    assert time.perf_counter() - started < 5.0
+    assert result.status.value == "time_limit"
+    assert result.plan.tours == solve(s, "gap").plan.tours

@@ -82,6 +82,13 @@ PORTFOLIO_RESTART = 50_000
 if longer): the length of the tuned TOP runs, 12 x 50,000."""
 
 
+CONSTRUCT_S_PER_TARGET = 5e-5
+"""Seconds a start (a kernel call that cannot stop midway: 2-opt, Or-opt and
+insertion of every flight) takes per target, measured on this 2-core
+machine (200,000 targets: 9.9-10.4 s). With less time left than that, the
+search is not started and GaP's plan is returned (status time_limit)."""
+
+
 def default_iterations(num_targets: int, string_len: int) -> int:
     """Iterations when none are given: 600 |Psi| / L, within [2,000, 100,000].
 
@@ -175,10 +182,17 @@ def solve_ils(
         warm = repair(scenario, warm)
     starts = {}
     for name in names:
+        left = budget.left()
+        if left is not None and left < CONSTRUCT_S_PER_TARGET * n:
+            break  # a start is one kernel call that cannot stop: it would overrun the limit
         tours = gap.plan.tours if name == "gap" else warm if name == "warm" else []
         starts[name] = _construct(kernels, scenario, problem, tours)
         if budget.exhausted():
             break
+    if not starts:  # no time for even one start: GaP's plan is the answer
+        runtime["construct"] = 0.0
+        return _result(scenario, gap.plan.tours, gap, runtime, t0, budget.stop_status(), 0,
+                       seed)
     names = [name for name in names if name in starts]
     length = starts[start].length
     H = problem.hover_s
