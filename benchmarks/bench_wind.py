@@ -61,13 +61,9 @@ def _plan(scenario: Path, out: Path, args: list[str] = ()) -> tuple[float, dict]
     return wall, json.loads(out.read_text())
 
 
-def _check(scenario: Path, plan: Path) -> tuple[bool, int, int]:
-    """(passes, flights over the battery or airspeed in the wind, flights)."""
-    return _check_all(scenario, plan)[:3]
-
-
-def _check_all(scenario: Path, plan: Path) -> tuple[bool, int, int, int]:
-    """:func:`_check` and the number of violations (metric mismatches aside)."""
+def _check(scenario: Path, plan: Path) -> tuple[bool, int, int, int]:
+    """(passes, flights over the battery or airspeed in the wind, flights,
+    violations other than metric mismatches)."""
     from earlybird.check import Kind, check_plan
     from earlybird.io.formats import read_plan_dict, read_scenario
 
@@ -110,8 +106,8 @@ def main() -> None:
                     wall, plans[key] = _plan(path, tmp / f"{key}-{seed}.plan.json")
                     walls[key].append(wall)
             calm_plan, wind_plan = plans["calm"], plans["wind"]
-            ok, _, flights = _check(windy, tmp / f"wind-{seed}.plan.json")
-            calm_ok, calm_failed, calm_flights = _check(windy, tmp / f"calm-{seed}.plan.json")
+            ok, _, flights, _ = _check(windy, tmp / f"wind-{seed}.plan.json")
+            calm_ok, calm_failed, calm_flights, _ = _check(windy, tmp / f"calm-{seed}.plan.json")
             calm_s, wind_s = statistics.median(walls["calm"]), statistics.median(walls["wind"])
             w_calm = calm_plan["metrics"]["weighted_coverage"]
             w_wind = wind_plan["metrics"]["weighted_coverage"]
@@ -127,7 +123,7 @@ def main() -> None:
             wall, _, _ = run_child([sys.executable, str(PEER), str(windy), "--time-per-round",
                                     "1", "--seed", str(seed), "--matrix", str(matrix),
                                     "-o", str(out)])
-            _, peer_failed, _, violations = _check_all(windy, out)
+            _, peer_failed, _, violations = _check(windy, out)
             peer_ok = violations == 0
             from earlybird.io.formats import plan_from_dict, read_plan_dict, read_scenario
             from earlybird.model.metrics import compute_metrics

@@ -151,7 +151,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.plot:
         check_output(args.plot, [*inputs, args.output], option="--plot", image=True)
     scenario = _read(args.scenario, args.settings)
-    bare = [a.id for a in scenario.areas if not any(t.area == a.id for t in scenario.targets)]
+    bare = []
+    if scenario.areas:
+        from earlybird.operations.areas import areas_without_points
+
+        bare = areas_without_points(scenario)
     if bare:
         raise InputError(f"{args.scenario}: areas: {printable(bare[0], 40)} has no inspection "
                          f"points yet: earlybird areas {args.scenario} -o SCENARIO2, then plan "

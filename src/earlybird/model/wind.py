@@ -31,7 +31,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -262,6 +261,10 @@ class WindCosts:
         wind = scenario.wind if scenario.wind is not None else Wind()
         self.scenario = scenario
         self.wind = wind
+        # per class, computed when first asked: member matrices, their maximum, corner chains
+        self._member_matrices: dict[int, NDArray[np.float64]] = {}
+        self._matrices: dict[int, NDArray[np.float64]] = {}
+        self._chains: dict[int, NDArray[np.float64]] = {}
         classes: dict[_Key, int] = {}
         keys = np.empty((scenario.num_drones, scenario.rounds), dtype=np.int64)
         self.drone_of_key: list[int] = []
@@ -369,14 +372,6 @@ class WindCosts:
 
     # -- what solvers plan with --------------------------------------------
 
-    @cached_property
-    def _matrices(self) -> dict[int, NDArray[np.float64]]:
-        return {}
-
-    @cached_property
-    def _member_matrices(self) -> dict[int, NDArray[np.float64]]:
-        return {}
-
     def member_matrices(self, key: int) -> NDArray[np.float64]:
         """(J, S, S) directed leg energies under each member of class ``key``."""
         if key not in self._member_matrices:
@@ -430,7 +425,7 @@ class WindCosts:
         """(J, k, k): the energy of the shortest corner-to-corner paths of the
         visibility graph (the chains legs bend along), flown in wind; built
         along each source's shortest-path tree in order of distance."""
-        cache = self.__dict__.setdefault("_chains", {})
+        cache = self._chains
         if key in cache:
             return cache[key]
         dist, pred = parent._graph[0], parent._graph[1]

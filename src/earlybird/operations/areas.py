@@ -71,22 +71,13 @@ def derive_points(scenario: Scenario, priority: Any = None
         the boundary), or more points than the limits allow (said at once,
         with the number).
     """
-    shapely = shapely_module()
     kept = [t for t in scenario.targets if t.area is None
             or t.area not in {a.id for a in scenario.areas}]
     taken = {t.id for t in kept}
-    blocked = None
-    if scenario.airspace is not None:
-        air = scenario.airspace
-        blocked = air.zones if air.no_fly else None
-        if air.boundary is not None:
-            outside = shapely.box(*_box(air.boundary_geometry, scenario.areas)).difference(
-                air.boundary_geometry)
-            blocked = outside if blocked is None else shapely.union(blocked, outside)
     expected = 0.0
     regions = []
     for area in scenario.areas:
-        region = area.geometry if blocked is None else area.geometry.difference(blocked)
+        region = area_region(scenario, area)
         if region.is_empty or region.area <= 0:
             raise InputError(f"areas[{area.id}]: nothing to inspect: the area lies entirely "
                              "inside the no-fly zones or outside the boundary")
@@ -222,21 +213,30 @@ def read_priority(path: str, scenario: Scenario) -> Any:
     return cells
 
 
+def areas_without_points(scenario: Scenario) -> list[str]:
+    """The ids of the search areas no target belongs to yet."""
+    with_points = {t.area for t in scenario.targets if t.area is not None}
+    return [a.id for a in scenario.areas if a.id not in with_points]
+
+
 def with_area_points(scenario: Scenario) -> Scenario:
     """The scenario with points for every search area that has none yet
     (GeoJSON input, an area drawn in the web planner); as it is otherwise."""
-    if not any(not any(t.area == a.id for t in scenario.targets) for a in scenario.areas):
+    if not areas_without_points(scenario):
         return scenario
     return derive_points(scenario)[0]
 
 
-def _box(geometry: Any, areas: tuple[Area, ...]) -> tuple[float, float, float, float]:
-    """A box around ``geometry`` and every area."""
-    shapely = shapely_module()
-    parts = [geometry, *[a.geometry for a in areas]]
-    lo = np.min([shapely.bounds(g)[:2] for g in parts], axis=0) - 1.0
-    hi = np.max([shapely.bounds(g)[2:] for g in parts], axis=0) + 1.0
-    return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
+def area_region(scenario: Scenario, area: Area) -> Any:
+    """What there is to see of an area: its polygon minus its holes and the
+    no-fly zones, inside the boundary (shapely)."""
+    region = area.geometry
+    airspace = scenario.airspace
+    if airspace is not None and airspace.no_fly:
+        region = region.difference(airspace.zones)
+    if airspace is not None and airspace.boundary is not None:
+        region = region.intersection(airspace.boundary_geometry)
+    return region
 
 
 def lane_angle(geometry: Any) -> float:
@@ -377,11 +377,7 @@ def coverage(scenario: Scenario, area_id: str) -> float:
     area = next((a for a in scenario.areas if a.id == area_id), None)
     if area is None:
         raise ValueError(f"no area {short(area_id)}")
-    region = area.geometry
-    if scenario.airspace is not None and scenario.airspace.no_fly:
-        region = region.difference(scenario.airspace.zones)
-    if scenario.airspace is not None and scenario.airspace.boundary is not None:
-        region = region.intersection(scenario.airspace.boundary_geometry)
+    region = area_region(scenario, area)
     idx = [i for i, t in enumerate(scenario.targets) if t.area == area_id]
     if not idx or region.area <= 0:
         return 0.0

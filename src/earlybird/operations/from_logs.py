@@ -32,10 +32,10 @@ from earlybird.errors import InputError, short
 from earlybird.io.flightlogs import FlightLog, read_log
 from earlybird.model.plan import Plan
 from earlybird.model.scenario import Scenario
+from earlybird.operations.calibrate import UNITS
 
 TRACK_STEP_S = 2.0
 """Seconds between the points of a ``track``."""
-UNITS = {"Wh": 1.0, "J": 3600.0, "kJ": 3.6}
 
 
 def events_from_logs(scenario: Scenario, plan: Plan, paths: Sequence[str], round_: int, *,

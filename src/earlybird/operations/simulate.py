@@ -66,6 +66,7 @@ from earlybird.errors import InputError, short
 from earlybird.model.energy import linear_form
 from earlybird.model.metrics import compute_metrics
 from earlybird.model.scenario import Scenario, Target
+from earlybird.model.wind import air_metres
 from earlybird.validate import is_finite_number
 
 POLICIES = ("static", "replan")
@@ -343,8 +344,6 @@ class _Flight:
         if self.gust > 0:
             size, angle = self.rng.uniform(0, self.gust), self.rng.uniform(0, 2 * math.pi)
             w = w + size * np.array([math.sin(angle), math.cos(angle)])
-        from earlybird.model.wind import air_metres
-
         energy, drone = self.scenario.energy, self.scenario.drones[self.u]
         pieces = np.diff(self.scenario.legs.path(p, q), axis=0)
         airspeed, length = air_metres(pieces, drone.speed_mps, w[None, :])
