@@ -165,7 +165,16 @@ def serve(host: str = "127.0.0.1", port: int = 8765, data: str | Path | None = N
 
     app = make(folder, workers=workers, token=secret,
                max_upload_bytes=int(max_upload_mb * 1024 * 1024), allowed_hosts=hosts,
-               max_time_limit=max_time_limit, on_ready=ready)
+               max_time_limit=max_time_limit)
     print(f"earlybird: starting {workers} planning worker" + ("s" if workers != 1 else "")
           + " (loading the compiled kernels)...", flush=True)
-    uvicorn.run(app, host=host, port=port, log_level="warning")
+    class Server(uvicorn.Server):
+        """Says "planner at" once the socket listens: the app's start-up (the
+        workers warmed) runs first inside ``startup``, the binding after it."""
+
+        async def startup(self, sockets: Any = None) -> None:
+            await super().startup(sockets=sockets)
+            if self.started:
+                ready()
+
+    Server(uvicorn.Config(app, host=host, port=port, log_level="warning")).run()
