@@ -11,6 +11,7 @@ $(STAMP): pyproject.toml requirements.lock requirements-dev.lock
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet -r requirements.lock -r requirements-dev.lock
 	$(BIN)/python -m pip install --quiet --no-deps -e .
+	$(BIN)/python -m compileall -q src >/dev/null
 	@echo "compiling the search kernels once (about a minute; later runs load them)"
 	$(BIN)/python -m earlybird._warm
 	@touch $(STAMP)

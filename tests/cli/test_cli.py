@@ -122,6 +122,51 @@ def test_bad_scenario_through_the_real_entry_point_has_no_traceback(tmp_path, wr
     assert not (tmp_path / "p.json").exists()
 
 
+# The program's entry point (earlybird.cli.run) with a canary: an atexit handler, an
+# object whose finaliser only runs in the interpreter's teardown, and (with "thread")
+# a non-daemon thread still running when the command returns.
+RUN_WITH_CANARIES = r"""
+import atexit, sys, threading, time
+atexit.register(print, "atexit ran", flush=True)
+class Canary:
+    def __del__(self):
+        print("torn down", flush=True)
+canary = Canary()
+if sys.argv[1] == "thread":
+    threading.Thread(target=lambda: (time.sleep(0.5), print("thread done", flush=True))).start()
+sys.argv = ["earlybird", *sys.argv[2:]]
+from earlybird.cli import run
+run()
+"""
+
+
+@pytest.mark.parametrize("thread", [False, True])
+def test_the_program_skips_the_teardown_but_not_atexit_or_threads(tmp_path, thread):
+    scn = tmp_path / "s.json"
+    out = tmp_path / "stdout.txt"  # a file: block-buffered, so a missing flush loses it
+    with out.open("w") as stdout:
+        proc = subprocess.run([sys.executable, "-c", RUN_WITH_CANARIES,
+                               "thread" if thread else "-", "generate", "--preset", "fig1",
+                               "--targets", "5", "-o", str(scn)],
+                              stdout=stdout, stderr=subprocess.PIPE, text=True)
+    text = out.read_text()
+    assert proc.returncode == 0 and proc.stderr == ""
+    assert f"wrote {scn}" in text and read_scenario(scn).num_targets == 5
+    assert "atexit ran" in text
+    if thread:  # a thread to join: the usual exit, which waits for it
+        assert "thread done" in text and "torn down" in text
+    else:
+        assert "torn down" not in text
+
+
+def test_the_program_keeps_the_exit_code_of_bad_input(tmp_path):
+    proc = subprocess.run([sys.executable, "-c", RUN_WITH_CANARIES, "-", "plan",
+                           str(tmp_path / "none.json"), "-o", str(tmp_path / "p.json")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and proc.stderr.strip().endswith("none.json: no such file")
+    assert "atexit ran" in proc.stdout
+
+
 def test_missing_file_is_one_line(capsys, tmp_path):
     code, _, err = run(capsys, "plan", tmp_path / "none.json", "-o", tmp_path / "p.json")
     assert code == 2 and err.strip().endswith("none.json: no such file")

@@ -12,9 +12,13 @@ registers the parser, its ``COMMANDS`` the function that runs it.
 from __future__ import annotations
 
 import argparse
+import atexit
+import os
 import sys
+import threading
 import time
 from collections.abc import Sequence
+from typing import NoReturn
 
 from earlybird import __version__
 from earlybird.cli import experiment, logs, mission, outputs, planning, serve
@@ -39,17 +43,48 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command in this process and return its exit code."""
     code = _main(argv)
     if "earlybird.engines.highs" in sys.modules:
         from earlybird.engines.highs import abandoned
 
         if abandoned():  # a HiGHS thread that would not stop: end the process now
-            import os
-
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(code)
+            _exit(code)
     return code
+
+
+def run() -> NoReturn:
+    """The ``earlybird`` program: :func:`main`, then the process ends.
+
+    A finished command has flushed and closed what it wrote, so the
+    interpreter's teardown (freeing every module, numba's type system among
+    them, one object at a time) only costs time: about 0.15 s of a 0.9 s
+    ``replan``. When no other thread is left to join, the process runs its
+    ``atexit`` handlers, flushes standard output and error and ends there;
+    otherwise it exits the usual way.
+    """
+    code = main()
+    others = [t for t in threading.enumerate()
+              if t is not threading.main_thread() and not t.daemon and t.is_alive()]
+    if others:
+        sys.exit(code)
+    atexit._run_exitfuncs()
+    _exit(code)
+
+
+def _exit(code: int) -> NoReturn:
+    """Flush standard output and error, then end the process with ``code``."""
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:  # the reader went away: what it missed is not an error
+        pass
+    except OSError:  # a full disk behind a redirection: the output is incomplete
+        code = code or EXIT_BAD_INPUT
+    try:
+        sys.stderr.flush()
+    except OSError:
+        pass
+    os._exit(code)
 
 
 def _main(argv: Sequence[str] | None = None) -> int:
@@ -78,7 +113,5 @@ def _main(argv: Sequence[str] | None = None) -> int:
 
 def _broken_pipe() -> int:
     """Output piped into ``head`` and the like: stop quietly."""
-    import os
-
     os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0

@@ -1,7 +1,5 @@
 """``python -m earlybird.cli``."""
 
-import sys
+from earlybird.cli import run
 
-from earlybird.cli import main
-
-sys.exit(main())
+run()
