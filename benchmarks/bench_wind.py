@@ -61,6 +61,20 @@ def _plan(scenario: Path, out: Path, args: list[str] = ()) -> tuple[float, dict]
     return wall, json.loads(out.read_text())
 
 
+NO_FILL = r"""
+import sys
+from earlybird.io.formats import read_scenario
+from earlybird.solvers import solve
+result = solve(read_scenario(sys.argv[1]), "ils", seed=0, wind_fill=False)
+print(result.objective)
+"""
+
+
+def _without_fill(scenario: Path) -> float:
+    """W(N) of the default plan with the exact fill switched off (the same seed)."""
+    return float(run_child([sys.executable, "-c", NO_FILL, str(scenario)])[2].split()[-1])
+
+
 def _check(scenario: Path, plan: Path) -> tuple[bool, int, int, int]:
     """(passes, flights over the battery or airspeed in the wind, flights,
     violations other than metric mismatches)."""
@@ -111,12 +125,14 @@ def main() -> None:
             calm_s, wind_s = statistics.median(walls["calm"]), statistics.median(walls["wind"])
             w_calm = calm_plan["metrics"]["weighted_coverage"]
             w_wind = wind_plan["metrics"]["weighted_coverage"]
+            w_no_fill = _without_fill(windy)
             rows.append((seed, calm_s, wind_s, wind_s / calm_s, ok, flights, w_calm, w_wind,
-                         calm_failed, calm_flights))
+                         calm_failed, calm_flights, w_no_fill))
             print(f"seed {seed}: plan {calm_s:.2f} s calm, {wind_s:.2f} s wind "
                   f"({wind_s / calm_s:.2f}x), wind plan check {'OK' if ok else 'FAILED'}; "
                   f"the calm plan fails {calm_failed}/{calm_flights} flights in the wind; "
-                  f"W {w_calm:.0f} calm, {w_wind:.0f} wind", flush=True)
+                  f"W {w_calm:.0f} calm, {w_wind:.0f} wind ({w_no_fill:.0f} without the "
+                  "exact fill)", flush=True)
             matrix = tmp / f"air-{seed}.npy"
             _peer_matrix(windy, matrix)
             out = tmp / f"peer-{seed}.json"
@@ -150,19 +166,24 @@ def _write(rows: list[tuple], peers: list[tuple], out: str) -> None:
         "", "## Time, safety and its price", "",
         "| seed | plan calm (s) | plan wind (s) | ratio (target <= 2) | wind plan check | "
         "calm plan in the wind: flights that fail | W(N) calm plan, still air | "
-        "W(N) wind plan | W lost to the wind |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "W(N) wind plan | W lost to the wind | W(N) without the exact fill | lost without it |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         *(f"| {seed} | {c:.2f} | {w:.2f} | {r:.2f} | {'OK' if ok else 'FAILED'} "
           f"({flights} flights) | {cf} of {cn} | {wc:.0f} | {ww:.0f} | "
-          f"{100 * (wc - ww) / wc:.1f} % |"
-          for seed, c, w, r, ok, flights, wc, ww, cf, cn in rows),
+          f"{100 * (wc - ww) / wc:.1f} % | {nf:.0f} | {100 * (wc - nf) / wc:.1f} % |"
+          for seed, c, w, r, ok, flights, wc, ww, cf, cn, nf in rows),
         "", "A flight fails when its energy under some member of the forecast exceeds the "
         "battery (`earlybird check`). The last column is the weighted coverage the wind "
         "costs: the windy plan against the still-air plan in still air (what the squad "
-        "would have had without wind, not a plan it could fly in this one).",
+        "would have had without wind, not a plan it could fly in this one). The exact fill "
+        "(`solvers/_wind_fill.py`) runs after the search: the search prices each leg at its "
+        "worst member, the fill moves targets into earlier flights while every member's "
+        "whole-flight sum fits the battery; the last two columns are the same plan "
+        "without it.",
         "", "## Beside the peer", "",
         "`shared/peers/pyvrp_rounds.py --matrix`: the directed metres through the air, each "
-        "leg at its worst member (what earlybird plans with), 1 s per round. Its flights are "
+        "leg at its worst member (what earlybird's search plans with; one matrix is all the "
+        "peer takes, so it has no exact fill), 1 s per round. Its flights are "
         "checked in the wind by `earlybird check` (feasible: no violation); the metrics it "
         "reports take the matrix for ground metres (durations, the worst member's energy), "
         "so they are recomputed here.", "",

@@ -394,14 +394,16 @@ class Scenario:
     def reachable(self) -> NDArray[np.bool_]:
         """reachable[u, i]: drone u can fly depot -> i -> depot within its battery."""
         out = np.empty((self.num_drones, self.num_targets), dtype=bool)
-        if self.windy:  # in some round it may fly, under every member
+        if self.windy:  # in some round it may fly, under every member (the exact test:
+            # each member's round trip, not each leg at its worst member)
             costs, n = self.wind_costs, self.num_targets
             for u, drone in enumerate(self.drones):
                 depot, ok = n + u, np.zeros(n, dtype=bool)
                 for key in costs.drone_keys(u):
-                    m = costs.matrix(int(key))
-                    energy = costs.hover_rate(int(key)) * self.hover_s + m[depot, :n] + m[:n, depot]
-                    ok |= energy <= drone.battery
+                    m = costs.member_matrices(int(key))
+                    energy = (costs.hover_rates(int(key))[:, None] * self.hover_s
+                              + m[:, depot, :n] + m[:, :n, depot])
+                    ok |= (energy <= drone.battery).all(axis=0)
                 out[u] = ok
             return _frozen(out)
         for u, drone in enumerate(self.drones):

@@ -114,6 +114,7 @@ def solve_ils(
     granular: int | None = None,
     recombine: bool | None = None,
     temperature: tuple[float, float] | None = None,
+    wind_fill: bool = True,
     warm: Any = None,
 ) -> Result:
     """Ruin-and-recreate search for weighted coverage (module docstring).
@@ -134,7 +135,7 @@ def solve_ils(
     IlsParams(iterations=iterations, restarts=restarts, energy_price=energy_price,
               recombine=recombine, order=order, polish=polish, max_strings=max_strings,
               max_string_len=max_string_len, start=start, granular=granular,
-              temperature=temperature)  # raises ValueError naming a bad value
+              temperature=temperature, wind_fill=wind_fill)  # raises ValueError naming a bad value
     kernels = _kernels()
     budget = Budget(time_limit)
     t0 = budget.start
@@ -230,8 +231,10 @@ def solve_ils(
     status, done = Status.FEASIBLE, 0
     pool = FlightPool(scenario, n_rounds) if recombine else None
     # Recombination needs a little time of its own at the end of a portfolio.
-    search_budget = budget if not (portfolio and pool is not None) else Budget(
-        0.9 * (budget.left() or 0.0))
+    # So does the exact fill in wind (_wind_fill: about 0.1-0.3 ms a target).
+    filling = wind_fill and scenario.windy
+    search_budget = budget if not portfolio or (pool is None and not filling) else Budget(
+        (0.9 if pool is not None else 0.95) * (budget.left() or 0.0))
     # Restarts: independent searches (seeds seed, seed+1, ...), alternating
     # the two starts, string lengths cycling auto, 10, 2 * auto (and the
     # schedules) by pairs of restarts; the best kept.
@@ -299,7 +302,8 @@ def solve_ils(
     b_nodes, b_length = best_state[0], best_state[1]
     tours = [[b_nodes[u * n_rounds + k, : b_length[u * n_rounds + k]].tolist()
               for k in range(n_rounds)] for u in range(n_drones)]
-    return _result(scenario, tours, gap, runtime, t0, status, done, seed)
+    return _result(scenario, tours, gap, runtime, t0, status, done, seed,
+                   budget if wind_fill else None)
 
 
 def _better(w: float, e: float, best_w: float, best_e: float) -> bool:
@@ -352,11 +356,19 @@ def _objective(state: tuple[np.ndarray, ...], values: np.ndarray, weights: np.nd
 
 
 def _result(scenario: Scenario, tours: Any, gap: Result, runtime: dict[str, float], t0: float,
-            status: Status, iterations: int, seed: int) -> Result:
+            status: Status, iterations: int, seed: int, budget: Budget | None = None) -> Result:
+    """The search's tours repaired, in wind filled with the exact test (given the
+    ``budget`` of a finished search), or GaP's if they are better."""
     from earlybird.model.metrics import compute_metrics, flight_stats
 
     tours = [[_repair(scenario, u, f, flight_stats, k) for k, f in enumerate(rounds)]
              for u, rounds in enumerate(tours)]
+    if scenario.windy and budget is not None and not budget.exhausted():
+        from earlybird.solvers._wind_fill import fill
+
+        started = time.perf_counter()
+        tours = fill(scenario, tours, scenario.rounds, budget)
+        runtime["fill"] = time.perf_counter() - started
     if compute_metrics(scenario, tours).weighted_coverage < gap.objective:
         tours = [list(r) for r in gap.plan.tours]  # never worse than GaP
     runtime["total"] = time.perf_counter() - t0

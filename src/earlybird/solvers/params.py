@@ -73,6 +73,9 @@ class IlsParams:
     """Reinsertion tries the flights of this many nearest neighbours (0: all)."""
     temperature: tuple[float, float] | None = None
     """(start, end) of the annealing, times the value scale (default: by instance)."""
+    wind_fill: bool = True
+    """In wind, after the search, fill flights with the exact battery test (every
+    member's sum, not each leg at its worst member): :mod:`earlybird.solvers._wind_fill`."""
 
     def __post_init__(self) -> None:
         GapParams(order=self.order)

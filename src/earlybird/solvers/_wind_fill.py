@@ -1,0 +1,123 @@
+"""In wind, the room the exact battery test leaves: filled after the search.
+
+The ``ils`` kernels price every leg at its worst ensemble member and every
+hover at the worst member over the drone's rounds (:func:`ils._kernel_legs`),
+so the energy they plan with is a sum of per-leg maxima: at or above the exact
+test's maximum over members of the per-member sums (:meth:`WindCosts.
+flight_energy`). On paper-650 in a 6 m/s wind with two members the planned
+energy of a flight is 8 % above the exact one on average, 16 % at most: that
+much battery is left unused.
+
+:func:`fill` spends it with the exact test. Round by round, from the first
+(the heaviest weight), each drone's flight takes in turn the target that
+gains most W(N) per unit of energy it adds at its cheapest position under
+the worst member, among those inspected later or never (a later flight gives
+it up), for as long as one fits every member's battery. Every move raises
+W(N); the result is checked again by the caller (:func:`solver_result`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from earlybird.model.scenario import Scenario
+from earlybird.model.wind import WindCosts
+from earlybird.stopping import Budget
+
+CANDIDATES = 256
+"""Targets priced per insertion: those nearest the flight (the rest cannot be cheap)."""
+
+MARGIN = 1e-9
+"""Relative battery margin against round-off between this sum and the checker's."""
+
+
+def fill(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]], n_rounds: int,
+         budget: Budget | None = None) -> list[list[list[int]]]:
+    """``tours`` (``tours[u][k]``: drone u's flight in round k+1, each fitting its
+    battery under every member) with targets moved into earlier flights while
+    the exact test allows; rounds from ``n_rounds`` on are left as they are."""
+    costs = scenario.wind_costs
+    out = [[list(f) for f in rounds] + [[] for _ in range(scenario.rounds - len(rounds))]
+           for rounds in tours]
+    weights = np.append(scenario.round_weights, 0.0)
+    never = scenario.rounds
+    tau = np.full(scenario.num_targets, never, dtype=np.intp)  # 0-based round, or never
+    owner = np.full(scenario.num_targets, -1, dtype=np.intp)
+    for u, rounds in enumerate(out):
+        for k, flight in enumerate(rounds):
+            tau[flight] = k
+            owner[flight] = u
+    open_ = np.ones(scenario.num_targets, dtype=bool)
+    open_[scenario.unreachable_targets] = False
+    for n in range(min(n_rounds, scenario.rounds)):
+        if weights[n] <= 0:
+            continue
+        released = open_ & (scenario.release <= n + 1)
+        for u in range(scenario.num_drones):
+            if not scenario.available[u, n]:
+                continue
+            while budget is None or not budget.exhausted():
+                if _insert_one(scenario, costs, out, tau, owner, released, weights, u, n) < 0:
+                    break
+    return out
+
+
+def _insert_one(scenario: Scenario, costs: WindCosts, out: list[list[list[int]]],
+                tau: NDArray[np.intp], owner: NDArray[np.intp], released: NDArray[np.bool_],
+                weights: NDArray[np.float64], u: int, n: int) -> int:
+    """Move the best fitting target into drone u's flight of round n+1; its index,
+    or -1 when none fits."""
+    key = int(costs.keys[u, n])
+    members = costs.member_matrices(key)
+    hover_rates = costs.hover_rates(key)
+    battery = scenario.drones[u].battery * (1 - MARGIN)
+    flight = out[u][n]
+    depot = scenario.depot_node(u)
+    stops = np.array([depot, *flight, depot], dtype=np.intp)
+    a, b = stops[:-1], stops[1:]
+    energy = (members[:, a, b].sum(axis=1)
+              + hover_rates * scenario.hover_s[flight].sum()) if flight else np.zeros(
+                  len(hover_rates))
+    cand = np.flatnonzero(released & (tau > n))
+    if len(cand) == 0:
+        return -1
+    if len(cand) > CANDIDATES:  # the nearest to the flight's stops under the nominal wind
+        near = members[0][stops[:-1]][:, cand].min(axis=0)
+        cand = cand[np.argpartition(near, CANDIDATES)[:CANDIDATES]]
+    gain = scenario.values[cand] * (weights[n] - weights[tau[cand]])
+    # (J, P, C): energy added by each candidate at each position, under each member
+    added = (members[:, a[:, None], cand[None, :]] + members[:, cand[None, :], b[:, None]]
+             - members[:, a, b][:, :, None]
+             + (hover_rates[:, None] * scenario.hover_s[cand][None, :])[:, None, :])
+    fits = np.all(energy[:, None, None] + added <= battery, axis=0)
+    worst = np.where(fits, added.max(axis=0), np.inf)
+    position = worst.argmin(axis=0)
+    price = worst[position, np.arange(len(cand))]
+    score = np.where(np.isfinite(price) & (gain > 0), gain / np.maximum(price, 1e-12), -np.inf)
+    for j in np.argsort(-score):
+        if not np.isfinite(score[j]):
+            return -1
+        target = int(cand[j])
+        if tau[target] < scenario.rounds and not _fits_without(scenario, costs, out,
+                                                                 int(owner[target]),
+                                                                 int(tau[target]), target):
+            continue  # giving it up would make the later flight heavier (no triangle
+            # inequality: airspace with wind, a power curve that is not convex)
+        if tau[target] < scenario.rounds:
+            out[owner[target]][tau[target]].remove(target)
+        flight.insert(int(position[j]), target)
+        tau[target], owner[target] = n, u
+        return target
+    return -1
+
+
+def _fits_without(scenario: Scenario, costs: WindCosts, out: list[list[list[int]]], u: int,
+                  k: int, target: int) -> bool:
+    rest = [i for i in out[u][k] if i != target]
+    if not rest:
+        return True
+    energy = costs.flight_energy(u, k, rest)
+    return bool(np.all(energy <= scenario.drones[u].battery * (1 - MARGIN)))
