@@ -173,8 +173,8 @@ def _write(rows: list[tuple], peers: list[tuple], out: str) -> None:
           f"{100 * (wc - ww) / wc:.1f} % | {nf:.0f} | {100 * (wc - nf) / wc:.1f} % |"
           for seed, c, w, r, ok, flights, wc, ww, cf, cn, nf in rows),
         "", "A flight fails when its energy under some member of the forecast exceeds the "
-        "battery (`earlybird check`). The last column is the weighted coverage the wind "
-        "costs: the windy plan against the still-air plan in still air (what the squad "
+        "battery (`earlybird check`). The column W lost to the wind is the weighted coverage "
+        "the wind costs: the windy plan against the still-air plan in still air (what the squad "
         "would have had without wind, not a plan it could fly in this one). The exact fill "
         "(`solvers/_wind_fill.py`) runs after the search: the search prices each leg at its "
         "worst member, the fill moves targets into earlier flights while every member's "
