@@ -11,6 +11,7 @@ import time
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("fastapi", reason="the serve extra (fastapi) is not installed")
@@ -529,6 +530,45 @@ def test_the_openapi_document_says_what_errors_really_look_like(client):
             "$ref": "#/components/schemas/ErrorOut"}
         body = r.json()
         assert set(body) == {"error"} and isinstance(body["error"], str), body
+
+
+def test_calibrate_from_uploaded_logs(client, tmp_path):
+    """Logs uploaded (base64) give the energy profile of ``calibrate --json`` in
+    the units asked, its linear object a scenario energy model; a log with no
+    flight is a one-line 400 naming the upload, not a server path."""
+    import base64
+
+    pytest.importorskip("pymavlink")
+    from earlybird.io.flightlogs import write_tlog
+    from earlybird.model.energy import energy_model_from_dict
+    from tests.operations.test_logs import _linear_power, _survey
+
+    logs = []
+    for k, minutes in enumerate((12, 6)):
+        t, xy, v, p, air = _survey(k, minutes, _linear_power(180.0, 25.0))
+        write_tlog(tmp_path / f"f{k}.tlog", t, xy, v, power_w=p, armed=air)
+        logs.append({"name": f"../flight {k}.tlog", "data": base64.b64encode(
+            (tmp_path / f"f{k}.tlog").read_bytes()).decode()})
+    r = client.post("/api/calibrate", json={"logs": logs, "units": "J"})
+    assert r.status_code == 200, r.text
+    profile = r.json()
+    model = energy_model_from_dict(profile["linear"])
+    assert model.hover_cost == pytest.approx(180.0, rel=0.05)
+    assert model.distance_cost == pytest.approx(25.0, rel=0.05)
+    assert profile["units"] == "J" and profile["fit"]["linear"]["r2"] > 0.95
+    assert [f["log"] for f in profile["flights"]] == ["logs[0] (../flight 0.tlog)",
+                                                      "logs[1] (../flight 1.tlog)"]
+    assert profile["battery"] is None  # no capacity in these logs
+    still = np.zeros((50, 2))
+    write_tlog(tmp_path / "ground.tlog", np.arange(50.0), still, still,
+               armed=np.zeros(50, dtype=bool))
+    ground = [{"name": "ground.tlog", "data": base64.b64encode(
+        (tmp_path / "ground.tlog").read_bytes()).decode()}]
+    r = client.post("/api/calibrate", json={"logs": ground})
+    assert r.status_code == 400
+    assert r.json()["error"].startswith("logs[0] (ground.tlog): no flight in this log")
+    r = client.post("/api/calibrate", json={"logs": logs, "units": "mAh"})
+    assert r.status_code == 422 and "units" in r.json()["error"]
 
 
 def test_events_from_flight_logs_then_replan(client, tmp_path):

@@ -306,6 +306,47 @@ def test_flight_logs_tick_what_a_round_really_inspected(server, browser, tmp_pat
     page.close()
 
 
+def test_energy_calibrated_from_logs_becomes_the_scenario_model(server, browser, tmp_path):
+    """Energy model: flight logs fitted in J (180 W hovering, 25 J/m), the fit
+    shown, and "Use the linear fit" makes it the model the next plan sends."""
+    from earlybird.io.flightlogs import write_tlog
+    from earlybird.io.formats import scenario_to_dict
+    from earlybird.model.generate import generate_scenario
+    from tests.operations.test_logs import _linear_power, _survey
+
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(scenario_to_dict(generate_scenario("fig1", seed=2,
+                                                                   targets=6))))
+    logs = []
+    for k, minutes in enumerate((8, 5)):
+        t, xy, v, p, air = _survey(k, minutes, _linear_power(180.0, 25.0))
+        logs.append(tmp_path / f"f{k}.tlog")
+        write_tlog(logs[-1], t, xy, v, power_w=p, armed=air)
+    page = browser.new_page(viewport={"width": 1366, "height": 900})
+    page.goto(server)
+    pw.expect(page.locator("#server")).to_contain_text("v")
+    page.set_input_files("#file", str(path))
+    pw.expect(page.locator("#scn-summary")).to_contain_text("6 targets")
+    page.click("#energy-box summary")
+    pw.expect(page.locator("#energy-now")).to_contain_text("linear: 1 per hover second")
+    page.select_option("#cal-units", "J")
+    page.set_input_files("#cal-logs", [str(p) for p in logs])
+    pw.expect(page.locator("#cal-note")).to_contain_text("2 flights", timeout=30_000)
+    pw.expect(page.locator("#cal-note")).to_contain_text("J/s hovering")
+    page.click("#use-linear")
+    pw.expect(page.locator("#message")).to_contain_text("batteries are now read in J")
+    hover = float(page.input_value("#e-hover"))
+    assert hover == pytest.approx(180.0, rel=0.05)
+    page.click("#plan")
+    pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
+    job = _api(server, "/api/jobs")[0]
+    energy = _api(server, f"/api/scenarios/{job['scenario_id']}")["energy"]
+    assert energy["model"] == "linear"
+    assert energy["hover_cost"] == pytest.approx(hover)
+    assert energy["distance_cost"] == pytest.approx(25.0, rel=0.05)
+    page.close()
+
+
 def test_a_search_area_drawn_on_the_map_is_planned_as_points(server, browser, tmp_path):
     """Draw a search area with its priority and footprint: the plan covers
     its inspection points (made by the server) and the area is listed."""

@@ -144,11 +144,51 @@ class LogIn(BaseModel):
     data: str = Field(description="the log's bytes, base64")
 
 
+class CalibrateIn(BaseModel):
+    logs: list[LogIn] = Field(min_length=1, max_length=64)
+    units: Literal["Wh", "J", "kJ"] = Field("Wh", description="units of the linear model and "
+                                                              "of the battery (calibrate --units)")
+    window_s: float = Field(10.0, gt=0, le=3600, description="seconds per fitted window")
+
+
 class LogsIn(BaseModel):
     round: int = Field(ge=1, description="the round the logs are of (after_round)")
     logs: list[LogIn] = Field(min_length=1, max_length=64)
     inspect_radius: float = Field(10.0, gt=0, description="metres (events --inspect-radius)")
     home_radius: float = Field(25.0, gt=0, description="metres (events --home-radius)")
+
+
+def _written_logs(logs: list[LogIn], folder: str) -> tuple[list[str], dict[str, str]]:
+    """Uploaded logs written into ``folder`` as ``log<k><suffix>`` (a name never
+    becomes a path): their paths, and each path's label for messages."""
+    import base64
+    import binascii
+
+    from earlybird.io.flightlogs import LOG_SUFFIXES
+
+    paths, shown = [], {}
+    for k, item in enumerate(logs):
+        suffix = Path(item.name).suffix.lower()
+        if suffix not in LOG_SUFFIXES:
+            raise ApiError(400, f"logs[{k}].name: {short(item.name)} is not a known flight log "
+                                f"(known: {', '.join(sorted(LOG_SUFFIXES))})")
+        try:
+            raw = base64.b64decode(item.data, validate=True)
+        except (binascii.Error, ValueError):
+            raise ApiError(400, f"logs[{k}].data: not base64") from None
+        path = str(Path(folder) / f"log{k}{suffix}")
+        Path(path).write_bytes(raw)
+        paths.append(path)
+        shown[path] = f"logs[{k}] ({printable(item.name, 60)})"
+    return paths, shown
+
+
+def _shown(exc: Exception, shown: dict[str, str]) -> str:
+    """The error in one line, the server's temporary paths replaced by the uploads' labels."""
+    message = str(exc)
+    for path, label in shown.items():
+        message = message.replace(path, label)
+    return one_line(message)
 
 
 def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
@@ -497,11 +537,8 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         earlybird.events/1 document of that round, as ``earlybird events
         --from-log``: what was really inspected, lost drones, energy used.
         Give it to ``/replan``. Needs earlybird[logs]."""
-        import base64
-        import binascii
         import tempfile
 
-        from earlybird.io.flightlogs import LOG_SUFFIXES
         from earlybird.io.formats import plan_from_dict
         from earlybird.operations.from_logs import events_from_logs
 
@@ -511,31 +548,42 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         scenario = scenario_obj(job["result_scenario_id"] or job["scenario_id"])
         plan = plan_from_dict(job["plan"], scenario, source="plan")
         with tempfile.TemporaryDirectory(prefix="earlybird-logs-") as tmp:
-            paths, named, shown = [], {}, {}
-            for k, item in enumerate(body.logs):
-                suffix = Path(item.name).suffix.lower()  # the name never becomes a path
-                if suffix not in LOG_SUFFIXES:
-                    raise ApiError(400, f"logs[{k}].name: {short(item.name)} is not a known "
-                                        f"flight log (known: {', '.join(sorted(LOG_SUFFIXES))})")
-                try:
-                    raw = base64.b64decode(item.data, validate=True)
-                except (binascii.Error, ValueError):
-                    raise ApiError(400, f"logs[{k}].data: not base64") from None
-                path = str(Path(tmp) / f"log{k}{suffix}")
-                Path(path).write_bytes(raw)
-                paths.append(path)
-                shown[path] = f"logs[{k}] ({printable(item.name, 60)})"
-                if item.drone is not None:
-                    named[path] = item.drone
+            paths, shown = _written_logs(body.logs, tmp)
+            named = {path: item.drone for path, item in zip(paths, body.logs, strict=True)
+                     if item.drone is not None}
             try:
                 return events_from_logs(scenario, plan, paths, body.round, named=named,
                                         inspect_radius=body.inspect_radius,
                                         home_radius=body.home_radius)
             except (InputError, ValueError) as exc:
-                message = str(exc)
-                for path, label in shown.items():
-                    message = message.replace(path, label)
-                raise ApiError(400, one_line(message)) from None
+                raise ApiError(400, _shown(exc, shown)) from None
+
+    @app.post("/api/calibrate", tags=["scenarios"])
+    def calibrate_from_logs(body: CalibrateIn) -> dict[str, Any]:
+        """Flight logs (base64) to an energy profile, as ``earlybird calibrate
+        --json``: the linear and rotary-wing models fitted to the logged
+        power, their R^2 and leave-one-flight-out errors, and the battery
+        capacity a log states (``battery``, in ``units``; null where none
+        does). Its ``linear`` and ``rotary_wing`` objects are scenario energy
+        models; batteries must then be in the same units. Needs earlybird[logs]."""
+        import tempfile
+
+        from earlybird.io.flightlogs import read_log
+        from earlybird.operations.calibrate import UNITS, calibrate
+
+        with tempfile.TemporaryDirectory(prefix="earlybird-logs-") as tmp:
+            paths, shown = _written_logs(body.logs, tmp)
+            try:
+                logs = [read_log(path) for path in paths]
+                cal = calibrate(logs, window_s=body.window_s)
+            except (InputError, ValueError) as exc:
+                raise ApiError(400, _shown(exc, shown)) from None
+        profile = cal.to_dict(body.units)
+        for flight in profile["flights"]:  # the server's temporary names: the uploads'
+            flight["log"] = shown.get(flight["log"], flight["log"])
+        stated = [log.battery_wh for log in logs if log.battery_wh is not None]
+        profile["battery"] = min(stated) * UNITS[body.units] if stated else None
+        return profile
 
     @app.get("/api/jobs/{job_id}/flights", tags=["results"])
     def job_flights(job_id: str) -> dict[str, Any]:
