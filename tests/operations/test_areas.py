@@ -265,3 +265,42 @@ def test_coverage_on_random_polygons_with_holes_and_zones(seed):
     region = s.areas[0].geometry.difference(s.airspace.zones)
     edge_cells = region.length / (3 ** 0.5 * footprint / 2)
     assert report[0].points <= 1.3 * report[0].ideal + edge_cells
+
+
+def test_maps_shade_areas_darker_where_they_hold_more_value_per_square_metre():
+    import re
+    import xml.etree.ElementTree as ET
+
+    from earlybird.io.export import plan_kml
+    from earlybird.model.areas import SHADE_RANGE, shading
+    from earlybird.operations.areas import derive_points
+    from earlybird.report.html import plan_report_html
+    from earlybird.solvers import solve
+
+    square = [[0, 0], [200, 0], [200, 200], [0, 200]]
+    s = _with([{"id": "low", "polygon": square, "value": 1.0, "footprint_m": 50.0},
+               {"id": "high", "polygon": [[x + 400, y] for x, y in square], "value": 5.0,
+                "footprint_m": 50.0},
+               {"id": "mid", "polygon": [[x, y + 400] for x, y in square], "value": 3.0,
+                "footprint_m": 50.0}])
+    low, high, mid = shading(s.areas)
+    assert (low, high) == pytest.approx(SHADE_RANGE) and low < mid < high
+    assert shading(s.areas[:1]) == [SHADE_RANGE[0]]  # one area: nothing to compare
+    derived, _ = derive_points(s)
+    from dataclasses import replace
+
+    derived = replace(derived, geo_origin=(8.54, 47.37))
+    plan = solve(derived, "gap").plan
+    kml = ET.fromstring(plan_kml(derived, plan))
+    ns = {"k": "http://www.opengis.net/kml/2.2"}
+    fill = {st.get("id"): int(st.find("k:PolyStyle/k:color", ns).text[:2], 16)
+            for st in kml.iter("{http://www.opengis.net/kml/2.2}Style")
+            if st.get("id", "").startswith("area")}
+    used = {pm.find("k:name", ns).text: pm.find("k:styleUrl", ns).text[1:]
+            for pm in kml.iter("{http://www.opengis.net/kml/2.2}Placemark")
+            if pm.find("k:name", ns).text.startswith("area ")}
+    alpha = {name: fill[style] for name, style in used.items()}
+    assert alpha["area low"] < alpha["area mid"] < alpha["area high"]
+    page = plan_report_html(derived, plan)
+    opacities = [float(x) for x in re.findall(r'"opacity":([0-9.]+)', page)]
+    assert opacities == pytest.approx([low, high, mid], abs=1e-3)

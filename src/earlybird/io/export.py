@@ -17,6 +17,7 @@ from xml.sax.saxutils import escape
 from earlybird.colours import DRONE_COLOURS, UNINSPECTED, kml_colour
 from earlybird.io.files import atomic_write, check_output_folder, inside, safe_names
 from earlybird.io.geo import to_lonlat
+from earlybird.model.areas import shading
 from earlybird.model.plan import Plan
 from earlybird.model.scenario import Scenario
 from earlybird.model.timeline import flight_times
@@ -316,8 +317,10 @@ def plan_kml(scenario: Scenario, plan: Plan) -> str:
                  "</LineStyle><PolyStyle><color>4d0000cc</color></PolyStyle></Style>")
     parts.append('<Style id="boundary"><LineStyle><color>ff333333</color><width>2</width>'
                  "</LineStyle><PolyStyle><fill>0</fill></PolyStyle></Style>")
-    parts.append('<Style id="area"><LineStyle><color>ff00a0ff</color><width>2</width>'
-                 "</LineStyle><PolyStyle><color>3300a0ff</color></PolyStyle></Style>")
+    for k, opacity in enumerate(shading(scenario.areas)):  # darker: more value per m2
+        parts.append(f'<Style id="area{k}"><LineStyle><color>ff00a0ff</color><width>2</width>'
+                     f"</LineStyle><PolyStyle><color>{round(255 * opacity):02x}00a0ff</color>"
+                     "</PolyStyle></Style>")
     for role, ring_id, rings in airspace_rings(scenario):
         loops = []
         for k, ring in enumerate(rings):
@@ -328,11 +331,11 @@ def plan_kml(scenario: Scenario, plan: Plan) -> str:
         name = "boundary" if role == "boundary" else f"no-fly zone {ring_id}"
         parts.append(f"<Placemark><name>{_xml(name)}</name><styleUrl>#{role}</styleUrl>"
                      f"<Polygon>{''.join(loops)}</Polygon></Placemark>")
-    for area, _, half, full in _area_rounds(scenario, plan):
+    for k, (area, _, half, full) in enumerate(_area_rounds(scenario, plan)):
         loops = []
-        for k, ring in enumerate((area.polygon, *area.holes)):
+        for j, ring in enumerate((area.polygon, *area.holes)):
             text = " ".join(f"{x:.8f},{y:.8f},0" for x, y in _closed_lonlat(scenario, ring))
-            tag = "outerBoundaryIs" if k == 0 else "innerBoundaryIs"
+            tag = "outerBoundaryIs" if j == 0 else "innerBoundaryIs"
             loops.append(f"<{tag}><LinearRing><coordinates>{text}</coordinates></LinearRing>"
                          f"</{tag}>")
         seen_text = (f"half seen in round {half}" if half else "never half seen") + (
@@ -340,7 +343,7 @@ def plan_kml(scenario: Scenario, plan: Plan) -> str:
         parts.append(f"<Placemark><name>{_xml(f'area {area.id}')}</name>"
                      f"<description>{_xml(f'value {area.value:g}, {seen_text}')}"
                      "</description>"
-                     f"<styleUrl>#area</styleUrl><Polygon>{''.join(loops)}</Polygon>"
+                     f"<styleUrl>#area{k}</styleUrl><Polygon>{''.join(loops)}</Polygon>"
                      "</Placemark>")
     for f in flights:
         coords = " ".join(f"{x:.8f},{y:.8f},0" for x, y in

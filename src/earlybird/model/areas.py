@@ -10,7 +10,7 @@ solver, bound and check works on it unchanged.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -74,6 +74,25 @@ class Area:
         if self.hover_s:
             out["hover_s"] = self.hover_s
         return out
+
+
+SHADE_RANGE = (0.06, 0.45)
+"""Fill opacity of the least and of the most valuable area per square metre."""
+
+
+def shading(areas: Sequence[Area]) -> list[float]:
+    """Each area's fill opacity by its value per square metre, from
+    ``SHADE_RANGE[0]`` (the lowest density, or every area when all are equal)
+    to ``SHADE_RANGE[1]`` (the densest), so that a map shows where the
+    priority is; the KML, the report and the plot use it."""
+    density = [a.value / a.geometry.area if a.geometry.area > 0 else 0.0 for a in areas]
+    if not density:
+        return []
+    low, high = min(density), max(density)
+    lo, hi = SHADE_RANGE
+    if high <= low:
+        return [lo] * len(areas)
+    return [lo + (hi - lo) * (d - low) / (high - low) for d in density]
 
 
 def areas_from_dict(data: Mapping[str, Any]) -> tuple[Area, ...]:

@@ -59,10 +59,13 @@ def plot_flights(scenario: Scenario, plan: Plan, ax: Any = None,
 
 def _draw_airspace(scenario: Scenario, ax: Any) -> None:
     """No-fly zones as red patches (holes left open), the boundary dashed,
-    search areas as orange outlines."""
-    for n, area in enumerate(scenario.areas):
-        _patch(ax, (area.polygon, *area.holes), "#e07b00", 0.08, 1.0,
-               "search area" if n == 0 else None)
+    search areas in orange, darker where they hold more value per square metre."""
+    from earlybird.model.areas import shading
+
+    for n, (area, opacity) in enumerate(zip(scenario.areas, shading(scenario.areas),
+                                            strict=True)):
+        _patch(ax, (area.polygon, *area.holes), "#e07b00", opacity, 1.0,
+               "search area" if n == 0 else None, edge_alpha=1.0)
     airspace = scenario.airspace
     if airspace is None:
         return
@@ -76,8 +79,10 @@ def _draw_airspace(scenario: Scenario, ax: Any) -> None:
 
 
 def _patch(ax: Any, rings: Any, colour: str, alpha: float, width: float,
-           name: str | None) -> None:
-    """A polygon (exterior ring, then holes left open) as a filled patch."""
+           name: str | None, edge_alpha: float | None = None) -> None:
+    """A polygon (exterior ring, then holes left open) as a filled patch, its
+    face at ``alpha`` and its edge at ``edge_alpha`` (default: the same)."""
+    from matplotlib.colors import to_rgba
     from matplotlib.patches import PathPatch
     from matplotlib.path import Path
 
@@ -85,8 +90,9 @@ def _patch(ax: Any, rings: Any, colour: str, alpha: float, width: float,
     vertices = np.vstack([np.vstack([r, r[:1]]) for r in arrays])
     codes = np.concatenate([[Path.MOVETO, *[Path.LINETO] * (len(r) - 1), Path.CLOSEPOLY]
                             for r in arrays])
-    ax.add_patch(PathPatch(Path(vertices, codes), facecolor=colour, alpha=alpha,
-                           edgecolor=colour, lw=width, label=name))
+    edge = to_rgba(colour, alpha if edge_alpha is None else edge_alpha)
+    ax.add_patch(PathPatch(Path(vertices, codes), facecolor=to_rgba(colour, alpha),
+                           edgecolor=edge, lw=width, label=name))
 
 
 def plot_coverage(scenario: Scenario, plans: list[Plan], ax: Any = None) -> Any:

@@ -17,6 +17,7 @@ from typing import Any
 
 from earlybird.colours import DRONE_COLOURS
 from earlybird.io.files import atomic_write
+from earlybird.model.areas import shading
 from earlybird.model.plan import Plan
 from earlybird.model.scenario import Scenario
 from earlybird.model.timeline import clock_text, flight_times
@@ -56,8 +57,8 @@ if (D.boundary) el('path', {d: ringPath([D.boundary]), fill: 'none', stroke: '#3
   'stroke-width': 1.2 * unit, 'stroke-dasharray': `${6 * unit} ${4 * unit}`, class: 'boundary'},
   null, 'operating boundary');
 (D.areas || []).forEach(a => el('path', {d: ringPath(a.rings), 'fill-rule': 'evenodd',
-  fill: '#e07b00', 'fill-opacity': 0.08, stroke: '#e07b00', 'stroke-width': unit, class: 'area'},
-  null, `search area ${a.id} (value ${a.value})`));
+  fill: '#e07b00', 'fill-opacity': a.opacity, stroke: '#e07b00', 'stroke-width': unit, class: 'area'},
+  null, `search area ${a.id} (value ${a.value}; darker: more value per square metre)`));
 D.zones.forEach(z => el('path', {d: ringPath(z.rings), 'fill-rule': 'evenodd', fill: '#d62728',
   'fill-opacity': 0.18, stroke: '#d62728', 'stroke-width': unit, class: 'zone'}, null,
   `no-fly zone ${z.id}`));
@@ -136,9 +137,10 @@ def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = (
             "targets": targets, "colours": list(DRONE_COLOURS),
             "depots": [{"id": d.id, "xy": list(d.depot)} for d in scenario.drones],
             "metrics": metrics, "zones": [], "boundary": None,
-            "areas": [{"id": a.id, "value": a.value,
+            "areas": [{"id": a.id, "value": a.value, "opacity": round(opacity, 3),
                        "rings": [list(map(list, r)) for r in (a.polygon, *a.holes)]}
-                      for a in scenario.areas]}
+                      for a, opacity in zip(scenario.areas, shading(scenario.areas),
+                                            strict=True)]}
     if scenario.airspace is not None:
         data["zones"] = [{"id": z.id, "rings": [list(map(list, r)) for r in (z.polygon, *z.holes)]}
                          for z in scenario.airspace.no_fly]
