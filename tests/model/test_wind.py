@@ -280,3 +280,45 @@ def test_replan_takes_a_wind_event_for_the_rounds_left():
     with pytest.raises(InputError, match=r"events\[0\] \(wind\): wind.by_round: needs one wind "
                                          r"per round \(2\), got 1"):
         replan(s, plan, events_from_dict(bad), seed=0)
+
+
+def test_a_leg_no_drone_can_fly_blocks_only_the_windows_that_hold_it():
+    # 5 m/s from the east, airspeed at most 12 m/s at 8 m/s over the ground: a leg
+    # heading (nearly) due east needs more. On the order [n1, east, n2, n3] the
+    # leg n1 -> east cannot be flown; the windows after it can (prefix sums once
+    # turned them all into nan: inf - inf).
+    from earlybird.tours.candidates import window_energy
+
+    targets = (Target("east", (500.0, 0.0)), *(Target(f"n{k}", (0.0, 200.0 * k))
+                                              for k in (1, 2, 3)))
+    s = Scenario(drones=(Drone("u1", (0.0, 0.0), 50_000.0, 8.0, max_airspeed_mps=12.0),),
+                 targets=targets, rounds=1, wind=_wind(5.0, 90.0))
+    positions = np.array([1, 0, 2, 3])
+    start, end = np.array([0, 2, 0, 2]), np.array([1, 3, 0, 2])
+    energy = window_energy(s, 0, positions, start, end)
+    assert energy[0] == np.inf  # holds n1 -> east
+    for k in (1, 2, 3):
+        flight = list(positions[start[k]: end[k] + 1])
+        assert energy[k] == pytest.approx(s.wind_costs.flight_energy(0, 0, flight).max())
+
+
+def test_a_drone_the_wind_grounds_is_named_with_its_rounds(tmp_path, capsys):
+    # 11 m/s in rounds 1-2 and 6 m/s in round 3: u1 (10 m/s at most) stays on the
+    # ground while it blows, and every plan leaves it there; u2 flies throughout
+    from earlybird.cli import main
+    from earlybird.solvers import solve
+
+    calm = generate_scenario("fig1", seed=1, targets=12, drones=2, rounds=3, battery=20_000.0)
+    strong, light = RoundWind(WindVector(11.0, 90.0)), RoundWind(WindVector(6.0, 90.0))
+    s = replace(calm, wind=Wind(strong, (strong, strong, light)), drones=(
+        replace(calm.drones[0], max_airspeed_mps=10.0),
+        replace(calm.drones[1], max_airspeed_mps=25.0)))
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(scenario_to_dict(s)))
+    assert main(["plan", str(path), "-a", "gap", "-o", str(tmp_path / "p.json")]) == 0
+    out = capsys.readouterr().out
+    assert "u1 cannot fly in rounds 1-2 (a wind above its max airspeed 10 m/s)" in out
+    assert "u2 cannot" not in out
+    for method in ("gap", "ils"):
+        tours = solve(s, method, seed=0).plan.tours
+        assert not any(tours[0][:2]) and check_plan(s, solve(s, method, seed=0).plan).ok

@@ -74,6 +74,19 @@ def browser():
         b.close()
 
 
+def _open(browser, server: str, path, summary: str, *, height: int = 768,
+          downloads: bool = False):
+    """A new page on the planner with the scenario at ``path`` loaded (its
+    summary says ``summary``: a Plan before that would be ignored)."""
+    page = browser.new_page(viewport={"width": 1366, "height": height},
+                            accept_downloads=downloads)
+    page.goto(server)
+    pw.expect(page.locator("#server")).to_contain_text("v")
+    page.set_input_files("#file", str(path))
+    pw.expect(page.locator("#scn-summary")).to_contain_text(summary)
+    return page
+
+
 def _api(url: str, path: str) -> dict:
     with urllib.request.urlopen(f"{url}{path}", timeout=10) as r:
         return json.load(r)
@@ -189,11 +202,7 @@ def test_hostile_ids_stay_text(server, browser, tmp_path):
     scenario["targets"][0]["id"] = "<b onmouseover=window.__pwned=3>t</b>"
     path = tmp_path / "hostile.json"
     path.write_text(json.dumps(scenario))
-    page = browser.new_page(viewport={"width": 1366, "height": 768})
-    page.goto(server)
-    pw.expect(page.locator("#server")).to_contain_text("v")
-    page.set_input_files("#file", str(path))
-    pw.expect(page.locator("#scn-summary")).to_contain_text("12 targets")
+    page = _open(browser, server, path, "12 targets")
     page.click("#plan")
     pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
     # hover every target and depot: tooltips show the ids as text
@@ -217,11 +226,7 @@ def test_missions_without_a_map_origin_say_so_then_take_one(server, browser, tmp
     path = tmp_path / "planar.json"
     path.write_text(json.dumps(scenario_to_dict(generate_scenario("fig1", seed=3,
                                                                    targets=10))))
-    page = browser.new_page(viewport={"width": 1366, "height": 768}, accept_downloads=True)
-    page.goto(server)
-    pw.expect(page.locator("#server")).to_contain_text("v")
-    page.set_input_files("#file", str(path))
-    pw.expect(page.locator("#scn-summary")).to_contain_text("10 targets")  # loaded first
+    page = _open(browser, server, path, "10 targets", downloads=True)  # loaded first
     page.click("#plan")
     pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
     page.click("#dl-missions")
@@ -246,11 +251,7 @@ def test_wind_inputs_draw_an_arrow_and_plans_hold_in_the_wind(server, browser, t
     path = tmp_path / "calm.json"
     path.write_text(json.dumps(scenario_to_dict(generate_scenario("fig1", seed=4,
                                                                    targets=20))))
-    page = browser.new_page(viewport={"width": 1366, "height": 768})
-    page.goto(server)
-    pw.expect(page.locator("#server")).to_contain_text("v")
-    page.set_input_files("#file", str(path))
-    pw.expect(page.locator("#scn-summary")).to_contain_text("20 targets")
+    page = _open(browser, server, path, "20 targets")
     assert page.locator(".wind-arrow").is_hidden()
     page.fill("#wind-speed", "5")
     page.fill("#wind-from", "250")
@@ -284,11 +285,7 @@ def test_flight_logs_tick_what_a_round_really_inspected(server, browser, tmp_pat
     s = generate_scenario("fig1", seed=3, targets=80, drones=3, rounds=3)
     path = tmp_path / "s.json"
     path.write_text(json.dumps(scenario_to_dict(s)))
-    page = browser.new_page(viewport={"width": 1366, "height": 768})
-    page.goto(server)
-    pw.expect(page.locator("#server")).to_contain_text("v")
-    page.set_input_files("#file", str(path))
-    pw.expect(page.locator("#scn-summary")).to_contain_text("80 targets")  # loaded first
+    page = _open(browser, server, path, "80 targets")  # loaded first
     page.click("#plan")
     pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
     job = _api(server, "/api/jobs")[0]
@@ -322,11 +319,7 @@ def test_energy_calibrated_from_logs_becomes_the_scenario_model(server, browser,
         t, xy, v, p, air = _survey(k, minutes, _linear_power(180.0, 25.0))
         logs.append(tmp_path / f"f{k}.tlog")
         write_tlog(logs[-1], t, xy, v, power_w=p, armed=air)
-    page = browser.new_page(viewport={"width": 1366, "height": 900})
-    page.goto(server)
-    pw.expect(page.locator("#server")).to_contain_text("v")
-    page.set_input_files("#file", str(path))
-    pw.expect(page.locator("#scn-summary")).to_contain_text("6 targets")
+    page = _open(browser, server, path, "6 targets", height=900)
     page.click("#energy-box summary")
     pw.expect(page.locator("#energy-now")).to_contain_text("linear: 1 per hover second")
     page.select_option("#cal-units", "J")
@@ -356,11 +349,7 @@ def test_a_search_area_drawn_on_the_map_is_planned_as_points(server, browser, tm
     path = tmp_path / "s.json"
     path.write_text(json.dumps(scenario_to_dict(generate_scenario("fig1", seed=5,
                                                                    targets=5))))
-    page = browser.new_page(viewport={"width": 1366, "height": 768})
-    page.goto(server)
-    pw.expect(page.locator("#server")).to_contain_text("v")
-    page.set_input_files("#file", str(path))
-    pw.expect(page.locator("#scn-summary")).to_contain_text("5 targets")
+    page = _open(browser, server, path, "5 targets")
     page.click('[data-tool="area"]')
     pw.expect(page.locator("#area-tools")).to_be_visible()
     page.fill("#area-value", "7")

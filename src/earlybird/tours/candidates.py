@@ -214,19 +214,25 @@ def window_energy(
         return scenario.energy.tour_energy(distance, hover, scenario.drones[drone])
     costs = scenario.wind_costs
     matrix = costs.drone_matrix(drone)
-    along = wind_prefix if wind_prefix is not None else wind_window_prefix(
+    along, blocked = wind_prefix if wind_prefix is not None else wind_window_prefix(
         scenario, drone, positions)
     depot = scenario.depot_node(drone)
-    legs = matrix[depot, positions[start]] + along[end] - along[start] + matrix[
-        positions[end], depot]
+    inside = np.where(blocked[end] > blocked[start], np.inf, along[end] - along[start])
+    legs = matrix[depot, positions[start]] + inside + matrix[positions[end], depot]
     return costs.drone_hover_rate(drone) * hover + legs
 
 
 def wind_window_prefix(scenario: Scenario, drone: int, positions: NDArray[np.intp]
                        ) -> NDArray[np.float64]:
-    """Prefix sums of the directed leg energies along ``positions`` (wind)."""
+    """(2, m) prefix sums along ``positions`` (wind): of the flyable legs'
+    directed energies, and of the legs that cannot be flown (an airspeed
+    above the drone's limit), so that such a leg blocks only the windows
+    that contain it (an inf in one sum would poison every later difference)."""
     matrix = scenario.wind_costs.drone_matrix(drone)
-    return np.concatenate(([0.0], np.cumsum(matrix[positions[:-1], positions[1:]])))
+    legs = matrix[positions[:-1], positions[1:]]
+    bad = ~np.isfinite(legs)
+    return np.vstack([np.concatenate(([0.0], np.cumsum(np.where(bad, 0.0, legs)))),
+                      np.concatenate(([0.0], np.cumsum(bad)))])
 
 
 def longest_windows(scenario: Scenario, drone: int, order: NDArray[np.intp],
