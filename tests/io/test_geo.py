@@ -181,6 +181,15 @@ def test_wind_settings_and_airspeed_profiles_travel_through_geojson(tmp_path):
     bad = dict(settings, wind={"speed_mps": 6.0, "from_deg": 400.0})
     with pytest.raises(InputError, match=r"a.geojson: settings.wind.from_deg: must be in"):
         scenario_from_geojson(_collection(10), "a.geojson", bad)
+    # the forecast's error: eight more members, after the given one
+    spread = dict(settings, wind=dict(settings["wind"], error_mps=2.0))
+    members = scenario_from_geojson(_collection(10), "a.geojson", spread).wind.nominal.ensemble
+    assert len(members) == 9 and members[0].speed_mps == 9.0
+    for error in (-1, "2", True):
+        bad = dict(settings, wind=dict(settings["wind"], error_mps=error))
+        with pytest.raises(InputError, match=r"a.geojson: settings.wind.error_mps: must be a "
+                                             r"number >= 0"):
+            scenario_from_geojson(_collection(10), "a.geojson", bad)
 
 
 def test_search_areas_in_geojson_become_points_with_the_camera_footprint(tmp_path):

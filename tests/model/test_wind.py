@@ -322,3 +322,44 @@ def test_a_drone_the_wind_grounds_is_named_with_its_rounds(tmp_path, capsys):
     for method in ("gap", "ils"):
         tours = solve(s, method, seed=0).plan.tours
         assert not any(tours[0][:2]) and check_plan(s, solve(s, method, seed=0).plan).ok
+
+
+def test_a_forecast_error_adds_eight_members_and_a_flight_that_fits_them_fits_inside():
+    # RoundWind.spread: eight members error_mps off the nominal wind, after the
+    # given ensemble. With the linear model a flight's energy is convex in the
+    # wind, so a flight within its battery under them is within it for every
+    # error inside their octagon (radius cos 22.5 deg of the error, at least).
+    forecast = RoundWind(WindVector(6.0, 250.0), (WindVector(9.0, 230.0),))
+    spread = forecast.spread(2.0)
+    assert spread.ensemble[0] == WindVector(9.0, 230.0) and len(spread.ensemble) == 9
+    off = spread.velocities[2:] - np.array(forecast.nominal.velocity)
+    assert np.hypot(*off.T) == pytest.approx(np.full(8, 2.0))
+    assert forecast.spread(0.0) is forecast
+    with pytest.raises(ValueError, match="error_mps: must be a number >= 0"):
+        forecast.spread(-1.0)
+    with pytest.raises(ValueError, match="at most 64 members"):
+        RoundWind(forecast.nominal, (forecast.nominal,) * 60).spread(1.0)
+    rng = np.random.default_rng(3)
+    s = generate_scenario("fig1", seed=3, targets=12, drones=1, rounds=1)
+    inside = 2.0 * math.cos(math.pi / 8)
+    for _ in range(20):
+        flight = list(rng.permutation(12)[: rng.integers(2, 12)])
+        worst = flight_stats(replace(s, wind=Wind(spread)), 0, flight).worst_energy
+        for _ in range(5):
+            r, a = inside * math.sqrt(rng.uniform()), rng.uniform(0, 2 * math.pi)
+            w = np.array(forecast.nominal.velocity) + r * np.array([math.sin(a), math.cos(a)])
+            true = Wind(RoundWind(WindVector.from_velocity(*w)))
+            assert flight_stats(replace(s, wind=true), 0, flight).energy <= worst + 1e-9
+
+
+def test_generate_takes_the_forecast_error(tmp_path, capsys):
+    from earlybird.cli import main
+
+    out = tmp_path / "s.json"
+    assert main(["generate", "--preset", "fig1", "--targets", "8", "--wind", "6,250",
+                 "--wind-error-mps", "2", "-o", str(out)]) == 0
+    assert "wind 6 m/s from 250 deg and 8 ensemble members" in capsys.readouterr().out
+    assert len(json.loads(out.read_text())["wind"]["ensemble"]) == 8
+    assert main(["generate", "--wind-error-mps", "2", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "wind_error_mps: 2 needs a nominal wind" in err

@@ -77,6 +77,12 @@ def add_commands(sub: Any) -> None:
                                   "direction it blows from (degrees clockwise from north), "
                                   "for example 6,250 (default: still air)")
             continue
+        if f.name == "wind_error_mps":
+            gen.add_argument("--wind-error-mps", type=float, default=None, metavar="E",
+                             help="the forecast's error (m/s): eight ensemble members E off "
+                                  "the --wind, every 45 degrees, which every plan then holds "
+                                  "under (default 0)")
+            continue
         kind = str if f.name == "weights" else (int if f.type in ("int", int) else float)
         defaults = ", ".join(f"{name} {getattr(params, f.name)}"
                              for name, params in sorted(PRESETS.items()))
@@ -138,7 +144,9 @@ def _cmd_generate(args: argparse.Namespace) -> int:
           f"{scenario.num_drones} drones, N = {scenario.rounds}"
           + (f", {len(scenario.airspace.no_fly)} no-fly zones" if scenario.airspace else "")
           + (f", wind {scenario.wind.nominal.nominal.speed_mps:g} m/s from "
-             f"{scenario.wind.nominal.nominal.from_deg:g} deg" if scenario.wind else ""))
+             f"{scenario.wind.nominal.nominal.from_deg:g} deg" if scenario.wind else "")
+          + (f" and {len(scenario.wind.nominal.ensemble)} ensemble members"
+             if scenario.wind and scenario.wind.nominal.ensemble else ""))
     return 0
 
 

@@ -17,8 +17,9 @@ targets already hold them (``area`` and ``radius_m`` properties).
 
 Wind: the setting ``wind`` (``{speed_mps, from_deg, ensemble, by_round}``,
 as the planar scenario's ``wind``; ``from_deg`` from true north, which is
-the projection's grid north at its centre) and the depot property or
-profile key ``max_airspeed_mps``.
+the projection's grid north at its centre; ``error_mps``: the forecast's
+error, eight more ensemble members that far off each nominal wind, every
+45 degrees) and the depot property or profile key ``max_airspeed_mps``.
 
 Restricted airspace: ``Polygon`` or ``MultiPolygon`` features with ``role``
 ``"no-fly"`` (optional ``id``, ``name``; holes allowed) and at most one with
@@ -236,10 +237,16 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
         if not isinstance(conf["wind"], Mapping):
             raise InputError(f"{source}: settings.wind: expected an object "
                              f"{{speed_mps, from_deg, ensemble}}, got {short(conf['wind'])}")
+        given = {k: v for k, v in conf["wind"].items() if k != "error_mps"}
         try:
-            wind = wind_from_dict(conf["wind"], conf["rounds"])
+            wind = wind_from_dict(given, conf["rounds"])
         except (ValueError, TypeError) as exc:
             raise InputError(f"{source}: settings.{exc}") from None
+        error = conf["wind"].get("error_mps", 0.0)  # the forecast's error: 8 more members
+        try:
+            wind = wind.spread(error)
+        except (ValueError, TypeError) as exc:
+            raise InputError(f"{source}: settings.wind.{exc}") from None
     try:
         energy = energy_model_from_dict(conf.get("energy"))
         return Scenario(drones=tuple(drones), targets=tuple(targets), rounds=conf["rounds"],

@@ -41,6 +41,9 @@ class ScenarioParams:
     no_fly: int = 0
     wind: tuple[float, float] | None = None
     """(speed m/s, from degrees): a nominal wind for every round."""
+    wind_error_mps: float = 0.0
+    """The forecast's error: eight ensemble members this far off the nominal
+    wind, every 45 degrees (:meth:`RoundWind.spread`); needs ``wind``."""
 
 
 PRESETS: dict[str, ScenarioParams] = {
@@ -75,6 +78,9 @@ def generate_scenario(preset: str = "paper", seed: int = 0, **overrides: Any) ->
         raise ValueError(f"side_m: must be > 0, got {p.side_m}")
     if p.no_fly < 0:
         raise ValueError(f"no_fly: must be >= 0, got {p.no_fly}")
+    if p.wind_error_mps and p.wind is None:
+        raise ValueError(f"wind_error_mps: {p.wind_error_mps:g} needs a nominal wind to be "
+                         "off (wind, --wind SPEED,FROM)")
     from earlybird.model.limits import MAX_DRONES, MAX_ROUNDS, MAX_TARGETS, MAX_ZONES
 
     for what, count, limit in (("targets", p.targets, MAX_TARGETS),
@@ -113,8 +119,16 @@ def generate_scenario(preset: str = "paper", seed: int = 0, **overrides: Any) ->
         + (f"-wind{p.wind[0]:g}" if p.wind else ""),
         airspace=airspace,
         wind=None if p.wind is None else wind_from_dict(
-            {"speed_mps": p.wind[0], "from_deg": p.wind[1]}, int(p.rounds)),
+            {"speed_mps": p.wind[0], "from_deg": p.wind[1]}, int(p.rounds)).spread(
+                _error(p.wind_error_mps)),
     )
+
+
+def _error(value: Any) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"wind_error_mps: must be a number >= 0, got {value!r}") from None
 
 
 def _no_fly_zones(p: ScenarioParams, seed: int, xy: np.ndarray, depots: np.ndarray

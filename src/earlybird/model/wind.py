@@ -42,6 +42,9 @@ from earlybird.validate import is_finite_number as _finite
 if TYPE_CHECKING:
     from earlybird.model.scenario import Scenario
 
+ERROR_MEMBERS = 8
+"""Ensemble members a forecast error adds (:meth:`RoundWind.spread`): every 45 degrees."""
+
 MAX_WIND_MATRIX_BYTES = 3 * 2**30
 """Most memory the directed leg-energy matrices of a windy scenario may take:
 per drone class and round forecast, one (S, S) matrix of float64 per member,
@@ -67,6 +70,12 @@ class WindVector:
         """W = -speed * (sin from, cos from): where the air moves (x east, y north)."""
         rad = math.radians(self.from_deg)
         return (-self.speed_mps * math.sin(rad), -self.speed_mps * math.cos(rad))
+
+    @classmethod
+    def from_velocity(cls, vx: float, vy: float) -> WindVector:
+        """The wind whose air moves with velocity (vx, vy) (x east, y north)."""
+        speed = math.hypot(vx, vy)
+        return cls(speed, math.degrees(math.atan2(-vx, -vy)) % 360.0 if speed > 0 else 0.0)
 
     def to_dict(self) -> dict[str, float]:
         return {"speed_mps": self.speed_mps, "from_deg": self.from_deg}
@@ -99,6 +108,27 @@ class RoundWind:
             out["ensemble"] = [m.to_dict() for m in self.ensemble]
         return out
 
+    def spread(self, error_mps: float, members: int = ERROR_MEMBERS) -> RoundWind:
+        """This forecast with ``members`` more winds: the nominal one off by
+        ``error_mps`` in directions every 360 / ``members`` degrees from north
+        (a forecast error of that size, whichever way it goes). With the linear
+        energy model a flight's energy is convex in the wind (a sum of
+        |s h - W|), so a flight that fits under these members fits under every
+        error inside their polygon: with 8, at least cos 22.5 deg = 92 % of
+        ``error_mps`` in any direction."""
+        if not _finite(error_mps) or error_mps < 0:
+            raise ValueError(f"error_mps: must be a number >= 0, got {short(error_mps)}")
+        if error_mps == 0:
+            return self
+        if len(self.ensemble) + members > MAX_ENSEMBLE:
+            raise ValueError(f"ensemble: at most {MAX_ENSEMBLE} members, got "
+                             f"{len(self.ensemble)} and {members} more for the error")
+        wx, wy = self.nominal.velocity
+        extra = tuple(WindVector.from_velocity(
+            wx + error_mps * math.sin(2 * math.pi * k / members),
+            wy + error_mps * math.cos(2 * math.pi * k / members)) for k in range(members))
+        return RoundWind(self.nominal, (*self.ensemble, *extra))
+
 
 @dataclass(frozen=True)
 class Wind:
@@ -129,6 +159,12 @@ class Wind:
         if self.by_round is not None:
             out["by_round"] = [r.to_dict() for r in self.by_round]
         return out
+
+    def spread(self, error_mps: float, members: int = ERROR_MEMBERS) -> Wind:
+        """Every round's forecast with its error members (:meth:`RoundWind.spread`)."""
+        by_round = (None if self.by_round is None
+                    else tuple(r.spread(error_mps, members) for r in self.by_round))
+        return Wind(self.nominal.spread(error_mps, members), by_round)
 
     def with_rounds_from(self, after_round: int, forecast: Wind, rounds: int) -> Wind:
         """This wind for rounds 1..after_round, ``forecast`` for the later ones

@@ -280,28 +280,13 @@ def simulate_mission(scenario: Scenario, faults: Faults, policy: str, seed: int 
 
 def _planning_view(scenario: Scenario, faults: Faults, plan_wind: str) -> Scenario:
     """The scenario the plans are made for (module docstring: ``plan_wind``)."""
-    from earlybird.model.wind import RoundWind, Wind, WindVector
+    from earlybird.model.wind import Wind
 
     if plan_wind == "forecast" or (plan_wind == "ignore" and scenario.wind is None):
         return scenario
     if plan_wind == "ignore":
         return replace(scenario, wind=None)
-    base = scenario.wind or Wind()
-    error = faults.wind_error_mps
-
-    def spread(forecast: RoundWind) -> RoundWind:
-        w = np.array(forecast.nominal.velocity)
-        members = []
-        for k in range(8 if error > 0 else 0):
-            angle = math.radians(45.0 * k)
-            v = w + error * np.array([math.sin(angle), math.cos(angle)])
-            speed = float(np.hypot(*v))
-            members.append(WindVector(speed, float(math.degrees(math.atan2(-v[0], -v[1]))
-                                                   % 360.0) if speed > 0 else 0.0))
-        return RoundWind(forecast.nominal, tuple(members))
-
-    by_round = None if base.by_round is None else tuple(spread(r) for r in base.by_round)
-    return replace(scenario, wind=Wind(spread(base.nominal), by_round))
+    return replace(scenario, wind=(scenario.wind or Wind()).spread(faults.wind_error_mps))
 
 
 def _true_wind(world: Any, round_index: int, faults: Faults, seed: int) -> np.ndarray:
