@@ -268,6 +268,28 @@ def test_wind_inputs_draw_an_arrow_and_plans_hold_in_the_wind(server, browser, t
     plan = _api(server, f"/api/jobs/{job['id']}")["plan"]
     scenario = scenario_from_dict(stored)
     assert scenario.windy and check_plan(scenario, plan).ok
+    # a forecast error: eight members as RoundWind.spread makes them; set again, they
+    # are replaced, not added to
+    from earlybird.model.wind import RoundWind, WindVector
+
+    for error in ("3", "2"):
+        page.fill("#wind-error", error)
+        page.locator("#wind-error").dispatch_event("change")
+    pw.expect(page.locator("#wind-note")).to_contain_text("8 members for the forecast error")
+    first = job["id"]
+    page.click("#plan")
+    for _ in range(600):  # the second job, done
+        job = _api(server, "/api/jobs")[0]
+        if job["id"] != first and job["status"] == "done":
+            break
+        time.sleep(0.1)
+    assert job["id"] != first and job["status"] == "done"
+    stored = _api(server, f"/api/scenarios/{job['scenario_id']}")
+    expected = RoundWind(WindVector(5.0, 250.0)).spread(2.0).ensemble
+    assert [(m["speed_mps"], m["from_deg"]) for m in stored["wind"]["ensemble"]] == [
+        (pytest.approx(m.speed_mps, abs=1e-3), pytest.approx(m.from_deg, abs=0.06))
+        for m in expected]
+    assert check_plan(scenario_from_dict(stored), _api(server, f"/api/jobs/{job['id']}")["plan"]).ok
     page.fill("#wind-speed", "-3")
     page.locator("#wind-speed").dispatch_event("change")
     pw.expect(page.locator("#wind-note")).to_contain_text("a speed >= 0")

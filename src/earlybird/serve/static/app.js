@@ -102,35 +102,79 @@ $('rounds').addEventListener('change', () => {
 $('weights').addEventListener('change', () => {
   if (state.scenario) { state.scenario.weights = $('weights').value; edited(); }
 });
-for (const id of ['wind-speed', 'wind-from']) $(id).addEventListener('change', setWind);
+for (const id of ['wind-speed', 'wind-from', 'wind-error']) $(id).addEventListener('change', setWind);
 
 function setWind() {
   // the scenario's nominal wind (formats.md): a speed >= 0 and the direction it blows
-  // FROM in [0, 360); an ensemble or by_round from a loaded file is kept as it is
+  // FROM in [0, 360); an ensemble or by_round from a loaded file is kept as it is. A
+  // forecast error E adds eight ensemble members E off the nominal wind, every 45
+  // degrees (as generate --wind-error-mps and RoundWind.spread): every plan then
+  // holds under each of them, the members it made last time replaced.
   const s = state.scenario;
   if (!s) return;
   const speed = $('wind-speed').value === '' ? 0 : Number($('wind-speed').value);
   const from = $('wind-from').value === '' ? 0 : Number($('wind-from').value);
+  const error = $('wind-error').value === '' ? 0 : Number($('wind-error').value);
   if (!Number.isFinite(speed) || speed < 0 || !Number.isFinite(from) || from < 0 || from >= 360) {
     $('wind-note').textContent = 'wind: a speed >= 0 m/s and a direction in [0, 360) degrees';
     return;
   }
+  if (!Number.isFinite(error) || error < 0) {
+    $('wind-note').textContent = 'forecast error: a number >= 0 m/s';
+    return;
+  }
   const rest = s.wind ? {...s.wind} : {};
   delete rest.speed_mps; delete rest.from_deg;
+  const own = (list) => (list || []).filter((m) => !state.errorMembers.has(memberKey(m)));
+  rest.ensemble = own(rest.ensemble);
+  if (rest.by_round) rest.by_round = rest.by_round.map((r) => ({...r, ensemble: own(r.ensemble)}));
+  state.errorMembers = new Set();
+  if (error > 0) {
+    const spread = (w) => {
+      const made = errorMembers(w.speed_mps, w.from_deg, error);
+      made.forEach((m) => state.errorMembers.add(memberKey(m)));
+      return made;
+    };
+    rest.ensemble = [...rest.ensemble, ...spread({speed_mps: speed, from_deg: from})];
+    if (rest.by_round) rest.by_round = rest.by_round.map((r) => ({...r, ensemble: [...r.ensemble, ...spread(r)]}));
+  }
+  if (rest.by_round) rest.by_round = rest.by_round.map((r) => { if (!r.ensemble.length) delete r.ensemble; return r; });
+  if (!rest.ensemble.length) delete rest.ensemble;
   if (speed === 0 && !Object.keys(rest).length) delete s.wind;
   else s.wind = {speed_mps: speed, from_deg: from, ...rest};
   showWind();
   edited();
 }
 
+// members are told apart by value: the page's scenario is replaced by the server's
+// normalised copy when it is sent
+function memberKey(m) { return `${m.speed_mps},${m.from_deg}`; }
+
+function errorMembers(speed, from, error) {
+  // the nominal wind's air velocity W = -speed (sin from, cos from), plus error in the
+  // directions 0, 45, ..., 315 degrees; each back to {speed_mps, from_deg}
+  const rad = from * Math.PI / 180, wx = -speed * Math.sin(rad), wy = -speed * Math.cos(rad);
+  const out = [];
+  for (let k = 0; k < 8; k += 1) {
+    const a = 2 * Math.PI * k / 8, vx = wx + error * Math.sin(a), vy = wy + error * Math.cos(a);
+    const v = Math.hypot(vx, vy);
+    const deg = v > 0 ? ((Math.atan2(-vx, -vy) * 180 / Math.PI) % 360 + 360) % 360 : 0;
+    out.push({speed_mps: Math.round(v * 1000) / 1000, from_deg: Math.round(deg * 10) / 10 % 360});
+  }
+  return out;
+}
+
 function showWind() {
   const w = state.scenario && state.scenario.wind;
   $('wind-speed').value = w && w.speed_mps ? w.speed_mps : '';
   $('wind-from').value = w && w.speed_mps ? w.from_deg : '';
-  const extra = w ? [w.ensemble && w.ensemble.length ? `${w.ensemble.length} ensemble members` : '',
-                     w.by_round ? 'a forecast per round' : ''].filter(Boolean) : [];
+  const members = w && w.ensemble ? w.ensemble.length : 0;
+  const made = w && w.ensemble ? w.ensemble.filter((m) => state.errorMembers.has(memberKey(m))).length : 0;
+  const extra = w ? [members - made ? `${members - made} ensemble members (from the file)` : '',
+                     made ? `${made} members for the forecast error` : '',
+                     w.by_round ? 'a forecast per round (from the file)' : ''].filter(Boolean) : [];
   $('wind-note').textContent = w
-    ? `plans hold in ${fmtWind(w)}` + (extra.length ? ` and ${extra.join(', ')} (from the file)` : '')
+    ? `plans hold in ${fmtWind(w)}` + (extra.length ? ` and ${extra.join(', ')}` : '')
     : '';
 }
 
@@ -294,6 +338,7 @@ async function loadText(text, fileName) {
     state.scenario = out.scenario;
     state.scenarioId = out.id;
     state.job = null; state.flights = []; state.newTargets = [];
+    state.errorMembers = new Set(); $('wind-error').value = '';  // a new file's own ensemble
     $('result').hidden = true; $('between').hidden = true;
     showScenario();
     fit();

@@ -9,6 +9,7 @@ export const state = {
   shape: [],           // points of the polygon being drawn, [x, y]
   newTargets: [],      // targets added since the shown plan (for a replan)
   calibration: null,   // the last energy profile fitted from flight logs
+  errorMembers: new Set(),  // the ensemble members the forecast error input made (memberKey)
   colours: ['#1f77b4'],
   events: null,        // the EventSource following a job
   following: null,     // the id of the job it follows
