@@ -205,6 +205,59 @@ def test_events_from_logs_of_a_round_replan_from_them(tmp_path, capsys):
     assert done.scenario.available[2, 1:].sum() == 0  # u3 flies no more
 
 
+def test_the_wind_the_logs_measured_becomes_the_forecast_of_the_rounds_left(tmp_path, capsys):
+    """--wind-from-logs: the logs' wind estimates in the air (time-weighted over
+    both logs, gusts around 3 m/s east and 2 m/s south) become a wind event for
+    rounds 2-3, with --wind-error-mps members around it; replan plans in it."""
+    from earlybird.check import check_plan
+    from earlybird.io.formats import read_scenario, write_plan, write_scenario
+    from earlybird.model.generate import generate_scenario
+    from earlybird.model.wind import RoundWind, WindVector
+    from earlybird.operations.replan import events_from_dict, replan
+    from earlybird.solvers import solve
+
+    s = generate_scenario("fig1", seed=3, targets=40, drones=2, rounds=3)
+    result = solve(s, "gap")
+    scn, pln = tmp_path / "s.json", tmp_path / "p.json"
+    write_scenario(s, scn)
+    write_plan(result, s, pln)
+    rng = np.random.default_rng(1)
+    logs = []
+    for u in range(2):
+        t, xy, v, p, air = _fly(s, u, list(result.plan.tours[u][0]))
+        gusts = np.array([3.0, -2.0]) + 0.5 * rng.standard_normal((len(t), 2))
+        logs.append(tmp_path / f"u{u + 1}.tlog")
+        write_tlog(logs[-1], t, xy, v, power_w=p, armed=air, wind=gusts, system_id=u + 1)
+    out = tmp_path / "events.json"
+    assert main(["events", str(scn), str(pln), "--round", "1", "--from-log",
+                 *map(str, logs), "--wind-from-logs", "--wind-error-mps", "1",
+                 "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "1 wind" in printed and "wind: the logs measured 3.6 m/s from" in printed
+    assert "the rounds left are planned in it" in printed
+    (event,) = [e for e in json.loads(out.read_text())["events"] if e["type"] == "wind"]
+    measured = WindVector(event["wind"]["speed_mps"], event["wind"]["from_deg"])
+    assert measured.velocity == pytest.approx((3.0, -2.0), abs=0.15)
+    members = [WindVector(m["speed_mps"], m["from_deg"]) for m in event["wind"]["ensemble"]]
+    assert members == pytest.approx(list(RoundWind(measured).spread(1.0).ensemble))
+    done = replan(read_scenario(scn), result.plan,
+                  events_from_dict(json.loads(out.read_text())), seed=0)
+    assert done.scenario.wind.at(1).nominal == measured
+    assert len(done.scenario.wind.at(2).ensemble) == 8
+    assert done.scenario.wind.at(0).nominal.speed_mps == 0  # round 1 keeps what it had
+    assert check_plan(done.scenario, done.result.plan).ok
+    # an error with nothing to spread, and logs that estimate no wind: one line each
+    assert main(["events", str(scn), str(pln), "--round", "1", "--from-log", str(logs[0]),
+                 "--wind-error-mps", "1", "-o", str(out)]) == 2
+    assert "needs --wind-from-logs" in capsys.readouterr().err
+    t, xy, v, p, air = _fly(s, 0, list(result.plan.tours[0][0]))
+    write_tlog(tmp_path / "calm.tlog", t, xy, v, power_w=p, armed=air, system_id=1)
+    assert main(["events", str(scn), str(pln), "--round", "1", "--from-log",
+                 str(tmp_path / "calm.tlog"), "--wind-from-logs", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no log estimates the wind in the air" in err
+
+
 def test_events_from_logs_refuse_what_they_cannot_place(tmp_path, capsys):
     from earlybird.io.formats import write_plan, write_scenario
     from earlybird.model.generate import generate_scenario

@@ -15,6 +15,7 @@ import time
 import urllib.request
 import zipfile
 
+import numpy as np
 import pytest
 
 from tests.conftest import REPO
@@ -315,13 +316,28 @@ def test_flight_logs_tick_what_a_round_really_inspected(server, browser, tmp_pat
     ids = {t.id: i for i, t in enumerate(s.targets)}
     second = [ids[t] for t in plan["tours"][1]["rounds"][0]]
     t, xy, v, p, air = _fly(s, 1, second, stop_after=2)
-    write_tlog(tmp_path / "u2.tlog", t, xy, v, power_w=p, armed=air, system_id=2)
+    write_tlog(tmp_path / "u2.tlog", t, xy, v, power_w=p, armed=air, system_id=2,
+               wind=np.tile([2.0, 1.0], (len(t), 1)))  # it measured 2.2 m/s from 243 deg
     pw.expect(page.locator("#between")).to_be_visible()
     page.set_input_files("#round-logs", str(tmp_path / "u2.tlog"))
     pw.expect(page.locator("#logs-note")).to_contain_text("1 flights read", timeout=30_000)
     boxes = page.locator('fieldset[data-drone="u2"] input[data-target]')
     ticked = [b.get_attribute("data-target") for b in boxes.all() if b.is_checked()]
     assert ticked == plan["tours"][1]["rounds"][0][:2]
+    # the wind the log measured, offered for the rounds left: ticked, the replan plans in it
+    pw.expect(page.locator("#logs-wind-box")).to_contain_text("the logs measured 2.2 m/s")
+    page.check("#logs-wind")
+    first_job = page.evaluate("state.job.id")
+    page.click("#replan")
+    page.wait_for_function("(old) => state.job && state.job.id !== old", arg=first_job,
+                           timeout=60_000)
+    pw.expect(page.locator("#progress")).to_contain_text("done", timeout=60_000)
+    job = _api(server, f"/api/jobs/{page.evaluate('state.job.id')}")
+    wind = _api(server, f"/api/scenarios/{job['result_scenario_id']}")["wind"]
+    later = wind["by_round"][1]
+    assert later["speed_mps"] == pytest.approx(np.hypot(2.0, 1.0), abs=0.01)
+    assert wind["by_round"][0]["speed_mps"] == 0  # round 1 keeps the still air it had
+    assert job["summary"]["check"] == "OK"
     page.close()
 
 

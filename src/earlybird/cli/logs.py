@@ -57,6 +57,13 @@ def add_commands(sub: Any) -> None:
                          "drone (default 25)")
     ev.add_argument("--energy-units", choices=["Wh", "J", "kJ"], default="Wh",
                     help="units of energy_used and battery (the scenario's; default Wh)")
+    ev.add_argument("--wind-from-logs", action="store_true",
+                    help="add a wind event: the wind the logs measured in the air becomes the "
+                         "forecast of the rounds left")
+    ev.add_argument("--wind-error-mps", type=float, default=0.0, metavar="E",
+                    help="with --wind-from-logs: eight ensemble members E off the measured "
+                         "wind, every 45 degrees (default 0; the report says how steady the "
+                         "measured wind was)")
     ev.add_argument("--settings", help="settings for a GeoJSON scenario")
     ev.add_argument("-o", "--output", required=True, help="events JSON to write")
 
@@ -92,7 +99,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
 
 def _cmd_events(args: argparse.Namespace) -> int:
     from earlybird.io.formats import read_plan_dict, write_json
-    from earlybird.operations.from_logs import events_from_logs
+    from earlybird.operations.from_logs import round_events
 
     check_output(args.output, [args.scenario, args.plan, *args.logs])
     scenario = _read(args.scenario, args.settings)
@@ -109,15 +116,22 @@ def _cmd_events(args: argparse.Namespace) -> int:
     unknown = set(named) - set(args.logs)
     if unknown:
         raise InputError(f"--drone: {sorted(unknown)[0]!r} is not one of the --from-log logs")
-    doc = events_from_logs(scenario, plan, args.logs, args.round_, named=named,
-                           inspect_radius=args.inspect_radius, home_radius=args.home_radius,
-                           energy_units=args.energy_units)
+    if args.wind_error_mps and not args.wind_from_logs:
+        raise InputError("--wind-error-mps: needs --wind-from-logs (the wind it spreads)")
+    doc, measured = round_events(scenario, plan, args.logs, args.round_, named=named,
+                                 inspect_radius=args.inspect_radius,
+                                 home_radius=args.home_radius, energy_units=args.energy_units,
+                                 wind=args.wind_from_logs, wind_error_mps=args.wind_error_mps)
     write_json(doc, args.output)
     kinds: dict[str, int] = {}
     for event in doc["events"]:
         kinds[event["type"]] = kinds.get(event["type"], 0) + 1
     print(f"wrote {args.output}: after round {args.round_}, "
           + (", ".join(f"{v} {k}" for k, v in kinds.items()) or "no events"))
+    if measured is not None:
+        print(f"  wind: {measured.text()}" + ("; the rounds left are planned in it"
+                                              if args.wind_from_logs else
+                                              " (--wind-from-logs plans the rounds left in it)"))
     return 0
 
 

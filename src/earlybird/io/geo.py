@@ -237,9 +237,9 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
         if not isinstance(conf["wind"], Mapping):
             raise InputError(f"{source}: settings.wind: expected an object "
                              f"{{speed_mps, from_deg, ensemble}}, got {short(conf['wind'])}")
-        given = {k: v for k, v in conf["wind"].items() if k != "error_mps"}
+        forecast = {k: v for k, v in conf["wind"].items() if k != "error_mps"}
         try:
-            wind = wind_from_dict(given, conf["rounds"])
+            wind = wind_from_dict(forecast, conf["rounds"])
         except (ValueError, TypeError) as exc:
             raise InputError(f"{source}: settings.{exc}") from None
         error = conf["wind"].get("error_mps", 0.0)  # the forecast's error: 8 more members

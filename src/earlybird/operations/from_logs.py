@@ -15,7 +15,13 @@ For each log (one flight of one drone in round k):
   ``energy_units``) and ``track`` (the path, planar metres, about one point
   every 2 s);
 - ``drone_lost``: the log ends farther than ``home_radius`` from the depot;
-- ``battery``: the log states a battery capacity below the scenario's.
+- ``battery``: the log states a battery capacity below the scenario's;
+- ``wind`` (only when asked, ``wind=True``): the wind the logs measured in
+  the air during the round (their estimates, time-weighted over every
+  log), as the forecast of the rounds left, with ``wind_error_mps`` more
+  members around it (:meth:`RoundWind.spread`). The measured wind of the
+  last round is the persistence forecast: better than an old forecast when
+  the wind has changed, and :func:`measured_wind` says how steady it was.
 
 Drones without a log flew as planned (formats.md): no event.
 """
@@ -23,6 +29,7 @@ Drones without a log flew as planned (formats.md): no event.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -32,16 +39,59 @@ from earlybird.errors import InputError, short
 from earlybird.io.flightlogs import FlightLog, read_log
 from earlybird.model.plan import Plan
 from earlybird.model.scenario import Scenario
+from earlybird.model.wind import RoundWind, Wind, WindVector
 from earlybird.operations.calibrate import UNITS
 
 TRACK_STEP_S = 2.0
 """Seconds between the points of a ``track``."""
 
 
-def events_from_logs(scenario: Scenario, plan: Plan, paths: Sequence[str], round_: int, *,
-                     named: Mapping[str, str] | None = None, inspect_radius: float = 10.0,
-                     home_radius: float = 25.0, energy_units: str = "Wh") -> dict[str, Any]:
-    """The ``earlybird.events/1`` document of round ``round_`` (module docstring)."""
+@dataclass(frozen=True)
+class MeasuredWind:
+    """What a round's logs measured of the wind."""
+
+    wind: WindVector
+    """The time-weighted mean of the logs' estimates in the air."""
+    p90_mps: float
+    """90 % of the samples were within this of the mean (the round's gusts and
+    changes: a hint for ``wind_error_mps``)."""
+    seconds: float
+    """Seconds of estimates in the air it was drawn from."""
+
+    def text(self) -> str:
+        return (f"the logs measured {self.wind.speed_mps:.1f} m/s from "
+                f"{self.wind.from_deg:.0f} deg over {self.seconds / 60:.1f} min in the air "
+                f"(90 % of the estimates within {self.p90_mps:.1f} m/s of it)")
+
+
+def measured_wind(logs: Sequence[FlightLog]) -> MeasuredWind | None:
+    """The mean wind the logs estimated while in the air, or None when none did."""
+    samples, weights = [], []
+    for log in logs:
+        if log.wind is None or len(log.t) < 2:
+            continue
+        dt = np.gradient(log.t)
+        ok = log.in_air & np.isfinite(log.wind).all(axis=1)
+        samples.append(log.wind[ok])
+        weights.append(dt[ok])
+    if not samples or not sum(len(w) for w in weights) or not sum(w.sum() for w in weights):
+        return None
+    wind, weight = np.vstack(samples), np.concatenate(weights)
+    mean = (wind * weight[:, None]).sum(axis=0) / weight.sum()
+    off = np.hypot(*(wind - mean).T)
+    order = np.argsort(off)
+    cumulative = np.cumsum(weight[order]) / weight.sum()
+    p90 = float(off[order][min(np.searchsorted(cumulative, 0.9), len(off) - 1)])
+    return MeasuredWind(WindVector.from_velocity(float(mean[0]), float(mean[1])), p90,
+                        float(weight.sum()))
+
+
+def round_events(scenario: Scenario, plan: Plan, paths: Sequence[str], round_: int, *,
+                 named: Mapping[str, str] | None = None, inspect_radius: float = 10.0,
+                 home_radius: float = 25.0, energy_units: str = "Wh", wind: bool = False,
+                 wind_error_mps: float = 0.0) -> tuple[dict[str, Any], MeasuredWind | None]:
+    """The ``earlybird.events/1`` document of round ``round_`` (module docstring)
+    and what its logs measured of the wind (None where none estimates it)."""
     if isinstance(round_, bool) or not 1 <= round_ <= scenario.rounds:
         raise InputError(f"--round: must be in [1, {scenario.rounds}], got {round_}")
     for name, value in (("--inspect-radius", inspect_radius), ("--home-radius", home_radius)):
@@ -90,7 +140,26 @@ def events_from_logs(scenario: Scenario, plan: Plan, paths: Sequence[str], round
         if log.battery_wh is not None and log.battery_wh * scale < drone.battery * (1 - 1e-9):
             events.append({"type": "battery", "drone": drone.id,
                            "battery": float(log.battery_wh * scale)})
-    return {"format": "earlybird.events/1", "after_round": round_, "events": events}
+    measured = measured_wind(logs)
+    if wind:
+        events.append(_wind_event(scenario, round_, measured, wind_error_mps))
+    return {"format": "earlybird.events/1", "after_round": round_, "events": events}, measured
+
+
+def _wind_event(scenario: Scenario, round_: int, measured: MeasuredWind | None,
+                error_mps: float) -> dict[str, Any]:
+    """The measured wind as the forecast of rounds round_+1..N."""
+    if round_ >= scenario.rounds:
+        raise InputError(f"--wind-from-logs: round {round_} is the last: no round is left "
+                         "to plan in the measured wind")
+    if measured is None:
+        raise InputError("--wind-from-logs: no log estimates the wind in the air (PX4 "
+                         "wind_estimate, MAVLink WIND, ArduPilot XKF2)")
+    try:
+        forecast = RoundWind(measured.wind).spread(error_mps)
+    except ValueError as exc:
+        raise InputError(f"--wind-error-mps: {exc}") from None
+    return {"type": "wind", "wind": Wind(forecast).to_dict()}
 
 
 def _planar(scenario: Scenario, u: int, log: FlightLog) -> NDArray[np.float64]:

@@ -156,6 +156,10 @@ class LogsIn(BaseModel):
     logs: list[LogIn] = Field(min_length=1, max_length=64)
     inspect_radius: float = Field(10.0, gt=0, description="metres (events --inspect-radius)")
     home_radius: float = Field(25.0, gt=0, description="metres (events --home-radius)")
+    wind: bool = Field(False, description="add a wind event: the measured wind as the "
+                                          "forecast of the rounds left (--wind-from-logs)")
+    wind_error_mps: float = Field(0.0, ge=0, le=50, description="with wind: eight members "
+                                                               "this far off it")
 
 
 def _written_logs(logs: list[LogIn], folder: str) -> tuple[list[str], dict[str, str]]:
@@ -536,11 +540,13 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         """A round's flight logs (one per drone, base64) to the
         earlybird.events/1 document of that round, as ``earlybird events
         --from-log``: what was really inspected, lost drones, energy used.
-        Give it to ``/replan``. Needs earlybird[logs]."""
+        Give it to ``/replan``. ``measured_wind`` (not part of the events
+        document; null when no log estimates the wind): what the logs measured
+        in the air, for a ``wind`` event of the rounds left. Needs earlybird[logs]."""
         import tempfile
 
         from earlybird.io.formats import plan_from_dict
-        from earlybird.operations.from_logs import events_from_logs
+        from earlybird.operations.from_logs import round_events
 
         job = _job_or_404(store, job_id)
         if job["plan"] is None:
@@ -552,11 +558,16 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
             named = {path: item.drone for path, item in zip(paths, body.logs, strict=True)
                      if item.drone is not None}
             try:
-                return events_from_logs(scenario, plan, paths, body.round, named=named,
-                                        inspect_radius=body.inspect_radius,
-                                        home_radius=body.home_radius)
+                doc, measured = round_events(scenario, plan, paths, body.round, named=named,
+                                             inspect_radius=body.inspect_radius,
+                                             home_radius=body.home_radius, wind=body.wind,
+                                             wind_error_mps=body.wind_error_mps)
             except (InputError, ValueError) as exc:
                 raise ApiError(400, _shown(exc, shown)) from None
+        doc["measured_wind"] = None if measured is None else {
+            "speed_mps": measured.wind.speed_mps, "from_deg": measured.wind.from_deg,
+            "p90_mps": measured.p90_mps, "seconds": measured.seconds, "text": measured.text()}
+        return doc
 
     @app.post("/api/calibrate", tags=["scenarios"])
     def calibrate_from_logs(body: CalibrateIn) -> dict[str, Any]:

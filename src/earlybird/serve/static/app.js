@@ -339,6 +339,7 @@ async function loadText(text, fileName) {
     state.scenarioId = out.id;
     state.job = null; state.flights = []; state.newTargets = [];
     state.errorMembers = new Set(); $('wind-error').value = '';  // a new file's own ensemble
+    state.logWind = null; $('logs-wind-box').hidden = true;
     $('result').hidden = true; $('between').hidden = true;
     showScenario();
     fit();
@@ -608,6 +609,14 @@ async function readLogs() {
     }
     $('logs-note').textContent = `round ${k} from ${files.length} log${files.length > 1 ? 's' : ''}: ` +
       `${doc.events.filter((e) => e.type === 'flown').length} flights read, ${changed} changes ticked below`;
+    // what the logs measured of the wind: offered as the forecast of the rounds left
+    state.logWind = doc.measured_wind ? {round: k, ...doc.measured_wind} : null;
+    $('logs-wind-box').hidden = !state.logWind || k >= state.scenario.rounds;
+    $('logs-wind').checked = false;
+    if (state.logWind) {
+      $('logs-wind-text').textContent = `Plan the rounds left in the wind ${state.logWind.text}` +
+        ($('wind-error').value ? `, with the forecast error of ${$('wind-error').value} m/s` : '');
+    }
   } catch (err) {
     $('logs-note').textContent = err.message;
   }
@@ -651,6 +660,13 @@ function events() {
   }
   const cancelled = $('cancel-ids').value.split(',').map((v) => v.trim()).filter(Boolean);
   if (cancelled.length) out.push({type: 'targets_cancelled', ids: cancelled});
+  const w = state.logWind;
+  if ($('logs-wind').checked && w && w.round === k) {
+    const error = Number($('wind-error').value || 0);
+    const wind = {speed_mps: w.speed_mps, from_deg: w.from_deg};
+    if (error > 0) wind.ensemble = errorMembers(w.speed_mps, w.from_deg, error);
+    out.push({type: 'wind', wind});
+  }
   return {format: 'earlybird.events/1', after_round: k, events: out};
 }
 

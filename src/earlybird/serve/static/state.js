@@ -9,6 +9,7 @@ export const state = {
   shape: [],           // points of the polygon being drawn, [x, y]
   newTargets: [],      // targets added since the shown plan (for a replan)
   calibration: null,   // the last energy profile fitted from flight logs
+  logWind: null,       // the wind the last round's logs measured ({round, speed_mps, from_deg, ...})
   errorMembers: new Set(),  // the ensemble members the forecast error input made (memberKey)
   colours: ['#1f77b4'],
   events: null,        // the EventSource following a job
