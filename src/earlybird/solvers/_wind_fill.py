@@ -30,6 +30,9 @@ from earlybird.stopping import Budget
 CANDIDATES = 256
 """Targets priced per insertion: those nearest the flight (the rest cannot be cheap)."""
 
+SHORTLIST = 32
+"""Of those, the best under the nominal wind priced under every member."""
+
 MARGIN = 1e-9
 """Relative battery margin against round-off between this sum and the checker's."""
 
@@ -56,20 +59,31 @@ def fill(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]], n_rounds:
         if weights[n] <= 0:
             continue
         released = open_ & (scenario.release <= n + 1)
+        points = scenario.target_xy
         for u in range(scenario.num_drones):
             if not scenario.available[u, n]:
                 continue
+            # each target's squared distance to the flight's nearest stop, kept up
+            # to date as targets go in (the candidates' first sieve)
+            stops = np.vstack([scenario.depot_xy[u], points[out[u][n]]])
+            near = np.full(scenario.num_targets, np.inf)
+            for xy in stops:
+                np.minimum(near, ((points - xy) ** 2).sum(axis=1), out=near)
             while budget is None or not budget.exhausted():
-                if _insert_one(scenario, costs, out, tau, owner, released, weights, u, n) < 0:
+                target = _insert_one(scenario, costs, out, tau, owner, released, weights, u, n,
+                                     near)
+                if target < 0:
                     break
+                np.minimum(near, ((points - points[target]) ** 2).sum(axis=1), out=near)
     return out
 
 
 def _insert_one(scenario: Scenario, costs: WindCosts, out: list[list[list[int]]],
                 tau: NDArray[np.intp], owner: NDArray[np.intp], released: NDArray[np.bool_],
-                weights: NDArray[np.float64], u: int, n: int) -> int:
+                weights: NDArray[np.float64], u: int, n: int, near: NDArray[np.float64]
+                ) -> int:
     """Move the best fitting target into drone u's flight of round n+1; its index,
-    or -1 when none fits."""
+    or -1 when none fits. ``near``: each target's squared distance to the flight."""
     key = int(costs.keys[u, n])
     members = costs.member_matrices(key)
     hover_rates = costs.hover_rates(key)
@@ -84,10 +98,34 @@ def _insert_one(scenario: Scenario, costs: WindCosts, out: list[list[list[int]]]
     cand = np.flatnonzero(released & (tau > n))
     if len(cand) == 0:
         return -1
-    if len(cand) > CANDIDATES:  # the nearest to the flight's stops under the nominal wind
-        near = members[0][stops[:-1]][:, cand].min(axis=0)
-        cand = cand[np.argpartition(near, CANDIDATES)[:CANDIDATES]]
+    if len(cand) > CANDIDATES:  # the nearest to the flight's stops (straight lines)
+        cand = cand[np.argpartition(near[cand], CANDIDATES)[:CANDIDATES]]
     gain = scenario.values[cand] * (weights[n] - weights[tau[cand]])
+    # The nominal wind first, (P, C): a target that does not fit under it fits under
+    # no member; the SHORTLIST best by W per energy go on to every member.
+    nominal = members[0]
+    added = (nominal[a[:, None], cand[None, :]] + nominal[cand[None, :], b[:, None]]
+             - nominal[a, b][:, None] + hover_rates[0] * scenario.hover_s[cand][None, :])
+    cheapest = np.where(energy[0] + added <= battery, added, np.inf).min(axis=0)
+    score = np.where(np.isfinite(cheapest) & (gain > 0),
+                     gain / np.maximum(cheapest, 1e-12), -np.inf)
+    ranked = np.argsort(-score)[: int(np.isfinite(score).sum())]
+    for lo in range(0, len(ranked), SHORTLIST):  # the next SHORTLIST when none fits
+        chunk = ranked[lo: lo + SHORTLIST]
+        target = _insert_best(scenario, costs, out, tau, owner, members, hover_rates, energy,
+                              battery, a, b, cand[chunk], gain[chunk], u, n)
+        if target >= 0:
+            return target
+    return -1
+
+
+def _insert_best(scenario: Scenario, costs: WindCosts, out: list[list[list[int]]],
+                 tau: NDArray[np.intp], owner: NDArray[np.intp], members: NDArray[np.float64],
+                 hover_rates: NDArray[np.float64], energy: NDArray[np.float64], battery: float,
+                 a: NDArray[np.intp], b: NDArray[np.intp], cand: NDArray[np.intp],
+                 gain: NDArray[np.float64], u: int, n: int) -> int:
+    """Of ``cand``, the target that gains most per energy under its worst member
+    at its cheapest position, within every member's battery, moved in; -1 if none."""
     # (J, P, C): energy added by each candidate at each position, under each member
     added = (members[:, a[:, None], cand[None, :]] + members[:, cand[None, :], b[:, None]]
              - members[:, a, b][:, :, None]
@@ -97,6 +135,7 @@ def _insert_one(scenario: Scenario, costs: WindCosts, out: list[list[list[int]]]
     position = worst.argmin(axis=0)
     price = worst[position, np.arange(len(cand))]
     score = np.where(np.isfinite(price) & (gain > 0), gain / np.maximum(price, 1e-12), -np.inf)
+    flight = out[u][n]
     for j in np.argsort(-score):
         if not np.isfinite(score[j]):
             return -1
