@@ -79,8 +79,8 @@ def test_qgc_missions_fence_the_zones_and_fly_their_corners(tmp_path, zoned):
         square = _planar(s, [[lon, lat] for lat, lon in fences[0]["polygon"]])
         assert np.allclose(square, s.airspace.no_fly[0].polygon, atol=1e-6)
         items = data["mission"]["items"]
-        assert items[0]["command"] == 22 and items[-1]["command"] == 20
-        waypoints = items[1:-1]
+        assert [i["command"] for i in items[:2]] == [22, 178] and items[-1]["command"] == 20
+        waypoints = items[2:-1]
         holds = [w["params"][0] for w in waypoints]
         # targets hold their hover time; corner points hold 0
         assert sum(h > 0 for h in holds) == len(flight)
@@ -102,9 +102,9 @@ def test_wpl_has_the_same_corner_waypoints(tmp_path, zoned):
         loader = mavwp.MAVWPLoader()
         count = loader.load(str(path))
         wps = [loader.wp(i) for i in range(count)]
-        assert [w.command for w in wps][:2] == [16, 22] and wps[-1].command == 20
-        total += count - 3 - len(flight)
-        route = [[wps[0].y, wps[0].x]] + [[w.y, w.x] for w in wps[2:-1]] + [[wps[0].y, wps[0].x]]
+        assert [w.command for w in wps][:3] == [16, 22, 178] and wps[-1].command == 20
+        total += count - 4 - len(flight)
+        route = [[wps[0].y, wps[0].x]] + [[w.y, w.x] for w in wps[3:-1]] + [[wps[0].y, wps[0].x]]
         _assert_avoids(s, _planar(s, route), tol=0.01)
     assert total == _bends(s, plan)
 
@@ -134,7 +134,7 @@ def test_zoned_missions_import_in_mavsdk(tmp_path, zoned):
     files = export_plan(s, plan, "qgc", out)
     imported = mavsdk_import(out)
     assert len(imported) == len(files)
-    waypoints = sum(len(r["commands"]) - 2 for r in imported)
+    waypoints = sum(len(r["commands"]) - 3 for r in imported)  # TAKEOFF, speed, RTL
     assert waypoints == sum(len(f) for _, _, f in plan.flights()) + _bends(s, plan)
 
 

@@ -35,8 +35,11 @@ def test_qgc_plans_one_per_drone_and_round(tmp_path, planned):
     assert data["mission"]["firmwareType"] == 3 and data["mission"]["vehicleType"] == 2
     items = data["mission"]["items"]
     assert items[0]["command"] == 22 and items[-1]["command"] == 20
+    # the ground speed the plan's times assume (type 1: ground speed; throttle as is)
     u, k, flight = plan.flights()[0]
-    waypoints = items[1:-1]
+    assert items[1]["command"] == 178
+    assert items[1]["params"][:3] == [1.0, s.drones[u].speed_mps, -1.0]
+    waypoints = items[2:-1]
     assert [w["command"] for w in waypoints] == [16] * len(flight)
     assert all(w["params"][0] == s.targets[t].hover_s for w, t in zip(waypoints, flight,
                                                                       strict=True))
@@ -52,9 +55,12 @@ def test_wpl_reads_back_with_pymavlink(tmp_path, planned):
     files = export_plan(s, plan, "wpl", tmp_path)
     u, k, flight = plan.flights()[0]
     loader = mavwp.MAVWPLoader()
-    assert loader.load(str(files[0])) == len(flight) + 3  # home, takeoff, targets, return
+    # home, takeoff, speed, targets, return
+    assert loader.load(str(files[0])) == len(flight) + 4
     commands = [loader.wp(i).command for i in range(loader.count())]
-    assert commands == [16, 22, *[16] * len(flight), 20]
+    assert commands == [16, 22, 178, *[16] * len(flight), 20]
+    speed = loader.wp(2)
+    assert (speed.param1, speed.param2, speed.param3) == (1.0, s.drones[u].speed_mps, -1.0)
 
 
 def test_geojson_and_kml_exports(tmp_path, planned):
@@ -186,7 +192,8 @@ def test_yaw_is_nan_unless_a_heading_is_given(tmp_path, planned):
     wpl = export_plan(s, plan, "wpl", tmp_path / "b")[0]
     loader = mavwp.MAVWPLoader()
     loader.load(str(wpl))
-    assert all(math.isnan(loader.wp(i).param4) for i in range(1, loader.count() - 1))
+    assert all(math.isnan(loader.wp(i).param4) for i in range(1, loader.count() - 1)
+               if loader.wp(i).command in (16, 22))
     qgc = export_plan(s, plan, "qgc", tmp_path / "c", heading_deg=90.0)[0]
     items = json.loads(qgc.read_text())["mission"]["items"]
     assert all(i["params"][3] == 90.0 for i in items if i["command"] in (16, 22))
@@ -225,11 +232,12 @@ def test_qgc_plans_import_in_mavsdk(tmp_path):
     assert sorted(r["file"] for r in imported) == sorted(f.name for f in files)
     for row in imported:
         commands = row["commands"]
-        assert commands[0] == 22 and commands[-1] == 20 and set(commands[1:-1]) == {16}
+        assert commands[:2] == [22, 178] and commands[-1] == 20
+        assert set(commands[2:-1]) == {16}
         assert all(p is None for c, p in zip(commands, row["param4"], strict=True)
                    if c in (16, 22))
-    # every target of every flight is one waypoint (TAKEOFF and RTL around them)
-    assert sum(len(r["commands"]) - 2 for r in imported) == sum(len(f) for _, _, f in
+    # every target of every flight is one waypoint (TAKEOFF, the speed and RTL around them)
+    assert sum(len(r["commands"]) - 3 for r in imported) == sum(len(f) for _, _, f in
                                                                    plan.flights())
 
 

@@ -27,6 +27,8 @@ EXPORT_FORMATS = ("qgc", "wpl", "geojson", "kml")
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
 MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_DO_CHANGE_SPEED = 178
+SPEED_TYPE_GROUND = 1.0
 MAV_CMD_IMAGE_START_CAPTURE = 2000
 MAV_FRAME_MISSION = 2
 MAV_FRAME_GLOBAL = 0
@@ -109,7 +111,13 @@ def export_plan(scenario: Scenario, plan: Plan, fmt: str, directory: str | os.Pa
 def _mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...], depots: Any,
                    targets: Any, altitude: float, yaw: float
                    ) -> list[tuple[int, int, list[float]]]:
-    """(command, frame, [p1..p4, lat, lon, alt]) for take-off, waypoints, return.
+    """(command, frame, [p1..p4, lat, lon, alt]) for take-off, speed, waypoints, return.
+
+    After the take-off, MAV_CMD_DO_CHANGE_SPEED sets the drone's ground speed
+    to its ``speed_mps`` (param 1 = 1: ground speed; param 3 = -1: throttle
+    unchanged): the plan's times, and its energies in wind, assume that speed,
+    and a vehicle would otherwise fly its own default (PX4's MPC_XY_CRUISE,
+    ArduCopter's WPNAV_SPEED).
 
     Param 4 of TAKEOFF and WAYPOINT is the yaw: NaN unless a heading is given
     (MAVLink reads 0 as "face north", NaN as "keep the current yaw mode").
@@ -121,8 +129,11 @@ def _mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...], depo
     ArduPilot and QGroundControl take in missions: a picture at each point.
     """
     lon, lat = depots[drone]
-    items = [(MAV_CMD_NAV_TAKEOFF, MAV_FRAME_GLOBAL_RELATIVE_ALT,
-              [0.0, 0.0, 0.0, yaw, float(lat), float(lon), altitude])]
+    speed = float(scenario.drones[drone].speed_mps)  # what the plan's times and energies
+    items = [(MAV_CMD_NAV_TAKEOFF, MAV_FRAME_GLOBAL_RELATIVE_ALT,  # assume: the ground speed
+              [0.0, 0.0, 0.0, yaw, float(lat), float(lon), altitude]),
+             (MAV_CMD_DO_CHANGE_SPEED, MAV_FRAME_MISSION,
+              [SPEED_TYPE_GROUND, speed, -1.0, 0.0, 0.0, 0.0, 0.0])]
     depot = scenario.depot_node(drone)
     stops = [depot, *flight, depot]
     for leg, (a, b) in enumerate(zip(stops[:-1], stops[1:], strict=True)):
