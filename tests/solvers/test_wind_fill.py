@@ -50,9 +50,14 @@ def test_the_fill_uses_the_room_each_leg_at_its_worst_member_hides():
     assert filled.objective > conservative.objective
 
 
-def _mission(seed: int) -> Scenario:
+def _mission(seed: int, rotary: bool = False) -> Scenario:
     s = generate_scenario("fig1", seed=seed, targets=40, drones=3, rounds=3, battery=1500.0,
                           side_m=600.0)
+    if rotary:  # power at the airspeed (not convex), batteries in Wh
+        from earlybird.model.energy import RotaryWingEnergy
+
+        s = replace(s, energy=RotaryWingEnergy(), drones=tuple(
+            replace(d, battery=8.0) for d in s.drones))
     rng = np.random.default_rng(seed)
     targets = tuple(replace(t, release_round=int(rng.integers(1, 3))) for t in s.targets)
     drones = (replace(s.drones[0], rounds_available=(2, 3)), *s.drones[1:])
@@ -61,9 +66,9 @@ def _mission(seed: int) -> Scenario:
     return replace(s, targets=targets, drones=drones, wind=wind)
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3, 4])
-def test_the_fill_only_gains_and_keeps_every_rule(seed):
-    s = _mission(seed)
+@pytest.mark.parametrize("seed, rotary", [(1, False), (2, False), (3, True), (4, True)])
+def test_the_fill_only_gains_and_keeps_every_rule(seed, rotary):
+    s = _mission(seed, rotary)
     start = solve(s, "gap").plan.tours
     tours = fill(s, start, s.rounds)
     plan = Plan.from_tours(s, tours, "filled")
