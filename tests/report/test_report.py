@@ -25,6 +25,26 @@ def test_report_is_self_contained():
     assert page.count("<html") == 1
 
 
+def test_report_names_the_tightest_flight_and_the_wind():
+    from dataclasses import replace
+
+    from earlybird.model.metrics import flight_stats
+    from earlybird.model.wind import RoundWind, Wind, WindVector
+    from earlybird.report.html import tightest_flight
+
+    s, plan = _planned()
+    left = {(u, k): 1 - flight_stats(s, u, f, round_index=k).worst_energy / s.drones[u].battery
+            for u, k, f in plan.flights()}
+    (u, k), least = min(left.items(), key=lambda item: item[1])
+    line = f"{s.drones[u].id} in round {k + 1}: {100 * least:.1f} % of its battery left"
+    assert tightest_flight(s, plan) == line and line in plan_report_html(s, plan)
+    windy = replace(s, wind=Wind(RoundWind(WindVector(4.0, 90.0), (WindVector(6.0, 80.0),))))
+    plan = solve(windy, "gap").plan
+    page = plan_report_html(windy, plan)
+    assert "of its battery left under its round's worst wind" in page
+    assert "4 m/s from 90 deg and 1 ensemble member" in page
+
+
 def _chromium():
     return shutil.which("chromium") or shutil.which("chromium-browser")
 
