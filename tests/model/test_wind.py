@@ -339,6 +339,10 @@ def test_a_forecast_error_adds_eight_members_and_a_flight_that_fits_them_fits_in
         forecast.spread(-1.0)
     with pytest.raises(ValueError, match="at most 64 members"):
         RoundWind(forecast.nominal, (forecast.nominal,) * 60).spread(1.0)
+    with pytest.raises(ValueError, match="error_mps: at most 50 m/s"):
+        forecast.spread(1e308)
+    # a direction a hair west of north rounds to 360.0 in degrees % 360: it is 0
+    assert WindVector.from_velocity(1e-17, -5.0) == WindVector(5.0, 0.0)
     rng = np.random.default_rng(3)
     s = generate_scenario("fig1", seed=3, targets=12, drones=1, rounds=1)
     inside = 2.0 * math.cos(math.pi / 8)

@@ -118,17 +118,18 @@ def generate_scenario(preset: str = "paper", seed: int = 0, **overrides: Any) ->
         name=f"{preset}-{p.targets}-seed{seed}" + (f"-nofly{p.no_fly}" if p.no_fly else "")
         + (f"-wind{p.wind[0]:g}" if p.wind else ""),
         airspace=airspace,
-        wind=None if p.wind is None else wind_from_dict(
-            {"speed_mps": p.wind[0], "from_deg": p.wind[1]}, int(p.rounds)).spread(
-                _error(p.wind_error_mps)),
+        wind=None if p.wind is None else _spread(wind_from_dict(
+            {"speed_mps": p.wind[0], "from_deg": p.wind[1]}, int(p.rounds)), p.wind_error_mps),
     )
 
 
-def _error(value: Any) -> float:
+def _spread(wind: Any, error: Any) -> Any:
+    """``wind`` with the forecast error's members, errors named as the parameter."""
     try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"wind_error_mps: must be a number >= 0, got {value!r}") from None
+        return wind.spread(float(error))
+    except (TypeError, ValueError) as exc:
+        detail = str(exc).removeprefix("error_mps: ")
+        raise ValueError(f"wind_error_mps: {detail}") from None
 
 
 def _no_fly_zones(p: ScenarioParams, seed: int, xy: np.ndarray, depots: np.ndarray

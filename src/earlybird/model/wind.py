@@ -45,6 +45,9 @@ if TYPE_CHECKING:
 ERROR_MEMBERS = 8
 """Ensemble members a forecast error adds (:meth:`RoundWind.spread`): every 45 degrees."""
 
+MAX_ERROR_MPS = 50.0
+"""The largest forecast error :meth:`RoundWind.spread` takes (a storm's worth)."""
+
 MAX_WIND_MATRIX_BYTES = 3 * 2**30
 """Most memory the directed leg-energy matrices of a windy scenario may take:
 per drone class and round forecast, one (S, S) matrix of float64 per member,
@@ -75,7 +78,10 @@ class WindVector:
     def from_velocity(cls, vx: float, vy: float) -> WindVector:
         """The wind whose air moves with velocity (vx, vy) (x east, y north)."""
         speed = math.hypot(vx, vy)
-        return cls(speed, math.degrees(math.atan2(-vx, -vy)) % 360.0 if speed > 0 else 0.0)
+        if speed == 0:
+            return cls(0.0, 0.0)
+        degrees = math.degrees(math.atan2(-vx, -vy)) % 360.0
+        return cls(speed, degrees if degrees < 360.0 else 0.0)  # -tiny % 360 is 360.0
 
     def to_dict(self) -> dict[str, float]:
         return {"speed_mps": self.speed_mps, "from_deg": self.from_deg}
@@ -118,6 +124,8 @@ class RoundWind:
         ``error_mps`` in any direction."""
         if not _finite(error_mps) or error_mps < 0:
             raise ValueError(f"error_mps: must be a number >= 0, got {short(error_mps)}")
+        if error_mps > MAX_ERROR_MPS:
+            raise ValueError(f"error_mps: at most {MAX_ERROR_MPS:g} m/s, got {short(error_mps)}")
         if error_mps == 0:
             return self
         if len(self.ensemble) + members > MAX_ENSEMBLE:

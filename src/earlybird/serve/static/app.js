@@ -119,8 +119,8 @@ function setWind() {
     $('wind-note').textContent = 'wind: a speed >= 0 m/s and a direction in [0, 360) degrees';
     return;
   }
-  if (!Number.isFinite(error) || error < 0) {
-    $('wind-note').textContent = 'forecast error: a number >= 0 m/s';
+  if (!Number.isFinite(error) || error < 0 || error > 50) {
+    $('wind-note').textContent = 'forecast error: a number from 0 to 50 m/s';
     return;
   }
   const rest = s.wind ? {...s.wind} : {};
