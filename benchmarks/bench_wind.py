@@ -75,6 +75,19 @@ def _without_fill(scenario: Path) -> float:
     return float(run_child([sys.executable, "-c", NO_FILL, str(scenario)])[2].split()[-1])
 
 
+def _strongest_alone(tmp: Path, scenario: Path, seed: int) -> float:
+    """W(N) of the default plan when the forecast is only its strongest member: a
+    plan for the whole ensemble must hold in it, so this is about the most the
+    ensemble's plan could reach (what the search's conservatism may cost)."""
+    data = json.loads(scenario.read_text())
+    members = [data["wind"], *data["wind"].get("ensemble", [])]
+    strongest = max(members, key=lambda m: m["speed_mps"])
+    data["wind"] = {"speed_mps": strongest["speed_mps"], "from_deg": strongest["from_deg"]}
+    alone = tmp / f"strongest-{seed}.json"
+    alone.write_text(json.dumps(data))
+    return _plan(alone, tmp / f"strongest-{seed}.plan.json")[1]["metrics"]["weighted_coverage"]
+
+
 def _check(scenario: Path, plan: Path) -> tuple[bool, int, int, int]:
     """(passes, flights over the battery or airspeed in the wind, flights,
     violations other than metric mismatches)."""
@@ -126,8 +139,9 @@ def main() -> None:
             w_calm = calm_plan["metrics"]["weighted_coverage"]
             w_wind = wind_plan["metrics"]["weighted_coverage"]
             w_no_fill = _without_fill(windy)
+            w_alone = _strongest_alone(tmp, windy, seed)
             rows.append((seed, calm_s, wind_s, wind_s / calm_s, ok, flights, w_calm, w_wind,
-                         calm_failed, calm_flights, w_no_fill))
+                         calm_failed, calm_flights, w_no_fill, w_alone))
             print(f"seed {seed}: plan {calm_s:.2f} s calm, {wind_s:.2f} s wind "
                   f"({wind_s / calm_s:.2f}x), wind plan check {'OK' if ok else 'FAILED'}; "
                   f"the calm plan fails {calm_failed}/{calm_flights} flights in the wind; "
@@ -166,20 +180,24 @@ def _write(rows: list[tuple], peers: list[tuple], out: str) -> None:
         "", "## Time, safety and its price", "",
         "| seed | plan calm (s) | plan wind (s) | ratio (target <= 2) | wind plan check | "
         "calm plan in the wind: flights that fail | W(N) calm plan, still air | "
-        "W(N) wind plan | W lost to the wind | W(N) without the exact fill | lost without it |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "W(N) wind plan | W lost to the wind | W(N) without the exact fill | lost without it | "
+        "W(N), the strongest member alone |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         *(f"| {seed} | {c:.2f} | {w:.2f} | {r:.2f} | {'OK' if ok else 'FAILED'} "
           f"({flights} flights) | {cf} of {cn} | {wc:.0f} | {ww:.0f} | "
-          f"{100 * (wc - ww) / wc:.1f} % | {nf:.0f} | {100 * (wc - nf) / wc:.1f} % |"
-          for seed, c, w, r, ok, flights, wc, ww, cf, cn, nf in rows),
+          f"{100 * (wc - ww) / wc:.1f} % | {nf:.0f} | {100 * (wc - nf) / wc:.1f} % | {wa:.0f} |"
+          for seed, c, w, r, ok, flights, wc, ww, cf, cn, nf, wa in rows),
         "", "A flight fails when its energy under some member of the forecast exceeds the "
         "battery (`earlybird check`). The column W lost to the wind is the weighted coverage "
         "the wind costs: the windy plan against the still-air plan in still air (what the squad "
         "would have had without wind, not a plan it could fly in this one). The exact fill "
         "(`solvers/_wind_fill.py`) runs after the search: the search prices each leg at its "
         "worst member, the fill moves targets into earlier flights while every member's "
-        "whole-flight sum fits the battery; the last two columns are the same plan "
-        "without it.",
+        "whole-flight sum fits the battery; the next two columns are the same plan "
+        "without it. The last column plans for the strongest member alone (9 m/s): a plan "
+        "for the whole ensemble must hold in it, so it is about the most the ensemble's plan "
+        "could reach; the gap to it is what pricing each leg at its worst member still "
+        "costs.",
         "", "## Beside the peer", "",
         "`shared/peers/pyvrp_rounds.py --matrix`: the directed metres through the air, each "
         "leg at its worst member (what earlybird's search plans with; one matrix is all the "
