@@ -70,18 +70,20 @@ def add_commands(sub: Any) -> None:
     gen = sub.add_parser("generate", help="write a random scenario (paper presets)")
     gen.add_argument("--preset", choices=sorted(PRESETS), default="paper")
     gen.add_argument("--seed", type=_seed, default=0, help="random seed, 0..2**63-1 (default 0)")
+    special = {  # parameters whose flags say more than "the preset's default"
+        "wind": dict(type=_wind_arg, metavar="SPEED,FROM",
+                     help="a nominal wind for every round: its speed (m/s) and the direction "
+                          "it blows from (degrees clockwise from north), for example 6,250 "
+                          "(default: still air)"),
+        "wind_error_mps": dict(type=float, metavar="E",
+                               help="the forecast's error (m/s): eight ensemble members E off "
+                                    "the --wind, every 45 degrees, which every plan then "
+                                    "holds under (default 0)"),
+    }
     for f in fields(ScenarioParams):
-        if f.name == "wind":
-            gen.add_argument("--wind", type=_wind_arg, default=None, metavar="SPEED,FROM",
-                             help="a nominal wind for every round: its speed (m/s) and the "
-                                  "direction it blows from (degrees clockwise from north), "
-                                  "for example 6,250 (default: still air)")
-            continue
-        if f.name == "wind_error_mps":
-            gen.add_argument("--wind-error-mps", type=float, default=None, metavar="E",
-                             help="the forecast's error (m/s): eight ensemble members E off "
-                                  "the --wind, every 45 degrees, which every plan then holds "
-                                  "under (default 0)")
+        if f.name in special:
+            gen.add_argument(f"--{f.name.replace('_', '-')}", dest=f.name, default=None,
+                             **special[f.name])
             continue
         kind = str if f.name == "weights" else (int if f.type in ("int", int) else float)
         defaults = ", ".join(f"{name} {getattr(params, f.name)}"
