@@ -203,7 +203,7 @@ def test_search_areas_in_geojson_become_points_with_the_camera_footprint(tmp_pat
     geo.write_text(json.dumps(_collection(3, span_deg=(0.01, 0.01), extra=[area])))
     settings = tmp_path / "s.toml"
     settings.write_text('rounds = 3\naltitude_m = 60\nsensor_width_mm = 13.2\n'
-                        'focal_length_mm = 8.8\n[profiles.quad]\nbattery = 30000.0\n'
+                        'focal_length_mm = 8.8\n[profiles.quad]\nbattery = 300000.0\n'
                         'speed_mps = 10.0\n')
     out = tmp_path / "s.json"
     assert main(["convert", "--from", "geojson", str(geo), "--settings", str(settings),
@@ -220,6 +220,25 @@ def test_search_areas_in_geojson_become_points_with_the_camera_footprint(tmp_pat
     again = tmp_path / "again.json"
     assert main(["convert", "--from", "geojson", str(back), "-o", str(again)]) == 0
     assert len(json.loads(again.read_text())["targets"]) == len(data["targets"])
+    # the footprint holds at 60 m: the area says so, through both formats, and its
+    # points are flown there whatever the missions' own height
+    assert data["areas"][0]["altitude_m"] == 60
+    assert json.loads(again.read_text())["areas"][0]["altitude_m"] == 60
+    missions = tmp_path / "missions"
+    assert main(["plan", str(out), "-a", "gap", "-o", str(tmp_path / "p.json")]) == 0
+    assert main(["export", str(out), str(tmp_path / "p.json"), "--format", "qgc",
+                 "--altitude", "40", "-o", str(missions)]) == 0
+    ids = {t["id"] for t in points}
+    plan = json.loads((tmp_path / "p.json").read_text())
+    for path in sorted(missions.iterdir()):
+        drone = json.loads(path.read_text())
+        waypoints = [i for i in drone["mission"]["items"] if i["command"] == 16]
+        assert {w["params"][6] for w in waypoints} <= {40.0, 60.0}
+        assert drone["mission"]["items"][0]["params"][6] == 40.0  # take-off: --altitude
+    seen = [w["params"][6] for path in missions.iterdir()
+            for w in json.loads(path.read_text())["mission"]["items"] if w["command"] == 16]
+    flown = [t for tour in plan["tours"] for r in tour["rounds"] for t in r]
+    assert seen.count(60.0) == sum(t in ids for t in flown) > 0
     # no footprint anywhere: one line
     with pytest.raises(InputError, match=r"\(park\): footprint_m: give it on the area"):
         read_geojson(geo, {"rounds": 3, "profiles": {"quad": {"battery": 30000.0,

@@ -57,8 +57,10 @@ def add_commands(sub: Any) -> None:
     export.add_argument("plan")
     export.add_argument("--format", required=True, choices=["qgc", "wpl", "geojson", "kml"])
     export.add_argument("-o", "--output", required=True, metavar="DIR")
-    export.add_argument("--altitude", type=float, default=50.0, metavar="M",
-                        help="flight altitude above the take-off point (default 50 m)")
+    export.add_argument("--altitude", type=float, default=None, metavar="M",
+                        help="flight altitude above the take-off point (default: the height "
+                             "the search areas' footprints hold at, else 50 m); an area's "
+                             "points are always flown at its own altitude_m")
     export.add_argument("--firmware", choices=["px4", "ardupilot", "generic"], default="px4")
     export.add_argument("--vehicle", choices=["multirotor", "fixed-wing", "vtol"],
                         default="multirotor")
@@ -142,6 +144,15 @@ def _cmd_export(args: argparse.Namespace) -> int:
     print(f"wrote {len(files)} file(s) to {args.output}"
           + (f" (rounds {plan.fixed_rounds + 1} on: 1..{plan.fixed_rounds} are flown)"
              if plan.fixed_rounds and args.format in ("qgc", "wpl") else ""))
+    if args.format in ("qgc", "wpl"):
+        from earlybird.io.export import mission_altitude
+
+        height = mission_altitude(scenario, args.altitude)
+        own = sorted({(a.id, a.altitude_m) for a in scenario.areas
+                      if a.altitude_m is not None and a.altitude_m != height})
+        print(f"  flying height {height:g} m"
+              + "".join(f"; area {printable(i, 40)} at {h:g} m (its footprint's height)"
+                        for i, h in own))
     return 0
 
 

@@ -58,10 +58,29 @@ def export_file_names(scenario: Scenario, plan: Plan, fmt: str) -> list[str]:
     return ["plan.geojson" if fmt == "geojson" else "plan.kml"]
 
 
+DEFAULT_ALTITUDE_M = 50.0
+"""Missions' flying height when neither the call nor the search areas give one."""
+
+
+def mission_altitude(scenario: Scenario, altitude_m: float | None = None) -> float:
+    """The missions' flying height: ``altitude_m``, else the one height all
+    search areas that know theirs share (so that flights do not climb between
+    their points and the rest), else :data:`DEFAULT_ALTITUDE_M`."""
+    if altitude_m is not None:
+        return altitude_m
+    heights = {a.altitude_m for a in scenario.areas if a.altitude_m is not None}
+    return heights.pop() if len(heights) == 1 else DEFAULT_ALTITUDE_M
+
+
 def export_plan(scenario: Scenario, plan: Plan, fmt: str, directory: str | os.PathLike[str],
-                altitude_m: float = 50.0, firmware: str = "px4",
+                altitude_m: float | None = None, firmware: str = "px4",
                 vehicle: str = "multirotor", heading_deg: float | None = None) -> list[Path]:
     """Write the plan in ``fmt`` under ``directory``; returns the files written.
+
+    ``altitude_m``: the flying height (:func:`mission_altitude` when None). A
+    search area's points are flown at the area's ``altitude_m`` where it has
+    one, whatever ``altitude_m`` says: its footprint, and so its coverage,
+    holds at that height only.
 
     ``heading_deg`` (0-360, clockwise from north) is the yaw of take-off and
     waypoints; by default none is given (NaN: the vehicle keeps its yaw mode).
@@ -71,6 +90,7 @@ def export_plan(scenario: Scenario, plan: Plan, fmt: str, directory: str | os.Pa
     """
     if fmt not in EXPORT_FORMATS:
         raise ValueError(f"unknown format {fmt!r} (known: {', '.join(EXPORT_FORMATS)})")
+    altitude_m = mission_altitude(scenario, altitude_m)
     if not (math.isfinite(altitude_m) and altitude_m > 0):
         raise ValueError(f"--altitude: must be > 0, got {altitude_m}")
     if heading_deg is not None and not (math.isfinite(heading_deg) and 0 <= heading_deg < 360):
@@ -128,6 +148,8 @@ def _mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...], depo
     MAV_CMD_IMAGE_START_CAPTURE (camera 0: all, one image), which PX4,
     ArduPilot and QGroundControl take in missions: a picture at each point.
     """
+    heights: dict[str | None, float] = {a.id: a.altitude_m for a in scenario.areas
+                                        if a.altitude_m is not None}
     lon, lat = depots[drone]
     speed = float(scenario.drones[drone].speed_mps)  # what the plan's times and energies
     items = [(MAV_CMD_NAV_TAKEOFF, MAV_FRAME_GLOBAL_RELATIVE_ALT,  # assume: the ground speed
@@ -147,7 +169,8 @@ def _mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...], depo
         tl, tt = targets[b]
         hold = float(scenario.targets[b].hover_s)
         items.append((MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL_RELATIVE_ALT,
-                      [hold, 0.0, 0.0, yaw, float(tt), float(tl), altitude]))
+                      [hold, 0.0, 0.0, yaw, float(tt), float(tl),
+                       heights.get(scenario.targets[b].area, altitude)]))
         if scenario.targets[b].area is not None:  # a search area's point: one picture
             items.append((MAV_CMD_IMAGE_START_CAPTURE, MAV_FRAME_MISSION,
                           [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0]))

@@ -11,7 +11,10 @@ Search areas: ``Polygon``/``MultiPolygon`` features with ``role`` ``"area"``
 and properties ``id``, ``name``, ``value`` (the area's total priority;
 default 1 per hectare), ``footprint_m`` (default: the settings'
 ``footprint_m``, or altitude_m * sensor_width_mm / focal_length_mm from the
-settings' flying height and camera), ``hover_s`` (default 0). Reading a
+settings' flying height and camera), ``altitude_m`` (the height the
+footprint holds at: default the settings' ``altitude_m``, unless the area
+gives its own ``footprint_m``; missions fly the area's points there),
+``hover_s`` (default 0). Reading a
 file derives their inspection points (``earlybird areas``) unless its
 targets already hold them (``area`` and ``radius_m`` properties).
 
@@ -259,20 +262,27 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
         raise InputError(f"{source}: {exc}") from None
 
 
-def footprint_from_settings(conf: Mapping[str, Any], source: str) -> float | None:
-    """The sensor footprint (m) the settings give: ``footprint_m``, or from
-    the flying height and the camera: altitude_m * sensor_width_mm /
-    focal_length_mm (the image's ground width, pinhole camera, nadir)."""
+def footprint_from_settings(conf: Mapping[str, Any], source: str
+                            ) -> tuple[float | None, float | None]:
+    """The sensor footprint (m) the settings give and the flying height it holds
+    at: ``footprint_m`` (at ``altitude_m`` if given), or from the flying height
+    and the camera: altitude_m * sensor_width_mm / focal_length_mm (the image's
+    ground width, pinhole camera, nadir)."""
+    altitude = None
+    if "altitude_m" in conf:
+        altitude = _num(source, "settings", "altitude_m", conf["altitude_m"])
+        if altitude <= 0:
+            raise InputError(f"{source}: settings: altitude_m must be > 0, got {altitude:g}")
     if "footprint_m" in conf:
-        return _num(source, "settings", "footprint_m", conf["footprint_m"])
-    keys = ("altitude_m", "sensor_width_mm", "focal_length_mm")
-    if all(k in conf for k in keys):
-        altitude, width, focal = (_num(source, "settings", k, conf[k]) for k in keys)
-        if min(altitude, width, focal) <= 0:
-            raise InputError(f"{source}: settings: altitude_m, sensor_width_mm and "
-                             "focal_length_mm must be > 0")
-        return altitude * width / focal
-    return None
+        return _num(source, "settings", "footprint_m", conf["footprint_m"]), altitude
+    keys = ("sensor_width_mm", "focal_length_mm")
+    if altitude is not None and all(k in conf for k in keys):
+        width, focal = (_num(source, "settings", k, conf[k]) for k in keys)
+        if min(width, focal) <= 0:
+            raise InputError(f"{source}: settings: sensor_width_mm and focal_length_mm "
+                             "must be > 0")
+        return altitude * width / focal, altitude
+    return None, None
 
 
 def _search_areas(source: str, found: list[tuple[str, dict[str, Any], list[list[Any]]]],
@@ -280,11 +290,12 @@ def _search_areas(source: str, found: list[tuple[str, dict[str, Any], list[list[
     """Planar search areas from ``role: "area"`` polygons (module docstring)."""
     from earlybird.model.areas import Area
 
-    default = footprint_from_settings(conf, source)
+    default, height = footprint_from_settings(conf, source)
     out = []
     for k, (where, props, polygons) in enumerate(found):
         name = printable(str(props.get("id", where)), 60)
         footprint = props.get("footprint_m", default)
+        altitude = props.get("altitude_m", height if "footprint_m" not in props else None)
         if footprint is None:
             raise InputError(f"{source}: {where} ({name}): footprint_m: give it on the area "
                              "or in the settings (footprint_m, or altitude_m with "
@@ -311,7 +322,7 @@ def _search_areas(source: str, found: list[tuple[str, dict[str, Any], list[list[
                 out.append(Area(id=area_id, polygon=rings[0], holes=tuple(rings[1:]),
                                 value=value, footprint_m=footprint,
                                 name=str(props.get("name", "")),
-                                hover_s=props.get("hover_s", 0.0)))
+                                hover_s=props.get("hover_s", 0.0), altitude_m=altitude))
             except ValueError as exc:
                 raise InputError(f"{source}: {where} ({name}): {exc}") from None
     return tuple(out)
@@ -446,7 +457,8 @@ def scenario_to_geojson(scenario: Scenario) -> dict[str, Any]:
         features.append({"type": "Feature", "properties": {
             "role": "area", "id": area.id, "value": area.value, "footprint_m": area.footprint_m}
             | ({"name": area.name} if area.name else {})
-            | ({"hover_s": area.hover_s} if area.hover_s else {}),
+            | ({"hover_s": area.hover_s} if area.hover_s else {})
+            | ({"altitude_m": area.altitude_m} if area.altitude_m is not None else {}),
             "geometry": {"type": "Polygon", "coordinates": [
                 closed(r) for r in (area.polygon, *area.holes)]}})
     airspace = scenario.airspace

@@ -32,6 +32,9 @@ class Area:
     name: str = ""
     hover_s: float = 0.0
     """Seconds at each inspection point (0: pictures on the fly)."""
+    altitude_m: float | None = None
+    """The flying height at which the sensor sees ``footprint_m`` (known when the
+    footprint came from the camera): missions fly the area's points there."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.id, str) or not self.id:
@@ -49,6 +52,10 @@ class Area:
         if not is_finite_number(self.footprint_m) or self.footprint_m <= 0:
             raise ValueError(f"{owner}.footprint_m: must be a number > 0, got "
                              f"{short(self.footprint_m)}")
+        if self.altitude_m is not None and (not is_finite_number(self.altitude_m)
+                                            or self.altitude_m <= 0):
+            raise ValueError(f"{owner}.altitude_m: must be a number > 0, got "
+                             f"{short(self.altitude_m)}")
         _simple(f"{owner}.polygon", self.polygon)
         for k, hole in enumerate(self.holes):
             _simple(f"{owner}.holes[{k}]", hole)
@@ -73,6 +80,8 @@ class Area:
             out["name"] = self.name
         if self.hover_s:
             out["hover_s"] = self.hover_s
+        if self.altitude_m is not None:
+            out["altitude_m"] = self.altitude_m
         return out
 
 
@@ -105,7 +114,7 @@ def areas_from_dict(data: Mapping[str, Any]) -> tuple[Area, ...]:
         if not isinstance(item, dict):
             raise ValueError(f"areas[{k}]: must be an object, got {short(item)}")
         unknown = set(item) - {"id", "polygon", "holes", "value", "footprint_m", "name",
-                               "hover_s"}
+                               "hover_s", "altitude_m"}
         if unknown:
             raise ValueError(f"areas[{k}]: unknown key {sorted(unknown)[0]!r}")
         for key in ("id", "polygon", "value", "footprint_m"):
@@ -113,7 +122,8 @@ def areas_from_dict(data: Mapping[str, Any]) -> tuple[Area, ...]:
                 raise ValueError(f"areas[{k}]: missing key {key!r}")
         area = Area(id=item["id"], polygon=item["polygon"], value=item["value"],
                     footprint_m=item["footprint_m"], holes=item.get("holes", ()),
-                    name=str(item.get("name", "")), hover_s=item.get("hover_s", 0.0))
+                    name=str(item.get("name", "")), hover_s=item.get("hover_s", 0.0),
+                    altitude_m=item.get("altitude_m"))
         if area.id in seen:
             raise ValueError(f"areas: duplicate area id {area.id!r}")
         seen.add(area.id)
