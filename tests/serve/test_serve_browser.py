@@ -392,17 +392,20 @@ def test_a_search_area_drawn_on_the_map_is_planned_as_points(server, browser, tm
     pw.expect(page.locator("#area-tools")).to_be_visible()
     page.fill("#area-value", "7")
     page.fill("#area-footprint", "60")
+    page.fill("#area-altitude", "75")
     box = page.locator("#map").bounding_box()
     for fx, fy in ((0.42, 0.42), (0.58, 0.42), (0.58, 0.58), (0.42, 0.58)):
         page.mouse.click(box["x"] + fx * box["width"], box["y"] + fy * box["height"])
     page.click("#finish-shape")
-    pw.expect(page.locator("#areas")).to_contain_text("area area1: value 7, footprint 60 m")
+    pw.expect(page.locator("#areas")).to_contain_text(
+        "area area1: value 7, footprint 60 m at 75 m")
     page.click("#plan")
     pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
     job = _api(server, "/api/jobs")[0]
     stored = _api(server, f"/api/scenarios/{job['scenario_id']}")
     points = [t for t in stored["targets"] if t.get("area") == "area1"]
     assert points and abs(sum(t["value"] for t in points) - 7.0) < 1e-6
+    assert stored["areas"][0]["altitude_m"] == 75
     plan = _api(server, f"/api/jobs/{job['id']}")["plan"]
     flown = {t for d in plan["tours"] for f in d["rounds"] for t in f}
     assert {t["id"] for t in points} & flown

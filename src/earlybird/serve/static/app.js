@@ -78,11 +78,15 @@ function finishShape() {
   if (state.tool === 'boundary') s.boundary = state.shape.slice();
   else if (state.tool === 'area') {
     const value = Number($('area-value').value), footprint = Number($('area-footprint').value);
+    const altitude = $('area-altitude').value === '' ? null : Number($('area-altitude').value);
     if (!Number.isFinite(value) || value < 0) return say('area priority: a number >= 0');
     if (!Number.isFinite(footprint) || footprint <= 0) return say('sensor footprint: a number > 0 (metres)');
+    if (altitude !== null && !(Number.isFinite(altitude) && altitude > 0)) return say('flying height: a number > 0 (metres), or empty');
     s.areas = s.areas || [];
-    s.areas.push({id: freshId('area', new Set(s.areas.map((a) => a.id))), polygon: state.shape.slice(),
-                  value, footprint_m: footprint});
+    const area = {id: freshId('area', new Set(s.areas.map((a) => a.id))), polygon: state.shape.slice(),
+                  value, footprint_m: footprint};
+    if (altitude !== null) area.altitude_m = altitude;  // its points are flown at this height
+    s.areas.push(area);
     // the server makes its inspection points when the scenario is sent (earlybird areas)
   } else {
     s.no_fly = s.no_fly || [];
@@ -293,7 +297,8 @@ function showScenario() {
   areas.replaceChildren();
   for (const a of s.areas || []) {
     const points = s.targets.filter((t) => t.area === a.id).length;
-    areas.append(el('li', {}, el('span', {text: `area ${a.id}: value ${a.value}, footprint ${a.footprint_m} m, ` +
+    areas.append(el('li', {}, el('span', {text: `area ${a.id}: value ${a.value}, footprint ${a.footprint_m} m` +
+                                             (a.altitude_m ? ` at ${a.altitude_m} m` : '') + ', ' +
                                              (points ? `${points} points` : 'points made when planned')}),
       el('button', {type: 'button', text: 'Remove', 'aria-label': `remove search area ${a.id}`,
                     onclick: () => {
