@@ -239,6 +239,17 @@ def test_search_areas_in_geojson_become_points_with_the_camera_footprint(tmp_pat
             for w in json.loads(path.read_text())["mission"]["items"] if w["command"] == 16]
     flown = [t for tour in plan["tours"] for r in tour["rounds"] for t in r]
     assert seen.count(60.0) == sum(t in ids for t in flown) > 0
+    # a detail requirement: 90 m over 5472 px is 1.64 cm a pixel
+    camera = {"rounds": 3, "altitude_m": 60, "sensor_width_mm": 13.2, "focal_length_mm": 8.8,
+              "image_width_px": 5472, "profiles": {"quad": {"battery": 30000.0,
+                                                            "speed_mps": 10.0}}}
+    assert read_geojson(geo, dict(camera, max_gsd_cm=2.0)).areas[0].altitude_m == 60
+    with pytest.raises(InputError, match=r"at altitude_m 60 the camera sees 1.64 cm a pixel, "
+                                         r"coarser than max_gsd_cm 1: fly at 36.4 m or lower"):
+        read_geojson(geo, dict(camera, max_gsd_cm=1.0))
+    no_width = {k: v for k, v in camera.items() if k != "image_width_px"}
+    with pytest.raises(InputError, match="max_gsd_cm needs image_width_px"):
+        read_geojson(geo, dict(no_width, max_gsd_cm=1.0))
     # no footprint anywhere: one line
     with pytest.raises(InputError, match=r"\(park\): footprint_m: give it on the area"):
         read_geojson(geo, {"rounds": 3, "profiles": {"quad": {"battery": 30000.0,

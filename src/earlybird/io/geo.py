@@ -42,6 +42,7 @@ farther than :data:`MAX_RADIUS_M` from the centre are refused.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -281,8 +282,33 @@ def footprint_from_settings(conf: Mapping[str, Any], source: str
         if min(width, focal) <= 0:
             raise InputError(f"{source}: settings: sensor_width_mm and focal_length_mm "
                              "must be > 0")
-        return altitude * width / focal, altitude
+        footprint = altitude * width / focal
+        _check_gsd(conf, source, footprint, altitude)
+        return footprint, altitude
     return None, None
+
+
+def _check_gsd(conf: Mapping[str, Any], source: str, footprint: float, altitude: float
+               ) -> None:
+    """With ``image_width_px`` and ``max_gsd_cm``: the ground sampling distance
+    (footprint / image width) must be at most that, or the images would be too
+    coarse to see what is searched for (a person needs a few cm a pixel)."""
+    if "max_gsd_cm" not in conf:
+        return
+    if "image_width_px" not in conf:
+        raise InputError(f"{source}: settings: max_gsd_cm needs image_width_px (the "
+                         "image's width in pixels)")
+    pixels = _num(source, "settings", "image_width_px", conf["image_width_px"])
+    limit = _num(source, "settings", "max_gsd_cm", conf["max_gsd_cm"])
+    if pixels < 1 or limit <= 0:
+        raise InputError(f"{source}: settings: image_width_px must be >= 1 and max_gsd_cm "
+                         "> 0")
+    gsd = 100.0 * footprint / pixels
+    if gsd > limit * (1 + 1e-9):
+        highest = math.floor(altitude * limit / gsd * 10) / 10  # rounded down: within
+        raise InputError(f"{source}: settings: at altitude_m {altitude:g} the camera sees "
+                         f"{gsd:.2f} cm a pixel, coarser than max_gsd_cm {limit:g}: fly at "
+                         f"{highest:g} m or lower")
 
 
 def _search_areas(source: str, found: list[tuple[str, dict[str, Any], list[list[Any]]]],
