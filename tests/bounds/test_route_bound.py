@@ -228,10 +228,13 @@ def test_completion_pruning_never_loses_the_best_elementary_flight(seed, spread)
             assert max(cut[0], cut[6]) >= elementary - 1e-9
             if cut[2]:  # no pair was needed: the same answer as the full join
                 assert cut[0] == pytest.approx(both[0])
-        # a deadline passed: stopped at once, still a bound
+        # a deadline passed: stopped at the first label, still a bound (complete only
+        # when no label was made, every prize <= 0 as hypothesis found with seed 560:
+        # then exact)
         late = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, 10**6,
                              0.0, 5, completion, 0.0, half, False, 0.0)
-        assert not late[2] and max(late[0], late[6]) >= elementary - 1e-9
+        assert max(late[0], late[6]) >= elementary - 1e-9
+        assert not late[2] or late[0] == pytest.approx(both[0])
         # the user's Ctrl-C, with no deadline at all: the same, at once
         import earlybird.stopping
 
@@ -241,7 +244,8 @@ def test_completion_pruning_never_loses_the_best_elementary_flight(seed, spread)
                                     10**6, 0.0, 5, completion, 0.0, half)
         finally:
             earlybird.stopping._INTERRUPTED.clear()
-        assert not stopped[2] and max(stopped[0], stopped[6]) >= elementary - 1e-9
+        assert max(stopped[0], stopped[6]) >= elementary - 1e-9
+        assert not stopped[2] or stopped[0] == pytest.approx(both[0])
 
 
 def _flight(dist, route, hover, battery, prize):
