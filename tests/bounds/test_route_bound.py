@@ -4,7 +4,7 @@ optimum on tiny scenarios, nor below any plan a solver returns."""
 from __future__ import annotations
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from earlybird.bounds.all_tours import all_tours_bound
@@ -179,6 +179,7 @@ def _best_elementary(dist, prize, hover, battery):
 @pytest.mark.slow
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 10_000), st.floats(0.0, 1.0))
+@example(560, 1.0)  # every prize <= 0: nothing to label
 def test_completion_pruning_never_loses_the_best_elementary_flight(seed, spread):
     """The completion bound and an incumbent prune labels, never an
     elementary flight that beats the cut: the best prize returned is at least
