@@ -153,6 +153,9 @@ def test_bad_inputs_get_the_cli_one_line_message(client, tmp_path, capsys):
         ({"scenario": small(1), "settings": {"rounds": 3}}, 400, "settings: apply to GeoJSON"),
         ({"scenario": small(1), "origin": [500, 1]}, 400, "origin: expected (lon, lat)"),
         ({"scenario": {"type": "FeatureCollection", "features": 3}}, 400, "features: expected"),
+        ({"scenario": {"type": "FeatureCollection", "features": []}, "settings_toml": "a = ["},
+         400, "settings: not valid TOML"),
+        ({"scenario": small(1), "settings_toml": "rounds = 3"}, 400, "settings: apply to GeoJSON"),
         ({"scenario": "x"}, 422, "scenario: "),
         ({}, 422, "scenario: Field required"),
     ]

@@ -378,6 +378,25 @@ def test_energy_calibrated_from_logs_becomes_the_scenario_model(server, browser,
     page.close()
 
 
+def test_the_field_guide_example_loads_with_its_settings_file(server, browser):
+    """GeoJSON whose depots name a profile needs its settings file (TOML, read by the
+    server as the command line reads --settings): refused without it, loaded again
+    when it is chosen, with the camera's height and the forecast error's members."""
+    page = browser.new_page(viewport={"width": 1366, "height": 768})
+    page.goto(server)
+    pw.expect(page.locator("#server")).to_contain_text("v")
+    page.set_input_files("#file", str(REPO / "examples" / "field-area.geojson"))
+    pw.expect(page.locator("#message")).to_contain_text("unknown drone profile 'quad'")
+    page.click("#geo-settings summary")
+    page.set_input_files("#settings-file", str(REPO / "examples" / "field-settings.toml"))
+    pw.expect(page.locator("#scn-summary")).to_contain_text("103 targets, 3 drones, 8 rounds",
+                                                            timeout=30_000)
+    pw.expect(page.locator("#settings-note")).to_contain_text("field-settings.toml gives")
+    pw.expect(page.locator("#wind-note")).to_contain_text("8 ensemble members (from the file)")
+    assert page.evaluate("state.scenario.areas[0].altitude_m") == 60
+    page.close()
+
+
 def test_a_search_area_drawn_on_the_map_is_planned_as_points(server, browser, tmp_path):
     """Draw a search area with its priority and footprint: the plan covers
     its inspection points (made by the server) and the area is listed."""

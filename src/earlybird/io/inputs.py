@@ -114,8 +114,11 @@ def load_json(path: str | os.PathLike[str], kind: str = "JSON") -> Any:
 
 def load_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
     """A TOML file, with one-line errors and the nesting limit."""
-    source = _name(path)
-    text = read_text(path, "TOML")
+    return parse_toml(read_text(path, "TOML"), _name(path))
+
+
+def parse_toml(text: str, source: str) -> dict[str, Any]:
+    """TOML text parsed, with one-line errors and the nesting limit."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -109,6 +109,10 @@ class ScenarioIn(BaseModel):
     settings: dict[str, Any] | None = Field(
         None, description="GeoJSON input: rounds, weights, energy, profiles, clearance_m (as "
                           "the --settings file of the command line)")
+    settings_toml: str | None = Field(
+        None, max_length=1_000_000,
+        description="GeoJSON input: a settings file's TOML text (the command line's "
+                    "--settings file.toml); ``settings`` keys override its keys")
     origin: tuple[float, float] | None = Field(
         None, description="(lon, lat) of the planar origin, for map exports of a scenario "
                           "in metres without one")
@@ -402,9 +406,14 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         if data.get("type") == "FeatureCollection":
             from earlybird.io.geo import scenario_from_geojson
 
-            scenario = scenario_from_geojson(data, "scenario", body.settings or {})
+            conf: dict[str, Any] = {}
+            if body.settings_toml is not None:
+                from earlybird.io.inputs import parse_toml
+
+                conf = parse_toml(body.settings_toml, "settings")
+            scenario = scenario_from_geojson(data, "scenario", conf | (body.settings or {}))
         else:
-            if body.settings:
+            if body.settings or body.settings_toml is not None:
                 raise ApiError(400, "settings: apply to GeoJSON input only (edit the "
                                     "earlybird.scenario/1 document instead)")
             scenario = scenario_from_dict(data, source="scenario")

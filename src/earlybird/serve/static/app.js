@@ -329,11 +329,20 @@ async function loadText(text, fileName) {
       }
     }
     const embedded = (data.earlybird && typeof data.earlybird === 'object') ? data.earlybird : {};
-    body.settings = {rounds: embedded.rounds ?? Number($('g-rounds').value),
-                     weights: embedded.weights ?? $('g-weights').value,
-                     clearance_m: Number($('g-clearance').value),
-                     hover_s: embedded.hover_s ?? Number($('g-hover').value),
-                     name: fileName.replace(/\.[^.]*$/, '')};
+    const file = state.settingsFile;
+    if (file && file.toml !== undefined) {  // the command line's --settings file: it decides
+      body.settings_toml = file.toml;
+      body.settings = {name: fileName.replace(/\.[^.]*$/, '')};
+    } else if (file) {
+      body.settings = {...file.json, name: file.json.name ?? fileName.replace(/\.[^.]*$/, '')};
+    } else {
+      body.settings = {rounds: embedded.rounds ?? Number($('g-rounds').value),
+                       weights: embedded.weights ?? $('g-weights').value,
+                       clearance_m: Number($('g-clearance').value),
+                       hover_s: embedded.hover_s ?? Number($('g-hover').value),
+                       name: fileName.replace(/\.[^.]*$/, '')};
+    }
+    state.lastGeo = {text, fileName};
   }
   const origin = parseOrigin();
   if (origin === false) return;
@@ -351,6 +360,24 @@ async function loadText(text, fileName) {
     say(`loaded ${fileName}: ${out.summary.targets} targets, ${out.summary.drones} drones`, true);
   } catch (err) { say(err.message); }
 }
+
+$('settings-file').addEventListener('change', async () => {
+  // a settings file as the command line takes it (TOML is read by the server); a GeoJSON
+  // loaded before is loaded again with it
+  const file = $('settings-file').files[0];
+  if (!file) { state.settingsFile = null; $('settings-note').textContent = 'Without a file, these:'; return; }
+  const text = await file.text();
+  if (/\.json$/i.test(file.name)) {
+    let json;
+    try { json = JSON.parse(text); } catch (err) { return say(`${file.name}: not JSON (${err.message})`); }
+    if (!json || typeof json !== 'object' || Array.isArray(json)) return say(`${file.name}: not a settings object`);
+    state.settingsFile = {name: file.name, json};
+  } else {
+    state.settingsFile = {name: file.name, toml: text};
+  }
+  $('settings-note').textContent = `${file.name} gives the settings (the fields below are not used)`;
+  if (state.lastGeo) await loadText(state.lastGeo.text, state.lastGeo.fileName);
+});
 
 function parseOrigin() {
   const text = $('origin').value.trim();

@@ -9,6 +9,8 @@ export const state = {
   shape: [],           // points of the polygon being drawn, [x, y]
   newTargets: [],      // targets added since the shown plan (for a replan)
   calibration: null,   // the last energy profile fitted from flight logs
+  settingsFile: null,  // the GeoJSON settings file chosen: {name, toml} or {name, json}
+  lastGeo: null,       // the last GeoJSON loaded ({text, fileName}), loaded again with new settings
   logWind: null,       // the wind the last round's logs measured ({round, speed_mps, from_deg, ...})
   errorMembers: new Set(),  // the ensemble members the forecast error input made (memberKey)
   colours: ['#1f77b4'],
