@@ -282,7 +282,7 @@ def footprint_from_settings(conf: Mapping[str, Any], source: str
         if min(width, focal) <= 0:
             raise InputError(f"{source}: settings: sensor_width_mm and focal_length_mm "
                              "must be > 0")
-        footprint = altitude * width / focal
+        footprint = round(altitude * width / focal, 6)  # 60 x 13.2 / 8.8: 90, not 89.999...
         _check_gsd(conf, source, footprint, altitude)
         return footprint, altitude
     return None, None

@@ -297,7 +297,7 @@ function showScenario() {
   areas.replaceChildren();
   for (const a of s.areas || []) {
     const points = s.targets.filter((t) => t.area === a.id).length;
-    areas.append(el('li', {}, el('span', {text: `area ${a.id}: value ${a.value}, footprint ${a.footprint_m} m` +
+    areas.append(el('li', {}, el('span', {text: `area ${a.id}: value ${a.value}, footprint ${sig(a.footprint_m)} m` +
                                              (a.altitude_m ? ` at ${a.altitude_m} m` : '') + ', ' +
                                              (points ? `${points} points` : 'points made when planned')}),
       el('button', {type: 'button', text: 'Remove', 'aria-label': `remove search area ${a.id}`,
