@@ -28,11 +28,23 @@ def test_generate_plan_check_plot_on_every_preset(tmp_path, capsys, preset):
     code, out, _ = run(capsys, "plan", scn, "-a", "gap", "-o", plan, "--plot", png)
     assert code == 0
     assert "new per round" in out and "accumulative cov." in out and "time" in out
+    assert "tightest flight" in out and "% of its battery left" in out
     code, out, _ = run(capsys, "check", scn, plan)
     assert code == 0 and ": OK;" in out
     png.unlink()
     code, _, _ = run(capsys, "plot", scn, plan, "-o", png)
     assert code == 0 and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_tightest_flight_keeps_the_reserve(tmp_path, capsys):
+    import re
+
+    scn = tmp_path / "s.json"
+    run(capsys, "generate", "--preset", "fig1", "--targets", 40, "--seed", 3, "-o", scn)
+    code, out, _ = run(capsys, "plan", scn, "-a", "gap", "--reserve", 0.2, "-o",
+                       tmp_path / "p.json")
+    left = float(re.search(r"tightest flight +u\d+ in round \d+: ([0-9.]+) % of its", out)[1])
+    assert code == 0 and 20.0 <= left < 40.0
 
 
 def test_generate_overrides_every_parameter(tmp_path, capsys):

@@ -28,9 +28,8 @@ def test_report_is_self_contained():
 def test_report_names_the_tightest_flight_and_the_wind():
     from dataclasses import replace
 
-    from earlybird.model.metrics import flight_stats
+    from earlybird.model.metrics import flight_stats, tightest_flight
     from earlybird.model.wind import RoundWind, Wind, WindVector
-    from earlybird.report.html import tightest_flight
 
     s, plan = _planned()
     left = {(u, k): 1 - flight_stats(s, u, f, round_index=k).worst_energy / s.drones[u].battery

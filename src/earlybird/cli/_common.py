@@ -263,6 +263,11 @@ def _summary(scenario: Scenario, result: Result) -> str:
         from earlybird.model.wind import wind_summary
 
         lines.append("  wind               " + wind_summary(scenario))
+    from earlybird.model.metrics import tightest_flight
+
+    tight = tightest_flight(scenario, plan)
+    if tight:
+        lines.append("  tightest flight    " + tight)
     phases = ", ".join(f"{k} {v:.3f} s" for k, v in plan.runtime_s.items())
     lines.append(f"  time               {phases}")
     return "\n".join(lines)

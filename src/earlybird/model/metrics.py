@@ -8,11 +8,15 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.model.scenario import Scenario
+
+if TYPE_CHECKING:
+    from earlybird.model.plan import Plan
 
 Flight = Sequence[int]
 """Target indices in visiting order."""
@@ -184,3 +188,21 @@ def compute_metrics(scenario: Scenario, tours: Tours, fixed_rounds: int = 0) -> 
         energy_total=energy_total,
         flight_time_s=flight_time,
     )
+
+
+def tightest_flight(scenario: Scenario, plan: Plan) -> str | None:
+    """The flight still to fly with the least battery left (in wind: under its
+    round's worst member), as one line; None when none is left to fly."""
+    best: tuple[float, int, int] | None = None
+    for u, k, flight in plan.flights():
+        if k < plan.fixed_rounds:  # flown: its energy is a fact, not a margin
+            continue
+        left = 1.0 - flight_stats(scenario, u, flight, round_index=k).worst_energy / (
+            scenario.drones[u].battery)
+        if best is None or left < best[0]:
+            best = (left, u, k)
+    if best is None:
+        return None
+    left, u, k = best
+    return (f"{scenario.drones[u].id} in round {k + 1}: {100 * left:.1f} % of its battery "
+            "left" + (" under its round's worst wind" if scenario.windy else ""))

@@ -100,26 +100,6 @@ show(h ? h[1] : 0);
 """
 
 
-def tightest_flight(scenario: Scenario, plan: Plan) -> str | None:
-    """The flight still to fly with the least battery left (in wind: under its
-    round's worst member), as one line; None when none is left to fly."""
-    from earlybird.model.metrics import flight_stats
-
-    best: tuple[float, int, int] | None = None
-    for u, k, flight in plan.flights():
-        if k < plan.fixed_rounds:  # flown: its energy is a fact, not a margin
-            continue
-        left = 1.0 - flight_stats(scenario, u, flight, round_index=k).worst_energy / (
-            scenario.drones[u].battery)
-        if best is None or left < best[0]:
-            best = (left, u, k)
-    if best is None:
-        return None
-    left, u, k = best
-    return (f"{scenario.drones[u].id} in round {k + 1}: {100 * left:.1f} % of its battery "
-            "left" + (" under its round's worst wind" if scenario.windy else ""))
-
-
 def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = ()) -> str:
     """The report as one HTML string; ``problems``: what the checker found
     wrong with the plan (a report made with ``--force``), shown at the top."""
@@ -153,6 +133,8 @@ def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = (
         ("energy", f"{m.energy_total:.6g}"),
         ("flight time", clock_text(m.flight_time_s)),
     ]
+    from earlybird.model.metrics import tightest_flight
+
     tight = tightest_flight(scenario, plan)
     if tight:
         metrics.append(("tightest flight", tight))
