@@ -20,6 +20,7 @@ from earlybird.io.formats import (
     read_scenario,
 )
 from earlybird.model.distances import AirspaceLegs
+from earlybird.model.metrics import tightest_flight
 from earlybird.model.plan import Plan, Result
 from earlybird.model.scenario import Scenario
 
@@ -263,8 +264,6 @@ def _summary(scenario: Scenario, result: Result) -> str:
         from earlybird.model.wind import wind_summary
 
         lines.append("  wind               " + wind_summary(scenario))
-    from earlybird.model.metrics import tightest_flight
-
     tight = tightest_flight(scenario, plan)
     if tight:
         lines.append("  tightest flight    " + tight)

@@ -18,6 +18,7 @@ from typing import Any
 from earlybird.colours import DRONE_COLOURS
 from earlybird.io.files import atomic_write
 from earlybird.model.areas import shading
+from earlybird.model.metrics import tightest_flight
 from earlybird.model.plan import Plan
 from earlybird.model.scenario import Scenario
 from earlybird.model.timeline import clock_text, flight_times
@@ -133,8 +134,6 @@ def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = (
         ("energy", f"{m.energy_total:.6g}"),
         ("flight time", clock_text(m.flight_time_s)),
     ]
-    from earlybird.model.metrics import tightest_flight
-
     tight = tightest_flight(scenario, plan)
     if tight:
         metrics.append(("tightest flight", tight))

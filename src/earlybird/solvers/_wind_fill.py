@@ -23,6 +23,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from earlybird.model.metrics import inspection_rounds
 from earlybird.model.scenario import Scenario
 from earlybird.model.wind import WindCosts
 from earlybird.stopping import Budget
@@ -46,20 +47,18 @@ def fill(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]], n_rounds:
     out = [[list(f) for f in rounds] + [[] for _ in range(scenario.rounds - len(rounds))]
            for rounds in tours]
     weights = np.append(scenario.round_weights, 0.0)
-    never = scenario.rounds
-    tau = np.full(scenario.num_targets, never, dtype=np.intp)  # 0-based round, or never
+    tau = inspection_rounds(scenario, out) - 1  # 0-based round, N when never
     owner = np.full(scenario.num_targets, -1, dtype=np.intp)
     for u, rounds in enumerate(out):
-        for k, flight in enumerate(rounds):
-            tau[flight] = k
+        for flight in rounds:
             owner[flight] = u
     open_ = np.ones(scenario.num_targets, dtype=bool)
     open_[scenario.unreachable_targets] = False
+    points = scenario.target_xy
     for n in range(min(n_rounds, scenario.rounds)):
         if weights[n] <= 0:
             continue
         released = open_ & (scenario.release <= n + 1)
-        points = scenario.target_xy
         for u in range(scenario.num_drones):
             if not scenario.available[u, n]:
                 continue
