@@ -275,13 +275,14 @@ def _claims(scenario: Scenario, data: Mapping[str, Any], metrics: Metrics,
             from earlybird.bounds.all_tours import all_tours_bound
 
             try:
-                true_bound = all_tours_bound(scenario).value
+                recomputed = all_tours_bound(scenario)
             except ValueError:
-                true_bound = None
-            if true_bound is None:
+                recomputed = None
+            if recomputed is None:
                 out.append("all_tours_bound: this scenario's energy model has no all-tours "
                            "bound")
-            elif claimed < true_bound * (1 - 1e-6) - 1e-6:
+            elif recomputed.converged and (  # (a dual value only bounds the LP: no verdict)
+                    claimed < (true_bound := recomputed.value) * (1 - 1e-6) - 1e-6):
                 out.append(f"all_tours_bound: reported {claimed:.6g}, recomputed "
                            f"{true_bound:.6g}")
     return out

@@ -125,3 +125,48 @@ def test_missions_in_progress_tighten_the_all_tours_bound_and_it_still_holds(see
     bound = all_tours_bound(late).value
     assert bound >= best - 1e-6
     assert bound < all_tours_bound(s).value - 1e-6  # the windows count
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_every_dual_point_of_the_all_tours_lp_bounds_it(seed):
+    # weak duality: D(mu, rho) >= the LP's optimum for any mu, rho >= 0, and
+    # the descent gets within 1 % of it
+    import numpy as np
+
+    from earlybird.bounds import all_tours as at
+    from earlybird.stopping import Budget
+
+    s = random_scenario(seed, targets=25, drones=3, rounds=4, values=True)
+    dual = at._KnapsackDual.of(s)
+    exact = at._lp_value(s, dual, Budget())
+    rng = np.random.default_rng(seed)
+    for _ in range(20):
+        mu = rng.exponential(0.01, dual.flying.shape) * rng.integers(0, 2, dual.flying.shape)
+        rho = rng.exponential(0.5, len(dual.tree)) * rng.integers(0, 2, len(dual.tree))
+        assert dual.value(mu, rho) >= exact - 1e-7
+    found = at._dual_descent(dual, Budget())
+    assert exact - 1e-7 <= found <= exact * 1.01 + 1e-9
+
+
+def test_an_all_tours_bound_stopped_at_once_is_still_valid():
+    from earlybird.stopping import Budget
+
+    s = random_scenario(3, targets=12, drones=2, rounds=3, values=True)
+    best = max(solve(s, m).objective for m in ("gap", "ils", "opt"))
+    stopped = all_tours_bound(s, budget=Budget(0.0))
+    assert not stopped.converged and stopped.value >= best - 1e-9
+    assert stopped.value >= all_tours_bound(s).value - 1e-9
+
+
+def test_an_lp_too_large_to_solve_gives_the_dual_bound_and_no_tour_lp(monkeypatch):
+    from earlybird.bounds import all_tours as at
+    from earlybird.bounds import best_bound
+
+    s = random_scenario(5, targets=30, drones=2, rounds=3)
+    exact = all_tours_bound(s)
+    monkeypatch.setattr(at, "LP_COLUMNS", 10)
+    monkeypatch.setattr("earlybird.bounds.route.LABELLING_LIMIT", 5)
+    found = best_bound(s, time_limit=5.0)
+    assert "tour_lp_bound" not in found.bounds
+    assert any("tour LP: not run" in line for line in found.lines)
+    assert exact.converged and found.bounds["all_tours_bound"] >= exact.value - 1e-9

@@ -18,6 +18,7 @@ from earlybird.model.generate import generate_scenario
 from earlybird.model.metrics import compute_metrics, flight_stats
 from earlybird.model.scenario import Drone, Scenario, Target
 from earlybird.model.wind import RoundWind, Wind, WindVector, wind_from_dict
+from earlybird.solvers import solve
 from tests.conftest import exhaustive_optimum
 
 
@@ -367,3 +368,49 @@ def test_generate_takes_the_forecast_error(tmp_path, capsys):
     assert main(["generate", "--wind-error-mps", "2", "-o", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "wind_error_mps: 2 needs a nominal wind" in err
+
+
+def _zigzag_home() -> Scenario:
+    # A 9.5 m/s wind from the south (the air moves north) and an airspeed limit
+    # of 16 m/s at 8 m/s over the ground: no leg may head within about 48 deg of
+    # due south (8 + 9.5 > 16). t1 lies due north: its direct return cannot be
+    # flown, but t1 -> t2 (south-east, airspeed 15.3) -> depot (south-west) can.
+    # t3 is beyond the battery whichever way.
+    targets = (Target("t1", (0.0, 500.0)), Target("t2", (400.0, 250.0)),
+               Target("t3", (0.0, 9000.0)))
+    wind = Wind(RoundWind(WindVector(9.5, 180.0)))
+    return Scenario(drones=(Drone("u1", (0.0, 0.0), 3000.0, 8.0, max_airspeed_mps=16.0),),
+                    targets=targets, rounds=2, wind=wind)
+
+
+def test_a_target_only_a_zigzag_returns_from_is_reachable():
+    s = _zigzag_home()
+    costs = s.wind_costs
+    assert not np.isfinite(costs.member_matrices(0)[0, 0, s.num_targets])  # t1 -> depot
+    assert s.unreachable_targets.tolist() == [2]  # t1 is not called unreachable
+    result = solve(s, "ils", seed=0)
+    assert 0 in [t for f in result.plan.tours[0] for t in f]  # and a plan reaches it
+    assert check_plan(s, result.plan).ok
+    assert result.plan.extras["unreachable"] == ["t3"]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_no_feasible_flight_visits_a_target_called_unreachable(seed):
+    # every flight over up to 4 of 6 targets, under a strong wind with an
+    # airspeed limit (legs against it cannot be flown): a target in a flight
+    # that fits is never in unreachable_targets
+    import itertools
+
+    rng = np.random.default_rng(seed)
+    targets = tuple(Target(f"t{k}", tuple(rng.uniform(-400, 400, 2))) for k in range(6))
+    wind = Wind(RoundWind(WindVector(9.0, float(rng.uniform(0, 360))),
+                          (WindVector(7.0, float(rng.uniform(0, 360))),)))
+    s = Scenario(drones=(Drone("u1", (0.0, 0.0), float(rng.uniform(1500, 3000)), 8.0,
+                               max_airspeed_mps=15.0),),
+                 targets=targets, rounds=1, wind=wind)
+    called = set(s.unreachable_targets.tolist())
+    for k in range(1, 5):
+        for flight in itertools.permutations(range(6), k):
+            energy = s.wind_costs.flight_energy(0, 0, list(flight))
+            if np.isfinite(energy).all() and energy.max() <= s.drones[0].battery:
+                assert not called & set(flight), (flight, called)

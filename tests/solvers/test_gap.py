@@ -144,3 +144,44 @@ def test_gap_scales_to_the_paper_default(paper_small):
     result = solve_gap(paper_small)
     assert result.plan.metrics.total_coverage == paper_small.num_targets
     assert np.isclose(result.objective, result.plan.metrics.weighted_coverage)
+
+
+def _calm_then_storm():
+    # Ten targets on a line east of the depot; round 1 calm, round 2 a 6 m/s wind
+    # across the line: the battery holds the whole line out and back in calm
+    # air, not in the storm (airspeed 10 m/s at 8 over the ground both ways).
+    from earlybird.model.scenario import Drone, Scenario, Target
+    from earlybird.model.wind import RoundWind, Wind, WindVector
+
+    line = tuple(Target(f"t{k}", (50.0 * k, 0.0)) for k in range(1, 11))
+    wind = Wind(by_round=(RoundWind(), RoundWind(WindVector(6.0, 0.0))))
+    return Scenario(drones=(Drone("u1", (0.0, 0.0), 1100.0, 8.0),), targets=line,
+                    rounds=2, wind=wind)
+
+
+def test_windows_are_priced_in_the_round_they_are_flown():
+    from earlybird.check import check_plan
+    from earlybird.solvers import solve
+
+    s = _calm_then_storm()
+    storm = flight_stats(s, 0, list(range(10)), round_index=1).worst_energy
+    calm = flight_stats(s, 0, list(range(10)), round_index=0).worst_energy
+    assert calm <= 1100.0 < storm  # the whole line fits in round 1 only
+    for method in ("gap", "opt"):
+        result = solve(s, method)
+        assert sorted(result.plan.tours[0][0]) == list(range(10)), method  # all in round 1
+        assert check_plan(s, result.plan).ok
+
+
+def test_a_storm_round_no_window_fits_is_skipped_not_the_end():
+    from earlybird.model.scenario import Drone, Scenario, Target
+    from earlybird.model.wind import RoundWind, Wind, WindVector
+    from earlybird.solvers import solve
+
+    # round 1: a wind above the drone's airspeed limit grounds it; rounds 2-3 calm
+    line = tuple(Target(f"t{k}", (50.0 * k, 0.0)) for k in range(1, 5))
+    wind = Wind(by_round=(RoundWind(WindVector(20.0, 90.0)), RoundWind(), RoundWind()))
+    s = Scenario(drones=(Drone("u1", (0.0, 0.0), 1000.0, 8.0, max_airspeed_mps=15.0),),
+                 targets=line, rounds=3, wind=wind)
+    result = solve(s, "gap")
+    assert not result.plan.tours[0][0] and sorted(result.plan.tours[0][1]) == [0, 1, 2, 3]

@@ -79,15 +79,33 @@ def best_bound(scenario: Scenario, plan: Plan | None = None, time_limit: float |
     ``progress(name)`` may return a callback ``(iteration, bound, seconds)``.
     """
     from earlybird.bounds.all_tours import all_tours_bound
-    from earlybird.stopping import interrupted
+    from earlybird.stopping import Budget, interrupted
 
+    from earlybird.bounds.all_tours import LP_COLUMNS
+    from earlybird.bounds.route import LABELLING_LIMIT
+
+    budget = Budget(time_limit)  # one limit for them all
     out = BestBound()
+    reachable = scenario.reachable
+    columns = int(reachable.sum()) * scenario.effective_rounds  # the knapsack LP's, at most
+    if long and int(reachable.any(axis=0).sum()) > LABELLING_LIMIT and columns > LP_COLUMNS:
+        long = False  # the tour LP starts from the whole knapsack LP: no time for it
+        out.lines.append(f"tour LP: not run: its knapsack LP would have up to {columns:,} "
+                         f"columns (more than {LP_COLUMNS:,}); the all-tours bound had the "
+                         "time")
     try:
-        out.bounds["all_tours_bound"] = all_tours_bound(scenario).value
+        at = all_tours_bound(scenario, budget=budget.share(0.3) if long else budget)
+        out.bounds["all_tours_bound"] = at.value
+        if not at.converged:
+            out.lines.append("all-tours bound: the best value of its LP's dual found ("
+                             + ("Ctrl-C" if interrupted() else
+                                "time limit" if budget.exhausted() else
+                                f"an LP of more than {LP_COLUMNS:,} columns is not solved "
+                                "exactly") + "; still valid)")
     except ValueError as exc:
         out.notes.append(f"no all-tours bound: {exc}")
     if long and not interrupted():
-        _long(scenario, plan, time_limit, out, progress or (lambda name: None))
+        _long(scenario, plan, budget.left(), out, progress or (lambda name: None))
     return out
 
 

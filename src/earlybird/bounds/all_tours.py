@@ -76,6 +76,7 @@ from scipy.spatial import cKDTree
 from earlybird.bounds.lp import maximise_x
 from earlybird.model.energy import linear_form
 from earlybird.model.scenario import Scenario
+from earlybird.stopping import Budget
 
 
 @dataclass(frozen=True)
@@ -84,6 +85,8 @@ class Bound:
 
     value: float
     method: str
+    converged: bool = True
+    """Whether the LP was solved to its optimum (else a higher, still valid, value)."""
 
     def gap(self, objective: float) -> float:
         """Relative gap (bound - objective) / bound, 0 when the bound is 0."""
@@ -169,8 +172,22 @@ def knapsack_lp(scenario: Scenario) -> KnapsackLP | None:
         col_upper=col_upper)
 
 
-def all_tours_bound(scenario: Scenario, time_limit: float | None = None) -> Bound:
+LP_COLUMNS = 400_000
+"""Up to this many columns the all-tours LP is solved exactly (HiGHS); above,
+and whenever the time runs out first, the bound is the best value of its
+dual found by :func:`_dual_descent` (valid at any point)."""
+
+
+def all_tours_bound(scenario: Scenario, time_limit: float | None = None,
+                    budget: Budget | None = None) -> Bound:
     """An upper bound on W(N) over every possible plan (module docstring).
+
+    First a fast descent on the LP's dual (:func:`_dual_descent`: every dual
+    point bounds the LP from above, so it is valid whenever it stops), then,
+    for an LP of at most :data:`LP_COLUMNS` columns and in the time left,
+    the LP itself (``converged``). ``time_limit`` (or ``budget``, a
+    caller's; Ctrl-C too) covers both: stopped early, the bound is higher
+    than the LP optimum, never lower.
 
     Raises
     ------
@@ -179,35 +196,47 @@ def all_tours_bound(scenario: Scenario, time_limit: float | None = None) -> Boun
     """
     from earlybird.model.wind import calm_relaxation
 
+    budget = budget if budget is not None else Budget(time_limit)
     scenario = calm_relaxation(scenario)  # wind: a relaxation, valid (its docstring)
-    started = time.perf_counter()
-    lp = knapsack_lp(scenario)
-    if lp is None:
+    dual = _KnapsackDual.of(scenario)
+    if dual is None:
         return Bound(0.0, "all-tours knapsack LP")
-    a, b = linear_form(scenario)
-    n_rounds = scenario.effective_rounds
+    n_cols = int(dual.allowed_count())
+    exact = n_cols <= LP_COLUMNS
+    value = _dual_descent(dual, budget.share(0.25) if exact else budget)
+    converged = False
+    if exact and not budget.exhausted():
+        try:
+            value = min(value, _lp_value(scenario, dual, budget))
+            converged = True
+        except RuntimeError:  # the time ran out: the dual's value stands
+            pass
+    # Inflate by the LP tolerances so that round-off never makes it invalid.
+    return Bound(min(value * (1 + 1e-7) + 1e-7, dual.trivial), "all-tours knapsack LP",
+                 converged=converged)
+
+
+def _lp_value(scenario: Scenario, dual: _KnapsackDual, budget: Budget) -> float:
+    """The all-tours LP's optimum with the spanning-tree rows, added where
+    the optimum breaks them, until it breaks none (they seldom bind, and the
+    LP is slower with them: paper-650, 2 s against 12 s). Raises
+    RuntimeError when the budget ends first."""
+    lp = knapsack_lp(scenario)
+    assert lp is not None
     n_pairs = len(lp.pair_u)
+    n_rounds = scenario.effective_rounds
     n_cols = n_rounds * n_pairs
-    col_round, reach = lp.col_round, lp.reach
-    matrix, row_upper, objective, col_upper = lp.matrix, lp.row_upper, lp.objective, lp.col_upper
-    value, x = maximise_x(objective, matrix, row_upper, col_upper, time_limit)
-    # the spanning-tree rows (at most k_n targets first inspected in round n),
-    # added where the optimum breaks them, until it breaks none (they seldom
-    # bind, and the LP is slower with them: paper-650, 2 s against 12 s)
-    targets = np.flatnonzero(reach.any(axis=0))
-    caps: dict[tuple[int, ...], int] = {}
-    k = np.empty(n_rounds)
-    for n in range(n_rounds):
-        flying = tuple(int(u) for u in np.flatnonzero(scenario.available[:, n]))
-        if flying not in caps:
-            caps[flying] = round_capacity(scenario, targets, list(flying), a, b)
-        k[n] = caps[flying]
+    matrix, row_upper = lp.matrix, lp.row_upper
     rows: list[int] = []
     while True:
-        per_round = np.bincount(col_round, weights=x, minlength=n_rounds)
-        broken = [n for n in range(n_rounds) if per_round[n] > k[n] + 1e-6 and n not in rows]
-        if not broken or (time_limit is not None and time.perf_counter() - started > time_limit):
-            break
+        if budget.exhausted():
+            raise RuntimeError("stopped")
+        value, x = maximise_x(lp.objective, matrix, row_upper, lp.col_upper, budget.left())
+        per_round = np.bincount(lp.col_round, weights=x, minlength=n_rounds)
+        broken = [n for n in range(n_rounds)
+                  if per_round[n] > dual.tree[n] + 1e-6 and n not in rows]
+        if not broken:
+            return value
         rows += broken
         tree = sp.csr_matrix((np.ones(n_pairs * len(broken)),
                               (np.repeat(np.arange(len(broken)), n_pairs),
@@ -215,14 +244,146 @@ def all_tours_bound(scenario: Scenario, time_limit: float | None = None) -> Boun
                                                for n in broken]))),
                              shape=(len(broken), n_cols))
         matrix = sp.vstack([matrix, tree], format="csr")
-        row_upper = np.concatenate([row_upper, k[broken]])
-        left = None if time_limit is None else max(time_limit - (time.perf_counter() - started),
-                                                    0.01)
-        value, x = maximise_x(objective, matrix, row_upper, col_upper, left)
-    # Never above "everything reachable, in round 1".
-    trivial = float(scenario.values[reach.any(axis=0)].sum() * scenario.round_weights[0])
-    # Inflate by the LP tolerances so that round-off never makes it invalid.
-    return Bound(min(value * (1 + 1e-7) + 1e-7, trivial), "all-tours knapsack LP")
+        row_upper = np.concatenate([row_upper, dual.tree[broken]])
+
+
+@dataclass(frozen=True)
+class _KnapsackDual:
+    """The all-tours LP (module docstring) with its spanning-tree rows, seen
+    from its dual. Column (n, u, i) exists where i is within u's reach and
+    share (``reach``), u flies in round n and i is released by then; its
+    profit is w(n) value_i and its weight ``cost[u, i]`` in the knapsack of
+    (u, n), of size ``capacity[u]``; at most ``tree[n]`` targets are first
+    inspected in round n; each target once. For multipliers mu[u, n] >= 0
+    (knapsacks) and rho[n] >= 0 (trees), the best multiplier of target i is
+    lambda_i = max(0, max over its columns of profit - weight mu - rho), and
+
+        D(mu, rho) = sum_(u, n flying) capacity_u mu[u, n] + sum_n tree_n rho_n
+                     + sum_i lambda_i
+
+    is the value of a feasible point of the LP's dual: by weak duality it
+    bounds the LP, hence W(N) of every plan, whatever (mu, rho) is."""
+
+    profit: np.ndarray      # (N', |Psi|)
+    cost: np.ndarray        # (|U|, |Psi|)
+    capacity: np.ndarray    # (|U|,)
+    reach: np.ndarray       # (|U|, |Psi|)
+    flying: np.ndarray      # (|U|, N')
+    released: np.ndarray    # (N', |Psi|)
+    tree: np.ndarray        # (N',)
+    trivial: float
+
+    @classmethod
+    def of(cls, scenario: Scenario) -> _KnapsackDual | None:
+        a, b = linear_form(scenario)  # per drone; any model linear in hover and metres
+        n_rounds = scenario.effective_rounds
+        if n_rounds == 0:
+            return None
+        cost = a[:, None] * scenario.hover_s[None, :] + b[:, None] * target_shares(scenario)
+        capacity = scenario.batteries - b * scenario.depot_distance_m.min(axis=1)
+        reach = scenario.reachable & (capacity[:, None] >= cost - 1e-12)
+        if not reach.any():
+            return None
+        flying = np.ascontiguousarray(scenario.available[:, :n_rounds])
+        released = np.arange(1, n_rounds + 1)[:, None] >= scenario.release[None, :]
+        targets = np.flatnonzero(reach.any(axis=0))
+        caps: dict[tuple[int, ...], int] = {}
+        tree = np.empty(n_rounds)
+        for n in range(n_rounds):
+            flyers = tuple(int(u) for u in np.flatnonzero(flying[:, n]))
+            if flyers not in caps:
+                caps[flyers] = round_capacity(scenario, targets, list(flyers), a, b)
+            tree[n] = caps[flyers]
+        profit = np.outer(scenario.round_weights[:n_rounds], scenario.values)
+        # Never above "everything reachable, in round 1" (D at mu = rho = 0 is this
+        # or less).
+        trivial = float(scenario.values[reach.any(axis=0)].sum() * scenario.round_weights[0])
+        return cls(profit, cost, capacity, reach, flying, released, tree, trivial)
+
+    def allowed_count(self) -> int:
+        """How many columns the LP has."""
+        per_round = self.flying.T.astype(float) @ self.reach.astype(float)  # (N', |Psi|)
+        return int((per_round * self.released).sum())
+
+    def gains(self, n: int, mu: np.ndarray, rho: float) -> np.ndarray:
+        """(|U|, |Psi|) profit - weight * mu[u, n] - rho of round n's columns
+        (-inf where a column does not exist)."""
+        out = self.profit[n][None, :] - self.cost * mu[:, n][:, None] - rho
+        ok = self.reach & self.flying[:, n][:, None] & self.released[n][None, :]
+        return np.where(ok, out, -np.inf)
+
+    def value(self, mu: np.ndarray, rho: np.ndarray) -> float:
+        """D(mu, rho) (class docstring): a valid bound for any mu, rho >= 0."""
+        best = np.zeros(self.cost.shape[1])
+        for n in range(len(self.tree)):
+            np.maximum(best, self.gains(n, mu, float(rho[n])).max(axis=0), out=best)
+        return float((self.capacity[:, None] * mu * self.flying).sum()
+                     + (self.tree * rho).sum() + best.sum())
+
+    def smoothed(self, mu: np.ndarray, rho: np.ndarray, eps: float
+                 ) -> tuple[float, np.ndarray, np.ndarray, float]:
+        """D with each lambda_i's max replaced by eps * log-sum-exp (an upper
+        envelope, smooth), its gradient in (mu, rho), and D itself."""
+        n_rounds = len(self.tree)
+        top = np.zeros(self.cost.shape[1])
+        for n in range(n_rounds):
+            np.maximum(top, self.gains(n, mu, float(rho[n])).max(axis=0), out=top)
+        total = np.exp(-top / eps)  # the lambda_i = 0 piece
+        weights = []
+        for n in range(n_rounds):
+            w = np.exp((self.gains(n, mu, float(rho[n])) - top[None, :]) / eps)
+            weights.append(w)
+            total += w.sum(axis=0)
+        grad_mu = self.capacity[:, None] * self.flying
+        grad_rho = self.tree.copy()
+        grad_mu = grad_mu.astype(float)
+        for n, w in enumerate(weights):
+            w /= total[None, :]
+            grad_mu[:, n] -= (w * self.cost).sum(axis=1)
+            grad_rho[n] -= w.sum()
+        base = float((self.capacity[:, None] * mu * self.flying).sum() + (self.tree * rho).sum())
+        smooth = base + float((top + eps * np.log(total)).sum())
+        return smooth, grad_mu, grad_rho, base + float(top.sum())
+
+
+def _dual_descent(dual: _KnapsackDual, budget: Budget) -> float:
+    """The least D(mu, rho) found by L-BFGS-B on its smoothed form, the
+    smoothing shrinking from 10 % to 0.001 % of the largest profit. Each
+    point evaluated is a valid bound (weak duality), so any stop is safe;
+    it approaches the LP's optimum without solving it (linear time per
+    evaluation in the columns), for LPs too large for a simplex in the time."""
+    from scipy.optimize import minimize
+
+    n_drones, n_rounds = dual.flying.shape
+    scale = float(dual.profit.max())
+    if scale <= 0:
+        return 0.0
+    best = [min(dual.trivial, dual.value(np.zeros((n_drones, n_rounds)), np.zeros(n_rounds)))]
+    z = np.zeros(n_drones * n_rounds + n_rounds)
+
+    class _Stop(Exception):
+        pass
+
+    for frac in (1e-1, 1e-2, 1e-3, 1e-4, 1e-5):
+        eps = frac * scale
+
+        def objective(z: np.ndarray, eps: float = eps) -> tuple[float, np.ndarray]:
+            if budget.exhausted():
+                raise _Stop
+            mu = z[: n_drones * n_rounds].reshape(n_drones, n_rounds)
+            rho = z[n_drones * n_rounds:]
+            smooth, g_mu, g_rho, exact = dual.smoothed(mu, rho, eps)
+            best[0] = min(best[0], exact)
+            return smooth / scale, np.concatenate([g_mu.ravel(), g_rho]) / scale
+
+        try:
+            res = minimize(objective, z, jac=True, method="L-BFGS-B",
+                           bounds=[(0.0, None)] * len(z),
+                           options={"maxiter": 300, "ftol": 1e-13})
+            z = res.x
+        except _Stop:
+            break
+    return best[0]
 
 
 def round_capacity(scenario: Scenario, targets: np.ndarray, flying: list[int],

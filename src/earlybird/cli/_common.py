@@ -21,7 +21,7 @@ from earlybird.io.formats import (
 )
 from earlybird.model.distances import AirspaceLegs
 from earlybird.model.metrics import tightest_flight
-from earlybird.model.plan import Plan, Result
+from earlybird.model.plan import Plan, Result, Status
 from earlybird.model.scenario import Scenario
 
 EXIT_BAD_INPUT = 2
@@ -222,9 +222,16 @@ def _summary(scenario: Scenario, result: Result) -> str:
         f"  energy / flight    {m.energy_total:.6g} / {m.flight_time_s:.1f} s",
     ]
     status = f"  status             {result.status.value}"
+    over_candidates = result.solver == "opt" and "candidates" in result.params
+    if over_candidates and result.status is Status.OPTIMAL:
+        status += " over its candidate tours"  # Problem 2, not every plan (docs/optimisation.md)
     if result.bound is not None and result.gap is not None:
-        status += f", bound {result.bound:.6g}, gap {100 * result.gap:.3f} %"
+        status += (f", bound {result.bound:.6g}" + (" over them" if over_candidates else "")
+                   + f", gap {100 * result.gap:.3f} %")
     lines.append(status)
+    if over_candidates and "all_tours_bound" not in result.bounds:
+        lines.append("  bound over all plans not computed (earlybird bound SCENARIO PLAN "
+                     "certifies one)")
     for key, label in (("candidate_lp_bound", "over these candidates"),
                        ("all_tours_bound", "over all tours"),
                        ("tour_lp_bound", "tour LP"),
@@ -252,7 +259,13 @@ def _summary(scenario: Scenario, result: Result) -> str:
         if len(unreachable) == n:
             lines.append("  hint               " + reach_hint(scenario))
     if "candidates" in result.params:
-        lines.append(f"  candidates         {result.params['candidates']} maximal subtours")
+        line = f"  candidates         {result.params['candidates']} maximal subtours"
+        covers = result.params.get("candidate_targets")
+        reachable = n - len(unreachable)
+        if isinstance(covers, int) and covers < reachable:
+            line += (f" over {covers} of the {reachable} reachable targets (the others need "
+                     "flights that are not windows of the drones' orders: -a ils plans them)")
+        lines.append(line)
     legs = scenario.legs
     if isinstance(legs, AirspaceLegs) and scenario.airspace is not None:
         zones = len(scenario.airspace.no_fly)
@@ -297,17 +310,27 @@ def _best_bound(scenario: Scenario, plan: Plan | None, time_limit: float | None,
     ``order`` candidate tours first), its notes on stderr, its progress on a
     terminal."""
     from earlybird.bounds import best_bound
+    from earlybird.stopping import Budget
 
+    budget = Budget(time_limit)  # the limit covers every bound, the candidates' too
     extra = {}
+    notes = []
     if candidates:
         from earlybird.solvers.opt import candidate_lp_bound
-        from earlybird.tours.candidates import candidate_tours
+        from earlybird.tours.candidates import candidate_tours, drone_orders
 
-        extra["candidate_lp_bound"] = candidate_lp_bound(scenario,
-                                                         candidate_tours(scenario, order))
-    found = best_bound(scenario, plan, time_limit, long=long,
+        part = budget.share(0.2)
+        try:
+            orders = drone_orders(scenario, order, part)
+            extra["candidate_lp_bound"] = candidate_lp_bound(
+                scenario, candidate_tours(scenario, order, orders), time_limit=part.left())
+        except RuntimeError:
+            notes.append("no candidate LP bound: its LP was not solved in its share of "
+                         "--time-limit")
+    found = best_bound(scenario, plan, budget.left(), long=long,
                        progress=_bound_progress if sys.stderr.isatty() else None)
     found.bounds = {**extra, **found.bounds}  # the candidate LP first, as printed
+    found.notes = notes + found.notes
     for note in found.notes:
         print(f"earlybird: note: {note}", file=sys.stderr)
     return found

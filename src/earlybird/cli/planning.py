@@ -206,6 +206,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         with graceful_interrupt():
             found = _best_bound(scenario, result.plan, 30.0, order=args.param_order or "2opt")
         result = replace(result, bounds=found.bounds)
+    elif args.algorithm == "opt":  # its bound holds over its candidates only: one over all
+        result = _with_all_tours_bound(scenario, result, args)  # plans beside it
     plan = result.plan
     report = check_plan(scenario, plan_to_dict(result, scenario), verify_bounds=False)
     if not report.ok:  # a solver bug, never bad input: refuse to write the plan
@@ -221,6 +223,23 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         save_plan_figure(scenario, plan, args.plot)
         print(f"wrote {args.plot}")
     return 0
+
+
+def _with_all_tours_bound(scenario: Scenario, result: Any, args: argparse.Namespace) -> Any:
+    """``result`` with the all-tours bound, in what is left of --time-limit
+    (10 s without one): a certified bound over every plan beside opt's."""
+    from earlybird.bounds.all_tours import all_tours_bound
+
+    left = 10.0 if args.time_limit is None else (
+        args.time_limit - (time.perf_counter() - args.started) - min(1.0, 0.1 * args.time_limit))
+    if left <= 0.05 or interrupted():
+        return result
+    try:
+        with graceful_interrupt():
+            bound = all_tours_bound(scenario, time_limit=left)
+    except ValueError:  # an energy model with no linear form
+        return result
+    return replace(result, bounds={**result.bounds, "all_tours_bound": bound.value})
 
 
 def _cmd_bound(args: argparse.Namespace) -> int:

@@ -392,20 +392,22 @@ class Scenario:
 
     @cached_property
     def reachable(self) -> NDArray[np.bool_]:
-        """reachable[u, i]: drone u can fly depot -> i -> depot within its battery."""
+        """reachable[u, i]: no proof that every flight of drone u through target i
+        exceeds its battery.
+
+        In still air this is exact: depot -> i -> depot is the cheapest flight
+        through i (legs are shortest paths, the energy model is monotone), so i
+        is reachable iff that flight fits. In wind (:meth:`_reachable_in_wind`)
+        a longer flight may fit where the direct one does not (a leg that needs
+        an airspeed above the limit, a power curve that is not convex), so a
+        target is left out only when some member of each of u's rounds prices
+        every flight through it above the battery. Bounds need this side: a
+        target a plan may reach is never dropped from a relaxation, and no
+        message calls a target a plan reaches unreachable.
+        """
+        if self.windy:
+            return _frozen(self._reachable_in_wind())
         out = np.empty((self.num_drones, self.num_targets), dtype=bool)
-        if self.windy:  # in some round it may fly, under every member (the exact test:
-            # each member's round trip, not each leg at its worst member)
-            costs, n = self.wind_costs, self.num_targets
-            for u, drone in enumerate(self.drones):
-                depot, ok = n + u, np.zeros(n, dtype=bool)
-                for key in costs.drone_keys(u):
-                    m = costs.member_matrices(int(key))
-                    energy = (costs.hover_rates(int(key))[:, None] * self.hover_s
-                              + m[:, depot, :n] + m[:, :n, depot])
-                    ok |= (energy <= drone.battery).all(axis=0)
-                out[u] = ok
-            return _frozen(out)
         for u, drone in enumerate(self.drones):
             to_depot = self.depot_distance_m[u]
             finite = np.isfinite(to_depot)  # restricted airspace: no path at all
@@ -415,10 +417,80 @@ class Scenario:
             out[u] = finite & (energy <= drone.battery)
         return _frozen(out)
 
+    def _reachable_in_wind(self) -> NDArray[np.bool_]:
+        """:attr:`reachable` in wind, round class by round class of each drone.
+
+        Under one member j the cheapest flight through i costs at least
+        out_j(i) + back_j(i): the shortest paths depot -> i and i -> depot in
+        member j's directed leg energies, every stop on the way paying its
+        hover (a flight through i splits into those two walks). When that
+        exceeds the battery for some member of a round, no flight through i
+        fits in that round. Where the direct flight fits under every member,
+        that flight is the proof of the other side; only the targets in
+        between need the shortest paths, and only when some member's direct
+        flight fails (with a metric, as in uniform wind with the linear
+        model, the direct flight is each member's cheapest: nothing is left
+        to prove).
+        """
+        costs, n = self.wind_costs, self.num_targets
+        out = np.zeros((self.num_drones, n), dtype=bool)
+        for u, drone in enumerate(self.drones):
+            depot = n + u
+            limit = drone.battery * (1 + 1e-9)
+            for key in costs.drone_keys(u):
+                members = costs.member_matrices(int(key))
+                hover = costs.hover_rates(int(key))[:, None] * self.hover_s  # (J, n)
+                direct = hover + members[:, depot, :n] + members[:, :n, depot]
+                direct[costs.grounded(int(key))] = np.inf
+                fits = (direct <= drone.battery).all(axis=0)
+                unsure = ~fits & ~out[u]
+                for j in np.flatnonzero((direct[:, unsure] > limit).any(axis=1)):
+                    if not unsure.any():
+                        break
+                    stops = np.append(np.flatnonzero(unsure | fits | out[u]), depot)
+                    low = cheapest_through(members[j], hover[j], stops)
+                    unsure[stops[:-1][low > limit]] = False
+                out[u] |= fits | unsure
+        return out
+
     @cached_property
     def unreachable_targets(self) -> NDArray[np.intp]:
         """Indices of targets no drone can visit and return from in one flight."""
         return _frozen(np.flatnonzero(~self.reachable.any(axis=0)))
+
+
+def cheapest_through(legs: NDArray[np.float64], hover: NDArray[np.float64],
+                     stops: NDArray[np.intp]) -> NDArray[np.float64]:
+    """For each target in ``stops[:-1]``, a lower bound on the energy of any
+    flight from the depot ``stops[-1]`` through it and back, over the stops
+    ``stops`` only: the shortest directed walk depot -> i plus i -> depot,
+    each stop paying ``hover`` (per target, by target index) once per walk.
+
+    ``legs``: directed leg energies over all nodes (inf: cannot be flown).
+    Dijkstra on the dense graph, O(len(stops)^2).
+    """
+    sub = legs[np.ix_(stops, stops)]
+    pay = np.append(hover[stops[:-1]], 0.0)  # the depot hovers for nothing
+    weights = sub + pay[None, :]  # a -> b, then b's hover
+    out_walk = _dense_dijkstra(weights, len(stops) - 1)
+    back_walk = _dense_dijkstra(np.ascontiguousarray(weights.T), len(stops) - 1)
+    # back_walk counts the hover of every stop after i, out_walk i's own
+    return (out_walk + back_walk)[:-1]
+
+
+def _dense_dijkstra(weights: NDArray[np.float64], source: int) -> NDArray[np.float64]:
+    """Shortest distances from ``source`` along rows of the dense non-negative
+    ``weights`` (inf: no edge); O(S^2) with one vector step per settled node."""
+    dist = np.full(len(weights), np.inf)
+    dist[source] = 0.0
+    done = np.zeros(len(weights), dtype=bool)
+    for _ in range(len(weights)):
+        v = int(np.argmin(np.where(done, np.inf, dist)))
+        if done[v] or not np.isfinite(dist[v]):
+            break
+        done[v] = True
+        np.minimum(dist, dist[v] + weights[v], out=dist)
+    return dist
 
 
 def _frozen(array: NDArray) -> NDArray:

@@ -332,15 +332,19 @@ class WindCosts:
                 f"need {need / 2**30:.1f} GiB of directed leg energies, more than "
                 f"{MAX_WIND_MATRIX_BYTES / 2**30:.0f} GiB (fewer targets, fewer distinct "
                 "by_round winds or drone speeds)")
-        for n in range(scenario.rounds):
-            for member in wind.at(n).members:
-                if all(d.max_airspeed_mps is not None and member.speed_mps > d.max_airspeed_mps
-                       for d in scenario.drones):
-                    where = "wind" if wind.by_round is None else f"wind.by_round[{n}]"
-                    raise ValueError(
-                        f"{where}: {member.speed_mps:g} m/s (round {n + 1}) is faster than "
-                        "every drone can fly against (max_airspeed_mps): none could hold "
-                        "position over a target, let alone come back")
+        grounded = [n for n in range(scenario.rounds)
+                    if all(d.max_airspeed_mps is not None
+                           and max(m.speed_mps for m in wind.at(n).members) > d.max_airspeed_mps
+                           for d in scenario.drones)]
+        if len(grounded) == scenario.rounds:  # a storm in some rounds only grounds those
+            n = grounded[0]
+            where = "wind" if wind.by_round is None else f"wind.by_round[{n}]"
+            fastest = max(m.speed_mps for m in wind.at(n).members)
+            raise ValueError(
+                f"{where}: {fastest:g} m/s (round {n + 1}) is faster than every drone can "
+                "fly against (max_airspeed_mps)" + (" and so is every round's" if
+                                                     scenario.rounds > 1 else "")
+                + ": none could hold position over a target, let alone come back")
 
     @property
     def num_keys(self) -> int:
@@ -412,7 +416,18 @@ class WindCosts:
             per_member = self._member_matrices[key][:, nodes[:-1], nodes[1:]].sum(axis=1)
         else:
             per_member = self.leg_energy(key, nodes[:-1], nodes[1:]).sum(axis=1)
-        return self.hover_rates(key) * hover + per_member
+        # a wind above the airspeed limit: no hover, no closed flight (some leg of
+        # a closed flight needs an airspeed of at least the wind's speed)
+        return np.where(self.grounded(key), np.inf, self.hover_rates(key) * hover + per_member)
+
+    def grounded(self, key: int) -> NDArray[np.bool_]:
+        """(J,) whether each member of class ``key`` blows faster than the
+        drones' max airspeed: no flight can be flown in it."""
+        spec = self._classes[key]
+        speeds = np.array([m.speed_mps for m in spec.forecast.members])
+        if spec.max_airspeed_mps is None:
+            return np.zeros(len(speeds), dtype=bool)
+        return speeds > spec.max_airspeed_mps
 
     # -- what solvers plan with --------------------------------------------
 

@@ -55,6 +55,14 @@ def greedy_selection(scenario: Scenario, candidates: CandidateSet,
     )
     start = np.concatenate([c.start for c in per_drone])
     end = np.concatenate([c.end for c in per_drone])
+    # by-round wind: a window only in the rounds it fits (DroneCandidates.rounds)
+    fit_rounds = None
+    if any(c.rounds is not None for c in per_drone):
+        fit_rounds = np.concatenate([c.rounds if c.rounds is not None
+                                     else np.ones((len(c), n_rounds), dtype=bool)
+                                     for c in per_drone])
+        # fit_later[c, n]: the window fits in round n + 1 or a later one
+        fit_later = np.logical_or.accumulate(fit_rounds[:, ::-1], axis=1)[:, ::-1]
     value_left = np.append(scenario.values, 0.0)  # 0 once visited (the set V)
     # A mission in progress: drone u flies rounds first_u..last_u only (the
     # greedy starts it at first_u), and a flight in round n inspects only the
@@ -83,9 +91,23 @@ def greedy_selection(scenario: Scenario, candidates: CandidateSet,
         round_weight = np.where(rounds_used < last,
                                 weights[np.minimum(rounds_used, n_rounds - 1)], 0.0)
         score = np.where(gain > tiny, round_weight[drone_of] * gain, 0.0)
+        if fit_rounds is not None:
+            now = np.minimum(rounds_used, n_rounds - 1)[drone_of]
+            score = np.where(fit_rounds[np.arange(len(score)), now], score, 0.0)
         best = int(np.argmax(score))
         if not score[best] > 0:
-            break
+            if fit_rounds is None:
+                break
+            # A round no window with value fits (a storm): the drones that have
+            # such a window in a later round skip it.
+            later = np.minimum(rounds_used + 1, n_rounds - 1)[drone_of]
+            useful = (gain > tiny) & fit_later[np.arange(len(gain)), later] & (
+                rounds_used[drone_of] + 1 < last[drone_of])
+            skip = np.unique(drone_of[useful])
+            if not len(skip):
+                break
+            rounds_used[skip] += 1
+            continue
         u = int(drone_of[best])
         flight = orders[u, start[best] : end[best] + 1]
         if progress:
@@ -180,4 +202,5 @@ def solve_gap(
         scenario, tours, solver="gap",
         status=budget.stop_status() if budget.exhausted() else Status.FEASIBLE,
         runtime_s={**runtime, "solve": t2 - t1, "total": t2 - t0},
-        params={"order": order, "candidates": candidates.size})
+        params={"order": order, "candidates": candidates.size,
+                "candidate_targets": int(candidates.covered(scenario.num_targets).sum())})

@@ -90,6 +90,18 @@ def candidate_flights(candidates: CandidateSet) -> list[list[NDArray[np.intp]]]:
     return [[c.targets(k) for k in range(len(c))] for c in candidates.per_drone]
 
 
+FitRounds = Sequence[NDArray[np.bool_] | None] | None
+"""fit[u][p, n]: drone u's candidate p fits its battery in round n + 1 (by-round
+wind, :attr:`DroneCandidates.rounds`); None (or a None entry): every round."""
+
+
+def candidate_rounds(candidates: CandidateSet | None) -> FitRounds:
+    """The rounds each candidate fits in, when some do not fit in all."""
+    if candidates is None or all(c.rounds is None for c in candidates.per_drone):
+        return None
+    return [c.rounds for c in candidates.per_drone]
+
+
 def objective_scale(scenario: Scenario) -> float:
     """The model maximises W / scale (:attr:`Scenario.objective_scale`), so that
     its largest coefficient is 1 and HiGHS's absolute tolerances mean the same
@@ -113,10 +125,10 @@ _NOT_BUILT: Any = object()
 
 
 def build_model(h: Any, scenario: Scenario, flights: Flights, integral: bool,
-                stop: Any = None) -> CoverageModel | None:
+                stop: Any = None, fit: FitRounds = None) -> CoverageModel | None:
     """Load the model above into the HiGHS instance ``h``; None when ``stop``
     (time or Ctrl-C) ended the load midway (:func:`pass_model`)."""
-    model = model_arrays(scenario, flights)
+    model = model_arrays(scenario, flights, fit)
     n_rounds, n_cand = model.layout.rounds, model.layout.num_candidates
     integer = None
     if integral:
@@ -130,9 +142,10 @@ def build_model(h: Any, scenario: Scenario, flights: Flights, integral: bool,
     return model.layout if loaded else None
 
 
-def model_arrays(scenario: Scenario, flights: Flights) -> ModelArrays:
+def model_arrays(scenario: Scenario, flights: Flights, fit: FitRounds = None) -> ModelArrays:
     """The model of the module docstring over ``flights``, scaled by
-    :func:`objective_scale`."""
+    :func:`objective_scale`; z[u,n,p] fixed to 0 where ``fit`` says p does
+    not fit in round n."""
     n_rounds = scenario.effective_rounds
     n_targets = scenario.num_targets
     sizes = [len(f) for f in flights]
@@ -159,7 +172,9 @@ def model_arrays(scenario: Scenario, flights: Flights) -> ModelArrays:
         sp.hstack([sp.csr_matrix((n_targets, n_rounds * n_cand)),
                    sp.kron(np.ones((1, n_rounds)), sp.identity(n_targets))]),
     ]
-    if n_rounds > 1 and not scenario.in_progress:  # windows may start after round 1
+    if n_rounds > 1 and not scenario.in_progress and fit is None:
+        # (rounds in order; with a mission in progress or by-round fits a
+        # drone may have to skip a round)
         step = sp.diags([-np.ones(n_rounds - 1), np.ones(n_rounds - 1)], [0, 1],
                         shape=(n_rounds - 1, n_rounds))
         blocks.append(sp.hstack([sp.kron(step, drone),
@@ -183,6 +198,10 @@ def model_arrays(scenario: Scenario, flights: Flights) -> ModelArrays:
         upper[: n_rounds * n_cand] = scenario.available[drone_of, :n_rounds].T.ravel()
         known = np.arange(1, n_rounds + 1)[:, None] >= scenario.release[None, :]
         upper[n_rounds * n_cand :] *= known.ravel()
+    if fit is not None:
+        allowed = np.concatenate([np.ones((k, n_rounds), bool) if f is None else f[:, :n_rounds]
+                                  for k, f in zip(sizes, fit, strict=True)])  # (n_cand, N')
+        upper[: n_rounds * n_cand] *= allowed.T.ravel()
     return ModelArrays(layout=layout, cost=cost, upper=upper, matrix=matrix,
                        row_upper=row_upper)
 
@@ -208,11 +227,13 @@ def _start_vector(scenario: Scenario, layout: CoverageModel,
 def candidate_lp_bound(scenario: Scenario, candidates: CandidateSet | None = None,
                        flights: Flights | None = None, time_limit: float | None = None) -> float:
     """The LP relaxation of the model: no plan over these candidates does better."""
+    fit = None
     if flights is None:
-        flights = candidate_flights(candidates or candidate_tours(scenario))
+        candidates = candidates or candidate_tours(scenario)
+        flights, fit = candidate_flights(candidates), candidate_rounds(candidates)
     if scenario.effective_rounds == 0:
         return 0.0
-    model = model_arrays(scenario, flights)
+    model = model_arrays(scenario, flights, fit)
     value = maximise(model.cost, model.matrix, model.row_upper, model.upper,
                      time_limit) * objective_scale(scenario)
     return value * (1 + 1e-7) + 1e-7  # never below the true LP value by round-off
@@ -252,6 +273,7 @@ def solve_opt(
             runtime["order"] = time.perf_counter() - t0
             candidates = candidate_tours(scenario, order, orders)
         flights = candidate_flights(candidates)
+    fit = candidate_rounds(candidates)
     runtime["candidates"] = time.perf_counter() - t0 - runtime.get("order", 0.0)
     algorithm = f"{scenario.weights_label}-opt"
     nonzeros = check_model_size(scenario, flights)
@@ -288,7 +310,8 @@ def solve_opt(
         h = new_highs(budget.left(), quiet=not verbose, seed=seed)
         h.setOptionValue("mip_rel_gap", float(gap))
         h.setOptionValue("mip_abs_gap", 1e-7)
-        layout = build_model(h, scenario, flights, integral=True, stop=budget.exhausted)
+        layout = build_model(h, scenario, flights, integral=True, stop=budget.exhausted,
+                             fit=fit)
         runtime["model"] = time.perf_counter() - t1
     if layout is None:  # the load was stopped (time limit or Ctrl-C): the warm start
         status = budget.stop_status()
@@ -321,7 +344,8 @@ def solve_opt(
     return solver_result(scenario, tours, solver="opt", status=status, bound=bound,
                          runtime_s={**runtime, "solve": t2 - t1, "total": t2 - t0},
                          params={"order": order, "gap": gap,
-                                 "candidates": sum(len(per) for per in flights)},
+                                 "candidates": sum(len(per) for per in flights),
+                                 "candidate_targets": int(coverable.sum())},
                          extras=extras)
 
 

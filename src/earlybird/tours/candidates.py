@@ -145,9 +145,18 @@ class DroneCandidates:
     hover_s: NDArray[np.float64]
     energy: NDArray[np.float64]
     cyclic: bool = False
+    rounds: NDArray[np.bool_] | None = None
+    """(len, N): the rounds each window fits its battery in (by-round wind,
+    each window priced in each round's forecast); None: every round."""
 
     def __len__(self) -> int:
         return len(self.start)
+
+    def fits(self, round_index: int) -> NDArray[np.bool_]:
+        """Which windows fit the battery in round ``round_index + 1``."""
+        if self.rounds is None:
+            return np.ones(len(self), dtype=bool)
+        return self.rounds[:, round_index]
 
     def targets(self, c: int) -> NDArray[np.intp]:
         """Target indices of candidate ``c`` in visiting order."""
@@ -168,6 +177,19 @@ class CandidateSet:
     @property
     def size(self) -> int:
         return sum(len(c) for c in self.per_drone)
+
+    def covered(self, num_targets: int) -> NDArray[np.bool_]:
+        """Which targets some window visits."""
+        out = np.zeros(num_targets, dtype=bool)
+        for c in self.per_drone:
+            positions = c.positions
+            if not len(c) or not len(positions):
+                continue
+            steps = np.zeros(len(positions) + 1, dtype=np.intp)
+            np.add.at(steps, c.start, 1)
+            np.add.at(steps, c.end + 1, -1)
+            out[positions[np.cumsum(steps[:-1]) > 0]] = True
+        return out
 
 
 def window_stats(
@@ -200,35 +222,45 @@ def window_energy(
     start: NDArray[np.intp], end: NDArray[np.intp],
     prefix: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
     wind_prefix: NDArray[np.float64] | None = None,
+    key: int | None = None,
 ) -> NDArray[np.float64]:
     """Energy of the windows [start, end] of ``positions`` flown in that order.
 
     In wind (:attr:`Scenario.windy`) each directed leg costs its energy at
-    the worst member of the worst round the drone may fly
-    (:meth:`WindCosts.drone_matrix`): a window that fits then fits in every
-    round and member, whichever round GaP gives it. ``wind_prefix``:
-    :func:`wind_window_prefix` of ``positions``.
+    the worst member of the forecast class ``key`` (:meth:`WindCosts.matrix`;
+    None: of the worst round the drone may fly, :meth:`WindCosts.drone_matrix`):
+    a window that fits then fits under every member of those rounds.
+    ``wind_prefix``: :func:`wind_window_prefix` of ``positions`` (same ``key``).
     """
     distance, hover = window_stats(scenario, drone, positions, start, end, prefix)
     if not scenario.windy:
         return scenario.energy.tour_energy(distance, hover, scenario.drones[drone])
     costs = scenario.wind_costs
-    matrix = costs.drone_matrix(drone)
+    matrix, rate = _wind_pricing(scenario, drone, key)
     along, blocked = wind_prefix if wind_prefix is not None else wind_window_prefix(
-        scenario, drone, positions)
+        scenario, drone, positions, key)
     depot = scenario.depot_node(drone)
     inside = np.where(blocked[end] > blocked[start], np.inf, along[end] - along[start])
     legs = matrix[depot, positions[start]] + inside + matrix[positions[end], depot]
-    return costs.drone_hover_rate(drone) * hover + legs
+    return rate * hover + legs
 
 
-def wind_window_prefix(scenario: Scenario, drone: int, positions: NDArray[np.intp]
-                       ) -> NDArray[np.float64]:
+def _wind_pricing(scenario: Scenario, drone: int, key: int | None
+                  ) -> tuple[NDArray[np.float64], float]:
+    """(leg energies, hover rate) a window of ``drone`` is priced with in wind."""
+    costs = scenario.wind_costs
+    if key is None:
+        return costs.drone_matrix(drone), costs.drone_hover_rate(drone)
+    return costs.matrix(key), costs.hover_rate(key)
+
+
+def wind_window_prefix(scenario: Scenario, drone: int, positions: NDArray[np.intp],
+                       key: int | None = None) -> NDArray[np.float64]:
     """(2, m) prefix sums along ``positions`` (wind): of the flyable legs'
     directed energies, and of the legs that cannot be flown (an airspeed
     above the drone's limit), so that such a leg blocks only the windows
     that contain it (an inf in one sum would poison every later difference)."""
-    matrix = scenario.wind_costs.drone_matrix(drone)
+    matrix, _ = _wind_pricing(scenario, drone, key)
     legs = matrix[positions[:-1], positions[1:]]
     bad = ~np.isfinite(legs)
     return np.vstack([np.concatenate(([0.0], np.cumsum(np.where(bad, 0.0, legs)))),
@@ -236,15 +268,16 @@ def wind_window_prefix(scenario: Scenario, drone: int, positions: NDArray[np.int
 
 
 def longest_windows(scenario: Scenario, drone: int, order: NDArray[np.intp],
-                    cyclic: bool = False) -> NDArray[np.intp]:
-    """For each start i, the last end j with window [i, j] within battery (i-1: none).
+                    cyclic: bool = False, key: int | None = None) -> NDArray[np.intp]:
+    """For each start i, the last end j with window [i, j] within battery (i-1: none),
+    in wind priced in forecast class ``key`` (:func:`window_energy`).
 
     Bisection over all starts at once: O(m log m) energy evaluations.
     """
     m = len(order)
     positions = np.concatenate([order, order]) if cyclic else order
     prefix = window_prefix(scenario, positions)
-    wind = wind_window_prefix(scenario, drone, positions) if scenario.windy else None
+    wind = wind_window_prefix(scenario, drone, positions, key) if scenario.windy else None
     spec = scenario.drones[drone]
     starts = np.arange(m)
     lo = starts - 1  # largest end known feasible (i - 1: the empty window)
@@ -256,7 +289,7 @@ def longest_windows(scenario: Scenario, drone: int, order: NDArray[np.intp],
         mid = (lo + hi) // 2
         idx = np.flatnonzero(open_)
         fits = window_energy(scenario, drone, positions, starts[idx], mid[idx], prefix,
-                             wind) <= spec.battery
+                             wind, key) <= spec.battery
         lo[idx] = np.where(fits, mid[idx], lo[idx])
         hi[idx] = np.where(fits, hi[idx], mid[idx])
 
@@ -267,7 +300,11 @@ def maximal_subtours(scenario: Scenario, drone: int, order: NDArray[np.intp],
 
     A window [i, j*(i)] is maximal unless the window of start i-1 contains
     it, that is unless j*(i) <= j*(i-1) (cyclically, start 0 follows start
-    m-1). Windows are sorted by start.
+    m-1). Windows are sorted by start. When the drone's rounds have
+    different forecasts (``wind.by_round``), the windows maximal in each
+    round's forecast, each marked with the rounds it fits in
+    (:attr:`DroneCandidates.rounds`): pricing every window at the worst
+    round would give calm rounds the storm's short flights.
     """
     order = np.asarray(order, dtype=np.intp)
     m = len(order)
@@ -276,7 +313,37 @@ def maximal_subtours(scenario: Scenario, drone: int, order: NDArray[np.intp],
         return DroneCandidates(order=order, start=empty, end=empty.copy(),
                                distance_m=np.zeros(0), hover_s=np.zeros(0),
                                energy=np.zeros(0), cyclic=cyclic)
-    last = longest_windows(scenario, drone, order, cyclic)
+    positions = np.concatenate([order, order]) if cyclic else order
+    keys = scenario.wind_costs.drone_keys(drone) if scenario.windy else np.zeros(0, np.int64)
+    if len(keys) <= 1:
+        start, end = _maximal(scenario, drone, order, cyclic, None)
+        distance, hover = window_stats(scenario, drone, positions, start, end)
+        energy = window_energy(scenario, drone, positions, start, end)
+        return DroneCandidates(order=order, start=start, end=end, distance_m=distance,
+                               hover_s=hover, energy=energy, cyclic=cyclic)
+    pairs = np.unique(np.concatenate([np.column_stack(_maximal(scenario, drone, order, cyclic,
+                                                               int(k))) for k in keys]), axis=0)
+    start, end = pairs[:, 0].copy(), pairs[:, 1].copy()
+    distance, hover = window_stats(scenario, drone, positions, start, end)
+    battery = scenario.drones[drone].battery
+    energies = np.array([window_energy(scenario, drone, positions, start, end, key=int(k))
+                         for k in keys])  # (K, windows)
+    fits = energies <= battery
+    column = {int(k): j for j, k in enumerate(keys)}
+    rounds = np.zeros((len(start), scenario.rounds), dtype=bool)
+    for n, k in enumerate(scenario.wind_costs.keys[drone]):
+        if int(k) in column:  # a round the drone may fly in
+            rounds[:, n] = fits[column[int(k)]]
+    energy = np.where(fits, energies, np.inf).min(axis=0)
+    return DroneCandidates(order=order, start=start, end=end, distance_m=distance,
+                           hover_s=hover, energy=energy, cyclic=cyclic, rounds=rounds)
+
+
+def _maximal(scenario: Scenario, drone: int, order: NDArray[np.intp], cyclic: bool,
+             key: int | None) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """(start, end) of the maximal windows of ``order`` priced in class ``key``."""
+    m = len(order)
+    last = longest_windows(scenario, drone, order, cyclic, key)
     starts = np.arange(m)
     if cyclic:
         previous = np.concatenate(([last[-1] - m], last[:-1]))
@@ -287,12 +354,7 @@ def maximal_subtours(scenario: Scenario, drone: int, order: NDArray[np.intp],
     if full.any():  # the whole order fits: one window, not m rotations of it
         keep = starts == np.flatnonzero(full)[0]
         last = np.where(keep, starts + m - 1, last)
-    start, end = starts[keep], last[keep]
-    positions = np.concatenate([order, order]) if cyclic else order
-    distance, hover = window_stats(scenario, drone, positions, start, end)
-    energy = window_energy(scenario, drone, positions, start, end)
-    return DroneCandidates(order=order, start=start, end=end, distance_m=distance,
-                           hover_s=hover, energy=energy, cyclic=cyclic)
+    return starts[keep], last[keep]
 
 
 def candidate_tours(
