@@ -50,7 +50,16 @@ def _linear_power(a_w, b_j_per_m):
 def test_the_real_px4_sample_parses_and_holds_no_flight():
     log = read_log(LOGS / "sample_log_small.ulg")
     assert log.kind == "ulog" and log.power_w is not None and log.wind is not None
-    assert np.isfinite(log.xy).any() and 0 < np.nanmean(log.power_w) < 50  # 23 V, < 1 A
+    assert np.isfinite(log.xy).any()
+    # two packs, 30000 mAh at 23.4 V and 6000 mAh at 49.7 V: both count, and it says so
+    from pyulog import ULog
+
+    packs = [d.data for d in ULog(str(LOGS / "sample_log_small.ulg"), ["battery_status"]).data_list]
+    assert len(packs) == 2
+    mean_w = sum(float(np.mean(d["voltage_v"] * d["current_a"])) for d in packs)
+    assert np.nanmean(log.power_w) == pytest.approx(mean_w, rel=0.25)
+    assert log.battery_wh == pytest.approx(30 * 23.4 + 6 * 49.7, rel=0.01)
+    assert any("2 batteries" in n for n in log.notes)
     from earlybird.operations.calibrate import calibrate
 
     with pytest.raises(InputError, match="sample_log_small.ulg: no flight in this log"):
@@ -189,7 +198,7 @@ def test_events_from_logs_of_a_round_replan_from_them(tmp_path, capsys):
     assert main(["events", str(scn), str(pln), "--round", "1", "--from-log",
                  *(str(tmp_path / f"u{u}.tlog") for u in (1, 2, 3)),
                  "--drone", f"u2={tmp_path / 'u2.tlog'}", "--drone",
-                 f"u3={tmp_path / 'u3.tlog'}", "-o", str(out)]) == 0
+                 f"u3={tmp_path / 'u3.tlog'}", "--energy-units", "Wh", "-o", str(out)]) == 0
     doc = json.loads(out.read_text())
     flown = {e["drone"]: e for e in doc["events"] if e["type"] == "flown"}
     ids = lambda f: [s.targets[i].id for i in f]  # noqa: E731
@@ -198,6 +207,12 @@ def test_events_from_logs_of_a_round_replan_from_them(tmp_path, capsys):
     assert flown["u3"]["inspected"] == ids(flights[2][:3])
     assert [e["drone"] for e in doc["events"] if e["type"] == "drone_lost"] == ["u3"]
     assert flown["u1"]["energy_used"] > 0 and len(flown["u1"]["track"]) > 5
+    # a linear model's units are the user's: without --energy-units no energy, and a note
+    assert main(["events", str(scn), str(pln), "--round", "1", "--from-log",
+                 str(tmp_path / "u1.tlog"), "-o", str(tmp_path / "bare.json")]) == 0
+    assert "energy_used and battery left out" in capsys.readouterr().err
+    bare = json.loads((tmp_path / "bare.json").read_text())["events"]
+    assert all("energy_used" not in e and e["type"] != "battery" for e in bare)
     track = np.array(flown["u1"]["track"])
     assert np.hypot(*(track[0] - s.depot_xy[0])) < 1.0  # placed at the depot
     done = replan(read_scenario(scn), plan, events_from_dict(doc), seed=0)
@@ -255,7 +270,7 @@ def test_the_wind_the_logs_measured_becomes_the_forecast_of_the_rounds_left(tmp_
     assert main(["events", str(scn), str(pln), "--round", "1", "--from-log",
                  str(tmp_path / "calm.tlog"), "--wind-from-logs", "-o", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "no log estimates the wind in the air" in err
+    assert err.count("\n") == 1 and "less than 30 s of wind estimates in the air" in err
 
 
 def test_events_from_logs_refuse_what_they_cannot_place(tmp_path, capsys):
@@ -281,7 +296,8 @@ def test_events_from_logs_refuse_what_they_cannot_place(tmp_path, capsys):
     assert "--round: must be in [1, 2], got 9" in capsys.readouterr().err
 
 
-def _write_dataflash(path, t, xy, v, power, armed, wind=(0.0, 0.0), sysid=1, volts=22.2):
+def _write_dataflash(path, t, xy, v, power, armed, wind=(0.0, 0.0), sysid=1, volts=22.2,
+                     no_current=()):
     """An ArduPilot DataFlash log as the autopilot writes one: FMT messages
     describing BAT, XKF1, XKF2, ARM and PARM, then the samples (0xA3 0x95
     and the type before each message)."""
@@ -308,7 +324,7 @@ def _write_dataflash(path, t, xy, v, power, armed, wind=(0.0, 0.0), sysid=1, vol
         if armed[k] != state:
             state = armed[k]
             out += bytes([0xA3, 0x95, 133]) + struct.pack("<QB", us, int(state))
-        amps = power[k] / volts
+        amps = power[k] / volts if k not in no_current else float("nan")
         out += bytes([0xA3, 0x95, 130]) + struct.pack(
             "<QBffffff", us, 0, volts, volts, amps, used[k] / 3.6 / volts, used[k] / 3600, 25)
         out += bytes([0xA3, 0x95, 131]) + struct.pack(
@@ -333,3 +349,181 @@ def test_calibrate_reads_ardupilot_dataflash_logs(tmp_path):
     (tmp_path / "bad.bin").write_bytes(b"\x00\x01" * 50)
     with pytest.raises(InputError, match="bad.bin: not an ArduPilot DataFlash log"):
         read_log(tmp_path / "bad.bin")
+
+
+def _air_linear_power(a_w, b_j_per_m, wind):
+    """Hover at a_w; moving, b joules per metre through the air (formats.md's
+    linear model in wind)."""
+    wind = np.asarray(wind, dtype=float)
+    return lambda v: np.where(np.hypot(*v.T) < 1, a_w, b_j_per_m * np.hypot(*(v - wind).T))
+
+
+def test_in_wind_calibrate_fits_per_metre_through_the_air(tmp_path):
+    # a 5 m/s wind logged (WIND messages): the spec's linear model in wind charges
+    # distance_cost per air metre, so that is what the fit must return
+    wind = (3.0, 4.0)
+    t, xy, v, p, air = _survey(7, 20, _air_linear_power(200.0, 20.0, wind))
+    write_tlog(tmp_path / "w.tlog", t, xy, v, power_w=p, armed=air, wind=np.array(wind))
+    from earlybird.operations.calibrate import calibrate, report
+
+    cal = calibrate([read_log(tmp_path / "w.tlog")])
+    assert cal.distance_basis == "air"
+    assert cal.linear["distance_cost"] == pytest.approx(20.0 / 3600, rel=0.01)
+    assert cal.fit["linear"]["r2"] > 0.99
+    assert all(abs(row["linear_error_pct"]) < 2 for row in cal.validation)
+    # hover and forward flight are there: a rotary-wing profile, not "no hover"
+    assert cal.rotary_wing is not None
+    assert "through the air" in report(cal)
+    # the same flight with no wind in the log: per ground metre, and said so
+    write_tlog(tmp_path / "g.tlog", t, xy, v, power_w=p, armed=air)
+    blind = calibrate([read_log(tmp_path / "g.tlog")])
+    assert blind.distance_basis == "ground"
+    assert any("no wind estimate" in n for n in blind.notes)
+
+
+def test_missing_current_samples_are_skipped_not_counted_as_zero(tmp_path):
+    # BAT.Curr NaN in every third sample: the energy is read between the others
+    a_w, b = 200.0, 30.0
+    t, xy, v, p, air = _survey(8, 12, _linear_power(a_w, b))
+    _write_dataflash(tmp_path / "f.bin", t, xy, v, p, air, no_current=set(range(0, len(t), 3)))
+    log = read_log(tmp_path / "f.bin")
+    true_wh = float(np.sum(np.diff(t) * 0.5 * (p[1:] + p[:-1]))) / 3600
+    assert log.used_wh[-1] == pytest.approx(true_wh, rel=0.01)
+    assert any("BAT.Curr" in n and "33 %" in n for n in log.notes)
+    from earlybird.operations.calibrate import calibrate
+
+    cal = calibrate([log])
+    assert cal.linear["hover_cost"] == pytest.approx(a_w / 3600, rel=0.05)
+    assert any("BAT.Curr" in n for n in cal.notes)
+
+
+def _round_setup(tmp_path):
+    from earlybird.io.formats import write_plan, write_scenario
+    from earlybird.model.generate import generate_scenario
+    from earlybird.solvers import solve
+
+    s = generate_scenario("fig1", seed=3, targets=30, drones=2, rounds=3)
+    result = solve(s, "gap")
+    write_scenario(s, tmp_path / "s.json")
+    write_plan(result, s, tmp_path / "p.json")
+    base = ["events", str(tmp_path / "s.json"), str(tmp_path / "p.json"), "--round", "1",
+            "-o", str(tmp_path / "e.json")]
+    return s, result.plan, base
+
+
+def test_a_wind_from_logs_needs_airborne_estimates(tmp_path, capsys):
+    # a ground test: armed, carried about for 40 s, the estimator's wind all zeros
+    s, plan, base = _round_setup(tmp_path)
+    t = np.arange(0, 40, 0.2)
+    v = np.tile([0.6, 0.0], (len(t), 1))
+    xy = np.cumsum(v * 0.2, axis=0)
+    write_tlog(tmp_path / "g.tlog", t, xy, v, power_w=np.full(len(t), 5.0), wind=(0.0, 0.0))
+    assert main([*base, "--from-log", str(tmp_path / "g.tlog"), "--wind-from-logs"]) == 2
+    assert "less than 30 s of wind estimates" in capsys.readouterr().err
+
+
+def test_a_log_is_anchored_at_its_home_not_its_first_sample(tmp_path, capsys):
+    # the log starts 40 m east of home (the estimator's origin is not home) and
+    # ends at home: not lost
+    s, plan, base = _round_setup(tmp_path)
+    flight = list(plan.tours[0][0])
+    t, xy, v, p, air = _fly(s, 0, flight)
+    shift = np.array([40.0, 0.0])
+    write_tlog(tmp_path / "h.tlog", t[20:], xy[20:] + shift, v[20:], power_w=p[20:],
+               armed=air[20:], home=shift)
+    assert main([*base, "--from-log", str(tmp_path / "h.tlog")]) == 0
+    events = json.loads((tmp_path / "e.json").read_text())["events"]
+    assert not any(e["type"] == "drone_lost" for e in events)
+    # placed by its first sample instead, it would end 40 m and more from the depot
+    from earlybird.io.flightlogs import read_log
+
+    assert read_log(tmp_path / "h.tlog").home_xy == pytest.approx(shift)
+
+
+def test_a_log_far_outside_the_scenario_is_refused(tmp_path, capsys):
+    s, plan, base = _round_setup(tmp_path)
+    t, xy, v, p, air = _fly(s, 0, list(plan.tours[0][0]))
+    write_tlog(tmp_path / "far.tlog", t, xy + np.array([3e6, 0.0]), v, power_w=p, armed=air,
+               home=(0.0, 0.0))
+    assert main([*base, "--from-log", str(tmp_path / "far.tlog")]) == 2
+    assert "km outside the scenario's targets and depots" in capsys.readouterr().err
+
+
+def test_log_cases_that_were_silent(tmp_path, capsys):
+    s, plan, base = _round_setup(tmp_path)
+    t, xy, v, p, air = _fly(s, 0, list(plan.tours[0][0]))
+    write_tlog(tmp_path / "a.tlog", t, xy, v, power_w=p, armed=air, system_id=1)
+    # the same log twice
+    assert main([*base, "--from-log", str(tmp_path / "a.tlog"), str(tmp_path / "a.tlog"),
+                 "--drone", f"u2={tmp_path / 'a.tlog'}"]) == 2
+    err = capsys.readouterr().err
+    assert "has two logs" in err or "the same flight as" in err
+    import shutil
+
+    shutil.copy(tmp_path / "a.tlog", tmp_path / "copy.tlog")
+    from earlybird.operations.calibrate import calibrate
+    from earlybird.io.flightlogs import read_log
+
+    with pytest.raises(InputError, match="the same flight as"):
+        calibrate([read_log(tmp_path / "a.tlog"), read_log(tmp_path / "copy.tlog")])
+    # two vehicles' telemetry in one file
+    write_tlog(tmp_path / "b.tlog", t, xy, v, power_w=p, armed=air, system_id=2)
+    (tmp_path / "ab.tlog").write_bytes((tmp_path / "a.tlog").read_bytes()
+                                       + (tmp_path / "b.tlog").read_bytes())
+    with pytest.raises(InputError, match="holds 2 vehicles"):
+        read_log(tmp_path / "ab.tlog")
+    # a clock that runs backwards (a log spliced after itself)
+    write_tlog(tmp_path / "later.tlog", t, xy, v, power_w=p, armed=air,
+               start_us=1_700_000_000_000_000 + int(5e8))
+    (tmp_path / "spliced.tlog").write_bytes((tmp_path / "later.tlog").read_bytes()
+                                            + (tmp_path / "a.tlog").read_bytes())
+    with pytest.raises(InputError, match="clock runs backwards"):
+        read_log(tmp_path / "spliced.tlog")
+    # a log that never left the ground: nothing inspected, not lost, and said so
+    still = np.zeros_like(xy)
+    write_tlog(tmp_path / "ground.tlog", t, still, still, power_w=p,
+               armed=np.zeros(len(t), dtype=bool))
+    assert main([*base, "--from-log", str(tmp_path / "ground.tlog")]) == 0
+    assert "never left the ground" in capsys.readouterr().err
+    events = json.loads((tmp_path / "e.json").read_text())["events"]
+    assert [e["type"] for e in events] == ["flown"] and events[0]["inspected"] == []
+    # u2's flight given as u1's: it inspected none of u1's targets, and that is said
+    t2, xy2, v2, p2, air2 = _fly(s, 1, list(plan.tours[1][0]))
+    write_tlog(tmp_path / "u2.tlog", t2, xy2 + (np.asarray(s.drones[1].depot)
+                                               - np.asarray(s.drones[0].depot)), v2,
+               power_w=p2, armed=air2)
+    assert main([*base, "--from-log", str(tmp_path / "u2.tlog"), "--drone",
+                 f"u1={tmp_path / 'u2.tlog'}"]) == 0
+    assert "came within 10 m of none of its" in capsys.readouterr().err
+    # logs of two vehicles in one calibration: said
+    a_w, b = 200.0, 30.0
+    for k, sysid in ((0, 1), (1, 3)):
+        tt, xx, vv, pp, aa = _survey(k, 6, _linear_power(a_w, b))
+        write_tlog(tmp_path / f"c{k}.tlog", tt, xx, vv, power_w=pp, armed=aa, system_id=sysid)
+    cal = calibrate([read_log(tmp_path / "c0.tlog"), read_log(tmp_path / "c1.tlog")])
+    assert any("come from 2 vehicles" in n for n in cal.notes)
+
+
+def test_calibrate_bounds_its_window_before_any_work(tmp_path, capsys):
+    t, xy, v, p, air = _survey(2, 4, _linear_power(150.0, 20.0))
+    write_tlog(tmp_path / "w.tlog", t, xy, v, power_w=p, armed=air)
+    for window in ("1e-4", "1e-6"):
+        assert main(["calibrate", str(tmp_path / "w.tlog"), "--window", window]) == 2
+        err = capsys.readouterr().err
+        assert "--window: " in err and "shorter than two of the logs' samples" in err
+    assert main(["calibrate", str(tmp_path / "w.tlog"), "--window", "600"]) == 2
+    assert "fewer than 3 windows" in capsys.readouterr().err
+    from earlybird.io.flightlogs import read_log
+    from earlybird.operations.calibrate import calibrate
+
+    with pytest.raises(InputError, match="window_s: "):
+        calibrate([read_log(tmp_path / "w.tlog")], window_s=float("nan"))
+
+
+def test_a_folder_or_a_file_of_zeros_is_one_line(tmp_path, capsys):
+    (tmp_path / "adir.tlog").mkdir()
+    assert main(["calibrate", str(tmp_path / "adir.tlog")]) == 2
+    assert "adir.tlog: a folder, not a flight log" in capsys.readouterr().err
+    (tmp_path / "zeros.tlog").write_bytes(bytes(2_000_000))
+    assert main(["calibrate", str(tmp_path / "zeros.tlog")]) == 2
+    assert "zeros.tlog: no MAVLink frame" in capsys.readouterr().err

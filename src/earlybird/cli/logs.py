@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from typing import Any
 
@@ -55,8 +56,10 @@ def add_commands(sub: Any) -> None:
     ev.add_argument("--home-radius", type=float, default=25.0, metavar="M",
                     help="a log that ends farther than this from the drone's depot is a lost "
                          "drone (default 25)")
-    ev.add_argument("--energy-units", choices=["Wh", "J", "kJ"], default="Wh",
-                    help="units of energy_used and battery (the scenario's; default Wh)")
+    ev.add_argument("--energy-units", choices=["Wh", "J", "kJ"], default=None,
+                    help="the scenario's energy units, for energy_used and battery (default: "
+                         "Wh for a rotary-wing model; a linear model's units are unknown, and "
+                         "without this those two are left out)")
     ev.add_argument("--wind-from-logs", action="store_true",
                     help="add a wind event: the wind the logs measured in the air becomes the "
                          "forecast of the rounds left")
@@ -81,7 +84,10 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
                      option="--plot", image=True)
     frame = airframe_from(vars(args))
     logs = [read_log(path) for path in args.logs]
-    cal = calibrate(logs, window_s=args.window, airframe=frame)
+    try:
+        cal = calibrate(logs, window_s=args.window, airframe=frame)
+    except InputError as exc:  # the library names fields; here they are flags
+        raise InputError(_as_flag(str(exc))) from None
     data = cal.to_dict(args.units)
     data["seconds"] = round(time.perf_counter() - started, 3)
     if args.output:
@@ -118,10 +124,16 @@ def _cmd_events(args: argparse.Namespace) -> int:
         raise InputError(f"--drone: {sorted(unknown)[0]!r} is not one of the --from-log logs")
     if args.wind_error_mps and not args.wind_from_logs:
         raise InputError("--wind-error-mps: needs --wind-from-logs (the wind it spreads)")
-    doc, measured = round_events(scenario, plan, args.logs, args.round_, named=named,
-                                 inspect_radius=args.inspect_radius,
-                                 home_radius=args.home_radius, energy_units=args.energy_units,
-                                 wind=args.wind_from_logs, wind_error_mps=args.wind_error_mps)
+    try:
+        found = round_events(scenario, plan, args.logs, args.round_, named=named,
+                             inspect_radius=args.inspect_radius, home_radius=args.home_radius,
+                             energy_units=args.energy_units, wind=args.wind_from_logs,
+                             wind_error_mps=args.wind_error_mps)
+    except InputError as exc:  # the library names fields; here they are flags
+        raise InputError(_as_flag(str(exc))) from None
+    doc, measured = found.events, found.measured
+    for note in found.notes:
+        print(f"earlybird: note: {note}", file=sys.stderr)
     write_json(doc, args.output)
     kinds: dict[str, int] = {}
     for event in doc["events"]:
@@ -133,6 +145,17 @@ def _cmd_events(args: argparse.Namespace) -> int:
                                               if args.wind_from_logs else
                                               " (--wind-from-logs plans the rounds left in it)"))
     return 0
+
+
+_FLAGS = {"round": "--round", "drone": "--drone", "inspect_radius": "--inspect-radius",
+          "home_radius": "--home-radius", "energy_units": "--energy-units",
+          "window_s": "--window"}
+
+
+def _as_flag(message: str) -> str:
+    """A library message that starts with a field name, with the flag's name instead."""
+    field, sep, rest = message.partition(": ")
+    return f"{_FLAGS[field]}: {rest}" if sep and field in _FLAGS else message
 
 
 COMMANDS = {"calibrate": _cmd_calibrate, "events": _cmd_events}

@@ -25,6 +25,7 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -62,7 +63,10 @@ class FlightLog:
     """(n, 2) lon/lat where the log has a global position."""
     system_id: int | None = None
     battery_wh: float | None = None
-    """The battery's capacity where the log states it (Wh)."""
+    """The battery's capacity where the log states it (Wh; the batteries'
+    together when it has several)."""
+    home_xy: NDArray[np.float64] | None = None
+    """(2,) the home position the autopilot recorded, in the local frame of ``xy``."""
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -78,6 +82,23 @@ class FlightLog:
         return np.concatenate(([0.0], np.cumsum(steps)))
 
 
+def distinct_logs(logs: list[FlightLog] | tuple[FlightLog, ...] | Any) -> None:
+    """Refuse one flight's log given twice (it would count as two flights):
+    the same clock, the same first and last positions, the same energy."""
+    seen: dict[Any, str] = {}
+    for log in logs:
+        finite = np.flatnonzero(np.isfinite(log.xy[:, 0]))
+        ends = tuple(np.round(log.xy[finite[[0, -1]]], 3).ravel()) if len(finite) else ()
+        used = (log.used_wh if log.power_w is not None or log.energy_wh is not None
+                else np.zeros(0))
+        key = (log.kind, len(log.t), round(float(log.t[-1]), 6) if len(log.t) else 0.0, ends,
+               round(float(used[-1]), 9) if len(used) else None)
+        if key in seen:
+            raise InputError(f"{log.source}: the same flight as {seen[key]} (a log given "
+                             "twice?)")
+        seen[key] = log.source
+
+
 def read_log(path: str | os.PathLike[str], *, need_battery: bool = True,
              need_position: bool = True) -> FlightLog:
     """Read a ``.ulg`` or ``.tlog`` flight log.
@@ -89,6 +110,8 @@ def read_log(path: str | os.PathLike[str], *, need_battery: bool = True,
         what a use needs and the log lacks (battery, position).
     """
     source = str(path)
+    if Path(path).is_dir():
+        raise InputError(f"{source}: a folder, not a flight log")
     if not Path(path).is_file():
         raise InputError(f"{source}: no such file")
     kind = LOG_SUFFIXES.get(Path(path).suffix.lower())
@@ -123,13 +146,14 @@ def _read_ulog(path: Any, source: str) -> FlightLog:
     from pyulog import ULog
 
     names = ["battery_status", "vehicle_local_position", "vehicle_global_position",
-             "wind_estimate", "wind", "vehicle_land_detected", "vehicle_status"]
+             "wind_estimate", "wind", "vehicle_land_detected", "vehicle_status",
+             "home_position"]
     ulog = ULog(str(path), names, disable_str_exceptions=True)
     start = ulog.start_timestamp
 
-    def topic(name: str) -> dict[str, NDArray[Any]] | None:
+    def topic(name: str, instance: int = 0) -> dict[str, NDArray[Any]] | None:
         for d in ulog.data_list:
-            if d.name == name and d.multi_id == 0:
+            if d.name == name and d.multi_id == instance:
                 return d.data
         return None
 
@@ -147,20 +171,32 @@ def _read_ulog(path: Any, source: str) -> FlightLog:
         out.xy = np.column_stack([_at(t, tl, local["y"]), _at(t, tl, local["x"])])  # NED
         out.velocity = np.column_stack([_at(t, tl, local["vy"]), _at(t, tl, local["vx"])])
         out.altitude = _at(t, tl, -(local["z"] - local["z"][0]))
-    if battery is not None:
-        tb = secs(battery)
-        volts = battery["voltage_v"].astype(float)
-        amps = battery["current_a"].astype(float)
-        if np.all(amps < 0):  # -1: not measured
-            amps = np.full_like(volts, np.nan)
-        if np.isfinite(amps).any():
-            out.power_w = _at(t, tb, volts * amps)
-        mah = battery.get("discharged_mah")
+    packs = [d.data for d in ulog.data_list if d.name == "battery_status" and len(
+        d.data["timestamp"]) and np.nanmax(d.data["voltage_v"].astype(float), initial=0) > 0]
+    if len(packs) > 1:  # batteries in parallel: their power, counters and capacity add up
+        out.notes.append(f"{len(packs)} batteries (battery_status instances 0-{len(packs) - 1}): "
+                         "their power, energy used and capacity are added")
+    for k, pack in enumerate(packs):
+        part = _empty(source, "ulog", t)
+        tb = secs(pack)
+        volts = pack["voltage_v"].astype(float)
+        amps = pack["current_a"].astype(float)
+        amps = np.where(amps < 0, np.nan, amps)  # -1: not measured
+        _battery_power(part, t, tb, volts, amps, f"battery_status[{k}].current_a")
+        mah = pack.get("discharged_mah")
         if mah is not None and np.any(mah > 0):
-            out.energy_wh = _at(t, tb, (mah - mah[0]) * np.nanmean(volts) / 1000.0)
-        cap = battery.get("capacity")
+            part.energy_wh = _at(t, tb, (mah - mah[0]) * np.nanmean(volts) / 1000.0)
+        cap = pack.get("capacity")
         if cap is not None and np.nanmax(cap) > 0:
-            out.battery_wh = float(np.nanmax(cap)) * float(np.nanmean(volts)) / 1000.0
+            part.battery_wh = float(np.nanmax(cap)) * float(np.nanmean(volts)) / 1000.0
+        out.notes += part.notes
+        for name in ("power_w", "energy_wh", "battery_wh"):
+            mine, theirs = getattr(out, name), getattr(part, name)
+            if theirs is not None:
+                setattr(out, name, theirs if mine is None else mine + theirs)
+    home = topic("home_position")
+    if home is not None and len(home["timestamp"]):
+        out.home_xy = np.array([float(home["y"][-1]), float(home["x"][-1])])  # NED
     wind = topic("wind_estimate") or topic("wind")
     if wind is not None and len(wind["timestamp"]):
         tw = secs(wind)
@@ -182,11 +218,20 @@ def _read_ulog(path: Any, source: str) -> FlightLog:
 
 def _read_tlog(path: Any, source: str) -> FlightLog:
     kinds = ["SYS_STATUS", "BATTERY_STATUS", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT",
-             "HEARTBEAT", "WIND", "EXTENDED_SYS_STATE"]
+             "HEARTBEAT", "WIND", "EXTENDED_SYS_STATE", "HOME_POSITION"]
     frames = _tlog_messages(path, kinds)
+    if not any(len(table["_t"]) for table in frames.values()):
+        raise InputError(f"{source}: no MAVLink frame of a flight in it (HEARTBEAT, "
+                         "SYS_STATUS, positions...): not a telemetry log")
     beats = frames["HEARTBEAT"]
-    vehicle = ~np.isin(beats["type"], (6, 18))  # not a ground station, an onboard computer
-    system_id = int(beats["_sysid"][vehicle][0]) if vehicle.any() else None
+    # not a ground station, an onboard computer, a gimbal, a camera or an ADS-B unit
+    vehicle = ~np.isin(beats["type"], (6, 18, 26, 30, 27))
+    vehicles = sorted({int(v) for v in beats["_sysid"][vehicle]})
+    if len(vehicles) > 1:
+        raise InputError(f"{source}: the log holds {len(vehicles)} vehicles (MAVLink system "
+                         f"ids {', '.join(map(str, vehicles))}): one log per drone")
+    system_id = vehicles[0] if vehicles else None
+    _in_order(source, frames)
     rows: dict[str, dict[str, NDArray[Any]]] = {}
     for kind, table in frames.items():  # the autopilot's, not a camera's or a gimbal's
         keep = np.isin(table["_compid"], (0, 1)) if kind != "HEARTBEAT" else vehicle
@@ -229,8 +274,9 @@ def _read_tlog(path: Any, source: str) -> FlightLog:
     if len(rows["SYS_STATUS"]["_t"]):
         ts, (mv, ca) = series("SYS_STATUS", "voltage_battery", "current_battery")
         good = (ca >= 0) & (mv > 0) & (mv < 65535)
-        if good.any():
-            out.power_w = _at(t, ts[good], mv[good] / 1000.0 * ca[good] / 100.0)
+        if good.any():  # (-1 and 65535: not measured)
+            _battery_power(out, t, ts, np.where(good, mv / 1000.0, np.nan), ca / 100.0,
+                           "SYS_STATUS.current_battery")
     if len(rows["BATTERY_STATUS"]["_t"]):
         tb, (hj, mah) = series("BATTERY_STATUS", "energy_consumed", "current_consumed")
         if np.any(hj > 0):
@@ -244,6 +290,9 @@ def _read_tlog(path: Any, source: str) -> FlightLog:
         rad = np.radians(direction)  # where it blows from, clockwise from north
         out.wind = np.column_stack([_at(t, tw, -speed * np.sin(rad)),
                                     _at(t, tw, -speed * np.cos(rad))])
+    if len(rows["HOME_POSITION"]["_t"]):
+        _, (hx, hy) = series("HOME_POSITION", "x", "y")
+        out.home_xy = np.array([hy[-1], hx[-1]])  # NED
     if len(rows["EXTENDED_SYS_STATE"]["_t"]):
         te, (landed,) = series("EXTENDED_SYS_STATE", "landed_state")
         out.in_air = _at(t, te, (landed >= 2).astype(float), "previous") > 0.5
@@ -254,6 +303,19 @@ def _read_tlog(path: Any, source: str) -> FlightLog:
             armed = _at(t, th, ((mode.astype(int) & 128) > 0).astype(float), "previous") > 0.5
         out.in_air = armed & _moving(out, armed)
     return out
+
+
+def _in_order(source: str, frames: Mapping[str, Mapping[str, NDArray[Any]]]) -> None:
+    """Refuse a log whose clock runs backwards (two logs spliced, a clock reset):
+    its samples would be put in the wrong order."""
+    for kind, table in frames.items():
+        stamps = np.asarray(table["_t"], dtype=float)
+        back = np.flatnonzero(np.diff(stamps) < -1.0)  # (a second of jitter is allowed)
+        if len(back):
+            at = float(stamps[back[0]] - stamps.min())
+            raise InputError(f"{source}: its clock runs backwards ({kind} at {at:.1f} s into "
+                             "the log jumps back): two logs spliced, or a clock reset; one "
+                             "flight's log, in order")
 
 
 _NUMPY = {"B": "u1", "b": "i1", "H": "<u2", "h": "<i2", "I": "<u4", "i": "<i4", "Q": "<u8",
@@ -289,8 +351,12 @@ def _tlog_messages(path: Any, kinds: list[str]) -> dict[str, dict[str, NDArray[A
             head, size = 10, 12 + length + (13 if flags & 1 else 0)
         elif magic == 0xFE:
             length, msgid, head, size = data[i + 9], data[i + 13], 6, 8 + data[i + 9]
-        else:  # not a frame: resynchronise on the next byte
-            i += 1
+        else:  # not a frame: resynchronise where the next magic byte could start one
+            found = [k for k in (data.find(b"\xfd", i + 9), data.find(b"\xfe", i + 9))
+                     if k >= 0]
+            if not found:
+                break
+            i = min(found) - 8
             continue
         if i + 8 + size > end:
             break
@@ -352,7 +418,7 @@ def _read_dataflash(path: Any, source: str) -> FlightLog:
     if Path(path).read_bytes()[:2] != bytes([0xA3, 0x95]):
         raise InputError(f"{source}: not an ArduPilot DataFlash log (no 0xA3 0x95 header)")
     log = DFReader.DFReader_binary(str(path), zero_time_base=False)
-    kinds = ["BAT", "XKF1", "NKF1", "XKF2", "NKF2", "POS", "GPS", "ARM", "PARM"]
+    kinds = ["BAT", "XKF1", "NKF1", "XKF2", "NKF2", "POS", "GPS", "ARM", "PARM", "ORGN"]
     rows: dict[str, list[Any]] = {k: [] for k in kinds}
     system_id = None
     while True:
@@ -366,9 +432,9 @@ def _read_dataflash(path: Any, source: str) -> FlightLog:
             continue
         if kind in ("XKF1", "NKF1", "XKF2", "NKF2") and getattr(msg, "C", 0) != 0:
             continue  # the first EKF core only
-        if kind == "BAT" and getattr(msg, "Inst", getattr(msg, "Instance", 0)) != 0:
-            continue
         rows[kind].append(msg)
+    _in_order(source, {k: {"_t": np.array([m.TimeUS / 1e6 for m in rows[k]])}
+                       for k in ("BAT", "XKF1", "NKF1", "POS", "GPS")})
     clocks = [m.TimeUS / 1e6 for k in ("BAT", "XKF1", "NKF1", "POS", "GPS") for m in rows[k]]
     if not clocks:
         return _empty(source, "dataflash")
@@ -390,14 +456,34 @@ def _read_dataflash(path: Any, source: str) -> FlightLog:
     if rows["POS"]:
         tp, (lat, lon, alt) = series("POS", "Lat", "Lng", "Alt")
         out.lonlat = np.column_stack([_at(t, tp, lon), _at(t, tp, lat)])
-    if rows["BAT"]:
+    packs = sorted({int(getattr(m, "Inst", getattr(m, "Instance", 0))) for m in rows["BAT"]})
+    if len(packs) > 1:
+        out.notes.append(f"{len(packs)} batteries (BAT instances {', '.join(map(str, packs))}): "
+                         "their power and energy used are added")
+    every = rows["BAT"]
+    for pack in packs:
+        rows["BAT"] = [m for m in every
+                       if int(getattr(m, "Inst", getattr(m, "Instance", 0))) == pack]
+        part = _empty(source, "dataflash", t)
         tb, (volts, amps) = series("BAT", "Volt", "Curr")
-        if np.isfinite(amps).any() and np.any(amps != 0):
-            out.power_w = _at(t, tb, volts * amps)
+        if np.any(np.nan_to_num(amps) != 0):
+            _battery_power(part, t, tb, volts, amps, f"BAT[{pack}].Curr" if len(packs) > 1
+                           else "BAT.Curr")
         if hasattr(rows["BAT"][0], "EnrgTot"):
             _, (wh,) = series("BAT", "EnrgTot")
             if np.any(wh > 0):
-                out.energy_wh = _at(t, tb, wh - wh[0])
+                part.energy_wh = _at(t, tb, wh - wh[0])
+        out.notes += part.notes
+        for name in ("power_w", "energy_wh"):
+            mine, theirs = getattr(out, name), getattr(part, name)
+            if theirs is not None:
+                setattr(out, name, theirs if mine is None else mine + theirs)
+    origins = {int(m.Type): m for m in rows["ORGN"]}  # 0: the EKF origin, 1: home
+    if 0 in origins and 1 in origins:
+        lat0 = float(origins[0].Lat)
+        out.home_xy = np.array([
+            (float(origins[1].Lng) - float(origins[0].Lng)) * 111_320.0
+            * math.cos(math.radians(lat0)), (float(origins[1].Lat) - lat0) * 110_574.0])
     wind = "XKF2" if rows["XKF2"] else "NKF2"
     if rows[wind]:
         tw, (wn, we) = series(wind, "VWN", "VWE")
@@ -414,6 +500,23 @@ def _read_dataflash(path: Any, source: str) -> FlightLog:
 # -- helpers ------------------------------------------------------------------
 
 
+def _battery_power(out: FlightLog, t: NDArray[np.float64], ts: NDArray[np.float64],
+                   volts: NDArray[np.float64], amps: NDArray[np.float64], what: str) -> None:
+    """``out.power_w`` from battery samples, read between those that have both
+    a voltage and a current; how many lacked one goes into ``out.notes``."""
+    power = volts * amps
+    exists = np.isfinite(power)
+    if not exists.any():
+        return
+    out.power_w = _at(t, ts, power)
+    missing = int((~exists).sum())
+    if missing:
+        out.notes.append(f"{what}: {missing} of {len(power)} samples "
+                         f"({100.0 * missing / len(power):.0f} %) have no value: the power "
+                         "is read between those that have one")
+
+
+
 def _empty(source: str, kind: str, t: NDArray[np.float64] | None = None) -> FlightLog:
     t = np.zeros(0) if t is None else t
     nan2 = np.full((len(t), 2), np.nan)
@@ -424,9 +527,12 @@ def _empty(source: str, kind: str, t: NDArray[np.float64] | None = None) -> Flig
 def _at(t: NDArray[np.float64], ts: NDArray[np.float64], values: Any,
         how: str = "linear") -> NDArray[np.float64]:
     """``values`` sampled at ``ts`` read at times ``t`` (linear, or the
-    previous sample for states); NaN outside the samples' span."""
+    previous sample for states), over the samples that exist (NaN ones are
+    skipped); NaN outside the samples' span."""
     ts = np.asarray(ts, dtype=float)
     values = np.asarray(values, dtype=float)
+    exists = np.isfinite(values) & np.isfinite(ts)  # a NaN sample is a missing one, not a 0
+    ts, values = ts[exists], values[exists]
     if len(ts) == 0:
         return np.full(len(t), np.nan)
     order = np.argsort(ts, kind="stable")
@@ -455,14 +561,16 @@ def _moving(log: FlightLog, armed: NDArray[np.bool_] | None = None) -> NDArray[n
 def write_tlog(path: str | os.PathLike[str], t: Any, xy: Any, velocity: Any, *,
                power_w: Any = None, voltage_v: float = 22.2, wind: Any = None,
                armed: Any = None, system_id: int = 1, start_us: int = 1_700_000_000_000_000,
-               lonlat: Any = None, battery: bool = True, position: bool = True) -> None:
+               lonlat: Any = None, battery: bool = True, position: bool = True,
+               home: Any = None) -> None:
     """Write a MAVLink telemetry log (``.tlog``: each message after its 8-byte
     big-endian microsecond time) with pymavlink's own encoder, as a ground
     station records one: HEARTBEAT (armed), SYS_STATUS (voltage, current),
     BATTERY_STATUS (energy consumed), LOCAL_POSITION_NED, optionally
     GLOBAL_POSITION_INT (``lonlat``) and WIND. ``xy`` and ``velocity`` are
-    (east, north); ``wind`` the air's velocity (east, north). ``battery`` and
-    ``position`` False leave those messages out. For tests and benchmarks:
+    (east, north); ``wind`` the air's velocity (east, north); ``home`` (east,
+    north) a HOME_POSITION in the local frame. ``battery`` and ``position``
+    False leave those messages out. For tests and benchmarks:
     flights whose energy model is known."""
     import struct
 
@@ -484,6 +592,10 @@ def write_tlog(path: str | os.PathLike[str], t: Any, xy: Any, velocity: Any, *,
             if k % 10 == 0:
                 base = 1 | (128 if armed[k] else 0)
                 put(k, mavlink.MAVLink_heartbeat_message(2, 3, base, 0, 4, 3))
+            if home is not None and k % 50 == 0:
+                put(k, mavlink.MAVLink_home_position_message(
+                    0, 0, 0, float(home[1]), float(home[0]), 0.0, [1.0, 0.0, 0.0, 0.0],
+                    0.0, 0.0, 0.0))
             amps = power[k] / voltage_v
             if battery:
                 put(k, mavlink.MAVLink_sys_status_message(

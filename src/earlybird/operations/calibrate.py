@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.errors import InputError
-from earlybird.io.flightlogs import FlightLog
+from earlybird.io.flightlogs import FlightLog, distinct_logs
 from earlybird.model.energy import RotaryWingEnergy
 
 MIN_FLIGHT_S = 30.0
@@ -41,6 +41,8 @@ MIN_FLIGHT_S = 30.0
 HOVER_BELOW_MPS = 1.0
 """Ground speeds below this count as hovering for the linear model."""
 UNITS = {"Wh": 1.0, "J": 3600.0, "kJ": 3.6}
+MAX_WINDOWS = 100_000
+"""Most windows a calibration cuts its logs into (the work and memory grow with them)."""
 """Energy units the linear profile can be written in (per Wh)."""
 
 
@@ -68,6 +70,10 @@ class Calibration:
     flights: list[dict[str, Any]]
     windows: list[Window] = field(repr=False, default_factory=list)
     notes: list[str] = field(default_factory=list)
+    distance_basis: str = "air"
+    """What ``distance_cost`` is per: ``"air"`` (metres through the air, the
+    logs' wind estimate taken off the ground velocity: what the linear model
+    in wind prices, formats.md) or ``"ground"`` (the logs have no wind)."""
 
     def to_dict(self, units: str = "Wh") -> dict[str, Any]:
         scale = UNITS[units]
@@ -76,6 +82,7 @@ class Calibration:
             "units": units,
             "linear": {"model": "linear", "hover_cost": self.linear["hover_cost"] * scale,
                        "distance_cost": self.linear["distance_cost"] * scale},
+            "distance_per": f"{self.distance_basis}_metre",
             "rotary_wing": self.rotary_wing,
             "fit": self.fit,
             "validation": self.validation,
@@ -94,11 +101,27 @@ def calibrate(logs: list[FlightLog], *, window_s: float = 10.0,
         When the logs hold no flight, or too little variety to fit (no
         forward flight, no hover), in one line saying what is missing.
     """
-    if not window_s > 0:
-        raise InputError(f"--window: must be > 0 s, got {window_s}")
+    if not (isinstance(window_s, (int, float)) and math.isfinite(window_s) and window_s > 0):
+        raise InputError(f"window_s: must be a number > 0 s, got {window_s}")
+    spacing = max((float(np.median(np.diff(log.t))) for log in logs if len(log.t) > 1),
+                  default=0.0)
+    if window_s < 2 * spacing:  # a window must hold samples to difference
+        raise InputError(f"window_s: {window_s:g} s is shorter than two of the logs' samples "
+                         f"({spacing:.3g} s apart): at least {2 * spacing:.3g} s")
+    airborne = sum(float(log.t[-1] - log.t[0]) for log in logs if len(log.t) > 1)
+    if airborne / window_s > MAX_WINDOWS:
+        raise InputError(f"window_s: {window_s:g} s cuts {airborne:.0f} s of logs into more "
+                         f"than {MAX_WINDOWS:,} windows: at least {airborne / MAX_WINDOWS:.3g} s")
     frame = airframe or RotaryWingEnergy()
+    distinct_logs(logs)
     flights: list[dict[str, Any]] = []
     windows: list[Window] = []
+    notes = [f"{log.source}: {note}" for log in logs for note in log.notes]
+    vehicles = sorted({log.system_id for log in logs if log.system_id is not None})
+    if len(vehicles) > 1:
+        notes.append(f"the logs come from {len(vehicles)} vehicles (MAVLink system ids "
+                     f"{', '.join(map(str, vehicles))}): one fit for all assumes one airframe")
+    in_wind = [log.wind is not None and np.isfinite(log.wind).any() for log in logs]
     for log in logs:
         spans = _flights(log)
         if not spans:
@@ -112,19 +135,32 @@ def calibrate(logs: list[FlightLog], *, window_s: float = 10.0,
                             "used_wh": float(used[hi] - used[lo])})
             windows += _windows(log, lo, hi, k, window_s, frame)
     if len(windows) < 3:
-        raise InputError("calibrate: fewer than 3 windows of flight in all: a longer log, "
-                         "or a shorter --window")
+        total = sum(f["end_s"] - f["start_s"] for f in flights)
+        raise InputError(f"calibrate: fewer than 3 windows of flight in all ({len(flights)} "
+                         f"flights, {total:.0f} s in the air, windows of {window_s:g} s): "
+                         "longer logs, or a shorter window")
     used = np.array([w.used_wh for w in windows])
     lin_x = np.array([[w.hover_s, w.metres] for w in windows])
     if lin_x[:, 1].max() <= 0:
         raise InputError(f"calibrate: no forward flight (ground speed above "
                          f"{HOVER_BELOW_MPS:g} m/s) in the logs: distance_cost cannot be fitted")
-    notes = []
+    if all(in_wind):
+        basis = "air"
+    elif not any(in_wind):
+        basis = "ground"
+        notes.append("the logs hold no wind estimate: distance_cost is per metre over the "
+                     "ground (the same as through the air in still air only)")
+    else:
+        basis = "air"
+        notes.append(f"{sum(not w for w in in_wind)} of {len(logs)} logs hold no wind "
+                     "estimate: their metres are taken in still air")
     if lin_x[:, 0].max() <= 0:
         notes.append("no hover in the logs: hover_cost is fitted from nothing (0)")
     a, b = _nnls(lin_x, used)
     rot_x = np.array([w.features for w in windows])
     coeffs = _nnls(rot_x, used)
+    if coeffs[0] <= 0 or coeffs[1] <= 0:
+        coeffs = _held_ratio(frame, rot_x, used, windows, notes)
     rotary = _rotary_profile(frame, coeffs, notes)
     fit = {"linear": _quality(lin_x @ np.array([a, b]), used),
            "rotary_wing": _quality(rot_x @ coeffs, used)}
@@ -133,7 +169,7 @@ def calibrate(logs: list[FlightLog], *, window_s: float = 10.0,
         f["duration_s"] = f["end_s"] - f["start_s"]
     return Calibration(linear={"hover_cost": float(a), "distance_cost": float(b)},
                        rotary_wing=rotary, fit=fit, validation=validation, flights=flights,
-                       windows=windows, notes=notes)
+                       windows=windows, notes=notes, distance_basis=basis)
 
 
 def _flights(log: FlightLog) -> list[tuple[int, int]]:
@@ -158,23 +194,34 @@ def _windows(log: FlightLog, lo: int, hi: int, flight: int, window_s: float,
     feats = _features(frame, airspeed)  # (n, 3) battery watts per unit coefficient
     dt = np.diff(t)
     mid_speed = 0.5 * (speed[1:] + speed[:-1])
+    # metres through the air (ground speed where the log has no wind): what
+    # the linear model in wind charges distance_cost for (formats.md)
+    mid_air = 0.5 * (airspeed[1:] + airspeed[:-1])
     mid_feat = 0.5 * (feats[1:] + feats[:-1])
     hovering = mid_speed < HOVER_BELOW_MPS
-    out = []
-    edges = np.arange(t[0], t[-1] + 1e-9, window_s)
-    for start in edges[:-1] if len(edges) > 1 else []:
-        end = start + window_s
-        inside = (t[:-1] >= start) & (t[1:] <= end + 1e-9)
-        if not inside.any():
-            continue
-        k0, k1 = np.flatnonzero(inside)[[0, -1]]
-        out.append(Window(
-            flight=flight, start_s=float(t[k0]), end_s=float(t[k1 + 1]),
-            used_wh=float(used[k1 + 1] - used[k0]),
-            hover_s=float(dt[inside & hovering].sum()),
-            metres=float((mid_speed * dt)[inside & ~hovering].sum()),
-            features=(mid_feat[inside] * dt[inside, None]).sum(axis=0) / 3600.0))
-    return out
+    # each sample interval in the window it starts in, kept when it ends there too
+    # (intervals across a window's edge belong to neither)
+    which = np.floor((t[:-1] - t[0]) / window_s).astype(np.int64)
+    inside = t[1:] <= t[0] + (which + 1) * window_s + 1e-9
+    if not inside.any():
+        return []
+    index = np.flatnonzero(inside)
+    groups, first = np.unique(which[index], return_index=True)
+    last = np.append(first[1:], len(index)) - 1
+    k0, k1 = index[first], index[last]
+    slot = np.searchsorted(groups, which[index])
+    count = len(groups)
+
+    def total(values: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.bincount(slot, weights=values[index], minlength=count)
+
+    hover_s = total(np.where(hovering, dt, 0.0))
+    metres = total(np.where(hovering, 0.0, mid_air * dt))
+    features = np.column_stack([total(mid_feat[:, j] * dt) for j in range(3)]) / 3600.0
+    return [Window(flight=flight, start_s=float(t[a]), end_s=float(t[b + 1]),
+                   used_wh=float(used[b + 1] - used[a]), hover_s=float(h), metres=float(m),
+                   features=f)
+            for a, b, h, m, f in zip(k0, k1, hover_s, metres, features, strict=True)]
 
 
 def _features(frame: RotaryWingEnergy, airspeed: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -189,6 +236,39 @@ def _features(frame: RotaryWingEnergy, airspeed: NDArray[np.float64]) -> NDArray
     return np.column_stack([1 + 3 * airspeed**2 / tip**2, induced, airspeed**3])
 
 
+def _preset_coefficients(frame: RotaryWingEnergy) -> NDArray[np.float64]:
+    """(c1, c2, c3) of ``frame`` itself: its profile, induced and parasite
+    battery power (the inverse of :func:`_rotary_profile`)."""
+    rho, s, area = frame.air_density, frame.solidity, frame.disc_area_m2
+    omega, radius = frame.rotor_speed_rad_s, frame.rotor_radius_m
+    weight = frame.mass_kg * 9.80665
+    p0 = frame.profile_drag * rho * s * area * omega**3 * radius**3 / 8
+    pi = (1 + frame.induced_correction) * weight**1.5 / math.sqrt(2 * rho * area)
+    d = frame.fuselage_drag_ratio * rho * s * area / 2
+    return np.array([p0, pi, d]) / frame.efficiency
+
+
+def _held_ratio(frame: RotaryWingEnergy, rot_x: NDArray[np.float64],
+                used: NDArray[np.float64], windows: list[Window],
+                notes: list[str]) -> NDArray[np.float64]:
+    """(c1, c2, c3) with c1 / c2 held at the airframe's, when the free fit
+    puts profile or induced power at 0: over a narrow band of airspeeds the
+    two terms are nearly proportional and the logs cannot tell them apart.
+    Zeros when even that fails (the power does not follow the curve)."""
+    preset = _preset_coefficients(frame)
+    scale, parasite = _nnls(np.column_stack([rot_x[:, :2] @ preset[:2], rot_x[:, 2]]), used)
+    if scale <= 0:
+        notes.append("rotary-wing: the logs' power does not follow Eq. 12's curve (no "
+                     "profile or induced power fits it): no rotary-wing profile; the linear "
+                     "fit stands")
+        return np.zeros(3)
+    notes.append("rotary-wing: the logs do not separate profile from induced power (the "
+                 "free fit gives one of them 0 W): their ratio is held at the airframe's "
+                 f"(mass {frame.mass_kg:g} kg, rotor {frame.rotor_radius_m:g} m), their "
+                 "sum and the parasite power are fitted")
+    return np.array([scale * preset[0], scale * preset[1], parasite])
+
+
 def _rotary_profile(frame: RotaryWingEnergy, c: NDArray[np.float64],
                     notes: list[str]) -> dict[str, Any] | None:
     """The fitted (c1, c2, c3) as RotaryWingEnergy parameters (module docstring)."""
@@ -197,8 +277,6 @@ def _rotary_profile(frame: RotaryWingEnergy, c: NDArray[np.float64],
     weight = frame.mass_kg * 9.80665
     p0, pi, d = c * eta
     if p0 <= 0 or pi <= 0:
-        notes.append("rotary-wing: the logs do not separate profile and induced power (no "
-                     "hover or no forward flight): no rotary-wing profile")
         return None
     delta = 8 * p0 / (rho * s * area * omega**3 * radius**3)
     k = pi * math.sqrt(2 * rho * area) / weight**1.5 - 1.0
@@ -272,6 +350,7 @@ def report(cal: Calibration, units: str = "Wh") -> str:
              f"{fit['linear']['windows']} windows)",
              f"linear             hover_cost {lin['hover_cost'] * scale:.6g} {units}/s, "
              f"distance_cost {lin['distance_cost'] * scale:.6g} {units}/m "
+             f"({'through the air' if cal.distance_basis == 'air' else 'over the ground'}) "
              f"(R^2 {fit['linear']['r2']:.3f}, RMS {fit['linear']['rms_wh']:.3g} Wh a window)"]
     if cal.rotary_wing is not None:
         rw = cal.rotary_wing

@@ -164,6 +164,10 @@ class LogsIn(BaseModel):
                                           "forecast of the rounds left (--wind-from-logs)")
     wind_error_mps: float = Field(0.0, ge=0, le=50, description="with wind: eight members "
                                                                "this far off it")
+    energy_units: Literal["Wh", "J", "kJ"] | None = Field(
+        None, description="the scenario's energy units, for energy_used and battery "
+                          "(default: Wh for a rotary-wing model; with a linear model they "
+                          "are left out unless given)")
 
 
 def _written_logs(logs: list[LogIn], folder: str) -> tuple[list[str], dict[str, str]]:
@@ -567,12 +571,15 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
             named = {path: item.drone for path, item in zip(paths, body.logs, strict=True)
                      if item.drone is not None}
             try:
-                doc, measured = round_events(scenario, plan, paths, body.round, named=named,
-                                             inspect_radius=body.inspect_radius,
-                                             home_radius=body.home_radius, wind=body.wind,
-                                             wind_error_mps=body.wind_error_mps)
+                found = round_events(scenario, plan, paths, body.round, named=named,
+                                     inspect_radius=body.inspect_radius,
+                                     home_radius=body.home_radius, wind=body.wind,
+                                     wind_error_mps=body.wind_error_mps,
+                                     energy_units=body.energy_units)
             except (InputError, ValueError) as exc:
                 raise ApiError(400, _shown(exc, shown)) from None
+        doc, measured = found.events, found.measured
+        doc["notes"] = [_shown(InputError(note), shown) for note in found.notes]
         doc["measured_wind"] = None if measured is None else {
             "speed_mps": measured.wind.speed_mps, "from_deg": measured.wind.from_deg,
             "p90_mps": measured.p90_mps, "seconds": measured.seconds, "text": measured.text()}
