@@ -254,3 +254,46 @@ def test_search_areas_in_geojson_become_points_with_the_camera_footprint(tmp_pat
     with pytest.raises(InputError, match=r"\(park\): footprint_m: give it on the area"):
         read_geojson(geo, {"rounds": 3, "profiles": {"quad": {"battery": 30000.0,
                                                               "speed_mps": 10.0}}})
+
+
+@pytest.mark.parametrize(("toml", "message"), [
+    ("rounds = 4\nmax_gsd = 1.0\n", "settings.max_gsd: unknown key (did you mean 'max_gsd_cm'?)"),
+    ("rounds = 4\nrouns = 5\n", "settings.rouns: unknown key (did you mean 'rounds'?)"),
+    ("rounds = 4\n[profiles.quad]\nbattery = 1\nspeed_mps = 8\nmax_airspeed = 3\n",
+     "settings.profiles.quad.max_airspeed: unknown key (did you mean 'max_airspeed_mps'?)"),
+    ("rounds = 4\n[camera]\naltitude_m = 50\n", "settings.camera: unknown key (known: "),
+    ("rounds = 4\n[wind]\nspeed_mps = 3\nfrom_deg = 10\nerror = 2\n",
+     "settings.wind.error: unknown key (did you mean 'error_mps'?)"),
+])
+def test_a_misspelt_or_unknown_setting_is_refused_naming_the_settings_file(tmp_path, capsys,
+                                                                         toml, message):
+    good = tmp_path / "map.geojson"
+    good.write_text(json.dumps(_collection(3)))
+    (tmp_path / "squad.toml").write_text(toml)
+    assert main(["convert", "--from", "geojson", str(good), "--settings",
+                 str(tmp_path / "squad.toml"), "-o", str(tmp_path / "x.json")]) == 2
+    err = capsys.readouterr().err
+    assert f"squad.toml: {message}" in err and err.count("\n") == 1
+
+
+def test_a_bad_setting_value_names_the_settings_file_and_a_bom_is_read(tmp_path, capsys):
+    good = tmp_path / "map.geojson"
+    good.write_text(json.dumps(_collection(3)))
+    settings = tmp_path / "squad.toml"
+    settings.write_bytes(b"\xef\xbb\xbfrounds = 4\nclearance_m = -3\n"
+                         b"[profiles.quad]\nbattery = 30000.0\nspeed_mps = 10.0\n")
+    assert main(["convert", "--from", "geojson", str(good), "--settings", str(settings),
+                 "-o", str(tmp_path / "x.json")]) == 2
+    err = capsys.readouterr().err
+    assert "squad.toml: settings: clearance_m" in err and "map.geojson" not in err
+    settings.write_bytes(b"\xef\xbb\xbfrounds = 4\n"
+                         b"[profiles.quad]\nbattery = 30000.0\nspeed_mps = 10.0\n")
+    assert main(["convert", "--from", "geojson", str(good), "--settings", str(settings),
+                 "-o", str(tmp_path / "x.json")]) == 0
+
+
+def test_a_feature_id_names_the_point():
+    data = _collection(0, extra=[{**_feature(), "id": "site-7"},
+                                 {**_feature(coords=(LON0, LAT0 + 0.01), id="own"), "id": "x"}])
+    s = scenario_from_geojson(data, "in.geojson", SETTINGS)
+    assert [t.id for t in s.targets] == ["site-7", "own"]  # properties.id wins

@@ -1,6 +1,7 @@
 """File formats: round trips, and one-line errors naming file, field and value."""
 
 import json
+import re
 
 import pytest
 from hypothesis import given, settings
@@ -109,3 +110,39 @@ def test_plan_with_unknown_ids_is_rejected_when_loaded():
     data["tours"][0]["drone"] = "u7"
     with pytest.raises(InputError, match=r"tours\[0\].drone: unknown drone 'u7'"):
         plan_from_dict(data, s, source="p.json")
+
+
+def test_scenario_keys_this_version_cannot_honour_or_misspelt_are_refused(tmp_path):
+    import warnings
+
+    from earlybird.errors import InputError
+    from earlybird.io.formats import scenario_from_dict, scenario_to_dict
+    from earlybird.model.generate import generate_scenario
+    from earlybird.validate import InputWarning
+
+    base = scenario_to_dict(generate_scenario("fig1", targets=5, drones=2))
+    cases = [
+        (lambda d: d.update(terrain={"origin": [0, 0]}), "s.json: terrain: not supported"),
+        (lambda d: d["drones"][0].update(landing=[1.0, 2.0]),
+         "s.json: drones[0].landing: not supported"),
+        (lambda d: d["drones"][1].update(max_airpseed_mps=12.0),
+         "drones[1].max_airpseed_mps: unknown key (did you mean 'max_airspeed_mps'?)"),
+        (lambda d: d["targets"][3].update(hoverr_s=2.0),
+         "targets[3].hoverr_s: unknown key (did you mean 'hover_s'?)"),
+        (lambda d: d["energy"].update(climb_cost=4.0), "energy.climb_cost: not supported"),
+        (lambda d: d.update(reharge_s=3.0), "reharge_s: unknown key (did you mean 'recharge_s'?)"),
+    ]
+    for change, message in cases:
+        data = json.loads(json.dumps(base))
+        change(data)
+        with pytest.raises(InputError, match=re.escape(message)):
+            scenario_from_dict(data, "s.json")
+    # another tool's key: read, and said once
+    data = json.loads(json.dumps(base))
+    for t in data["targets"]:
+        t["colour"] = "red"
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        scenario_from_dict(data, "s.json")
+    said = [str(w.message) for w in seen if issubclass(w.category, InputWarning)]
+    assert said == ["s.json: targets[0].colour: unknown key, ignored"]

@@ -17,6 +17,7 @@ import os
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Sequence
 from typing import NoReturn
 
@@ -87,10 +88,22 @@ def _exit(code: int) -> NoReturn:
     os._exit(code)
 
 
+def _warning(message: object, category: type[Warning], filename: str, lineno: int,
+             file: object = None, line: object = None) -> None:
+    """A warning as one line (no source file and line: users did not write them)."""
+    print(f"earlybird: warning: {one_line(str(message))}", file=sys.stderr)
+
+
 def _main(argv: Sequence[str] | None = None) -> int:
     started = time.perf_counter()  # --time-limit counts from here (imports: the reserve)
     args = _parser().parse_args(argv)
     args.started = started
+    with warnings.catch_warnings():
+        warnings.showwarning = _warning
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return COMMANDS[args.command](args)
     except InputError as exc:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from typing import Any
 
 from earlybird.errors import InputError, short
@@ -77,10 +77,39 @@ class _Reader:
         return value
 
 
+SCENARIO_KEYS = ("format", "name", "rounds", "weights", "energy", "recharge_s", "drones",
+                 "targets", "no_fly", "boundary", "wind", "areas", "geo")
+DRONE_KEYS = frozenset(("id", "depot", "battery", "speed_mps", "rounds_available",
+                        "max_airspeed_mps"))
+TARGET_KEYS = frozenset(("id", "xy", "hover_s", "value", "release_round", "area", "radius_m"))
+NOT_YET = {
+    "terrain": "terrain-following flight and climb energy come in a later version: a plan "
+               "made without the ground would fly into it",
+    "landing": "flights that end at a recovery point come in a later version: a plan made "
+               "without it would fly the drone back to its depot",
+}
+"""Keys of formats.md this version cannot honour: refused, never dropped."""
+
+
+def _keys(r: _Reader, obj: Mapping[str, Any], known: Collection[str], where: str) -> None:
+    from earlybird.validate import check_keys
+
+    try:
+        check_keys(obj, known, where, unsupported=NOT_YET, source=r.source)
+    except ValueError as exc:
+        raise InputError(f"{r.source}: {exc}") from None
+
+
 def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
-    """Build a :class:`Scenario` from its JSON object, checking every field."""
+    """Build a :class:`Scenario` from its JSON object, checking every field.
+
+    Keys formats.md defines that this version cannot honour (``terrain``,
+    ``drones[].landing``) and misspellings of known keys are refused; other
+    unknown keys (another tool's) are ignored with an
+    :class:`~earlybird.validate.InputWarning`."""
     r = _Reader(source)
     data = r.obj(data, "scenario")
+    _keys(r, data, SCENARIO_KEYS, "")
     fmt = r.get(data, "format", "format")
     if fmt != SCENARIO_FORMAT:
         raise r.fail("format", f"expected {SCENARIO_FORMAT!r}, got {short(fmt)}")
@@ -96,6 +125,8 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
     for k, item in enumerate(r.array(r.get(data, "drones", "drones"), "drones")):
         where = f"drones[{k}]"
         item = r.obj(item, where)
+        if not set(item) <= set(DRONE_KEYS):
+            _keys(r, item, DRONE_KEYS, where)
         drones.append(_build(r, where, lambda item=item, where=where: Drone(
             id=r.string(r.get(item, "id", where), f"{where}.id"),
             depot=r.point(r.get(item, "depot", where), f"{where}.depot"),
@@ -106,9 +137,12 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
                               if "max_airspeed_mps" in item else None),
         )))
     targets = []
+    extra: dict[str, int] = {}  # an unknown target key, where it first appears
     for k, item in enumerate(r.array(r.get(data, "targets", "targets"), "targets")):
         where = f"targets[{k}]"
         item = r.obj(item, where)
+        for key in item.keys() - TARGET_KEYS:  # (one check, one warning a key)
+            extra.setdefault(key, k)
         targets.append(_build(r, where, lambda item=item, where=where: Target(
             id=r.string(r.get(item, "id", where), f"{where}.id"),
             xy=r.point(r.get(item, "xy", where), f"{where}.xy"),
@@ -119,6 +153,8 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
             radius_m=(r.number(item["radius_m"], f"{where}.radius_m") if "radius_m" in item
                       else None),
         )))
+    for key, k in extra.items():
+        _keys(r, {key: None}, TARGET_KEYS, f"targets[{k}]")
     try:
         energy = energy_model_from_dict(data.get("energy"))
     except ValueError as exc:
@@ -130,6 +166,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
     geo_origin = None
     if "geo" in data:  # optional: where the planar frame sits on the map
         geo = r.obj(data["geo"], "geo")
+        _keys(r, geo, ("projection", "lon_0", "lat_0"), "geo")
         if geo.get("projection") != "aeqd":
             raise r.fail("geo.projection", f"expected 'aeqd', got {short(geo.get('projection'))}")
         geo_origin = (r.number(r.get(geo, "lon_0", "geo"), "geo.lon_0"),

@@ -87,8 +87,42 @@ def to_lonlat(scenario: Scenario, xy: Any) -> np.ndarray:
     return np.column_stack([lon, lat])
 
 
+SETTINGS_KEYS = ("rounds", "weights", "energy", "recharge_s", "hover_s", "profiles", "name",
+                 "clearance_m", "footprint_m", "altitude_m", "sensor_width_mm",
+                 "focal_length_mm", "image_width_px", "max_gsd_cm", "wind")
+"""The settings a GeoJSON scenario reads (module docstring); any other key is refused."""
+PROFILE_KEYS = ("battery", "speed_mps", "max_airspeed_mps")
+WIND_SETTINGS_KEYS = ("speed_mps", "from_deg", "ensemble", "by_round", "error_mps")
+
+
+class Settings(dict[str, Any]):
+    """Settings read from a file: the dict, and the file's name for messages."""
+
+    source: str = "settings"
+
+
+def check_settings(conf: Mapping[str, Any], source: str) -> None:
+    """Refuse a settings key earlybird does not read, naming the nearest known
+    one (``max_gsd`` for ``max_gsd_cm``): a misspelt limit must never be
+    dropped silently."""
+    from earlybird.validate import check_keys
+
+    try:
+        check_keys(conf, SETTINGS_KEYS, "settings", strict=True,
+                   unsupported={"terrain": "terrain-following flight comes in a later version",
+                                "agl_m": "terrain-following flight comes in a later version"})
+        profiles = conf.get("profiles", {})
+        if isinstance(profiles, Mapping):
+            for name, profile in profiles.items():
+                check_keys(profile, PROFILE_KEYS, f"settings.profiles.{name}", strict=True)
+        check_keys(conf.get("wind"), WIND_SETTINGS_KEYS, "settings.wind", strict=True)
+    except ValueError as exc:
+        raise InputError(f"{source}: {exc}") from None
+
+
 def load_settings(path: str | os.PathLike[str] | None) -> dict[str, Any]:
-    """Settings from a JSON or TOML file (by extension; JSON otherwise)."""
+    """Settings from a JSON or TOML file (by extension; JSON otherwise), their
+    keys checked (:func:`check_settings`)."""
     if path is None:
         return {}
     from earlybird.io.inputs import load_json, load_toml
@@ -97,7 +131,10 @@ def load_settings(path: str | os.PathLike[str] | None) -> dict[str, Any]:
     data = load_toml(path) if source.endswith(".toml") else load_json(path)
     if not isinstance(data, dict):
         raise InputError(f"{source}: settings must be an object, got {short(data)}")
-    return data
+    check_settings(data, source)
+    out = Settings(data)
+    out.source = source
+    return out
 
 
 def read_geojson(path: str | os.PathLike[str], settings: Mapping[str, Any] | None = None,
@@ -116,8 +153,33 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
     # "earlybird"), then the settings file, then the overrides.
     embedded = data.get("earlybird", {}) if isinstance(data, dict) else {}
     conf: dict[str, Any] = dict(embedded if isinstance(embedded, dict) else {})
+    check_settings(conf, source)
+    origin = {key: source for key in conf}  # which file each setting came from
     conf.update(settings or {})
+    origin.update({key: getattr(settings, "source", source) for key in settings or {}})
     conf.update({k: v for k, v in overrides.items() if v is not None})
+    origin.update({k: source for k, v in overrides.items() if v is not None})
+    try:
+        return _from_geojson(data, source, conf)
+    except InputError as exc:  # a bad setting: name the file it came from
+        raise InputError(_settings_source(str(exc), source, origin)) from None
+
+
+def _settings_source(message: str, source: str, origin: Mapping[str, str]) -> str:
+    """``message`` about ``source``'s settings, naming the settings file instead
+    when the setting it names came from one."""
+    import re
+
+    found = re.match(rf"{re.escape(source)}: (?:settings(?:\.|: ))?(?:missing )?'?([a-z_]+)",
+                     message)
+    if found is None:
+        return message
+    key = found.group(1)
+    where = origin.get(key)
+    return message if where in (None, source) else where + message[len(source):]
+
+
+def _from_geojson(data: Any, source: str, conf: dict[str, Any]) -> Scenario:
     if not isinstance(data, dict) or data.get("type") != "FeatureCollection":
         raise InputError(f"{source}: not valid GeoJSON: expected a FeatureCollection, got "
                          f"{_short(data)}")
@@ -137,6 +199,9 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
             raise InputError(f"{source}: {where}.properties: expected an object")
         if properties.get("id") is None:  # "id": null is no id
             properties = {k: v for k, v in properties.items() if k != "id"}
+            if isinstance(feature.get("id"), (str, int)) and not isinstance(
+                    feature.get("id"), bool) and str(feature["id"]):
+                properties["id"] = feature["id"]  # RFC 7946's Feature id
         name = printable(str(properties.get("id", where)), 60)
         role = properties.get("role")
         if role == "area":
@@ -232,6 +297,10 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
                 raise InputError(f"{source}: {where}: {exc}") from None
     if "rounds" not in conf:
         raise InputError(f"{source}: settings: missing 'rounds' (a settings file or --rounds)")
+    clearance = conf.get("clearance_m", DEFAULT_CLEARANCE_M)
+    if not is_finite_number(clearance) or clearance < 0:  # (checked with zones or without)
+        raise InputError(f"{source}: settings: clearance_m: expected a number >= 0, got "
+                         f"{short(clearance)}")
     airspace = _airspace(source, areas, forward, conf) if areas else None
     search_areas = _search_areas(source, search, forward, conf) if search else ()
     wind = None

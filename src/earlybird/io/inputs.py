@@ -75,7 +75,7 @@ def read_text(path: str | os.PathLike[str], kind: str = "text") -> str:
     """The UTF-8 text of ``path``; ``kind`` names the format in the error."""
     data = read_bytes(path)
     try:
-        return data.decode("utf-8")
+        return data.decode("utf-8").removeprefix("\ufeff")  # an editor's byte-order mark
     except UnicodeDecodeError as exc:
         raise InputError(f"{_name(path)}: not UTF-8 text (byte {exc.start}: {exc.reason}); "
                          f"{kind} files must be UTF-8") from None

@@ -110,6 +110,11 @@ from earlybird.validate import is_number as _is_number  # noqa: E402
 
 
 def _linear_from_dict(spec: Mapping[str, Any]) -> LinearEnergy:
+    from earlybird.validate import check_keys
+
+    check_keys(spec, ("model", "hover_cost", "distance_cost"), "energy", strict=True,
+               unsupported={"climb_cost": "climb energy comes with terrain in a later version",
+                            "descent_cost": "climb energy comes with terrain in a later version"})
     kwargs: dict[str, float] = {}
     for field in ("hover_cost", "distance_cost"):
         if field in spec:
