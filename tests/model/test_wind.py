@@ -326,15 +326,18 @@ def test_a_drone_the_wind_grounds_is_named_with_its_rounds(tmp_path, capsys):
 
 
 def test_a_forecast_error_adds_eight_members_and_a_flight_that_fits_them_fits_inside():
-    # RoundWind.spread: eight members error_mps off the nominal wind, after the
-    # given ensemble. With the linear model a flight's energy is convex in the
-    # wind, so a flight within its battery under them is within it for every
-    # error inside their octagon (radius cos 22.5 deg of the error, at least).
+    # RoundWind.spread: eight members around the nominal wind, after the given
+    # ensemble, on the octagon whose inscribed circle has the error's radius
+    # (vertices 2 / cos 22.5 deg off). With the linear model a flight's energy
+    # is convex in the wind, so a flight within its battery under them is
+    # within it for every wind inside the octagon: every error up to 2 m/s,
+    # whichever way, the worst directions (between two members) included.
     forecast = RoundWind(WindVector(6.0, 250.0), (WindVector(9.0, 230.0),))
     spread = forecast.spread(2.0)
     assert spread.ensemble[0] == WindVector(9.0, 230.0) and len(spread.ensemble) == 9
     off = spread.velocities[2:] - np.array(forecast.nominal.velocity)
-    assert np.hypot(*off.T) == pytest.approx(np.full(8, 2.0))
+    assert np.hypot(*off.T) == pytest.approx(np.full(8, 2.0 / math.cos(math.pi / 8)))
+    assert forecast.spread(1.0, gust_mps=1.0) == spread  # a gust adds to the radius
     assert forecast.spread(0.0) is forecast
     with pytest.raises(ValueError, match="error_mps: must be a number >= 0"):
         forecast.spread(-1.0)
@@ -346,13 +349,12 @@ def test_a_forecast_error_adds_eight_members_and_a_flight_that_fits_them_fits_in
     assert WindVector.from_velocity(1e-17, -5.0) == WindVector(5.0, 0.0)
     rng = np.random.default_rng(3)
     s = generate_scenario("fig1", seed=3, targets=12, drones=1, rounds=1)
-    inside = 2.0 * math.cos(math.pi / 8)
     for _ in range(20):
         flight = list(rng.permutation(12)[: rng.integers(2, 12)])
         worst = flight_stats(replace(s, wind=Wind(spread)), 0, flight).worst_energy
-        for _ in range(5):
-            r, a = inside * math.sqrt(rng.uniform()), rng.uniform(0, 2 * math.pi)
-            w = np.array(forecast.nominal.velocity) + r * np.array([math.sin(a), math.cos(a)])
+        for k in range(16):  # on the circle of the error, every 22.5 deg
+            a = math.pi / 8 * k + rng.uniform(-0.05, 0.05)
+            w = np.array(forecast.nominal.velocity) + 2.0 * np.array([math.sin(a), math.cos(a)])
             true = Wind(RoundWind(WindVector.from_velocity(*w)))
             assert flight_stats(replace(s, wind=true), 0, flight).energy <= worst + 1e-9
 

@@ -76,9 +76,12 @@ def add_commands(sub: Any) -> None:
                           "it blows from (degrees clockwise from north), for example 6,250 "
                           "(default: still air)"),
         "wind_error_mps": dict(type=float, metavar="E",
-                               help="the forecast's error (m/s): eight ensemble members E off "
-                                    "the --wind, every 45 degrees, which every plan then "
-                                    "holds under (default 0)"),
+                               help="the forecast's error (m/s): eight ensemble members around "
+                                    "the --wind, every 45 degrees, so that every plan holds "
+                                    "under every wind within E of it (default 0)"),
+        "wind_gust_mps": dict(type=float, metavar="G",
+                              help="gusts on top of the error (m/s): the members then cover "
+                                   "every wind within E + G (default 0; docs/wind.md)"),
     }
     for f in fields(ScenarioParams):
         if f.name in special:

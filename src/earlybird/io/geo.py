@@ -21,8 +21,10 @@ targets already hold them (``area`` and ``radius_m`` properties).
 Wind: the setting ``wind`` (``{speed_mps, from_deg, ensemble, by_round}``,
 as the planar scenario's ``wind``; ``from_deg`` from true north, which is
 the projection's grid north at its centre; ``error_mps``: the forecast's
-error, eight more ensemble members that far off each nominal wind, every
-45 degrees) and the depot property or profile key ``max_airspeed_mps``.
+error, eight more ensemble members around each nominal wind, every 45
+degrees, covering every wind that far off it; ``gust_mps``: gusts on top,
+the members then cover error + gust) and the depot property or profile
+key ``max_airspeed_mps``.
 
 Restricted airspace: ``Polygon`` or ``MultiPolygon`` features with ``role``
 ``"no-fly"`` (optional ``id``, ``name``; holes allowed) and at most one with
@@ -92,7 +94,7 @@ SETTINGS_KEYS = ("rounds", "weights", "energy", "recharge_s", "hover_s", "profil
                  "focal_length_mm", "image_width_px", "max_gsd_cm", "wind")
 """The settings a GeoJSON scenario reads (module docstring); any other key is refused."""
 PROFILE_KEYS = ("battery", "speed_mps", "max_airspeed_mps")
-WIND_SETTINGS_KEYS = ("speed_mps", "from_deg", "ensemble", "by_round", "error_mps")
+WIND_SETTINGS_KEYS = ("speed_mps", "from_deg", "ensemble", "by_round", "error_mps", "gust_mps")
 
 
 class Settings(dict[str, Any]):
@@ -310,14 +312,14 @@ def _from_geojson(data: Any, source: str, conf: dict[str, Any]) -> Scenario:
         if not isinstance(conf["wind"], Mapping):
             raise InputError(f"{source}: settings.wind: expected an object "
                              f"{{speed_mps, from_deg, ensemble}}, got {short(conf['wind'])}")
-        forecast = {k: v for k, v in conf["wind"].items() if k != "error_mps"}
+        forecast = {k: v for k, v in conf["wind"].items() if k not in ("error_mps", "gust_mps")}
         try:
             wind = wind_from_dict(forecast, conf["rounds"])
         except (ValueError, TypeError) as exc:
             raise InputError(f"{source}: settings.{exc}") from None
         error = conf["wind"].get("error_mps", 0.0)  # the forecast's error: 8 more members
         try:
-            wind = wind.spread(error)
+            wind = wind.spread(error, gust_mps=conf["wind"].get("gust_mps", 0.0))
         except (ValueError, TypeError) as exc:
             raise InputError(f"{source}: settings.wind.{exc}") from None
     try:

@@ -42,8 +42,11 @@ class ScenarioParams:
     wind: tuple[float, float] | None = None
     """(speed m/s, from degrees): a nominal wind for every round."""
     wind_error_mps: float = 0.0
-    """The forecast's error: eight ensemble members this far off the nominal
-    wind, every 45 degrees (:meth:`RoundWind.spread`); needs ``wind``."""
+    """The forecast's error: eight ensemble members around the nominal wind,
+    every 45 degrees, so that every wind this far off it is covered
+    (:meth:`RoundWind.spread`); needs ``wind``."""
+    wind_gust_mps: float = 0.0
+    """Gusts on top of the error: the members cover error + gust (:meth:`RoundWind.spread`)."""
 
 
 PRESETS: dict[str, ScenarioParams] = {
@@ -78,9 +81,10 @@ def generate_scenario(preset: str = "paper", seed: int = 0, **overrides: Any) ->
         raise ValueError(f"side_m: must be > 0, got {p.side_m}")
     if p.no_fly < 0:
         raise ValueError(f"no_fly: must be >= 0, got {p.no_fly}")
-    if p.wind_error_mps and p.wind is None:
-        raise ValueError(f"wind_error_mps: {p.wind_error_mps:g} needs a nominal wind to be "
-                         "off (wind, --wind SPEED,FROM)")
+    for name in ("wind_error_mps", "wind_gust_mps"):
+        if getattr(p, name) and p.wind is None:
+            raise ValueError(f"{name}: {getattr(p, name):g} needs a nominal wind to be "
+                             "off (wind, --wind SPEED,FROM)")
     from earlybird.model.limits import MAX_DRONES, MAX_ROUNDS, MAX_TARGETS, MAX_ZONES
 
     for what, count, limit in (("targets", p.targets, MAX_TARGETS),
@@ -119,17 +123,21 @@ def generate_scenario(preset: str = "paper", seed: int = 0, **overrides: Any) ->
         + (f"-wind{p.wind[0]:g}" if p.wind else ""),
         airspace=airspace,
         wind=None if p.wind is None else _spread(wind_from_dict(
-            {"speed_mps": p.wind[0], "from_deg": p.wind[1]}, int(p.rounds)), p.wind_error_mps),
+            {"speed_mps": p.wind[0], "from_deg": p.wind[1]}, int(p.rounds)), p.wind_error_mps,
+            p.wind_gust_mps),
     )
 
 
-def _spread(wind: Any, error: Any) -> Any:
+def _spread(wind: Any, error: Any, gust: Any) -> Any:
     """``wind`` with the forecast error's members, errors named as the parameter."""
     try:
-        return wind.spread(float(error))
+        return wind.spread(float(error), gust_mps=float(gust))
     except (TypeError, ValueError) as exc:
-        detail = str(exc).removeprefix("error_mps: ")
-        raise ValueError(f"wind_error_mps: {detail}") from None
+        text = str(exc)
+        for field, param in (("error_mps: ", "wind_error_mps"), ("gust_mps: ", "wind_gust_mps")):
+            if text.startswith(field):
+                raise ValueError(f"{param}: {text.removeprefix(field)}") from None
+        raise ValueError(text) from None
 
 
 def _no_fly_zones(p: ScenarioParams, seed: int, xy: np.ndarray, depots: np.ndarray

@@ -114,27 +114,38 @@ class RoundWind:
             out["ensemble"] = [m.to_dict() for m in self.ensemble]
         return out
 
-    def spread(self, error_mps: float, members: int = ERROR_MEMBERS) -> RoundWind:
-        """This forecast with ``members`` more winds: the nominal one off by
-        ``error_mps`` in directions every 360 / ``members`` degrees from north
-        (a forecast error of that size, whichever way it goes). With the linear
-        energy model a flight's energy is convex in the wind (a sum of
-        |s h - W|), so a flight that fits under these members fits under every
-        error inside their polygon: with 8, at least cos 22.5 deg = 92 % of
-        ``error_mps`` in any direction."""
-        if not _finite(error_mps) or error_mps < 0:
-            raise ValueError(f"error_mps: must be a number >= 0, got {short(error_mps)}")
-        if error_mps > MAX_ERROR_MPS:
-            raise ValueError(f"error_mps: at most {MAX_ERROR_MPS:g} m/s, got {short(error_mps)}")
-        if error_mps == 0:
+    def spread(self, error_mps: float, members: int = ERROR_MEMBERS,
+               gust_mps: float = 0.0) -> RoundWind:
+        """This forecast with ``members`` more winds, every 360 / ``members``
+        degrees from north around the nominal one, on the polygon whose
+        inscribed circle has radius ``error_mps + gust_mps``: its vertices lie
+        (error + gust) / cos(180 deg / members) off the nominal wind (8:
+        1.082 times).
+
+        What it guarantees (docs/wind.md, "What a plan survives"): with the
+        linear energy model a flight's energy is convex in a wind that holds
+        for the whole flight (a sum of |s h - W|), so a flight that fits under
+        the vertices fits under every such wind inside their polygon, hence
+        under every wind within error + gust of the nominal one. A wind that
+        changes during a flight (gusts from leg to leg) within that circle
+        costs at most distance_cost * (error + gust) * (seconds along legs)
+        more than the nominal wind (|s h - W| moves by at most |dW|)."""
+        for name, value in (("error_mps", error_mps), ("gust_mps", gust_mps)):
+            if not _finite(value) or value < 0:
+                raise ValueError(f"{name}: must be a number >= 0, got {short(value)}")
+            if value > MAX_ERROR_MPS:
+                raise ValueError(f"{name}: at most {MAX_ERROR_MPS:g} m/s, got {short(value)}")
+        radius = error_mps + gust_mps
+        if radius == 0:
             return self
         if len(self.ensemble) + members > MAX_ENSEMBLE:
             raise ValueError(f"ensemble: at most {MAX_ENSEMBLE} members, got "
                              f"{len(self.ensemble)} and {members} more for the error")
+        vertex = radius / math.cos(math.pi / members)  # the circle of the radius inside
         wx, wy = self.nominal.velocity
         extra = tuple(WindVector.from_velocity(
-            wx + error_mps * math.sin(2 * math.pi * k / members),
-            wy + error_mps * math.cos(2 * math.pi * k / members)) for k in range(members))
+            wx + vertex * math.sin(2 * math.pi * k / members),
+            wy + vertex * math.cos(2 * math.pi * k / members)) for k in range(members))
         return RoundWind(self.nominal, (*self.ensemble, *extra))
 
 
@@ -168,11 +179,12 @@ class Wind:
             out["by_round"] = [r.to_dict() for r in self.by_round]
         return out
 
-    def spread(self, error_mps: float, members: int = ERROR_MEMBERS) -> Wind:
+    def spread(self, error_mps: float, members: int = ERROR_MEMBERS,
+               gust_mps: float = 0.0) -> Wind:
         """Every round's forecast with its error members (:meth:`RoundWind.spread`)."""
         by_round = (None if self.by_round is None
-                    else tuple(r.spread(error_mps, members) for r in self.by_round))
-        return Wind(self.nominal.spread(error_mps, members), by_round)
+                    else tuple(r.spread(error_mps, members, gust_mps) for r in self.by_round))
+        return Wind(self.nominal.spread(error_mps, members, gust_mps), by_round)
 
     def with_rounds_from(self, after_round: int, forecast: Wind, rounds: int) -> Wind:
         """This wind for rounds 1..after_round, ``forecast`` for the later ones

@@ -40,8 +40,9 @@ The faults (all optional, default 0; :class:`Faults`):
 What the plans know of the wind (``plan_wind`` of :func:`simulate_mission`,
 ``--plan-wind``): ``ignore`` plans in still air, ``forecast`` (the default)
 for the scenario's forecast as it is, ``ensemble`` for its nominal wind plus
-an ensemble of eight members, the nominal plus ``wind_error_mps`` every
-45 degrees. The drone's turn-back check uses its plan's energies (the
+an ensemble of eight members around it, every 45 degrees, covering every
+wind within ``wind_error_mps`` + ``gust_mps`` of it
+(:meth:`~earlybird.model.wind.RoundWind.spread`). The drone's turn-back check uses its plan's energies (the
 forecast's nominal wind, or still air when the plan ignores it).
 
 Policies: ``static`` flies the first plan as it is (missed targets are
@@ -286,7 +287,8 @@ def _planning_view(scenario: Scenario, faults: Faults, plan_wind: str) -> Scenar
         return scenario
     if plan_wind == "ignore":
         return replace(scenario, wind=None)
-    return replace(scenario, wind=(scenario.wind or Wind()).spread(faults.wind_error_mps))
+    return replace(scenario, wind=(scenario.wind or Wind()).spread(faults.wind_error_mps,
+                                                                   gust_mps=faults.gust_mps))
 
 
 def _true_wind(world: Any, round_index: int, faults: Faults, seed: int) -> np.ndarray:

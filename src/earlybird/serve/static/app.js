@@ -111,9 +111,10 @@ for (const id of ['wind-speed', 'wind-from', 'wind-error']) $(id).addEventListen
 function setWind() {
   // the scenario's nominal wind (formats.md): a speed >= 0 and the direction it blows
   // FROM in [0, 360); an ensemble or by_round from a loaded file is kept as it is. A
-  // forecast error E adds eight ensemble members E off the nominal wind, every 45
-  // degrees (as generate --wind-error-mps and RoundWind.spread): every plan then
-  // holds under each of them, the members it made last time replaced.
+  // forecast error E adds eight ensemble members around the nominal wind, every 45
+  // degrees, on the octagon whose inscribed circle has radius E (as generate
+  // --wind-error-mps and RoundWind.spread): every plan then holds under every wind
+  // within E of the nominal one, the members it made last time replaced.
   const s = state.scenario;
   if (!s) return;
   const speed = $('wind-speed').value === '' ? 0 : Number($('wind-speed').value);
@@ -155,12 +156,14 @@ function setWind() {
 function memberKey(m) { return `${m.speed_mps},${m.from_deg}`; }
 
 function errorMembers(speed, from, error) {
-  // the nominal wind's air velocity W = -speed (sin from, cos from), plus error in the
-  // directions 0, 45, ..., 315 degrees; each back to {speed_mps, from_deg}
+  // the nominal wind's air velocity W = -speed (sin from, cos from), plus the octagon's
+  // vertices error / cos(22.5 deg) off in the directions 0, 45, ..., 315 degrees; each
+  // back to {speed_mps, from_deg}
   const rad = from * Math.PI / 180, wx = -speed * Math.sin(rad), wy = -speed * Math.cos(rad);
+  const vertex = error / Math.cos(Math.PI / 8);
   const out = [];
   for (let k = 0; k < 8; k += 1) {
-    const a = 2 * Math.PI * k / 8, vx = wx + error * Math.sin(a), vy = wy + error * Math.cos(a);
+    const a = 2 * Math.PI * k / 8, vx = wx + vertex * Math.sin(a), vy = wy + vertex * Math.cos(a);
     const v = Math.hypot(vx, vy);
     const deg = v > 0 ? ((Math.atan2(-vx, -vy) * 180 / Math.PI) % 360 + 360) % 360 : 0;
     out.push({speed_mps: Math.round(v * 1000) / 1000, from_deg: Math.round(deg * 10) / 10 % 360});
