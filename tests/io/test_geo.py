@@ -297,3 +297,30 @@ def test_a_feature_id_names_the_point():
                                  {**_feature(coords=(LON0, LAT0 + 0.01), id="own"), "id": "x"}])
     s = scenario_from_geojson(data, "in.geojson", SETTINGS)
     assert [t.id for t in s.targets] == ["site-7", "own"]  # properties.id wins
+
+
+def test_an_area_footprint_in_metres_is_flown_where_the_camera_sees_it(tmp_path, capsys):
+    pytest.importorskip("shapely")
+    area = {"type": "Feature", "properties": {"role": "area", "id": "bank",
+                                              "footprint_m": 60.0},
+            "geometry": {"type": "Polygon", "coordinates": [[
+                [LON0 - 0.002, LAT0 - 0.001], [LON0 + 0.002, LAT0 - 0.001],
+                [LON0 + 0.002, LAT0 + 0.001], [LON0 - 0.002, LAT0 + 0.001],
+                [LON0 - 0.002, LAT0 - 0.001]]]}}
+    data = _collection(3, span_deg=(0.01, 0.01), extra=[area])
+    camera = {**SETTINGS, "sensor_width_mm": 13.2, "focal_length_mm": 8.8}
+    # 60 m across with 13.2 mm over 8.8 mm: 40 m up (the settings' camera)
+    assert scenario_from_geojson(data, "a.geojson", camera).areas[0].altitude_m == 40.0
+    # with no camera the height is unknown, and export says what it flies
+    geo = tmp_path / "a.geojson"
+    geo.write_text(json.dumps(data))
+    settings = tmp_path / "s.json"
+    settings.write_text(json.dumps(SETTINGS))
+    out = tmp_path / "s1.json"
+    assert main(["convert", "--from", "geojson", str(geo), "--settings", str(settings),
+                 "-o", str(out)]) == 0
+    assert main(["plan", str(out), "-a", "gap", "-o", str(tmp_path / "p.json")]) == 0
+    capsys.readouterr()
+    assert main(["export", str(out), str(tmp_path / "p.json"), "--format", "qgc",
+                 "-o", str(tmp_path / "m")]) == 0
+    assert "area bank: no flying height for its 60 m footprint" in capsys.readouterr().err

@@ -304,3 +304,19 @@ def test_maps_shade_areas_darker_where_they_hold_more_value_per_square_metre():
     page = plan_report_html(derived, plan)
     opacities = [float(x) for x in re.findall(r'"opacity":([0-9.]+)', page)]
     assert opacities == pytest.approx([low, high, mid], abs=1e-3)
+
+
+def test_a_strip_narrower_than_a_footprint_is_one_lane():
+    # 30 m x 1500 m at a 40 m footprint: one lane whose discs span the width,
+    # points 2 sqrt(20^2 - 15^2) = 26.5 m apart (57), not three lattice lanes
+    from earlybird.operations.areas import coverage, derive_points
+
+    for degrees in (0.0, 37.0):
+        s = _with([{"id": "a", "polygon": _rotated(500, 500, 1500, 30, degrees), "value": 1.0,
+                    "footprint_m": 40.0}])
+        derived, report = derive_points(s)
+        points = np.array([t.xy for t in derived.targets if t.area == "a"])
+        assert report[0].points == len(points) <= 58
+        assert coverage(derived, "a") >= 0.999
+        gaps = np.hypot(*np.diff(points, axis=0).T)
+        assert gaps.min() > 20.0  # no two points a hair apart

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from dataclasses import replace
 from typing import Any
@@ -153,6 +154,12 @@ def _cmd_export(args: argparse.Namespace) -> int:
         print(f"  flying height {height:g} m"
               + "".join(f"; area {printable(i, 40)} at {h:g} m (its footprint's height)"
                         for i, h in own))
+        for area in scenario.areas:
+            if area.altitude_m is None:
+                print(f"earlybird: warning: area {printable(area.id, 40)}: no flying height "
+                      f"for its {area.footprint_m:g} m footprint (altitude_m, or the camera "
+                      f"in the settings): its points are flown at {height:g} m",
+                      file=sys.stderr)
     return 0
 
 

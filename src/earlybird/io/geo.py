@@ -359,6 +359,21 @@ def footprint_from_settings(conf: Mapping[str, Any], source: str
     return None, None
 
 
+def camera_altitude(conf: Mapping[str, Any], source: str, footprint: float) -> float | None:
+    """The height at which the settings' camera sees ``footprint`` metres
+    across (footprint * focal_length_mm / sensor_width_mm), None without a
+    camera: a footprint given in metres is flown where the camera sees it."""
+    keys = ("sensor_width_mm", "focal_length_mm")
+    if not all(k in conf for k in keys):
+        return None
+    width, focal = (_num(source, "settings", k, conf[k]) for k in keys)
+    if min(width, focal) <= 0:
+        raise InputError(f"{source}: settings: sensor_width_mm and focal_length_mm must be > 0")
+    altitude = round(footprint * focal / width, 6)
+    _check_gsd(conf, source, footprint, altitude)
+    return altitude
+
+
 def _check_gsd(conf: Mapping[str, Any], source: str, footprint: float, altitude: float
                ) -> None:
     """With ``image_width_px`` and ``max_gsd_cm``: the ground sampling distance
@@ -393,6 +408,8 @@ def _search_areas(source: str, found: list[tuple[str, dict[str, Any], list[list[
         name = printable(str(props.get("id", where)), 60)
         footprint = props.get("footprint_m", default)
         altitude = props.get("altitude_m", height if "footprint_m" not in props else None)
+        if altitude is None and is_finite_number(footprint) and footprint > 0:
+            altitude = camera_altitude(conf, source, float(footprint))  # the camera's height
         if footprint is None:
             raise InputError(f"{source}: {where} ({name}): footprint_m: give it on the area "
                              "or in the settings (footprint_m, or altitude_m with "

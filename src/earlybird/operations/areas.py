@@ -253,9 +253,16 @@ def lane_angle(geometry: Any) -> float:
     return float(math.atan2(longest[1], longest[0]))
 
 
+BAND_LANES = 4
+"""Up to this many lanes, a narrow area (under 2 * BAND_LANES radii across its
+lanes) also tries the band layout (:func:`_band_layout`)."""
+
+
 def _lattice(area: Area, region: Any, priority: Any = None
              ) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """(points (n, 2), values (n,), notes) for one area's region (module docstring)."""
+    """(points (n, 2), values (n,), notes) for one area's region (module
+    docstring): the triangular lattice, or for a narrow area the band layout
+    when it needs fewer points."""
     shapely = shapely_module()
     r = area.radius_m
     notes: list[str] = []
@@ -265,49 +272,16 @@ def _lattice(area: Area, region: Any, priority: Any = None
     coords = shapely.get_coordinates(region)
     origin = coords.mean(axis=0)
     local = (coords - origin) @ rot  # plane -> lattice frame
-    umin, vmin = local.min(axis=0) - 2 * r
-    umax, vmax = local.max(axis=0) + 2 * r
-    du, dv = math.sqrt(3) * r, 1.5 * r
-    lanes = np.arange(math.floor(vmin / dv), math.ceil(vmax / dv) + 1)
-    centres = []
-    for j in lanes:
-        shift = 0.5 * du if j % 2 else 0.0
-        u = np.arange(math.floor((umin - shift) / du), math.ceil((umax - shift) / du) + 1) * du
-        u = u + shift
-        if j % 2:  # boustrophedon order: every other lane backwards
-            u = u[::-1]
-        centres.append(np.column_stack([u, np.full(len(u), j * dv)]))
-    grid = np.vstack(centres)
-    # hexagonal cells (pointy along v): circumradius r
-    angles = np.radians(30.0 + 60.0 * np.arange(6))
-    hexagon = np.column_stack([r * np.cos(angles), r * np.sin(angles)])
-    plane = grid @ rot.T + origin
-    cells = shapely.polygons((grid[:, None, :] + hexagon[None, :, :]) @ rot.T + origin)
     shapely.prepare(region)
-    meets = shapely.intersects(cells, region)
+    best = _assign(region, *_hex_layout(local, r, rot, origin, shapely), r, shapely)
+    for lanes in range(1, BAND_LANES + 1):
+        layout = _band_layout(local, r, lanes, rot, origin, shapely)
+        if layout is not None and len(layout[0]) < len(best[0]):
+            found = _assign(region, *layout, r, shapely)
+            if len(found[0]) < len(best[0]):
+                best = found
+    points, values = best
     total = region.area
-    points, values = [], []
-    pieces = shapely.intersection(cells[meets], region)
-    centres = plane[meets]
-    keep = ~shapely.is_empty(pieces) & (shapely.area(pieces) > 1e-9 * total)
-    anchored = keep & shapely.intersects_xy(region, centres[:, 0], centres[:, 1])
-    for k in np.flatnonzero(anchored):  # lattice points in the free region stay
-        points.append(centres[k])
-        values.append(pieces[k])
-    discs = shapely.buffer(shapely.points(centres[anchored]), r, quad_segs=16)
-    tree = shapely.STRtree(discs)
-    anchors = np.flatnonzero(anchored)
-    for k in np.flatnonzero(keep & ~anchored):
-        piece = pieces[k]
-        near = tree.query(piece, predicate="intersects")
-        if len(near):  # a sliver the neighbours' discs already see: theirs
-            rest = shapely.difference(piece, shapely.union_all(discs[near]))
-            if rest.is_empty or rest.area <= 1e-6 * piece.area:
-                d = np.hypot(*(centres[anchors[near]] - centres[k]).T)
-                j = int(near[int(np.argmin(d))])
-                values[j] = shapely.union(values[j], piece)
-                continue
-        _cover(piece, centres[k], r, points, values, shapely)
     if not points:  # smaller than any cell's share: one point inside it
         p = region.representative_point()
         points, values = [np.array([p.x, p.y])], [region]
@@ -333,6 +307,91 @@ def _lattice(area: Area, region: Any, priority: Any = None
         else:
             notes.append("no priority cell meets it: its value is split by area")
     return np.asarray(points), area.value * weights / weights.sum(), notes
+
+
+def _hex_layout(local: np.ndarray, r: float, rot: np.ndarray, origin: np.ndarray,
+                shapely: Any) -> tuple[np.ndarray, Any]:
+    """The triangular lattice over the region's lattice-frame coordinates
+    ``local``: (points in the plane, lane by lane, boustrophedon; their
+    hexagonal cells, circumradius r)."""
+    umin, vmin = local.min(axis=0) - 2 * r
+    umax, vmax = local.max(axis=0) + 2 * r
+    du, dv = math.sqrt(3) * r, 1.5 * r
+    lanes = np.arange(math.floor(vmin / dv), math.ceil(vmax / dv) + 1)
+    centres = []
+    for j in lanes:
+        shift = 0.5 * du if j % 2 else 0.0
+        u = np.arange(math.floor((umin - shift) / du), math.ceil((umax - shift) / du) + 1) * du
+        u = u + shift
+        if j % 2:  # boustrophedon order: every other lane backwards
+            u = u[::-1]
+        centres.append(np.column_stack([u, np.full(len(u), j * dv)]))
+    grid = np.vstack(centres)
+    # hexagonal cells (pointy along v): circumradius r
+    angles = np.radians(30.0 + 60.0 * np.arange(6))
+    hexagon = np.column_stack([r * np.cos(angles), r * np.sin(angles)])
+    cells = shapely.polygons((grid[:, None, :] + hexagon[None, :, :]) @ rot.T + origin)
+    return grid @ rot.T + origin, cells
+
+
+def _band_layout(local: np.ndarray, r: float, lanes: int, rot: np.ndarray,
+                 origin: np.ndarray, shapely: Any) -> tuple[np.ndarray, Any] | None:
+    """``lanes`` straight lanes across the region's width W (its extent across
+    the lane direction), each holding a band of half-width h = W / (2 lanes)
+    with points d = 2 sqrt(r^2 - h^2) apart: the rectangles d x 2h around them
+    tile the bands and lie inside their discs. A strip narrower than a
+    footprint gets one lane (a 30 m strip at r = 20: 26.5 m apart, against
+    three lanes of the lattice). None when the bands would be too wide (h >= r)."""
+    umin, vmin = local.min(axis=0)
+    umax, vmax = local.max(axis=0)
+    half = (vmax - vmin) / (2 * lanes)
+    if half >= 0.98 * r:
+        return None
+    step = 2.0 * math.sqrt(r * r - half * half)
+    count = max(1, math.ceil((umax - umin) / step - 1e-9))
+    u = 0.5 * (umin + umax) + (np.arange(count) - 0.5 * (count - 1)) * step
+    centres = []
+    for j in range(lanes):
+        along = u[::-1] if j % 2 else u  # boustrophedon
+        centres.append(np.column_stack([along, np.full(count, vmin + (2 * j + 1) * half)]))
+    grid = np.vstack(centres)
+    box = np.array([[-step / 2, -half], [step / 2, -half], [step / 2, half], [-step / 2, half]])
+    cells = shapely.polygons((grid[:, None, :] + box[None, :, :]) @ rot.T + origin)
+    return grid @ rot.T + origin, cells
+
+
+def _assign(region: Any, plane: np.ndarray, cells: Any, r: float, shapely: Any
+            ) -> tuple[list[np.ndarray], list[Any]]:
+    """Points and the pieces of the region they stand for, from a layout's
+    points and cells (module docstring): a point in the free region keeps its
+    cell's piece; a sliver its neighbours' discs see goes to the nearest; any
+    other piece gets points of its own (:func:`_cover`)."""
+    meets = shapely.intersects(cells, region)
+    total = region.area
+    points: list[np.ndarray] = []
+    values: list[Any] = []
+    pieces = shapely.intersection(cells[meets], region)
+    centres = plane[meets]
+    keep = ~shapely.is_empty(pieces) & (shapely.area(pieces) > 1e-9 * total)
+    anchored = keep & shapely.intersects_xy(region, centres[:, 0], centres[:, 1])
+    for k in np.flatnonzero(anchored):  # layout points in the free region stay
+        points.append(centres[k])
+        values.append(pieces[k])
+    discs = shapely.buffer(shapely.points(centres[anchored]), r, quad_segs=16)
+    tree = shapely.STRtree(discs)
+    anchors = np.flatnonzero(anchored)
+    for k in np.flatnonzero(keep & ~anchored):
+        piece = pieces[k]
+        near = tree.query(piece, predicate="intersects")
+        if len(near):  # a sliver the neighbours' discs already see: theirs
+            rest = shapely.difference(piece, shapely.union_all(discs[near]))
+            if rest.is_empty or rest.area <= 1e-6 * piece.area:
+                d = np.hypot(*(centres[anchors[near]] - centres[k]).T)
+                j = int(near[int(np.argmin(d))])
+                values[j] = shapely.union(values[j], piece)
+                continue
+        _cover(piece, centres[k], r, points, values, shapely)
+    return points, values
 
 
 def _cover(piece: Any, centre: np.ndarray, r: float, points: list, values: list,
