@@ -320,3 +320,58 @@ def test_a_strip_narrower_than_a_footprint_is_one_lane():
         assert coverage(derived, "a") >= 0.999
         gaps = np.hypot(*np.diff(points, axis=0).T)
         assert gaps.min() > 20.0  # no two points a hair apart
+
+
+def test_a_raster_is_read_over_the_areas_only_and_coarsened_to_a_size(tmp_path, monkeypatch):
+    rasterio = pytest.importorskip("rasterio")
+    from dataclasses import replace
+
+    from rasterio.transform import from_origin
+
+    from earlybird.operations import areas as module
+    from earlybird.operations.areas import derive_points, read_priority
+
+    s = replace(_with([{"id": "a", "polygon": [[-300, -200], [300, -200], [300, 200],
+                                               [-300, 200]], "value": 10.0,
+                        "footprint_m": 40.0}]), geo_origin=(8.54, 47.37))
+    # a raster ten times wider than the area: 4 in the area's east half, 1 in its
+    # west, and 1e6 far outside it (never read)
+    lon0, lat0, step = 8.54 - 0.1, 47.37 + 0.1, 0.0002
+    band = np.full((1000, 1000), 1e6, dtype="float32")
+    band[400:600, 400:600] = 1.0
+    band[400:600, 500:600] = 4.0
+    tif = tmp_path / "p.tif"
+    with rasterio.open(tif, "w", driver="GTiff", height=1000, width=1000, count=1,
+                       dtype="float32", crs="EPSG:4326",
+                       transform=from_origin(lon0, lat0, step, step)) as dst:
+        dst.write(band, 1)
+    read: list = []
+    original = rasterio.io.DatasetReader.read
+
+    def spy(self, *args, **kwargs):
+        out = original(self, *args, **kwargs)
+        read.append(out.shape)
+        return out
+
+    monkeypatch.setattr(rasterio.io.DatasetReader, "read", spy)
+    monkeypatch.setattr(module, "MAX_RASTER_CELLS", 400)  # 20 x 20 blocks at most
+    derived, _ = derive_points(s, read_priority(str(tif), s))
+    assert read and all(shape[0] * shape[1] <= 400 for shape in read)
+    points = [t for t in derived.targets if t.area == "a"]
+    east = sum(t.value for t in points if t.xy[0] > 0)
+    assert east == pytest.approx(8.0, abs=0.6)  # 4 : 1, at a coarser resolution
+    # no value over the areas, infinite values, a picture with no map: one line each
+    for fill, message in ((np.nan, "no finite value over the areas"),
+                          (np.inf, "no finite value over the areas|infinite values")):
+        with rasterio.open(tif, "w", driver="GTiff", height=1000, width=1000, count=1,
+                           dtype="float32", crs="EPSG:4326",
+                           transform=from_origin(lon0, lat0, step, step)) as dst:
+            dst.write(np.full((1000, 1000), fill, dtype="float32"), 1)
+        with pytest.raises(InputError, match=message):
+            read_priority(str(tif), s)
+    png = tmp_path / "map.tif"
+    with rasterio.open(png, "w", driver="PNG", height=10, width=10, count=1,
+                       dtype="uint8") as dst:
+        dst.write(np.ones((10, 10), dtype="uint8"), 1)
+    with pytest.raises(InputError, match="no coordinate reference system"):
+        read_priority(str(png), s)

@@ -123,38 +123,77 @@ def _raster_mass(piece: Any, sample: Any, r: float, shapely: Any) -> float:
     return float(np.nanmean(np.clip(values, 0, None))) * piece.area if len(values) else 0.0
 
 
+MAX_RASTER_CELLS = 16_000_000
+"""Most raster cells read for a priority map (128 MB as float64): the window
+over the areas is read at a coarser resolution (the mean of each block,
+which keeps the map's mass) beyond it."""
+
+
 def read_raster(path: str, scenario: Scenario) -> Any:
     """A GeoTIFF probability raster (band 1, rasterio) as a function from
     planar points of the scenario to the raster's value there (0 outside it
     and at nodata). The scenario needs its map origin: the points are
-    projected to lon/lat, then into the raster's CRS (pyproj)."""
+    projected to lon/lat, then into the raster's CRS (pyproj). Only the
+    window over the scenario's areas is read, at most
+    :data:`MAX_RASTER_CELLS` cells of it (averaged blocks beyond), so a
+    huge raster costs what the areas need, not its size."""
     try:
         import rasterio
+        from rasterio.enums import Resampling
+        from rasterio.windows import Window, from_bounds
     except ImportError:
         raise InputError(f"{path}: reading a GeoTIFF needs rasterio "
                          "(pip install 'earlybird[raster]')") from None
     if scenario.geo_origin is None:
         raise InputError(f"{path}: a raster needs the scenario's map origin (geo): the "
                          "scenario is in planar metres only")
+    import warnings
+
     from pyproj import Transformer
 
     from earlybird.io.geo import _projection
 
+    _, inverse = _projection(*scenario.geo_origin)  # planar -> lon/lat
     try:
-        with rasterio.open(path) as src:
-            band = src.read(1, masked=True).astype(float).filled(0.0)
-            transform, crs = src.transform, src.crs
+        with warnings.catch_warnings(record=True) as said, rasterio.open(path) as src:
+            warnings.simplefilter("always")
+            crs = src.crs
+            if crs is None:
+                raise InputError(f"{path}: the raster has no coordinate reference system "
+                                 "(not a GeoTIFF of a map?)")
+            to_raster = Transformer.from_crs("EPSG:4326", crs.to_wkt(), always_xy=True)
+            window = _areas_window(scenario, inverse, to_raster, src, from_bounds, Window)
+            if window is None:
+                raise InputError(f"{path}: the raster does not cover the scenario's areas")
+            rows, cols = int(window.height), int(window.width)
+            shrink = max(1.0, math.sqrt(rows * cols / MAX_RASTER_CELLS))
+            shape = (max(1, int(rows / shrink)), max(1, int(cols / shrink)))
+            band = src.read(1, window=window, out_shape=shape, masked=True,
+                            resampling=Resampling.average).astype(float)
+            from affine import Affine
+
+            # the window's pixels, each shape-th of it as large when averaged
+            transform = src.window_transform(window) @ Affine.scale(cols / shape[1],
+                                                                    rows / shape[0])
+    except InputError:
+        raise
     except Exception as exc:  # noqa: BLE001 - rasterio's complaint, one line
         raise InputError(f"{path}: cannot read this raster ({type(exc).__name__}: "
                          f"{str(exc).splitlines()[0] if str(exc) else 'no detail'})") from None
-    if crs is None:
-        raise InputError(f"{path}: the raster has no coordinate reference system")
-    _, inverse = _projection(*scenario.geo_origin)  # planar -> lon/lat
-    to_raster = Transformer.from_crs("EPSG:4326", crs.to_wkt(), always_xy=True)
-    rows, cols = band.shape
-    if np.any(band < 0):
+    for warning in said:  # rasterio's and numpy's, as one line each naming the file
+        if not issubclass(warning.category, DeprecationWarning | PendingDeprecationWarning):
+            warnings.warn(f"{path}: {warning.message}", UserWarning, stacklevel=2)
+    values = band.filled(np.nan)
+    if not np.isfinite(values).any():
+        raise InputError(f"{path}: band 1 has no finite value over the areas (nodata, NaN "
+                         "or infinite everywhere)")
+    if np.isinf(values).any():
+        raise InputError(f"{path}: band 1 has infinite values (a probability map is finite)")
+    if np.nanmin(values) < 0:
         raise InputError(f"{path}: band 1 has negative values (a probability map is >= 0)")
+    band_values = np.nan_to_num(values, nan=0.0)
     back = ~transform
+    rows, cols = band_values.shape
 
     def sample(xy: np.ndarray) -> np.ndarray:
         lon, lat = inverse.transform(xy[:, 0], xy[:, 1])
@@ -163,10 +202,39 @@ def read_raster(path: str, scenario: Scenario) -> Any:
         col, row = np.floor(col).astype(int), np.floor(row).astype(int)
         ok = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
         out = np.zeros(len(xy))
-        out[ok] = band[row[ok], col[ok]]
+        out[ok] = band_values[row[ok], col[ok]]
         return out
 
     return sample
+
+
+def _areas_window(scenario: Scenario, inverse: Any, to_raster: Any, src: Any,
+                  from_bounds: Any, window_type: Any) -> Any:
+    """The raster window over the scenario's areas (their bounding box, its
+    edges sampled so that a curved projection stays inside), or None when
+    the raster misses them."""
+    shapely = shapely_module()
+    boxes = [area.geometry.bounds for area in scenario.areas]
+    if not boxes:
+        return window_type(0, 0, src.width, src.height)
+    lo_x, lo_y = min(b[0] for b in boxes), min(b[1] for b in boxes)
+    hi_x, hi_y = max(b[2] for b in boxes), max(b[3] for b in boxes)
+    ring = shapely.get_coordinates(shapely.segmentize(
+        shapely.box(lo_x, lo_y, hi_x, hi_y).exterior, max(hi_x - lo_x, hi_y - lo_y) / 16 or 1))
+    lon, lat = inverse.transform(ring[:, 0], ring[:, 1])
+    x, y = to_raster.transform(lon, lat)
+    window = from_bounds(float(np.min(x)), float(np.min(y)), float(np.max(x)),
+                         float(np.max(y)), transform=src.transform)
+    whole = window_type(0, 0, src.width, src.height)
+    try:
+        window = window.round_offsets(op="floor").round_lengths(op="ceil").intersection(whole)
+    except Exception:  # noqa: BLE001 - rasterio: the windows do not intersect
+        return None
+    # a pixel of margin, the edges included
+    col, row = max(0, int(window.col_off) - 1), max(0, int(window.row_off) - 1)
+    width = min(src.width - col, int(window.width) + 2)
+    height = min(src.height - row, int(window.height) + 2)
+    return window_type(col, row, width, height) if width > 0 and height > 0 else None
 
 
 def read_priority(path: str, scenario: Scenario) -> Any:
