@@ -40,3 +40,36 @@ def test_first_sigint_sets_the_flag_second_raises():
             time.sleep(0.05)
     assert not interrupted()  # cleared on leaving
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_a_preparation_stops_on_its_time_limit_and_on_ctrl_c_saying_how_far():
+    from earlybird import stopping
+    from earlybird.operations.planning import prepare
+    from tests.conftest import zoned_scenario
+
+    with pytest.raises(stopping.Stopped) as info:
+        prepare(zoned_scenario(0), time_limit=0.0)
+    assert "no-fly zones" in info.value.what and not info.value.by_user
+    stopping._INTERRUPTED.set()
+    try:
+        with pytest.raises(stopping.Stopped) as info:
+            prepare(zoned_scenario(0), time_limit=None)
+        assert info.value.by_user
+        stopping.check_stop("outside a preparation")  # never stops a solver with a plan
+    finally:
+        stopping._INTERRUPTED.clear()
+
+
+def test_a_plan_whose_preparation_runs_out_of_time_writes_nothing(tmp_path, capsys):
+    from earlybird.cli import main
+    from earlybird.io.formats import write_scenario
+    from earlybird.model.generate import generate_scenario
+
+    # (40 zones around 600 targets: their legs take far more than the 0.01 s left)
+    write_scenario(generate_scenario("paper", seed=1, targets=600, no_fly=40),
+                   tmp_path / "s.json")
+    code = main(["plan", str(tmp_path / "s.json"), "--time-limit", "1e-6", "-o",
+                 str(tmp_path / "p.json")])
+    err = capsys.readouterr().err
+    assert code == 2 and "the time ran out while building the leg lengths" in err
+    assert "nothing written" in err and not (tmp_path / "p.json").exists()

@@ -16,6 +16,7 @@ SIGINT raises ``KeyboardInterrupt`` as usual, for a user who will not wait.
 
 from __future__ import annotations
 
+import math
 import signal
 import threading
 import time
@@ -26,6 +27,40 @@ from typing import Any
 _INTERRUPTED = threading.Event()
 _PROGRESS: list[Callable[[float], None]] = []
 _OFFSET: list[float] = []
+_DEADLINES: list[float] = []
+
+
+class Stopped(Exception):  # noqa: N818 - what happened, not an error of the input
+    """A phase that cannot give a partial result (building leg lengths or leg
+    energies) was stopped by Ctrl-C or by the time limit of
+    :func:`deadline`: ``what`` it was doing, ``done`` the share of it done."""
+
+    def __init__(self, what: str, done: float = 0.0) -> None:
+        super().__init__(what)
+        self.what, self.done = what, done
+        self.by_user = interrupted()  # (the flag is cleared when its block ends)
+
+
+@contextmanager
+def preparing(time_limit: float | None) -> Iterator[None]:
+    """Within the block, :func:`check_stop` raises :class:`Stopped` on Ctrl-C
+    or once ``time_limit`` seconds from now have passed (None: Ctrl-C only).
+    Outside any such block it does nothing: a solver that already has a plan
+    keeps it whatever a lazy computation asks later."""
+    _DEADLINES.append(math.inf if time_limit is None else time.perf_counter() + time_limit)
+    try:
+        yield
+    finally:
+        _DEADLINES.pop()
+
+
+def check_stop(what: str, done: float = 0.0) -> None:
+    """Inside :func:`preparing`: raise :class:`Stopped` when the user pressed
+    Ctrl-C or the time is up. Long phases with nothing to return midway
+    (leg lengths around zones, leg energies in wind) call it between pieces
+    of their work, ``done`` the share of it done."""
+    if _DEADLINES and (interrupted() or time.perf_counter() >= min(_DEADLINES)):
+        raise Stopped(what, done)
 
 
 def interrupted() -> bool:

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from earlybird.bounds.all_tours import all_tours_bound
 from earlybird.check import check_plan
 from earlybird.model.metrics import compute_metrics
+from earlybird.model.generate import generate_scenario
 from earlybird.model.plan import Status
 from earlybird.solvers import SOLVERS, solve
 from earlybird.solvers.gap import solve_gap
@@ -135,3 +136,15 @@ def test_a_model_slower_to_load_than_the_time_left_is_not_built(monkeypatch):
     gap = solve_gap(s).plan.metrics.weighted_coverage
     assert result.plan.metrics.weighted_coverage >= gap - 1e-9  # the warm start at least
     assert solve_opt(s).status is Status.OPTIMAL  # no limit: built and solved
+
+
+def test_a_model_far_too_large_is_refused_before_any_order(monkeypatch):
+    from earlybird.errors import InputError
+    from earlybird.solvers import opt
+
+    s = generate_scenario("paper", seed=1, targets=300)
+    monkeypatch.setattr(opt, "ESTIMATE_FROM_TARGETS", 100)
+    monkeypatch.setattr(opt, "MAX_NONZEROS", 1000)
+    monkeypatch.setattr(opt, "drone_orders", lambda *a, **k: pytest.fail("orders built"))
+    with pytest.raises(InputError, match="far more than the 1,000 that fit in memory"):
+        opt.solve_opt(s, time_limit=5)

@@ -173,3 +173,33 @@ def test_the_time_limit_and_ctrl_c_stop_the_bisection_with_a_valid_cover(monkeyp
     assert check_plan(s, result.plan).ok  # a valid plan from the cover accepted so far
     timed = solve_tctpa(s, time_limit=0.01)
     assert timed.status is Status.TIME_LIMIT and check_plan(s, timed.plan).ok
+
+
+def test_the_tree_cover_starts_no_guess_it_cannot_finish():
+    # a budget with less time left than one guess took: the first cover, at once
+    from earlybird.solvers import tctpa
+    from earlybird.stopping import Budget
+
+    s = random_scenario(2, targets=40, drones=2, rounds=3)
+    reach = np.flatnonzero(s.reachable.any(axis=0))
+    stops = np.concatenate([reach, s.num_targets + np.repeat(np.arange(2), 3)])
+    edge, node = tctpa._weights(s, stops, s.hover_s[reach])
+    roots = np.arange(len(reach), len(stops))
+    full = tctpa.min_max_tree_cover(edge, node, roots)
+    budget = Budget(3600.0)
+    budget.left = lambda: 0.0  # (no time at all for a second guess)
+    first = tctpa.min_max_tree_cover(edge, node, roots, budget=budget)
+    assert first.bound >= full.bound and sorted(t for ts in first.targets for t in ts) == list(
+        range(len(reach)))
+
+
+def test_a_tree_too_large_for_the_matching_is_doubled():
+    from earlybird.solvers import tctpa
+
+    rng = np.random.default_rng(0)
+    n = 2 * tctpa.MATCHING_LIMIT + 10
+    xy = rng.uniform(0, 100, (n + 1, 2))
+    weights = np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1))
+    star = [(n, v) for v in range(n)]  # every target a leaf: n odd vertices
+    tour = tctpa.tree_to_tour(n, star, set(range(n)), weights, "christofides")
+    assert tour == tctpa.tree_to_tour(n, star, set(range(n)), weights, "double")

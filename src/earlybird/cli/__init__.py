@@ -25,6 +25,7 @@ from earlybird import __version__
 from earlybird.cli import experiment, logs, mission, outputs, planning, serve
 from earlybird.cli._common import EXIT_BAD_INPUT, _Parser
 from earlybird.errors import InputError, one_line
+from earlybird.stopping import Stopped
 
 GROUPS = (planning, outputs, mission, logs, experiment, serve)
 COMMANDS = {name: run for group in GROUPS for name, run in group.COMMANDS.items()}
@@ -122,6 +123,17 @@ def _run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print("earlybird: interrupted", file=sys.stderr)
         return 130
+    except Stopped as stop:  # a phase with nothing to show yet: no output written
+        spent = time.perf_counter() - args.started
+        if stop.by_user:
+            print(f"earlybird: interrupted (Ctrl-C) while {stop.what} ({100 * stop.done:.0f} % "
+                  f"done after {spent:.1f} s): nothing written", file=sys.stderr)
+            return 130
+        need = f"; it needs about {spent / stop.done:.0f} s" if stop.done > 0.05 else ""
+        print(f"earlybird: error: --time-limit: the time ran out while {stop.what} "
+              f"({100 * stop.done:.0f} % done after {spent:.1f} s), before any plan{need}: "
+              "nothing written", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 def _broken_pipe() -> int:

@@ -64,10 +64,12 @@ def add_commands(sub: Any) -> None:
     sim.add_argument("-a", "--algorithm", default="ils", choices=sorted(SOLVERS))
     sim.add_argument("--time-limit", type=_seconds, default=1.0, metavar="S",
                      help="per plan and replan (default 1)")
-    sim.add_argument("--plan-wind", choices=["ignore", "forecast", "ensemble"],
+    sim.add_argument("--plan-wind", choices=["ignore", "forecast", "ensemble",
+                                             "ensemble+gusts"],
                      default="forecast", help="what plans know of the wind: still air, the "
-                     "scenario's forecast (default), or its nominal wind plus eight members "
-                     "at wind_error_mps")
+                     "scenario's forecast (default), its nominal wind plus eight members "
+                     "covering every wind within wind_error_mps, or within wind_error_mps + "
+                     "gust_mps (every flight guaranteed, shorter flights)")
     sim.add_argument("--plot", metavar="PNG", help="coverage per round and W(N) per policy")
     sim.add_argument("--json", metavar="OUT", help="every run and the summary as JSON")
 

@@ -211,6 +211,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         result = replace(result, bounds=found.bounds)
     elif args.algorithm == "opt":  # its bound holds over its candidates only: one over all
         result = _with_all_tours_bound(scenario, result, args)  # plans beside it
+    # the total is the command's, reading and bounds included (what a user waited)
+    result = replace(result, plan=replace(result.plan, runtime_s={
+        **{k: v for k, v in result.plan.runtime_s.items() if k != "total"},
+        "total": time.perf_counter() - args.started}))
     plan = result.plan
     report = check_plan(scenario, plan_to_dict(result, scenario), verify_bounds=False)
     if not report.ok:  # a solver bug, never bad input: refuse to write the plan

@@ -31,6 +31,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from earlybird.stopping import check_stop
+
 if TYPE_CHECKING:
     from earlybird.model.airspace import Airspace
 
@@ -61,9 +63,18 @@ class Legs:
         return np.hypot(pa[..., 0] - pb[..., 0], pa[..., 1] - pb[..., 1])
 
     def rows(self, a: Any, b: Any) -> NDArray[np.float64]:
-        """The matrix of lengths from each node of ``a`` to each node of ``b``."""
+        """The matrix of lengths from each node of ``a`` to each node of ``b``
+        (the values of :meth:`between`, in blocks of rows: no (|a|, |b|, 2)
+        array of coordinates on the way)."""
         a, b = np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp)
-        return self.between(a[:, None], b[None, :])
+        pa, pb = self.points[a], self.points[b]
+        out = np.empty((len(a), len(b)))
+        step = max(1, (1 << 20) // max(1, len(b)))
+        for lo in range(0, len(a), step):
+            block = pa[lo:lo + step]
+            np.hypot(block[:, None, 0] - pb[None, :, 0], block[:, None, 1] - pb[None, :, 1],
+                     out=out[lo:lo + step])
+        return out
 
     def along(self, nodes: Any) -> NDArray[np.float64]:
         """Lengths of the consecutive legs of the path through ``nodes``."""
@@ -232,7 +243,8 @@ class AirspaceLegs(_MatrixLegs):
                 out[sub[unsure]] = np.maximum(out[sub[unsure]], 2)
         return out
 
-    def visible(self, p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.bool_]:
+    def visible(self, p: NDArray[np.float64], q: NDArray[np.float64],
+                share: tuple[float, float] = (0.0, 0.0)) -> NDArray[np.bool_]:
         """Whether the straight segments p[k] -> q[k] stay in the free region
         (their ends must be in it: :attr:`free_stops`, or corners).
 
@@ -241,6 +253,8 @@ class AirspaceLegs(_MatrixLegs):
         region (both decided in numpy with a margin above round-off); every
         other segment (touching, along an edge, through a vertex) is decided
         by shapely (GEOS ``covers``, exact on these coordinates).
+        ``share``: (start, size) of the whole build this call is, for
+        :func:`~earlybird.stopping.check_stop`'s progress.
         """
         from earlybird.model.airspace import shapely_module
 
@@ -248,6 +262,8 @@ class AirspaceLegs(_MatrixLegs):
         p, q = np.asarray(p, float).reshape(-1, 2), np.asarray(q, float).reshape(-1, 2)
         out = np.empty(len(p), dtype=bool)
         for lo in range(0, len(p), _CHUNK):
+            check_stop("building the leg lengths around the no-fly zones",
+                       share[0] + share[1] * lo / max(1, len(p)))
             a, b = p[lo:lo + _CHUNK], q[lo:lo + _CHUNK]
             kind = self._classify(a, b)
             result = kind == 0
@@ -304,7 +320,10 @@ class AirspaceLegs(_MatrixLegs):
         s, k = len(pts), len(corners)
         # corners among themselves
         ia, ib = np.triu_indices(k, 1)
-        see = self.visible(corners[ia], corners[ib])
+        # the build's share of each phase, by its number of segments
+        pairs = np.array([k * (k - 1) / 2, s * k, s * (s - 1) / 2], dtype=float)
+        part = pairs / max(1.0, pairs.sum())
+        see = self.visible(corners[ia], corners[ib], (0.0, part[0]))
         length = np.hypot(*(corners[ia[see]] - corners[ib[see]]).T)
         graph = coo_matrix((np.maximum(length, 1e-300), (ia[see], ib[see])), shape=(k, k))
         if k:
@@ -315,14 +334,16 @@ class AirspaceLegs(_MatrixLegs):
         si, ci = np.repeat(np.arange(s), k), np.tile(np.arange(k), s)
         reach = np.full((s, k), np.inf)
         if k:
-            ok = self.visible(pts[si], corners[ci]) & self.free_stops[si]
+            ok = self.visible(pts[si], corners[ci], (part[0], part[1])) & self.free_stops[si]
             reach[si[ok], ci[ok]] = np.hypot(*(pts[si[ok]] - corners[ci[ok]]).T)
         via = _min_plus(reach, dist)  # via[s, b]: shortest s -> corner b
         # stops among themselves
         matrix = np.full((s, s), np.inf)
         direct = np.zeros((s, s), dtype=bool)
         ia, ib = np.triu_indices(s, 1)
+        what = "building the leg lengths around the no-fly zones"
         for lo in range(0, len(ia), 4 * _CHUNK):
+            check_stop(what, part[0] + part[1] + 0.9 * part[2] * lo / max(1, len(ia)))
             a, b = ia[lo:lo + 4 * _CHUNK], ib[lo:lo + 4 * _CHUNK]
             ok = self.visible(pts[a], pts[b]) & self.free_stops[a] & self.free_stops[b]
             direct[a[ok], b[ok]] = True
@@ -331,6 +352,8 @@ class AirspaceLegs(_MatrixLegs):
         np.fill_diagonal(direct, True)
         if k:  # blocked pairs bend at corners: min_b via[s, b] + reach[t, b]
             for row in range(s):
+                if row % 64 == 0:
+                    check_stop(what, 1.0 - 0.1 * part[2] * (1 - row / s))
                 if not self.free_stops[row]:
                     continue
                 cols = np.flatnonzero(~direct[row, row + 1:]) + row + 1

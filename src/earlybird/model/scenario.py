@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.errors import short
+from earlybird.stopping import check_stop
 from earlybird.model.airspace import Airspace
 from earlybird.model.areas import Area
 from earlybird.model.distances import MAX_AIRSPACE_STOPS, AirspaceLegs, Legs
@@ -484,7 +485,9 @@ def _dense_dijkstra(weights: NDArray[np.float64], source: int) -> NDArray[np.flo
     dist = np.full(len(weights), np.inf)
     dist[source] = 0.0
     done = np.zeros(len(weights), dtype=bool)
-    for _ in range(len(weights)):
+    for step in range(len(weights)):
+        if step % 512 == 0:
+            check_stop("finding the targets some flight can reach in wind")
         v = int(np.argmin(np.where(done, np.inf, dist)))
         if done[v] or not np.isfinite(dist[v]):
             break

@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.errors import short
+from earlybird.stopping import check_stop
 from earlybird.validate import is_finite_number as _finite
 
 if TYPE_CHECKING:
@@ -452,6 +453,7 @@ class WindCosts:
             columns = np.arange(stops)
             around = _visibility(self.scenario.legs)
             for lo in range(0, stops, step):
+                check_stop("computing the leg energies in wind", lo / stops)
                 rows = np.arange(lo, min(stops, lo + step))
                 a, b = np.repeat(rows, stops), np.tile(columns, len(rows))
                 if around is None:

@@ -15,7 +15,7 @@ from earlybird.model.plan import Result, Status
 from earlybird.model.scenario import Scenario
 from earlybird.validate import is_finite_number
 
-__all__ = ["plan_mission", "with_reserve"]
+__all__ = ["plan_mission", "prepare", "with_reserve"]
 
 
 def with_reserve(scenario: Scenario, reserve: float) -> Scenario:
@@ -24,8 +24,33 @@ def with_reserve(scenario: Scenario, reserve: float) -> Scenario:
         raise ValueError(f"--reserve: must be in [0, 1), got {short(reserve)}")
     if reserve == 0:
         return scenario
-    return replace(scenario, drones=tuple(replace(d, battery=d.battery * (1.0 - reserve))
-                                          for d in scenario.drones))
+    cut = replace(scenario, drones=tuple(replace(d, battery=d.battery * (1.0 - reserve))
+                                         for d in scenario.drones))
+    if "legs" in scenario.__dict__:  # leg lengths do not depend on batteries: not twice
+        cut.__dict__["legs"] = scenario.legs
+    return cut
+
+
+def prepare(scenario: Scenario, time_limit: float | None = None) -> float:
+    """Compute what every solver needs before its first plan and what cannot
+    stop midway with anything to show: the leg lengths around no-fly zones,
+    the leg energies in wind, the reachable targets. Ctrl-C and
+    ``time_limit`` stop it (:class:`earlybird.stopping.Stopped`, saying how
+    far it got) instead of running to its end. Returns the seconds it took."""
+    import time
+
+    from earlybird.stopping import preparing
+
+    started = time.perf_counter()
+    with preparing(time_limit):
+        if scenario.legs.restricted:
+            scenario.legs.kernel_matrix()
+        if scenario.windy:
+            costs = scenario.wind_costs
+            for key in range(costs.num_keys):
+                costs.matrix(key)
+        scenario.reachable
+    return time.perf_counter() - started
 
 
 def plan_mission(scenario: Scenario, method: str = "ils", *, time_limit: float | None = None,
@@ -37,6 +62,9 @@ def plan_mission(scenario: Scenario, method: str = "ils", *, time_limit: float |
     from earlybird.solvers._result import solver_result
 
     planning = with_reserve(scenario, reserve)
+    spent = prepare(planning, time_limit)
+    if time_limit is not None:
+        time_limit = max(time_limit - spent, 0.01)
     result = solve(planning, method, time_limit=time_limit, seed=seed, **params)
     if planning is scenario:
         return result

@@ -41,8 +41,10 @@ What the plans know of the wind (``plan_wind`` of :func:`simulate_mission`,
 ``--plan-wind``): ``ignore`` plans in still air, ``forecast`` (the default)
 for the scenario's forecast as it is, ``ensemble`` for its nominal wind plus
 an ensemble of eight members around it, every 45 degrees, covering every
-wind within ``wind_error_mps`` + ``gust_mps`` of it
-(:meth:`~earlybird.model.wind.RoundWind.spread`). The drone's turn-back check uses its plan's energies (the
+wind within ``wind_error_mps`` of it, and ``ensemble+gusts`` for one that
+covers ``wind_error_mps + gust_mps``
+(:meth:`~earlybird.model.wind.RoundWind.spread`): every flight is then
+guaranteed its battery, at the price of shorter flights (docs/wind.md). The drone's turn-back check uses its plan's energies (the
 forecast's nominal wind, or still air when the plan ignores it).
 
 Policies: ``static`` flies the first plan as it is (missed targets are
@@ -71,7 +73,7 @@ from earlybird.model.wind import air_metres
 from earlybird.validate import is_finite_number
 
 POLICIES = ("static", "replan")
-PLAN_WIND = ("ignore", "forecast", "ensemble")
+PLAN_WIND = ("ignore", "forecast", "ensemble", "ensemble+gusts")
 """What plans know of the wind (module docstring)."""
 
 
@@ -287,8 +289,9 @@ def _planning_view(scenario: Scenario, faults: Faults, plan_wind: str) -> Scenar
         return scenario
     if plan_wind == "ignore":
         return replace(scenario, wind=None)
+    gust = faults.gust_mps if plan_wind == "ensemble+gusts" else 0.0
     return replace(scenario, wind=(scenario.wind or Wind()).spread(faults.wind_error_mps,
-                                                                   gust_mps=faults.gust_mps))
+                                                                   gust_mps=gust))
 
 
 def _true_wind(world: Any, round_index: int, faults: Faults, seed: int) -> np.ndarray:

@@ -267,6 +267,8 @@ def solve_opt(
     budget = Budget(time_limit)
     t0 = budget.start
     runtime: dict[str, float] = {}
+    if flights is None and candidates is None:
+        refuse_huge_model(scenario)  # from the sizes, before minutes of orders and windows
     if flights is None:
         if candidates is None:
             orders = drone_orders(scenario, order, budget)
@@ -347,6 +349,41 @@ def solve_opt(
                                  "candidates": sum(len(per) for per in flights),
                                  "candidate_targets": int(coverable.sum())},
                          extras=extras)
+
+
+ESTIMATE_FROM_TARGETS = 20_000
+"""From this many targets ``opt`` estimates its model's size before building anything."""
+
+
+def refuse_huge_model(scenario: Scenario) -> None:
+    """Refuse at once a scenario whose model would be far above
+    :data:`MAX_NONZEROS`, from an estimate made before any order or window:
+    each drone's windows start at every target and hold about as many
+    targets as its battery pays for at their median cost (the all-tours
+    bound's per-target costs: hover plus half the two nearest legs). Only an
+    estimate four times the limit is refused here; the exact count decides
+    the rest (:func:`check_model_size`)."""
+    from earlybird.bounds.all_tours import target_shares
+    from earlybird.model.energy import linear_form
+
+    n = scenario.num_targets
+    if n < ESTIMATE_FROM_TARGETS or scenario.effective_rounds == 0:
+        return  # small: the exact count comes soon enough
+    try:
+        a, b = linear_form(scenario)
+    except ValueError:
+        return
+    cost = a[:, None] * scenario.hover_s[None, :] + b[:, None] * target_shares(scenario)
+    per_flight = scenario.batteries / np.maximum(np.median(cost, axis=1), 1e-300)
+    members = float(np.sum(n * np.minimum(per_flight, n)))
+    nonzeros = scenario.effective_rounds * (members + 2 * n)
+    if nonzeros > 4 * MAX_NONZEROS:
+        raise InputError(
+            f"-a opt: {n:,} targets, {scenario.num_drones} drones and "
+            f"{scenario.effective_rounds} rounds would make a model of about {nonzeros:,.0f} "
+            f"nonzeros (windows of about {np.median(per_flight):,.0f} targets from every "
+            f"target), far more than the {MAX_NONZEROS:,} that fit in memory: use -a ils "
+            "(or gap)")
 
 
 def check_model_size(scenario: Scenario, flights: Flights) -> int:

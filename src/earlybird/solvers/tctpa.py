@@ -37,7 +37,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse.csgraph import minimum_spanning_tree
 
 from earlybird.errors import InputError
 from earlybird.model.distances import finite_lengths
@@ -85,8 +84,19 @@ def _weights(scenario: Scenario, stops: NDArray[np.intp], nodes: NDArray[np.floa
         return np.asarray(edge, dtype=float), costs.drone_hover_rate(0) * np.asarray(nodes, float)
     base = float(energy.tour_energy(0.0, 0.0, drone))
     # restricted airspace: a leg no path joins is never a tree edge
-    dist = finite_lengths(scenario.legs.rows(stops, stops), len(stops))
-    edge = energy.tour_energy(dist, np.zeros_like(dist), drone) - base
+    if scenario.legs.restricted:
+        dist = finite_lengths(scenario.legs.rows(stops, stops), len(stops))
+    else:  # straight: scipy's C loop (a tree is only a construction: the checker has the
+        from scipy.spatial.distance import cdist  # last word on every leg it flies)
+
+        points = scenario.legs.points[stops]
+        dist = cdist(points, points)
+    coefficients = getattr(energy, "linear_coefficients", None)
+    if coefficients is not None:  # b * metres, in place (no temporaries of n^2)
+        dist *= float(coefficients(drone)[1])
+        edge = dist
+    else:
+        edge = np.asarray(energy.tour_energy(dist, 0.0, drone), dtype=float) - base
     node = energy.tour_energy(np.zeros_like(nodes), nodes, drone) - base
     return np.asarray(edge, dtype=float), np.asarray(node, dtype=float)
 
@@ -287,15 +297,28 @@ def min_max_tree_cover(edge_w: NDArray[np.float64], node_w: NDArray[np.float64],
     # The whole graph as one tree: every target, its spanning tree and the
     # cheapest edge to a root (min with initial 0 was always 0: B then fell
     # short whenever the depots lay farther than the tree's length).
-    to_root = edge_w[np.ix_(roots, np.arange(n))]
-    hi = float(node_w.sum() + minimum_spanning_tree(edge_w[:n, :n]).sum()
-               + (to_root.min() if to_root.size else 0.0)) + 1.0
+    to_root = edge_w[np.ix_(roots, np.arange(n))].min(axis=0) if len(roots) else np.zeros(n)
+    # (the spanning tree with the roots contracted: dense Prim, O(n^2) in numpy; scipy's
+    # minimum_spanning_tree sorts every edge of the dense graph: 79 s at 11,000)
+    parent = _prim_from_contracted_roots(edge_w[:n, :n], to_root, np.inf)
+    tree = 0.0
+    if parent is not None and n:
+        own = parent < n
+        tree = float(edge_w[np.flatnonzero(own), parent[own]].sum() + to_root[~own].sum())
+    hi = float(node_w.sum() + tree) + 1.0
+    started = time.perf_counter()
     best = rooted_tree_cover(edge_w, node_w, roots, hi)
     assert best is not None, "the whole graph as one tree is always accepted"
+    step = time.perf_counter() - started  # one guess's time: none started that cannot end
     lo = 0.0
     while hi - lo > rel_tol * hi and not budget.exhausted():
+        left = budget.left()
+        if left is not None and left < step:
+            break
         mid = (lo + hi) / 2
+        started = time.perf_counter()
         cover = rooted_tree_cover(edge_w, node_w, roots, mid)
+        step = time.perf_counter() - started
         if cover is None:
             lo = mid
         else:
@@ -303,13 +326,19 @@ def min_max_tree_cover(edge_w: NDArray[np.float64], node_w: NDArray[np.float64],
     return best
 
 
+MATCHING_LIMIT = 200
+"""Most odd-degree vertices a tree's Christofides matching takes (:func:`tree_to_tour`)."""
+
+
 def tree_to_tour(root: int, edges: list[Edge], keep: set[int], edge_w: NDArray[np.float64],
                  method: str = "christofides") -> list[int]:
     """A closed walk around the tree from ``root``, keeping the ``keep`` vertices.
 
     ``christofides``: the tree plus a minimum-weight perfect matching on its
-    odd-degree vertices, an Euler circuit, shortcut. ``double``: the tree's
-    depth-first preorder (the doubled tree, shortcut).
+    odd-degree vertices, an Euler circuit, shortcut; beyond
+    :data:`MATCHING_LIMIT` odd vertices (networkx's blossom is cubic: a
+    tree of 3,861 targets would take minutes) the doubled tree instead.
+    ``double``: the tree's depth-first preorder (the doubled tree, shortcut).
     """
     import networkx as nx
 
@@ -320,6 +349,8 @@ def tree_to_tour(root: int, edges: list[Edge], keep: set[int], edge_w: NDArray[n
     graph.add_edges_from(edges)
     if method == "christofides":
         odd = [v for v, d in graph.degree() if d % 2]
+        if len(odd) > MATCHING_LIMIT:
+            return tree_to_tour(root, edges, keep, edge_w, "double")
         if odd:
             complete = nx.Graph()
             complete.add_weighted_edges_from(
@@ -386,14 +417,12 @@ def solve_tctpa(
                          f"{len(active)} drones x {roots_per_drone} rounds of clone roots), "
                          f"about {3 * 8 * nodes**2 / 2**30:.3g} GiB of dense matrices; at most "
                          f"{MAX_NODES:,} nodes: use -a ils (or gap)")
-    stops = np.concatenate([reachable, scenario.num_targets + active])
-    edge_w, node_w = _weights(scenario, stops, scenario.hover_s[reachable])
-    # clone r -> drone active[r // N]
-    root_rows = n + np.repeat(np.arange(len(active)), roots_per_drone)
-    # Roots are clones at their drone's depot: append one row per clone.
-    full_rows = np.concatenate([np.arange(n), root_rows])
-    edge_full = edge_w[np.ix_(full_rows, full_rows)]
-    k = len(root_rows)
+    # Roots are clones at their drone's depot, one row each (clone r -> drone
+    # active[r // N]): one dense matrix over the targets and the clones
+    stops = np.concatenate([reachable, scenario.num_targets
+                            + np.repeat(active, roots_per_drone)])
+    edge_full, node_w = _weights(scenario, stops, scenario.hover_s[reachable])
+    k = len(stops) - n
     cover = min_max_tree_cover(edge_full, node_w, np.arange(n, n + k), budget=budget)
     stopped = budget.exhausted()
     t1 = time.perf_counter()
