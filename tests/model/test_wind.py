@@ -72,16 +72,23 @@ def test_wind_round_trips_through_the_scenario_json():
 
 
 @pytest.mark.parametrize("wind, message", [
-    ({"speed_mps": -1.0, "from_deg": 0.0}, "wind.speed_mps: must be a number >= 0, got -1"),
+    ({"speed_mps": -1.0, "from_deg": 0.0}, "wind.speed_mps: must be a number in [0, 100] m/s, "
+                                           "got -1"),
+    ({"speed_mps": 1e308, "from_deg": 0.0}, "wind.speed_mps: must be a number in [0, 100] m/s"),
     ({"speed_mps": 5.0, "from_deg": 360.0}, "wind.from_deg: must be in [0, 360), got 360"),
     ({"speed_mps": 5.0}, "wind.from_deg: missing"),
     ({"speed_mps": 1.0, "from_deg": 0.0, "by_round": [{}]},
      "wind.by_round: needs one wind per round (2), got 1"),
     ({"speed_mps": 1.0, "from_deg": 0.0, "ensemble": [{"speed_mps": "x"}]},
-     "wind.ensemble[0].speed_mps: must be a number >= 0"),
+     "wind.ensemble[0].speed_mps: must be a number in [0, 100] m/s"),
+    ({"speed_mps": 1.0, "from_deg": 0.0, "ensemble": [{"speed_mps": 1e300, "from_deg": 0}]},
+     "wind.ensemble[0].speed_mps: must be a number in [0, 100] m/s, got 1e+300"),
     ({"speed_mps": 1.0, "from_deg": 0.0, "gust": 3}, "wind: unknown key(s) gust"),
     ({"speed_mps": 21.0, "from_deg": 0.0}, "wind: 21 m/s (round 1) is faster than every "
                                            "drone can fly against"),
+    ({"speed_mps": 1.0, "from_deg": 0.0, "by_round": [{"speed_mps": 21.0, "from_deg": 0.0},
+                                                      {"speed_mps": 22.0, "from_deg": 0.0}]},
+     "faster than every drone can fly against (max_airspeed_mps) and so is every round's"),
 ])
 def test_bad_wind_is_one_line_naming_the_field(wind, message):
     data = scenario_to_dict(_scenario(max_airspeed_mps=20.0))
@@ -416,3 +423,21 @@ def test_no_feasible_flight_visits_a_target_called_unreachable(seed):
             energy = s.wind_costs.flight_energy(0, 0, list(flight))
             if np.isfinite(energy).all() and energy.max() <= s.drones[0].battery:
                 assert not called & set(flight), (flight, called)
+
+
+def test_a_storm_in_one_round_grounds_that_round_only():
+    # 21 m/s in round 1 (above the 20 m/s limit), calm in round 2: the scenario
+    # loads, no flight is planned in round 1, and the checker refuses one there
+    data = scenario_to_dict(_scenario(max_airspeed_mps=20.0))
+    data["wind"] = {"speed_mps": 0.0, "from_deg": 0.0, "by_round": [
+        {"speed_mps": 21.0, "from_deg": 90.0}, {"speed_mps": 0.0, "from_deg": 0.0}]}
+    s = scenario_from_dict(data, "s.json")
+    for method in ("ils", "gap"):
+        result = solve(s, method, seed=0)
+        assert not any(r[0] for r in result.plan.tours if r) and check_plan(s, result.plan).ok
+        assert sum(len(f) for r in result.plan.tours for f in r) > 0
+    moved = [[list(result.plan.tours[0][1]), []]] + [[[], []] for _ in s.drones[1:]]
+    from earlybird.model.plan import Plan
+
+    report = check_plan(s, Plan.from_tours(s, moved, "x"))
+    assert Kind.WIND in report.kinds() or Kind.BATTERY in report.kinds()

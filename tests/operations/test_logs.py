@@ -270,7 +270,7 @@ def test_the_wind_the_logs_measured_becomes_the_forecast_of_the_rounds_left(tmp_
     assert main(["events", str(scn), str(pln), "--round", "1", "--from-log",
                  str(tmp_path / "calm.tlog"), "--wind-from-logs", "-o", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "less than 30 s of wind estimates in the air" in err
+    assert err.count("\n") == 1 and "less than 10 s of wind estimates in the air" in err
 
 
 def test_events_from_logs_refuse_what_they_cannot_place(tmp_path, capsys):
@@ -419,7 +419,7 @@ def test_a_wind_from_logs_needs_airborne_estimates(tmp_path, capsys):
     xy = np.cumsum(v * 0.2, axis=0)
     write_tlog(tmp_path / "g.tlog", t, xy, v, power_w=np.full(len(t), 5.0), wind=(0.0, 0.0))
     assert main([*base, "--from-log", str(tmp_path / "g.tlog"), "--wind-from-logs"]) == 2
-    assert "less than 30 s of wind estimates" in capsys.readouterr().err
+    assert "less than 10 s of wind estimates" in capsys.readouterr().err
 
 
 def test_a_log_is_anchored_at_its_home_not_its_first_sample(tmp_path, capsys):

@@ -154,7 +154,7 @@ def test_bad_inputs_get_the_cli_one_line_message(client, tmp_path, capsys):
         ({"scenario": small(1), "origin": [500, 1]}, 400, "origin: expected (lon, lat)"),
         ({"scenario": {"type": "FeatureCollection", "features": 3}}, 400, "features: expected"),
         ({"scenario": {"type": "FeatureCollection", "features": []}, "settings_toml": "a = ["},
-         400, "settings: not valid TOML"),
+         400, "settings_toml: not valid TOML"),
         ({"scenario": small(1), "settings_toml": "rounds = 3"}, 400, "settings: apply to GeoJSON"),
         ({"scenario": "x"}, 422, "scenario: "),
         ({}, 422, "scenario: Field required"),
@@ -615,3 +615,79 @@ def test_events_from_flight_logs_then_replan(client, tmp_path):
     r = client.post(f"/api/jobs/{job['id']}/events-from-logs", json={"round": 1, "logs": bad})
     assert r.status_code == 400 and "logs[0] (x.ulg)" in r.json()["error"]
     assert "/tmp" not in r.json()["error"]  # no server path in the message
+
+
+def test_killing_one_worker_fails_its_job_only(tmp_path):
+    """Two workers, two jobs running: kill -9 of one worker fails its job; the
+    other worker's job runs to its end with its plan (each job has a process
+    of its own, not one pool that breaks as a whole)."""
+    import signal
+
+    import psutil
+
+    from earlybird.model.generate import generate_scenario
+
+    def spawned() -> set:
+        return {p for p in psutil.Process().children(recursive=True)
+                if "spawn_main" in " ".join(p.cmdline())}
+
+    others = spawned()  # (other tests' servers)
+    with TestClient(create_app(tmp_path, workers=2), base_url=LOCAL) as c:
+        jobs = []
+        for seed in (3, 4):
+            big = scenario_to_dict(generate_scenario("paper", seed=seed, targets=300))
+            sid = c.post("/api/scenarios", json={"scenario": big}).json()["id"]
+            jobs.append(c.post("/api/jobs", json={"scenario_id": sid,
+                                                  "time_limit": 4}).json()["id"])
+        while not all(c.get(f"/api/jobs/{j}").json()["status"] == "running" for j in jobs):
+            time.sleep(0.05)
+        workers = sorted(spawned() - others, key=lambda p: p.pid)
+        assert len(workers) == 2
+        os.kill(workers[0].pid, signal.SIGKILL)
+        ends = [wait(c, j) for j in jobs]
+        assert sorted(j["status"] for j in ends) == ["done", "failed"]
+        survivor = next(j for j in ends if j["status"] == "done")
+        assert survivor["summary"]["check"] == "OK" and survivor["plan"] is not None
+        # the final progress is the result's, never a stale one written after it
+        assert survivor["progress"]["w"] == survivor["summary"]["weighted_coverage"]
+
+
+def test_a_scenario_is_refused_from_what_its_areas_would_make(tmp_path):
+    """A 300-byte area at a 1 m footprint is 690,000 points: refused from the
+    count before any point is made; a scenario over the server's --max-targets
+    too; an area within it is parsed in a process of its own."""
+    area = {"id": "a", "polygon": [[0, 0], [600, 0], [600, 600], [0, 600]], "value": 1.0,
+            "footprint_m": 1.0}
+    with TestClient(create_app(tmp_path, workers=1, max_targets=2000), base_url=LOCAL) as c:
+        r = c.post("/api/scenarios", json={"scenario": {**small(1), "areas": [area]}})
+        assert r.status_code == 400 and "inspection points" in r.json()["error"]
+        assert "--max-targets" in r.json()["error"]
+        r = c.post("/api/scenarios", json={"scenario": small(1, targets=2001)})
+        assert r.status_code == 400 and "more than the 2,000" in r.json()["error"]
+        r = c.post("/api/scenarios", json={"scenario": {**small(1), "areas": [
+            {**area, "footprint_m": 60.0}]}})
+        assert r.status_code == 201 and r.json()["summary"]["targets"] > 14
+
+
+def test_api_fields_are_typed_strictly_and_bounded(client):
+    sid = client.post("/api/scenarios", json={"scenario": small(2)}).json()["id"]
+    for body in ({"time_limit": True}, {"seed": "5"}, {"reserve": "0.1"}):
+        r = client.post("/api/jobs", json={"scenario_id": sid, **body})
+        assert r.status_code == 422, (body, r.text)
+    r = client.post("/api/jobs", headers=JSON,
+                    content=f'{{"scenario_id": "{sid}", "time_limit": Infinity}}'.encode())
+    assert r.status_code == 422 and "time_limit" in r.json()["error"]
+    stormy = small(2)
+    stormy["wind"] = {"speed_mps": 1e308, "from_deg": 0.0}
+    r = client.post("/api/scenarios", json={"scenario": stormy})
+    assert r.status_code == 400 and "wind.speed_mps: must be a number in [0, 100]" in r.text
+    for field in ("inspect_radius", "home_radius"):
+        for value in ("1e308", "Infinity"):
+            r = client.post("/api/jobs/x/events-from-logs", headers=JSON, content=(
+                '{"round": 1, "logs": [{"name": "a.tlog", "data": ""}], '
+                f'"{field}": {value}}}').encode())
+            assert r.status_code == 422 and field in r.json()["error"], (field, value)
+    # refusals by the guards carry the headers every answer does
+    r = client.get("/api/jobs", headers={"Host": "evil.example"})
+    assert r.status_code == 421 and r.headers["X-Content-Type-Options"] == "nosniff"
+    assert "Content-Security-Policy" in r.headers

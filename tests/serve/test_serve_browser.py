@@ -338,6 +338,38 @@ def test_flight_logs_tick_what_a_round_really_inspected(server, browser, tmp_pat
     assert later["speed_mps"] == pytest.approx(np.hypot(2.0, 1.0), abs=0.01)
     assert wind["by_round"][0]["speed_mps"] == 0  # round 1 keeps the still air it had
     assert job["summary"]["check"] == "OK"
+    # the page shows the wind the rounds left are planned in, not the old one
+    pw.expect(page.locator("#wind-note")).to_contain_text("rounds 2 on are planned in 2.2 m/s")
+    pw.expect(page.locator(".wind-arrow")).to_contain_text("2.2 m/s from 243")
+    page.close()
+
+
+def test_targets_no_drone_can_reach_are_named_and_nothing_reachable_is_said(server, browser,
+                                                                          tmp_path):
+    """The page names the unreachable targets as the command line does, and a
+    plan that can reach nothing says why (a battery in the wrong units)."""
+    from earlybird.io.formats import scenario_to_dict
+    from earlybird.model.generate import generate_scenario
+
+    data = scenario_to_dict(generate_scenario("fig1", seed=4, targets=20))
+    data["targets"][0]["xy"] = [90_000.0, 0.0]
+    path = tmp_path / "far.json"
+    path.write_text(json.dumps(data))
+    page = _open(browser, server, path, "20 targets")
+    page.click("#plan")
+    pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
+    pw.expect(page.locator("#metrics")).to_contain_text("1 targets no drone can reach and "
+                                                        "return from (t1)")
+    for drone in data["drones"]:
+        drone["battery"] = 1.0  # a battery in Wh where the model counts seconds and metres
+    weak = tmp_path / "weak.json"
+    weak.write_text(json.dumps(data))
+    page.set_input_files("#file", str(weak))
+    pw.expect(page.locator("#message")).to_contain_text("loaded")
+    page.click("#plan")
+    pw.expect(page.locator("#message")).to_contain_text("no target is reachable",
+                                                        timeout=60_000)
+    pw.expect(page.locator("#message")).to_contain_text("energy model's units")
     page.close()
 
 
@@ -392,7 +424,13 @@ def test_the_field_guide_example_loads_with_its_settings_file(server, browser):
     pw.expect(page.locator("#scn-summary")).to_contain_text("103 targets, 3 drones, 8 rounds",
                                                             timeout=30_000)
     pw.expect(page.locator("#settings-note")).to_contain_text("field-settings.toml gives")
-    pw.expect(page.locator("#wind-note")).to_contain_text("8 ensemble members (from the file)")
+    # the settings' forecast error made the eight members: the box says so, and typing
+    # it again replaces them rather than adding eight more
+    pw.expect(page.locator("#wind-note")).to_contain_text("8 members for the forecast error")
+    assert page.input_value("#wind-error") == "2"
+    page.fill("#wind-error", "2")
+    page.locator("#wind-error").dispatch_event("change")
+    assert page.evaluate("state.scenario.wind.ensemble.length") == 8
     assert page.evaluate("state.scenario.areas[0].altitude_m") == 60
     page.close()
 

@@ -22,7 +22,7 @@ from earlybird.io.formats import (
 from earlybird.model.distances import AirspaceLegs
 from earlybird.model.metrics import tightest_flight
 from earlybird.model.plan import Plan, Result, Status
-from earlybird.model.scenario import Scenario
+from earlybird.model.scenario import Scenario, reach_hint
 
 EXIT_BAD_INPUT = 2
 EXIT_VIOLATIONS = 1
@@ -201,6 +201,20 @@ def _solver_params(args: argparse.Namespace) -> dict[str, Any]:
     return params
 
 
+FLAGS = {"round": "--round", "drone": "--drone", "inspect_radius": "--inspect-radius",
+         "home_radius": "--home-radius", "energy_units": "--energy-units",
+         "window_s": "--window", "wind": "--wind-from-logs",
+         "wind_error_mps": "--wind-error-mps", "reserve": "--reserve", "stable": "--stable"}
+"""Library fields (what the API calls them) and the command line's flags for them."""
+
+
+def as_flags(message: str) -> str:
+    """A library message that starts with a field name, with its flag instead
+    (the library and the API speak of fields, the command line of flags)."""
+    field, sep, rest = message.partition(": ")
+    return f"{FLAGS[field]}: {rest}" if sep and field in FLAGS else message
+
+
 def _force_arg(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true",
                         help="read a plan that fails the checker anyway, to inspect it "
@@ -283,25 +297,6 @@ def _summary(scenario: Scenario, result: Result) -> str:
     phases = ", ".join(f"{k} {v:.3f} s" for k, v in plan.runtime_s.items())
     lines.append(f"  time               {phases}")
     return "\n".join(lines)
-
-
-def reach_hint(scenario: Scenario) -> str:
-    """Why nothing is reachable: the cheapest round trip against the battery."""
-    best_energy, best_u, best_i = float("inf"), 0, 0
-    for u, drone in enumerate(scenario.drones):
-        energy = scenario.energy.tour_energy(2.0 * scenario.depot_distance_m[u],
-                                             scenario.hover_s, drone)
-        i = int(energy.argmin())
-        if energy[i] < best_energy:
-            best_energy, best_u, best_i = float(energy[i]), u, i
-    drone = scenario.drones[best_u]
-    units = ("Wh" if scenario.energy.name == "rotary-wing" else
-             "hover_cost x hover_s + distance_cost x metres" if scenario.energy.name == "linear"
-             else f"the {scenario.energy.name} model's units")
-    return (f"no target is reachable: the cheapest round trip (drone "
-            f"{printable(drone.id, 30)} to target {printable(scenario.targets[best_i].id, 30)} "
-            f"and back) needs {best_energy:.6g}, its battery is {drone.battery:.6g} ({units}); "
-            "is the battery in the energy model's units?")
 
 
 def _best_bound(scenario: Scenario, plan: Plan | None, time_limit: float | None, *,

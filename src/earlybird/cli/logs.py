@@ -9,7 +9,7 @@ import sys
 import time
 from typing import Any
 
-from earlybird.cli._common import _read
+from earlybird.cli._common import _read, as_flags
 from earlybird.errors import InputError
 from earlybird.io.files import check_output
 
@@ -87,7 +87,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     try:
         cal = calibrate(logs, window_s=args.window, airframe=frame)
     except InputError as exc:  # the library names fields; here they are flags
-        raise InputError(_as_flag(str(exc))) from None
+        raise InputError(as_flags(str(exc))) from None
     data = cal.to_dict(args.units)
     data["seconds"] = round(time.perf_counter() - started, 3)
     if args.output:
@@ -130,7 +130,7 @@ def _cmd_events(args: argparse.Namespace) -> int:
                              energy_units=args.energy_units, wind=args.wind_from_logs,
                              wind_error_mps=args.wind_error_mps)
     except InputError as exc:  # the library names fields; here they are flags
-        raise InputError(_as_flag(str(exc))) from None
+        raise InputError(as_flags(str(exc))) from None
     doc, measured = found.events, found.measured
     for note in found.notes:
         print(f"earlybird: note: {note}", file=sys.stderr)
@@ -145,17 +145,6 @@ def _cmd_events(args: argparse.Namespace) -> int:
                                               if args.wind_from_logs else
                                               " (--wind-from-logs plans the rounds left in it)"))
     return 0
-
-
-_FLAGS = {"round": "--round", "drone": "--drone", "inspect_radius": "--inspect-radius",
-          "home_radius": "--home-radius", "energy_units": "--energy-units",
-          "window_s": "--window"}
-
-
-def _as_flag(message: str) -> str:
-    """A library message that starts with a field name, with the flag's name instead."""
-    field, sep, rest = message.partition(": ")
-    return f"{_FLAGS[field]}: {rest}" if sep and field in _FLAGS else message
 
 
 COMMANDS = {"calibrate": _cmd_calibrate, "events": _cmd_events}

@@ -14,6 +14,7 @@ from earlybird.cli._common import (
     _seconds,
     _seed,
     _summary,
+    as_flags,
 )
 from earlybird.errors import InputError
 from earlybird.io.files import check_output
@@ -84,7 +85,8 @@ def _cmd_replan(args: argparse.Namespace) -> int:
 
     inputs = [p for p in (args.scenario, args.settings, args.plan, args.events) if p]
     check_output(args.output, inputs)
-    check_output(args.scenario_out, [*inputs, args.output], option="--scenario-out")
+    check_output(args.scenario_out, inputs, option="--scenario-out",
+                 outputs={"-o": args.output})
     scenario = _read(args.scenario, args.settings)
     plan = _load_plan(scenario, args.plan, can_force=False)
     events = read_events(args.events)
@@ -97,7 +99,8 @@ def _cmd_replan(args: argparse.Namespace) -> int:
                           time_limit=args.time_limit, seed=args.seed, stable=stable,
                           reserve=args.reserve, allow_unplanned=args.allow_unplanned)
     except ValueError as exc:
-        raise InputError(f"replan: {exc}") from None
+        message = as_flags(str(exc))
+        raise InputError(message if message != str(exc) else f"replan: {exc}") from None
     write_scenario(done.scenario, args.scenario_out)
     write_plan(done.result, done.scenario, args.output)
     print(_summary(done.scenario, done.result))

@@ -26,6 +26,7 @@ from earlybird.cli._common import (
     _solver_params,
     _summary,
     _weights,
+    as_flags,
 )
 from earlybird.errors import InputError, printable
 from earlybird.io.files import check_output
@@ -197,7 +198,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     try:
         with_reserve(scenario, args.reserve)  # a bad reserve: one line, before planning
     except ValueError as exc:
-        raise InputError(str(exc)) from None
+        raise InputError(as_flags(str(exc))) from None
     with graceful_interrupt(), _live_progress(args.algorithm):  # Ctrl-C: the best so far
         result = plan_mission(scenario, args.algorithm, time_limit=time_limit,
                               seed=args.seed, reserve=args.reserve, **params)

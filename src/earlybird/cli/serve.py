@@ -32,6 +32,9 @@ def add_commands(sub: Any) -> None:
     srv.add_argument("--max-time-limit", type=_seconds, default=3600.0, metavar="S",
                      help="the longest a job may plan (default 3600 s; also for jobs that "
                           "set no time limit)")
+    srv.add_argument("--max-targets", type=int, default=100_000, metavar="N",
+                     help="the most targets a scenario may have, search-area points "
+                          "included (default 100,000: a 10 km x 10 km area at 40 m)")
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
@@ -39,7 +42,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
     serve(host=args.host, port=args.port, data=args.data, workers=args.workers,
           max_upload_mb=args.max_upload_mb, token=True if args.token else None,
-          allowed=args.allowed_host, max_time_limit=args.max_time_limit)
+          allowed=args.allowed_host, max_time_limit=args.max_time_limit,
+          max_targets=args.max_targets)
     return 0
 
 

@@ -15,7 +15,7 @@ import hashlib
 import os
 import re
 import secrets
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -69,11 +69,13 @@ IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".jpg", ".jpeg", ".tif", ".ti
 
 
 def check_output(path: str | os.PathLike[str], inputs: Iterable[str | os.PathLike[str]] = (),
-                 option: str = "-o", image: bool = False) -> Path:
+                 option: str = "-o", image: bool = False,
+                 outputs: Mapping[str, str | os.PathLike[str] | None] | None = None) -> Path:
     """Check, before any work, that ``path`` can be written as a file.
 
     Refuses a folder, a path equal to one of ``inputs`` (it would overwrite
-    an input), and a folder that cannot be created or written; with
+    an input) or to another output (``outputs``: option -> path), and a
+    folder that cannot be created or written; with
     ``image``, a suffix that is no image format (:data:`IMAGE_SUFFIXES`).
     Creates the missing parent folders. An existing device, FIFO or socket
     (``/dev/null``) is written into, never replaced (:func:`atomic_path`).
@@ -81,6 +83,10 @@ def check_output(path: str | os.PathLike[str], inputs: Iterable[str | os.PathLik
     target = Path(path)
     if target.is_dir():
         raise InputError(f"{option}: {short(str(path))} is a folder; give a file name")
+    for other, where in (outputs or {}).items():
+        if where is not None and _same_file(target, Path(where)):
+            raise InputError(f"{option}: {short(str(path))} is also the {other} output; give "
+                             "each output its own file")
     for source in inputs:
         if _same_file(target, Path(source)):
             raise InputError(f"{option}: {short(str(path))} is also an input file; refusing to "

@@ -460,6 +460,32 @@ class Scenario:
         return _frozen(np.flatnonzero(~self.reachable.any(axis=0)))
 
 
+def reach_hint(scenario: Scenario) -> str:
+    """Why nothing is reachable, in one line: the cheapest round trip (in
+    still air) against the battery, and the wind when there is one."""
+    from earlybird.errors import printable
+
+    best_energy, best_u, best_i = float("inf"), 0, 0
+    for u, drone in enumerate(scenario.drones):
+        energy = scenario.energy.tour_energy(2.0 * scenario.depot_distance_m[u],
+                                             scenario.hover_s, drone)
+        i = int(np.argmin(energy))
+        if energy[i] < best_energy:
+            best_energy, best_u, best_i = float(energy[i]), u, i
+    drone = scenario.drones[best_u]
+    units = ("Wh" if scenario.energy.name == "rotary-wing" else
+             "hover_cost x hover_s + distance_cost x metres" if scenario.energy.name == "linear"
+             else f"the {scenario.energy.name} model's units")
+    text = (f"no target is reachable: the cheapest round trip (drone "
+            f"{printable(drone.id, 30)} to target {printable(scenario.targets[best_i].id, 30)} "
+            f"and back) needs {best_energy:.6g} in still air, its battery is "
+            f"{drone.battery:.6g} ({units})")
+    if scenario.wind is not None and not scenario.wind.calm and best_energy <= drone.battery:
+        return (text + f": the wind grounds it (up to {scenario.wind.max_speed_mps:g} m/s "
+                "in the forecast; is that the wind meant?)")
+    return text + "; is the battery in the energy model's units?"
+
+
 def cheapest_through(legs: NDArray[np.float64], hover: NDArray[np.float64],
                      stops: NDArray[np.intp]) -> NDArray[np.float64]:
     """For each target in ``stops[:-1]``, a lower bound on the energy of any

@@ -49,6 +49,11 @@ ERROR_MEMBERS = 8
 MAX_ERROR_MPS = 50.0
 """The largest forecast error :meth:`RoundWind.spread` takes (a storm's worth)."""
 
+MAX_WIND_MPS = 100.0
+"""The strongest wind a forecast may name (m/s; the strongest gusts ever
+measured are about 113 m/s, and no drone flies in a tenth of that): beyond
+it a speed is a typo, and energies would overflow."""
+
 MAX_WIND_MATRIX_BYTES = 3 * 2**30
 """Most memory the directed leg-energy matrices of a windy scenario may take:
 per drone class and round forecast, one (S, S) matrix of float64 per member,
@@ -64,8 +69,9 @@ class WindVector:
     from_deg: float = 0.0
 
     def __post_init__(self) -> None:
-        if not _finite(self.speed_mps) or self.speed_mps < 0:
-            raise ValueError(f"speed_mps: must be a number >= 0, got {short(self.speed_mps)}")
+        if not _finite(self.speed_mps) or not 0 <= self.speed_mps <= MAX_WIND_MPS:
+            raise ValueError(f"speed_mps: must be a number in [0, {MAX_WIND_MPS:g}] m/s, got "
+                             f"{short(self.speed_mps)}")
         if not _finite(self.from_deg) or not 0 <= self.from_deg < 360:
             raise ValueError(f"from_deg: must be in [0, 360), got {short(self.from_deg)}")
 
@@ -204,8 +210,9 @@ def _vector(data: Any, where: str) -> WindVector:
         raise ValueError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} "
                          "(known: speed_mps, from_deg, ensemble, by_round)")
     speed = data.get("speed_mps", 0.0)
-    if not _finite(speed) or speed < 0:
-        raise ValueError(f"{where}.speed_mps: must be a number >= 0, got {short(speed)}")
+    if not _finite(speed) or not 0 <= speed <= MAX_WIND_MPS:
+        raise ValueError(f"{where}.speed_mps: must be a number in [0, {MAX_WIND_MPS:g}] m/s, "
+                         f"got {short(speed)}")
     if "from_deg" not in data and speed > 0:
         raise ValueError(f"{where}.from_deg: missing (the direction the wind blows from, "
                          "degrees clockwise from north)")

@@ -74,19 +74,8 @@ def derive_points(scenario: Scenario, priority: Any = None
     kept = [t for t in scenario.targets if t.area is None
             or t.area not in {a.id for a in scenario.areas}]
     taken = {t.id for t in kept}
-    expected = 0.0
-    regions = []
-    for area in scenario.areas:
-        region = area_region(scenario, area)
-        if region.is_empty or region.area <= 0:
-            raise InputError(f"areas[{area.id}]: nothing to inspect: the area lies entirely "
-                             "inside the no-fly zones or outside the boundary")
-        regions.append(region)
-        expected += region.area / (1.5 * math.sqrt(3) * area.radius_m**2)
-    if len(kept) + 1.3 * expected > MAX_TARGETS:
-        raise InputError(f"areas: about {int(expected):,} inspection points (and "
-                         f"{len(kept):,} targets) is more than the {MAX_TARGETS:,} targets a "
-                         "scenario may have: a larger footprint_m or smaller areas")
+    regions, expected = _regions(scenario)
+    refuse_too_many_points(scenario, MAX_TARGETS, "targets a scenario may have", expected)
     made: list[Target] = []
     report = []
     for area, region in zip(scenario.areas, regions, strict=True):
@@ -103,6 +92,36 @@ def derive_points(scenario: Scenario, priority: Any = None
         ideal = region.area / (1.5 * math.sqrt(3) * area.radius_m**2)
         report.append(AreaPoints(area.id, len(points), float(region.area), ideal, tuple(notes)))
     return replace(scenario, targets=tuple(kept) + tuple(made)), report
+
+
+def _regions(scenario: Scenario) -> tuple[list[Any], float]:
+    """Each area's free region and the lattice's point count over them all."""
+    expected = 0.0
+    regions = []
+    for area in scenario.areas:
+        region = area_region(scenario, area)
+        if region.is_empty or region.area <= 0:
+            raise InputError(f"areas[{area.id}]: nothing to inspect: the area lies entirely "
+                             "inside the no-fly zones or outside the boundary")
+        regions.append(region)
+        expected += region.area / (1.5 * math.sqrt(3) * area.radius_m**2)
+    return regions, expected
+
+
+def refuse_too_many_points(scenario: Scenario, limit: int, what: str,
+                           expected: float | None = None) -> None:
+    """Refuse, before any point is made, areas whose inspection points (the
+    lattice's count over their free regions, 30 % of margin for the edges)
+    and the other targets would exceed ``limit`` (``what`` names it)."""
+    if expected is None:
+        expected = _regions(scenario)[1]
+    kept = sum(1 for t in scenario.targets if t.area is None
+               or t.area not in {a.id for a in scenario.areas})
+    if kept + 1.3 * expected > limit:
+        finest = min(scenario.areas, key=lambda a: a.footprint_m)
+        raise InputError(f"areas: about {int(expected):,} inspection points (footprint_m "
+                         f"{finest.footprint_m:g}) and {kept:,} targets is more than the "
+                         f"{limit:,} {what}: a larger footprint_m or smaller areas")
 
 
 def _raster_mass(piece: Any, sample: Any, r: float, shapely: Any) -> float:

@@ -53,9 +53,13 @@ from earlybird.operations.calibrate import UNITS
 TRACK_STEP_S = 2.0
 """Seconds between the points of a ``track``."""
 
-MIN_WIND_S = 30.0
+MIN_WIND_S = 10.0
 """Seconds of airborne wind estimates a measured wind needs (a ground test or
 a hop measures nothing)."""
+
+MAX_RADIUS_M = 10_000.0
+"""The largest inspect or home radius (metres): a larger one makes every
+planned target inspected and no drone lost."""
 
 FAR_M = 50_000.0
 """A log whose positions lie farther than this outside the scenario's
@@ -133,8 +137,9 @@ def round_events(scenario: Scenario, plan: Plan, paths: Sequence[str], round_: i
     if isinstance(round_, bool) or not 1 <= round_ <= scenario.rounds:
         raise InputError(f"round: must be in [1, {scenario.rounds}], got {round_}")
     for name, value in (("inspect_radius", inspect_radius), ("home_radius", home_radius)):
-        if not is_finite_number(value) or not value > 0:
-            raise InputError(f"{name}: must be a number > 0 m, got {short(value)}")
+        if not is_finite_number(value) or not 0 < value <= MAX_RADIUS_M:
+            raise InputError(f"{name}: must be a number in (0, {MAX_RADIUS_M:g}] m, got "
+                             f"{short(value)}")
     if energy_units is None and scenario.energy.name == "rotary-wing":
         energy_units = "Wh"
     if energy_units is not None and energy_units not in UNITS:
@@ -244,16 +249,16 @@ def _wind_event(scenario: Scenario, round_: int, measured: MeasuredWind | None,
                 error_mps: float) -> dict[str, Any]:
     """The measured wind as the forecast of rounds round_+1..N."""
     if round_ >= scenario.rounds:
-        raise InputError(f"--wind-from-logs: round {round_} is the last: no round is left "
+        raise InputError(f"wind: round {round_} is the last: no round is left "
                          "to plan in the measured wind")
     if measured is None:
-        raise InputError(f"--wind-from-logs: the logs hold less than {MIN_WIND_S:g} s of wind "
+        raise InputError(f"wind: the logs hold less than {MIN_WIND_S:g} s of wind "
                          "estimates in the air (PX4 wind_estimate, MAVLink WIND, ArduPilot "
                          "XKF2; a ground test measures none): no wind event")
     try:
         forecast = RoundWind(measured.wind).spread(error_mps)
     except ValueError as exc:
-        raise InputError(f"--wind-error-mps: {exc}") from None
+        raise InputError(f"wind_error_mps: {exc}") from None
     return {"type": "wind", "wind": Wind(forecast).to_dict()}
 
 

@@ -21,7 +21,7 @@ __all__ = ["plan_mission", "prepare", "with_reserve"]
 def with_reserve(scenario: Scenario, reserve: float) -> Scenario:
     """The scenario with every battery cut to (1 - reserve) of itself, to plan on."""
     if not (is_finite_number(reserve) and 0.0 <= reserve < 1.0):
-        raise ValueError(f"--reserve: must be in [0, 1), got {short(reserve)}")
+        raise ValueError(f"reserve: must be in [0, 1), got {short(reserve)}")
     if reserve == 0:
         return scenario
     cut = replace(scenario, drones=tuple(replace(d, battery=d.battery * (1.0 - reserve))

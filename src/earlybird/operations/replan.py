@@ -331,7 +331,7 @@ def replan(scenario: Scenario, plan: Plan, events: Events, *, method: str = "ils
     kept_next = False
     if stable is not None and k < new.rounds:
         if stable < 0 or not is_finite_number(stable):
-            raise ValueError(f"--stable: the penalty must be >= 0, got {short(stable)}")
+            raise ValueError(f"stable: the penalty must be >= 0, got {short(stable)}")
         # the repaired old plan's rounds 1..k+1 as facts, the rest planned again
         fixed_next = [(list(r) + [[]])[: k + 1] for r in repaired_tours]
         steady = solve(planning, method, time_limit=time_limit, seed=seed,

@@ -98,7 +98,8 @@ def tighten_folder(folder: Path) -> str | None:
 
 def serve(host: str = "127.0.0.1", port: int = 8765, data: str | Path | None = None,
           workers: int = 1, max_upload_mb: float = 20.0, token: bool | None = None,
-          allowed: Iterable[str] = (), max_time_limit: float = 3600.0) -> None:
+          allowed: Iterable[str] = (), max_time_limit: float = 3600.0,
+          max_targets: int = 100_000) -> None:
     """Run the web planner until Ctrl-C (the ``earlybird serve`` command)."""
     try:
         import uvicorn
@@ -122,6 +123,10 @@ def serve(host: str = "127.0.0.1", port: int = 8765, data: str | Path | None = N
     if not 0 < max_time_limit <= MAX_TIME_LIMIT_S:
         raise InputError(f"--max-time-limit: must be in (0, {MAX_TIME_LIMIT_S:.0f}] s, got "
                          f"{max_time_limit:g}")
+    from earlybird.model.limits import MAX_TARGETS
+
+    if not 1 <= max_targets <= MAX_TARGETS:
+        raise InputError(f"--max-targets: must be in 1..{MAX_TARGETS:,}, got {max_targets}")
     hosts = allowed_hosts(host, port, allowed)
     folder = Path(data) if data is not None else default_data_folder()
     if folder.exists() and not folder.is_dir():
@@ -165,7 +170,7 @@ def serve(host: str = "127.0.0.1", port: int = 8765, data: str | Path | None = N
 
     app = make(folder, workers=workers, token=secret,
                max_upload_bytes=int(max_upload_mb * 1024 * 1024), allowed_hosts=hosts,
-               max_time_limit=max_time_limit)
+               max_time_limit=max_time_limit, max_targets=max_targets)
     print(f"earlybird: starting {workers} planning worker" + ("s" if workers != 1 else "")
           + " (loading the compiled kernels)...", flush=True)
     class Server(uvicorn.Server):

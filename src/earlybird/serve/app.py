@@ -32,9 +32,10 @@ import tempfile
 import threading
 import time
 import zipfile
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import asynccontextmanager, contextmanager
 from dataclasses import replace
 from importlib.resources import files
@@ -62,6 +63,11 @@ COOKIE = "earlybird_token"
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
 """The ``Host`` headers a server answers by default (any port)."""
 MAX_TIME_LIMIT_S = 3600.0
+MAX_RADIUS_M = 10_000.0
+"""The largest inspect or home radius a request may give (metres)."""
+MAX_SERVED_TARGETS = 100_000
+"""Targets a scenario may have on the web planner by default (serve --max-targets):
+a 10 km x 10 km area at 40 m is about 97,000 points."""
 """The longest job a request may ask for (``earlybird serve --max-time-limit``)."""
 UNSAFE_METHODS = ("POST", "PUT", "PATCH", "DELETE")
 SHUTDOWN_GRACE_S = 10.0
@@ -120,21 +126,23 @@ class ScenarioIn(BaseModel):
 
 class JobIn(BaseModel):
     scenario_id: str
-    method: str = Field("ils", description="ils (default), gap, opt or tctpa")
-    time_limit: float | None = Field(None, description="seconds, at most the server's "
+    method: str = Field("ils", strict=True, description="ils (default), gap, opt or tctpa")
+    time_limit: float | None = Field(None, strict=True, allow_inf_nan=False,
+                                     description="seconds, at most the server's "
                                      "--max-time-limit; none: the solver's default within it")
-    seed: int = Field(0, ge=0, le=MAX_SEED, description="0..2**63-1")
-    reserve: float = Field(0.0, description="plan each flight to use at most (1 - reserve) of "
-                                            "its battery")
+    seed: int = Field(0, ge=0, le=MAX_SEED, strict=True, description="0..2**63-1")
+    reserve: float = Field(0.0, strict=True, allow_inf_nan=False,
+                           description="plan each flight to use at most (1 - reserve) of its "
+                                       "battery")
 
 
 class ReplanIn(BaseModel):
     events: dict[str, Any] = Field(description="an earlybird.events/1 document")
-    method: str = "ils"
-    time_limit: float | None = None
-    seed: int = Field(0, ge=0, le=MAX_SEED, description="0..2**63-1")
-    reserve: float = 0.0
-    stable: bool = Field(False, description="keep next flights unless a change gains enough "
+    method: str = Field("ils", strict=True)
+    time_limit: float | None = Field(None, strict=True, allow_inf_nan=False)
+    seed: int = Field(0, ge=0, le=MAX_SEED, strict=True, description="0..2**63-1")
+    reserve: float = Field(0.0, strict=True, allow_inf_nan=False)
+    stable: bool = Field(False, strict=True, description="keep next flights unless a change gains enough "
                                             "(the default penalty of replan --stable)")
     scenario: dict[str, Any] | None = Field(
         None, description="the scenario edited (no-fly zones drawn, drones or rounds "
@@ -152,17 +160,21 @@ class CalibrateIn(BaseModel):
     logs: list[LogIn] = Field(min_length=1, max_length=64)
     units: Literal["Wh", "J", "kJ"] = Field("Wh", description="units of the linear model and "
                                                               "of the battery (calibrate --units)")
-    window_s: float = Field(10.0, gt=0, le=3600, description="seconds per fitted window")
+    window_s: float = Field(10.0, gt=0, le=3600, strict=True, allow_inf_nan=False,
+                            description="seconds per fitted window")
 
 
 class LogsIn(BaseModel):
-    round: int = Field(ge=1, description="the round the logs are of (after_round)")
+    round: int = Field(ge=1, strict=True, description="the round the logs are of (after_round)")
     logs: list[LogIn] = Field(min_length=1, max_length=64)
-    inspect_radius: float = Field(10.0, gt=0, description="metres (events --inspect-radius)")
-    home_radius: float = Field(25.0, gt=0, description="metres (events --home-radius)")
-    wind: bool = Field(False, description="add a wind event: the measured wind as the "
+    inspect_radius: float = Field(10.0, gt=0, le=MAX_RADIUS_M, strict=True, allow_inf_nan=False,
+                                  description="metres (events --inspect-radius)")
+    home_radius: float = Field(25.0, gt=0, le=MAX_RADIUS_M, strict=True, allow_inf_nan=False,
+                               description="metres (events --home-radius)")
+    wind: bool = Field(False, strict=True, description="add a wind event: the measured wind as the "
                                           "forecast of the rounds left (--wind-from-logs)")
-    wind_error_mps: float = Field(0.0, ge=0, le=50, description="with wind: eight members "
+    wind_error_mps: float = Field(0.0, ge=0, le=50, strict=True, allow_inf_nan=False,
+                                  description="with wind: eight members "
                                                                "this far off it")
     energy_units: Literal["Wh", "J", "kJ"] | None = Field(
         None, description="the scenario's energy units, for energy_used and battery "
@@ -208,6 +220,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
                executor: Executor | None = None,
                allowed_hosts: Iterable[str] = LOOPBACK_HOSTS,
                max_time_limit: float = MAX_TIME_LIMIT_S,
+               max_targets: int = MAX_SERVED_TARGETS,
                on_ready: Callable[[], None] | None = None) -> FastAPI:
     """The application, storing under ``data``.
 
@@ -216,13 +229,17 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
     ``Host`` headers answered (``name`` or ``name:port``; ``*`` any), others
     get 421 (DNS rebinding); ``max_time_limit``: the longest job a request
     may ask for, in seconds (also the limit of a job that asks for none);
+    ``max_targets``: the most targets (search-area points included, counted
+    from the areas before any is made) a scenario may have on this server;
     ``on_ready``: called once the workers are warm (the kernels loaded), as
     the server starts answering.
     """
     store = Store(data)
     hosts = _HostCheck(allowed_hosts)
-    state: dict[str, Any] = {"pool": executor, "own": executor is None, "closing": False,
-                             "warm": []}
+    slots = 1 if executor is not None else max(1, workers)
+    state: dict[str, Any] = {"pools": [executor] * slots if executor is not None else [],
+                             "own": executor is None, "closing": False, "warm": [],
+                             "busy": [None] * slots, "parser": None}
     scenarios: OrderedDict[str, Any] = OrderedDict()  # parsed, most recent last
 
     def scenario_obj(sid: str) -> Any:
@@ -248,57 +265,72 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         sid = job["result_scenario_id"] or job["scenario_id"]
         return job, sid, scenario_obj(sid)
 
-    lock = threading.Lock()  # one pool replaced at a time
+    lock = threading.Lock()  # the slots and the queue change under it
+    queue: deque[str] = deque()  # jobs waiting for a free worker
 
     def new_pool() -> Executor:
+        """One planning process (a pool of one: if it dies, only its job fails)."""
         import multiprocessing
         import os
 
         from earlybird.serve.worker import init_worker, warm_up
 
-        pool = ProcessPoolExecutor(max_workers=max(1, workers),
-                                   mp_context=multiprocessing.get_context("spawn"),
+        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
                                    initializer=init_worker, initargs=(os.getpid(),))
-        state["warm"] = [pool.submit(warm_up) for _ in range(max(1, workers))]
+        state["warm"].append(pool.submit(warm_up))
         return pool
 
     def submit(jid: str) -> None:
+        """Run the job on a free worker, or queue it until one is."""
+        with lock:
+            free = [k for k, busy in enumerate(state["busy"]) if busy is None]
+            if not free:
+                queue.append(jid)
+                return
+            start(free[0], jid)
+
+    def start(slot: int, jid: str) -> None:  # (under the lock)
         from concurrent.futures.process import BrokenProcessPool
 
         from earlybird.serve.worker import run_job
 
-        with lock:
-            pool = state["pool"]
-            try:
-                future = pool.submit(run_job, str(store.folder), jid)
-            except BrokenProcessPool:  # a worker died (out of memory?): a fresh pool
-                if not state["own"]:
-                    raise
-                pool = state["pool"] = new_pool()
-                future = pool.submit(run_job, str(store.folder), jid)
+        try:
+            future = state["pools"][slot].submit(run_job, str(store.folder), jid)
+        except BrokenProcessPool:  # the worker died idle: a fresh one
+            if not state["own"]:
+                raise
+            state["pools"][slot] = new_pool()
+            future = state["pools"][slot].submit(run_job, str(store.folder), jid)
+        state["busy"][slot] = jid
+        future.add_done_callback(lambda f: finished(slot, jid, f))
 
-        def finished(f: Any) -> None:
-            if state["closing"] or not (f.cancelled() or f.exception() is not None):
-                return  # done, or the server stops (it marks its jobs interrupted)
+    def finished(slot: int, jid: str, f: Any) -> None:
+        if state["closing"]:
+            return  # the server stops (it marks its jobs interrupted)
+        died = f.cancelled() or f.exception() is not None
+        if died:
             job = store.job(jid)
-            if job is None or job["status"] in TERMINAL:
-                return
-            if job["status"] == "queued" and state["own"]:  # never started: run it anew
-                threading.Thread(target=submit, args=(jid,), daemon=True).start()
-                return
-            store.update(jid, status="failed", error="internal error: the planning worker "
-                         "stopped (out of memory?); restart the job")
-
-        future.add_done_callback(finished)
+            if job is not None and job["status"] == "queued":  # never started: again
+                with lock:
+                    queue.appendleft(jid)
+            elif job is not None and job["status"] not in TERMINAL:
+                store.update(jid, status="failed", error="internal error: the planning "
+                             "worker stopped (out of memory?); restart the job")
+        with lock:
+            state["busy"][slot] = None
+            if died and state["own"]:  # that process is gone: only it is replaced
+                state["pools"][slot] = new_pool()
+            if queue:
+                start(slot, queue.popleft())
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> Any:
         with _data_lock(store.folder):  # one server per data folder
             store.interrupt_unfinished()
-            own = state["own"] = state["pool"] is None
+            own = state["own"]
             state["closing"] = False
             if own:
-                state["pool"] = new_pool()
+                state["pools"] = [new_pool() for _ in range(slots)]
                 await asyncio.to_thread(_wait_warm, state["warm"])
             if on_ready is not None:
                 on_ready()
@@ -308,7 +340,11 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
                 state["closing"] = True
                 if own:  # running jobs keep their best plans, then the workers end
                     await asyncio.to_thread(_stop_jobs, store, SHUTDOWN_GRACE_S)
-                    _stop_pool(state["pool"])
+                    for pool in state["pools"]:
+                        _stop_pool(pool)
+                if state["parser"] is not None:
+                    _stop_pool(state["parser"])
+                    state["parser"] = None
                 store.interrupt_unfinished()
 
     app = FastAPI(title="earlybird", version=__version__, lifespan=lifespan, docs_url=None,
@@ -349,6 +385,14 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
 
     @app.middleware("http")
     async def _guard(request: Request, call_next: Any) -> Response:
+        response = await _checked(request, call_next)
+        # every response, the guards' refusals included, carries the same headers
+        response.headers["X-Content-Type-Options"] = "nosniff"
+        response.headers["Referrer-Policy"] = "no-referrer"
+        response.headers.setdefault("Content-Security-Policy", CSP)
+        return response
+
+    async def _checked(request: Request, call_next: Any) -> Response:
         host = request.headers.get("host", "")
         if not hosts.allows(host):  # a page elsewhere reaching us by DNS rebinding
             return JSONResponse({"error": f"host {short(host)} is not served here (earlybird "
@@ -373,11 +417,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
                 return JSONResponse({"error": "a bearer token is required (Authorization: "
                                      "Bearer TOKEN; earlybird serve printed it)"},
                                     status_code=401, headers={"WWW-Authenticate": "Bearer"})
-        response = await call_next(request)
-        response.headers["X-Content-Type-Options"] = "nosniff"
-        response.headers["Referrer-Policy"] = "no-referrer"
-        response.headers.setdefault("Content-Security-Policy", CSP)
-        return response
+        return await call_next(request)
 
     # the page and the docs ---------------------------------------------------
     @app.get("/", include_in_schema=False)
@@ -401,40 +441,42 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
                 "colours": list(DRONE_COLOURS)}
 
     @app.post("/api/scenarios", status_code=201, tags=["scenarios"])
-    def create_scenario(body: ScenarioIn) -> dict[str, Any]:
+    async def create_scenario(body: ScenarioIn) -> dict[str, Any]:
         """Validate a scenario (earlybird.scenario/1 JSON, or GeoJSON with settings)
-        as the command line does, store it and return it normalised."""
-        from earlybird.io.formats import scenario_from_dict, scenario_to_dict
-
-        data = body.scenario
-        if data.get("type") == "FeatureCollection":
-            from earlybird.io.geo import scenario_from_geojson
-
-            conf: dict[str, Any] = {}
-            if body.settings_toml is not None:
-                from earlybird.io.inputs import parse_toml
-
-                conf = parse_toml(body.settings_toml, "settings")
-            scenario = scenario_from_geojson(data, "scenario", conf | (body.settings or {}))
+        as the command line does, store it and return it normalised. Search
+        areas without points get them (``earlybird areas``), counted from the
+        areas first: more than the server's ``--max-targets`` is refused before
+        any is made. Heavy requests (areas, many targets) are parsed in a
+        process of their own: the server goes on answering meanwhile."""
+        request = body.model_dump()
+        if _heavy(body.scenario):
+            loop = asyncio.get_running_loop()
+            try:
+                normalised, summary = await loop.run_in_executor(
+                    parser(), _parse_scenario, request, max_targets)
+            except BrokenProcessPool:  # the parser died (out of memory?): a new one next time
+                state["parser"] = None
+                raise ApiError(500, "internal error: the scenario parser stopped (out of "
+                                    "memory?); try again, or a smaller scenario") from None
         else:
-            if body.settings or body.settings_toml is not None:
-                raise ApiError(400, "settings: apply to GeoJSON input only (edit the "
-                                    "earlybird.scenario/1 document instead)")
-            scenario = scenario_from_dict(data, source="scenario")
-        if body.origin is not None:
-            lon, lat = body.origin
-            if not (math.isfinite(lon) and math.isfinite(lat) and -180 <= lon <= 180
-                    and -90 <= lat <= 90):
-                raise ApiError(400, f"origin: expected (lon, lat) in degrees, got "
-                                    f"{short(list(body.origin))}")
-            scenario = replace(scenario, geo_origin=(float(lon), float(lat)))
-        if scenario.areas:  # areas drawn or imported: their points, as `earlybird areas`
-            from earlybird.operations.areas import with_area_points
-
-            scenario = with_area_points(scenario)
-        normalised = scenario_to_dict(scenario)
+            normalised, summary = await asyncio.to_thread(_parse_scenario, request,
+                                                          max_targets)
         sid = store.add_scenario(normalised)
-        return {"id": sid, "scenario": normalised, "summary": _scenario_summary(scenario)}
+        return {"id": sid, "scenario": normalised, "summary": summary}
+
+    def parser() -> Executor:
+        """The process heavy scenario requests are parsed in (made when first needed)."""
+        with lock:
+            if state["parser"] is None:
+                import multiprocessing
+                import os
+
+                from earlybird.serve.worker import init_worker
+
+                state["parser"] = ProcessPoolExecutor(
+                    max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                    initializer=init_worker, initargs=(os.getpid(),))
+            return state["parser"]
 
     @app.get("/api/scenarios/{scenario_id}", tags=["scenarios"])
     def get_scenario(scenario_id: str) -> dict[str, Any]:
@@ -900,6 +942,84 @@ def _public(job: dict[str, Any], with_plan: bool) -> dict[str, Any]:
     return out
 
 
+HEAVY_TARGETS = 20_000
+"""A scenario request with search areas, or more targets than this, is parsed
+in a process of its own (:func:`_parse_scenario`)."""
+
+
+def _heavy(data: Any) -> bool:
+    """Whether parsing ``data`` may take seconds: areas to derive points for,
+    or many targets."""
+    if not isinstance(data, dict):
+        return False
+    if data.get("type") == "FeatureCollection":
+        features = data.get("features")
+        return isinstance(features, list) and (len(features) > HEAVY_TARGETS or any(
+            isinstance(f, dict) and isinstance(f.get("properties"), dict)
+            and f["properties"].get("role") == "area" for f in features))
+    targets = data.get("targets")
+    return bool(data.get("areas")) or (isinstance(targets, list)
+                                       and len(targets) > HEAVY_TARGETS)
+
+
+def _parse_scenario(request: dict[str, Any], max_targets: int
+                    ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A ``POST /api/scenarios`` body to (the normalised scenario, its
+    summary); InputError (400) for anything wrong, in one line."""
+    from earlybird.io.formats import scenario_from_dict, scenario_to_dict
+
+    data = request["scenario"]
+    settings, settings_toml = request.get("settings"), request.get("settings_toml")
+    wind_settings: dict[str, Any] = {}
+    if data.get("type") == "FeatureCollection":
+        from earlybird.io.geo import check_settings, scenario_from_geojson
+
+        conf: dict[str, Any] = {}
+        if settings_toml is not None:
+            from earlybird.io.inputs import parse_toml
+
+            conf = parse_toml(settings_toml, "settings_toml")
+            check_settings(conf, "settings_toml")
+        if settings:
+            check_settings(settings, "settings")
+        scenario = scenario_from_geojson(data, "scenario", conf | (settings or {}))
+        embedded = data.get("earlybird") if isinstance(data.get("earlybird"), dict) else {}
+        for layer in (embedded, conf, settings or {}):  # the later replaces the earlier
+            if isinstance(layer.get("wind"), dict):
+                wind_settings = layer["wind"]
+    else:
+        if settings or settings_toml is not None:
+            raise InputError("settings: apply to GeoJSON input only (edit the "
+                             "earlybird.scenario/1 document instead)")
+        scenario = scenario_from_dict(data, source="scenario")
+    origin = request.get("origin")
+    if origin is not None:
+        lon, lat = origin
+        if not (math.isfinite(lon) and math.isfinite(lat) and -180 <= lon <= 180
+                and -90 <= lat <= 90):
+            raise InputError(f"origin: expected (lon, lat) in degrees, got {short(list(origin))}")
+        scenario = replace(scenario, geo_origin=(float(lon), float(lat)))
+    if len(scenario.targets) > max_targets:
+        raise InputError(f"targets: {len(scenario.targets):,}, more than the {max_targets:,} "
+                         "this server plans (serve --max-targets)")
+    if scenario.areas:  # areas drawn or imported: their points, as `earlybird areas`
+        from earlybird.operations.areas import (
+            areas_without_points,
+            refuse_too_many_points,
+            with_area_points,
+        )
+
+        if areas_without_points(scenario):  # counted from the areas, before any point
+            refuse_too_many_points(scenario, max_targets,
+                                   "targets this server plans (serve --max-targets)")
+        scenario = with_area_points(scenario)
+    summary = _scenario_summary(scenario)
+    # the members a settings file's forecast error made (the page's Forecast error box)
+    summary["wind_error_mps"] = float(wind_settings.get("error_mps", 0.0) or 0.0) + float(
+        wind_settings.get("gust_mps", 0.0) or 0.0)
+    return scenario_to_dict(scenario), summary
+
+
 def _scenario_summary(scenario: Any) -> dict[str, Any]:
     airspace = scenario.airspace
     return {"name": scenario.name, "targets": scenario.num_targets,
@@ -919,4 +1039,7 @@ def _attachment(content: str | bytes, filename: str, media_type: str) -> Respons
 
 def _too_large(limit: int) -> JSONResponse:
     return JSONResponse({"error": f"request body over {limit / 2**20:.3g} MiB "
-                                  "(earlybird serve --max-upload-mb)"}, status_code=413)
+                                  "(earlybird serve --max-upload-mb)"}, status_code=413,
+                        headers={"X-Content-Type-Options": "nosniff",
+                                 "Referrer-Policy": "no-referrer",
+                                 "Content-Security-Policy": CSP})

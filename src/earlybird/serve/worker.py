@@ -98,15 +98,32 @@ def run_job(folder: str, job_id: str) -> str:
         if status == "interrupted":
             outcome["error"] = "the server stopped; its best plan so far is kept (restart " \
                                "the job to plan again)"
+        finished.set()  # the progress thread's last write comes before the result's
+        watcher.join()
         store.update(job_id, status=status, finished=time.time(),
                      progress={"w": outcome["summary"]["weighted_coverage"],
                                "elapsed_s": round(time.perf_counter() - started, 2)},
                      **outcome)
         return status
+    except stopping.Stopped as stop:  # before any plan: nothing to keep
+        finished.set()
+        watcher.join()
+        reason = {"cancel": "cancelled", "shutdown": "the server stopped",
+                  "cap": f"the server's time limit ({cap:g} s) came" if cap else ""}.get(
+            why[0] if why else "", "the time limit came")
+        store.update(job_id, status="cancelled" if why and why[0] == "cancel" else "failed",
+                     finished=time.time(), error=one_line(
+                         f"{reason} while {stop.what} ({100 * stop.done:.0f} % done), "
+                         "before a first plan: give it more time"))
+        return "failed"
     except ValueError as exc:  # bad input (InputError is one) that the API let through
+        finished.set()
+        watcher.join()
         store.update(job_id, status="failed", finished=time.time(), error=one_line(str(exc)))
         return "failed"
     except Exception as exc:  # a bug: keep the trace for the operator, one line for users
+        finished.set()
+        watcher.join()
         store.update(job_id, status="failed", finished=time.time(),
                      error=one_line(f"internal error: {type(exc).__name__}: {exc}"))
         traceback.print_exc()
@@ -158,7 +175,13 @@ def _run(store: Store, job: dict[str, Any]) -> dict[str, Any]:
     if not report.ok:  # a solver bug: never hand out a plan the checker refuses
         raise RuntimeError("; ".join([*report.violations, *report.mismatches])[:300])
     m = result.plan.metrics
+    unreachable = list(result.plan.extras.get("unreachable", []))
+    if len(unreachable) == scenario.num_targets and unreachable:
+        from earlybird.model.scenario import reach_hint
+
+        extra_summary["hint"] = reach_hint(scenario)
     summary = {"weighted_coverage": m.weighted_coverage, "total_coverage": m.total_coverage,
+               "unreachable": len(unreachable), "unreachable_ids": unreachable[:12],
                "targets": scenario.num_targets, "completion_round": m.completion_round,
                "avg_delay_rounds": m.avg_delay_rounds, "avg_delay_s": m.avg_delay_s,
                "status": result.status.value, "algorithm": result.plan.algorithm,

@@ -3,7 +3,7 @@
 // or as Leaflet tooltips built from text nodes: never as markup.
 import {api} from './api.js';
 import {$, clock, cssId, el, fmt, say} from './dom.js';
-import {draw, fit, hooks, layers, ll, map, tooltip} from './map.js';
+import {draw, fit, hooks, layers, ll, map, nextWind, tooltip} from './map.js';
 import {colour, state} from './state.js';
 
 // ---------------------------------------------------------------- helpers
@@ -177,15 +177,23 @@ function showWind() {
   $('wind-from').value = w && w.speed_mps ? w.from_deg : '';
   const members = w && w.ensemble ? w.ensemble.length : 0;
   const made = w && w.ensemble ? w.ensemble.filter((m) => state.errorMembers.has(memberKey(m))).length : 0;
+  const flown = (state.job && state.job.plan && state.job.plan.fixed_rounds) || 0;
+  const replanned = Boolean(w && w.by_round && flown > 0);
   const extra = w ? [members - made ? `${members - made} ensemble members (from the file)` : '',
                      made ? `${made} members for the forecast error` : '',
-                     w.by_round ? 'a forecast per round (from the file)' : ''].filter(Boolean) : [];
-  $('wind-note').textContent = w
-    ? `plans hold in ${fmtWind(w)}` + (extra.length ? ` and ${extra.join(', ')}` : '')
-    : '';
+                     w.by_round && !replanned ? 'a forecast per round (from the file)' : '']
+    .filter(Boolean) : [];
+  const next = nextWind();
+  $('wind-note').textContent = !w ? '' : replanned
+    ? `rounds ${flown + 1} on are planned in ${fmtWind(next)}` +
+      ((next.ensemble || []).length ? ` and ${next.ensemble.length} ensemble members` : '') +
+      ' (the forecast of the replan: the wind event, from the logs or typed)'
+    : `plans hold in ${fmtWind(w)}` + (extra.length ? ` and ${extra.join(', ')}` : '');
 }
 
-function fmtWind(w) { return `${w.speed_mps} m/s from ${w.from_deg}\u00b0`; }
+function fmtWind(w) {
+  return `${+Number(w.speed_mps).toFixed(1)} m/s from ${+Number(w.from_deg).toFixed(0)}\u00b0`;
+}
 
 // ---------------------------------------------------------------- energy
 // The scenario's energy model (formats.md: linear by default, hover_cost and
@@ -356,6 +364,13 @@ async function loadText(text, fileName) {
     state.scenarioId = out.id;
     state.job = null; state.flights = []; state.newTargets = [];
     state.errorMembers = new Set(); $('wind-error').value = '';  // a new file's own ensemble
+    const error = out.summary.wind_error_mps || 0;
+    if (error > 0 && state.scenario.wind) {  // a settings file's forecast error made these
+      $('wind-error').value = String(error);
+      const last8 = (list) => (list || []).slice(-8).forEach((m) => state.errorMembers.add(memberKey(m)));
+      last8(state.scenario.wind.ensemble);
+      (state.scenario.wind.by_round || []).forEach((r) => last8(r.ensemble));
+    }
     state.logWind = null; $('logs-wind-box').hidden = true;
     $('result').hidden = true; $('between').hidden = true;
     showScenario();
@@ -529,6 +544,11 @@ function showMetrics(job) {
     ['check', s.check || ''],
   ];
   if (s.repaired_w !== undefined) rows.push(['old plan repaired', fmt(s.repaired_w, 0)]);
+  if (s.unreachable) {  // as the command line names them
+    const ids = (s.unreachable_ids || []).join(', ') + (s.unreachable > (s.unreachable_ids || []).length ? ', …' : '');
+    rows.push(['unreachable', `${s.unreachable} targets no drone can reach and return from (${ids})`]);
+  }
+  if (s.hint) say(s.hint);
   $('metrics').replaceChildren(...rows.map(([k, v]) => el('tr', {}, el('th', {scope: 'row', text: k}), el('td', {text: String(v)}))));
 }
 

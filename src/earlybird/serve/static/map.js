@@ -37,7 +37,8 @@ export function drawWind(wind) {
   if (!on) return;
   const towards = (Number(wind.from_deg) + 180) % 360;
   box.querySelector('.wind-shaft').style.transform = `rotate(${towards}deg)`;
-  const text = `wind ${wind.speed_mps} m/s from ${wind.from_deg}\u00b0`;
+  const text = `wind ${+Number(wind.speed_mps).toFixed(1)} m/s from ` +
+    `${+Number(wind.from_deg).toFixed(0)}\u00b0`;
   box.querySelector('.wind-text').textContent = text;
   box.setAttribute('aria-label', text);
 }
@@ -70,10 +71,19 @@ export function inspections() {
   return seen;
 }
 
+// The wind of the next round to fly: after a replan (rounds 1..k flown) the
+// forecast of round k + 1 (by_round), which a wind event may have changed.
+export function nextWind() {
+  const w = state.scenario && state.scenario.wind;
+  if (!w || !w.by_round) return w;
+  const flown = (state.job && state.job.plan && state.job.plan.fixed_rounds) || 0;
+  return w.by_round[Math.min(flown, w.by_round.length - 1)];
+}
+
 export function draw() {
   const s = state.scenario;
   for (const g of Object.values(layers)) g.clearLayers();
-  drawWind(s && s.wind);
+  drawWind(nextWind());
   if (!s) return;
   for (const z of s.no_fly || []) {
     L.polygon(z.polygon.map(ll), {color: '#8b0000', weight: 2, fillOpacity: 0.25, dashArray: '4 3'})
