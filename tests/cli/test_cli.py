@@ -437,7 +437,7 @@ def test_two_outputs_are_never_one_file(capsys, planned_files, tmp_path):
     same = tmp_path / "same.json"
     assert main(["replan", str(scn), str(plan), str(events), "-o", str(same),
                  "--scenario-out", str(same)]) == 2
-    assert "is also an input file" in capsys.readouterr().err and not same.exists()
+    assert "is also the -o output" in capsys.readouterr().err and not same.exists()
 
 
 @pytest.fixture
