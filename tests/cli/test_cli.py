@@ -637,7 +637,7 @@ def test_nothing_reachable_says_why_and_bound_prints_zero(tmp_path, capsys, writ
                                 "targets": [{"id": "a", "xy": [100, 0], "hover_s": 5},
                                             {"id": "b", "xy": [0, 200]}]})
     code, out, _ = run(capsys, "plan", scn, "-a", "gap", "-o", tmp_path / "p.json")
-    assert code == 0 and "needs 205, its battery is 89" in out
+    assert code == 0 and "needs 205 in still air, its battery is 89" in out
     code, out, _ = run(capsys, "bound", scn, tmp_path / "p.json")
     assert code == 0 and "W <= 0 " in out and "no gap" in out and "%" not in out
 
