@@ -27,7 +27,8 @@ from typing import Any
 _INTERRUPTED = threading.Event()
 _PROGRESS: list[Callable[[float], None]] = []
 _OFFSET: list[float] = []
-_DEADLINES: list[float] = []
+_DEADLINES: list[tuple[float, float]] = []  # (start, deadline) of each preparing block
+_SPANS: list[tuple[float, float]] = []  # the share of the preparation a part is
 
 
 class Stopped(Exception):  # noqa: N818 - what happened, not an error of the input
@@ -47,20 +48,45 @@ def preparing(time_limit: float | None) -> Iterator[None]:
     or once ``time_limit`` seconds from now have passed (None: Ctrl-C only).
     Outside any such block it does nothing: a solver that already has a plan
     keeps it whatever a lazy computation asks later."""
-    _DEADLINES.append(math.inf if time_limit is None else time.perf_counter() + time_limit)
+    now = time.perf_counter()
+    _DEADLINES.append((now, math.inf if time_limit is None else now + time_limit))
     try:
         yield
     finally:
         _DEADLINES.pop()
 
 
+@contextmanager
+def part(lo: float, hi: float) -> Iterator[None]:
+    """Within the block, :func:`check_stop`'s ``done`` is of a part that makes
+    the share [lo, hi] of the preparation."""
+    _SPANS.append((lo, hi))
+    try:
+        yield
+    finally:
+        _SPANS.pop()
+
+
 def check_stop(what: str, done: float = 0.0) -> None:
     """Inside :func:`preparing`: raise :class:`Stopped` when the user pressed
     Ctrl-C or the time is up. Long phases with nothing to return midway
     (leg lengths around zones, leg energies in wind) call it between pieces
-    of their work, ``done`` the share of it done."""
-    if _DEADLINES and (interrupted() or time.perf_counter() >= min(_DEADLINES)):
+    of their work, ``done`` the share of it done. A phase past its time that
+    would end within half of it again (by its pace so far) is let finish: a
+    plan a little late beats none."""
+    if not _DEADLINES:
+        return
+    for lo, hi in reversed(_SPANS):  # a part's progress as the whole preparation's
+        done = lo + (hi - lo) * done
+    if interrupted():
         raise Stopped(what, done)
+    start, deadline = _DEADLINES[-1]
+    now = time.perf_counter()
+    if now < deadline:
+        return
+    if done > 0.05 and (now - start) * (1 - done) / done <= 0.5 * (deadline - start):
+        return
+    raise Stopped(what, done)
 
 
 def interrupted() -> bool:

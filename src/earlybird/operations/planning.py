@@ -39,17 +39,23 @@ def prepare(scenario: Scenario, time_limit: float | None = None) -> float:
     far it got) instead of running to its end. Returns the seconds it took."""
     import time
 
-    from earlybird.stopping import preparing
+    from earlybird.stopping import part, preparing
 
     started = time.perf_counter()
+    legs = 0.0 if not scenario.legs.restricted else 0.6 if scenario.windy else 0.95
+    wind = 0.95 if scenario.windy else legs
     with preparing(time_limit):
         if scenario.legs.restricted:
-            scenario.legs.kernel_matrix()
+            with part(0.0, legs):
+                scenario.legs.kernel_matrix()
         if scenario.windy:
             costs = scenario.wind_costs
+            step = (wind - legs) / max(1, costs.num_keys)
             for key in range(costs.num_keys):
-                costs.matrix(key)
-        scenario.reachable
+                with part(legs + key * step, legs + (key + 1) * step):
+                    costs.matrix(key)
+        with part(wind, 1.0):
+            scenario.reachable
     return time.perf_counter() - started
 
 
