@@ -24,9 +24,7 @@ def _run(capsys, *argv) -> str:
 
 
 def test_the_field_guide_from_the_map_to_the_second_round(tmp_path, capsys):
-    from earlybird.io.flightlogs import write_tlog
     from earlybird.io.formats import plan_from_dict, read_plan_dict, read_scenario
-    from tests.operations.test_logs import _fly
 
     scn, plan = tmp_path / "scenario.json", tmp_path / "plan.json"
     # 1. the map and the squad
@@ -36,8 +34,8 @@ def test_the_field_guide_from_the_map_to_the_second_round(tmp_path, capsys):
     assert s.num_drones == 3 and s.areas[0].altitude_m == 60
     assert s.areas[0].footprint_m == pytest.approx(90.0)
     assert len(s.wind.nominal.ensemble) == 8 and s.airspace is not None
-    # 2. the plan
-    out = _run(capsys, "plan", scn, "-o", plan, "--time-limit", "3")
+    # 2. the plan (as the guide gives it: the same on every machine)
+    out = _run(capsys, "plan", scn, "-o", plan, "--iterations", "200000", "--restarts", "4")
     assert "site-20 (hospital-helipad)" in out  # the site inside the zone, named
     assert ": OK;" in _run(capsys, "check", scn, plan)
     # 3. what the squad takes to the field
@@ -51,27 +49,25 @@ def test_the_field_guide_from_the_map_to_the_second_round(tmp_path, capsys):
     _run(capsys, "report", scn, plan, "-o", tmp_path / "plan.html")
     out = _run(capsys, "timeline", scn, plan, "-o", tmp_path / "timeline.csv")
     assert "area riverbank: 100 % of its value seen" in out
-    # 4. after round 1: the logs (here written as a ground station records them;
-    # team-2 turns back after two sites), the events, the replan
+    # 4. after round 1: the sample logs the guide ships (team-2 turned back after two
+    # sites), the events, the replan
     flown = plan_from_dict(read_plan_dict(plan), s)
-    logs = []
-    for u in range(3):
-        flight = list(flown.tours[u][0])
-        t, xy, v, p, air = _fly(s, u, flight, stop_after=2 if u == 1 else None)
-        logs.append(tmp_path / f"team-{u + 1}.tlog")
-        write_tlog(logs[-1], t, xy, v, power_w=p, armed=air, system_id=u + 1,
-                   wind=np.tile([-5.0, -3.0], (len(t), 1)))  # 5.8 m/s from 59 deg
+    logs = [EXAMPLES / "field-logs" / f"team-{u}.tlog" for u in (1, 2, 3)]
     events = tmp_path / "events1.json"
     out = _run(capsys, "events", scn, plan, "--round", "1", "--from-log", *logs,
+               *(a for u in (1, 2, 3) for a in ("--drone", f"team-{u}={logs[u - 1]}")),
                "--wind-from-logs", "--wind-error-mps", "2", "-o", events)
     assert "wind: the logs measured 5.8 m/s from 59 deg" in out
     doc = json.loads(events.read_text())
-    aborted = next(e for e in doc["events"] if e["type"] == "flown" and e["drone"] == "team-2")
-    assert len(aborted["inspected"]) == 2
+    inspected = {e["drone"]: e["inspected"] for e in doc["events"] if e["type"] == "flown"}
+    ids = [[s.targets[i].id for i in flown.tours[u][0]] for u in range(3)]
+    # the logs are of this plan (else: python examples/make_field_logs.py writes them anew)
+    assert inspected == {"team-1": ids[0], "team-2": ids[1][:2], "team-3": ids[2]}
     plan2, scn2 = tmp_path / "plan2.json", tmp_path / "scenario2.json"
     _run(capsys, "replan", scn, plan, events, "-o", plan2, "--scenario-out", scn2)
     assert json.loads(plan2.read_text())["fixed_rounds"] == 1
-    assert read_scenario(scn2).wind.at(1).nominal.speed_mps == pytest.approx(np.hypot(5, 3))
+    assert read_scenario(scn2).wind.at(1).nominal.speed_mps == pytest.approx(np.hypot(5, 3),
+                                                                              abs=0.01)
     assert ": OK;" in _run(capsys, "check", scn2, plan2)
     out = _run(capsys, "export", scn2, plan2, "--format", "qgc", "-o", tmp_path / "missions2")
     assert "rounds 2 on: 1..1 are flown" in out

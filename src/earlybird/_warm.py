@@ -26,21 +26,36 @@ def compile_kernels() -> None:
 
 
 def warm_kernels() -> None:
-    """The kernel variants of a plan with no-fly zones and of a replan (a
-    mission in progress: flown rounds, a lost drone, new targets), loaded
-    or compiled: the web planner's workers run this before they take jobs."""
+    """Every kernel variant a plan or a replan can need, loaded or compiled: in
+    still air and in wind (an ensemble, a forecast per round, an airspeed
+    limit), with and without no-fly zones, and a replan (flown rounds, a lost
+    drone, new targets, a wind event). ``make``, the wheel build and the web
+    planner's workers run this, so no first plan of a kind compiles while its
+    time limit runs."""
+    from dataclasses import replace
+
     from earlybird.model.generate import generate_scenario
+    from earlybird.model.wind import RoundWind, Wind, WindVector
     from earlybird.operations.planning import plan_mission
     from earlybird.operations.replan import Events, replan
 
+    gusty = RoundWind(WindVector(5.0, 250.0)).spread(1.0)
+    winds = (None, Wind(gusty), Wind(by_round=(gusty, RoundWind(WindVector(3.0, 90.0)),
+                                               gusty)))
     for no_fly in (0, 1):
-        scenario = generate_scenario("fig1", seed=1, targets=12, drones=2, rounds=3,
-                                     no_fly=no_fly)
-        first = plan_mission(scenario, "ils", iterations=300)
-        events = Events(after_round=1, events=(
-            {"type": "drone_lost", "drone": scenario.drones[1].id},
-            {"type": "targets_added", "targets": [{"id": "warm", "xy": [10.0, 10.0]}]}))
-        replan(scenario, first.plan, events, method="ils")
+        for wind in winds:
+            scenario = generate_scenario("fig1", seed=1, targets=12, drones=2, rounds=3,
+                                         no_fly=no_fly)
+            if wind is not None:
+                scenario = replace(scenario, wind=wind, drones=tuple(
+                    replace(d, max_airspeed_mps=20.0) for d in scenario.drones))
+            first = plan_mission(scenario, "ils", iterations=300)
+            events: tuple[dict, ...] = (
+                {"type": "drone_lost", "drone": scenario.drones[1].id},
+                {"type": "targets_added", "targets": [{"id": "warm", "xy": [10.0, 10.0]}]})
+            if wind is not None:
+                events += ({"type": "wind", "wind": {"speed_mps": 4.0, "from_deg": 180.0}},)
+            replan(scenario, first.plan, Events(after_round=1, events=events), method="ils")
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ import pytest
 
 from earlybird.cli import main
 from earlybird.io.formats import read_scenario
+from tests.conftest import REPO
 
 
 def run(capsys, *argv):
@@ -213,7 +214,8 @@ def test_gap_flag_is_for_opt_only(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:  # a usage error, as argparse says them
         run(capsys, "plan", scn, "-a", "opt", "--time-limit", -1, "-o", tmp_path / "p")
     assert exc.value.code == 2
-    assert "argument --time-limit: must be > 0, got -1" in capsys.readouterr().err
+    assert "argument --time-limit: must be a number of seconds in (0, 604800] (a week), got -1" \
+        in capsys.readouterr().err
 
 
 def _interrupt(argv, after_s, signals=1):
@@ -366,11 +368,13 @@ def test_killed_experiment_leaves_no_workers(tmp_path):
     (["plan", "s.json", "--time-limit", "1e308", "-o", "p.json"],
      "argument --time-limit: at most 604800 s (a week), got 1e+308"),
     (["plan", "s.json", "--time-limit", "nan", "-o", "p.json"],
-     "argument --time-limit: must be > 0, got nan"),
-    (["bound", "s.json", "--time-limit", "-1"], "argument --time-limit: must be > 0, got -1"),
+     "argument --time-limit: must be a number of seconds in (0, 604800] (a week), got nan"),
+    (["bound", "s.json", "--time-limit", "-1"],
+     "argument --time-limit: must be a number of seconds in (0, 604800]"),
     (["simulate", "s.json", "--time-limit", "x"],
      "argument --time-limit: must be a number of seconds, got 'x'"),
-    (["serve", "--max-time-limit", "0"], "argument --max-time-limit: must be > 0, got 0"),
+    (["serve", "--max-time-limit", "0"],
+     "argument --max-time-limit: must be a number of seconds in (0, 604800] (a week), got 0"),
 ])
 def test_usage_errors_are_one_line_with_exit_2(capsys, argv, needle):
     with pytest.raises(SystemExit) as exc:
@@ -685,3 +689,63 @@ def test_a_time_limit_below_what_a_first_plan_needs_is_refused_at_once(tmp_path,
     assert "give at least" in err and not (tmp_path / "p.json").exists()
     assert run(capsys, "plan", scn, "-a", "gap", "--time-limit", "2", "-o",
                tmp_path / "p.json")[0] == 0  # gap's own estimate is far below
+
+
+def test_messages_name_the_right_file_and_field(tmp_path, capsys):
+    """Issue 32, item 26: each case one line, exit 2, naming what is wrong."""
+    paper = REPO / "examples" / "paper-650.json"
+    data = json.loads(paper.read_text())
+    data["wind"] = [1, 2]
+    listed = tmp_path / "w_list.json"
+    listed.write_text(json.dumps(data))
+    geo = REPO / "examples" / "field-area.geojson"
+    settings = (REPO / "examples" / "field-settings.toml").read_text()
+
+    def settings_with(old: str, new: str) -> str:
+        path = tmp_path / f"s{abs(hash(new))}.toml"
+        path.write_text(settings.replace(old, new))
+        return str(path)
+
+    cases = [
+        (["generate", "--wind", "-5,250", "-o", tmp_path / "x.json"],
+         "--wind: speed_mps: must be a number in [0, 100] m/s, got -5.0"),
+        (["plan", paper, "-o", tmp_path / "x.json", "--time-limit", "inf"],
+         "--time-limit: must be a number of seconds in (0, 604800]"),
+        (["check", listed, paper], "w_list.json: wind: expected an object, got [1, 2]"),
+        (["convert", "--from", "geojson", geo, "--settings",
+          settings_with("sensor_width_mm = 13.2", "sensor_width_mm = 1e9"), "-o",
+          tmp_path / "x.json"], "sensor_width_mm: must be in [0.5, 100], got 1e+09"),
+        (["convert", "--from", "geojson", geo, "--settings",
+          settings_with("focal_length_mm = 8.8", "focal_length_mm = 1e-300"), "-o",
+          tmp_path / "x.json"], "focal_length_mm: must be in [0.5, 2000], got 1e-300"),
+        (["convert", "--from", "geojson", geo, "--settings",
+          settings_with("image_width_px = 5472", "image_width_px = 5472.5"), "-o",
+          tmp_path / "x.json"], "image_width_px: a number of pixels, got 5472.5"),
+        (["convert", "--from", "geojson", geo, "--settings",
+          settings_with("altitude_m = 60", "altitude_m = 0.001"), "-o",
+          tmp_path / "x.json"], ".toml: settings: altitude_m: must be in [0.5, 10000]"),
+    ]
+    for argv, message in cases:
+        try:
+            code, _, err = run(capsys, *argv)
+        except SystemExit as exc:  # argparse's own errors
+            code, err = exc.code, capsys.readouterr().err
+        assert code == 2 and message in err and err.count("\n") == 1, (argv, err)
+    # an area's error names the map it is on
+    area = {"type": "Feature", "properties": {"role": "area", "id": "vast", "footprint_m": 0.05},
+            "geometry": {"type": "Polygon", "coordinates": [[[8.5, 47.3], [8.6, 47.3],
+                                                             [8.6, 47.4], [8.5, 47.3]]]}}
+    collection = json.loads(geo.read_text())
+    collection["features"].append(area)
+    big = tmp_path / "big.geojson"
+    big.write_text(json.dumps(collection))
+    code, _, err = run(capsys, "convert", "--from", "geojson", big, "--settings",
+                       REPO / "examples" / "field-settings.toml", "-o", tmp_path / "x.json")
+    assert code == 2 and "big.geojson: areas: about" in err and "footprint_m" in err
+
+
+def test_a_plan_to_standard_output(tmp_path, capsys):
+    scn = REPO / "examples" / "paper-650.json"
+    code, out, err = run(capsys, "plan", scn, "-a", "gap", "-o", "-")
+    assert code == 0 and json.loads(out)["format"] == "earlybird.plan/1"
+    assert "weighted coverage" in err and not (tmp_path / "-").exists()

@@ -461,8 +461,8 @@ def test_log_cases_that_were_silent(tmp_path, capsys):
     import shutil
 
     shutil.copy(tmp_path / "a.tlog", tmp_path / "copy.tlog")
-    from earlybird.operations.calibrate import calibrate
     from earlybird.io.flightlogs import read_log
+    from earlybird.operations.calibrate import calibrate
 
     with pytest.raises(InputError, match="the same flight as"):
         calibrate([read_log(tmp_path / "a.tlog"), read_log(tmp_path / "copy.tlog")])

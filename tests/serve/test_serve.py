@@ -166,7 +166,8 @@ def test_bad_inputs_get_the_cli_one_line_message(client, tmp_path, capsys):
     assert r.status_code == 422 and r.json()["error"].startswith("body: not valid JSON")
     sid = client.post("/api/scenarios", json={"scenario": small(1)}).json()["id"]
     for params, code, text in [({"method": "nope"}, 400, "method: unknown solver 'nope'"),
-                               ({"time_limit": -1}, 400, "time_limit: must be > 0, got -1"),
+                               ({"time_limit": -1}, 400,
+                                "time_limit: must be a number of seconds in (0, 604800]"),
                                ({"reserve": 1.5}, 400, "reserve: must be in [0, 1), got 1.5"),
                                ({"seed": "x"}, 422, "seed: ")]:
         r = client.post("/api/jobs", json={"scenario_id": sid, **params})

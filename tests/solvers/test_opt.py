@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 
 from earlybird.bounds.all_tours import all_tours_bound
 from earlybird.check import check_plan
-from earlybird.model.metrics import compute_metrics
 from earlybird.model.generate import generate_scenario
+from earlybird.model.metrics import compute_metrics
 from earlybird.model.plan import Status
 from earlybird.solvers import SOLVERS, solve
 from earlybird.solvers.gap import solve_gap

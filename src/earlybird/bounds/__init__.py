@@ -78,11 +78,9 @@ def best_bound(scenario: Scenario, plan: Plan | None = None, time_limit: float |
     :mod:`earlybird.stopping` flag) stops the long one with a valid bound.
     ``progress(name)`` may return a callback ``(iteration, bound, seconds)``.
     """
-    from earlybird.bounds.all_tours import all_tours_bound
-    from earlybird.stopping import Budget, interrupted
-
-    from earlybird.bounds.all_tours import LP_COLUMNS
+    from earlybird.bounds.all_tours import LP_COLUMNS, all_tours_bound
     from earlybird.bounds.route import LABELLING_LIMIT
+    from earlybird.stopping import Budget, interrupted
 
     budget = Budget(time_limit)  # one limit for them all
     out = BestBound()

@@ -66,7 +66,6 @@ every target, which the knapsack rows alone do not see on every seed.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np

@@ -35,7 +35,11 @@ def _read(path: str, settings: str | None = None, rounds: int | None = None) -> 
     if is_geojson(path):
         from earlybird.io.geo import load_settings, read_geojson
 
-        return with_area_points(read_geojson(path, load_settings(settings), rounds=rounds))
+        scenario = read_geojson(path, load_settings(settings), rounds=rounds)
+        try:
+            return with_area_points(scenario)
+        except InputError as exc:  # (an area's error: the map it is drawn on)
+            raise InputError(f"{path}: {exc}") from None
     if settings:
         raise InputError(f"--settings: applies to GeoJSON input only, and {path} is an "
                          "earlybird.scenario/1 file (edit it instead)")
@@ -60,7 +64,15 @@ def _scenario_arg(parser: argparse.ArgumentParser) -> None:
 
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one line (argparse prints the whole usage
-    first) and exits with the bad-input code; subcommands inherit it."""
+    first) and exits with the bad-input code; subcommands inherit it. A value
+    that starts with a minus and a digit (``--wind -5,250``, ``--origin
+    -70.6,-33.4``) is a value, never taken for an option."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        import re
+
+        self._negative_number_matcher = re.compile(r"^-\d|^-\.\d")
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} -h)\n")

@@ -104,8 +104,12 @@ def _cmd_convert(args: argparse.Namespace) -> int:
     elif args.source_format == "geojson":
         from earlybird.cli._common import with_area_points
 
-        scenario = with_area_points(read_geojson(args.input, load_settings(args.settings),
-                                                 rounds=args.rounds, clearance_m=args.clearance))
+        read = read_geojson(args.input, load_settings(args.settings), rounds=args.rounds,
+                            clearance_m=args.clearance)
+        try:
+            scenario = with_area_points(read)
+        except InputError as exc:  # (an area's error: the map it is drawn on)
+            raise InputError(f"{args.input}: {exc}") from None
     else:
         scenario = read_scenario(args.input)
     if args.target_format == "geojson":
@@ -223,7 +227,10 @@ def _cmd_areas(args: argparse.Namespace) -> int:
     from earlybird.operations.areas import read_priority
 
     cells = read_priority(args.priority, scenario) if args.priority else None
-    derived, report = derive_points(scenario, cells)
+    try:
+        derived, report = derive_points(scenario, cells)
+    except InputError as exc:  # (an area's error: the scenario file it is in)
+        raise InputError(f"{args.scenario}: {exc}") from None
     write_scenario(derived, args.output)
     for item in report:
         seen = coverage(derived, item.area)

@@ -112,7 +112,9 @@ def add_commands(sub: Any) -> None:
                            "the route bound (beyond 400 reachable targets the tour LP)")
     plan.add_argument("--reserve", type=float, default=0.0, metavar="F",
                       help="plan every flight to use at most (1 - F) of its battery")
-    plan.add_argument("-o", "--output", required=True, help="plan JSON to write")
+    plan.add_argument("-o", "--output", required=True,
+                      help="plan JSON to write (-: standard output, the report then on "
+                           "standard error)")
     plan.add_argument("--plot", metavar="PNG", help="also draw the plan")
 
     check = sub.add_parser("check", help="verify a plan and recompute its metrics")
@@ -223,8 +225,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             print(f"earlybird: internal error: {line}", file=sys.stderr)
         return 3
     write_plan(result, scenario, args.output)
-    print(_summary(scenario, result))
-    print(f"wrote {args.output}")
+    to_stdout = args.output == "-"  # the plan is standard output: the report goes to stderr
+    print(_summary(scenario, result), file=sys.stderr if to_stdout else sys.stdout)
+    if not to_stdout:
+        print(f"wrote {args.output}")
     if args.plot:
         from earlybird.plotting import save_plan_figure
 

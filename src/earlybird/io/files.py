@@ -81,6 +81,10 @@ def check_output(path: str | os.PathLike[str], inputs: Iterable[str | os.PathLik
     (``/dev/null``) is written into, never replaced (:func:`atomic_path`).
     """
     target = Path(path)
+    if str(path) == "-":  # standard output
+        if image:
+            raise InputError(f"{option}: -: an image is written to a file (name one)")
+        return target
     if target.is_dir():
         raise InputError(f"{option}: {short(str(path))} is a folder; give a file name")
     for other, where in (outputs or {}).items():
@@ -149,9 +153,26 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
 
     An existing target that is not a regular file (``/dev/null``, a FIFO) is
     never renamed over: the temporary file is made in the temporary folder and
-    its bytes are then written into the target.
+    its bytes are then written into the target; ``-`` is standard output.
     """
     target = Path(path)
+    if str(path) == "-":  # standard output: the bytes go there once written
+        import shutil
+        import sys
+        import tempfile
+
+        fd, name = tempfile.mkstemp(suffix=".tmp", prefix=".earlybird.")
+        os.close(fd)
+        tmp = Path(name)
+        try:
+            yield tmp
+            sys.stdout.flush()
+            with tmp.open("rb") as src:
+                shutil.copyfileobj(src, sys.stdout.buffer)
+            sys.stdout.flush()
+        finally:
+            tmp.unlink(missing_ok=True)
+        return
     if _special(target):
         import shutil
         import tempfile

@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -620,3 +620,61 @@ def write_tlog(path: str | os.PathLike[str], t: Any, xy: Any, velocity: Any, *,
                 speed = math.hypot(we, wn)
                 direction = math.degrees(math.atan2(-we, -wn)) % 360.0  # where it comes from
                 put(k, mavlink.MAVLink_wind_message(direction, speed, 0.0))
+
+
+def simulate_flight(scenario: Any, drone: int, flight: Any, *, hz: float = 1.0,
+                    stop_after: int | None = None, wind: Any = None,
+                    airframe: Any = None) -> dict[str, Any]:
+    """What a log of drone ``drone`` flying ``flight`` (target indices) would
+    hold: arguments for :func:`write_tlog` (``t``, ``xy``, ``velocity``,
+    ``power_w``, ``armed``, ``wind``), the local frame's origin at the depot.
+
+    The drone stands 10 s on the ground, flies every leg along its path
+    (around the no-fly zones: :meth:`Legs.path`) at its ground speed, holds
+    over each target its ``hover_s`` and one second more, and lands at home
+    (``stop_after`` targets: an aborted flight turns back there). Its battery
+    power is the rotary-wing model's at the airspeed in ``wind`` (the air's
+    (east, north) velocity; the scenario's nominal wind of round 1 when
+    None). For sample logs and tests: flights whose truth is known.
+    """
+    from earlybird.model.energy import RotaryWingEnergy
+
+    frame = airframe or RotaryWingEnergy()
+    spec = scenario.drones[drone]
+    if wind is None:
+        wind = (np.array(scenario.wind.at(0).nominal.velocity) if scenario.wind is not None
+                else np.zeros(2))
+    wind = np.asarray(wind, dtype=float)
+    depot = scenario.depot_node(drone)
+    stops = [int(i) for i in list(flight)[:stop_after]]
+    nodes = [depot, *stops, depot]
+    step = 1.0 / hz
+    t, xy, v, air = [0.0], [np.asarray(spec.depot, float)], [np.zeros(2)], [False]
+
+    def stay(seconds: float, armed: bool) -> None:
+        for _ in range(max(1, int(round(seconds * hz)))):
+            t.append(t[-1] + step)
+            xy.append(xy[-1])
+            v.append(np.zeros(2))
+            air.append(armed)
+
+    stay(10.0, False)
+    for a, b in zip(nodes[:-1], nodes[1:], strict=True):
+        path = scenario.legs.path(a, b)
+        for p, q in zip(path[:-1], path[1:], strict=True):
+            leg = q - p
+            count = max(1, int(np.ceil(np.hypot(*leg) / spec.speed_mps * hz)))
+            for k in range(1, count + 1):
+                t.append(t[-1] + step)
+                xy.append(p + leg * k / count)
+                v.append(leg / (count * step))
+                air.append(True)
+        if b != depot:
+            stay(float(scenario.hover_s[b]) + 1.0, True)
+    stay(10.0, False)
+    velocity = np.array(v)
+    airspeed = np.hypot(*(velocity - np.where(np.array(air)[:, None], wind, 0.0)).T)
+    power = np.where(air, frame.power_w(airspeed) / frame.efficiency, 0.0)
+    return {"t": np.array(t), "xy": np.array(xy) - np.asarray(spec.depot, float),
+            "velocity": velocity, "power_w": power, "armed": np.array(air),
+            "wind": np.tile(wind, (len(t), 1))}

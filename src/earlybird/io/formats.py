@@ -181,8 +181,9 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
         raise InputError(f"{source}: {exc}") from None
     wind = None
     if "wind" in data:
+        forecast = r.obj(data["wind"], "wind")  # (an InputError naming the file already)
         try:
-            wind = wind_from_dict(r.obj(data["wind"], "wind"), rounds)
+            wind = wind_from_dict(forecast, rounds)
         except ValueError as exc:
             raise InputError(f"{source}: {exc}") from None
     try:

@@ -408,8 +408,8 @@ def _search_areas(source: str, found: list[tuple[str, dict[str, Any], list[list[
         name = printable(str(props.get("id", where)), 60)
         footprint = props.get("footprint_m", default)
         altitude = props.get("altitude_m", height if "footprint_m" not in props else None)
-        if altitude is None and is_finite_number(footprint) and footprint > 0:
-            altitude = camera_altitude(conf, source, float(footprint))  # the camera's height
+        if altitude is None and is_finite_number(footprint) and float(footprint or 0) > 0:
+            altitude = camera_altitude(conf, source, float(footprint or 0))  # the camera's
         if footprint is None:
             raise InputError(f"{source}: {where} ({name}): footprint_m: give it on the area "
                              "or in the settings (footprint_m, or altitude_m with "
@@ -621,10 +621,24 @@ def _centre(lonlat: np.ndarray) -> tuple[float, float]:
             float(np.degrees(np.arctan2(m[2], np.hypot(m[0], m[1])))))
 
 
+CAMERA_RANGES = {"sensor_width_mm": (0.5, 100.0), "focal_length_mm": (0.5, 2000.0),
+                 "image_width_px": (16, 100_000), "altitude_m": (0.5, 10_000.0),
+                 "footprint_m": (0.01, 100_000.0)}
+"""What a camera setting may be (outside: a typo or the wrong unit, refused)."""
+
+
 def _num(source: str, where: str, field: str, value: Any) -> float:
     if not is_finite_number(value):
         raise InputError(f"{source}: {where}: {field}: expected a finite number, got "
                          f"{short(value)}")
+    if field in CAMERA_RANGES:
+        lo, hi = CAMERA_RANGES[field]
+        if field == "image_width_px" and float(value) != int(value):
+            raise InputError(f"{source}: {where}: {field}: a number of pixels, got "
+                             f"{short(value)}")
+        if not lo <= float(value) <= hi:
+            raise InputError(f"{source}: {where}: {field}: must be in [{lo:g}, {hi:g}], got "
+                             f"{value:g} (the wrong unit?)")
     return float(value)
 
 

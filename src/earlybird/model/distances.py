@@ -164,9 +164,13 @@ class AirspaceLegs(_MatrixLegs):
     def __init__(self, points: NDArray[np.float64], airspace: Airspace) -> None:
         super().__init__(points)
         if len(self.points) > MAX_AIRSPACE_STOPS:
-            raise ValueError(
-                f"restricted airspace: {len(self.points)} stops (targets and depots) is more "
-                f"than the {MAX_AIRSPACE_STOPS} whose obstacle-aware leg lengths fit in memory")
+            from earlybird.errors import InputError
+
+            raise InputError(
+                f"no_fly: {len(self.points):,} stops (targets and depots) is more than the "
+                f"{MAX_AIRSPACE_STOPS:,} whose leg lengths around the zones fit in memory: a "
+                "coarser footprint_m for the search areas (their points grow with "
+                "1 / footprint^2), or fewer targets")
         self.airspace = airspace
         self.build_s = 0.0
 

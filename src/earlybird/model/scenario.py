@@ -15,13 +15,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.errors import short
-from earlybird.stopping import check_stop
 from earlybird.model.airspace import Airspace
 from earlybird.model.areas import Area
 from earlybird.model.distances import MAX_AIRSPACE_STOPS, AirspaceLegs, Legs
 from earlybird.model.energy import EnergyModel, LinearEnergy
 from earlybird.model.limits import MAX_DRONES, MAX_ROUNDS, MAX_TARGETS
 from earlybird.model.wind import Wind, WindCosts
+from earlybird.stopping import check_stop
 from earlybird.validate import MAX_COORDINATE_M
 from earlybird.validate import is_finite_number as _finite
 

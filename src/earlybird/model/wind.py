@@ -347,11 +347,14 @@ class WindCosts:
         layers = sum(len(c.forecast.members) + 2 for c in classes)
         need = layers * stops * stops * 8
         if need > MAX_WIND_MATRIX_BYTES:
-            raise ValueError(
+            from earlybird.errors import InputError
+
+            raise InputError(
                 f"wind: {len(classes)} drone speed and forecast classes over {stops:,} stops "
                 f"need {need / 2**30:.1f} GiB of directed leg energies, more than "
-                f"{MAX_WIND_MATRIX_BYTES / 2**30:.0f} GiB (fewer targets, fewer distinct "
-                "by_round winds or drone speeds)")
+                f"{MAX_WIND_MATRIX_BYTES / 2**30:.0f} GiB: a coarser footprint_m for the "
+                "search areas, fewer ensemble members (a smaller error_mps count), fewer "
+                "distinct by_round winds or drone speeds, or fewer targets")
         grounded = [n for n in range(scenario.rounds)
                     if all(d.max_airspeed_mps is not None
                            and max(m.speed_mps for m in wind.at(n).members) > d.max_airspeed_mps

@@ -213,7 +213,7 @@ def _windows(log: FlightLog, lo: int, hi: int, flight: int, window_s: float,
     count = len(groups)
 
     def total(values: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.bincount(slot, weights=values[index], minlength=count)
+        return np.bincount(slot, weights=values[index], minlength=count).astype(float)
 
     hover_s = total(np.where(hovering, dt, 0.0))
     metres = total(np.where(hovering, 0.0, mid_air * dt))

@@ -43,12 +43,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.errors import InputError, short
-from earlybird.validate import is_finite_number
 from earlybird.io.flightlogs import FlightLog, distinct_logs, read_log
 from earlybird.model.plan import Plan
 from earlybird.model.scenario import Scenario
 from earlybird.model.wind import RoundWind, Wind, WindVector
 from earlybird.operations.calibrate import UNITS
+from earlybird.validate import is_finite_number
 
 TRACK_STEP_S = 2.0
 """Seconds between the points of a ``track``."""

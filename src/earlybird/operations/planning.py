@@ -55,7 +55,7 @@ def prepare(scenario: Scenario, time_limit: float | None = None) -> float:
                 with part(legs + key * step, legs + (key + 1) * step):
                     costs.matrix(key)
         with part(wind, 1.0):
-            scenario.reachable
+            _ = scenario.reachable
     return time.perf_counter() - started
 
 

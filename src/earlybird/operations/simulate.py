@@ -44,8 +44,9 @@ an ensemble of eight members around it, every 45 degrees, covering every
 wind within ``wind_error_mps`` of it, and ``ensemble+gusts`` for one that
 covers ``wind_error_mps + gust_mps``
 (:meth:`~earlybird.model.wind.RoundWind.spread`): every flight is then
-guaranteed its battery, at the price of shorter flights (docs/wind.md). The drone's turn-back check uses its plan's energies (the
-forecast's nominal wind, or still air when the plan ignores it).
+guaranteed its battery, at the price of shorter flights (docs/wind.md).
+The drone's turn-back check uses its plan's energies (the forecast's
+nominal wind, or still air when the plan ignores it).
 
 Policies: ``static`` flies the first plan as it is (missed targets are
 lost, new ones never flown); ``replan`` calls :func:`earlybird.operations.replan.replan`

@@ -142,8 +142,9 @@ class ReplanIn(BaseModel):
     time_limit: float | None = Field(None, strict=True, allow_inf_nan=False)
     seed: int = Field(0, ge=0, le=MAX_SEED, strict=True, description="0..2**63-1")
     reserve: float = Field(0.0, strict=True, allow_inf_nan=False)
-    stable: bool = Field(False, strict=True, description="keep next flights unless a change gains enough "
-                                            "(the default penalty of replan --stable)")
+    stable: bool = Field(False, strict=True,
+                         description="keep next flights unless a change gains enough (the "
+                                     "default penalty of replan --stable)")
     scenario: dict[str, Any] | None = Field(
         None, description="the scenario edited (no-fly zones drawn, drones or rounds "
                           "changed; the same targets): replan on it instead")

@@ -63,6 +63,30 @@ from earlybird.tours.neighbours import nearest_neighbours
 from earlybird.tours.tsp import improvement_threshold
 
 
+def compile_misses(module: Any) -> int:
+    """How many kernel variants of ``module`` this process compiled (numba's
+    cache misses): a plan that compiled spent part of its time limit on it."""
+    import numba
+
+    return sum(sum(f.stats.cache_misses.values()) for f in vars(module).values()
+               if isinstance(f, numba.core.registry.CPUDispatcher))
+
+
+def _say_compiled(before: int, time_limit: float | None, seconds: float) -> None:
+    """On stderr, when kernels compiled during a plan with a time limit."""
+    from earlybird.solvers import _ils_kernels
+
+    grown = compile_misses(_ils_kernels) - before
+    if grown and time_limit is not None:
+        import sys
+
+        print(f"earlybird: note: {grown} kernel variant{'s' if grown != 1 else ''} of this kind "
+              f"of plan compiled during its {time_limit:g} s (once: the next plan loads "
+              f"them); this plan had less time to search ({seconds:.1f} s in all; "
+              "python -m earlybird._warm compiles every variant ahead)", file=sys.stderr,
+              flush=True)
+
+
 def _kernels() -> Any:
     try:
         from earlybird.solvers import _ils_kernels
@@ -137,6 +161,7 @@ def solve_ils(
               max_string_len=max_string_len, start=start, granular=granular,
               temperature=temperature, wind_fill=wind_fill)  # raises ValueError naming a bad value
     kernels = _kernels()
+    misses = compile_misses(kernels)
     budget = Budget(time_limit)
     t0 = budget.start
     hover_cost, distance_cost = linear_form(scenario)
@@ -302,6 +327,7 @@ def solve_ils(
     b_nodes, b_length = best_state[0], best_state[1]
     tours = [[b_nodes[u * n_rounds + k, : b_length[u * n_rounds + k]].tolist()
               for k in range(n_rounds)] for u in range(n_drones)]
+    _say_compiled(misses, time_limit, time.perf_counter() - t0)
     return _result(scenario, tours, gap, runtime, t0, status, done, seed,
                    budget if wind_fill else None)
 

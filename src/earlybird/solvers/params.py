@@ -168,7 +168,8 @@ def time_limit_ok(time_limit: float | None, name: str = "time_limit") -> None:
     if time_limit is None:
         return
     if not (is_finite_number(time_limit) and time_limit > 0):
-        raise ValueError(f"{name}: must be > 0, got {time_limit!r}")
+        raise ValueError(f"{name}: must be a number of seconds in (0, "
+                         f"{MAX_TIME_LIMIT_S:.0f}] (a week), got {time_limit!r}")
     if time_limit > MAX_TIME_LIMIT_S:
         raise ValueError(f"{name}: at most {MAX_TIME_LIMIT_S:.0f} s (a week), got "
                          f"{time_limit:g}")

@@ -235,7 +235,6 @@ def window_energy(
     distance, hover = window_stats(scenario, drone, positions, start, end, prefix)
     if not scenario.windy:
         return scenario.energy.tour_energy(distance, hover, scenario.drones[drone])
-    costs = scenario.wind_costs
     matrix, rate = _wind_pricing(scenario, drone, key)
     along, blocked = wind_prefix if wind_prefix is not None else wind_window_prefix(
         scenario, drone, positions, key)
