@@ -34,7 +34,7 @@ def test_the_api_refuses_bad_parameters(method, params, needle):
 
 
 def test_a_bad_time_limit_is_refused_by_the_api():
-    with pytest.raises(ValueError, match="time_limit: must be > 0"):
+    with pytest.raises(ValueError, match=r"time_limit: must be a number of seconds in \(0, "):
         solve(random_scenario(0, targets=6), "gap", time_limit=-1)
 
 
