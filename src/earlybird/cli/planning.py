@@ -37,7 +37,7 @@ from earlybird.io.formats import (
     write_scenario,
 )
 from earlybird.model.generate import PRESETS, ScenarioParams, generate_scenario
-from earlybird.model.plan import Plan
+from earlybird.model.plan import Plan, Status
 from earlybird.model.scenario import Scenario
 from earlybird.stopping import graceful_interrupt, interrupted
 from earlybird.tours.candidates import ORDER_METHODS
@@ -244,8 +244,8 @@ def _with_all_tours_bound(scenario: Scenario, result: Any, args: argparse.Namesp
 
     left = 10.0 if args.time_limit is None else (
         args.time_limit - (time.perf_counter() - args.started) - min(1.0, 0.1 * args.time_limit))
-    if left <= 0.05 or interrupted():
-        return result
+    if left <= 0.05 or interrupted() or result.status is Status.INTERRUPTED:
+        return result  # (after Ctrl-C: the plan, at once)
     try:
         with graceful_interrupt():
             bound = all_tours_bound(scenario, time_limit=left)
