@@ -25,13 +25,26 @@ demo: $(STAMP)
 test: $(STAMP) browser
 	$(BIN)/python -m pytest
 
-# Debian's Chromium for the HTML report test (installed when missing and root).
+# Debian's Chromium for the browser tests (installed when missing and root). Another
+# apt (an unattended upgrade) may hold its lock: wait for it, try three times, and if
+# Chromium still cannot be installed, say so loudly and run the rest of the tests.
 browser:
 	@command -v chromium >/dev/null 2>&1 || { \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
-	    echo "installing chromium (Debian) for the report test"; \
-	    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
-	  else echo "chromium not found and not root: the browser test will be skipped"; fi; }
+	    echo "installing chromium (Debian) for the browser tests"; \
+	    for attempt in 1 2 3; do \
+	      apt-get -o DPkg::Lock::Timeout=120 update -qq >/dev/null 2>&1 && \
+	      DEBIAN_FRONTEND=noninteractive apt-get -o DPkg::Lock::Timeout=120 install -y -qq \
+	        chromium >/dev/null 2>&1 && break; \
+	      echo "apt-get failed (attempt $$attempt of 3; another apt holding its lock?)"; \
+	      sleep 20; \
+	    done; \
+	  fi; \
+	  command -v chromium >/dev/null 2>&1 || { \
+	    echo "**********************************************************************"; \
+	    echo "* chromium could not be installed: the browser tests will NOT run.    *"; \
+	    echo "* (apt-get install chromium as root, then make test again)           *"; \
+	    echo "**********************************************************************"; }; }
 
 # the web planner on http://127.0.0.1:8765/ (Ctrl-C stops it)
 serve: $(STAMP)
