@@ -321,8 +321,9 @@ def test_far_apart_targets_still_end(tmp_path, capsys, write_json):
         "format": "earlybird.scenario/1", "rounds": 2,
         "drones": [{"id": "u1", "depot": [0, 0], "battery": 1e9, "speed_mps": 1e3}],
         "targets": [{"id": f"t{i}", "xy": p.tolist()} for i, p in enumerate(xy)]})
-    for method in ("gap", "ils", "opt"):
-        code, out, err = run(capsys, "plan", scn, "-a", method, "--time-limit", "30", "-o",
+    for method in ("gap", "ils", "opt"):  # no time limit: the loops must end by themselves
+        length = ["--iterations", "20000"] if method == "ils" else []
+        code, out, err = run(capsys, "plan", scn, "-a", method, *length, "-o",
                              tmp_path / f"{method}.json")
         assert code == 0, err
         assert run(capsys, "check", scn, tmp_path / f"{method}.json")[0] == 0
