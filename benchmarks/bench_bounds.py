@@ -13,7 +13,9 @@ best valid bound. Families:
 - ``tight``: 1000 targets, 3000 m square, battery 3600, 5 drones, N = 20
   (goal: gap <= 1.5 %, bound time <= 300 s);
 - ``paper``: the paper preset, 650 targets (goal: below the trivial 13000
-  when round 1 cannot hold every target).
+  when round 1 cannot hold every target);
+- ``area``: 8,888 points (a 3 km x 3 km area at 40 m), 10 drones, N = 20
+  (issue #32, item 13: ``--time-limit 10`` honoured, a valid bound printed).
 
 Results go to ``benchmarks/results/bounds.md``; rows are printed as they
 come, and ``--resume`` keeps the rows of an interrupted run (read back from
@@ -92,6 +94,11 @@ def _instances(families: list[str], seeds: int):
     if "paper" in families:
         for seed in range(1, seeds + 1):
             yield "paper", f"seed {seed}", ["generate", "--seed", str(seed)]
+    if "area" in families:
+        for seed in range(1, seeds + 1):
+            yield "area", f"seed {seed}", ["generate", "--seed", str(seed), "--targets", "8888",
+                                            "--drones", "10", "--side-m", "3000",
+                                            "--hover-s", "0"]
 
 
 def _summary(rows: list[str]) -> list[str]:
@@ -123,6 +130,7 @@ def main() -> None:
                     help="route bound time limit on TOP (s)")
     ap.add_argument("--tight-limit", type=float, default=240.0)
     ap.add_argument("--paper-limit", type=float, default=60.0)
+    ap.add_argument("--area-limit", type=float, default=10.0)
     ap.add_argument("--plan-limit", type=float, default=10.0, help="ils time limit (s)")
     ap.add_argument("--instances", default="",
                     help="only instances whose name contains one of these (comma-separated, "
@@ -142,7 +150,8 @@ def main() -> None:
         rows = ["| " + " | ".join(_cells(line)) + " |" for line in out.read_text().splitlines()
                 if line.startswith("| ") and not line.startswith(("| family", "| ---"))]
     done = {tuple(_cells(row)[:2]) for row in rows}
-    limits = {"top": args.top_limit, "tight": args.tight_limit, "paper": args.paper_limit}
+    limits = {"top": args.top_limit, "tight": args.tight_limit, "paper": args.paper_limit,
+              "area": args.area_limit}
     started = time.time()
 
     def write() -> None:
@@ -152,7 +161,8 @@ def main() -> None:
                  f"cores, Python {platform.python_version()}. Plan: `plan -a ils "
                  f"--time-limit {args.plan_limit:g}`; bound: `earlybird bound SCENARIO PLAN "
                  f"--json --time-limit S` as a whole process (S = {args.top_limit:g} s on TOP, "
-                 f"{args.tight_limit:g} s on tight, {args.paper_limit:g} s on paper), which "
+                 f"{args.tight_limit:g} s on tight, {args.paper_limit:g} s on paper, "
+                 f"{args.area_limit:g} s on area), which "
                  "computes every bound in one run; the certified gap is that of the best "
                  "valid bound.", "", *notes, *_summary(rows), "", HEADER,
                  "|" + " --- |" * 13, *rows, ""]
