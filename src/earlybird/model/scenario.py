@@ -418,6 +418,18 @@ class Scenario:
             out[u] = finite & (energy <= drone.battery)
         return _frozen(out)
 
+    @cached_property
+    def round_trip_reachable(self) -> NDArray[np.bool_]:
+        """[u, i]: drone u can fly depot -> i -> depot within its battery (in
+        wind: under every member of one of its rounds). In still air this is
+        :attr:`reachable`; in wind a subset of it (a longer flight may reach
+        what the direct one cannot). For methods whose flights are built
+        from out-and-back trips (the tree-cover baseline)."""
+        if not self.windy:
+            return self.reachable
+        self.reachable  # noqa: B018 - (computes both)
+        return self.__dict__["round_trip_reachable"]
+
     def _reachable_in_wind(self) -> NDArray[np.bool_]:
         """:attr:`reachable` in wind, round class by round class of each drone.
 
@@ -435,6 +447,7 @@ class Scenario:
         """
         costs, n = self.wind_costs, self.num_targets
         out = np.zeros((self.num_drones, n), dtype=bool)
+        direct_ok = np.zeros((self.num_drones, n), dtype=bool)
         for u, drone in enumerate(self.drones):
             depot = n + u
             limit = drone.battery * (1 + 1e-9)
@@ -444,6 +457,7 @@ class Scenario:
                 direct = hover + members[:, depot, :n] + members[:, :n, depot]
                 direct[costs.grounded(int(key))] = np.inf
                 fits = (direct <= drone.battery).all(axis=0)
+                direct_ok[u] |= fits
                 unsure = ~fits & ~out[u]
                 for j in np.flatnonzero((direct[:, unsure] > limit).any(axis=1)):
                     if not unsure.any():
@@ -452,6 +466,7 @@ class Scenario:
                     low = cheapest_through(members[j], hover[j], stops)
                     unsure[stops[:-1][low > limit]] = False
                 out[u] |= fits | unsure
+        self.__dict__["round_trip_reachable"] = _frozen(direct_ok)
         return out
 
     @cached_property

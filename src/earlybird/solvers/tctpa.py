@@ -400,11 +400,15 @@ def solve_tctpa(
     budget = Budget(time_limit)
     t0 = budget.start
     n_rounds, n_drones = scenario.rounds, scenario.num_drones
-    reachable = np.flatnonzero(scenario.reachable.any(axis=0))
+    # the targets some drone can fly to and back directly (its flights are cut
+    # from trees into out-and-back trips: in wind a target only a longer flight
+    # reaches would make a piece no drone can fly)
+    round_trip = scenario.round_trip_reachable
+    reachable = np.flatnonzero(round_trip.any(axis=0))
     n = len(reachable)
     roots_per_drone = n_rounds
     # Drones that reach nothing (walled in by no-fly zones) get no roots.
-    active = np.flatnonzero(scenario.reachable.any(axis=1))
+    active = np.flatnonzero(round_trip.any(axis=1))
     if n == 0:  # nothing any drone can reach: the empty plan
         return solver_result(
             scenario, [[] for _ in range(n_drones)], solver="tctpa", algorithm="tctpa",
