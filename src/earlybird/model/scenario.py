@@ -475,6 +475,34 @@ class Scenario:
         return _frozen(np.flatnonzero(~self.reachable.any(axis=0)))
 
 
+def prepare(scenario: Scenario, time_limit: float | None = None) -> float:
+    """Compute what every solver needs before its first plan and what cannot
+    stop midway with anything to show: the leg lengths around no-fly zones,
+    the leg energies in wind, the reachable targets. Ctrl-C and
+    ``time_limit`` stop it (:class:`earlybird.stopping.Stopped`, saying how
+    far it got) instead of running to its end. Returns the seconds it took."""
+    import time
+
+    from earlybird.stopping import part, preparing
+
+    started = time.perf_counter()
+    legs = 0.0 if not scenario.legs.restricted else 0.6 if scenario.windy else 0.95
+    wind = 0.95 if scenario.windy else legs
+    with preparing(time_limit):
+        if scenario.legs.restricted:
+            with part(0.0, legs):
+                scenario.legs.kernel_matrix()
+        if scenario.windy:
+            costs = scenario.wind_costs
+            step = (wind - legs) / max(1, costs.num_keys)
+            for key in range(costs.num_keys):
+                with part(legs + key * step, legs + (key + 1) * step):
+                    costs.matrix(key)
+        with part(wind, 1.0):
+            _ = scenario.reachable
+    return time.perf_counter() - started
+
+
 def reach_hint(scenario: Scenario) -> str:
     """Why nothing is reachable, in one line: the cheapest round trip (in
     still air) against the battery, and the wind when there is one."""

@@ -17,6 +17,8 @@ from earlybird.validate import is_finite_number
 
 __all__ = ["plan_mission", "prepare", "with_reserve"]
 
+from earlybird.model.scenario import prepare  # noqa: E402 - (where it was)
+
 
 def with_reserve(scenario: Scenario, reserve: float) -> Scenario:
     """The scenario with every battery cut to (1 - reserve) of itself, to plan on."""
@@ -31,34 +33,6 @@ def with_reserve(scenario: Scenario, reserve: float) -> Scenario:
     return cut
 
 
-def prepare(scenario: Scenario, time_limit: float | None = None) -> float:
-    """Compute what every solver needs before its first plan and what cannot
-    stop midway with anything to show: the leg lengths around no-fly zones,
-    the leg energies in wind, the reachable targets. Ctrl-C and
-    ``time_limit`` stop it (:class:`earlybird.stopping.Stopped`, saying how
-    far it got) instead of running to its end. Returns the seconds it took."""
-    import time
-
-    from earlybird.stopping import part, preparing
-
-    started = time.perf_counter()
-    legs = 0.0 if not scenario.legs.restricted else 0.6 if scenario.windy else 0.95
-    wind = 0.95 if scenario.windy else legs
-    with preparing(time_limit):
-        if scenario.legs.restricted:
-            with part(0.0, legs):
-                scenario.legs.kernel_matrix()
-        if scenario.windy:
-            costs = scenario.wind_costs
-            step = (wind - legs) / max(1, costs.num_keys)
-            for key in range(costs.num_keys):
-                with part(legs + key * step, legs + (key + 1) * step):
-                    costs.matrix(key)
-        with part(wind, 1.0):
-            _ = scenario.reachable
-    return time.perf_counter() - started
-
-
 def plan_mission(scenario: Scenario, method: str = "ils", *, time_limit: float | None = None,
                  seed: int = 0, reserve: float = 0.0, **params: Any) -> Result:
     """What ``earlybird plan`` runs (the web planner too): ``method`` on the
@@ -68,9 +42,6 @@ def plan_mission(scenario: Scenario, method: str = "ils", *, time_limit: float |
     from earlybird.solvers._result import solver_result
 
     planning = with_reserve(scenario, reserve)
-    spent = prepare(planning, time_limit)
-    if time_limit is not None:
-        time_limit = max(time_limit - spent, 0.01)
     result = solve(planning, method, time_limit=time_limit, seed=seed, **params)
     if planning is scenario:
         return result

@@ -83,6 +83,7 @@ def solve(
         raise ValueError(f"warm: only ils starts from given tours, not {method}")
     if not fixed_rounds and params.get("warm") is None:
         params.pop("warm", None)
+        time_limit = _prepared(scenario, time_limit)
         return SOLVERS[method](scenario, time_limit=time_limit, seed=seed, **params)
     return _solve_future(scenario, method, time_limit, seed, history or [], fixed_rounds,
                          params)
@@ -108,6 +109,9 @@ def _solve_future(scenario: Scenario, method: str, time_limit: float | None, see
             fixed_rounds=fixed_rounds)
     if params.get("warm") is not None:
         params["warm"] = future.to_future(params["warm"])
+    if time_limit is not None:
+        time_limit = max(time_limit - (time.perf_counter() - started), 0.01)
+    time_limit = _prepared(future.scenario, time_limit)
     from earlybird.stopping import progress_offset
 
     with progress_offset(flown):  # live progress in W(N) of the whole mission
@@ -120,6 +124,15 @@ def _solve_future(scenario: Scenario, method: str, time_limit: float | None, see
         algorithm=f"{scenario.weights_label}-{sub.solver}",
         extras={k: v for k, v in sub.plan.extras.items() if k != "unreachable"},
         fixed_rounds=fixed_rounds)
+
+
+def _prepared(scenario: Scenario, time_limit: float | None) -> float | None:
+    """:func:`earlybird.model.scenario.prepare` (what every solver needs
+    first, stoppable), and the time left for the solver."""
+    from earlybird.model.scenario import prepare
+
+    spent = prepare(scenario, time_limit)
+    return None if time_limit is None else max(time_limit - spent, 0.01)
 
 
 __all__ = [
