@@ -140,12 +140,16 @@ def main() -> None:
     ap.add_argument("--out", default=str(REPO / "benchmarks" / "results" / "hardening.md"))
     args = ap.parse_args()
     rows = []
+    old_name = ""
+    if args.old:
+        old_name = subprocess.run(["git", "-C", str(args.old), "rev-parse", "--short", "HEAD"],
+                                  capture_output=True, text=True).stdout.strip() or "old"
     with tempfile.TemporaryDirectory() as name:
         commands = _inputs(Path(name))
         for case in args.cases.split(","):
             trees = [("this tree", REPO)]
             if args.old and (case != "raster" or args.old_raster):
-                trees.append((f"old ({args.old.name})", args.old))
+                trees.append((old_name, args.old))
             for label, tree in trees:
                 result = _child(commands[case], tree, args.timeout,
                                 interrupt_after=5.0 if case == "zones" else None)
@@ -155,7 +159,7 @@ def main() -> None:
              f"Recorded {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by "
              f"`benchmarks/bench_hardening.py` on {platform.machine()}, {os.cpu_count()} cores, "
              f"Python {platform.python_version()}: whole processes, this tree and "
-             + (f"`{args.old}` (an earlier commit) in the same run" if args.old else "no other")
+             + (f"commit `{old_name}` in the same run" if args.old else "no other")
              + f"; a case past {args.timeout:.0f} s is stopped (module docstring).", "",
              "| case | tree | wall (s) | after Ctrl-C (s) | peak RSS (MiB) | exit | stderr |",
              "| --- | --- | --- | --- | --- | --- | --- |"]
