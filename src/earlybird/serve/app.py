@@ -915,8 +915,14 @@ def _job_params(method: str, time_limit: float | None, seed: int, reserve: float
     if method not in SOLVERS:
         raise ApiError(400, f"method: unknown solver {short(method)} (known: "
                             f"{', '.join(sorted(SOLVERS))})")
-    if time_limit is not None and not (math.isfinite(time_limit) and time_limit > 0):
-        raise ApiError(400, f"time_limit: must be > 0, got {short(time_limit)}")
+    from earlybird.solvers.params import time_limit_ok
+
+    try:  # (the command line's own check, after this server's own limit)
+        if not (time_limit is not None and math.isfinite(time_limit)
+                and time_limit > max_time_limit):
+            time_limit_ok(time_limit)
+    except ValueError as exc:
+        raise ApiError(400, str(exc)) from None
     if time_limit is not None and time_limit > max_time_limit:
         raise ApiError(400, f"time_limit: at most {max_time_limit:g} s on this server "
                             f"(earlybird serve --max-time-limit), got {time_limit:g}")
