@@ -10,19 +10,27 @@ does not match and the first run compiles (and says so).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from earlybird.model.wind import Wind
+
 
 def compile_kernels() -> None:
-    """Plan a tiny scenario with ``ils`` and bound it: compiles every kernel
-    with the types real runs use (the types do not depend on the size)."""
-    from earlybird.model.generate import generate_scenario
-    from earlybird.solvers.ils import solve_ils
-
-    scenario = generate_scenario("fig1", seed=1, targets=12, drones=2, rounds=2)
-    solve_ils(scenario, iterations=300, restarts=2)
-    from earlybird.bounds.route import route_bound
-
-    route_bound(scenario, time_limit=60.0)  # the pricing kernels (earlybird/bounds/_labelling.py)
+    """Plan and replan tiny scenarios of every kind with ``ils`` and bound one:
+    compiles every kernel with the types real runs use (the types do not
+    depend on the size). In a wheel's build environment (numba and numpy
+    only) the kinds that need an optional dependency are skipped: the
+    others, plans in wind among them, still go into the wheel."""
     warm_kernels()
+    try:
+        from earlybird.bounds.route import route_bound
+        from earlybird.model.generate import generate_scenario
+
+        scenario = generate_scenario("fig1", seed=1, targets=12, drones=2, rounds=2)
+        route_bound(scenario, time_limit=60.0)  # the pricing kernels (bounds/_labelling.py)
+    except ImportError:  # (scipy or HiGHS not in the build environment)
+        pass
 
 
 def warm_kernels() -> None:
@@ -32,30 +40,39 @@ def warm_kernels() -> None:
     drone, new targets, a wind event). ``make``, the wheel build and the web
     planner's workers run this, so no first plan of a kind compiles while its
     time limit runs."""
-    from dataclasses import replace
-
-    from earlybird.model.generate import generate_scenario
     from earlybird.model.wind import RoundWind, Wind, WindVector
-    from earlybird.operations.planning import plan_mission
-    from earlybird.operations.replan import Events, replan
 
     gusty = RoundWind(WindVector(5.0, 250.0)).spread(1.0)
     winds = (None, Wind(gusty), Wind(by_round=(gusty, RoundWind(WindVector(3.0, 90.0)),
                                                gusty)))
     for no_fly in (0, 1):
         for wind in winds:
-            scenario = generate_scenario("fig1", seed=1, targets=12, drones=2, rounds=3,
-                                         no_fly=no_fly)
-            if wind is not None:
-                scenario = replace(scenario, wind=wind, drones=tuple(
-                    replace(d, max_airspeed_mps=20.0) for d in scenario.drones))
-            first = plan_mission(scenario, "ils", iterations=300)
-            events: tuple[dict, ...] = (
-                {"type": "drone_lost", "drone": scenario.drones[1].id},
-                {"type": "targets_added", "targets": [{"id": "warm", "xy": [10.0, 10.0]}]})
-            if wind is not None:
-                events += ({"type": "wind", "wind": {"speed_mps": 4.0, "from_deg": 180.0}},)
-            replan(scenario, first.plan, Events(after_round=1, events=events), method="ils")
+            try:
+                _plan_and_replan(no_fly, wind)
+            except ImportError:  # zones need shapely: not in a wheel's build environment
+                continue
+
+
+def _plan_and_replan(no_fly: int, wind: Wind | None) -> None:
+    """One kind of plan, and a replan of it (:func:`warm_kernels`)."""
+    from dataclasses import replace
+
+    from earlybird.model.generate import generate_scenario
+    from earlybird.operations.planning import plan_mission
+    from earlybird.operations.replan import Events, replan
+
+    scenario = generate_scenario("fig1", seed=1, targets=12, drones=2, rounds=3,
+                                 no_fly=no_fly)
+    if wind is not None:
+        scenario = replace(scenario, wind=wind, drones=tuple(
+            replace(d, max_airspeed_mps=20.0) for d in scenario.drones))
+    first = plan_mission(scenario, "ils", iterations=300)
+    events: tuple[dict, ...] = (
+        {"type": "drone_lost", "drone": scenario.drones[1].id},
+        {"type": "targets_added", "targets": [{"id": "warm", "xy": [10.0, 10.0]}]})
+    if wind is not None:
+        events += ({"type": "wind", "wind": {"speed_mps": 4.0, "from_deg": 180.0}},)
+    replan(scenario, first.plan, Events(after_round=1, events=events), method="ils")
 
 
 if __name__ == "__main__":
