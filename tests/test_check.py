@@ -133,3 +133,56 @@ def test_check_exit_codes_follow_the_kind(tmp_path, capsys, edit, code):
     edit(data)
     plan.write_text(json.dumps(data))
     assert main(["check", str(scn), str(plan)]) == code
+
+
+@pytest.mark.parametrize("method", ["ils", "gap"])
+def test_a_corrupted_wind_cache_of_a_solver_is_caught(method):
+    """The checker shares no state with the scenario a solver filled in: with
+    the solver's leg energies in wind cut to 60 %, the plan it makes flies
+    over the batteries, and the checker (recomputing every leg under every
+    member from the scenario alone) says so."""
+    import numpy as np
+
+    from earlybird.model.generate import generate_scenario
+
+    s = generate_scenario("fig1", seed=2, targets=40, drones=2, rounds=3, wind=(6.0, 250.0),
+                          wind_error_mps=2.0)
+    costs = s.wind_costs
+    for key in range(costs.num_keys):
+        wrong = np.array(costs.member_matrices(key)) * 0.6
+        wrong.setflags(write=False)
+        costs._member_matrices[key] = wrong
+    costs._matrices.clear()
+    plan = solve(s, method, seed=0).plan
+    report = check_plan(s, plan)
+    assert Kind.BATTERY in report.kinds()
+    assert Kind.METRIC in report.kinds()  # the plan's own energies came from the cache
+
+
+def test_corrupted_leg_lengths_around_zones_of_a_solver_are_caught():
+    """With the solver's legs around no-fly zones replaced by straight lines
+    (through the zones), the checker computes each leg of the plan itself."""
+    import numpy as np
+
+    from tests.conftest import zoned_scenario
+
+    s = zoned_scenario(0, targets=30, drones=2, rounds=2)
+    legs = s.legs
+    graph = list(legs._graph)
+    straight = np.hypot(*(legs.points[:, None, :] - legs.points[None, :, :]).transpose(2, 0, 1))
+    wrong = np.where(np.isfinite(graph[5]), straight, graph[5])
+    assert (wrong < graph[5] - 1e-6).any()  # some leg bends around a zone
+    wrong.setflags(write=False)
+    graph[5] = wrong
+    legs.__dict__["_graph"] = tuple(graph)
+    plan = solve(s, "gap").plan
+    report = check_plan(s, plan)
+    assert not report.ok and Kind.METRIC in report.kinds()
+    # and the checker's own leg lengths are the true ones
+    from earlybird.check import referee
+    from earlybird.model.distances import AirspaceLegs
+
+    truth = AirspaceLegs(legs.points, s.airspace).matrix
+    pairs = np.array([[a, b] for a in range(0, 32, 3) for b in range(1, 32, 4)])
+    assert np.allclose(referee(s).legs.between(pairs[:, 0], pairs[:, 1]),
+                       truth[pairs[:, 0], pairs[:, 1]], rtol=1e-9, atol=1e-6)

@@ -2,7 +2,12 @@
 
 It reads a plan at the level of ids, as any outside tool would, and trusts
 nothing a solver reported: every flight's energy is recomputed with the
-scenario's energy model and every metric with :mod:`earlybird.model.metrics`.
+scenario's energy model and every metric with :mod:`earlybird.model.metrics`,
+on a copy of the scenario that shares no computed state with it
+(:func:`referee`): no leg matrix, no wind energies, no reachability a solver
+filled in. Its legs around no-fly zones are computed leg by leg
+(:class:`~earlybird.model.distances.PairLegs`), its wind energies piece by
+piece under each member, so a wrong cache in a solver's scenario is caught.
 """
 
 from __future__ import annotations
@@ -100,6 +105,24 @@ class CheckReport:
         return bool(self.kinds() & {Kind.UNKNOWN_ID, Kind.OTHER_SCENARIO})
 
 
+def referee(scenario: Scenario) -> Scenario:
+    """``scenario``'s data in a new object with none of its computed state
+    (cached leg lengths, wind energies, reachability, relaxations): what the
+    checker recomputes everything on. Legs around zones are computed leg by
+    leg when asked (:class:`~earlybird.model.distances.PairLegs`)."""
+    import dataclasses
+
+    from earlybird.model.distances import Legs, PairLegs
+
+    fresh = object.__new__(Scenario)
+    for f in dataclasses.fields(Scenario):
+        object.__setattr__(fresh, f.name, getattr(scenario, f.name))
+    points = np.vstack([fresh.target_xy, fresh.depot_xy])
+    fresh.__dict__["legs"] = (Legs(points) if fresh.airspace is None
+                              else PairLegs(points, fresh.airspace))
+    return fresh
+
+
 def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any],
                verify_bounds: bool = True) -> CheckReport:
     """Every problem of ``plan`` against ``scenario``, and its true metrics.
@@ -116,6 +139,7 @@ def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any],
     """
     is_file = not isinstance(plan, Plan)
     data = plan_to_dict(plan, scenario) if isinstance(plan, Plan) else plan
+    scenario = referee(scenario)  # nothing any solver computed: everything anew
     problems: list[Violation] = []
 
     def found(kind: Kind, message: str) -> None:

@@ -24,6 +24,8 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from earlybird.status import Status
+
 _INTERRUPTED = threading.Event()
 _PROGRESS: list[Callable[[float], None]] = []
 _OFFSET: list[float] = []
@@ -190,10 +192,8 @@ class Budget:
     def elapsed(self) -> float:
         return time.perf_counter() - self.start
 
-    def stop_status(self) -> Any:
+    def stop_status(self) -> Status:
         """The status of a run this budget stopped: INTERRUPTED or TIME_LIMIT."""
-        from earlybird.model.plan import Status
-
         return Status.INTERRUPTED if interrupted() else Status.TIME_LIMIT
 
 

@@ -13,11 +13,12 @@ import pytest
 from earlybird.check import Kind, check_plan
 from earlybird.errors import InputError
 from earlybird.io.formats import scenario_from_dict, scenario_to_dict
+from earlybird.io.wind import wind_from_dict
 from earlybird.model.energy import RotaryWingEnergy
 from earlybird.model.generate import generate_scenario
 from earlybird.model.metrics import compute_metrics, flight_stats
 from earlybird.model.scenario import Drone, Scenario, Target
-from earlybird.model.wind import RoundWind, Wind, WindVector, wind_from_dict
+from earlybird.model.wind import RoundWind, Wind, WindVector
 from earlybird.solvers import solve
 from tests.conftest import exhaustive_optimum
 
@@ -232,9 +233,17 @@ def test_wind_with_no_fly_zones_prices_each_piece_of_the_detour():
             if len(legs.path(a, b)) > 2]
     assert bent, "the zones bend no leg: pick another seed"
     a, b = bent[0]
-    pieces = np.diff(legs.path(a, b), axis=0)
-    expected = s.wind_costs.piece_energy(0, pieces).sum(axis=1)
-    assert s.wind_costs.leg_energy(0, [a], [b])[:, 0] == pytest.approx(expected)
+    # the oracle: the same path flown as straight legs between its corners in
+    # a scenario with no zones (no bending code involved)
+    path = legs.path(a, b)
+    waypoints = tuple(Target(f"w{i}", (float(x), float(y))) for i, (x, y) in enumerate(path))
+    flat = replace(s, targets=waypoints, airspace=None)
+    hops = np.arange(len(path) - 1)
+    expected = flat.wind_costs.leg_energy(0, hops, hops + 1).sum(axis=1)
+    assert s.wind_costs.leg_energy(0, [a], [b])[:, 0] == pytest.approx(expected, rel=1e-12)
+    calm = replace(s, wind=_wind(0.0, 0.0))  # and in still air: the calm energy of its length
+    assert calm.wind_costs.leg_energy(0, [a], [b])[0, 0] == pytest.approx(
+        float(s.energy.tour_energy(float(legs.between(a, b)), 0.0, s.drones[0])), rel=1e-9)
     # the whole matrix (built along the corner graph's trees) agrees leg by leg
     n = s.legs.num_nodes
     rows, cols = np.divmod(np.arange(n * n), n)

@@ -73,6 +73,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from earlybird.bounds.lp import maximise_x
+from earlybird.bounds.relaxation import calm_relaxation
 from earlybird.model.energy import linear_form
 from earlybird.model.scenario import Scenario
 from earlybird.stopping import Budget
@@ -193,7 +194,6 @@ def all_tours_bound(scenario: Scenario, time_limit: float | None = None,
     ValueError
         For an energy model with no linear form (``linear_coefficients``).
     """
-    from earlybird.model.wind import calm_relaxation
 
     budget = budget if budget is not None else Budget(time_limit)
     scenario = calm_relaxation(scenario)  # wind: a relaxation, valid (its docstring)

@@ -48,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from earlybird.bounds.relaxation import calm_relaxation
 from earlybird.model.energy import linear_form
 from earlybird.model.scenario import Scenario
 from earlybird.stopping import Budget, interrupted
@@ -133,7 +134,6 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     from scipy.optimize import linprog
     from scipy.sparse import coo_matrix
 
-    from earlybird.model.wind import calm_relaxation
 
     scenario = calm_relaxation(scenario)  # wind: a relaxation, valid (its docstring)
 

@@ -75,6 +75,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from earlybird.bounds.all_tours import knapsack_lp
+from earlybird.bounds.relaxation import calm_relaxation
 from earlybird.model.energy import linear_form
 from earlybird.model.scenario import Scenario
 from earlybird.stopping import Budget, interrupted
@@ -118,7 +119,6 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
         For an energy model with no linear form.
     """
     from earlybird.engines.highs import new_highs, pass_model, run_interruptible
-    from earlybird.model.wind import calm_relaxation
 
     scenario = calm_relaxation(scenario)  # wind: a relaxation, valid (its docstring)
     started = time.perf_counter()

@@ -300,7 +300,7 @@ def _summary(scenario: Scenario, result: Result) -> str:
                      + f": legs around them over {len(legs.corners)} corners, "
                      f"{legs.build_s:.3f} s")
     if scenario.windy:
-        from earlybird.model.wind import wind_summary
+        from earlybird.report.wind import wind_summary
 
         lines.append("  wind               " + wind_summary(scenario))
     tight = tightest_flight(scenario, plan)

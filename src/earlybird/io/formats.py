@@ -13,12 +13,12 @@ from typing import Any
 
 from earlybird.errors import InputError, short
 from earlybird.io.files import atomic_write
+from earlybird.io.wind import wind_from_dict
 from earlybird.model.airspace import Airspace
 from earlybird.model.areas import areas_from_dict
 from earlybird.model.energy import energy_model_from_dict
 from earlybird.model.plan import Plan, Result
 from earlybird.model.scenario import Drone, Scenario, Target
-from earlybird.model.wind import wind_from_dict
 from earlybird.validate import is_finite_number, is_number
 
 SCENARIO_FORMAT = "earlybird.scenario/1"

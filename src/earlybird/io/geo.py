@@ -307,7 +307,7 @@ def _from_geojson(data: Any, source: str, conf: dict[str, Any]) -> Scenario:
     search_areas = _search_areas(source, search, forward, conf) if search else ()
     wind = None
     if "wind" in conf:  # degrees from grid north of the local projection: true north
-        from earlybird.model.wind import wind_from_dict  # at its centre
+        from earlybird.io.wind import wind_from_dict  # at its centre
 
         if not isinstance(conf["wind"], Mapping):
             raise InputError(f"{source}: settings.wind: expected an object "

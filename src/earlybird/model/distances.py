@@ -138,7 +138,7 @@ class _MatrixLegs(Legs):
 
 class FixedLegs(_MatrixLegs):
     """Leg lengths given as a matrix (the bounds' calm relaxation of wind:
-    :func:`earlybird.model.wind.calm_relaxation`)."""
+    :func:`earlybird.bounds.relaxation.calm_relaxation`)."""
 
     def __init__(self, points: NDArray[np.float64], matrix: NDArray[np.float64]) -> None:
         super().__init__(points)
@@ -388,6 +388,110 @@ class AirspaceLegs(_MatrixLegs):
         while chain[-1] != first:
             chain.append(int(pred[first, chain[-1]]))
         return np.vstack([self.points[a], self.corners[chain[::-1]], self.points[b]])
+
+
+class PairLegs(AirspaceLegs):
+    """Obstacle-aware leg lengths computed leg by leg when asked, never as a
+    whole matrix (the checker's: what it flies, from the scenario alone).
+
+    The same lengths as :class:`AirspaceLegs`, from the same definition
+    (shortest paths bend at the free region's reflex corners) but other
+    state: the corner graph once (its shortest paths), then for each stop a
+    leg touches its straight lengths to the corners it sees and the
+    shortest paths to every corner through them, and for each leg the
+    straight segment's visibility. Memory O(k^2 + m k) for k corners and the
+    m stops asked about, instead of O(S^2)."""
+
+    def __init__(self, points: NDArray[np.float64], airspace: Airspace) -> None:
+        _MatrixLegs.__init__(self, points)
+        self.airspace = airspace
+        self.build_s = 0.0
+        self._reach: dict[int, NDArray[np.float64]] = {}
+        self._via: dict[int, NDArray[np.float64]] = {}
+
+    @cached_property
+    def _corner_graph(self) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+        """(shortest corner-to-corner lengths, predecessors)."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import shortest_path
+
+        corners = self.corners
+        k = len(corners)
+        if not k:
+            return np.zeros((0, 0)), np.zeros((0, 0), dtype=np.intp)
+        ia, ib = np.triu_indices(k, 1)
+        see = self.visible(corners[ia], corners[ib])
+        length = np.hypot(*(corners[ia[see]] - corners[ib[see]]).T)
+        graph = coo_matrix((np.maximum(length, 1e-300), (ia[see], ib[see])), shape=(k, k))
+        dist, pred = shortest_path(graph.tocsr(), directed=False, return_predecessors=True)
+        return dist, pred
+
+    def _rows(self, stops: NDArray[np.intp]) -> None:
+        """The reach and via rows of ``stops`` not known yet."""
+        todo = [int(s) for s in np.unique(stops) if int(s) not in self._reach]
+        if not todo:
+            return
+        corners, k = self.corners, len(self.corners)
+        dist, _ = self._corner_graph
+        pts = self.points[todo]
+        reach = np.full((len(todo), k), np.inf)
+        if k:
+            si, ci = np.repeat(np.arange(len(todo)), k), np.tile(np.arange(k), len(todo))
+            ok = self.visible(pts[si], corners[ci]) & self.free_stops[np.asarray(todo)][si]
+            reach[si[ok], ci[ok]] = np.hypot(*(pts[si[ok]] - corners[ci[ok]]).T)
+        via = _min_plus(reach, dist)
+        for row, stop in enumerate(todo):
+            self._reach[stop], self._via[stop] = reach[row], via[row]
+
+    def between(self, a: Any, b: Any) -> NDArray[np.float64]:
+        a, b = np.broadcast_arrays(np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp))
+        shape = a.shape
+        a, b = a.ravel(), b.ravel()
+        pa, pb = self.points[a], self.points[b]
+        free = self.free_stops[a] & self.free_stops[b]
+        out = np.full(len(a), np.inf)
+        same = a == b
+        out[same & free] = 0.0
+        todo = np.flatnonzero(free & ~same)
+        if len(todo):
+            see = self.visible(pa[todo], pb[todo])
+            out[todo[see]] = np.hypot(*(pa[todo[see]] - pb[todo[see]]).T)
+            bent = todo[~see]
+            if len(bent) and len(self.corners):
+                self._rows(np.concatenate([a[bent], b[bent]]))
+                for k in bent:  # the shorter of the two ways round (the matrix's min with
+                    i, j = int(a[k]), int(b[k])  # its transpose)
+                    out[k] = min(float((self._via[i] + self._reach[j]).min()),
+                                 float((self._via[j] + self._reach[i]).min()))
+        return out.reshape(shape)
+
+    def rows(self, a: Any, b: Any) -> NDArray[np.float64]:
+        a, b = np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp)
+        return self.between(a[:, None], b[None, :])
+
+    @property
+    def matrix(self) -> NDArray[np.float64]:
+        every = np.arange(self.num_nodes)
+        return self.rows(every, every)
+
+    def path(self, a: int, b: int) -> NDArray[np.float64]:
+        a, b = int(a), int(b)
+        length = float(self.between(a, b))
+        straight = float(np.hypot(*(self.points[b] - self.points[a])))
+        if not np.isfinite(length) or np.isclose(length, straight, rtol=1e-12, atol=1e-9):
+            return self.points[[a, b]]
+        self._rows(np.array([a, b]))
+        dist, pred = self._corner_graph
+        last = int(np.argmin(self._via[a] + self._reach[b]))  # the corner before b
+        first = int(np.argmin(self._reach[a] + dist[:, last]))  # the corner after a
+        chain = [last]
+        while chain[-1] != first:
+            chain.append(int(pred[first, chain[-1]]))
+        return np.vstack([self.points[a], self.corners[chain[::-1]], self.points[b]])
+
+    def subset(self, nodes: Any) -> Legs:
+        return FixedLegs(self.points[np.asarray(nodes, dtype=np.intp)],
+                         self.rows(np.asarray(nodes), np.asarray(nodes)))
 
 
 def _meets_box(a: NDArray[np.float64], b: NDArray[np.float64], box: tuple,

@@ -10,7 +10,7 @@ import numpy as np
 from earlybird.model.airspace import Airspace, Zone
 from earlybird.model.energy import LinearEnergy
 from earlybird.model.scenario import Drone, Scenario, Target
-from earlybird.model.wind import wind_from_dict
+from earlybird.model.wind import RoundWind, Wind, WindVector
 
 
 @dataclass(frozen=True)
@@ -122,10 +122,17 @@ def generate_scenario(preset: str = "paper", seed: int = 0, **overrides: Any) ->
         name=f"{preset}-{p.targets}-seed{seed}" + (f"-nofly{p.no_fly}" if p.no_fly else "")
         + (f"-wind{p.wind[0]:g}" if p.wind else ""),
         airspace=airspace,
-        wind=None if p.wind is None else _spread(wind_from_dict(
-            {"speed_mps": p.wind[0], "from_deg": p.wind[1]}, int(p.rounds)), p.wind_error_mps,
-            p.wind_gust_mps),
+        wind=None if p.wind is None else _spread(_nominal(p.wind), p.wind_error_mps,
+                                                  p.wind_gust_mps),
     )
+
+
+def _nominal(wind: tuple[float, float]) -> Wind:
+    """The same wind in every round, from (speed m/s, from degrees)."""
+    try:
+        return Wind(RoundWind(WindVector(float(wind[0]), float(wind[1]))))
+    except ValueError as error:  # named as in a scenario file
+        raise ValueError(f"wind.{error}") from None
 
 
 def _spread(wind: Any, error: Any, gust: Any) -> Any:

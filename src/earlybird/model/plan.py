@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-import enum
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from earlybird.model.metrics import Metrics, compute_metrics
 from earlybird.model.scenario import Scenario
+from earlybird.status import Status
+
+__all__ = ["OPTIMAL_GAP", "Plan", "PlanTours", "Result", "Status", "normalise_tours"]
 
 PlanTours = tuple[tuple[tuple[int, ...], ...], ...]
 
@@ -74,24 +76,6 @@ OPTIMAL_GAP = 1e-6
 """A plan is OPTIMAL when proven within this gap, relative to the plan or to
 the objective's scale (:attr:`Scenario.objective_scale`, where solver
 tolerances are absolute); the checker holds plan files to the same rule."""
-
-
-class Status(enum.Enum):
-    """How a solver ended (python-mip style)."""
-
-    OPTIMAL = "optimal"
-    """Proven best over the solver's search space."""
-    FEASIBLE = "feasible"
-    """A valid plan without an optimality proof (every heuristic)."""
-    TIME_LIMIT = "time_limit"
-    """Stopped by the time limit; the plan is the best found."""
-    INTERRUPTED = "interrupted"
-    """Stopped by the user; the plan is the best found."""
-    INFEASIBLE = "infeasible"
-    """No plan exists."""
-    ERROR = "error"
-    """The solver's backend failed (memory, numerics); the plan is the best held
-    before, never an unchecked one."""
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,8 @@ from earlybird.model.areas import Area
 from earlybird.model.distances import MAX_AIRSPACE_STOPS, AirspaceLegs, Legs
 from earlybird.model.energy import EnergyModel, LinearEnergy
 from earlybird.model.limits import MAX_DRONES, MAX_ROUNDS, MAX_TARGETS
-from earlybird.model.wind import Wind, WindCosts
+from earlybird.model.wind import Wind
+from earlybird.model.wind_costs import WindCosts
 from earlybird.stopping import check_stop
 from earlybird.validate import MAX_COORDINATE_M
 from earlybird.validate import is_finite_number as _finite
@@ -359,7 +360,7 @@ class Scenario:
 
     @cached_property
     def wind_costs(self) -> WindCosts:
-        """Directed leg energies in wind (:class:`earlybird.model.wind.WindCosts`)."""
+        """Directed leg energies in wind (:class:`earlybird.model.wind_costs.WindCosts`)."""
         return WindCosts(self)
 
     def depot_node(self, drone: int) -> int:
@@ -452,9 +453,16 @@ class Scenario:
             depot = n + u
             limit = drone.battery * (1 + 1e-9)
             for key in costs.drone_keys(u):
-                members = costs.member_matrices(int(key))
                 hover = costs.hover_rates(int(key))[:, None] * self.hover_s  # (J, n)
-                direct = hover + members[:, depot, :n] + members[:, :n, depot]
+                if costs.has_matrices(int(key)):  # (a solver's: computed already)
+                    m = costs.member_matrices(int(key))
+                    direct = hover + m[:, depot, :n] + m[:, :n, depot]
+                else:  # the 2n legs alone (the checker's: no matrix)
+                    targets = np.arange(n)
+                    legs = costs.leg_energy(int(key),
+                                            np.concatenate([np.full(n, depot), targets]),
+                                            np.concatenate([targets, np.full(n, depot)]))
+                    direct = hover + legs[:, :n] + legs[:, n:]
                 direct[costs.grounded(int(key))] = np.inf
                 fits = (direct <= drone.battery).all(axis=0)
                 direct_ok[u] |= fits
@@ -462,6 +470,7 @@ class Scenario:
                 for j in np.flatnonzero((direct[:, unsure] > limit).any(axis=1)):
                     if not unsure.any():
                         break
+                    members = costs.member_matrices(int(key))  # (only where a walk may help)
                     stops = np.append(np.flatnonzero(unsure | fits | out[u]), depot)
                     low = cheapest_through(members[j], hover[j], stops)
                     unsure[stops[:-1][low > limit]] = False

@@ -18,10 +18,11 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from earlybird.errors import InputError, short
+from earlybird.io.wind import wind_from_dict
 from earlybird.model.metrics import compute_metrics
 from earlybird.model.plan import Plan, Result, Status
 from earlybird.model.scenario import Drone, Scenario, Target
-from earlybird.model.wind import Wind, wind_from_dict
+from earlybird.model.wind import Wind
 from earlybird.operations.planning import with_reserve
 from earlybird.validate import is_finite_number
 

@@ -138,7 +138,7 @@ def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = (
     if tight:
         metrics.append(("tightest flight", tight))
     if scenario.windy:
-        from earlybird.model.wind import wind_summary
+        from earlybird.report.wind import wind_summary
 
         metrics.append(("wind", wind_summary(scenario)))
     data = {"rounds": max((f.round for f in times), default=0), "flights": flights,

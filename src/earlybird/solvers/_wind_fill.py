@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from earlybird.model.metrics import inspection_rounds
 from earlybird.model.scenario import Scenario
-from earlybird.model.wind import WindCosts
+from earlybird.model.wind_costs import WindCosts
 from earlybird.stopping import Budget
 
 CANDIDATES = 256

@@ -1,0 +1,300 @@
+"""The energy of legs flown in wind (:mod:`earlybird.model.wind` for the model).
+
+:class:`WindCosts` computes, per drone class (speed, airspeed limit) and
+round forecast, the directed leg energies over all stops under every member
+(nominal first). Solvers plan against the member-wise maximum of each leg
+(:meth:`WindCosts.matrix`), which is conservative: a flight whose energy
+with every leg at its worst member fits the battery fits it under every
+member, so the plan passes the exact check (:meth:`WindCosts.flight_energy`,
+every member separately). Bounds use a relaxation instead
+(:func:`earlybird.bounds.relaxation.calm_relaxation`), so they stay above
+every feasible plan.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from earlybird.errors import InputError
+from earlybird.model.distances import AirspaceLegs, PairLegs, SubsetLegs
+from earlybird.model.wind import MAX_WIND_MATRIX_BYTES, RoundWind, Wind, air_metres
+from earlybird.stopping import check_stop
+
+if TYPE_CHECKING:
+    from earlybird.model.scenario import Scenario
+
+
+def _visibility(legs: Any) -> tuple[Any, NDArray[np.intp]] | None:
+    """(the visibility-graph legs, node indices into them) when ``legs``
+    bend around zones (:class:`AirspaceLegs` or a subset of one); None when
+    every leg is straight or its path is not known here."""
+    if isinstance(legs, PairLegs):  # leg by leg (the checker's): no matrix to bend along
+        return None
+    if isinstance(legs, AirspaceLegs):
+        return legs, np.arange(legs.num_nodes)
+    if isinstance(legs, SubsetLegs):
+        return legs.parent, legs.nodes
+    return None
+
+
+@dataclass(frozen=True)
+class _Key:
+    speed_mps: float
+    max_airspeed_mps: float | None
+    forecast: RoundWind
+
+
+class WindCosts:
+    """Directed leg energies of a windy scenario (module docstring).
+
+    ``keys[u, n]`` names the cost class of drone u in round n + 1 (drones with
+    the same speed and airspeed limit share one per forecast); the matrices
+    are over all stops (:attr:`Scenario.legs` numbering), in the energy
+    model's units, ``inf`` where a leg cannot be flown (no path, or an
+    airspeed above the drone's limit).
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        wind = scenario.wind if scenario.wind is not None else Wind()
+        self.scenario = scenario
+        self.wind = wind
+        # per class, computed when first asked: member matrices, their maximum, corner chains
+        self._member_matrices: dict[int, NDArray[np.float64]] = {}
+        self._matrices: dict[int, NDArray[np.float64]] = {}
+        self._chains: dict[int, NDArray[np.float64]] = {}
+        classes: dict[_Key, int] = {}
+        keys = np.empty((scenario.num_drones, scenario.rounds), dtype=np.int64)
+        self.drone_of_key: list[int] = []
+        for u, drone in enumerate(scenario.drones):
+            for n in range(scenario.rounds):
+                key = _Key(drone.speed_mps, drone.max_airspeed_mps, wind.at(n))
+                if key not in classes:
+                    classes[key] = len(classes)
+                    self.drone_of_key.append(u)
+                keys[u, n] = classes[key]
+        keys.setflags(write=False)
+        self.keys = keys
+        self._classes = list(classes)
+        stops = scenario.num_targets + scenario.num_drones
+        # per class: one matrix per member, their maximum, and the kernels' copy
+        layers = sum(len(c.forecast.members) + 2 for c in classes)
+        need = layers * stops * stops * 8
+        if need > MAX_WIND_MATRIX_BYTES:
+            raise InputError(
+                f"wind: {len(classes)} drone speed and forecast classes over {stops:,} stops "
+                f"need {need / 2**30:.1f} GiB of directed leg energies, more than "
+                f"{MAX_WIND_MATRIX_BYTES / 2**30:.0f} GiB: a coarser footprint_m for the "
+                "search areas, fewer ensemble members (a smaller error_mps count), fewer "
+                "distinct by_round winds or drone speeds, or fewer targets")
+        grounded = [n for n in range(scenario.rounds)
+                    if all(d.max_airspeed_mps is not None
+                           and max(m.speed_mps for m in wind.at(n).members) > d.max_airspeed_mps
+                           for d in scenario.drones)]
+        if len(grounded) == scenario.rounds:  # a storm in some rounds only grounds those
+            n = grounded[0]
+            where = "wind" if wind.by_round is None else f"wind.by_round[{n}]"
+            fastest = max(m.speed_mps for m in wind.at(n).members)
+            raise ValueError(
+                f"{where}: {fastest:g} m/s (round {n + 1}) is faster than every drone can "
+                "fly against (max_airspeed_mps)" + (" and so is every round's" if
+                                                     scenario.rounds > 1 else "")
+                + ": none could hold position over a target, let alone come back")
+
+    @property
+    def num_keys(self) -> int:
+        return len(self._classes)
+
+    def forecast(self, key: int) -> RoundWind:
+        return self._classes[key].forecast
+
+    # -- exact energies (the checker, metrics) -----------------------------
+
+    def _rates(self, key: int) -> tuple[Any, Any]:
+        drone = self.scenario.drones[self.drone_of_key[key]]
+        energy = self.scenario.energy
+        hover, metre = (getattr(energy, "hover_rate", None),
+                        getattr(energy, "ground_metre_rate", None))
+        if hover is None or metre is None:
+            raise ValueError(f"energy.model: {energy.name!r} has no form in wind (it needs "
+                             "hover_rate and ground_metre_rate)")
+        return (lambda v: hover(v, drone)), (lambda v: metre(v, drone))
+
+    def piece_energy(self, key: int, pieces: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(J, ...) energies of straight ground displacements ``pieces`` (..., 2)
+        under each member of class ``key``; inf above the airspeed limit."""
+        spec = self._classes[key]
+        airspeed, length = air_metres(pieces, spec.speed_mps, spec.forecast.velocities)
+        _, metre = self._rates(key)
+        out = np.asarray(metre(airspeed), dtype=float) * length
+        if spec.max_airspeed_mps is not None:
+            out = np.where((airspeed > spec.max_airspeed_mps * (1 + 1e-12)) & (length > 0),
+                           np.inf, out)
+        return out
+
+    def hover_rates(self, key: int) -> NDArray[np.float64]:
+        """(J,) energy per hover second under each member (hover at airspeed |W|)."""
+        hover, _ = self._rates(key)
+        speeds = np.array([m.speed_mps for m in self._classes[key].forecast.members])
+        return np.broadcast_to(np.asarray(hover(speeds), dtype=float), speeds.shape).copy()
+
+    def leg_energy(self, key: int, a: Any, b: Any) -> NDArray[np.float64]:
+        """(J, len) energies of the directed legs a[k] -> b[k] (node indices)."""
+        a = np.atleast_1d(np.asarray(a, dtype=np.intp))
+        b = np.atleast_1d(np.asarray(b, dtype=np.intp))
+        legs = self.scenario.legs
+        points = legs.points
+        out = self.piece_energy(key, points[b] - points[a])
+        if legs.restricted:
+            lengths = legs.between(a, b)
+            straight = np.hypot(*(points[b] - points[a]).T)
+            bent = np.flatnonzero(~np.isclose(lengths, straight, rtol=1e-12, atol=1e-9))
+            for k in bent:
+                if not np.isfinite(lengths[k]):
+                    out[:, k] = np.inf
+                    continue
+                path = legs.path(int(a[k]), int(b[k]))
+                out[:, k] = self.piece_energy(key, np.diff(path, axis=0)).sum(axis=1)
+        return out
+
+    def flight_energy(self, drone: int, round_index: int, flight: Sequence[int] | NDArray[Any]
+                      ) -> NDArray[np.float64]:
+        """(J,) energy of drone ``drone``'s flight in round ``round_index + 1``
+        under each member of its forecast (the nominal first)."""
+        key = int(self.keys[drone, min(round_index, self.scenario.rounds - 1)])
+        depot = self.scenario.depot_node(drone)
+        nodes = np.concatenate(([depot], np.asarray(flight, dtype=np.intp), [depot]))
+        hover = float(self.scenario.hover_s[np.asarray(flight, dtype=np.intp)].sum())
+        if len(nodes) == 2:
+            return np.zeros(len(self.forecast(key).members))
+        if key in self._member_matrices:
+            per_member = self._member_matrices[key][:, nodes[:-1], nodes[1:]].sum(axis=1)
+        else:
+            per_member = self.leg_energy(key, nodes[:-1], nodes[1:]).sum(axis=1)
+        # a wind above the airspeed limit: no hover, no closed flight (some leg of
+        # a closed flight needs an airspeed of at least the wind's speed)
+        return np.where(self.grounded(key), np.inf, self.hover_rates(key) * hover + per_member)
+
+    def grounded(self, key: int) -> NDArray[np.bool_]:
+        """(J,) whether each member of class ``key`` blows faster than the
+        drones' max airspeed: no flight can be flown in it."""
+        spec = self._classes[key]
+        speeds = np.array([m.speed_mps for m in spec.forecast.members])
+        if spec.max_airspeed_mps is None:
+            return np.zeros(len(speeds), dtype=bool)
+        return speeds > spec.max_airspeed_mps
+
+    # -- what solvers plan with --------------------------------------------
+
+    def has_matrices(self, key: int) -> bool:
+        """Whether class ``key``'s member matrices are computed already."""
+        return key in self._member_matrices
+
+    def member_matrices(self, key: int) -> NDArray[np.float64]:
+        """(J, S, S) directed leg energies under each member of class ``key``."""
+        if key not in self._member_matrices:
+            stops = self.scenario.legs.num_nodes
+            out = np.empty((len(self.forecast(key).members), stops, stops))
+            step = max(1, (1 << 20) // max(1, stops))  # rows per block: ~1M legs
+            columns = np.arange(stops)
+            around = _visibility(self.scenario.legs)
+            for lo in range(0, stops, step):
+                check_stop("computing the leg energies in wind", lo / stops)
+                rows = np.arange(lo, min(stops, lo + step))
+                a, b = np.repeat(rows, stops), np.tile(columns, len(rows))
+                if around is None:
+                    block = self.leg_energy(key, a, b)
+                else:
+                    block = self._around(key, around, a, b)
+                out[:, rows, :] = block.reshape(-1, len(rows), stops)
+            for j in range(len(out)):
+                np.fill_diagonal(out[j], 0.0)
+            out.setflags(write=False)
+            self._member_matrices[key] = out
+        return self._member_matrices[key]
+
+    def _around(self, key: int, around: tuple[Any, NDArray[np.intp]], a: NDArray[np.intp],
+                b: NDArray[np.intp]) -> NDArray[np.float64]:
+        """:meth:`leg_energy` of many legs around zones at once: the straight
+        ones directly, the bent ones as first piece + corner chain + last
+        piece, choosing the corners exactly as :meth:`AirspaceLegs.path` does."""
+        parent, nodes = around
+        dist, pred, reach, via, direct, matrix = parent._graph
+        corners, points = parent.corners, parent.points
+        pa, pb = nodes[a], nodes[b]
+        out = self.piece_energy(key, points[pb] - points[pa])
+        bent = ~direct[pa, pb]
+        out[:, bent & ~np.isfinite(matrix[pa, pb])] = np.inf
+        bent &= np.isfinite(matrix[pa, pb])
+        if not bent.any():
+            return out
+        chain = self._corner_chains(key, parent)  # (J, k, k)
+        idx = np.flatnonzero(bent)
+        for lo in range(0, len(idx), 4096):
+            part = idx[lo:lo + 4096]
+            sa, sb = pa[part], pb[part]
+            last = np.argmin(via[sa] + reach[sb], axis=1)
+            first = np.argmin(reach[sa] + dist[:, last].T, axis=1)
+            out[:, part] = (self.piece_energy(key, corners[first] - points[sa])
+                            + chain[:, first, last]
+                            + self.piece_energy(key, points[sb] - corners[last]))
+        return out
+
+    def _corner_chains(self, key: int, parent: Any) -> NDArray[np.float64]:
+        """(J, k, k): the energy of the shortest corner-to-corner paths of the
+        visibility graph (the chains legs bend along), flown in wind; built
+        along each source's shortest-path tree in order of distance."""
+        cache = self._chains
+        if key in cache:
+            return cache[key]
+        dist, pred = parent._graph[0], parent._graph[1]
+        corners = parent.corners
+        k = len(corners)
+        members = len(self.forecast(key).members)
+        step = self.piece_energy(key, corners[None, :, :] - corners[:, None, :])  # (J, k, k)
+        out = np.zeros((members, k, k))
+        order = np.argsort(dist, axis=1, kind="stable")
+        rows = np.arange(k)
+        for rank in range(1, k):
+            j = order[:, rank]
+            p = pred[rows, j]
+            ok = p >= 0
+            r, jj, pp = rows[ok], j[ok], p[ok]
+            out[:, r, jj] = out[:, r, pp] + step[:, pp, jj]
+            out[:, rows[~ok], j[~ok]] = np.inf
+        cache[key] = out
+        return out
+
+    def matrix(self, key: int) -> NDArray[np.float64]:
+        """(S, S) directed leg energies of class ``key``, each leg at its worst
+        member: what solvers plan with (conservative, module docstring)."""
+        if key not in self._matrices:
+            out = self.member_matrices(key).max(axis=0)
+            out.setflags(write=False)
+            self._matrices[key] = out
+        return self._matrices[key]
+
+    def hover_rate(self, key: int) -> float:
+        """The worst member's energy per hover second (planning)."""
+        return float(self.hover_rates(key).max())
+
+    def drone_keys(self, drone: int) -> NDArray[np.int64]:
+        """The classes of the rounds drone ``drone`` may fly in (all if none)."""
+        rounds = np.flatnonzero(self.scenario.available[drone])
+        return np.unique(self.keys[drone, rounds if len(rounds) else slice(None)])
+
+    def drone_matrix(self, drone: int) -> NDArray[np.float64]:
+        """(S, S) leg energies a flight of drone ``drone`` fits in whichever
+        round it is flown: the worst over its rounds (round-blind methods)."""
+        keys = self.drone_keys(drone)
+        out = self.matrix(int(keys[0]))
+        for k in keys[1:]:
+            out = np.maximum(out, self.matrix(int(k)))
+        return out
+
+    def drone_hover_rate(self, drone: int) -> float:
+        return max(self.hover_rate(int(k)) for k in self.drone_keys(drone))

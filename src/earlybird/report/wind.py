@@ -1,0 +1,40 @@
+"""The sentences a report and the command line say about a plan's wind."""
+
+from __future__ import annotations
+
+from earlybird.model.scenario import Scenario
+
+
+def wind_summary(scenario: Scenario) -> str:
+    """One line about the forecast a plan holds in."""
+    wind = scenario.wind
+    if wind is None:
+        return "still air (airspeed limits only)"
+    first = wind.at(0)
+    members = len(first.ensemble)
+    text = (f"{first.nominal.speed_mps:g} m/s from {first.nominal.from_deg:g} deg"
+            + (f" and {members} ensemble member{'s' if members != 1 else ''}" if members else "")
+            + (", by round" if wind.by_round is not None else "")
+            + "; every flight fits its battery under each member")
+    return text + "".join(f"; {g}" for g in grounded_by_wind(scenario))
+
+
+def grounded_by_wind(scenario: Scenario) -> list[str]:
+    """Each drone kept on the ground by a wind above its max airspeed (no closed
+    flight can avoid a leg that needs more than the wind's speed), with the
+    rounds: what the plan's empty flights are owed to."""
+    wind = scenario.wind
+    out = []
+    for drone in scenario.drones:
+        limit = drone.max_airspeed_mps
+        if wind is None or limit is None:
+            continue
+        rounds = [n + 1 for n in range(scenario.rounds)
+                  if max(m.speed_mps for m in wind.at(n).members) > limit]
+        if rounds:
+            span = (f"round {rounds[0]}" if len(rounds) == 1 else
+                    f"rounds {rounds[0]}-{rounds[-1]}" if rounds[-1] - rounds[0] + 1 == len(rounds)
+                    else f"{len(rounds)} rounds")
+            out.append(f"{drone.id} cannot fly in {span} (a wind above its max airspeed "
+                       f"{limit:g} m/s)")
+    return out
