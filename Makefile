@@ -23,11 +23,12 @@ demo: $(STAMP)
 	$(BIN)/earlybird report examples/paper-650.json out/paper-650-plan.json -o out/paper-650.html
 
 test: $(STAMP) browser
-	$(BIN)/python -m pytest
+	EARLYBIRD_REQUIRE_BROWSER=1 $(BIN)/python -m pytest
 
 # Debian's Chromium for the browser tests (installed when missing and root). Another
 # apt (an unattended upgrade) may hold its lock: wait for it, try three times, and if
-# Chromium still cannot be installed, say so loudly and run the rest of the tests.
+# Chromium still cannot be installed, say so loudly: the browser tests then fail (the
+# page must not go untested behind a skip line).
 browser:
 	@command -v chromium >/dev/null 2>&1 || { \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
@@ -42,7 +43,7 @@ browser:
 	  fi; \
 	  command -v chromium >/dev/null 2>&1 || { \
 	    echo "**********************************************************************"; \
-	    echo "* chromium could not be installed: the browser tests will NOT run.    *"; \
+	    echo "* chromium could not be installed: the browser tests will FAIL.      *"; \
 	    echo "* (apt-get install chromium as root, then make test again)           *"; \
 	    echo "**********************************************************************"; }; }
 
@@ -53,6 +54,7 @@ serve: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/mypy
+	cd src && ../$(BIN)/lint-imports ../pyproject.toml
 
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet pyvrp==0.14.1

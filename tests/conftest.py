@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import itertools
 import json
+import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -16,6 +18,51 @@ from earlybird.model.generate import generate_scenario
 from earlybird.model.scenario import Drone, Scenario, Target
 
 REPO = Path(__file__).resolve().parents[1]
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+BROWSER_REQUIRED = os.environ.get("EARLYBIRD_REQUIRE_BROWSER") == "1"
+
+
+def _playwright_missing() -> bool:
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        return True
+    return False
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked ``browser`` need Debian's Chromium (and Playwright). Under
+    ``make test`` (EARLYBIRD_REQUIRE_BROWSER=1) a missing browser fails them:
+    the page must not go untested in CI behind a skip line; a bare ``pytest``
+    on a machine without Chromium skips them."""
+    marked = [item for item in items if item.get_closest_marker("browser")]
+    if not marked:
+        return
+    missing = []
+    if CHROMIUM is None:
+        missing.append("Debian's chromium (make test installs it as root: apt-get install "
+                       "chromium)")
+    if any("playwright" in item.get_closest_marker("browser").args for item in marked) \
+            and _playwright_missing():
+        missing.append("playwright (requirements-dev.lock)")
+    if not missing:
+        return
+    why = "needs " + " and ".join(missing)
+    for item in marked:
+        if BROWSER_REQUIRED:
+            item.user_properties.append(("browser_missing", why))
+        else:
+            item.add_marker(pytest.mark.skip(reason=why))
+
+
+@pytest.fixture(autouse=True)
+def _browser_present(request):
+    """Under ``make test`` a browser test with no browser is a failure."""
+    marker = request.node.get_closest_marker("browser")
+    if marker is not None and BROWSER_REQUIRED:
+        missing = dict(request.node.user_properties).get("browser_missing")
+        if missing:
+            pytest.fail(f"the page cannot be tested: {missing}", pytrace=False)
 
 
 def make_scenario(

@@ -1,64 +1,67 @@
-"""The layout as docs/architecture.md draws it: the public names, and no
-import cycle between the subpackages (module-level imports; a lazy import
-inside a function may reach up, to keep start-up cheap)."""
+"""The layout as docs/architecture.md draws it, held by import-linter's
+contracts in pyproject.toml: every import counts (a lazy one inside a
+function, one under ``try:`` or ``if``), the checker imports nothing of the
+solvers', the library nothing of the command line's or the server's."""
 
 from __future__ import annotations
 
-import ast
-from collections import defaultdict
-from pathlib import Path
+import shutil
+import subprocess
+import tomllib
+
+import pytest
 
 import earlybird
+from tests.conftest import REPO
 
-SRC = Path(earlybird.__file__).parent
-
-LAYERS = {  # each unit may import the units of lower layers only (at module level)
-    "errors": 0, "validate": 0, "colours": 0, "stopping": 0,
-    "model": 1, "engines": 1,
-    "tours": 2, "io": 2,
-    "bounds": 3, "report": 3, "plotting": 3,
-    "solvers": 4, "check": 4,
-    "operations": 5, "experiments": 5,
-    "serve": 6, "cli": 6, "_warm": 6, "__init__": 7,
-}
+SRC = REPO / "src" / "earlybird"
+CONFIG = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["importlinter"]
 
 
-def _unit(module: str) -> str | None:
-    parts = module.split(".")
-    return parts[1] if parts[0] == "earlybird" and len(parts) > 1 else None
-
-
-def _module_level_imports() -> dict[str, set[str]]:
-    edges: dict[str, set[str]] = defaultdict(set)
-    for path in SRC.rglob("*.py"):
-        rel = path.relative_to(SRC.parent).with_suffix("")
-        me = _unit(".".join(rel.parts).removesuffix(".__init__")) or "__init__"
-        for node in ast.parse(path.read_text(encoding="utf-8")).body:
-            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-                names = [node.module]
-                if node.module == "earlybird":
-                    names += [f"earlybird.{a.name}" for a in node.names]
-            elif isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            else:
-                continue
-            for name in names:
-                unit = _unit(name)
-                if unit and unit != me and unit in LAYERS:
-                    edges[me].add(unit)
-    return edges
+def _lint(package_parent, config=REPO / "pyproject.toml") -> subprocess.CompletedProcess:
+    """lint-imports on the ``earlybird`` package under ``package_parent``."""
+    lint = shutil.which("lint-imports", path=str(REPO / ".venv" / "bin")) or \
+        shutil.which("lint-imports")
+    if lint is None:
+        pytest.fail("lint-imports is missing: it is in requirements-dev.lock (make test)")
+    env = {"PYTHONPATH": str(package_parent), "PATH": "/usr/bin:/bin", "NO_COLOR": "1"}
+    return subprocess.run([lint, "--no-cache", str(config)], cwd=package_parent, env=env,
+                          capture_output=True, text=True, timeout=120)
 
 
 def test_every_unit_has_a_layer():
     units = {p.stem if p.is_file() else p.name for p in SRC.iterdir()
-             if (p.suffix == ".py" or (p / "__init__.py").exists())}
-    assert units <= set(LAYERS), sorted(units - set(LAYERS))
+             if p.suffix == ".py" and p.stem != "__init__" or (p / "__init__.py").exists()}
+    (layers,) = [c["layers"] for c in CONFIG["contracts"] if c["id"] == "layers"]
+    placed = {u.strip() for layer in layers for u in layer.replace("|", ":").split(":")}
+    assert units == placed, (sorted(units - placed), sorted(placed - units))
 
 
-def test_module_level_imports_only_go_down_the_layers():
-    wrong = [(a, b) for a, targets in _module_level_imports().items() for b in targets
-             if LAYERS[b] >= LAYERS[a]]
-    assert wrong == [], wrong
+def test_the_import_contracts_hold():
+    result = _lint(REPO / "src")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert f"Contracts: {len(CONFIG['contracts'])} kept, 0 broken" in result.stdout
+
+
+@pytest.mark.parametrize(("module", "line", "contract"), [
+    ("model/energy.py", "    from earlybird.solvers import solve", "Each layer"),
+    ("check.py", "if True:\n    from earlybird.tours import candidates", "The checker shares"),
+    ("io/formats.py", "try:\n    import argparse\nexcept ImportError:\n    pass",
+     "The library never"),
+])
+def test_the_contracts_catch_an_import_the_old_scan_missed(tmp_path, module, line, contract):
+    """On a copy of the sources, an import hidden in a function, an ``if`` or a
+    ``try:`` breaks its contract."""
+    shutil.copytree(SRC, tmp_path / "earlybird", ignore=shutil.ignore_patterns("__pycache__"))
+    path = tmp_path / "earlybird" / module
+    text = path.read_text()
+    if line.startswith("    "):  # inside a function
+        line = f"def _sneaky():\n{line}\n"
+    path.write_text(text + "\n\n" + line + "\n")
+    result = _lint(tmp_path)
+    assert result.returncode != 0
+    broken = result.stdout.split("Broken contracts")[-1]
+    assert contract in broken, result.stdout
 
 
 def test_the_public_names_are_where_they_were():
@@ -79,12 +82,13 @@ def test_the_public_names_are_where_they_were():
         compute_metrics,
         solve,
     )
-    from earlybird.bounds import all_tours_bound, best_bound, route_bound, tour_lp_bound
     from earlybird.bounds.all_tours import all_tours_bound as direct
     from earlybird.model import Scenario as ModelScenario
+    from earlybird.model.plan import Status as PlanStatus
+    from earlybird.status import Status as LeafStatus
 
-    assert all_tours_bound is direct and ModelScenario is Scenario
-    assert callable(best_bound) and callable(route_bound) and callable(tour_lp_bound)
+    assert earlybird.bounds.all_tours_bound is direct and ModelScenario is Scenario
+    assert Status is PlanStatus is LeafStatus
     assert set(earlybird.__all__) >= {"solve", "Scenario", "check_plan", "SOLVERS"}
 
 

@@ -1,8 +1,6 @@
 """Budgets and Ctrl-C: the first SIGINT asks to stop, the second raises."""
 
-import os
 import signal
-import time
 
 import pytest
 
@@ -15,14 +13,20 @@ def test_a_budget_without_a_limit_never_expires():
     assert not budget.expired() and budget.left() is None
 
 
-def test_a_budget_expires_and_its_share_expires_first():
+def test_a_budget_expires_and_its_share_expires_first(monkeypatch):
+    from earlybird import stopping
+
+    now = [100.0]  # a clock the test moves: no sleeping, no machine speed
+    monkeypatch.setattr(stopping.time, "perf_counter", lambda: now[0])
     budget = Budget(0.2)
     part = budget.share(0.25)
-    assert 0 < part.left() <= 0.06
-    time.sleep(0.06)
+    assert part.left() == pytest.approx(0.05) and budget.left() == pytest.approx(0.2)
+    now[0] += 0.06
     assert part.expired() and not budget.expired()
-    time.sleep(0.2)
-    assert budget.expired() and budget.stop_status() is Status.TIME_LIMIT
+    assert budget.left() == pytest.approx(0.14) and budget.elapsed() == pytest.approx(0.06)
+    now[0] += 0.2
+    assert budget.expired() and budget.left() == 0.0
+    assert budget.stop_status() is Status.TIME_LIMIT
 
 
 def test_first_sigint_sets_the_flag_second_raises():
@@ -31,13 +35,11 @@ def test_first_sigint_sets_the_flag_second_raises():
     before = signal.getsignal(signal.SIGINT)
     with graceful_interrupt():
         assert not interrupted()
-        os.kill(os.getpid(), signal.SIGINT)
-        time.sleep(0.05)
+        signal.raise_signal(signal.SIGINT)  # its handler runs before this returns
         assert interrupted() and Budget().exhausted()
         assert Budget().stop_status() is Status.INTERRUPTED
         with pytest.raises(KeyboardInterrupt):
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(0.05)
+            signal.raise_signal(signal.SIGINT)
     assert not interrupted()  # cleared on leaving
     assert signal.getsignal(signal.SIGINT) is before
 

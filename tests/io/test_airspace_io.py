@@ -113,10 +113,11 @@ def test_kml_draws_zones_and_bent_flights(tmp_path, zoned):
     fastkml = pytest.importorskip("fastkml")
     s, plan = zoned
     (path,) = export_plan(s, plan, "kml", tmp_path)
+    from tests.io.test_export import kml_placemarks
+
     doc = fastkml.KML.parse(str(path))
-    text = path.read_text()
-    assert text.count("<Polygon>") == 3 and "no-fly zone u" in text
-    assert doc is not None
+    zones = [p for p in kml_placemarks(doc) if type(p.geometry).__name__ == "Polygon"]
+    assert len(zones) == 3 and any("no-fly zone u" in (p.name or "") for p in zones)
     import xml.etree.ElementTree as ET
 
     ns = {"k": "http://www.opengis.net/kml/2.2"}

@@ -29,7 +29,12 @@ def test_solver_conformance(method, case):
     report = check_plan(s, plan_to_dict(result, s))  # the plan file, status and bound too
     assert report.ok, report.violations + report.mismatches
     assert result.objective == pytest.approx(report.metrics.weighted_coverage)
-    assert result.status in Status
+    # without a limit a run ends on its own: proven (with a bound at least its
+    # objective) or a heuristic's plan, never a stop it was not asked for
+    if result.status is Status.OPTIMAL:
+        assert result.bound is not None and result.bound >= result.objective - 1e-6
+    else:
+        assert result.status is Status.FEASIBLE and method != "opt", result.status
     assert scenario_to_dict(s) == before
     again = solve(s, method, seed=5)
     assert plan_to_dict(again.plan, s)["tours"] == plan_to_dict(result.plan, s)["tours"]

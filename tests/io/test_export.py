@@ -241,11 +241,19 @@ def test_qgc_plans_import_in_mavsdk(tmp_path):
                                                                    plan.flights())
 
 
+def kml_placemarks(node):
+    """Every placemark of a fastkml document, through its folders."""
+    for feature in getattr(node, "features", None) or ():
+        if getattr(feature, "geometry", None) is not None:
+            yield feature
+        yield from kml_placemarks(feature)
+
+
 def test_kml_reads_back_with_fastkml_and_geojson_with_shapely(tmp_path):
     """Real readers: fastkml parses the KML (one line per flight, a point per
     target); shapely finds every GeoJSON geometry valid, flights closed at
     their depot, every target a point."""
-    fastkml = pytest.importorskip("fastkml")
+    pytest.importorskip("fastkml")
     shapely_geometry = pytest.importorskip("shapely.geometry")
     from fastkml import kml as fkml
 
@@ -257,7 +265,6 @@ def test_kml_reads_back_with_fastkml_and_geojson_with_shapely(tmp_path):
     assert kinds.count("LineString") == len(plan.flights())
     assert kinds.count("Point") == s.num_targets
     assert {p.name for p in placemarks} >= {"Hangar 2/North round 1", "../../evil round 1"}
-    assert fastkml  # imported for the reader above
     (geo_path,) = export_plan(s, plan, "geojson", tmp_path / "g")
     features = json.loads(geo_path.read_text())["features"]
     shapes = [shapely_geometry.shape(f["geometry"]) for f in features]
@@ -352,6 +359,5 @@ def test_geojson_and_kml_draw_the_areas_with_when_they_are_seen(tmp_path):
     assert share == sorted(share) and share[-1] == 1.0  # gap covers this small area
     assert areas[0]["properties"]["fully_seen_round"] == share.index(1.0) + 1
     doc = fastkml.kml.KML.from_string(plan_kml(s, plan).encode())
-    assert "area a<&>" in plan_kml(s, plan).replace("&lt;", "<").replace("&amp;", "&") \
-        .replace("&gt;", ">")
-    assert doc is not None
+    shapes = {p.name: type(p.geometry).__name__ for p in kml_placemarks(doc)}
+    assert shapes.get("area a<&>") == "Polygon", shapes  # the reader unescapes the id

@@ -168,13 +168,20 @@ def test_timeline_says_when_each_area_is_half_and_fully_seen():
     derived, _ = derive_points(s)
     plan = solve(derived, "gap").plan
     half, full = area_progress(derived, plan)
-    assert half.share == 0.5 and full.share == 1.0
     points = [i for i, t in enumerate(derived.targets) if t.area == "a"]
     from earlybird.model.metrics import inspection_rounds
 
     tau = inspection_rounds(derived, plan.tours)[points]
-    if (tau <= derived.rounds).all():
-        assert full.round == int(tau.max())
+    value = np.array([derived.targets[i].value for i in points])
+
+    def first_round(share: float) -> int | None:  # the oracle: rounds counted up
+        for k in range(1, derived.rounds + 1):
+            if value[tau <= k].sum() >= share * value.sum() - 1e-9:
+                return k
+        return None
+
+    assert (half.round, full.round) == (first_round(0.5), first_round(1.0))
+    assert full.round is not None  # gap sees all of this small area within the rounds
     assert half.round is not None and half.round <= (full.round or derived.rounds + 1)
     assert half.time_s <= (full.time_s if full.time_s is not None else float("inf"))
     assert "area a: 50 % of its value seen: round" in timeline_text(derived, plan)
@@ -242,7 +249,9 @@ def test_coverage_on_random_polygons_with_holes_and_zones(seed):
     from earlybird.operations.areas import coverage, derive_points
 
     rng = np.random.default_rng(seed)
-    angles = np.sort(rng.uniform(0, 2 * np.pi, 14))
+    # angles at most 2 x 2 pi / 14 apart: every edge stays >= 180 m from the
+    # centre, so the hole (corners within 128 m of it) is always inside
+    angles = np.linspace(0, 2 * np.pi, 14, endpoint=False) + rng.uniform(0, 0.35, 14)
     radii = rng.uniform(200, 500, 14)
     ring = np.column_stack([500 + radii * np.cos(angles), 500 + radii * np.sin(angles)])
     hole = (500 + np.array([[-60, -60], [60, -60], [60, 60], [-60, 60]])
@@ -250,12 +259,9 @@ def test_coverage_on_random_polygons_with_holes_and_zones(seed):
     cx, cy = rng.uniform(300, 700, 2)
     zone = [[cx - 90, cy - 70], [cx + 110, cy - 50], [cx + 70, cy + 90], [cx - 80, cy + 60]]
     footprint = float(rng.uniform(30, 90))
-    try:
-        s = _with([{"id": "a", "polygon": ring.round(2).tolist(), "holes": [hole],
-                    "value": 3.0, "footprint_m": footprint}],
-                  no_fly=[{"id": "z", "polygon": zone}])
-    except InputError:
-        pytest.skip("this draw's hole is not inside its polygon")
+    s = _with([{"id": "a", "polygon": ring.round(2).tolist(), "holes": [hole],
+                "value": 3.0, "footprint_m": footprint}],
+              no_fly=[{"id": "z", "polygon": zone}])
     derived, report = derive_points(s)
     points = [i for i, t in enumerate(derived.targets) if t.area == "a"]
     assert coverage(derived, "a") >= 0.995

@@ -20,9 +20,9 @@ def scenario():
 def test_no_faults_flies_the_plan_and_both_policies_agree(scenario):
     from earlybird.solvers import solve
 
-    planned = solve(scenario, "ils", seed=1, time_limit=0.5).objective
-    static = simulate_mission(scenario, Faults(), "static", seed=1, time_limit=0.5)
-    again = simulate_mission(scenario, Faults(), "replan", seed=1, time_limit=0.5)
+    planned = solve(scenario, "ils", seed=1, time_limit=None).objective
+    static = simulate_mission(scenario, Faults(), "static", seed=1, time_limit=None)
+    again = simulate_mission(scenario, Faults(), "replan", seed=1, time_limit=None)
     assert static.weighted_coverage == again.weighted_coverage
     assert static.replans == 0 and again.replans == 0  # nothing happened: nothing to replan
     assert static.crashes == static.aborted == static.lost == 0
@@ -40,7 +40,7 @@ def test_same_seed_same_mission(scenario):
 def test_replanning_recovers_what_faults_take(scenario):
     faults = Faults(loss_per_flight=0.1, inspection_failure=0.2, new_targets_per_hour=30,
                     new_target_value=2)
-    rows = [simulate_mission(scenario, faults, policy, seed=s, time_limit=0.5)
+    rows = [simulate_mission(scenario, faults, policy, seed=s, time_limit=None)
             for s in (1, 2, 3) for policy in ("static", "replan")]
     stats = summarise(rows)
     assert stats["replan"]["weighted_coverage"]["mean"] > stats["static"]["weighted_coverage"][
@@ -53,7 +53,7 @@ def test_replanning_recovers_what_faults_take(scenario):
 
 def test_energy_noise_without_reserve_crashes_and_a_reserve_helps(scenario):
     noisy = [simulate_mission(scenario, Faults(energy_sigma=0.3, reserve=r), "static",
-                              seed=s, time_limit=0.5)
+                              seed=s, time_limit=None)
              for s in range(1, 6) for r in (0.0, 0.3)]
     crashes = {r: sum(o.crashes for o in noisy[i::2]) for i, r in enumerate((0.0, 0.3))}
     assert crashes[0.0] > 0

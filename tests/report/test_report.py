@@ -1,7 +1,6 @@
 """The interactive HTML report: self-contained, and it works in a real browser."""
 
 import re
-import shutil
 import subprocess
 
 import pytest
@@ -10,6 +9,7 @@ from earlybird.cli import main
 from earlybird.model.generate import generate_scenario
 from earlybird.report import plan_report_html
 from earlybird.solvers import solve
+from tests.conftest import CHROMIUM
 
 
 def _planned():
@@ -28,15 +28,19 @@ def test_report_is_self_contained():
 def test_report_names_the_tightest_flight_and_the_wind():
     from dataclasses import replace
 
-    from earlybird.model.metrics import flight_stats, tightest_flight
+    from earlybird.model.metrics import tightest_flight
+    from earlybird.model.plan import Plan
     from earlybird.model.wind import RoundWind, Wind, WindVector
+    from tests.conftest import make_scenario
 
+    # energies by hand (1 per metre, no hover): u1 flies 20 m then 60 m of its
+    # 100, u2 30 m of its 50: the tightest is u1's second flight, 40 % left
+    small = make_scenario([(10, 0), (30, 0), (-15, 5), (-15, -5)], [(0, 0), (-10, 0)],
+                          battery=[100.0, 50.0])
+    flights = Plan.from_tours(small, [[[0], [1]], [[2, 3], []]], "by hand")
+    line = "u1 in round 2: 40.0 % of its battery left"
+    assert tightest_flight(small, flights) == line and line in plan_report_html(small, flights)
     s, plan = _planned()
-    left = {(u, k): 1 - flight_stats(s, u, f, round_index=k).worst_energy / s.drones[u].battery
-            for u, k, f in plan.flights()}
-    (u, k), least = min(left.items(), key=lambda item: item[1])
-    line = f"{s.drones[u].id} in round {k + 1}: {100 * least:.1f} % of its battery left"
-    assert tightest_flight(s, plan) == line and line in plan_report_html(s, plan)
     windy = replace(s, wind=Wind(RoundWind(WindVector(4.0, 90.0), (WindVector(6.0, 80.0),))))
     plan = solve(windy, "gap").plan
     page = plan_report_html(windy, plan)
@@ -44,12 +48,7 @@ def test_report_names_the_tightest_flight_and_the_wind():
     assert "4 m/s from 90 deg and 1 ensemble member" in page
 
 
-def _chromium():
-    return shutil.which("chromium") or shutil.which("chromium-browser")
-
-
-@pytest.mark.skipif(_chromium() is None, reason="Debian's chromium is not installed "
-                    "(make test installs it when run as root)")
+@pytest.mark.browser
 @pytest.mark.parametrize("round_shown", [0, 1, 2])
 def test_report_renders_and_the_round_selector_works_in_chromium(tmp_path, round_shown):
     s, plan = _planned()
@@ -61,7 +60,7 @@ def test_report_renders_and_the_round_selector_works_in_chromium(tmp_path, round
     assert main(["report", str(scn), str(plan_path), "-o", str(page)]) == 0
     url = page.as_uri() + (f"#round={round_shown}" if round_shown else "")
     proc = subprocess.run(
-        [_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+        [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
          "--no-first-run", "--disable-background-networking", "--disable-component-update",
          "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}", "--dump-dom", url],
         capture_output=True, text=True, timeout=120)
@@ -75,8 +74,7 @@ def test_report_renders_and_the_round_selector_works_in_chromium(tmp_path, round
     assert f'data-round="{round_shown}"' in svg_tag
 
 
-@pytest.mark.skipif(_chromium() is None, reason="Debian's chromium is not installed "
-                    "(make test installs it when run as root)")
+@pytest.mark.browser
 def test_hostile_ids_stay_text_in_chromium(tmp_path):
     """Ids that are markup (a closing script tag, a bold tag, an image with an
     onerror handler) are shown as text in the rendered page: no element comes
@@ -91,7 +89,7 @@ def test_hostile_ids_stay_text_in_chromium(tmp_path):
     page = tmp_path / "plan.html"
     page.write_text(plan_report_html(s, plan), encoding="utf-8")
     proc = subprocess.run(
-        [_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+        [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync",
          f"--user-data-dir={tmp_path / 'profile'}", "--dump-dom", page.as_uri()],
         capture_output=True, text=True, timeout=120)
@@ -101,8 +99,7 @@ def test_hostile_ids_stay_text_in_chromium(tmp_path):
     assert "&lt;b&gt;x&lt;/b&gt;" in dom  # the id, as text (legend and tooltips)
 
 
-@pytest.mark.skipif(_chromium() is None, reason="Debian's chromium is not installed "
-                    "(make test installs it when run as root)")
+@pytest.mark.browser
 def test_zones_render_in_chromium_and_hostile_zone_ids_stay_text(tmp_path):
     """Restricted airspace: every zone is one SVG path, the boundary another,
     flights carry their corner points; a zone id that is markup stays text."""
@@ -121,7 +118,7 @@ def test_zones_render_in_chromium_and_hostile_zone_ids_stay_text(tmp_path):
 
     write_plan_report(s, plan, page)
     proc = subprocess.run(
-        [_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+        [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
          "--no-first-run", "--disable-background-networking", "--disable-component-update",
          "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}", "--dump-dom",
          page.as_uri()], capture_output=True, text=True, timeout=120)

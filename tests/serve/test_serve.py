@@ -132,7 +132,7 @@ def test_cancel_keeps_the_best_plan_so_far(client):
     assert client.post(f"/api/jobs/{jid}/cancel").status_code == 202
     job = wait(client, jid)
     assert job["status"] == "cancelled"
-    assert job["finished"] - job["started"] < 60  # stopped by the cancel, not the limit
+    assert job["plan"]["status"] == "interrupted"  # stopped by the cancel, not its limit
     assert check_plan(scenario_from_dict(big), job["plan"]).ok
     assert client.post(f"/api/jobs/{jid}/cancel").status_code == 409  # over already
 
@@ -476,7 +476,7 @@ def test_the_server_time_limit_stops_a_job_that_set_none(tmp_path):
         job = wait(c, jid)
     assert job["status"] == "done", job["error"]
     assert job["summary"]["stopped"] == "at the server's time limit (1 s)"
-    assert job["finished"] - job["started"] < 20
+    assert job["plan"]["status"] == "time_limit"  # the server's limit, not the search's end
     assert check_plan(scenario_from_dict(big), job["plan"]).ok
 
 

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import io
 import json
-import shutil
 import socket
 import subprocess
 import sys
@@ -18,21 +17,14 @@ import zipfile
 import numpy as np
 import pytest
 
-from tests.conftest import REPO
+from tests.conftest import CHROMIUM, REPO
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 try:
     import playwright.sync_api as pw
-except ImportError:  # pragma: no cover - make test installs it
+except ImportError:  # make test installs it; without it the tests fail there, skip elsewhere
     pw = None
 
-pytestmark = [
-    pytest.mark.skipif(pw is None, reason="playwright is not installed (make test installs it "
-                                          "from requirements-dev.lock)"),
-    pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (make test "
-                                                "installs it when run as root with apt-get; "
-                                                "elsewhere: apt-get install chromium)"),
-]
+pytestmark = pytest.mark.browser("playwright")
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 

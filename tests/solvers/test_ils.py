@@ -49,7 +49,7 @@ def test_time_limit_stops_with_the_best_plan():
     s = generate_scenario("paper", seed=2, targets=400)
     result = solve_ils(s, iterations=10**7, time_limit=1.0)
     assert result.status is Status.TIME_LIMIT
-    assert result.plan.runtime_s["total"] < 10
+    assert 0 < result.params["iterations"] < 10**7  # the clock stopped it, not the count
     assert check_plan(s, result.plan).ok
 
 
@@ -154,15 +154,16 @@ def test_no_time_for_a_start_returns_gaps_plan_within_the_limit(monkeypatch):
     """A start is one kernel call that cannot stop (issue 24, item 21): with
     less time left than it needs, ils returns GaP's plan at once, status
     time_limit, instead of overrunning."""
-    import time
-
     from earlybird.model.generate import generate_scenario
     from earlybird.solvers import ils, solve
 
     s = generate_scenario("fig1", seed=4, targets=60)
     monkeypatch.setattr(ils, "CONSTRUCT_S_PER_TARGET", 1.0)  # 60 s for 60 targets
-    started = time.perf_counter()
+
+    def overrun(*args, **kwargs):
+        raise AssertionError("a start that cannot finish in time was begun")
+
+    monkeypatch.setattr(ils, "_construct", overrun)
     result = solve(s, "ils", time_limit=5.0)
-    assert time.perf_counter() - started < 5.0
     assert result.status.value == "time_limit"
     assert result.plan.tours == solve(s, "gap").plan.tours
