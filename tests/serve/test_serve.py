@@ -476,7 +476,8 @@ def test_the_server_time_limit_stops_a_job_that_set_none(tmp_path):
         job = wait(c, jid)
     assert job["status"] == "done", job["error"]
     assert job["summary"]["stopped"] == "at the server's time limit (1 s)"
-    assert job["plan"]["status"] == "time_limit"  # the server's limit, not the search's end
+    # the server's limit (through the Ctrl-C flag), not the search's end, nor a user's stop
+    assert job["plan"]["status"] == job["summary"]["status"] == "time_limit"
     assert check_plan(scenario_from_dict(big), job["plan"]).ok
 
 
@@ -692,3 +693,18 @@ def test_api_fields_are_typed_strictly_and_bounded(client):
     r = client.get("/api/jobs", headers={"Host": "evil.example"})
     assert r.status_code == 421 and r.headers["X-Content-Type-Options"] == "nosniff"
     assert "Content-Security-Policy" in r.headers
+
+
+def test_the_forecast_error_members_are_the_library_s(client):
+    """The page asks for a forecast error's members (one definition: the
+    library's RoundWind.spread), and a bad value is refused naming it."""
+    from earlybird.model.wind import RoundWind, WindVector
+
+    r = client.post("/api/wind/spread", json={"speed_mps": 5, "from_deg": 250, "error_mps": 2})
+    assert r.status_code == 200
+    expected = RoundWind(WindVector(5.0, 250.0)).spread(2.0).ensemble
+    assert r.json()["members"] == [m.to_dict() for m in expected] and len(expected) == 8
+    for body, field in [({"speed_mps": 5, "from_deg": 360, "error_mps": 2}, "from_deg"),
+                        ({"speed_mps": 5, "from_deg": 0, "error_mps": 51}, "error_mps")]:
+        r = client.post("/api/wind/spread", json=body)
+        assert r.status_code == 422 and field in r.json()["error"], r.text

@@ -280,8 +280,7 @@ def test_wind_inputs_draw_an_arrow_and_plans_hold_in_the_wind(server, browser, t
     stored = _api(server, f"/api/scenarios/{job['scenario_id']}")
     expected = RoundWind(WindVector(5.0, 250.0)).spread(2.0).ensemble
     assert [(m["speed_mps"], m["from_deg"]) for m in stored["wind"]["ensemble"]] == [
-        (pytest.approx(m.speed_mps, abs=1e-3), pytest.approx(m.from_deg, abs=0.06))
-        for m in expected]
+        (m.speed_mps, m.from_deg) for m in expected]  # the server's: the same numbers
     assert check_plan(scenario_from_dict(stored), _api(server, f"/api/jobs/{job['id']}")["plan"]).ok
     page.fill("#wind-speed", "-3")
     page.locator("#wind-speed").dispatch_event("change")

@@ -165,6 +165,15 @@ class CalibrateIn(BaseModel):
                             description="seconds per fitted window")
 
 
+class SpreadIn(BaseModel):
+    speed_mps: float = Field(ge=0, le=100, strict=False, allow_inf_nan=False,
+                             description="the nominal wind's speed (m/s)")
+    from_deg: float = Field(ge=0, lt=360, strict=False, allow_inf_nan=False,
+                            description="where it blows from, degrees clockwise from north")
+    error_mps: float = Field(ge=0, le=50, strict=False, allow_inf_nan=False,
+                             description="the forecast's error (generate --wind-error-mps)")
+
+
 class LogsIn(BaseModel):
     round: int = Field(ge=1, strict=True, description="the round the logs are of (after_round)")
     logs: list[LogIn] = Field(min_length=1, max_length=64)
@@ -654,6 +663,16 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         stated = [log.battery_wh for log in logs if log.battery_wh is not None]
         profile["battery"] = min(stated) * UNITS[body.units] if stated else None
         return profile
+
+    @app.post("/api/wind/spread", tags=["scenarios"])
+    def wind_spread(body: SpreadIn) -> dict[str, Any]:
+        """The ensemble members a forecast error adds around a nominal wind
+        (``RoundWind.spread``, as ``generate --wind-error-mps``): the page adds
+        these, so that there is one definition of them."""
+        from earlybird.model.wind import RoundWind, WindVector
+
+        made = RoundWind(WindVector(body.speed_mps, body.from_deg)).spread(body.error_mps)
+        return {"members": [m.to_dict() for m in made.ensemble]}
 
     @app.get("/api/jobs/{job_id}/flights", tags=["results"])
     def job_flights(job_id: str) -> dict[str, Any]:

@@ -95,6 +95,10 @@ def run_job(folder: str, job_id: str) -> str:
             why[0] if why else "", "done")
         if why and why[0] == "cap":
             outcome["summary"]["stopped"] = f"at the server's time limit ({cap:g} s)"
+            # stopped through the Ctrl-C flag, but by a time limit: the plan file says so
+            for facts in (outcome.get("plan"), outcome["summary"]):
+                if isinstance(facts, dict) and facts.get("status") == "interrupted":
+                    facts["status"] = "time_limit"
         if status == "interrupted":
             outcome["error"] = "the server stopped; its best plan so far is kept (restart " \
                                "the job to plan again)"

@@ -108,13 +108,14 @@ $('weights').addEventListener('change', () => {
 });
 for (const id of ['wind-speed', 'wind-from', 'wind-error']) $(id).addEventListener('change', setWind);
 
-function setWind() {
+async function setWind() {
   // the scenario's nominal wind (formats.md): a speed >= 0 and the direction it blows
   // FROM in [0, 360); an ensemble or by_round from a loaded file is kept as it is. A
   // forecast error E adds eight ensemble members around the nominal wind, every 45
   // degrees, on the octagon whose inscribed circle has radius E (as generate
   // --wind-error-mps and RoundWind.spread): every plan then holds under every wind
-  // within E of the nominal one, the members it made last time replaced.
+  // within E of the nominal one, the members it made last time replaced. The server
+  // makes the members (POST /api/wind/spread): one definition, RoundWind.spread.
   const s = state.scenario;
   if (!s) return;
   const speed = $('wind-speed').value === '' ? 0 : Number($('wind-speed').value);
@@ -128,6 +129,17 @@ function setWind() {
     $('wind-note').textContent = 'forecast error: a number from 0 to 50 m/s';
     return;
   }
+  const winds = [{speed_mps: speed, from_deg: from}, ...((s.wind && s.wind.by_round) || [])];
+  const ticket = (state.windTicket = (state.windTicket || 0) + 1);
+  let spreads = [];
+  try {
+    spreads = error > 0 ? await Promise.all(winds.map((w) => api('POST', '/api/wind/spread',
+      {speed_mps: w.speed_mps, from_deg: w.from_deg || 0, error_mps: error}))) : [];
+  } catch (err) {
+    $('wind-note').textContent = `forecast error: ${err.message}`;
+    return;
+  }
+  if (ticket !== state.windTicket || s !== state.scenario) return;  // a later edit won
   const rest = s.wind ? {...s.wind} : {};
   delete rest.speed_mps; delete rest.from_deg;
   const own = (list) => (list || []).filter((m) => !state.errorMembers.has(memberKey(m)));
@@ -135,13 +147,10 @@ function setWind() {
   if (rest.by_round) rest.by_round = rest.by_round.map((r) => ({...r, ensemble: own(r.ensemble)}));
   state.errorMembers = new Set();
   if (error > 0) {
-    const spread = (w) => {
-      const made = errorMembers(w.speed_mps, w.from_deg, error);
-      made.forEach((m) => state.errorMembers.add(memberKey(m)));
-      return made;
-    };
-    rest.ensemble = [...rest.ensemble, ...spread({speed_mps: speed, from_deg: from})];
-    if (rest.by_round) rest.by_round = rest.by_round.map((r) => ({...r, ensemble: [...r.ensemble, ...spread(r)]}));
+    const made = spreads.map((out) => out.members);
+    made.flat().forEach((m) => state.errorMembers.add(memberKey(m)));
+    rest.ensemble = [...rest.ensemble, ...made[0]];
+    if (rest.by_round) rest.by_round = rest.by_round.map((r, k) => ({...r, ensemble: [...r.ensemble, ...made[k + 1]]}));
   }
   if (rest.by_round) rest.by_round = rest.by_round.map((r) => { if (!r.ensemble.length) delete r.ensemble; return r; });
   if (!rest.ensemble.length) delete rest.ensemble;
@@ -154,22 +163,6 @@ function setWind() {
 // members are told apart by value: the page's scenario is replaced by the server's
 // normalised copy when it is sent
 function memberKey(m) { return `${m.speed_mps},${m.from_deg}`; }
-
-function errorMembers(speed, from, error) {
-  // the nominal wind's air velocity W = -speed (sin from, cos from), plus the octagon's
-  // vertices error / cos(22.5 deg) off in the directions 0, 45, ..., 315 degrees; each
-  // back to {speed_mps, from_deg}
-  const rad = from * Math.PI / 180, wx = -speed * Math.sin(rad), wy = -speed * Math.cos(rad);
-  const vertex = error / Math.cos(Math.PI / 8);
-  const out = [];
-  for (let k = 0; k < 8; k += 1) {
-    const a = 2 * Math.PI * k / 8, vx = wx + vertex * Math.sin(a), vy = wy + vertex * Math.cos(a);
-    const v = Math.hypot(vx, vy);
-    const deg = v > 0 ? ((Math.atan2(-vx, -vy) * 180 / Math.PI) % 360 + 360) % 360 : 0;
-    out.push({speed_mps: Math.round(v * 1000) / 1000, from_deg: Math.round(deg * 10) / 10 % 360});
-  }
-  return out;
-}
 
 function showWind() {
   const w = state.scenario && state.scenario.wind;

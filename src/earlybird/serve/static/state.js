@@ -13,6 +13,7 @@ export const state = {
   lastGeo: null,       // the last GeoJSON loaded ({text, fileName}), loaded again with new settings
   logWind: null,       // the wind the last round's logs measured ({round, speed_mps, from_deg, ...})
   errorMembers: new Set(),  // the ensemble members the forecast error input made (memberKey)
+  windTicket: 0,  // the latest wind edit: an earlier one whose members come back later is dropped
   colours: ['#1f77b4'],
   events: null,        // the EventSource following a job
   following: null,     // the id of the job it follows
