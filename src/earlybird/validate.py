@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Collection, Mapping
+from typing import Any
+
+from earlybird.errors import short
 
 MAX_COORDINATE_M = 1e7
 """Largest planar coordinate accepted, in metres (10,000 km, a quarter of the
@@ -66,3 +69,29 @@ def check_keys(obj: object, known: Collection[str], where: str, *, strict: bool 
             raise ValueError(f"{place}: unknown key (known: {', '.join(sorted(map(str, known)))})")
         warnings.warn(f"{source + ': ' if source else ''}{place}: unknown key, ignored",
                       InputWarning, stacklevel=2)
+
+
+def is_lon_lat(lon: Any, lat: Any) -> bool:
+    """Whether (lon, lat) are finite degrees in [-180, 180] x [-90, 90]."""
+    return (is_finite_number(lon) and is_finite_number(lat) and -180 <= lon <= 180
+            and -90 <= lat <= 90)
+
+
+def parse_lon_lat(text: str) -> tuple[float, float]:
+    """A map origin typed as ``LON,LAT`` in degrees (the command line's
+    ``--origin``, the server's ``origin``, the page's box).
+
+    Raises
+    ------
+    ValueError
+        "expected LON,LAT in degrees, got ..." (the caller names the field).
+    """
+    parts = str(text).split(",")
+    try:
+        lon, lat = (float(p) for p in parts)
+    except ValueError:
+        raise ValueError(f"expected LON,LAT in degrees, got {short(text)}") from None
+    if not is_lon_lat(lon, lat):
+        raise ValueError(f"expected LON,LAT in degrees within [-180, 180] x [-90, 90], got "
+                         f"{short(text)}")
+    return lon, lat

@@ -744,3 +744,23 @@ def test_a_plan_to_standard_output(tmp_path, capsys):
     code, out, err = run(capsys, "plan", scn, "-a", "gap", "-o", "-")
     assert code == 0 and json.loads(out)["format"] == "earlybird.plan/1"
     assert "weighted coverage" in err and not (tmp_path / "-").exists()
+
+
+@pytest.mark.parametrize("origin", ["2", "2,48,3", "east,48", "nan,48", "inf,48", "200,48",
+                                    "2,95"])
+def test_a_bad_origin_is_refused_alike_by_the_cli_and_the_server(tmp_path, capsys, origin):
+    """One parser for LON,LAT (validate.parse_lon_lat): the same words, field first."""
+    from earlybird.serve.app import ApiError, _parse_origin
+
+    scn, plan = tmp_path / "s.json", tmp_path / "p.json"
+    main(["generate", "--preset", "fig1", "--targets", "5", "-o", str(scn)])
+    main(["plan", str(scn), "-a", "gap", "-o", str(plan)])
+    capsys.readouterr()
+    code, _, err = run(capsys, "export", scn, plan, "--format", "kml", "--origin", origin,
+                       "-o", tmp_path / "out")
+    assert code == 2 and err.count("\n") == 1
+    with pytest.raises(ApiError) as refused:
+        _parse_origin(origin)
+    said = refused.value.message
+    assert f"--origin: {said.removeprefix('origin: ')}" in err, (err, said)
+    assert "expected LON,LAT in degrees" in err

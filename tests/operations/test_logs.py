@@ -140,6 +140,32 @@ def test_unknown_and_corrupt_logs_are_one_line(tmp_path, capsys):
     assert "b.ulg: cannot read this ulog log" in err and err.count("\n") == 1
 
 
+def test_a_bug_in_a_reader_is_not_called_a_corrupt_log(tmp_path, monkeypatch):
+    """Only what a log's bytes can cause (short reads, bad headers, the
+    libraries' own errors) becomes "cannot read this log"; a reader's bug
+    stays a bug."""
+    from earlybird.io import flightlogs
+
+    log = tmp_path / "a.ulg"
+    log.write_bytes(b"whatever")
+
+    def buggy(path, source):
+        raise AttributeError("'NoneType' object has no attribute 'data'")
+
+    monkeypatch.setattr(flightlogs, "_read_ulog", buggy)
+    with pytest.raises(AttributeError):
+        read_log(log)
+
+    def truncated(path, source):
+        import struct
+
+        raise struct.error("unpack requires a buffer of 8 bytes")
+
+    monkeypatch.setattr(flightlogs, "_read_ulog", truncated)
+    with pytest.raises(InputError, match="a.ulg: cannot read this ulog log"):
+        read_log(log)
+
+
 # -- events --from-log --------------------------------------------------------
 
 

@@ -23,6 +23,7 @@ from earlybird.model.distances import AirspaceLegs
 from earlybird.model.metrics import tightest_flight
 from earlybird.model.plan import Plan, Result, Status
 from earlybird.model.scenario import Scenario, reach_hint
+from earlybird.validate import parse_lon_lat
 
 EXIT_BAD_INPUT = 2
 EXIT_VIOLATIONS = 1
@@ -397,11 +398,8 @@ def _load_plan(scenario: Scenario, path: str, force: bool = False,
 
 def _origin(text: str) -> tuple[float, float]:
     try:
-        lon, lat = (float(v) for v in text.split(","))
-    except ValueError:
-        raise InputError(f"--origin: expected LON,LAT, got {text!r}") from None
-    if not (-180 <= lon <= 180 and -90 <= lat <= 90):
-        raise InputError(f"--origin: {text!r} is outside [-180, 180] x [-90, 90]")
-    return lon, lat
+        return parse_lon_lat(text)
+    except ValueError as exc:
+        raise InputError(f"--origin: {exc}") from None
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import os
+import struct
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -99,9 +100,51 @@ def distinct_logs(logs: list[FlightLog] | tuple[FlightLog, ...] | Any) -> None:
         seen[key] = log.source
 
 
+CORRUPT_LOG_ERRORS = (OSError, EOFError, ValueError, struct.error, IndexError, KeyError,
+                      OverflowError)
+"""What pyulog and pymavlink raise on a truncated or garbled log (short
+reads, bad headers, unpacking past the end, a message type missing from its
+definitions), besides their own exception classes (:func:`_corrupt_log_errors`):
+told to the user as one line naming the file. Anything else is a bug in a
+reader and is not dressed up as a corrupt log."""
+
+
+def _corrupt_log_errors(kind: str) -> tuple[type[BaseException], ...]:
+    """:data:`CORRUPT_LOG_ERRORS` and the exception class of ``kind``'s library."""
+    extra: list[type[BaseException]] = []
+    try:
+        if kind == "ulog":
+            from pyulog.exceptions import ULogException
+
+            extra.append(ULogException)
+        else:
+            from pymavlink.dialects.v20.ardupilotmega import MAVError
+
+            extra.append(MAVError)
+    except ImportError:  # the reader's own import says what to install
+        pass
+    return (*CORRUPT_LOG_ERRORS, *extra)
+
+
 def read_log(path: str | os.PathLike[str], *, need_battery: bool = True,
              need_position: bool = True) -> FlightLog:
-    """Read a ``.ulg`` or ``.tlog`` flight log.
+    """Read a flight log: PX4 ``.ulg``, MAVLink telemetry ``.tlog`` or ArduPilot
+    DataFlash ``.bin`` (:data:`LOG_SUFFIXES`).
+
+    Parameters
+    ----------
+    path
+        The log's file; its suffix names its kind.
+    need_battery
+        Refuse a log without battery power or consumed energy (calibration
+        needs it; the events of a round do not).
+    need_position
+        Refuse a log without a position (local or global).
+
+    Returns
+    -------
+    FlightLog
+        Its samples on one clock, in metres around its home.
 
     Raises
     ------
@@ -126,7 +169,7 @@ def read_log(path: str | os.PathLike[str], *, need_battery: bool = True,
     except ImportError as exc:
         raise InputError(f"{source}: reading {kind} logs needs {exc.name} "
                          "(pip install 'earlybird[logs]')") from None
-    except Exception as exc:  # a corrupt log: the reader's own complaint, one line
+    except _corrupt_log_errors(kind) as exc:  # a corrupt log: the reader's own complaint, one line
         raise InputError(f"{source}: cannot read this {kind} log ({type(exc).__name__}: "
                          f"{str(exc).splitlines()[0] if str(exc) else 'no detail'})") from None
     missing = []

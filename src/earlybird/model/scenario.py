@@ -23,7 +23,7 @@ from earlybird.model.limits import MAX_DRONES, MAX_ROUNDS, MAX_TARGETS
 from earlybird.model.wind import Wind
 from earlybird.model.wind_costs import WindCosts
 from earlybird.stopping import check_stop
-from earlybird.validate import MAX_COORDINATE_M
+from earlybird.validate import MAX_COORDINATE_M, is_lon_lat
 from earlybird.validate import is_finite_number as _finite
 
 Weights = str | tuple[float, ...]
@@ -197,7 +197,7 @@ class Scenario:
             raise ValueError(f"recharge_s: must be >= 0, got {short(self.recharge_s)}")
         if self.geo_origin is not None:
             lon, lat = self.geo_origin
-            if not (_finite(lon) and _finite(lat) and -180 <= lon <= 180 and -90 <= lat <= 90):
+            if not is_lon_lat(lon, lat):
                 raise ValueError(f"geo.origin: must be [lon, lat] in range, got "
                                  f"{list(self.geo_origin)!r}")
         if not isinstance(self.energy, EnergyModel):

@@ -211,14 +211,14 @@ def read_raster(path: str, scenario: Scenario) -> Any:
     if np.nanmin(values) < 0:
         raise InputError(f"{path}: band 1 has negative values (a probability map is >= 0)")
     band_values = np.nan_to_num(values, nan=0.0)
-    back = ~transform
     rows, cols = band_values.shape
+    from rasterio.transform import rowcol
 
     def sample(xy: np.ndarray) -> np.ndarray:
         lon, lat = inverse.transform(xy[:, 0], xy[:, 1])
         x, y = to_raster.transform(lon, lat)
-        col, row = back @ (np.asarray(x), np.asarray(y))
-        col, row = np.floor(col).astype(int), np.floor(row).astype(int)
+        row, col = (np.asarray(v, dtype=np.int64) for v in
+                    rowcol(transform, np.atleast_1d(x), np.atleast_1d(y), op=np.floor))
         ok = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
         out = np.zeros(len(xy))
         out[ok] = band_values[row[ok], col[ok]]

@@ -52,13 +52,14 @@ from starlette.responses import StreamingResponse
 
 from earlybird import __version__
 from earlybird.errors import InputError, one_line, printable, short
-from earlybird.serve.store import Store
+from earlybird.serve.store import JobStatus, Store
 from earlybird.solvers.params import MAX_SEED
+from earlybird.validate import parse_lon_lat
 
 STATIC = files("earlybird.serve") / "static"
 MAX_UPLOAD_BYTES = 20 * 1024 * 1024
 """Request bodies above this size get 413 (``earlybird serve --max-upload-mb``)."""
-TERMINAL = ("done", "failed", "cancelled", "interrupted")
+TERMINAL = tuple(status for status in JobStatus if status.over)
 COOKIE = "earlybird_token"
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
 """The ``Host`` headers a server answers by default (any port)."""
@@ -320,11 +321,11 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         died = f.cancelled() or f.exception() is not None
         if died:
             job = store.job(jid)
-            if job is not None and job["status"] == "queued":  # never started: again
+            if job is not None and job["status"] == JobStatus.QUEUED:  # never started: again
                 with lock:
                     queue.appendleft(jid)
             elif job is not None and job["status"] not in TERMINAL:
-                store.update(jid, status="failed", error="internal error: the planning "
+                store.update(jid, status=JobStatus.FAILED, error="internal error: the planning "
                              "worker stopped (out of memory?); restart the job")
         with lock:
             state["busy"][slot] = None
@@ -505,7 +506,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
                              max_time_limit)
         jid = store.add_job(body.scenario_id, "plan", params)
         submit(jid)
-        return {"id": jid, "status": "queued"}
+        return {"id": jid, "status": JobStatus.QUEUED}
 
     @app.get("/api/jobs", tags=["jobs"])
     def list_jobs() -> list[dict[str, Any]]:
@@ -560,7 +561,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
             raise ApiError(409, f"job {job_id} is {job['status']}: only interrupted, failed "
                                 "or cancelled jobs restart")
         submit(job_id)
-        return {"id": job_id, "status": "queued"}
+        return {"id": job_id, "status": JobStatus.QUEUED}
 
     @app.post("/api/jobs/{job_id}/replan", status_code=202, tags=["jobs"])
     def replan_job(job_id: str, body: ReplanIn) -> dict[str, Any]:
@@ -571,7 +572,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         from earlybird.operations.replan import apply_events, events_from_dict
 
         job = _job_or_404(store, job_id)
-        if job["status"] not in ("done", "cancelled") or job["plan"] is None:
+        if job["status"] not in (JobStatus.DONE, JobStatus.CANCELLED) or job["plan"] is None:
             raise ApiError(409, f"job {job_id} has no plan to replan ({job['status']})")
         sid = job["result_scenario_id"] or job["scenario_id"]
         scenario = scenario_obj(sid)
@@ -598,7 +599,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
             params["stable"] = default_stability_penalty(scenario, events.after_round)
         jid = store.add_job(sid, "replan", params, parent=job_id, events=body.events)
         submit(jid)
-        return {"id": jid, "status": "queued"}
+        return {"id": jid, "status": JobStatus.QUEUED}
 
     @app.post("/api/jobs/{job_id}/events-from-logs", tags=["jobs"])
     def events_from_job_logs(job_id: str, body: LogsIn) -> dict[str, Any]:
@@ -796,15 +797,10 @@ class _BodyLimit:
 
 
 def _parse_origin(text: str) -> tuple[float, float]:
-    parts = text.split(",")
     try:
-        lon, lat = (float(p) for p in parts)
-    except ValueError:
-        raise ApiError(400, f"origin: expected LON,LAT in degrees, got {short(text)}") from None
-    if not (math.isfinite(lon) and math.isfinite(lat) and -180 <= lon <= 180
-            and -90 <= lat <= 90):
-        raise ApiError(400, f"origin: expected LON,LAT in degrees, got {short(text)}")
-    return lon, lat
+        return parse_lon_lat(text)
+    except ValueError as exc:
+        raise ApiError(400, f"origin: {exc}") from None
 
 
 def _same_secret(given: str, token: str) -> bool:
@@ -910,7 +906,7 @@ def _stop_jobs(store: Store, grace_s: float) -> None:
     ends = time.monotonic() + grace_s
     while running and time.monotonic() < ends:
         running = [j for j in running
-                   if (job := store.job(j)) is not None and job["status"] == "running"]
+                   if (job := store.job(j)) is not None and job["status"] == JobStatus.RUNNING]
         time.sleep(0.1)
 
 

@@ -13,6 +13,7 @@ id is only ever compared with them: nothing from a request names a file.
 
 from __future__ import annotations
 
+import enum
 import json
 import os
 import re
@@ -24,10 +25,26 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-STATUSES = ("queued", "running", "done", "failed", "cancelled", "interrupted")
-"""A job's life: queued -> running -> done | failed | cancelled; a job that
-was queued or running when the server stopped is ``interrupted`` (it can be
-restarted)."""
+
+class JobStatus(enum.StrEnum):
+    """A job's life: queued -> running -> done | failed | cancelled; a job that
+    was queued or running when the server stopped is ``interrupted`` (it can be
+    restarted). The values are what the API and the store say."""
+
+    QUEUED = "queued"
+    RUNNING = "running"
+    DONE = "done"
+    FAILED = "failed"
+    CANCELLED = "cancelled"
+    INTERRUPTED = "interrupted"
+
+    @property
+    def over(self) -> bool:
+        """Whether the job has ended (it will not change without a restart)."""
+        return self not in (JobStatus.QUEUED, JobStatus.RUNNING)
+
+
+STATUSES = tuple(status.value for status in JobStatus)
 
 ID = re.compile(r"^[0-9a-f]{16}$")
 

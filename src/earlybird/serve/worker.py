@@ -16,7 +16,7 @@ import time
 import traceback
 from typing import Any
 
-from earlybird.serve.store import SHUTDOWN, Store
+from earlybird.serve.store import SHUTDOWN, JobStatus, Store
 
 PROGRESS_EVERY_S = 0.25
 WATCH_PARENT_EVERY_S = 0.5
@@ -59,7 +59,7 @@ def run_job(folder: str, job_id: str) -> str:
 
     store = Store(folder)
     if not store.start(job_id):
-        return "cancelled"
+        return JobStatus.CANCELLED
     job = store.job(job_id)
     assert job is not None
     stopping._INTERRUPTED.clear()
@@ -91,15 +91,15 @@ def run_job(folder: str, job_id: str) -> str:
     try:
         with stopping.progress_listener(best.append):
             outcome = _run(store, job)
-        status = {"cancel": "cancelled", "shutdown": "interrupted"}.get(
-            why[0] if why else "", "done")
+        status = {"cancel": JobStatus.CANCELLED, "shutdown": JobStatus.INTERRUPTED}.get(
+            why[0] if why else "", JobStatus.DONE)
         if why and why[0] == "cap":
             outcome["summary"]["stopped"] = f"at the server's time limit ({cap:g} s)"
             # stopped through the Ctrl-C flag, but by a time limit: the plan file says so
             for facts in (outcome.get("plan"), outcome["summary"]):
                 if isinstance(facts, dict) and facts.get("status") == "interrupted":
                     facts["status"] = "time_limit"
-        if status == "interrupted":
+        if status == JobStatus.INTERRUPTED:
             outcome["error"] = "the server stopped; its best plan so far is kept (restart " \
                                "the job to plan again)"
         finished.set()  # the progress thread's last write comes before the result's
@@ -115,23 +115,25 @@ def run_job(folder: str, job_id: str) -> str:
         reason = {"cancel": "cancelled", "shutdown": "the server stopped",
                   "cap": f"the server's time limit ({cap:g} s) came" if cap else ""}.get(
             why[0] if why else "", "the time limit came")
-        store.update(job_id, status="cancelled" if why and why[0] == "cancel" else "failed",
+        store.update(job_id, status=JobStatus.CANCELLED if why and why[0] == "cancel"
+                     else JobStatus.FAILED,
                      finished=time.time(), error=one_line(
                          f"{reason} while {stop.what} ({100 * stop.done:.0f} % done), "
                          "before a first plan: give it more time"))
-        return "failed"
+        return JobStatus.FAILED
     except ValueError as exc:  # bad input (InputError is one) that the API let through
         finished.set()
         watcher.join()
-        store.update(job_id, status="failed", finished=time.time(), error=one_line(str(exc)))
-        return "failed"
+        store.update(job_id, status=JobStatus.FAILED, finished=time.time(),
+                     error=one_line(str(exc)))
+        return JobStatus.FAILED
     except Exception as exc:  # a bug: keep the trace for the operator, one line for users
         finished.set()
         watcher.join()
-        store.update(job_id, status="failed", finished=time.time(),
+        store.update(job_id, status=JobStatus.FAILED, finished=time.time(),
                      error=one_line(f"internal error: {type(exc).__name__}: {exc}"))
         traceback.print_exc()
-        return "failed"
+        return JobStatus.FAILED
     finally:
         finished.set()
         watcher.join()
