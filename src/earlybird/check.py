@@ -46,6 +46,7 @@ class Kind(enum.Enum):
     REPEATED_TARGET = "repeated_target"
     """A target in more than one flight (a plan is pruned)."""
     TOO_MANY_ROUNDS = "too_many_rounds"
+    """More flights for a drone than the scenario's rounds."""
     BATTERY = "battery"
     """A flight's energy exceeds its drone's battery."""
     MISSION = "mission"
@@ -56,6 +57,7 @@ class Kind(enum.Enum):
     WIND = "wind"
     """A leg that needs an airspeed above the drone's ``max_airspeed_mps``."""
     MISSING_METRICS = "missing_metrics"
+    """A plan file without its ``metrics`` block."""
     METRIC = "metric"
     """A reported metric differs from the recomputed one."""
     CLAIM = "claim"
@@ -127,15 +129,38 @@ def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any],
                verify_bounds: bool = True) -> CheckReport:
     """Every problem of ``plan`` against ``scenario``, and its true metrics.
 
-    Violations: an unknown or repeated drone, an unknown target, a target
+    Everything is recomputed on :func:`referee` ``(scenario)``: no leg,
+    energy or reachability a solver computed is read. Violations, by
+    :class:`Kind`: an unknown or repeated drone, an unknown target, a target
     visited more than once in the whole plan, more than N rounds for a drone,
-    a flight over its battery, a plan naming another scenario, a missing
-    ``metrics`` block (plan files only), and any optional key the plan claims
-    that is false: ``status`` not a known status, ``bound`` below the plan's
-    own W(N), ``gap`` not equal to (bound - W) / bound, ``unreachable`` not
-    the targets no drone can reach, ``all_tours_bound`` below its recomputed
-    value (with ``verify_bounds``; an LP) or below W. Mismatches: a reported
-    metric that differs from the recomputed value.
+    a flight over its battery (in wind: under any member of its round's
+    forecast), a stop in a no-fly zone or outside the boundary or a leg no
+    path joins (airspace), a leg needing an airspeed above the drone's limit
+    (wind), a flight outside its drone's ``rounds_available`` or a target
+    before its ``release_round`` (mission), a plan naming another scenario,
+    a missing ``metrics`` block (plan files only), and any optional key the
+    plan claims that is false: ``status`` not a known status, ``bound``
+    below the plan's own W(N), ``gap`` not equal to (bound - W) / bound,
+    ``unreachable`` not the targets no drone can reach, ``all_tours_bound``
+    below its recomputed value (with ``verify_bounds``; an LP) or below W.
+    Mismatches: a reported metric that differs from the recomputed value.
+
+    Parameters
+    ----------
+    scenario
+        The scenario the plan answers.
+    plan
+        A :class:`Plan`, or a plan file's dictionary (read at the level of
+        ids, as an outside tool writes it).
+    verify_bounds
+        Recompute a claimed ``all_tours_bound`` (an LP) instead of checking
+        it against W(N) only.
+
+    Returns
+    -------
+    CheckReport
+        The violations, the mismatches and the recomputed metrics;
+        ``report.ok`` when there is none.
     """
     is_file = not isinstance(plan, Plan)
     data = plan_to_dict(plan, scenario) if isinstance(plan, Plan) else plan

@@ -35,7 +35,7 @@ def _wind(speed, from_deg, ensemble=()) -> Wind:
                           tuple(WindVector(s, d) for s, d in ensemble)))
 
 
-def test_air_metres_follow_the_wind_triangle():
+def test_airspeeds_and_lengths_follow_the_wind_triangle():
     # wind from the west (270) blows east: a tailwind out east, a headwind back
     s = _scenario(_wind(2.0, 270.0))
     out, back = s.wind_costs.leg_energy(0, [2], [0])[0, 0], s.wind_costs.leg_energy(
@@ -255,9 +255,9 @@ def test_wind_with_no_fly_zones_prices_each_piece_of_the_detour():
     assert check_plan(s, solve(s, "ils", seed=0).plan).ok
 
 
-def test_air_metres_satisfy_the_triangle_inequality_in_uniform_wind():
+def test_airspeeds_and_lengths_satisfy_the_triangle_inequality_in_uniform_wind():
     # docs/wind.md proves it; pruning and the maximal windows rely on it
-    from earlybird.model.wind import air_metres
+    from earlybird.model.wind import airspeeds_and_lengths
 
     rng = np.random.default_rng(0)
     for _ in range(20):
@@ -265,7 +265,7 @@ def test_air_metres_satisfy_the_triangle_inequality_in_uniform_wind():
         d1, d2 = rng.normal(size=(2, 5000, 2)) * 100
 
         def f(d, w=w):
-            speed, length = air_metres(d, 8.0, np.array([w.velocity]))
+            speed, length = airspeeds_and_lengths(d, 8.0, np.array([w.velocity]))
             return (speed[0] * length / 8.0)
 
         assert np.all(f(d1 + d2) <= f(d1) + f(d2) + 1e-9)

@@ -31,6 +31,7 @@ def test_report_names_the_tightest_flight_and_the_wind():
     from earlybird.model.metrics import tightest_flight
     from earlybird.model.plan import Plan
     from earlybird.model.wind import RoundWind, Wind, WindVector
+    from earlybird.report.sentences import tightest_flight_line
     from tests.conftest import make_scenario
 
     # energies by hand (1 per metre, no hover): u1 flies 20 m then 60 m of its
@@ -39,7 +40,9 @@ def test_report_names_the_tightest_flight_and_the_wind():
                           battery=[100.0, 50.0])
     flights = Plan.from_tours(small, [[[0], [1]], [[2, 3], []]], "by hand")
     line = "u1 in round 2: 40.0 % of its battery left"
-    assert tightest_flight(small, flights) == line and line in plan_report_html(small, flights)
+    tight = tightest_flight(small, flights)
+    assert (tight.drone, tight.round, tight.battery_left) == (0, 2, pytest.approx(0.4))
+    assert tightest_flight_line(small, flights) == line and line in plan_report_html(small, flights)
     s, plan = _planned()
     windy = replace(s, wind=Wind(RoundWind(WindVector(4.0, 90.0), (WindVector(6.0, 80.0),))))
     plan = solve(windy, "gap").plan

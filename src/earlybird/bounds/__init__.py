@@ -77,6 +77,25 @@ def best_bound(scenario: Scenario, plan: Plan | None = None, time_limit: float |
     bound (docs/optimisation.md), the tour LP. Ctrl-C (the
     :mod:`earlybird.stopping` flag) stops the long one with a valid bound.
     ``progress(name)`` may return a callback ``(iteration, bound, seconds)``.
+
+    Parameters
+    ----------
+    scenario
+        The scenario bounded (in wind, its calm relaxation is:
+        :func:`earlybird.bounds.relaxation.calm_relaxation`).
+    plan
+        A plan whose flights seed the route bound's columns (optional).
+    time_limit
+        Seconds for the long bound (None: until it converges).
+    long
+        Run the route bound or the tour LP after the all-tours bound.
+    progress
+        ``progress(name)`` returns a callback or None for each bound run.
+
+    Returns
+    -------
+    BestBound
+        Every bound computed, the lowest (``value``), and how each run ended.
     """
     from earlybird.bounds.all_tours import LP_COLUMNS, all_tours_bound
     from earlybird.bounds.route import LABELLING_LIMIT

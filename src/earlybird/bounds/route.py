@@ -69,6 +69,10 @@ each of that many targets)."""
 
 @dataclass(frozen=True)
 class RouteBound:
+    """What :func:`route_bound` found: the bound, the last restricted LP and how
+    the column generation ended.
+    """
+
     value: float
     """The bound: never below W(N) of any plan."""
     lp_value: float

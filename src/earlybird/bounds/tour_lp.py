@@ -88,6 +88,8 @@ NEIGHBOURS = 10
 
 @dataclass(frozen=True)
 class TourBound:
+    """What :func:`tour_lp_bound` found: the bound and the LP solves it took."""
+
     value: float
     """The bound: never below W(N) of any plan."""
     iterations: int

@@ -20,9 +20,9 @@ from earlybird.io.formats import (
     read_scenario,
 )
 from earlybird.model.distances import AirspaceLegs
-from earlybird.model.metrics import tightest_flight
 from earlybird.model.plan import Plan, Result, Status
 from earlybird.model.scenario import Scenario, reach_hint
+from earlybird.report.sentences import tightest_flight_line, wind_summary
 from earlybird.validate import parse_lon_lat
 
 EXIT_BAD_INPUT = 2
@@ -301,10 +301,8 @@ def _summary(scenario: Scenario, result: Result) -> str:
                      + f": legs around them over {len(legs.corners)} corners, "
                      f"{legs.build_s:.3f} s")
     if scenario.windy:
-        from earlybird.report.wind import wind_summary
-
         lines.append("  wind               " + wind_summary(scenario))
-    tight = tightest_flight(scenario, plan)
+    tight = tightest_flight_line(scenario, plan)
     if tight:
         lines.append("  tightest flight    " + tight)
     phases = ", ".join(f"{k} {v:.3f} s" for k, v in plan.runtime_s.items())

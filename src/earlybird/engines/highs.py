@@ -21,6 +21,7 @@ from earlybird.stopping import Budget
 
 
 def import_highspy() -> Any:
+    """The ``highspy`` module, or an ImportError that says how to install it."""
     try:
         import highspy
     except ImportError as exc:  # pragma: no cover - depends on the environment

@@ -24,6 +24,10 @@ def _value(row: dict[str, Any], metric: str) -> float:
 
 
 def write_csv(experiment: Experiment, rows: list[dict[str, Any]], path: Path) -> None:
+    """Write ``rows`` of ``experiment`` (the store's) to ``path`` as CSV, one row per
+    run: its parameters, seed, status, runtime and metrics (atomic: a reader
+    never sees half a file).
+    """
     keys = sorted({k for r in rows for k in r["params"]})
     with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)

@@ -165,6 +165,22 @@ class Progress:
 
 def pending_tasks(experiment: Experiment, store: ResultStore, seeds: int | None = None,
                   retry_failed: bool = False, with_baseline: bool = False) -> list[Task]:
+    """The tasks of ``experiment`` not yet in ``store`` (so that an interrupted run
+    resumes where it stopped).
+
+    Parameters
+    ----------
+    experiment
+        The experiment whose tasks are listed.
+    store
+        Where finished runs are kept.
+    seeds
+        Seeds per point (the experiment's own when None).
+    retry_failed
+        List the runs that failed again, instead of counting them as done.
+    with_baseline
+        Also list the PyVRP baseline's runs.
+    """
     done = store.done_keys(experiment.name, include_failed=not retry_failed)
     return [t for t in experiment.tasks(seeds, with_baseline) if t.key not in done]
 

@@ -40,6 +40,10 @@ class Task:
 
 @dataclass(frozen=True)
 class Experiment:
+    """One of the paper's experiments (Sec. V-D, Figs. 1-12): a preset, the
+    parameter swept and its values, the algorithms and the seeds.
+    """
+
     name: str
     title: str
     preset: str

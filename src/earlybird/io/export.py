@@ -87,6 +87,31 @@ def export_plan(scenario: Scenario, plan: Plan, fmt: str, directory: str | os.Pa
     Every file is written directly in ``directory``, whatever the ids.
     QGC and WPL missions are written for the rounds still to fly only (after
     the plan's ``fixed_rounds``); GeoJSON and KML show the whole mission.
+
+    Parameters
+    ----------
+    scenario
+        The plan's scenario; QGC, WPL and KML need its map origin.
+    plan
+        What to export.
+    fmt
+        ``qgc`` (QGroundControl ``.plan`` per flight), ``wpl`` (MAVLink
+        waypoint lists), ``kml`` or ``geojson``.
+    directory
+        Where the files go (created when missing).
+    altitude_m
+        Flying height above the take-off point (None: :func:`mission_altitude`).
+    firmware
+        A key of :data:`FIRMWARE`: ``px4``, ``ardupilot`` or ``generic`` (QGC files).
+    vehicle
+        A key of :data:`VEHICLE`: ``multirotor``, ``fixed-wing`` or ``vtol`` (QGC files).
+    heading_deg
+        The yaw of take-off and waypoints (None: the vehicle's yaw mode).
+
+    Returns
+    -------
+    list of Path
+        The files written.
     """
     if fmt not in EXPORT_FORMATS:
         raise ValueError(f"unknown format {fmt!r} (known: {', '.join(EXPORT_FORMATS)})")

@@ -266,7 +266,23 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
 
 
 def read_scenario(path: str | os.PathLike[str]) -> Scenario:
-    """Read an ``earlybird.scenario/1`` file."""
+    """Read an ``earlybird.scenario/1`` file (``formats.md``).
+
+    Parameters
+    ----------
+    path
+        The JSON file.
+
+    Returns
+    -------
+    Scenario
+        Checked: every field in range, every id unique.
+
+    Raises
+    ------
+    InputError
+        In one line naming the file, the field and the bad value.
+    """
     return scenario_from_dict(_load_json(path), source=str(path))
 
 
@@ -277,6 +293,7 @@ def write_json(data: Any, path: str | os.PathLike[str]) -> None:
 
 
 def write_scenario(scenario: Scenario, path: str | os.PathLike[str]) -> None:
+    """Write ``scenario`` as a scenario file (``formats.md``) at ``path``, atomically."""
     write_json(scenario_to_dict(scenario), path)
 
 
@@ -305,6 +322,9 @@ def plan_to_dict(plan: Plan | Result, scenario: Scenario) -> dict[str, Any]:
 
 
 def write_plan(plan: Plan | Result, scenario: Scenario, path: str | os.PathLike[str]) -> None:
+    """Write ``plan`` (a :class:`Plan`, or a :class:`Result` with its run's
+    facts) as a plan file of ``scenario`` (``formats.md``) at ``path``, atomically.
+    """
     write_json(plan_to_dict(plan, scenario), path)
 
 

@@ -151,6 +151,28 @@ def read_geojson(path: str | os.PathLike[str], settings: Mapping[str, Any] | Non
 
 def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | None = None,
                           **overrides: Any) -> Scenario:
+    """A scenario from a GeoJSON FeatureCollection in lon/lat (``formats.md``,
+    "GeoJSON"): points with role target or depot, polygons with role no-fly,
+    boundary or area, projected to metres around the centre of the data.
+
+    Parameters
+    ----------
+    data
+        The parsed GeoJSON document.
+    source
+        Its file name, for the messages.
+    settings
+        What the features do not say (rounds, weights, energy, drones'
+        batteries and speeds...): a settings file's table.
+    **overrides
+        Settings given on the command line; they win over ``settings`` and
+        over those embedded in the document.
+
+    Raises
+    ------
+    InputError
+        In one line naming the file, the feature and the bad value.
+    """
     # Settings: those embedded by scenario_to_geojson (foreign member
     # "earlybird"), then the settings file, then the overrides.
     embedded = data.get("earlybird", {}) if isinstance(data, dict) else {}

@@ -28,6 +28,7 @@ Ring = tuple[tuple[float, float], ...]
 
 
 def shapely_module() -> Any:
+    """The ``shapely`` module (2.x), or an ImportError that says how to install it."""
     try:
         import shapely
     except ImportError as exc:  # pragma: no cover - depends on the environment

@@ -63,6 +63,9 @@ PRESETS: dict[str, ScenarioParams] = {
 
 
 def preset_params(preset: str, **overrides: Any) -> ScenarioParams:
+    """The parameters of ``preset`` with ``overrides``; an unknown preset or
+    parameter is a ValueError that lists the known ones.
+    """
     if preset not in PRESETS:
         raise ValueError(f"unknown preset {preset!r} (known: {', '.join(PRESETS)})")
     known = {f.name for f in fields(ScenarioParams)}
@@ -73,7 +76,23 @@ def preset_params(preset: str, **overrides: Any) -> ScenarioParams:
 
 
 def generate_scenario(preset: str = "paper", seed: int = 0, **overrides: Any) -> Scenario:
-    """A random scenario of ``preset`` with ``overrides`` (same seed, same scenario)."""
+    """A random scenario of ``preset`` with ``overrides`` (same seed, same scenario).
+
+    Parameters
+    ----------
+    preset
+        A name in :data:`PRESETS`: the paper's scenarios (``paper``, ``fig1``...).
+    seed
+        The random seed.
+    **overrides
+        Fields of :class:`ScenarioParams` (``targets``, ``drones``, ``rounds``,
+        ``battery``, ``wind``, ``no_fly``...).
+
+    Raises
+    ------
+    ValueError
+        For an unknown preset or parameter, or a bad value, naming it.
+    """
     p = preset_params(preset, **overrides)
     if p.targets < 1 or p.drones < 1:
         raise ValueError(f"targets and drones must be >= 1, got {p.targets}, {p.drones}")

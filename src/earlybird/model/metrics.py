@@ -151,11 +151,28 @@ def weighted_coverage(scenario: Scenario, tau: NDArray[np.intp]) -> float:
 
 
 def compute_metrics(scenario: Scenario, tours: Tours, fixed_rounds: int = 0) -> Metrics:
-    """Every metric of ``formats.md`` from the tours alone (rounds
-    1..``fixed_rounds`` as flown: :func:`flight_stats`).
+    """Every metric of ``formats.md`` from the tours alone.
 
     A target visited more than once counts at its first round and its first
     arrival; the checker reports such plans as violations.
+
+    Parameters
+    ----------
+    scenario
+        The scenario the tours fly.
+    tours
+        ``tours[u][k]``: the target indices drone u visits in round k + 1,
+        in order.
+    fixed_rounds
+        Rounds 1..``fixed_rounds`` are what was flown (a mission in
+        progress): their energies are computed as flown
+        (:func:`flight_stats`).
+
+    Returns
+    -------
+    Metrics
+        W(N), coverage per round, delays in rounds and seconds, completion
+        round, flight time and energy.
     """
     n_rounds = scenario.rounds
     tau = inspection_rounds(scenario, tours)
@@ -190,9 +207,21 @@ def compute_metrics(scenario: Scenario, tours: Tours, fixed_rounds: int = 0) -> 
     )
 
 
-def tightest_flight(scenario: Scenario, plan: Plan) -> str | None:
+@dataclass(frozen=True)
+class TightestFlight:
+    """The flight still to fly with the least battery left (:func:`tightest_flight`)."""
+
+    drone: int
+    round: int
+    """1-based."""
+    battery_left: float
+    """The share of the drone's battery left after it (in wind: under its
+    round's worst member)."""
+
+
+def tightest_flight(scenario: Scenario, plan: Plan) -> TightestFlight | None:
     """The flight still to fly with the least battery left (in wind: under its
-    round's worst member), as one line; None when none is left to fly."""
+    round's worst member); None when none is left to fly."""
     best: tuple[float, int, int] | None = None
     for u, k, flight in plan.flights():
         if k < plan.fixed_rounds:  # flown: its energy is a fact, not a margin
@@ -204,5 +233,4 @@ def tightest_flight(scenario: Scenario, plan: Plan) -> str | None:
     if best is None:
         return None
     left, u, k = best
-    return (f"{scenario.drones[u].id} in round {k + 1}: {100 * left:.1f} % of its battery "
-            "left" + (" under its round's worst wind" if scenario.windy else ""))
+    return TightestFlight(u, k + 1, left)

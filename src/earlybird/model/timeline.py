@@ -17,6 +17,10 @@ from earlybird.model.scenario import Scenario
 
 @dataclass(frozen=True)
 class FlightTimes:
+    """One flight on the mission's clock: take-off and landing times, what it
+    inspects and its energy.
+    """
+
     drone: int
     round: int
     """1-based."""
@@ -75,6 +79,7 @@ def area_progress(scenario: Scenario, plan: Plan, shares: tuple[float, ...] = (0
 
 
 def timeline_text(scenario: Scenario, plan: Plan) -> str:
+    """The plan's flights as a table: drone, round, take-off, landing, targets, energy."""
     lines = [f"{'drone':<8} {'round':>5} {'takeoff':>10} {'landing':>10} {'targets':>8} "
              f"{'energy':>10}"]
     for f in flight_times(scenario, plan):
@@ -90,6 +95,7 @@ def timeline_text(scenario: Scenario, plan: Plan) -> str:
 
 
 def clock_text(seconds: float) -> str:
+    """``seconds`` as H:MM:SS."""
     hours, rest = divmod(int(round(seconds)), 3600)
     return f"{hours}:{rest // 60:02d}:{rest % 60:02d}"
 

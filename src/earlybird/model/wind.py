@@ -18,11 +18,11 @@ ground_metre_rate(|v|)``. For the linear model that is ``hover_cost * hover
 
 This module holds the forecast's value objects (:class:`WindVector`,
 :class:`RoundWind`, :class:`Wind`) and the wind triangle
-(:func:`air_metres`). The energies of legs in wind are
+(:func:`airspeeds_and_lengths`). The energies of legs in wind are
 :mod:`earlybird.model.wind_costs`'s; the JSON form is read by
 :mod:`earlybird.io.wind`; the bounds' calm relaxation is
 :mod:`earlybird.bounds.relaxation`'s; the sentences about a forecast are
-:mod:`earlybird.report.wind`'s.
+:mod:`earlybird.report.sentences`'s.
 """
 
 from __future__ import annotations
@@ -199,7 +199,7 @@ class Wind:
         return Wind(nominal=self.nominal, by_round=tuple(kept + later))
 
 
-def air_metres(pieces: NDArray[np.float64], speed_mps: float,
+def airspeeds_and_lengths(pieces: NDArray[np.float64], speed_mps: float,
                velocities: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Airspeeds and ground lengths of straight pieces in each wind.
 

@@ -22,7 +22,12 @@ from numpy.typing import NDArray
 
 from earlybird.errors import InputError
 from earlybird.model.distances import AirspaceLegs, PairLegs, SubsetLegs
-from earlybird.model.wind import MAX_WIND_MATRIX_BYTES, RoundWind, Wind, air_metres
+from earlybird.model.wind import (
+    MAX_WIND_MATRIX_BYTES,
+    RoundWind,
+    Wind,
+    airspeeds_and_lengths,
+)
 from earlybird.stopping import check_stop
 
 if TYPE_CHECKING:
@@ -128,7 +133,8 @@ class WindCosts:
         """(J, ...) energies of straight ground displacements ``pieces`` (..., 2)
         under each member of class ``key``; inf above the airspeed limit."""
         spec = self._classes[key]
-        airspeed, length = air_metres(pieces, spec.speed_mps, spec.forecast.velocities)
+        airspeed, length = airspeeds_and_lengths(pieces, spec.speed_mps,
+                                                 spec.forecast.velocities)
         _, metre = self._rates(key)
         out = np.asarray(metre(airspeed), dtype=float) * length
         if spec.max_airspeed_mps is not None:

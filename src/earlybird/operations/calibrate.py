@@ -48,6 +48,10 @@ MAX_WINDOWS = 100_000
 
 @dataclass
 class Window:
+    """A stretch of one logged flight: its span, the energy used and the hover
+    and flight it held, one row of the calibration's regression.
+    """
+
     flight: int
     start_s: float
     end_s: float

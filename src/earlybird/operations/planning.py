@@ -37,7 +37,23 @@ def plan_mission(scenario: Scenario, method: str = "ils", *, time_limit: float |
                  seed: int = 0, reserve: float = 0.0, **params: Any) -> Result:
     """What ``earlybird plan`` runs (the web planner too): ``method`` on the
     batteries cut by ``reserve``, the result checked against the real ones
-    and never reported optimal for them (``plan.extras['reserve']``)."""
+    and never reported optimal for them (``plan.extras['reserve']``).
+
+    Parameters
+    ----------
+    scenario
+        What to plan.
+    method, time_limit, seed, **params
+        As :func:`earlybird.solvers.solve`.
+    reserve
+        The share of every battery kept unused, in [0, 1): each flight is
+        planned to use at most (1 - reserve) of it.
+
+    Returns
+    -------
+    Result
+        As :func:`~earlybird.solvers.solve`, for the real batteries.
+    """
     from earlybird.solvers import solve
     from earlybird.solvers._result import solver_result
 

@@ -41,12 +41,16 @@ class Events:
 
 
 def read_events(path: str | os.PathLike[str]) -> Events:
+    """An events file (``earlybird.events/1``, ``formats.md``) at ``path``, checked."""
     from earlybird.io.inputs import load_json
 
     return events_from_dict(load_json(path), str(path))
 
 
 def events_from_dict(data: Any, source: str = "<events>") -> Events:
+    """An events document, checked: one-line :class:`InputError` naming
+    ``source``, the field and the bad value.
+    """
     if not isinstance(data, dict):
         raise InputError(f"{source}: expected an object, got {short(data)}")
     if data.get("format") != EVENTS_FORMAT:
@@ -287,6 +291,10 @@ def default_stability_penalty(scenario: Scenario, fixed_rounds: int) -> float:
 
 @dataclass(frozen=True)
 class Replanned:
+    """What :func:`replan` returns: the scenario of the rounds left, the new
+    plan, and how well the old plan would have done repaired.
+    """
+
     scenario: Scenario
     result: Result
     repaired_objective: float
@@ -308,6 +316,27 @@ def replan(scenario: Scenario, plan: Plan, events: Events, *, method: str = "ils
     replans the rounds after it wins unless the free replan gains more than
     the penalty of its changes. ``reserve``: plan every flight to use at
     most (1 - reserve) of its battery.
+
+    Parameters
+    ----------
+    scenario, plan
+        The mission and the plan it was flying.
+    events
+        What happened in the rounds flown (``earlybird.events/1``).
+    method, time_limit, seed
+        As :func:`earlybird.solvers.solve`.
+    stable
+        The penalty per target moved in or out of a drone's next flight
+        (None: the free replan).
+    reserve
+        The share of every battery kept unused, in [0, 1).
+    allow_unplanned
+        Accept a target inspected in a flight the plan did not put it in.
+
+    Returns
+    -------
+    Replanned
+        The scenario of the rounds left, the new plan and the old one repaired.
     """
     from earlybird.model.mission import future_problem
     from earlybird.solvers import solve

@@ -70,7 +70,7 @@ from earlybird.errors import InputError, short
 from earlybird.model.energy import linear_form
 from earlybird.model.metrics import compute_metrics
 from earlybird.model.scenario import Scenario, Target
-from earlybird.model.wind import air_metres
+from earlybird.model.wind import airspeeds_and_lengths
 from earlybird.validate import is_finite_number
 
 POLICIES = ("static", "replan")
@@ -129,6 +129,7 @@ class Faults:
 
 
 def read_faults(path: str | os.PathLike[str]) -> Faults:
+    """A faults file (TOML, :class:`Faults`) at ``path``, checked."""
     from earlybird.io.inputs import load_toml
 
     return Faults.from_dict(load_toml(path), str(path))
@@ -337,7 +338,7 @@ class _Flight:
             w = w + size * np.array([math.sin(angle), math.cos(angle)])
         energy, drone = self.scenario.energy, self.scenario.drones[self.u]
         pieces = np.diff(self.scenario.legs.path(p, q), axis=0)
-        airspeed, length = air_metres(pieces, drone.speed_mps, w[None, :])
+        airspeed, length = airspeeds_and_lengths(pieces, drone.speed_mps, w[None, :])
         metre = getattr(energy, "ground_metre_rate", None)
         hover_rate = getattr(energy, "hover_rate", None)
         if metre is None or hover_rate is None:
@@ -392,6 +393,9 @@ def summarise(outcomes: list[Outcome]) -> dict[str, dict[str, Any]]:
 
 
 def summary_text(summary: dict[str, dict[str, Any]]) -> str:
+    """The summary of :func:`summarise` as lines, one per policy: W, delay,
+    crashes, lost drones.
+    """
     lines = []
     for policy, stats in summary.items():
         w, d = stats["weighted_coverage"], stats["avg_delay_rounds"]

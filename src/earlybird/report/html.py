@@ -18,10 +18,10 @@ from typing import Any
 from earlybird.colours import DRONE_COLOURS
 from earlybird.io.files import atomic_write
 from earlybird.model.areas import shading
-from earlybird.model.metrics import tightest_flight
 from earlybird.model.plan import Plan
 from earlybird.model.scenario import Scenario
 from earlybird.model.timeline import clock_text, flight_times
+from earlybird.report.sentences import tightest_flight_line, wind_summary
 
 _TEMPLATE = """<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>__TITLE__</title>
@@ -134,12 +134,10 @@ def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = (
         ("energy", f"{m.energy_total:.6g}"),
         ("flight time", clock_text(m.flight_time_s)),
     ]
-    tight = tightest_flight(scenario, plan)
+    tight = tightest_flight_line(scenario, plan)
     if tight:
         metrics.append(("tightest flight", tight))
     if scenario.windy:
-        from earlybird.report.wind import wind_summary
-
         metrics.append(("wind", wind_summary(scenario)))
     data = {"rounds": max((f.round for f in times), default=0), "flights": flights,
             "targets": targets, "colours": list(DRONE_COLOURS),
@@ -173,4 +171,5 @@ def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = (
 
 def write_plan_report(scenario: Scenario, plan: Plan, path: str | os.PathLike[str],
                       problems: Sequence[str] = ()) -> None:
+    """Write :func:`plan_report_html` of ``plan`` to ``path``, atomically."""
     atomic_write(path, plan_report_html(scenario, plan, problems))

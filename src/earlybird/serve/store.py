@@ -82,6 +82,7 @@ SHUTDOWN = 2
 
 
 def new_id() -> str:
+    """A new random id: 16 hex digits (64 bits), never a path or markup."""
     return secrets.token_hex(8)
 
 

@@ -61,16 +61,43 @@ def solve(
 ) -> Result:
     """Plan ``scenario`` with the solver registered as ``method``.
 
-    A mission in progress: ``history[u]`` holds drone u's first
-    ``fixed_rounds`` flights as flown; they stay as they are, and the solver
-    plans rounds ``fixed_rounds + 1 .. N`` (:mod:`earlybird.model.mission`). With
-    ``warm`` (``ils`` only: full-scenario tours of those rounds,
-    ``warm[u][0]`` being round ``fixed_rounds + 1``) the search starts there.
+    Parameters
+    ----------
+    scenario
+        What to plan.
+    method
+        A name in :data:`SOLVERS`: ``ils``, ``gap``, ``opt`` or ``tctpa``.
+    time_limit
+        Seconds for the whole run, preparation included (None: no limit).
+        A run stopped by it returns its best plan with status
+        ``time_limit``; Ctrl-C likewise, with status ``interrupted``.
+    seed
+        The random seed: same seed, same plan (without a time limit).
+    history
+        A mission in progress: ``history[u]`` holds drone u's first
+        ``fixed_rounds`` flights as flown. They stay as they are, and the
+        solver plans rounds ``fixed_rounds + 1 .. N``
+        (:mod:`earlybird.model.mission`).
+    fixed_rounds
+        How many rounds ``history`` holds.
+    **params
+        The solver's own parameters, checked by its parameter class
+        (:mod:`earlybird.solvers.params`; ``iterations``, ``restarts``...
+        for ``ils``). Also ``warm`` (``ils`` only): full-scenario tours of
+        the rounds to plan, ``warm[u][0]`` being round ``fixed_rounds + 1``,
+        where the search starts.
+
+    Returns
+    -------
+    Result
+        The plan, its weighted coverage, the status and the run's facts
+        (bounds where the solver proves one).
 
     Raises
     ------
     ValueError
-        For an unknown method, listing the known ones.
+        For an unknown method (listing the known ones), an unknown or bad
+        parameter, or a bad time limit.
     """
     if method not in SOLVERS:
         raise ValueError(f"unknown method {method!r} (known: {', '.join(sorted(SOLVERS))})")

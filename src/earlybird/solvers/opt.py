@@ -87,6 +87,7 @@ class CoverageModel:
 
 
 def candidate_flights(candidates: CandidateSet) -> list[list[NDArray[np.intp]]]:
+    """Each drone's candidate tours as target arrays, in the candidate set's order."""
     return [[c.targets(k) for k in range(len(c))] for c in candidates.per_drone]
 
 

@@ -367,6 +367,22 @@ def candidate_tours(
     across the point where the drone's order was cut: a superset of the
     linear windows of the same cycle, so never a worse optimum. ``orders``,
     when given, are the result of ``drone_orders(scenario, order)``.
+
+    Parameters
+    ----------
+    scenario
+        The drones, targets and energy model.
+    order
+        One of :data:`ORDER_METHODS`: ``2opt``, ``christofides`` or
+        ``christofides-per-drone``.
+    orders
+        Each drone's order, computed already (optional).
+
+    Returns
+    -------
+    CandidateSet
+        Per drone, every maximal window within its battery (per round's
+        wind where it blows).
     """
     if orders is None:
         orders = drone_orders(scenario, order)

@@ -1,8 +1,22 @@
-"""The sentences a report and the command line say about a plan's wind."""
+"""The sentences a report and the command line say about a plan: its wind,
+the drones it grounds, its tightest flight."""
 
 from __future__ import annotations
 
+from earlybird.model.metrics import tightest_flight
+from earlybird.model.plan import Plan
 from earlybird.model.scenario import Scenario
+
+
+def tightest_flight_line(scenario: Scenario, plan: Plan) -> str | None:
+    """:func:`~earlybird.model.metrics.tightest_flight` as one line; None when
+    no flight is left to fly."""
+    tight = tightest_flight(scenario, plan)
+    if tight is None:
+        return None
+    return (f"{scenario.drones[tight.drone].id} in round {tight.round}: "
+            f"{100 * tight.battery_left:.1f} % of its battery left"
+            + (" under its round's worst wind" if scenario.windy else ""))
 
 
 def wind_summary(scenario: Scenario) -> str:
