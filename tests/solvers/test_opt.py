@@ -4,7 +4,7 @@ import itertools
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from earlybird.bounds.all_tours import all_tours_bound
@@ -64,6 +64,7 @@ weights_strategy = st.integers(1, 3).flatmap(
 
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 10_000), weights_strategy, st.booleans())
+@example(1620, (3, "ac"), True)  # HiGHS handed back its warm start after finding better
 def test_opt_at_least_gap_at_least_half_opt(seed, rounds_weights, values):
     """Corollary IV.1: OPT >= GaP >= OPT / 2, for AC, TC and any non-increasing weights."""
     rounds, weights = rounds_weights
@@ -71,6 +72,7 @@ def test_opt_at_least_gap_at_least_half_opt(seed, rounds_weights, values):
                         values=values, heterogeneous=True)
     opt, gap = solve_opt(s), solve_gap(s)
     assert opt.status is Status.OPTIMAL
+    assert opt.objective == pytest.approx(opt.bound, abs=1e-6)  # the plan is the optimum
     assert opt.objective >= gap.objective - 1e-9
     assert gap.objective >= opt.objective / 2 - 1e-9
     assert candidate_lp_bound(s) >= opt.objective - 1e-6

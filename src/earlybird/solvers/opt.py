@@ -327,8 +327,14 @@ def solve_opt(
             solution.col_value = _start_vector(scenario, layout, chosen, flights)
             h.setSolution(solution)
         outcome = run_until(h, budget)
+        if outcome.finished and _handed_back_less(h):  # highspy's warm start stuck: again
+            h.clearSolver()
+            outcome = run_until(h, budget)
+            extras["resolved"] = ("HiGHS handed back a worse solution than the optimum it "
+                                  "reported (the warm start): solved again without it")
         if outcome.finished:
-            status, bound, tours = _read_solution(h, scenario, layout, flights, tours)
+            status, bound, tours = _read_solution(h, scenario, layout, flights, tours,
+                                                  outcome.solution)
         else:  # HiGHS did not stop when asked: what its callbacks saw so far
             status = budget.stop_status()
             bound = outcome.dual_bound * objective_scale(scenario)
@@ -445,12 +451,33 @@ def _best_of(scenario: Scenario, tours: list[list[list[int]]],
     return tours
 
 
+def _handed_back_less(h: Any) -> bool:
+    """Whether the solution HiGHS hands back is worse than the objective it
+    reports (seen with highspy 1.16 after ``setSolution``: the warm start came
+    back although presolve had found better; tests/solvers/test_opt.py, seed
+    1620). Solving again after ``clearSolver`` returns the optimum."""
+    info = h.getInfo()
+    if info.primal_solution_status == 0:
+        return False
+    cost = np.asarray(h.getLp().col_cost_)
+    returned = float(np.dot(cost, np.asarray(h.getSolution().col_value)))
+    return abs(float(info.objective_function_value) - returned) > 1e-7 * max(1.0, abs(returned))
+
+
 def _read_solution(h: Any, scenario: Scenario, layout: CoverageModel, flights: Flights,
-                   fallback: list[list[list[int]]]) -> tuple[Status, float, list[list[list[int]]]]:
+                   fallback: list[list[list[int]]], seen: NDArray[np.float64] | None = None
+                   ) -> tuple[Status, float, list[list[list[int]]]]:
+    """HiGHS's status, dual bound and best plan: the best of its solution, the
+    last improving solution its callback ``seen``, and ``fallback``. (After a
+    warm start, highspy 1.16's ``getSolution`` may hand back the warm start
+    although the MIP it reports optimal found better: tests/solvers/test_opt.py,
+    seed 1620.)"""
     status = highs_status(h.getModelStatus())
     info = h.getInfo()
     bound = float(info.mip_dual_bound) * objective_scale(scenario)
     if status is Status.ERROR or info.primal_solution_status == 0:
         return status, bound, fallback  # no solution to trust: keep the warm start
-    return status, bound, _best_of(scenario, _decode(h.getSolution().col_value, layout,
-                                                     flights), fallback)
+    tours = _best_of(scenario, _decode(h.getSolution().col_value, layout, flights), fallback)
+    if seen is not None:
+        tours = _best_of(scenario, _decode(seen, layout, flights), tours)
+    return status, bound, tours
