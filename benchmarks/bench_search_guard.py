@@ -62,18 +62,21 @@ def main() -> None:
     parser.add_argument("--seeds", default="31,32,33")
     parser.add_argument("--repeats", type=int, default=2,
                         help="runs of each tree per instance (alternating); median taken")
+    parser.add_argument("--reference", default=REFERENCE,
+                        help=f"the commit to compare with (default {REFERENCE}, issue 27)")
+    parser.add_argument("--title", default="the pre-airspace reference")
     parser.add_argument("--out", default=str(REPO / "benchmarks/results/search-guard.md"))
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         ref = Path(tmp) / "ref"
-        subprocess.run(["git", "worktree", "add", "--detach", "-q", str(ref), REFERENCE],
+        subprocess.run(["git", "worktree", "add", "--detach", "-q", str(ref), args.reference],
                        cwd=REPO, check=True)
         try:
             rows = _measure(Path(tmp), ref / "src", REPO / "src", args)
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(ref)], cwd=REPO,
                            check=False)
-    _write(rows, args.out)
+    _write(rows, args.out, args.reference, args.title)
 
 
 def _measure(tmp: Path, ref: Path, cur: Path, args: argparse.Namespace) -> list[tuple]:
@@ -103,20 +106,20 @@ def _measure(tmp: Path, ref: Path, cur: Path, args: argparse.Namespace) -> list[
                              f"{plans['cur'][0]})")
         ref_s, cur_s = statistics.median(times["ref"]), statistics.median(times["cur"])
         rows.append((name, plans["cur"][0], ref_s, cur_s, cur_s / ref_s))
-        print(f"{name}: W {plans['cur'][0]:.0f}, search {ref_s:.2f} s (177d164) against "
+        print(f"{name}: W {plans['cur'][0]:.0f}, search {ref_s:.2f} s ({args.reference}) against "
               f"{cur_s:.2f} s (now): ratio {cur_s / ref_s:.3f}", flush=True)
     return rows
 
 
-def _write(rows: list[tuple], out: str) -> None:
+def _write(rows: list[tuple], out: str, reference: str, title: str) -> None:
     lines = [
-        "# Search phase beside the pre-airspace reference", "",
+        f"# Search phase beside {title}", "",
         f"Recorded {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by "
         f"`benchmarks/bench_search_guard.py` on {platform.machine()}, "
         f"{os.cpu_count()} cores, Python {platform.python_version()}. Default `ils`, same "
-        f"seed, fresh processes alternating between commit {REFERENCE} and the current "
+        f"seed, fresh processes alternating between commit {reference} and the current "
         "tree, median of the runs; the plans are asserted identical.", "",
-        "| instance | W(N) | search 177d164 (s) | search now (s) | ratio |",
+        f"| instance | W(N) | search {reference} (s) | search now (s) | ratio |",
         "| --- | --- | --- | --- | --- |",
         *(f"| {n} | {w:.0f} | {r:.2f} | {c:.2f} | {q:.3f} |" for n, w, r, c, q in rows), ""]
     Path(out).write_text("\n".join(lines))

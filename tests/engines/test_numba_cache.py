@@ -115,5 +115,67 @@ def test_a_plan_loads_the_shipped_kernels_from_another_cache_folder(tmp_path):
                           text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert "compiling" not in proc.stderr
-    assert list((tmp_path / "numba").rglob("_ils_kernels.search-*.nbi"))
+    assert list((tmp_path / "numba").rglob("sisr.search-*.nbi"))
     shutil.rmtree(tmp_path / "numba")
+
+
+def test_the_kernel_cache_guard_forgets_kernels_of_other_sources(tmp_path):
+    """numba does not see a change in a callee of another file (numba issue
+    1833): the guard stamps a cache folder with the digest of every kernel
+    source and forgets the package's kernels where the stamp differs (only
+    those: other files stay), keeping them where it matches."""
+    from earlybird.solvers import _ils_kernels as kernels
+
+    folder = tmp_path / "cache"
+    folder.mkdir()
+    ours = [folder / "operators.two_opt-15.py311.nbi", folder / "sisr.search-40.py311.1.nbc"]
+    other = folder / "labelling.route-3.py311.nbi"
+    for path in [*ours, other]:
+        path.write_bytes(b"compiled")
+    (folder / kernels.STAMP).write_text("the digest of older sources\n")
+    kernels._guard_folder(folder, kernels.sources_digest())
+    assert not any(path.exists() for path in ours) and other.exists()
+    assert (folder / kernels.STAMP).read_text().strip() == kernels.sources_digest()
+    for path in ours:
+        path.write_bytes(b"compiled again")
+    kernels._guard_folder(folder, kernels.sources_digest())
+    assert all(path.exists() for path in ours)  # the same sources: kept
+    fresh = tmp_path / "new"  # a folder numba has not made yet is stamped beforehand
+    kernels._guard_folder(fresh, kernels.sources_digest())
+    assert (fresh / kernels.STAMP).read_text().strip() == kernels.sources_digest()
+
+
+def test_an_edited_callee_in_another_kernel_file_is_recompiled(tmp_path):
+    """End to end, on a copy of the package: 2-opt (operators.py) is loaded
+    from the cache; then only routes.py changes (every straight leg counted
+    twice) and the next process must not run the cached 2-opt with the old
+    leg length compiled into it: with the guard it reports twice the metres."""
+    src = tmp_path / "src"
+    shutil.copytree(Path(__file__).resolve().parents[2] / "src" / "earlybird", src / "earlybird",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    code = ("import numpy as np; from earlybird.solvers import _ils_kernels as K;"
+            "x = np.array([0., 3., 1., 2., 0.]); y = np.array([0., 0., 1., 0., 2.]);"
+            "nodes = np.zeros((1, 5), np.int64); nodes[0, :4] = [1, 2, 3, 0];"
+            "length = np.array([4]); edge = np.zeros((1, 6)); rdist = np.zeros(1);"
+            "K.two_opt(nodes, length, rdist, edge, 0, x, y, None, 4, 1e-9);"
+            "print(float(rdist[0]), sum(K.two_opt.stats.cache_misses.values()))")
+    env = {**os.environ, "PYTHONPATH": str(src)}
+    env.pop("NUMBA_CACHE_DIR", None)
+
+    def run() -> tuple[float, int]:
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                             text=True, timeout=600, cwd=tmp_path)
+        assert out.returncode == 0, out.stderr
+        metres, misses = out.stdout.split()
+        return float(metres), int(misses)
+
+    first, _ = run()
+    again, misses = run()
+    assert again == first and misses == 0  # loaded from the cache
+    routes = src / "earlybird" / "solvers" / "_ils_kernels" / "routes.py"
+    text = routes.read_text()
+    straight = "return math.sqrt((x[a] - x[b]) ** 2 + (y[a] - y[b]) ** 2)"
+    assert straight in text
+    routes.write_text(text.replace(straight, "return 2.0 * " + straight.removeprefix("return ")))
+    doubled, misses = run()
+    assert misses > 0 and doubled == pytest.approx(2 * first)  # not the stale kernel

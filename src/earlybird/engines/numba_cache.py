@@ -78,6 +78,18 @@ def _numba_cache_dir() -> str:
     return str(getattr(config, "CACHE_DIR", "") or "")
 
 
+def uses_user_cache(module_file: str) -> bool:
+    """Whether numba caches ``module_file``'s kernels in its user folder
+    (:func:`user_cache_folder`) rather than beside the package: with
+    ``NUMBA_CACHE_DIR`` set, or when the package's ``__pycache__`` cannot be
+    written."""
+    shipped = Path(module_file).parent / "__pycache__"
+    if _numba_cache_dir():
+        return True
+    return shipped.is_dir() and not _writable(shipped) or not shipped.is_dir() and not (
+        os.access(shipped.parent, os.W_OK))
+
+
 def seed_user_cache(module_file: str) -> int:
     """Copy the kernels compiled into the package to numba's user cache folder.
 

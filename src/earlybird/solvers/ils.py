@@ -63,12 +63,15 @@ from earlybird.tours.neighbours import nearest_neighbours
 from earlybird.tours.tsp import improvement_threshold
 
 
-def compile_misses(module: Any) -> int:
-    """How many kernel variants of ``module`` this process compiled (numba's
-    cache misses): a plan that compiled spent part of its time limit on it."""
+def compile_misses(package: Any) -> int:
+    """How many kernel variants of ``package`` (its :data:`MODULES`, or one
+    module) this process compiled (numba's cache misses): a plan that
+    compiled spent part of its time limit on it."""
     import numba
 
-    return sum(sum(f.stats.cache_misses.values()) for f in vars(module).values()
+    modules = getattr(package, "MODULES", (package,))
+    return sum(sum(f.stats.cache_misses.values()) for module in modules
+               for f in vars(module).values()
                if isinstance(f, numba.core.registry.CPUDispatcher))
 
 
