@@ -361,3 +361,30 @@ def test_geojson_and_kml_draw_the_areas_with_when_they_are_seen(tmp_path):
     doc = fastkml.kml.KML.from_string(plan_kml(s, plan).encode())
     shapes = {p.name: type(p.geometry).__name__ for p in kml_placemarks(doc)}
     assert shapes.get("area a<&>") == "Polygon", shapes  # the reader unescapes the id
+
+
+def test_the_missions_zip_holds_every_flight_s_missions_the_maps_and_both_files(tmp_path):
+    """io.export.missions_zip (the web planner's download): one QGC and one WPL
+    mission per flight still to fly, under safe names, the maps, and the plan
+    and scenario files that read back as the same plan."""
+    import io
+    import zipfile
+
+    from earlybird.check import check_plan
+    from earlybird.io.export import mission_file_stems, missions_zip
+    from earlybird.io.formats import plan_to_dict, scenario_from_dict
+
+    s, plan = _hostile(tmp_path)
+    names = zipfile.ZipFile(io.BytesIO(missions_zip(s, plan))).namelist()
+    stems = mission_file_stems(s, plan)
+    assert sorted(n for n in names if n.startswith("qgc/")) == sorted(
+        f"qgc/{stem}.plan" for stem in stems.values())
+    assert sorted(n for n in names if n.startswith("wpl/")) == sorted(
+        f"wpl/{stem}.waypoints" for stem in stems.values())
+    assert {"plan.json", "scenario.json"} <= set(names)
+    assert any(n.endswith(".kml") for n in names) and any(n.endswith(".geojson") for n in names)
+    assert all(".." not in n and not n.startswith("/") for n in names)
+    archive = zipfile.ZipFile(io.BytesIO(missions_zip(s, plan)))
+    scenario = scenario_from_dict(json.loads(archive.read("scenario.json")))
+    data = json.loads(archive.read("plan.json"))
+    assert data["tours"] == plan_to_dict(plan, s)["tours"] and check_plan(scenario, data).ok

@@ -409,7 +409,7 @@ def test_other_hosts_and_cross_site_posts_are_refused(client):
 
 def test_allowed_hosts_follow_the_address_and_the_options():
     from earlybird.serve import allowed_hosts
-    from earlybird.serve.app import _HostCheck
+    from earlybird.serve.security import HostCheck as _HostCheck
 
     local = _HostCheck(allowed_hosts("127.0.0.1", 8765))
     assert local.allows("127.0.0.1:8765") and local.allows("localhost:8765")

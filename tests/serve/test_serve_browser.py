@@ -318,6 +318,7 @@ def test_flight_logs_tick_what_a_round_really_inspected(server, browser, tmp_pat
     # the wind the log measured, offered for the rounds left: ticked, the replan plans in it
     pw.expect(page.locator("#logs-wind-box")).to_contain_text("the logs measured 2.2 m/s")
     page.check("#logs-wind")
+    page.fill("#wind-error", "1")  # and the forecast error's members around it (the server's)
     first_job = page.evaluate("state.job.id")
     page.click("#replan")
     page.wait_for_function("(old) => state.job && state.job.id !== old", arg=first_job,
@@ -327,6 +328,12 @@ def test_flight_logs_tick_what_a_round_really_inspected(server, browser, tmp_pat
     wind = _api(server, f"/api/scenarios/{job['result_scenario_id']}")["wind"]
     later = wind["by_round"][1]
     assert later["speed_mps"] == pytest.approx(np.hypot(2.0, 1.0), abs=0.01)
+    from earlybird.model.wind import RoundWind, WindVector
+
+    spread = RoundWind(WindVector(later["speed_mps"], later["from_deg"])).spread(1.0).ensemble
+    assert [(m["speed_mps"], m["from_deg"]) for m in later["ensemble"]] == [
+        (pytest.approx(m.speed_mps, abs=1e-9), pytest.approx(m.from_deg, abs=1e-9))
+        for m in spread]
     assert wind["by_round"][0]["speed_mps"] == 0  # round 1 keeps the still air it had
     assert job["summary"]["check"] == "OK"
     # the page shows the wind the rounds left are planned in, not the old one

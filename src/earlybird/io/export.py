@@ -10,6 +10,7 @@ import json
 import math
 import os
 import re
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import escape
@@ -431,3 +432,31 @@ def plan_kml(scenario: Scenario, plan: Plan) -> str:
                          "</Point></Placemark>")
     parts.append("</Document></kml>")
     return "\n".join(parts) + "\n"
+
+
+def missions_zip(scenario: Scenario, plan: Plan, plan_file: Mapping[str, Any] | None = None
+                 ) -> bytes:
+    """Everything a ground crew takes to the field, as one zip: the QGC
+    ``.plan`` (``qgc/``) and WPL (``wpl/``) missions of every flight still to
+    fly, the KML and GeoJSON of the whole mission, the plan file (``plan_file``
+    as given, else :func:`~earlybird.io.formats.plan_to_dict` of ``plan``) and
+    the scenario file. Names inside the zip come from
+    :func:`mission_file_stems` (safe whatever the ids)."""
+    import io
+    import tempfile
+    import zipfile
+
+    from earlybird.io.formats import plan_to_dict, scenario_to_dict
+
+    data = dict(plan_file) if plan_file is not None else plan_to_dict(plan, scenario)
+    buffer = io.BytesIO()
+    with tempfile.TemporaryDirectory() as folder, \
+            zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as zf:
+        for fmt, sub in (("qgc", "qgc"), ("wpl", "wpl"), ("geojson", ""), ("kml", "")):
+            out = Path(folder) / fmt
+            out.mkdir()
+            for path in export_plan(scenario, plan, fmt, out):
+                zf.write(path, f"{sub}/{path.name}" if sub else path.name)
+        zf.writestr("plan.json", json.dumps(data, indent=1))
+        zf.writestr("scenario.json", json.dumps(scenario_to_dict(scenario), indent=1))
+    return buffer.getvalue()

@@ -24,14 +24,11 @@ scripts.
 from __future__ import annotations
 
 import asyncio
-import io
 import json
 import math
-import secrets
 import tempfile
 import threading
 import time
-import zipfile
 from collections import OrderedDict, deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -42,9 +39,9 @@ from importlib.resources import files
 from pathlib import Path
 from typing import Any, Literal
 
-from fastapi import FastAPI, Query, Request
+from fastapi import Depends, FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import HTMLResponse, JSONResponse, RedirectResponse, Response
+from fastapi.responses import HTMLResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
@@ -61,6 +58,7 @@ from earlybird.serve.schemas import (
     ScenarioIn,
     SpreadIn,
 )
+from earlybird.serve.security import BEARER, CSP, LOOPBACK_HOSTS, HostCheck, add_guard
 from earlybird.serve.store import JobStatus, Store
 from earlybird.validate import parse_lon_lat
 
@@ -68,22 +66,14 @@ STATIC = files("earlybird.serve") / "static"
 MAX_UPLOAD_BYTES = 20 * 1024 * 1024
 """Request bodies above this size get 413 (``earlybird serve --max-upload-mb``)."""
 TERMINAL = tuple(status for status in JobStatus if status.over)
-COOKIE = "earlybird_token"
-LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
-"""The ``Host`` headers a server answers by default (any port)."""
 MAX_TIME_LIMIT_S = 3600.0
-"""The largest inspect or home radius a request may give (metres)."""
+"""The longest job a request may ask for (``earlybird serve --max-time-limit``)."""
 MAX_SERVED_TARGETS = 100_000
 """Targets a scenario may have on the web planner by default (serve --max-targets):
 a 10 km x 10 km area at 40 m is about 97,000 points."""
-"""The longest job a request may ask for (``earlybird serve --max-time-limit``)."""
-UNSAFE_METHODS = ("POST", "PUT", "PATCH", "DELETE")
 SHUTDOWN_GRACE_S = 10.0
 """A stopping server gives its running jobs this long to store their best
 plans (status interrupted) before it ends the workers."""
-CSP = ("default-src 'self'; img-src 'self' data: blob:; style-src 'self' 'unsafe-inline'; "
-       "script-src 'self'; connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; "
-       "form-action 'self'")
 
 
 class ApiError(Exception):
@@ -169,7 +159,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
     the server starts answering.
     """
     store = Store(data)
-    hosts = _HostCheck(allowed_hosts)
+    hosts = HostCheck(allowed_hosts)
     slots = 1 if executor is not None else max(1, workers)
     state: dict[str, Any] = {"pools": [executor] * slots if executor is not None else [],
                              "own": executor is None, "closing": False, "warm": [],
@@ -283,6 +273,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
 
     app = FastAPI(title="earlybird", version=__version__, lifespan=lifespan, docs_url=None,
                   redoc_url=None, responses=ERRORS,
+                  dependencies=[Depends(BEARER)] if token is not None else [],
                   description="Plan multi-round drone inspection flights that see targets "
                               "early: create a scenario, start a planning job, follow it, "
                               "download its missions, replan between rounds.")
@@ -314,44 +305,9 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         return JSONResponse({"error": str(exc.detail)}, status_code=exc.status_code)
 
-    # middleware: size limit (outermost of ours), token, headers --------------
+    # middleware: size limit (outermost of ours), host, origin, token, headers --
     app.add_middleware(_BodyLimit, limit=max_upload_bytes)
-
-    @app.middleware("http")
-    async def _guard(request: Request, call_next: Any) -> Response:
-        response = await _checked(request, call_next)
-        # every response, the guards' refusals included, carries the same headers
-        response.headers["X-Content-Type-Options"] = "nosniff"
-        response.headers["Referrer-Policy"] = "no-referrer"
-        response.headers.setdefault("Content-Security-Policy", CSP)
-        return response
-
-    async def _checked(request: Request, call_next: Any) -> Response:
-        host = request.headers.get("host", "")
-        if not hosts.allows(host):  # a page elsewhere reaching us by DNS rebinding
-            return JSONResponse({"error": f"host {short(host)} is not served here (earlybird "
-                                 "serve --allowed-host NAME to add it)"}, status_code=421)
-        origin = request.headers.get("origin")
-        if request.method in UNSAFE_METHODS and origin is not None \
-                and not hosts.same_origin(origin, host):
-            return JSONResponse({"error": f"origin {short(origin)}: cross-site requests are "
-                                 "refused"}, status_code=403)
-        if token is not None:
-            given = request.query_params.get("token")
-            if request.url.path == "/" and given is not None:
-                if not _same_secret(given, token):
-                    return JSONResponse({"error": "bad token"}, status_code=401)
-                response: Response = RedirectResponse("/", status_code=303)
-                response.set_cookie(COOKIE, token, httponly=True, samesite="strict")
-                return response
-            header = request.headers.get("authorization", "")
-            offered = header[7:] if header.lower().startswith("bearer ") else \
-                request.cookies.get(COOKIE, "")
-            if not _same_secret(offered, token):
-                return JSONResponse({"error": "a bearer token is required (Authorization: "
-                                     "Bearer TOKEN; earlybird serve printed it)"},
-                                    status_code=401, headers={"WWW-Authenticate": "Bearer"})
-        return await call_next(request)
+    add_guard(app, hosts, token)
 
     # the page and the docs ---------------------------------------------------
     @app.get("/", include_in_schema=False)
@@ -653,26 +609,17 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
 
             return _attachment(plan_report_html(scenario, plan), f"{stem}-report.html",
                                "text/html")
-        from earlybird.io.export import export_plan
+        from earlybird.io.export import export_plan, missions_zip
 
-        with tempfile.TemporaryDirectory() as folder:
-            if name in ("plan.geojson", "plan.kml"):
-                fmt = "geojson" if name == "plan.geojson" else "kml"
+        if name in ("plan.geojson", "plan.kml"):
+            fmt = "geojson" if name == "plan.geojson" else "kml"
+            with tempfile.TemporaryDirectory() as folder:
                 path = export_plan(scenario, plan, fmt, folder)[0]
                 kind = "application/geo+json" if fmt == "geojson" else \
                     "application/vnd.google-earth.kml+xml"
                 return _attachment(path.read_bytes(), f"{stem}-{name}", kind)
-            buffer = io.BytesIO()
-            with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as zf:
-                for fmt, sub in (("qgc", "qgc"), ("wpl", "wpl"), ("geojson", ""),
-                                 ("kml", "")):
-                    out = Path(folder) / fmt
-                    out.mkdir()
-                    for path in export_plan(scenario, plan, fmt, out):
-                        zf.write(path, f"{sub}/{path.name}" if sub else path.name)
-                zf.writestr("plan.json", json.dumps(job["plan"], indent=1))
-                zf.writestr("scenario.json", json.dumps(scenario_to_dict(scenario), indent=1))
-            return _attachment(buffer.getvalue(), f"{stem}-missions.zip", "application/zip")
+        return _attachment(missions_zip(scenario, plan, job["plan"]), f"{stem}-missions.zip",
+                           "application/zip")
 
     return app
 
@@ -724,64 +671,6 @@ def _parse_origin(text: str) -> tuple[float, float]:
         return parse_lon_lat(text)
     except ValueError as exc:
         raise ApiError(400, f"origin: {exc}") from None
-
-
-def _same_secret(given: str, token: str) -> bool:
-    """A constant-time comparison that takes any text (non-ASCII: just wrong)."""
-    return secrets.compare_digest(given.encode("utf-8", "replace"), token.encode())
-
-
-def _split_host(text: str) -> tuple[str, int | None] | None:
-    """``name``, ``name:port``, ``[v6]`` or ``[v6]:port`` -> (name, port);
-    None when it is none of these."""
-    text = text.strip().lower()
-    if text.startswith("["):
-        end = text.find("]")
-        if end < 0:
-            return None
-        name, rest = text[1:end], text[end + 1:]
-        if rest and not rest.startswith(":"):
-            return None
-        port_text = rest[1:] if rest else None
-    elif text.count(":") > 1:  # a bare IPv6 address (as --allowed-host may give it)
-        name, port_text = text, None
-    else:
-        name, _, port_text = text.partition(":")
-        port_text = port_text or None
-    if port_text is not None and not (port_text.isdigit() and len(port_text) <= 5):
-        return None
-    return name.rstrip("."), None if port_text is None else int(port_text)
-
-
-class _HostCheck:
-    """The ``Host`` headers a server answers: ``name`` (any port), ``name:port``,
-    or ``*`` (any host: for a server that requires its token anyway)."""
-
-    def __init__(self, allowed: Iterable[str]) -> None:
-        self.any = False
-        self.allowed: set[tuple[str, int | None]] = set()
-        for entry in allowed:
-            if entry == "*":
-                self.any = True
-                continue
-            parsed = _split_host(entry)
-            if parsed is None or not parsed[0]:
-                raise InputError(f"--allowed-host: not a host name or address, got "
-                                 f"{short(entry)}")
-            self.allowed.add(parsed)
-
-    def allows(self, host: str) -> bool:
-        if self.any:
-            return True
-        parsed = _split_host(host)
-        if parsed is None:
-            return False
-        return parsed in self.allowed or (parsed[0], None) in self.allowed
-
-    def same_origin(self, origin: str, host: str) -> bool:
-        """An ``Origin`` header naming this very server (the page's own requests)."""
-        scheme, sep, rest = origin.partition("://")
-        return bool(sep) and scheme in ("http", "https") and rest.lower() == host.lower()
 
 
 @contextmanager
