@@ -146,6 +146,8 @@ def test_made_up_ids_never_collide_with_given_ones():
 @pytest.mark.parametrize(("crs", "named"), [
     ({"type": "name", "properties": {"name": "urn:ogc:def:crs:EPSG::28355"}}, "EPSG:28355"),
     ({"type": "name", "properties": {"name": "EPSG:3857"}}, "EPSG:3857"),
+    ({"type": "name", "properties": {"name": "http://www.opengis.net/def/crs/EPSG/0/25832"}},
+     "EPSG:25832"),
 ])
 def test_a_foreign_crs_is_named(crs, named):
     data = dict(_collection(3), crs=crs)
@@ -153,10 +155,18 @@ def test_a_foreign_crs_is_named(crs, named):
         scenario_from_geojson(data, "in.geojson", SETTINGS)
 
 
-def test_crs84_is_accepted():
-    data = dict(_collection(3), crs={"type": "name", "properties": {
-        "name": "urn:ogc:def:crs:OGC:1.3:CRS84"}})
+@pytest.mark.parametrize("name", ["urn:ogc:def:crs:OGC:1.3:CRS84", "urn:ogc:def:crs:OGC::CRS84",
+                                  "EPSG:4326", "urn:ogc:def:crs:EPSG::4326",
+                                  "http://www.opengis.net/def/crs/OGC/1.3/CRS84"])
+def test_crs84_is_accepted_in_every_spelling(name):
+    data = dict(_collection(3), crs={"type": "name", "properties": {"name": name}})
     assert scenario_from_geojson(data, "in.geojson", SETTINGS).num_targets == 3
+
+
+def test_an_unknown_crs_is_refused_naming_it():
+    data = dict(_collection(3), crs={"type": "name", "properties": {"name": "my-own-grid"}})
+    with pytest.raises(InputError, match="declares my-own-grid, not a coordinate system"):
+        scenario_from_geojson(data, "in.geojson", SETTINGS)
 
 
 def test_convert_to_geojson_takes_an_origin(tmp_path, capsys):

@@ -708,3 +708,13 @@ def test_the_forecast_error_members_are_the_library_s(client):
                         ({"speed_mps": 5, "from_deg": 0, "error_mps": 51}, "error_mps")]:
         r = client.post("/api/wind/spread", json=body)
         assert r.status_code == 422 and field in r.json()["error"], r.text
+
+
+def test_the_token_is_documented_in_openapi(tmp_path):
+    """With a token the schema names the bearer scheme (the guard enforces it)."""
+    with TestClient(create_app(tmp_path / "t", workers=1, token="s3cret"), base_url=LOCAL) as c:
+        schema = c.get("/openapi.json", headers={"Authorization": "Bearer s3cret"}).json()
+        assert "HTTPBearer" in schema["components"]["securitySchemes"]
+        assert c.get("/api/jobs").status_code == 401
+    with TestClient(create_app(tmp_path / "o", workers=1), base_url=LOCAL) as c:
+        assert "securitySchemes" not in c.get("/openapi.json").json().get("components", {})

@@ -44,7 +44,6 @@ farther than :data:`MAX_RADIUS_M` from the centre are refused.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -53,6 +52,7 @@ from typing import Any
 import numpy as np
 
 from earlybird.errors import InputError, printable, short
+from earlybird.model.camera import altitude_for, footprint_at, ground_sampling_cm, highest_altitude
 from earlybird.model.energy import energy_model_from_dict
 from earlybird.model.scenario import Drone, Scenario, Target
 from earlybird.validate import is_finite_number
@@ -375,7 +375,7 @@ def footprint_from_settings(conf: Mapping[str, Any], source: str
         if min(width, focal) <= 0:
             raise InputError(f"{source}: settings: sensor_width_mm and focal_length_mm "
                              "must be > 0")
-        footprint = round(altitude * width / focal, 6)  # 60 x 13.2 / 8.8: 90, not 89.999...
+        footprint = footprint_at(altitude, width, focal)
         _check_gsd(conf, source, footprint, altitude)
         return footprint, altitude
     return None, None
@@ -391,7 +391,7 @@ def camera_altitude(conf: Mapping[str, Any], source: str, footprint: float) -> f
     width, focal = (_num(source, "settings", k, conf[k]) for k in keys)
     if min(width, focal) <= 0:
         raise InputError(f"{source}: settings: sensor_width_mm and focal_length_mm must be > 0")
-    altitude = round(footprint * focal / width, 6)
+    altitude = altitude_for(footprint, width, focal)
     _check_gsd(conf, source, footprint, altitude)
     return altitude
 
@@ -411,9 +411,9 @@ def _check_gsd(conf: Mapping[str, Any], source: str, footprint: float, altitude:
     if pixels < 1 or limit <= 0:
         raise InputError(f"{source}: settings: image_width_px must be >= 1 and max_gsd_cm "
                          "> 0")
-    gsd = 100.0 * footprint / pixels
+    gsd = ground_sampling_cm(footprint, pixels)
     if gsd > limit * (1 + 1e-9):
-        highest = math.floor(altitude * limit / gsd * 10) / 10  # rounded down: within
+        highest = highest_altitude(altitude, gsd, limit)
         raise InputError(f"{source}: settings: at altitude_m {altitude:g} the camera sees "
                          f"{gsd:.2f} cm a pixel, coarser than max_gsd_cm {limit:g}: fly at "
                          f"{highest:g} m or lower")
@@ -437,13 +437,7 @@ def _search_areas(source: str, found: list[tuple[str, dict[str, Any], list[list[
                              "or in the settings (footprint_m, or altitude_m with "
                              "sensor_width_mm and focal_length_mm)")
         for p, polygon in enumerate(polygons):
-            rings = []
-            for ring in polygon:
-                lon = np.array([float(c[0]) for c in ring])
-                lat = np.array([float(c[1]) for c in ring])
-                x, y = forward.transform(lon, lat)
-                rings.append(tuple(zip(np.asarray(x, float).tolist(),
-                                       np.asarray(y, float).tolist(), strict=True)))
+            rings = [_planar(ring, forward) for ring in polygon]
             base = str(props.get("id", f"area{k + 1}"))
             area_id = base if len(polygons) == 1 else f"{base}-{p + 1}"
             try:
@@ -465,10 +459,12 @@ def _search_areas(source: str, found: list[tuple[str, dict[str, Any], list[list[
 
 
 def _planar(ring: list[Any], forward: Any) -> tuple[tuple[float, float], ...]:
+    """A GeoJSON ring of [lon, lat] positions in the scenario's planar metres."""
     lon = np.array([float(c[0]) for c in ring])
     lat = np.array([float(c[1]) for c in ring])
     x, y = forward.transform(lon, lat)
-    return tuple(zip(np.asarray(x, float).tolist(), np.asarray(y, float).tolist(), strict=True))
+    return tuple(zip(np.asarray(x, float).tolist(), np.asarray(y, float).tolist(),
+                     strict=True))
 
 
 def _polygons(source: str, where: str, geometry: Any) -> list[list[Any]]:
@@ -503,9 +499,8 @@ def _polygons(source: str, where: str, geometry: Any) -> list[list[Any]]:
 def _airspace(source: str, areas: list[tuple[str, str, dict[str, Any], list[list[Any]]]],
               forward: Any, conf: Mapping[str, Any]) -> Any:
     """Planar, buffered no-fly zones and boundary (module docstring)."""
-    from earlybird.model.airspace import Airspace, Zone, shapely_module
+    from earlybird.model.airspace import Airspace, Zone, grown_zone, shrunk_boundary
 
-    shapely = shapely_module()
     clearance = conf.get("clearance_m", DEFAULT_CLEARANCE_M)
     if not is_finite_number(clearance) or clearance < 0:
         raise InputError(f"{source}: settings: clearance_m: expected a number >= 0, got "
@@ -515,18 +510,6 @@ def _airspace(source: str, areas: list[tuple[str, str, dict[str, Any], list[list
         raise InputError(f"{source}: {boundaries[1][0]}: a second boundary (the first is "
                          f"{boundaries[0][0]}); give one operating area")
 
-    def planar(ring: list[Any]) -> list[tuple[float, float]]:
-        lon = np.array([float(c[0]) for c in ring])
-        lat = np.array([float(c[1]) for c in ring])
-        x, y = forward.transform(lon, lat)
-        return list(zip(np.asarray(x, float).tolist(), np.asarray(y, float).tolist(),
-                        strict=True))
-
-    def rings_of(geometry: Any) -> list[tuple[Any, tuple[Any, ...]]]:
-        parts = [g for g in shapely.get_parts(geometry) if not g.is_empty]
-        return [(tuple(g.exterior.coords), tuple(tuple(h.coords) for h in g.interiors))
-                for g in parts if g.geom_type == "Polygon"]
-
     zones: list[Any] = []
     boundary = None
     used: set[str] = set()
@@ -535,23 +518,16 @@ def _airspace(source: str, areas: list[tuple[str, str, dict[str, Any], list[list
         for p, polygon in enumerate(polygons):
             label = f"{where} ({name})" + (f" polygon {p}" if len(polygons) > 1 else "")
             try:
-                rings = [planar(ring) for ring in polygon]
+                rings = [_planar(ring, forward) for ring in polygon]
                 if role == "boundary" and (len(polygons) > 1 or len(rings) > 1):
                     raise ValueError("the boundary must be one polygon without holes")
                 # validate as given (ids, simple rings, holes inside), then buffer
                 zone = Zone(id=str(props.get("id", f"zone{len(zones) + 1}")),
                             polygon=tuple(rings[0]), holes=tuple(tuple(r) for r in rings[1:]))
                 if role == "boundary":
-                    shrunk = zone.geometry.buffer(-float(clearance), join_style="mitre")
-                    parts = rings_of(shrunk)
-                    if len(parts) != 1:
-                        raise ValueError(f"the boundary shrunk by the clearance of {clearance:g} m "
-                                         f"is {'empty' if not parts else 'in pieces'}")
-                    boundary = parts[0][0]
+                    boundary = shrunk_boundary(zone, float(clearance))
                     continue
-                grown = zone.geometry.buffer(float(clearance), join_style="mitre",
-                                             mitre_limit=2.0) if clearance else zone.geometry
-                for j, (shell, holes) in enumerate(rings_of(grown)):
+                for j, (shell, holes) in enumerate(grown_zone(zone, float(clearance))):
                     base = zone.id if len(polygons) == 1 else f"{zone.id}-{p + 1}"
                     zone_id = base if j == 0 else f"{base}-{j + 1}"
                     while zone_id in used:
@@ -668,10 +644,6 @@ def _short(value: Any) -> str:
     return short(value, 60)
 
 
-_CRS84 = ("urn:ogc:def:crs:OGC:1.3:CRS84", "urn:ogc:def:crs:OGC::CRS84", "EPSG:4326",
-          "urn:ogc:def:crs:EPSG::4326", "http://www.opengis.net/def/crs/OGC/1.3/CRS84")
-
-
 def _check_crs(crs: Any, source: str) -> None:
     """RFC 7946 dropped ``crs``: coordinates are lon/lat WGS84. An old-style
     member naming another system is refused, naming it (never reprojected
@@ -682,12 +654,20 @@ def _check_crs(crs: Any, source: str) -> None:
     if not isinstance(name, str):
         raise InputError(f"{source}: crs: expected {{\"type\": \"name\", \"properties\": "
                          f"{{\"name\": ...}}}}, got {short(crs)}; GeoJSON must be lon/lat WGS84")
-    if name.strip() not in _CRS84:
-        label = name.strip()
-        for prefix in ("urn:ogc:def:crs:EPSG::", "urn:ogc:def:crs:EPSG:6.6:",
-                       "http://www.opengis.net/def/crs/EPSG/0/"):
-            if label.startswith(prefix):
-                label = "EPSG:" + label[len(prefix):]
-        raise InputError(f"{source}: crs: declares {printable(label, 60)}; GeoJSON must be lon/lat "
-                         "WGS84 (CRS84): reproject it first (for example ogr2ogr -t_srs "
-                         "EPSG:4326)")
+    from pyproj import CRS
+    from pyproj.exceptions import CRSError
+
+    label = printable(name.strip(), 60)
+    try:  # pyproj knows every spelling (URN, URL, EPSG:4326 with either axis order)
+        declared = CRS.from_user_input(name.strip()[:1000])
+    except CRSError:
+        raise InputError(f"{source}: crs: declares {label}, not a coordinate system pyproj "
+                         "knows; GeoJSON must be lon/lat WGS84 (CRS84)") from None
+    if declared.equals(CRS.from_user_input("OGC:CRS84"), ignore_axis_order=True):
+        return
+    authority = declared.to_authority()
+    if authority is not None:
+        label = ":".join(authority)
+    raise InputError(f"{source}: crs: declares {label}; GeoJSON must be lon/lat "
+                     "WGS84 (CRS84): reproject it first (for example ogr2ogr -t_srs "
+                     "EPSG:4326)")

@@ -228,3 +228,36 @@ class Airspace:
                               holes=item.get("holes", ())))
         boundary = data.get("boundary")
         return cls(no_fly=tuple(zones), boundary=boundary)
+
+
+def _polygons_of(geometry: Any) -> list[tuple[Ring, tuple[Ring, ...]]]:
+    """(shell, holes) of each non-empty polygon of a (multi)polygon."""
+    shapely = shapely_module()
+    parts = [g for g in shapely.get_parts(geometry) if not g.is_empty]
+    return [(tuple(g.exterior.coords), tuple(tuple(h.coords) for h in g.interiors))
+            for g in parts if g.geom_type == "Polygon"]
+
+
+def grown_zone(zone: Zone, clearance_m: float) -> list[tuple[Ring, tuple[Ring, ...]]]:
+    """The polygons of ``zone`` grown by ``clearance_m`` metres (mitred corners,
+    at most twice the clearance out at a sharp one): the airspace a drone
+    keeps out of, so that its track never comes nearer the zone than that."""
+    if not clearance_m:
+        return _polygons_of(zone.geometry)
+    return _polygons_of(zone.geometry.buffer(float(clearance_m), join_style="mitre",
+                                             mitre_limit=2.0))
+
+
+def shrunk_boundary(zone: Zone, clearance_m: float) -> Ring:
+    """The operating area ``zone`` shrunk by ``clearance_m`` metres: its shell.
+
+    Raises
+    ------
+    ValueError
+        When the shrunk area is empty or in pieces.
+    """
+    parts = _polygons_of(zone.geometry.buffer(-float(clearance_m), join_style="mitre"))
+    if len(parts) != 1:
+        raise ValueError(f"the boundary shrunk by the clearance of {clearance_m:g} m "
+                         f"is {'empty' if not parts else 'in pieces'}")
+    return parts[0][0]
