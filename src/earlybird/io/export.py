@@ -13,7 +13,6 @@ import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
-from xml.sax.saxutils import escape
 
 from earlybird.colours import DRONE_COLOURS, UNINSPECTED, kml_colour
 from earlybird.io.files import atomic_write, check_output_folder, inside, safe_names
@@ -34,6 +33,8 @@ MAV_CMD_IMAGE_START_CAPTURE = 2000
 MAV_FRAME_MISSION = 2
 MAV_FRAME_GLOBAL = 0
 MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
+KML_NS = "http://www.opengis.net/kml/2.2"
+"""The namespace of KML 2.2 documents."""
 FIRMWARE = {"px4": 12, "ardupilot": 3, "generic": 0}
 """MAV_AUTOPILOT values as QGroundControl stores them."""
 VEHICLE = {"multirotor": 2, "fixed-wing": 1, "vtol": 20}
@@ -350,88 +351,99 @@ def flown_lonlat(scenario: Scenario, drone: int, flight: Any) -> Any:
 _XML_INVALID = re.compile("[^\u0009\u000a\u000d\u0020-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
 
 
-def _xml(text: str) -> str:
-    """Text as XML character data: escaped, characters XML 1.0 forbids replaced."""
-    return escape(_XML_INVALID.sub("\ufffd", text))
-
-
 def plan_kml(scenario: Scenario, plan: Plan) -> str:
     """The flights and every target as a KML document for Google Earth.
 
     Each drone has the colour it has in the plots and the report; targets
-    never inspected are grey and say so.
+    never inspected are grey and say so. Built with ElementTree, so that any
+    id or name is text in the document, never markup.
     """
+    import xml.etree.ElementTree as ET
+
+    ET.register_namespace("", KML_NS)
+
+    def sub(parent: Any, tag: str, text: str | None = None, **attrs: str) -> Any:
+        node = ET.SubElement(parent, f"{{{KML_NS}}}{tag}", attrs)
+        if text is not None:
+            node.text = _XML_INVALID.sub("\ufffd", text)  # XML 1.0 forbids some
+        return node
+
+    def style(sid: str, icon: str | None = None, line: str | None = None,
+              poly: str | None = None, fill: bool = True) -> None:
+        node = sub(doc, "Style", id=sid)
+        # KML's schema orders the styles: IconStyle, LabelStyle, LineStyle, PolyStyle
+        if icon is not None:
+            sub(sub(node, "IconStyle"), "color", icon)
+        if line is not None:
+            line_style = sub(node, "LineStyle")
+            sub(line_style, "color", line)
+            sub(line_style, "width", "2")
+        if poly is not None or not fill:
+            poly_style = sub(node, "PolyStyle")
+            if poly is not None:
+                sub(poly_style, "color", poly)
+            if not fill:
+                sub(poly_style, "fill", "0")
+
+    def coordinates(points: Any) -> str:
+        return " ".join(f"{x:.8f},{y:.8f},0" for x, y in points)
+
+    def placemark(name: str, style_id: str, description: str | None = None) -> Any:
+        mark = sub(doc, "Placemark")
+        sub(mark, "name", name)
+        if description is not None:
+            sub(mark, "description", description)
+        sub(mark, "styleUrl", f"#{style_id}")
+        return mark
+
+    def polygon(mark: Any, rings: Any) -> None:
+        shape = sub(mark, "Polygon")
+        for k, ring in enumerate(rings):
+            loop = sub(sub(shape, "outerBoundaryIs" if k == 0 else "innerBoundaryIs"),
+                       "LinearRing")
+            sub(loop, "coordinates", coordinates(_closed_lonlat(scenario, ring)))
+
     targets = to_lonlat(scenario, scenario.target_xy)
     flights = flight_times(scenario, plan)
-    parts = ['<?xml version="1.0" encoding="UTF-8"?>',
-             '<kml xmlns="http://www.opengis.net/kml/2.2"><Document>',
-             f"<name>{_xml(scenario.name or 'earlybird plan')}</name>"]
+    root = ET.Element(f"{{{KML_NS}}}kml")
+    doc = sub(root, "Document")
+    sub(doc, "name", scenario.name or "earlybird plan")
     for u in range(scenario.num_drones):
         colour = kml_colour(DRONE_COLOURS[u % len(DRONE_COLOURS)])
-        # KML's schema orders the styles: IconStyle, LabelStyle, LineStyle, PolyStyle
-        parts.append(f'<Style id="d{u}"><IconStyle><color>{colour}</color></IconStyle>'
-                     f"<LineStyle><color>{colour}</color><width>2</width></LineStyle></Style>")
-    parts.append(f'<Style id="uninspected"><IconStyle><color>{kml_colour(UNINSPECTED)}</color>'
-                 "</IconStyle></Style>")
-    parts.append('<Style id="no-fly"><LineStyle><color>ff0000cc</color><width>2</width>'
-                 "</LineStyle><PolyStyle><color>4d0000cc</color></PolyStyle></Style>")
-    parts.append('<Style id="boundary"><LineStyle><color>ff333333</color><width>2</width>'
-                 "</LineStyle><PolyStyle><fill>0</fill></PolyStyle></Style>")
+        style(f"d{u}", icon=colour, line=colour)
+    style("uninspected", icon=kml_colour(UNINSPECTED))
+    style("no-fly", line="ff0000cc", poly="4d0000cc")
+    style("boundary", line="ff333333", fill=False)
     for k, opacity in enumerate(shading(scenario.areas)):  # darker: more value per m2
-        parts.append(f'<Style id="area{k}"><LineStyle><color>ff00a0ff</color><width>2</width>'
-                     f"</LineStyle><PolyStyle><color>{round(255 * opacity):02x}00a0ff</color>"
-                     "</PolyStyle></Style>")
+        style(f"area{k}", line="ff00a0ff", poly=f"{round(255 * opacity):02x}00a0ff")
     for role, ring_id, rings in airspace_rings(scenario):
-        loops = []
-        for k, ring in enumerate(rings):
-            text = " ".join(f"{x:.8f},{y:.8f},0" for x, y in _closed_lonlat(scenario, ring))
-            tag = "outerBoundaryIs" if k == 0 else "innerBoundaryIs"
-            loops.append(f"<{tag}><LinearRing><coordinates>{text}</coordinates></LinearRing>"
-                         f"</{tag}>")
         name = "boundary" if role == "boundary" else f"no-fly zone {ring_id}"
-        parts.append(f"<Placemark><name>{_xml(name)}</name><styleUrl>#{role}</styleUrl>"
-                     f"<Polygon>{''.join(loops)}</Polygon></Placemark>")
+        polygon(placemark(name, role), rings)
     for k, (area, _, half, full) in enumerate(_area_rounds(scenario, plan)):
-        loops = []
-        for j, ring in enumerate((area.polygon, *area.holes)):
-            text = " ".join(f"{x:.8f},{y:.8f},0" for x, y in _closed_lonlat(scenario, ring))
-            tag = "outerBoundaryIs" if j == 0 else "innerBoundaryIs"
-            loops.append(f"<{tag}><LinearRing><coordinates>{text}</coordinates></LinearRing>"
-                         f"</{tag}>")
         seen_text = (f"half seen in round {half}" if half else "never half seen") + (
             f", all in round {full}" if full else "")
-        parts.append(f"<Placemark><name>{_xml(f'area {area.id}')}</name>"
-                     f"<description>{_xml(f'value {area.value:g}, {seen_text}')}"
-                     "</description>"
-                     f"<styleUrl>#area{k}</styleUrl><Polygon>{''.join(loops)}</Polygon>"
-                     "</Placemark>")
+        polygon(placemark(f"area {area.id}", f"area{k}", f"value {area.value:g}, {seen_text}"),
+                (area.polygon, *area.holes))
     for f in flights:
-        coords = " ".join(f"{x:.8f},{y:.8f},0" for x, y in
-                          flown_lonlat(scenario, f.drone, f.targets))
-        parts.append(f"<Placemark><name>{_xml(scenario.drones[f.drone].id)} round {f.round}"
-                     f"</name><styleUrl>#d{f.drone}</styleUrl><LineString><coordinates>"
-                     f"{coords}</coordinates></LineString></Placemark>")
+        mark = placemark(f"{scenario.drones[f.drone].id} round {f.round}", f"d{f.drone}")
+        sub(sub(mark, "LineString"), "coordinates",
+            coordinates(flown_lonlat(scenario, f.drone, f.targets)))
     seen: set[int] = set()
     for f in flights:
         for t, when in zip(f.targets, f.arrival_s, strict=True):
             if t in seen:
                 continue
             seen.add(t)
-            x, y = targets[t]
-            parts.append(f"<Placemark><name>{_xml(scenario.targets[t].id)}</name>"
-                         f"<description>round {f.round}, drone "
-                         f"{_xml(scenario.drones[f.drone].id)}, at {when:.0f} s</description>"
-                         f"<styleUrl>#d{f.drone}</styleUrl><Point><coordinates>{x:.8f},{y:.8f},0"
-                         f"</coordinates></Point></Placemark>")
+            mark = placemark(scenario.targets[t].id, f"d{f.drone}",
+                             f"round {f.round}, drone {scenario.drones[f.drone].id}, "
+                             f"at {when:.0f} s")
+            sub(sub(mark, "Point"), "coordinates", coordinates([targets[t]]))
     for t in range(scenario.num_targets):
         if t not in seen:
-            x, y = targets[t]
-            parts.append(f"<Placemark><name>{_xml(scenario.targets[t].id)}</name>"
-                         "<description>not inspected</description><styleUrl>#uninspected"
-                         f"</styleUrl><Point><coordinates>{x:.8f},{y:.8f},0</coordinates>"
-                         "</Point></Placemark>")
-    parts.append("</Document></kml>")
-    return "\n".join(parts) + "\n"
+            mark = placemark(scenario.targets[t].id, "uninspected", "not inspected")
+            sub(sub(mark, "Point"), "coordinates", coordinates([targets[t]]))
+    ET.indent(root, space="")
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
 def missions_zip(scenario: Scenario, plan: Plan, plan_file: Mapping[str, Any] | None = None
