@@ -25,8 +25,10 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from earlybird.model.fleet import Drone
+
 if TYPE_CHECKING:
-    from earlybird.model.scenario import Drone, Scenario
+    from earlybird.model.scenario import Scenario
 
 
 @runtime_checkable
