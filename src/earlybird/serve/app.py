@@ -27,11 +27,9 @@ import asyncio
 import json
 import math
 import tempfile
-import threading
-import time
-from collections import OrderedDict, deque
+from collections import OrderedDict
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import asynccontextmanager, contextmanager
 from dataclasses import replace
@@ -49,6 +47,7 @@ from starlette.responses import StreamingResponse
 
 from earlybird import __version__
 from earlybird.errors import InputError, one_line, printable, short
+from earlybird.serve.pool import SHUTDOWN_GRACE_S, Workers
 from earlybird.serve.schemas import (
     CalibrateIn,
     JobIn,
@@ -71,9 +70,6 @@ MAX_TIME_LIMIT_S = 3600.0
 MAX_SERVED_TARGETS = 100_000
 """Targets a scenario may have on the web planner by default (serve --max-targets):
 a 10 km x 10 km area at 40 m is about 97,000 points."""
-SHUTDOWN_GRACE_S = 10.0
-"""A stopping server gives its running jobs this long to store their best
-plans (status interrupted) before it ends the workers."""
 
 
 class ApiError(Exception):
@@ -160,10 +156,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
     """
     store = Store(data)
     hosts = HostCheck(allowed_hosts)
-    slots = 1 if executor is not None else max(1, workers)
-    state: dict[str, Any] = {"pools": [executor] * slots if executor is not None else [],
-                             "own": executor is None, "closing": False, "warm": [],
-                             "busy": [None] * slots, "parser": None}
+    planners = Workers(store, workers, executor)
     scenarios: OrderedDict[str, Any] = OrderedDict()  # parsed, most recent last
 
     def scenario_obj(sid: str) -> Any:
@@ -189,86 +182,19 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         sid = job["result_scenario_id"] or job["scenario_id"]
         return job, sid, scenario_obj(sid)
 
-    lock = threading.Lock()  # the slots and the queue change under it
-    queue: deque[str] = deque()  # jobs waiting for a free worker
-
-    def new_pool() -> Executor:
-        """One planning process (a pool of one: if it dies, only its job fails)."""
-        import multiprocessing
-        import os
-
-        from earlybird.serve.worker import init_worker, warm_up
-
-        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=init_worker, initargs=(os.getpid(),))
-        state["warm"].append(pool.submit(warm_up))
-        return pool
-
-    def submit(jid: str) -> None:
-        """Run the job on a free worker, or queue it until one is."""
-        with lock:
-            free = [k for k, busy in enumerate(state["busy"]) if busy is None]
-            if not free:
-                queue.append(jid)
-                return
-            start(free[0], jid)
-
-    def start(slot: int, jid: str) -> None:  # (under the lock)
-        from concurrent.futures.process import BrokenProcessPool
-
-        from earlybird.serve.worker import run_job
-
-        try:
-            future = state["pools"][slot].submit(run_job, str(store.folder), jid)
-        except BrokenProcessPool:  # the worker died idle: a fresh one
-            if not state["own"]:
-                raise
-            state["pools"][slot] = new_pool()
-            future = state["pools"][slot].submit(run_job, str(store.folder), jid)
-        state["busy"][slot] = jid
-        future.add_done_callback(lambda f: finished(slot, jid, f))
-
-    def finished(slot: int, jid: str, f: Any) -> None:
-        if state["closing"]:
-            return  # the server stops (it marks its jobs interrupted)
-        died = f.cancelled() or f.exception() is not None
-        if died:
-            job = store.job(jid)
-            if job is not None and job["status"] == JobStatus.QUEUED:  # never started: again
-                with lock:
-                    queue.appendleft(jid)
-            elif job is not None and job["status"] not in TERMINAL:
-                store.update(jid, status=JobStatus.FAILED, error="internal error: the planning "
-                             "worker stopped (out of memory?); restart the job")
-        with lock:
-            state["busy"][slot] = None
-            if died and state["own"]:  # that process is gone: only it is replaced
-                state["pools"][slot] = new_pool()
-            if queue:
-                start(slot, queue.popleft())
-
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> Any:
         with _data_lock(store.folder):  # one server per data folder
             store.interrupt_unfinished()
-            own = state["own"]
-            state["closing"] = False
-            if own:
-                state["pools"] = [new_pool() for _ in range(slots)]
-                await asyncio.to_thread(_wait_warm, state["warm"])
+            planners.open()
+            if planners.own:
+                await asyncio.to_thread(planners.wait_warm)
             if on_ready is not None:
                 on_ready()
             try:
                 yield
             finally:
-                state["closing"] = True
-                if own:  # running jobs keep their best plans, then the workers end
-                    await asyncio.to_thread(_stop_jobs, store, SHUTDOWN_GRACE_S)
-                    for pool in state["pools"]:
-                        _stop_pool(pool)
-                if state["parser"] is not None:
-                    _stop_pool(state["parser"])
-                    state["parser"] = None
+                await asyncio.to_thread(planners.close, SHUTDOWN_GRACE_S)
                 store.interrupt_unfinished()
 
     app = FastAPI(title="earlybird", version=__version__, lifespan=lifespan, docs_url=None,
@@ -343,9 +269,9 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
             loop = asyncio.get_running_loop()
             try:
                 normalised, summary = await loop.run_in_executor(
-                    parser(), _parse_scenario, request, max_targets)
+                    planners.parser(), _parse_scenario, request, max_targets)
             except BrokenProcessPool:  # the parser died (out of memory?): a new one next time
-                state["parser"] = None
+                planners.forget_parser()
                 raise ApiError(500, "internal error: the scenario parser stopped (out of "
                                     "memory?); try again, or a smaller scenario") from None
         else:
@@ -353,20 +279,6 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
                                                           max_targets)
         sid = store.add_scenario(normalised)
         return {"id": sid, "scenario": normalised, "summary": summary}
-
-    def parser() -> Executor:
-        """The process heavy scenario requests are parsed in (made when first needed)."""
-        with lock:
-            if state["parser"] is None:
-                import multiprocessing
-                import os
-
-                from earlybird.serve.worker import init_worker
-
-                state["parser"] = ProcessPoolExecutor(
-                    max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                    initializer=init_worker, initargs=(os.getpid(),))
-            return state["parser"]
 
     @app.get("/api/scenarios/{scenario_id}", tags=["scenarios"])
     def get_scenario(scenario_id: str) -> dict[str, Any]:
@@ -384,7 +296,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         params = _job_params(body.method, body.time_limit, body.seed, body.reserve,
                              max_time_limit)
         jid = store.add_job(body.scenario_id, "plan", params)
-        submit(jid)
+        planners.submit(jid)
         return {"id": jid, "status": JobStatus.QUEUED}
 
     @app.get("/api/jobs", tags=["jobs"])
@@ -439,7 +351,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
         if not store.requeue(job_id):
             raise ApiError(409, f"job {job_id} is {job['status']}: only interrupted, failed "
                                 "or cancelled jobs restart")
-        submit(job_id)
+        planners.submit(job_id)
         return {"id": job_id, "status": JobStatus.QUEUED}
 
     @app.post("/api/jobs/{job_id}/replan", status_code=202, tags=["jobs"])
@@ -477,7 +389,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
 
             params["stable"] = default_stability_penalty(scenario, events.after_round)
         jid = store.add_job(sid, "replan", params, parent=job_id, events=body.events)
-        submit(jid)
+        planners.submit(jid)
         return {"id": jid, "status": JobStatus.QUEUED}
 
     @app.post("/api/jobs/{job_id}/events-from-logs", tags=["jobs"])
@@ -699,40 +611,6 @@ def data_in_use(folder: Path) -> bool:
             return False
     except InputError:
         return True
-
-
-def _wait_warm(futures: list[Any]) -> None:
-    """Until every worker has loaded the kernels (a worker that failed to is
-    replaced when the first job finds the pool broken)."""
-    for future in futures:
-        try:
-            future.result()
-        except Exception:  # noqa: BLE001 - a broken pool: the next submit makes a new one
-            pass
-
-
-def _stop_jobs(store: Store, grace_s: float) -> None:
-    """Ask the running jobs to stop and wait (at most ``grace_s``) until
-    they have stored their best plans."""
-    running = store.stop_running()
-    ends = time.monotonic() + grace_s
-    while running and time.monotonic() < ends:
-        running = [j for j in running
-                   if (job := store.job(j)) is not None and job["status"] == JobStatus.RUNNING]
-        time.sleep(0.1)
-
-
-def _stop_pool(pool: Executor) -> None:
-    """Shut the pool and end its processes now (a running plan would hold a
-    plain shutdown). Their list is taken first: shutdown forgets it, and idle
-    workers of a forgotten pool would outlive the server."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        if process.is_alive():
-            process.terminate()
-    for process in processes:
-        process.join(timeout=5)
 
 
 def _job_params(method: str, time_limit: float | None, seed: int, reserve: float,
