@@ -750,7 +750,7 @@ def test_a_plan_to_standard_output(tmp_path, capsys):
                                     "2,95"])
 def test_a_bad_origin_is_refused_alike_by_the_cli_and_the_server(tmp_path, capsys, origin):
     """One parser for LON,LAT (validate.parse_lon_lat): the same words, field first."""
-    from earlybird.serve.app import ApiError, _parse_origin
+    from earlybird.serve.served import ApiError, _parse_origin
 
     scn, plan = tmp_path / "s.json", tmp_path / "p.json"
     main(["generate", "--preset", "fig1", "--targets", "5", "-o", str(scn)])
