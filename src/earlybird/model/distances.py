@@ -26,15 +26,14 @@ from __future__ import annotations
 
 import time
 from functools import cached_property
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from earlybird.errors import InputError
+from earlybird.model.airspace import Airspace, shapely_module
 from earlybird.stopping import check_stop
-
-if TYPE_CHECKING:
-    from earlybird.model.airspace import Airspace
 
 MAX_AIRSPACE_STOPS = 12_000
 """Most stops (targets and depots) a scenario with restricted airspace may
@@ -164,8 +163,6 @@ class AirspaceLegs(_MatrixLegs):
     def __init__(self, points: NDArray[np.float64], airspace: Airspace) -> None:
         super().__init__(points)
         if len(self.points) > MAX_AIRSPACE_STOPS:
-            from earlybird.errors import InputError
-
             raise InputError(
                 f"no_fly: {len(self.points):,} stops (targets and depots) is more than the "
                 f"{MAX_AIRSPACE_STOPS:,} whose leg lengths around the zones fit in memory: a "
@@ -186,8 +183,6 @@ class AirspaceLegs(_MatrixLegs):
         :data:`_EDGE_RUN` consecutive edges: (starts, ends, bounding box) per
         run. A long ring (zones merged into one outline of hundreds of edges)
         then costs a segment only the runs near it, not all its edges."""
-        from earlybird.model.airspace import shapely_module
-
         shapely = shapely_module()
         out = []
         for polygon in shapely.get_parts(self._free):
@@ -260,8 +255,6 @@ class AirspaceLegs(_MatrixLegs):
         ``share``: (start, size) of the whole build this call is, for
         :func:`~earlybird.stopping.check_stop`'s progress.
         """
-        from earlybird.model.airspace import shapely_module
-
         shapely = shapely_module()
         p, q = np.asarray(p, float).reshape(-1, 2), np.asarray(q, float).reshape(-1, 2)
         out = np.empty(len(p), dtype=bool)
@@ -286,16 +279,12 @@ class AirspaceLegs(_MatrixLegs):
     @cached_property
     def free_stops(self) -> NDArray[np.bool_]:
         """Stops in the free region (on a zone's edge counts as free)."""
-        from earlybird.model.airspace import shapely_module
-
         shapely = shapely_module()
         return shapely.intersects_xy(self._free, self.points[:, 0], self.points[:, 1])
 
     @cached_property
     def corners(self) -> NDArray[np.float64]:
         """The vertices shortest paths may bend at: reflex for the free space."""
-        from earlybird.model.airspace import shapely_module
-
         shapely = shapely_module()
         free = shapely.orient_polygons(self._free)  # exteriors CCW, holes CW
         found = []

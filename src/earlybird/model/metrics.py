@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from earlybird.model.distances import Legs
 from earlybird.model.scenario import Scenario
 
 if TYPE_CHECKING:
@@ -65,8 +66,6 @@ def flight_stats(scenario: Scenario, drone: int, flight: Flight,
     nodes = np.concatenate(([depot], idx, [depot]))
     legs = scenario.legs.along(nodes)
     if flown and not np.isfinite(legs).all():
-        from earlybird.model.distances import Legs
-
         straight = Legs(scenario.legs.points).along(nodes)
         legs = np.where(np.isfinite(legs), legs, straight)
     hover = scenario.hover_s[idx]
