@@ -20,16 +20,15 @@ from numpy.typing import NDArray
 from earlybird.model.distances import FixedLegs
 from earlybird.model.energy import linear_form
 from earlybird.model.scenario import Scenario
-from earlybird.model.wind_costs import WindCosts
 
 MAX_CLOSURE_STOPS = 1500
 """Up to this many stops, the bounds' relaxation takes the shortest-path
 closure of the relaxed leg lengths (Dijkstra from every stop, O(S^3))."""
 
 
-def relaxed_rates(costs: WindCosts) -> tuple[NDArray[np.float64], NDArray[np.float64],
-                                          NDArray[np.float64]]:
-    """A calm relaxation of ``costs`` for bounds: (metres (S, S), a (U,), b (U,)).
+def relaxed_rates(scenario: Scenario) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                               NDArray[np.float64]]:
+    """A calm relaxation of ``scenario``'s wind for bounds: (metres (S, S), a (U,), b (U,)).
 
     Energy ``a[u] * hover + b[u] * sum of metres`` is at most the flight's
     nominal energy in any round, for every flight and order: ``a[u]`` is
@@ -43,7 +42,7 @@ def relaxed_rates(costs: WindCosts) -> tuple[NDArray[np.float64], NDArray[np.flo
     """
     from scipy.sparse.csgraph import shortest_path
 
-    scenario = costs.scenario
+    costs = scenario.wind_costs
     _, b = linear_form(scenario)
     b = np.where(b > 0, b, 1.0)
     stops = scenario.legs.num_nodes
@@ -113,7 +112,7 @@ def calm_relaxation(scenario: Scenario) -> Scenario:
     held = _RELAXED.get(id(scenario))
     if held is not None and held[0]() is scenario:
         return held[1]
-    metres, a, b = relaxed_rates(scenario.wind_costs)
+    metres, a, b = relaxed_rates(scenario)
     energy = RelaxedEnergy(tuple((d.id, float(a[u]), float(b[u]))
                                  for u, d in enumerate(scenario.drones)))
     drones = tuple(dataclasses.replace(d, max_airspeed_mps=None) for d in scenario.drones)

@@ -280,7 +280,7 @@ class Scenario:
     @cached_property
     def wind_costs(self) -> WindCosts:
         """Directed leg energies in wind (:class:`earlybird.model.wind_costs.WindCosts`)."""
-        return WindCosts(self)
+        return WindCosts.of(self)
 
     def depot_node(self, drone: int) -> int:
         """The node of drone ``drone``'s depot in :attr:`legs`."""

@@ -21,7 +21,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.errors import InputError
-from earlybird.model.distances import AirspaceLegs, PairLegs, SubsetLegs
+from earlybird.model.distances import AirspaceLegs, Legs, PairLegs, SubsetLegs
+from earlybird.model.energy import EnergyModel
+from earlybird.model.fleet import Drone
 from earlybird.model.wind import (
     MAX_WIND_MATRIX_BYTES,
     RoundWind,
@@ -64,19 +66,28 @@ class WindCosts:
     airspeed above the drone's limit).
     """
 
-    def __init__(self, scenario: Scenario) -> None:
-        wind = scenario.wind if scenario.wind is not None else Wind()
-        self.scenario = scenario
+    def __init__(self, legs: Legs, drones: Sequence[Drone], energy: EnergyModel,
+                 wind: Wind | None, hover_s: NDArray[np.float64],
+                 available: NDArray[np.bool_]) -> None:
+        wind = wind if wind is not None else Wind()
+        rounds = available.shape[1]
+        self.legs = legs
+        self.drones = tuple(drones)
+        self.energy = energy
+        self.rounds = rounds
+        self.hover_s = hover_s
+        self.available = available
+        self.num_targets = legs.num_nodes - len(self.drones)
         self.wind = wind
         # per class, computed when first asked: member matrices, their maximum, corner chains
         self._member_matrices: dict[int, NDArray[np.float64]] = {}
         self._matrices: dict[int, NDArray[np.float64]] = {}
         self._chains: dict[int, NDArray[np.float64]] = {}
         classes: dict[_Key, int] = {}
-        keys = np.empty((scenario.num_drones, scenario.rounds), dtype=np.int64)
+        keys = np.empty((len(self.drones), rounds), dtype=np.int64)
         self.drone_of_key: list[int] = []
-        for u, drone in enumerate(scenario.drones):
-            for n in range(scenario.rounds):
+        for u, drone in enumerate(self.drones):
+            for n in range(rounds):
                 key = _Key(drone.speed_mps, drone.max_airspeed_mps, wind.at(n))
                 if key not in classes:
                     classes[key] = len(classes)
@@ -85,7 +96,7 @@ class WindCosts:
         keys.setflags(write=False)
         self.keys = keys
         self._classes = list(classes)
-        stops = scenario.num_targets + scenario.num_drones
+        stops = self.num_targets + len(self.drones)
         # per class: one matrix per member, their maximum, and the kernels' copy
         layers = sum(len(c.forecast.members) + 2 for c in classes)
         need = layers * stops * stops * 8
@@ -96,19 +107,25 @@ class WindCosts:
                 f"{MAX_WIND_MATRIX_BYTES / 2**30:.0f} GiB: a coarser footprint_m for the "
                 "search areas, fewer ensemble members (a smaller error_mps count), fewer "
                 "distinct by_round winds or drone speeds, or fewer targets")
-        grounded = [n for n in range(scenario.rounds)
+        grounded = [n for n in range(rounds)
                     if all(d.max_airspeed_mps is not None
                            and max(m.speed_mps for m in wind.at(n).members) > d.max_airspeed_mps
-                           for d in scenario.drones)]
-        if len(grounded) == scenario.rounds:  # a storm in some rounds only grounds those
+                           for d in self.drones)]
+        if len(grounded) == rounds:  # a storm in some rounds only grounds those
             n = grounded[0]
             where = "wind" if wind.by_round is None else f"wind.by_round[{n}]"
             fastest = max(m.speed_mps for m in wind.at(n).members)
             raise ValueError(
                 f"{where}: {fastest:g} m/s (round {n + 1}) is faster than every drone can "
                 "fly against (max_airspeed_mps)" + (" and so is every round's" if
-                                                     scenario.rounds > 1 else "")
+                                                     rounds > 1 else "")
                 + ": none could hold position over a target, let alone come back")
+
+    @classmethod
+    def of(cls, scenario: Scenario) -> WindCosts:
+        """The leg energies of ``scenario``'s legs, drones, energy model and wind."""
+        return cls(scenario.legs, scenario.drones, scenario.energy, scenario.wind,
+                   scenario.hover_s, scenario.available)
 
     @property
     def num_keys(self) -> int:
@@ -120,8 +137,8 @@ class WindCosts:
     # -- exact energies (the checker, metrics) -----------------------------
 
     def _rates(self, key: int) -> tuple[Any, Any]:
-        drone = self.scenario.drones[self.drone_of_key[key]]
-        energy = self.scenario.energy
+        drone = self.drones[self.drone_of_key[key]]
+        energy = self.energy
         hover, metre = (getattr(energy, "hover_rate", None),
                         getattr(energy, "ground_metre_rate", None))
         if hover is None or metre is None:
@@ -152,7 +169,7 @@ class WindCosts:
         """(J, len) energies of the directed legs a[k] -> b[k] (node indices)."""
         a = np.atleast_1d(np.asarray(a, dtype=np.intp))
         b = np.atleast_1d(np.asarray(b, dtype=np.intp))
-        legs = self.scenario.legs
+        legs = self.legs
         points = legs.points
         out = self.piece_energy(key, points[b] - points[a])
         if legs.restricted:
@@ -171,10 +188,10 @@ class WindCosts:
                       ) -> NDArray[np.float64]:
         """(J,) energy of drone ``drone``'s flight in round ``round_index + 1``
         under each member of its forecast (the nominal first)."""
-        key = int(self.keys[drone, min(round_index, self.scenario.rounds - 1)])
-        depot = self.scenario.depot_node(drone)
+        key = int(self.keys[drone, min(round_index, self.rounds - 1)])
+        depot = self.num_targets + int(drone)
         nodes = np.concatenate(([depot], np.asarray(flight, dtype=np.intp), [depot]))
-        hover = float(self.scenario.hover_s[np.asarray(flight, dtype=np.intp)].sum())
+        hover = float(self.hover_s[np.asarray(flight, dtype=np.intp)].sum())
         if len(nodes) == 2:
             return np.zeros(len(self.forecast(key).members))
         if key in self._member_matrices:
@@ -203,11 +220,11 @@ class WindCosts:
     def member_matrices(self, key: int) -> NDArray[np.float64]:
         """(J, S, S) directed leg energies under each member of class ``key``."""
         if key not in self._member_matrices:
-            stops = self.scenario.legs.num_nodes
+            stops = self.legs.num_nodes
             out = np.empty((len(self.forecast(key).members), stops, stops))
             step = max(1, (1 << 20) // max(1, stops))  # rows per block: ~1M legs
             columns = np.arange(stops)
-            around = _visibility(self.scenario.legs)
+            around = _visibility(self.legs)
             for lo in range(0, stops, step):
                 check_stop("computing the leg energies in wind", lo / stops)
                 rows = np.arange(lo, min(stops, lo + step))
@@ -290,7 +307,7 @@ class WindCosts:
 
     def drone_keys(self, drone: int) -> NDArray[np.int64]:
         """The classes of the rounds drone ``drone`` may fly in (all if none)."""
-        rounds = np.flatnonzero(self.scenario.available[drone])
+        rounds = np.flatnonzero(self.available[drone])
         return np.unique(self.keys[drone, rounds if len(rounds) else slice(None)])
 
     def drone_matrix(self, drone: int) -> NDArray[np.float64]:
