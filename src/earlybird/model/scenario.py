@@ -280,7 +280,8 @@ class Scenario:
     @cached_property
     def wind_costs(self) -> WindCosts:
         """Directed leg energies in wind (:class:`earlybird.model.wind_costs.WindCosts`)."""
-        return WindCosts.of(self)
+        return WindCosts(self.legs, self.drones, self.energy, self.wind, self.hover_s,
+                         self.available)
 
     def depot_node(self, drone: int) -> int:
         """The node of drone ``drone``'s depot in :attr:`legs`."""

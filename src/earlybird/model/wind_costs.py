@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,9 +31,6 @@ from earlybird.model.wind import (
     airspeeds_and_lengths,
 )
 from earlybird.stopping import check_stop
-
-if TYPE_CHECKING:
-    from earlybird.model.scenario import Scenario
 
 
 def _visibility(legs: Any) -> tuple[Any, NDArray[np.intp]] | None:
@@ -120,12 +117,6 @@ class WindCosts:
                 "fly against (max_airspeed_mps)" + (" and so is every round's" if
                                                      rounds > 1 else "")
                 + ": none could hold position over a target, let alone come back")
-
-    @classmethod
-    def of(cls, scenario: Scenario) -> WindCosts:
-        """The leg energies of ``scenario``'s legs, drones, energy model and wind."""
-        return cls(scenario.legs, scenario.drones, scenario.energy, scenario.wind,
-                   scenario.hover_s, scenario.available)
 
     @property
     def num_keys(self) -> int:
