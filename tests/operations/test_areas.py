@@ -381,3 +381,24 @@ def test_a_raster_is_read_over_the_areas_only_and_coarsened_to_a_size(tmp_path, 
         dst.write(np.ones((10, 10), dtype="uint8"), 1)
     with pytest.raises(InputError, match="no coordinate reference system"):
         read_priority(str(png), s)
+
+
+def test_a_scenario_of_search_areas_alone_has_no_targets_to_begin_with(tmp_path):
+    """A flood area and nothing else ("targets": []) is a scenario: read,
+    turned into points by the areas command, planned and checked (an empty
+    target list was a numpy shape error as the message)."""
+    from earlybird.cli import main
+    from earlybird.io.formats import read_scenario, scenario_to_dict
+
+    data = scenario_to_dict(generate_scenario("fig1", seed=1, targets=3))
+    data["targets"] = []
+    data["areas"] = [{"id": "flood", "polygon": [[0, 0], [400, 0], [400, 300], [0, 300]],
+                      "value": 5.0, "footprint_m": 60.0}]
+    scn, points, plan = tmp_path / "s.json", tmp_path / "p.json", tmp_path / "plan.json"
+    scn.write_text(json.dumps(data))
+    assert read_scenario(scn).num_targets == 0
+    assert main(["areas", str(scn), "-o", str(points)]) == 0
+    derived = read_scenario(points)
+    assert derived.num_targets > 0 and {t.area for t in derived.targets} == {"flood"}
+    assert main(["plan", str(points), "-a", "gap", "-o", str(plan)]) == 0
+    assert main(["check", str(points), str(plan)]) == 0

@@ -215,7 +215,7 @@ class Scenario:
     @cached_property
     def target_xy(self) -> NDArray[np.float64]:
         """Target coordinates, shape (|Psi|, 2), read-only."""
-        return _frozen(np.array([t.xy for t in self.targets], dtype=float))
+        return _frozen(np.array([t.xy for t in self.targets], dtype=float).reshape(-1, 2))
 
     @cached_property
     def depot_xy(self) -> NDArray[np.float64]:
