@@ -199,9 +199,18 @@ def mavsdk_import(folder: Path) -> list[dict]:
     return [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
 
 
+_OPTIMA: dict[str, float] = {}
+
+
 def exhaustive_optimum(s: Scenario) -> float:
     """The best W(N) over all plans: an exact ILP over every feasible target set
-    of each drone (in its best order), any set per drone and round."""
+    of each drone (in its best order), any set per drone and round. Kept per
+    scenario (by its file form) for the session: several tests parametrised
+    over other things ask for the same optimum (about 10 s each)."""
+    from earlybird.io.formats import scenario_to_dict
     from earlybird.solvers.opt import solve_opt
 
-    return solve_opt(s, flights=feasible_flights(s)).objective
+    key = json.dumps(scenario_to_dict(s), sort_keys=True)
+    if key not in _OPTIMA:
+        _OPTIMA[key] = solve_opt(s, flights=feasible_flights(s)).objective
+    return _OPTIMA[key]

@@ -185,7 +185,9 @@ def test_every_solver_plans_what_the_checker_accepts_in_wind(method, by_round):
     from earlybird.solvers import solve
 
     s = _windy(4, targets=14, by_round=by_round)
-    result = solve(s, method, seed=0, time_limit=20)
+    # (ils given its iterations: with a time limit alone it would search until the deadline)
+    extra = {"iterations": 3000} if method == "ils" else {}
+    result = solve(s, method, seed=0, time_limit=20, **extra)
     report = check_plan(s, result.plan)
     assert report.ok, report.problems
     assert result.objective > 0
