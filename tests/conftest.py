@@ -174,17 +174,26 @@ def feasible_flights(s: Scenario) -> list[list[np.ndarray]]:
     under every member, for scenarios without ``by_round``)."""
     from earlybird.model.metrics import flight_stats
 
+    # A superset of an infeasible set is infeasible when shortcutting a stop
+    # never costs more (the triangle inequality: still air, uniform wind,
+    # shortest paths around zones); an airspeed limit breaks it (a shortcut
+    # may need more airspeed than the legs it replaces): then every set.
+    prune = all(d.max_airspeed_mps is None for d in s.drones)
     out = []
     for u in range(s.num_drones):
         per = []
+        feasible: set[tuple[int, ...]] = {()}
         for k in range(1, s.num_targets + 1):
             for subset in itertools.combinations(range(s.num_targets), k):
+                if prune and any(subset[:j] + subset[j + 1:] not in feasible for j in range(k)):
+                    continue
                 # worst_energy: the energy in still air, the largest over the
                 # forecast's members in wind (one forecast for every round)
                 best = min(itertools.permutations(subset),
                            key=lambda order: flight_stats(s, u, order).worst_energy)
                 if flight_stats(s, u, best).worst_energy <= s.drones[u].battery:
                     per.append(np.array(best))
+                    feasible.add(subset)
         out.append(per)
     return out
 
