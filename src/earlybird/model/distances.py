@@ -153,21 +153,16 @@ class FixedLegs(_MatrixLegs):
         return FixedLegs(self.points[nodes], self._matrix[np.ix_(nodes, nodes)])
 
 
-class AirspaceLegs(_MatrixLegs):
-    """Obstacle-aware leg lengths over a visibility graph (module docstring).
-
-    ``inf`` between stops no path joins (a stop inside a zone or outside the
-    boundary, or zones that cut one off).
-    """
+class _ZoneLegs(_MatrixLegs):
+    """The geometry both ways of computing legs around zones share: the free
+    region, segment visibility, the free stops, the corners shortest paths
+    bend at, the corner graph's shortest paths, each stop's lengths to the
+    corners, and the path of a bent leg. :class:`AirspaceLegs` (the solvers':
+    every leg at once) and :class:`PairLegs` (the checker's: leg by leg)
+    differ only in what they keep."""
 
     def __init__(self, points: NDArray[np.float64], airspace: Airspace) -> None:
         super().__init__(points)
-        if len(self.points) > MAX_AIRSPACE_STOPS:
-            raise InputError(
-                f"no_fly: {len(self.points):,} stops (targets and depots) is more than the "
-                f"{MAX_AIRSPACE_STOPS:,} whose leg lengths around the zones fit in memory: a "
-                "coarser footprint_m for the search areas (their points grow with "
-                "1 / footprint^2), or fewer targets")
         self.airspace = airspace
         self.build_s = 0.0
 
@@ -301,35 +296,78 @@ class AirspaceLegs(_MatrixLegs):
 
     # -- the visibility graph ----------------------------------------------
 
+    def _corner_paths(self, share: tuple[float, float] = (0.0, 0.0)
+                      ) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+        """(shortest corner-to-corner lengths, predecessors) over the corners
+        that see each other."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import shortest_path
+
+        corners = self.corners
+        k = len(corners)
+        ia, ib = np.triu_indices(k, 1)
+        see = self.visible(corners[ia], corners[ib], share)
+        length = np.hypot(*(corners[ia[see]] - corners[ib[see]]).T)
+        graph = coo_matrix((np.maximum(length, 1e-300), (ia[see], ib[see])), shape=(k, k))
+        if not k:
+            return np.zeros((0, 0)), np.zeros((0, 0), dtype=np.int32)
+        return shortest_path(graph.tocsr(), directed=False, return_predecessors=True)
+
+    def _corner_rows(self, stops: NDArray[np.intp], dist: NDArray[np.float64],
+                     share: tuple[float, float] = (0.0, 0.0)
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(straight lengths from each of ``stops`` to the corners it sees,
+        shortest lengths from it to every corner): rows of ``len(stops)``."""
+        corners, k = self.corners, len(self.corners)
+        pts = self.points[stops]
+        reach = np.full((len(stops), k), np.inf)
+        if k:
+            si, ci = np.repeat(np.arange(len(stops)), k), np.tile(np.arange(k), len(stops))
+            ok = self.visible(pts[si], corners[ci], share) & self.free_stops[stops][si]
+            reach[si[ok], ci[ok]] = np.hypot(*(pts[si[ok]] - corners[ci[ok]]).T)
+        return reach, _min_plus(reach, dist)
+
+    def _bent_path(self, a: int, b: int, dist: NDArray[np.float64], pred: NDArray[np.intp],
+                   reach_a: NDArray[np.float64], via_a: NDArray[np.float64],
+                   reach_b: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The polyline of the bent leg a -> b through the corners."""
+        last = int(np.argmin(via_a + reach_b))  # the corner before b
+        first = int(np.argmin(reach_a + dist[:, last]))  # the corner after a
+        chain = [last]
+        while chain[-1] != first:
+            chain.append(int(pred[first, chain[-1]]))
+        return np.vstack([self.points[a], self.corners[chain[::-1]], self.points[b]])
+
+
+class AirspaceLegs(_ZoneLegs):
+    """Obstacle-aware leg lengths over a visibility graph (module docstring).
+
+    ``inf`` between stops no path joins (a stop inside a zone or outside the
+    boundary, or zones that cut one off).
+    """
+
+    def __init__(self, points: NDArray[np.float64], airspace: Airspace) -> None:
+        if len(points) > MAX_AIRSPACE_STOPS:
+            raise InputError(
+                f"no_fly: {len(points):,} stops (targets and depots) is more than the "
+                f"{MAX_AIRSPACE_STOPS:,} whose leg lengths around the zones fit in memory: a "
+                "coarser footprint_m for the search areas (their points grow with "
+                "1 / footprint^2), or fewer targets")
+        super().__init__(points, airspace)
+
     @cached_property
     def _graph(self) -> tuple[Any, ...]:
         """(corner distances D, predecessors, stop->corner straight lengths A,
         stop->corner shortest G, direct visibility, the stop matrix)."""
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import shortest_path
-
         started = time.perf_counter()
-        pts, corners = self.points, self.corners
-        s, k = len(pts), len(corners)
-        # corners among themselves
-        ia, ib = np.triu_indices(k, 1)
+        pts, k = self.points, len(self.corners)
+        s = len(pts)
         # the build's share of each phase, by its number of segments
         pairs = np.array([k * (k - 1) / 2, s * k, s * (s - 1) / 2], dtype=float)
         part = pairs / max(1.0, pairs.sum())
-        see = self.visible(corners[ia], corners[ib], (0.0, part[0]))
-        length = np.hypot(*(corners[ia[see]] - corners[ib[see]]).T)
-        graph = coo_matrix((np.maximum(length, 1e-300), (ia[see], ib[see])), shape=(k, k))
-        if k:
-            dist, pred = shortest_path(graph.tocsr(), directed=False, return_predecessors=True)
-        else:
-            dist, pred = np.zeros((0, 0)), np.zeros((0, 0), dtype=np.int32)
-        # stops to corners
-        si, ci = np.repeat(np.arange(s), k), np.tile(np.arange(k), s)
-        reach = np.full((s, k), np.inf)
-        if k:
-            ok = self.visible(pts[si], corners[ci], (part[0], part[1])) & self.free_stops[si]
-            reach[si[ok], ci[ok]] = np.hypot(*(pts[si[ok]] - corners[ci[ok]]).T)
-        via = _min_plus(reach, dist)  # via[s, b]: shortest s -> corner b
+        dist, pred = self._corner_paths((0.0, part[0]))  # corners among themselves
+        # stops to corners; via[s, b]: shortest s -> corner b
+        reach, via = self._corner_rows(np.arange(s), dist, (part[0], part[1]))
         # stops among themselves
         matrix = np.full((s, s), np.inf)
         direct = np.zeros((s, s), dtype=bool)
@@ -371,15 +409,10 @@ class AirspaceLegs(_MatrixLegs):
         a, b = int(a), int(b)
         if direct[a, b] or not np.isfinite(matrix[a, b]):
             return self.points[[a, b]]
-        last = int(np.argmin(via[a] + reach[b]))  # the corner before b
-        first = int(np.argmin(reach[a] + dist[:, last]))  # the corner after a
-        chain = [last]
-        while chain[-1] != first:
-            chain.append(int(pred[first, chain[-1]]))
-        return np.vstack([self.points[a], self.corners[chain[::-1]], self.points[b]])
+        return self._bent_path(a, b, dist, pred, reach[a], via[a], reach[b])
 
 
-class PairLegs(AirspaceLegs):
+class PairLegs(_ZoneLegs):
     """Obstacle-aware leg lengths computed leg by leg when asked, never as a
     whole matrix (the checker's: what it flies, from the scenario alone).
 
@@ -392,44 +425,23 @@ class PairLegs(AirspaceLegs):
     m stops asked about, instead of O(S^2)."""
 
     def __init__(self, points: NDArray[np.float64], airspace: Airspace) -> None:
-        _MatrixLegs.__init__(self, points)
-        self.airspace = airspace
-        self.build_s = 0.0
+        super().__init__(points, airspace)  # no stop limit: nothing grows with S^2
         self._reach: dict[int, NDArray[np.float64]] = {}
         self._via: dict[int, NDArray[np.float64]] = {}
 
     @cached_property
     def _corner_graph(self) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
-        """(shortest corner-to-corner lengths, predecessors)."""
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import shortest_path
-
-        corners = self.corners
-        k = len(corners)
-        if not k:
-            return np.zeros((0, 0)), np.zeros((0, 0), dtype=np.intp)
-        ia, ib = np.triu_indices(k, 1)
-        see = self.visible(corners[ia], corners[ib])
-        length = np.hypot(*(corners[ia[see]] - corners[ib[see]]).T)
-        graph = coo_matrix((np.maximum(length, 1e-300), (ia[see], ib[see])), shape=(k, k))
-        dist, pred = shortest_path(graph.tocsr(), directed=False, return_predecessors=True)
-        return dist, pred
+        """(shortest corner-to-corner lengths, predecessors), once."""
+        return self._corner_paths()
 
     def _rows(self, stops: NDArray[np.intp]) -> None:
         """The reach and via rows of ``stops`` not known yet."""
-        todo = [int(s) for s in np.unique(stops) if int(s) not in self._reach]
-        if not todo:
+        todo = np.array([int(s) for s in np.unique(stops) if int(s) not in self._reach],
+                        dtype=np.intp)
+        if not len(todo):
             return
-        corners, k = self.corners, len(self.corners)
-        dist, _ = self._corner_graph
-        pts = self.points[todo]
-        reach = np.full((len(todo), k), np.inf)
-        if k:
-            si, ci = np.repeat(np.arange(len(todo)), k), np.tile(np.arange(k), len(todo))
-            ok = self.visible(pts[si], corners[ci]) & self.free_stops[np.asarray(todo)][si]
-            reach[si[ok], ci[ok]] = np.hypot(*(pts[si[ok]] - corners[ci[ok]]).T)
-        via = _min_plus(reach, dist)
-        for row, stop in enumerate(todo):
+        reach, via = self._corner_rows(todo, self._corner_graph[0])
+        for row, stop in enumerate(todo.tolist()):
             self._reach[stop], self._via[stop] = reach[row], via[row]
 
     def between(self, a: Any, b: Any) -> NDArray[np.float64]:
@@ -471,16 +483,11 @@ class PairLegs(AirspaceLegs):
             return self.points[[a, b]]
         self._rows(np.array([a, b]))
         dist, pred = self._corner_graph
-        last = int(np.argmin(self._via[a] + self._reach[b]))  # the corner before b
-        first = int(np.argmin(self._reach[a] + dist[:, last]))  # the corner after a
-        chain = [last]
-        while chain[-1] != first:
-            chain.append(int(pred[first, chain[-1]]))
-        return np.vstack([self.points[a], self.corners[chain[::-1]], self.points[b]])
+        return self._bent_path(a, b, dist, pred, self._reach[a], self._via[a], self._reach[b])
 
     def subset(self, nodes: Any) -> Legs:
-        return FixedLegs(self.points[np.asarray(nodes, dtype=np.intp)],
-                         self.rows(np.asarray(nodes), np.asarray(nodes)))
+        nodes = np.asarray(nodes, dtype=np.intp)
+        return FixedLegs(self.points[nodes], self.rows(nodes, nodes))
 
 
 def _meets_box(a: NDArray[np.float64], b: NDArray[np.float64], box: tuple,

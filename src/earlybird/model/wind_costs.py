@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.errors import InputError
-from earlybird.model.distances import AirspaceLegs, Legs, PairLegs, SubsetLegs
+from earlybird.model.distances import AirspaceLegs, Legs, SubsetLegs
 from earlybird.model.energy import EnergyModel
 from earlybird.model.fleet import Drone
 from earlybird.model.wind import (
@@ -37,8 +37,6 @@ def _visibility(legs: Any) -> tuple[Any, NDArray[np.intp]] | None:
     """(the visibility-graph legs, node indices into them) when ``legs``
     bend around zones (:class:`AirspaceLegs` or a subset of one); None when
     every leg is straight or its path is not known here."""
-    if isinstance(legs, PairLegs):  # leg by leg (the checker's): no matrix to bend along
-        return None
     if isinstance(legs, AirspaceLegs):
         return legs, np.arange(legs.num_nodes)
     if isinstance(legs, SubsetLegs):
