@@ -36,7 +36,8 @@ def compile_kernels() -> None:
 def warm_kernels() -> None:
     """Every kernel variant a plan or a replan can need, loaded or compiled: in
     still air and in wind (an ensemble, a forecast per round, an airspeed
-    limit), with and without no-fly zones, and a replan (flown rounds, a lost
+    limit; leg energies from matrices and, as on a large map, computed in
+    the kernels), with and without no-fly zones, and a replan (flown rounds, a lost
     drone, new targets, a wind event). ``make``, the wheel build and the web
     planner's workers run this, so no first plan of a kind compiles while its
     time limit runs."""
@@ -51,6 +52,14 @@ def warm_kernels() -> None:
                 _plan_and_replan(no_fly, wind)
             except ImportError:  # zones need shapely: not in a wheel's build environment
                 continue
+    from earlybird.model import wind_costs
+
+    dense, wind_costs.DENSE_WIND_BYTES = wind_costs.DENSE_WIND_BYTES, 0
+    try:  # wind on a large map: leg energies computed in the kernels
+        for wind in winds[1:]:
+            _plan_and_replan(0, wind)
+    finally:
+        wind_costs.DENSE_WIND_BYTES = dense
 
 
 def _plan_and_replan(no_fly: int, wind: Wind | None) -> None:

@@ -364,7 +364,9 @@ class Scenario:
         between need the shortest paths, and only when some member's direct
         flight fails (with a metric, as in uniform wind with the linear
         model, the direct flight is each member's cheapest: nothing is left
-        to prove).
+        to prove). On a large map (:attr:`WindCosts.dense` false) the walks are
+        not computed: the targets they would rule out stay reachable (the
+        side bounds need).
         """
         costs, n = self.wind_costs, self.num_targets
         out = np.zeros((self.num_drones, n), dtype=bool)
@@ -388,8 +390,8 @@ class Scenario:
                 direct_ok[u] |= fits
                 unsure = ~fits & ~out[u]
                 for j in np.flatnonzero((direct[:, unsure] > limit).any(axis=1)):
-                    if not unsure.any():
-                        break
+                    if not unsure.any() or not costs.dense:
+                        break  # (a large map: no walks, the unsure stay reachable)
                     members = costs.member_matrices(int(key))  # (only where a walk may help)
                     stops = np.append(np.flatnonzero(unsure | fits | out[u]), depot)
                     low = cheapest_through(members[j], hover[j], stops)
@@ -421,7 +423,7 @@ def prepare(scenario: Scenario, time_limit: float | None = None) -> float:
         if scenario.legs.restricted:
             with part(0.0, legs):
                 scenario.legs.kernel_matrix()
-        if scenario.windy:
+        if scenario.windy and scenario.wind_costs.dense:  # (large maps: computed when asked)
             costs = scenario.wind_costs
             step = (wind - legs) / max(1, costs.num_keys)
             for key in range(costs.num_keys):

@@ -9,6 +9,17 @@ member, so the plan passes the exact check (:meth:`WindCosts.flight_energy`,
 every member separately). Bounds use a relaxation instead
 (:func:`earlybird.bounds.relaxation.calm_relaxation`), so they stay above
 every feasible plan.
+
+Large maps (issue 34): (S, S) matrices per class and member grow as the
+square of the stops (8,900 stops and 9 members: 6.5 GiB). Above
+:data:`DENSE_WIND_BYTES` (:attr:`WindCosts.dense` false) nothing of that
+size is built: :meth:`WindCosts.worst_energy` and
+:meth:`WindCosts.member_energy` compute the legs asked for (a straight
+piece's energy has a closed form), and the search kernels compute theirs
+from :meth:`WindCosts.kernel_params`, where the battery test then sums each
+member's legs apart (the exact test) instead of the legs' worst members.
+Legs around no-fly zones keep their matrices (their limit is
+:data:`earlybird.model.distances.MAX_AIRSPACE_STOPS`).
 """
 
 from __future__ import annotations
@@ -31,6 +42,16 @@ from earlybird.model.wind import (
     airspeeds_and_lengths,
 )
 from earlybird.stopping import check_stop
+
+DENSE_WIND_BYTES = 512 * 2**20
+"""Up to this much memory for a scenario's leg-energy matrices, solvers read
+leg energies from them (:meth:`WindCosts.matrix`); above it they compute each
+leg when they need it, in closed form (:meth:`WindCosts.worst_energy`, and
+:meth:`WindCosts.kernel_params` inside the search kernels)."""
+
+RATE_TABLE = 2048
+"""Airspeeds at which :meth:`WindCosts.kernel_params` tabulates the energy per
+ground metre (linear interpolation between them: exact for the linear model)."""
 
 
 def _visibility(legs: Any) -> tuple[Any, NDArray[np.intp]] | None:
@@ -95,13 +116,19 @@ class WindCosts:
         # per class: one matrix per member, their maximum, and the kernels' copy
         layers = sum(len(c.forecast.members) + 2 for c in classes)
         need = layers * stops * stops * 8
-        if need > MAX_WIND_MATRIX_BYTES:
+        self.matrix_bytes = need
+        self.dense = need <= DENSE_WIND_BYTES or legs.restricted
+        """Whether solvers read leg energies from (S, S) matrices (small maps,
+        and legs around zones: the fastest) or compute them when asked
+        (:meth:`worst_energy`, :meth:`kernel_params`: memory linear in the
+        stops)."""
+        if legs.restricted and need > MAX_WIND_MATRIX_BYTES:
             raise InputError(
                 f"wind: {len(classes)} drone speed and forecast classes over {stops:,} stops "
-                f"need {need / 2**30:.1f} GiB of directed leg energies, more than "
-                f"{MAX_WIND_MATRIX_BYTES / 2**30:.0f} GiB: a coarser footprint_m for the "
-                "search areas, fewer ensemble members (a smaller error_mps count), fewer "
-                "distinct by_round winds or drone speeds, or fewer targets")
+                f"around no-fly zones need {need / 2**30:.1f} GiB of directed leg energies, "
+                f"more than {MAX_WIND_MATRIX_BYTES / 2**30:.0f} GiB: a coarser footprint_m "
+                "for the search areas, fewer ensemble members (a smaller error_mps count), "
+                "fewer distinct by_round winds or drone speeds, or fewer targets")
         grounded = [n for n in range(rounds)
                     if all(d.max_airspeed_mps is not None
                            and max(m.speed_mps for m in wind.at(n).members) > d.max_airspeed_mps
@@ -135,12 +162,16 @@ class WindCosts:
                              "hover_rate and ground_metre_rate)")
         return (lambda v: hover(v, drone)), (lambda v: metre(v, drone))
 
-    def piece_energy(self, key: int, pieces: NDArray[np.float64]) -> NDArray[np.float64]:
+    def piece_energy(self, key: int, pieces: NDArray[np.float64], member: int | None = None
+                     ) -> NDArray[np.float64]:
         """(J, ...) energies of straight ground displacements ``pieces`` (..., 2)
-        under each member of class ``key``; inf above the airspeed limit."""
+        under each member of class ``key`` (only ``member``'s: (1, ...)); inf
+        above the airspeed limit."""
         spec = self._classes[key]
-        airspeed, length = airspeeds_and_lengths(pieces, spec.speed_mps,
-                                                 spec.forecast.velocities)
+        velocities = spec.forecast.velocities
+        if member is not None:
+            velocities = velocities[member:member + 1]
+        airspeed, length = airspeeds_and_lengths(pieces, spec.speed_mps, velocities)
         _, metre = self._rates(key)
         out = np.asarray(metre(airspeed), dtype=float) * length
         if spec.max_airspeed_mps is not None:
@@ -154,13 +185,15 @@ class WindCosts:
         speeds = np.array([m.speed_mps for m in self._classes[key].forecast.members])
         return np.broadcast_to(np.asarray(hover(speeds), dtype=float), speeds.shape).copy()
 
-    def leg_energy(self, key: int, a: Any, b: Any) -> NDArray[np.float64]:
-        """(J, len) energies of the directed legs a[k] -> b[k] (node indices)."""
+    def leg_energy(self, key: int, a: Any, b: Any, member: int | None = None
+                   ) -> NDArray[np.float64]:
+        """(J, len) energies of the directed legs a[k] -> b[k] (node indices);
+        (1, len) of ``member``'s alone."""
         a = np.atleast_1d(np.asarray(a, dtype=np.intp))
         b = np.atleast_1d(np.asarray(b, dtype=np.intp))
         legs = self.legs
         points = legs.points
-        out = self.piece_energy(key, points[b] - points[a])
+        out = self.piece_energy(key, points[b] - points[a], member)
         if legs.restricted:
             lengths = legs.between(a, b)
             straight = np.hypot(*(points[b] - points[a]).T)
@@ -170,7 +203,7 @@ class WindCosts:
                     out[:, k] = np.inf
                     continue
                 path = legs.path(int(a[k]), int(b[k]))
-                out[:, k] = self.piece_energy(key, np.diff(path, axis=0)).sum(axis=1)
+                out[:, k] = self.piece_energy(key, np.diff(path, axis=0), member).sum(axis=1)
         return out
 
     def flight_energy(self, drone: int, round_index: int, flight: Sequence[int] | NDArray[Any]
@@ -207,8 +240,19 @@ class WindCosts:
         return key in self._member_matrices
 
     def member_matrices(self, key: int) -> NDArray[np.float64]:
-        """(J, S, S) directed leg energies under each member of class ``key``."""
+        """(J, S, S) directed leg energies under each member of class ``key``
+        (refused in one line beyond :data:`MAX_WIND_MATRIX_BYTES`: the methods
+        that need every leg at once, on a map that large)."""
         if key not in self._member_matrices:
+            if self.matrix_bytes > MAX_WIND_MATRIX_BYTES:
+                stops = self.legs.num_nodes
+                raise InputError(
+                    f"wind: the directed leg energies of {self.num_keys} drone speed and "
+                    f"forecast classes over {stops:,} stops need "
+                    f"{self.matrix_bytes / 2**30:.1f} GiB, more than "
+                    f"{MAX_WIND_MATRIX_BYTES / 2**30:.0f} GiB, and this method needs them all "
+                    "at once: ils or gap plan it (their legs are computed when asked), or a "
+                    "coarser footprint_m, fewer ensemble members or fewer targets")
             stops = self.legs.num_nodes
             out = np.empty((len(self.forecast(key).members), stops, stops))
             step = max(1, (1 << 20) // max(1, stops))  # rows per block: ~1M legs
@@ -280,6 +324,72 @@ class WindCosts:
             out[:, rows[~ok], j[~ok]] = np.inf
         cache[key] = out
         return out
+
+    def member_energy(self, key: int, a: Any, b: Any, member: int | None = None
+                      ) -> NDArray[np.float64]:
+        """(J, *shape) energies of the directed legs a -> b (node indices,
+        broadcast to ``shape``) under each member of class ``key`` (``member``
+        given: (*shape), under that one): read from the member matrices on a
+        small map (:attr:`dense`) or when they are computed, else computed."""
+        a, b = np.broadcast_arrays(np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp))
+        if self.dense or key in self._member_matrices:
+            self.member_matrices(key)
+            matrices = self._member_matrices[key]
+            return matrices[:, a, b] if member is None else matrices[member][a, b]
+        members = len(self.forecast(key).members) if member is None else 1
+        if a.size == 0:
+            out = np.zeros((members, *a.shape))
+        else:
+            out = self.leg_energy(key, a.ravel(), b.ravel(), member)
+            out[:, a.ravel() == b.ravel()] = 0.0
+            out = out.reshape((members, *a.shape))
+        return out if member is None else out[0]
+
+    def worst_energy(self, key: int, a: Any, b: Any) -> NDArray[np.float64]:
+        """Energies of the directed legs a -> b (broadcast) at their worst
+        member of class ``key``: :meth:`matrix`'s entries, from the matrix on
+        small maps (:attr:`dense`), computed on large ones."""
+        if self.dense or key in self._matrices:
+            a, b = np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp)
+            return self.matrix(key)[a, b]
+        return self.member_energy(key, a, b).max(axis=0)
+
+    def drone_worst_energy(self, drone: int, a: Any, b: Any) -> NDArray[np.float64]:
+        """:meth:`drone_matrix`'s entries for the legs a -> b (broadcast)."""
+        if self.dense:
+            a, b = np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp)
+            return self.drone_matrix(drone)[a, b]
+        keys = self.drone_keys(drone)
+        out = self.worst_energy(int(keys[0]), a, b)
+        for k in keys[1:]:
+            out = np.maximum(out, self.worst_energy(int(k), a, b))
+        return out
+
+    def kernel_params(self, key: int, per_metre: float, members: int) -> NDArray[np.float64]:
+        """What the search kernels compute class ``key``'s straight legs from
+        (``_ils_kernels.routes.wind_leg``), in metres of ``per_metre``: the
+        drone's ground speed, its airspeed limit (inf: none), the member
+        count J, the step and length T of the rate table, the members' wind
+        velocities (x then y, padded to ``members`` by repeating the nominal:
+        a repeat changes no maximum) and the energy per ground metre over
+        ``per_metre`` at T airspeeds 0, step, 2 step, ... (linear interpolation
+        between them; exact for the linear model, whose rate is linear in the
+        airspeed). Every airspeed a leg can need, up to the drone's speed plus
+        the fastest member's, is in the table."""
+        spec = self._classes[key]
+        velocities = spec.forecast.velocities
+        j = len(velocities)
+        if j > members:
+            raise ValueError(f"class {key} has {j} members, more than {members}")
+        padded = np.vstack([velocities, np.repeat(velocities[:1], members - j, axis=0)])
+        top = spec.speed_mps + float(np.hypot(*velocities.T).max())
+        step = max(top, 1e-9) * (1 + 1e-9) / (RATE_TABLE - 1)
+        _, metre = self._rates(key)
+        rates = np.asarray(metre(np.arange(RATE_TABLE) * step), dtype=float)
+        rates = np.broadcast_to(rates, (RATE_TABLE,)) / per_metre
+        limit = np.inf if spec.max_airspeed_mps is None else spec.max_airspeed_mps * (1 + 1e-12)
+        head = [spec.speed_mps, limit, float(members), step, float(RATE_TABLE)]
+        return np.concatenate([head, padded[:, 0], padded[:, 1], rates])
 
     def matrix(self, key: int) -> NDArray[np.float64]:
         """(S, S) directed leg energies of class ``key``, each leg at its worst

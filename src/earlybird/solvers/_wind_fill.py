@@ -84,14 +84,13 @@ def _insert_one(scenario: Scenario, costs: WindCosts, out: list[list[list[int]]]
     """Move the best fitting target into drone u's flight of round n+1; its index,
     or -1 when none fits. ``near``: each target's squared distance to the flight."""
     key = int(costs.keys[u, n])
-    members = costs.member_matrices(key)
     hover_rates = costs.hover_rates(key)
     battery = scenario.drones[u].battery * (1 - MARGIN)
     flight = out[u][n]
     depot = scenario.depot_node(u)
     stops = np.array([depot, *flight, depot], dtype=np.intp)
     a, b = stops[:-1], stops[1:]
-    energy = (members[:, a, b].sum(axis=1)
+    energy = (costs.member_energy(key, a, b).sum(axis=1)
               + hover_rates * scenario.hover_s[flight].sum()) if flight else np.zeros(
                   len(hover_rates))
     cand = np.flatnonzero(released & (tau > n))
@@ -102,16 +101,17 @@ def _insert_one(scenario: Scenario, costs: WindCosts, out: list[list[list[int]]]
     gain = scenario.values[cand] * (weights[n] - weights[tau[cand]])
     # The nominal wind first, (P, C): a target that does not fit under it fits under
     # no member; the SHORTLIST best by W per energy go on to every member.
-    nominal = members[0]
-    added = (nominal[a[:, None], cand[None, :]] + nominal[cand[None, :], b[:, None]]
-             - nominal[a, b][:, None] + hover_rates[0] * scenario.hover_s[cand][None, :])
+    added = (costs.member_energy(key, a[:, None], cand[None, :], 0)
+             + costs.member_energy(key, cand[None, :], b[:, None], 0)
+             - costs.member_energy(key, a, b, 0)[:, None]
+             + hover_rates[0] * scenario.hover_s[cand][None, :])
     cheapest = np.where(energy[0] + added <= battery, added, np.inf).min(axis=0)
     score = np.where(np.isfinite(cheapest) & (gain > 0),
                      gain / np.maximum(cheapest, 1e-12), -np.inf)
     ranked = np.argsort(-score)[: int(np.isfinite(score).sum())]
     for lo in range(0, len(ranked), SHORTLIST):  # the next SHORTLIST when none fits
         chunk = ranked[lo: lo + SHORTLIST]
-        target = _insert_best(scenario, costs, out, tau, owner, members, hover_rates, energy,
+        target = _insert_best(scenario, costs, out, tau, owner, key, hover_rates, energy,
                               battery, a, b, cand[chunk], gain[chunk], u, n)
         if target >= 0:
             return target
@@ -119,15 +119,16 @@ def _insert_one(scenario: Scenario, costs: WindCosts, out: list[list[list[int]]]
 
 
 def _insert_best(scenario: Scenario, costs: WindCosts, out: list[list[list[int]]],
-                 tau: NDArray[np.intp], owner: NDArray[np.intp], members: NDArray[np.float64],
+                 tau: NDArray[np.intp], owner: NDArray[np.intp], key: int,
                  hover_rates: NDArray[np.float64], energy: NDArray[np.float64], battery: float,
                  a: NDArray[np.intp], b: NDArray[np.intp], cand: NDArray[np.intp],
                  gain: NDArray[np.float64], u: int, n: int) -> int:
     """Of ``cand``, the target that gains most per energy under its worst member
     at its cheapest position, within every member's battery, moved in; -1 if none."""
     # (J, P, C): energy added by each candidate at each position, under each member
-    added = (members[:, a[:, None], cand[None, :]] + members[:, cand[None, :], b[:, None]]
-             - members[:, a, b][:, :, None]
+    added = (costs.member_energy(key, a[:, None], cand[None, :])
+             + costs.member_energy(key, cand[None, :], b[:, None])
+             - costs.member_energy(key, a, b)[:, :, None]
              + (hover_rates[:, None] * scenario.hover_s[cand][None, :])[:, None, :])
     fits = np.all(energy[:, None, None] + added <= battery, axis=0)
     worst = np.where(fits, added.max(axis=0), np.inf)

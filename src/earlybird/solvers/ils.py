@@ -60,6 +60,7 @@ from earlybird.solvers.gap import solve_gap
 from earlybird.solvers.params import IlsParams, kernel_seed
 from earlybird.stopping import Budget, interrupted, report_progress
 from earlybird.tours.neighbours import nearest_neighbours
+from earlybird.tours.sweep import sweep_tours
 from earlybird.tours.tsp import improvement_threshold
 
 
@@ -103,6 +104,11 @@ def _kernels() -> Any:
               f"about a minute on 2 cores; cached in {where})", file=sys.stderr, flush=True)
     return _ils_kernels
 
+
+LARGE_MAP = 2000
+"""Targets beyond which the default start is the better of GaP's and the
+lanes' (:func:`earlybird.tours.sweep.sweep_tours`), and insertion positions
+in wind are granular."""
 
 PORTFOLIO_RESTART = 50_000
 """Iterations of each restart of a one-round portfolio (at least; the period
@@ -184,12 +190,16 @@ def solve_ils(
         restarts = 1_000_000 if portfolio and one_round else 1
     values = np.ascontiguousarray(scenario.values, dtype=float)
     weights = np.ascontiguousarray(scenario.round_weights[:n_rounds], dtype=float)
-    if start not in ("auto", "gap", "empty"):
-        raise ValueError(f"unknown start {start!r} (known: auto, gap, empty)")
+    if start not in ("auto", "gap", "empty", "sweep"):
+        raise ValueError(f"unknown start {start!r} (known: auto, gap, empty, sweep)")
+    pick = False  # build two starts and keep the better (large maps)
     if start == "auto":  # insertion from scratch builds better flights, until flights
         # get long; then GaP's. In wind GaP's (each order flown in its cheaper direction):
-        # paper-650, 6 m/s and an ensemble, W 12614-12669 against 12594-12656 from empty
-        start = "empty" if n <= 2000 and not scenario.windy else "gap"
+        # paper-650, 6 m/s and an ensemble, W 12614-12669 against 12594-12656 from empty.
+        # Beyond 2,000 targets the better of GaP's and the lanes' (tours.sweep): on a
+        # 3 km area in wind the lanes' start ends 2.7 % higher after 60 s (docs/ils.md)
+        pick = n > LARGE_MAP
+        start = "empty" if n <= LARGE_MAP and not scenario.windy else "gap"
     legs = scenario.legs  # straight lines, or a matrix of obstacle-aware lengths
     nn_dist, neighbours = nearest_neighbours(
         scenario.target_xy, min(40, n), scenario.distance_m if legs.restricted else None)
@@ -206,18 +216,30 @@ def solve_ils(
         weights=weights, neighbours=np.ascontiguousarray(neighbours, np.int64),
         eps=improvement_threshold(np.vstack([scenario.target_xy, scenario.depot_xy])))
     names = [start, "gap" if start == "empty" else "empty"][: max(1, min(restarts, 2))]
+    if pick:
+        names = ["gap", "sweep"]
     if warm is not None:  # the plan being replanned comes first (and alone
         start, names = "warm", ["warm", *names[:1]][: max(1, min(restarts, 2))]  # if 1 run)
         warm = repair(scenario, warm)
+        pick = False
     starts = {}
     for name in names:
         left = budget.left()
         if left is not None and left < CONSTRUCT_S_PER_TARGET * n:
             break  # a start is one kernel call that cannot stop: it would overrun the limit
-        tours = gap.plan.tours if name == "gap" else warm if name == "warm" else []
+        tours = (gap.plan.tours if name == "gap" else warm if name == "warm" else
+                 sweep_tours(scenario) if name == "sweep" else [])
         starts[name] = _construct(kernels, scenario, problem, tours)
         if budget.exhausted():
             break
+    if pick and len(starts) == 2:  # the better start first; restarts alternate both
+        score = {name: _objective(state, values, weights, n_rounds, hover_cost, distance_cost)
+                 for name, state in starts.items()}
+        names = sorted(starts, key=lambda name: (-score[name][0], score[name][1]))
+        start = names[0]
+    elif pick:
+        names = list(starts)
+        start = names[0] if names else start
     if not starts:  # no time for even one start: GaP's plan is the answer
         runtime["construct"] = 0.0
         return _result(scenario, gap.plan.tours, gap, runtime, t0, budget.stop_status(), 0,
@@ -251,7 +273,7 @@ def solve_ils(
     elif portfolio:  # restarts as long as those that reach TOP set 7 (docs/ils.md)
         total = max(period, PORTFOLIO_RESTART)
     if granular is None:  # every flight up to 2,000 targets, then the 20 nearest
-        granular = 0 if n <= 2000 else 20
+        granular = 0 if n <= LARGE_MAP else 20
     best_state = _copy(starts[start])
     best_w, best_e = _objective(starts[start], values, weights, n_rounds, hover_cost,
                                 distance_cost)
@@ -409,6 +431,9 @@ def _kernel_legs(scenario: Scenario, n_rounds: int, hover_cost: np.ndarray,
                  distance_cost: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray]:
     """What the kernels price legs with: (matrix (classes, S, S) or None for
     straight lines, each route's class, hover and distance coefficients).
+    On a large windy map (:attr:`WindCosts.dense` false) the matrix is
+    (classes, P): each class's :meth:`WindCosts.kernel_params`, from which
+    the kernels compute each leg when they need it.
 
     In wind the leg matrix of each drone class and forecast holds the leg
     energies at their worst member (:meth:`WindCosts.matrix`) divided by the
@@ -426,11 +451,16 @@ def _kernel_legs(scenario: Scenario, n_rounds: int, hover_cost: np.ndarray,
     keys = costs.keys[:, :n_rounds]
     used = np.unique(keys)
     per_metre = np.where(distance_cost > 0, distance_cost, 1.0)
-    stops = scenario.legs.num_nodes
-    matrix = np.empty((len(used), stops, stops))
-    for j, key in enumerate(used):
-        u = costs.drone_of_key[int(key)]
-        matrix[j] = costs.matrix(int(key)) / per_metre[u]
+    if costs.dense:
+        stops = scenario.legs.num_nodes
+        matrix = np.empty((len(used), stops, stops))
+        for j, key in enumerate(used):
+            u = costs.drone_of_key[int(key)]
+            matrix[j] = costs.matrix(int(key)) / per_metre[u]
+    else:  # a large map: each class's parameters, legs computed in the kernels
+        members = max(len(costs.forecast(int(key)).members) for key in used)
+        matrix = np.vstack([costs.kernel_params(int(key), float(per_metre[costs.drone_of_key[
+            int(key)]]), members) for key in used])
     route_key = np.searchsorted(used, keys).astype(np.int64).ravel()
     hover = np.array([costs.drone_hover_rate(u) for u in range(scenario.num_drones)])
     return matrix, np.ascontiguousarray(route_key), hover, per_metre

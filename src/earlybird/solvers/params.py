@@ -90,7 +90,8 @@ class IlsParams:
         _check(self.energy_price is None or (is_finite_number(self.energy_price)
                                              and self.energy_price >= 0),
                "energy_price", "a number >= 0", self.energy_price)
-        _check(self.start in ("auto", "gap", "empty"), "start", "auto, gap or empty",
+        _check(self.start in ("auto", "gap", "empty", "sweep"), "start",
+               "auto, gap, empty or sweep",
                self.start)
         if self.temperature is not None:
             _check(len(self.temperature) == 2 and all(

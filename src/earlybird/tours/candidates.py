@@ -23,7 +23,10 @@ a vectorised bisection over all starts at once.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -106,11 +109,13 @@ def _cheaper_direction(scenario: Scenario, drone: int, order: NDArray[np.intp]
     costs less energy in its wind (directed legs: :meth:`WindCosts.drone_matrix`)."""
     if len(order) < 2:
         return order
-    matrix = scenario.wind_costs.drone_matrix(drone)
+    costs = scenario.wind_costs
+    cycle = np.concatenate(([scenario.depot_node(drone)], order, [scenario.depot_node(drone)]))
     with np.errstate(invalid="ignore"):
-        cycle = np.concatenate(([scenario.depot_node(drone)], order, [scenario.depot_node(drone)]))
-        ahead = float(np.nansum(np.where(np.isfinite(m := matrix[cycle[:-1], cycle[1:]]), m, 0)))
-        back = float(np.nansum(np.where(np.isfinite(m := matrix[cycle[1:], cycle[:-1]]), m, 0)))
+        m = costs.drone_worst_energy(drone, cycle[:-1], cycle[1:])
+        ahead = float(np.nansum(np.where(np.isfinite(m), m, 0)))
+        m = costs.drone_worst_energy(drone, cycle[1:], cycle[:-1])
+        back = float(np.nansum(np.where(np.isfinite(m), m, 0)))
     return order[::-1].copy() if back < ahead else order
 
 
@@ -227,30 +232,31 @@ def window_energy(
     """Energy of the windows [start, end] of ``positions`` flown in that order.
 
     In wind (:attr:`Scenario.windy`) each directed leg costs its energy at
-    the worst member of the forecast class ``key`` (:meth:`WindCosts.matrix`;
-    None: of the worst round the drone may fly, :meth:`WindCosts.drone_matrix`):
+    the worst member of the forecast class ``key`` (:meth:`WindCosts.worst_energy`;
+    None: of the worst round the drone may fly, :meth:`WindCosts.drone_worst_energy`):
     a window that fits then fits under every member of those rounds.
     ``wind_prefix``: :func:`wind_window_prefix` of ``positions`` (same ``key``).
     """
     distance, hover = window_stats(scenario, drone, positions, start, end, prefix)
     if not scenario.windy:
         return scenario.energy.tour_energy(distance, hover, scenario.drones[drone])
-    matrix, rate = _wind_pricing(scenario, drone, key)
+    energy, rate = _wind_pricing(scenario, drone, key)
     along, blocked = wind_prefix if wind_prefix is not None else wind_window_prefix(
         scenario, drone, positions, key)
     depot = scenario.depot_node(drone)
     inside = np.where(blocked[end] > blocked[start], np.inf, along[end] - along[start])
-    legs = matrix[depot, positions[start]] + inside + matrix[positions[end], depot]
+    legs = energy(depot, positions[start]) + inside + energy(positions[end], depot)
     return rate * hover + legs
 
 
 def _wind_pricing(scenario: Scenario, drone: int, key: int | None
-                  ) -> tuple[NDArray[np.float64], float]:
-    """(leg energies, hover rate) a window of ``drone`` is priced with in wind."""
+                  ) -> tuple[Callable[[Any, Any], NDArray[np.float64]], float]:
+    """(the energies of legs a -> b, the hover rate) a window of ``drone`` is
+    priced with in wind."""
     costs = scenario.wind_costs
     if key is None:
-        return costs.drone_matrix(drone), costs.drone_hover_rate(drone)
-    return costs.matrix(key), costs.hover_rate(key)
+        return partial(costs.drone_worst_energy, drone), costs.drone_hover_rate(drone)
+    return partial(costs.worst_energy, key), costs.hover_rate(key)
 
 
 def wind_window_prefix(scenario: Scenario, drone: int, positions: NDArray[np.intp],
@@ -259,8 +265,8 @@ def wind_window_prefix(scenario: Scenario, drone: int, positions: NDArray[np.int
     directed energies, and of the legs that cannot be flown (an airspeed
     above the drone's limit), so that such a leg blocks only the windows
     that contain it (an inf in one sum would poison every later difference)."""
-    matrix, _ = _wind_pricing(scenario, drone, key)
-    legs = matrix[positions[:-1], positions[1:]]
+    energy, _ = _wind_pricing(scenario, drone, key)
+    legs = energy(positions[:-1], positions[1:])
     bad = ~np.isfinite(legs)
     return np.vstack([np.concatenate(([0.0], np.cumsum(np.where(bad, 0.0, legs)))),
                       np.concatenate(([0.0], np.cumsum(bad)))])

@@ -10,8 +10,11 @@ and hover seconds ``rhover[r]``; ``where[i]`` is the route of target i or -1;
 
 :class:`Problem`, the fixed data: node coordinates ``x``, ``y`` (targets,
 then depots from node ``depot0`` on), the leg-length ``matrix`` over those
-nodes when the scenario has restricted airspace (an empty one: straight
-lines), hovers, values, the energy model's linear form (energy of route
+nodes per route class ``route_key[r]`` when the scenario has restricted
+airspace or wind on a small map (None: straight lines; in wind on a large
+map one parameter vector per class, from which the kernels compute each
+leg: :meth:`earlybird.model.wind_costs.WindCosts.kernel_params`), hovers,
+values, the energy model's linear form (energy of route
 r = ``hover_cost[u] * rhover[r] + distance_cost[u] * rdist[r]``), each route's
 battery ``route_cap`` (-1: the drone is not available in that round), each
 target's first round ``release`` (0-based; a mission in progress),

@@ -1,5 +1,6 @@
 """Intra-route local search: 2-opt and Or-opt (segments of 1-3 targets, both
-orientations); directed legs (wind) priced both ways."""
+orientations); directed legs (wind) priced both ways. In wind on a large map
+a polish that would raise the route's worst member's metres is undone."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from numba import njit
 from earlybird.solvers._ils_kernels.routes import (
     _dist,
     _pn,
+    exact_metres,
     route_edges,
 )
 
@@ -19,6 +21,7 @@ def two_opt(nodes, length, rdist, edge, r, x, y, m, dn, eps):
     wind) legs may be directed: the reversed segment's own legs are priced
     both ways (``inner`` and ``outer``, carried along j)."""
     n = length[r]
+    before, keep = rdist[r], _kept(nodes, length, r, m)
     improved = True
     while improved:
         improved = False
@@ -50,11 +53,13 @@ def two_opt(nodes, length, rdist, edge, r, x, y, m, dn, eps):
                     d_ab = _dist(a, b, x, y, m)
                     fwd, rev = rev, fwd
     rdist[r] = route_edges(nodes, length, edge, r, x, y, m, dn)
+    _undo_if_heavier(nodes, length, rdist, edge, r, x, y, m, dn, before, keep)
 
 
 @njit(cache=True)
 def or_opt(nodes, length, rdist, edge, r, x, y, m, dn, eps):
     """Move segments of 1-3 targets elsewhere in route r, both orientations."""
+    before, keep = rdist[r], _kept(nodes, length, r, m)
     improved = True
     while improved:
         improved = False
@@ -106,3 +111,24 @@ def or_opt(nodes, length, rdist, edge, r, x, y, m, dn, eps):
                 improved = True
                 break
     rdist[r] = route_edges(nodes, length, edge, r, x, y, m, dn)
+    _undo_if_heavier(nodes, length, rdist, edge, r, x, y, m, dn, before, keep)
+
+
+@njit(cache=True)
+def _kept(nodes, length, r, m):
+    """Route r's targets, kept to undo a polish (wind on a large map); else none."""
+    if exact_metres(m):
+        return nodes[r, : length[r]].copy()
+    return nodes[r, :0].copy()
+
+
+@njit(cache=True)
+def _undo_if_heavier(nodes, length, rdist, edge, r, x, y, m, dn, before, keep):
+    """Wind on a large map: the moves shorten the sum of the legs' worst
+    members, which may lengthen one member's own metres; when the polished
+    route counts more than ``before`` (its count before, which fitted), it
+    is put back as it was (``keep``)."""
+    if exact_metres(m) and rdist[r] > before:
+        for k in range(length[r]):
+            nodes[r, k] = keep[k]
+        rdist[r] = route_edges(nodes, length, edge, r, x, y, m, dn)

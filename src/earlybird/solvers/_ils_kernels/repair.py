@@ -10,7 +10,11 @@ from earlybird.solvers._ils_kernels.routes import (
     _mat,
     _save,
     best_position,
+    best_position_near,
+    exact_metres,
     insert_at,
+    insertion_metres,
+    route_edges,
 )
 
 
@@ -52,10 +56,18 @@ def recreate(
     round (highest weight) with a feasible position, then the least added
     energy. With ``granular`` > 0 only the flights holding one of the
     target's ``granular`` nearest neighbours, and each drone's first empty
-    round, are tried (a granular neighbourhood); otherwise every flight."""
+    round, are tried (a granular neighbourhood); otherwise every flight.
+
+    In wind on a large map (``m`` parameter vectors) positions are granular
+    too (next to the target's neighbours: :func:`best_position_near`), and
+    the battery test counts each member's metres apart
+    (:func:`insertion_metres`): the exact test, not the sum of the legs'
+    worst members."""
     n_routes = length.shape[0]
     n_drones = n_routes // n_rounds
     candidate = np.zeros(n_routes, dtype=np.bool_)
+    counted = np.zeros(n_routes, dtype=np.bool_)  # metres counted again since the last insertion
+    mark = np.zeros(where.shape[0] if granular > 0 else 0, dtype=np.int64)  # i's neighbours
     for idx in range(order.shape[0]):
         i = order[idx]
         if where[i] >= 0:
@@ -63,6 +75,7 @@ def recreate(
         if granular > 0:
             candidate[:] = False
             for k in range(min(granular, neighbours.shape[1])):
+                mark[neighbours[i, k]] = idx + 1
                 r = where[neighbours[i, k]]
                 if r >= 0:
                     candidate[r] = True
@@ -84,21 +97,36 @@ def recreate(
             if r % n_rounds < release[i]:
                 continue  # not known yet in that round (a mission in progress)
             u = r // n_rounds
+            mr = _mat(m, route_key[r])
+            if w == best_w and hover_cost[u] * hover_s[i] >= best_e:
+                continue  # cannot beat the best found
             slack = (
                 route_cap[r]
                 - hover_cost[u] * (rhover[r] + hover_s[i])
                 - distance_cost[u] * rdist[r]
             )
-            if slack < 0.0 or (w == best_w and hover_cost[u] * hover_s[i] >= best_e):
-                continue  # no room for the hover alone, or cannot beat the best found
-            delta, p = best_position(
-                nodes, length, edge, r, i, x, y, _mat(m, route_key[r]), d0 + u
-            )
-            if distance_cost[u] * delta > slack:
-                continue
-            added = hover_cost[u] * hover_s[i] + distance_cost[u] * delta
+            if slack < 0.0 and not exact_metres(mr):
+                continue  # no room for the hover alone
+            if exact_metres(mr) and granular > 0:
+                delta, p = best_position_near(nodes, length, edge, r, i, x, y, mr, d0 + u,
+                                              mark, idx + 1)
+            else:
+                delta, p = best_position(nodes, length, edge, r, i, x, y, mr, d0 + u)
+            grow = insertion_metres(nodes, length, r, p, i, x, y, mr, d0 + u, delta)
+            if distance_cost[u] * grow > slack:
+                if not exact_metres(mr) or counted[r]:
+                    continue
+                # wind on a large map: the route's metres are an upper bound
+                # that insertions loosen; count them again before giving up
+                rdist[r] = route_edges(nodes, length, edge, r, x, y, mr, d0 + u)
+                counted[r] = True
+                slack = (route_cap[r] - hover_cost[u] * (rhover[r] + hover_s[i])
+                         - distance_cost[u] * rdist[r])
+                if distance_cost[u] * grow > slack:
+                    continue
+            added = hover_cost[u] * hover_s[i] + distance_cost[u] * grow
             if w > best_w or added < best_e:
-                best_w, best_e, best_r, best_p, best_delta = w, added, r, p, delta
+                best_w, best_e, best_r, best_p, best_delta = w, added, r, p, grow
         if best_r >= 0:
             n_saved = _save(
                 best_r,
@@ -135,4 +163,5 @@ def recreate(
                 d0 + u,
             )
             touched[best_r] = True
+            counted[best_r] = False
     return n_saved

@@ -11,13 +11,53 @@ from numba import njit, types
 from numba.extending import overload
 
 
-@njit(cache=True)
 def _dist(a, b, x, y, m):
-    """Length of the leg between nodes a and b (targets, then depots): the
-    scenario's matrix when it has one (restricted airspace), else straight."""
-    if m is None:  # decided when numba compiles: two variants, no test per leg
+    """Length of the leg from node a to node b (targets, then depots), by the
+    type of ``m`` (chosen when numba compiles: :func:`_dist_impl`, no test
+    per leg): None, straight; a matrix (restricted airspace, or wind on a
+    small map), read; a vector (wind on a large map), the class's
+    :meth:`WindCosts.kernel_params`, computed by :func:`wind_leg`."""
+    if m is None:
         return math.sqrt((x[a] - x[b]) ** 2 + (y[a] - y[b]) ** 2)
-    return m[a, b]
+    if m.ndim == 2:
+        return m[a, b]
+    return wind_leg(x[b] - x[a], y[b] - y[a], m)
+
+
+@overload(_dist, inline="always")
+def _dist_impl(a, b, x, y, m):
+    if isinstance(m, types.NoneType):
+        return lambda a, b, x, y, m: math.sqrt((x[a] - x[b]) ** 2 + (y[a] - y[b]) ** 2)
+    if m.ndim == 2:
+        return lambda a, b, x, y, m: m[a, b]
+    return lambda a, b, x, y, m: wind_leg(x[b] - x[a], y[b] - y[a], m)
+
+
+@njit(cache=True)
+def wind_leg(dx, dy, p):
+    """The straight leg (dx, dy) in wind at its worst member, in the metres
+    the class's parameters ``p`` count in (:meth:`WindCosts.kernel_params`:
+    energy over the drone's energy per calm metre); inf when some member
+    needs an airspeed above the drone's limit."""
+    length = math.sqrt(dx * dx + dy * dy)
+    if length == 0.0:
+        return 0.0
+    speed, limit, members, step, size = p[0], p[1], int(p[2]), p[3], int(p[4])
+    hx, hy = speed * dx / length, speed * dy / length
+    rates = 5 + 2 * members
+    worst = 0.0
+    for j in range(members):
+        vx, vy = hx - p[5 + j], hy - p[5 + members + j]
+        airspeed = math.sqrt(vx * vx + vy * vy)
+        if airspeed > limit:
+            return np.inf
+        t = airspeed / step
+        k = min(int(t), size - 2)
+        f = t - k
+        rate = p[rates + k] * (1.0 - f) + p[rates + k + 1] * f
+        if rate > worst:
+            worst = rate
+    return worst * length
 
 
 def _mat(m, k):
@@ -44,7 +84,9 @@ def _pn(nodes, length, r, k, dn):
 @njit(cache=True)
 def route_edges(nodes, length, edge, r, x, y, m, dn):
     """Recompute edge[r, k] (the leg into position k; k = length: back to the
-    depot) and return the route's length."""
+    depot) and return the route's length: the sum of its legs, or in wind on
+    a large map (``m`` a parameter vector) its worst member's metres
+    (:func:`member_metres`), which the legs' sum bounds from above."""
     total = 0.0
     a = dn
     for k in range(length[r]):
@@ -55,7 +97,91 @@ def route_edges(nodes, length, edge, r, x, y, m, dn):
         a = t
     e = _dist(a, dn, x, y, m)
     edge[r, length[r]] = e
-    return total + e
+    return _route_total(nodes, length, r, x, y, m, dn, total + e)
+
+
+def _route_total(nodes, length, r, x, y, m, dn, legs):
+    """A route's metres given the sum of its legs ``legs``: that sum, or with
+    a parameter vector the worst member's (chosen when numba compiles)."""
+
+
+@overload(_route_total, inline="always")
+def _route_total_impl(nodes, length, r, x, y, m, dn, legs):
+    if isinstance(m, types.Array) and m.ndim == 1:
+        return lambda nodes, length, r, x, y, m, dn, legs: member_metres(
+            nodes, length, r, x, y, m, dn)
+    return lambda nodes, length, r, x, y, m, dn, legs: legs
+
+
+@njit(cache=True)
+def member_metres(nodes, length, r, x, y, p, dn):
+    """Route r's metres under its worst member, each member's legs summed
+    apart (``p``: :meth:`WindCosts.kernel_params`): the exact battery test's
+    measure, at most the sum of the legs' own worst members."""
+    members = int(p[2])
+    sums = np.zeros(members)
+    a = dn
+    for k in range(length[r] + 1):
+        b = nodes[r, k] if k < length[r] else dn
+        _add_members(x[b] - x[a], y[b] - y[a], p, sums, 1.0)
+        a = b
+    return sums.max()
+
+
+@njit(cache=True)
+def _add_members(dx, dy, p, sums, sign):
+    """sums[j] += sign * member j's metres of the straight leg (dx, dy)."""
+    length = math.sqrt(dx * dx + dy * dy)
+    if length == 0.0:
+        return
+    speed, limit, members, step, size = p[0], p[1], int(p[2]), p[3], int(p[4])
+    hx, hy = speed * dx / length, speed * dy / length
+    rates = 5 + 2 * members
+    for j in range(members):
+        vx, vy = hx - p[5 + j], hy - p[5 + members + j]
+        airspeed = math.sqrt(vx * vx + vy * vy)
+        if airspeed > limit:
+            sums[j] += np.inf
+            continue
+        t = airspeed / step
+        k = min(int(t), size - 2)
+        f = t - k
+        sums[j] += sign * (p[rates + k] * (1.0 - f) + p[rates + k + 1] * f) * length
+
+
+def insertion_metres(nodes, length, r, p, i, x, y, m, dn, delta):
+    """What inserting target i at position p of route r adds to the route's
+    metres as :func:`route_edges` counts them: ``delta`` (the legs' change),
+    or with a parameter vector the most any one member's metres grow, so
+    that the route's count stays an upper bound of its worst member's."""
+
+
+@overload(insertion_metres, inline="always")
+def _insertion_metres_impl(nodes, length, r, p, i, x, y, m, dn, delta):
+    if isinstance(m, types.Array) and m.ndim == 1:
+        def members(nodes, length, r, p, i, x, y, m, dn, delta):
+            a = _pn(nodes, length, r, p - 1, dn)
+            b = _pn(nodes, length, r, p, dn)
+            grow = np.zeros(int(m[2]))
+            _add_members(x[i] - x[a], y[i] - y[a], m, grow, 1.0)
+            _add_members(x[b] - x[i], y[b] - y[i], m, grow, 1.0)
+            _add_members(x[b] - x[a], y[b] - y[a], m, grow, -1.0)
+            return grow.max()
+        return members
+    return lambda nodes, length, r, p, i, x, y, m, dn, delta: delta
+
+
+def exact_metres(m):
+    """Whether route metres are members' (a parameter vector: wind on a large
+    map), which :func:`insertion_metres` only bounds: a route that seems
+    full is then counted again (chosen when numba compiles)."""
+
+
+@overload(exact_metres, inline="always")
+def _exact_metres_impl(m):
+    if isinstance(m, types.Array) and m.ndim == 1:
+        return lambda m: True
+    return lambda m: False
 
 
 @njit(cache=True, inline="always")
@@ -79,6 +205,27 @@ def best_position(nodes, length, edge, r, i, x, y, m, dn):
             d_prev = d_next  # straight legs: b -> i is i -> b
         else:
             d_prev = _dist(b, i, x, y, m)  # a matrix may be directed (wind)
+    return best, best_p
+
+
+@njit(cache=True, inline="always")
+def best_position_near(nodes, length, edge, r, i, x, y, m, dn, mark, stamp):
+    """:func:`best_position` over the positions next to a target marked
+    ``stamp`` in ``mark`` (target i's nearest neighbours) and next to the
+    depot: a granular neighbourhood of positions (Toth and Vigo, INFORMS J.
+    Computing 15(4), 2003). For wind on a large map, where a leg costs a
+    member loop and flights are hundreds of targets long: the scan of the
+    route's targets is cheap, the legs are priced at a few positions."""
+    best, best_p = np.inf, -1
+    n = length[r]
+    for p in range(n + 1):
+        if 0 < p < n and mark[nodes[r, p - 1]] != stamp and mark[nodes[r, p]] != stamp:
+            continue
+        a = _pn(nodes, length, r, p - 1, dn)
+        b = _pn(nodes, length, r, p, dn)
+        delta = _dist(a, i, x, y, m) + _dist(i, b, x, y, m) - edge[r, p]
+        if delta < best:
+            best, best_p = delta, p
     return best, best_p
 
 
@@ -122,6 +269,7 @@ def remove_span(nodes, length, rdist, rhover, where, edge, r, p, q, x, y, m, dn,
     for k in range(p + 1, n - width + 1):
         edge[r, k] = edge[r, k + width]
     length[r] = n - width
+    rdist[r] = _route_total(nodes, length, r, x, y, m, dn, rdist[r])  # (wind: counted again)
 
 
 @njit(cache=True)
