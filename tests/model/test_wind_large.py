@@ -249,3 +249,43 @@ def test_sweep_tours_pass_over_a_target_no_member_lets_them_return_from():
     flights = sweep_tours(s)[0]
     assert [s.targets[i].id for f in flights for i in f] == ["north"]
     assert compute_metrics(s, [flights]).weighted_coverage > 0
+
+
+def test_the_linear_models_relaxation_is_the_calm_map_with_the_same_legs():
+    from earlybird.bounds.relaxation import calm_relaxation
+
+    s = _windy()
+    relaxed = calm_relaxation(s)
+    assert relaxed.wind is None and not relaxed.windy
+    assert relaxed.legs is s.legs  # nothing of size S x S
+    assert all(d.max_airspeed_mps is None for d in relaxed.drones)
+    # the proof's inequality, flight by flight: air metres >= ground metres
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        flight = list(rng.permutation(s.num_targets)[: rng.integers(1, 8)])
+        for k in range(s.rounds):
+            windy = s.wind_costs.flight_energy(0, k, flight)
+            calm = flight_stats(relaxed, 0, flight).energy
+            assert np.all(windy[np.isfinite(windy)] >= calm - 1e-9)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize("energy", [None, RotaryWingEnergy()])
+def test_bounds_on_the_large_maps_relaxations_stay_above_the_windy_optimum(
+        seed, energy, monkeypatch):
+    from earlybird.bounds import relaxation
+    from earlybird.bounds.all_tours import all_tours_bound
+    from earlybird.bounds.route import route_bound
+    from tests.conftest import exhaustive_optimum
+
+    monkeypatch.setattr(relaxation, "MAX_CLOSURE_STOPS", 0)  # the rotary model: shrunk
+    s = generate_scenario("fig1", seed=seed, targets=6, drones=2, rounds=2, battery=1500.0,
+                          side_m=400.0)
+    s = replace(s, wind=_spread_wind(4.0, seed * 70.0, 1.5))
+    if energy is not None:
+        s = replace(s, energy=energy, drones=tuple(replace(d, battery=2.0) for d in s.drones))
+    optimum = exhaustive_optimum(s)
+    assert optimum > 0
+    tol = 1e-6 * max(1.0, optimum)
+    assert all_tours_bound(s).value >= optimum - tol
+    assert route_bound(s, time_limit=30).value >= optimum - tol

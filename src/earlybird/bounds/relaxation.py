@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.model.distances import FixedLegs
-from earlybird.model.energy import linear_form
+from earlybird.model.energy import LinearEnergy, linear_form
 from earlybird.model.scenario import Scenario
 
 MAX_CLOSURE_STOPS = 1500
@@ -95,7 +95,9 @@ class RelaxedEnergy:
 
 def calm_relaxation(scenario: Scenario) -> Scenario:
     """The still-air scenario every bound works on when ``scenario`` is windy
-    (``scenario`` itself otherwise).
+    (``scenario`` itself otherwise). For the linear model, the same map in
+    still air (:func:`_calm`: its proof); for other models on a large map
+    without zones, the map shrunk (:func:`_shrunk`); otherwise as follows.
 
     Its legs are :func:`relaxed_rates`' metres (a symmetric metric) and
     its energy a calm linear model per drone, so that each flight costs at
@@ -112,16 +114,84 @@ def calm_relaxation(scenario: Scenario) -> Scenario:
     held = _RELAXED.get(id(scenario))
     if held is not None and held[0]() is scenario:
         return held[1]
-    metres, a, b = relaxed_rates(scenario)
-    energy = RelaxedEnergy(tuple((d.id, float(a[u]), float(b[u]))
-                                 for u, d in enumerate(scenario.drones)))
     drones = tuple(dataclasses.replace(d, max_airspeed_mps=None) for d in scenario.drones)
-    relaxed = dataclasses.replace(scenario, drones=drones, energy=energy, wind=None,
-                                  airspace=None)
-    relaxed.__dict__["legs"] = FixedLegs(scenario.legs.points, metres)
+    if isinstance(scenario.energy, LinearEnergy):
+        relaxed = _calm(scenario, drones)
+    elif not scenario.legs.restricted and scenario.legs.num_nodes > MAX_CLOSURE_STOPS:
+        relaxed = _shrunk(scenario, drones)
+    else:
+        metres, a, b = relaxed_rates(scenario)
+        energy = RelaxedEnergy(tuple((d.id, float(a[u]), float(b[u]))
+                                     for u, d in enumerate(scenario.drones)))
+        relaxed = dataclasses.replace(scenario, drones=drones, energy=energy, wind=None,
+                                      airspace=None)
+        relaxed.__dict__["legs"] = FixedLegs(scenario.legs.points, metres)
     _RELAXED[id(scenario)] = (weakref.ref(scenario), relaxed)
     weakref.finalize(scenario, _RELAXED.pop, id(scenario), None)
     return relaxed
+
+
+def _calm(scenario: Scenario, drones: tuple[Any, ...]) -> Scenario:
+    """The linear model's relaxation: the same map in still air.
+
+    Proof: under a uniform wind W a piece of ground length L flown at ground
+    speed s along the unit direction h takes L / s seconds through air that
+    moves W L / s, so it flies L |s h - W| / s metres through the air, at
+    least L (s - W.h) / s (a vector is at least as long as its component
+    along h). Summed over the straight pieces of a closed flight (legs bent
+    around zones included) the W.h L terms add up to W times the flight's
+    total displacement, zero: its air metres are at least its ground
+    metres, under every member of every round. The linear model charges
+    ``distance_cost`` per air metre and ``hover_cost`` per hover second in
+    any wind, so a flight feasible in wind is feasible in still air, and
+    the still-air optimum is at least the windy one. Nothing of size S x S
+    is built: the legs are the scenario's own."""
+    relaxed = dataclasses.replace(scenario, drones=drones, wind=None)
+    relaxed.__dict__["legs"] = scenario.legs
+    return relaxed
+
+
+def _shrunk(scenario: Scenario, drones: tuple[Any, ...]) -> Scenario:
+    """A large map's relaxation for a model other than the linear one: the
+    map shrunk about the origin by the least nominal energy per ground metre
+    over every direction, drone and round (over its calm rate per metre), so
+    that each straight leg costs at most its energy in wind; in the
+    calm linear model of :func:`relaxed_rates` (the least nominal hover
+    rate). Straight legs over shrunk coordinates are a metric, and every
+    bound reads the same coordinates (target_xy, depot_xy, legs), so each
+    plan feasible in wind is feasible here. The least rate per metre is
+    taken over :data:`DIRECTIONS` directions and lowered by
+    :data:`DIRECTION_MARGIN` for the directions between them."""
+    costs = scenario.wind_costs
+    _, b = linear_form(scenario)
+    b = np.where(b > 0, b, 1.0)
+    angles = np.linspace(0.0, 2 * np.pi, DIRECTIONS, endpoint=False)
+    unit = np.column_stack([np.cos(angles), np.sin(angles)])
+    factor, a = np.inf, np.empty(scenario.num_drones)
+    for u in range(scenario.num_drones):
+        keys = costs.drone_keys(u)
+        a[u] = min(float(costs.hover_rates(int(k))[0]) for k in keys)
+        for k in keys:
+            nominal = costs.piece_energy(int(k), unit, member=0)[0]  # per ground metre
+            factor = min(factor, float(nominal.min()) / b[u])
+    factor = max(0.0, factor * (1.0 - DIRECTION_MARGIN))
+    energy = RelaxedEnergy(tuple((d.id, float(a[u]), float(b[u]))
+                                 for u, d in enumerate(scenario.drones)))
+    shrunk = tuple(dataclasses.replace(d, depot=(d.depot[0] * factor, d.depot[1] * factor))
+                   for d in drones)
+    targets = tuple(dataclasses.replace(t, xy=(t.xy[0] * factor, t.xy[1] * factor))
+                    for t in scenario.targets)
+    return dataclasses.replace(scenario, drones=shrunk, targets=targets, energy=energy,
+                               wind=None, airspace=None)
+
+
+DIRECTIONS = 7200
+"""Directions :func:`_shrunk` prices a ground metre in."""
+
+DIRECTION_MARGIN = 1e-3
+"""How much lower than the least of those :func:`_shrunk` takes the least
+rate (between two sampled directions 0.05 degrees apart the rate changes by
+far less for any power curve with a bounded slope)."""
 
 
 _RELAXED: dict[int, tuple[weakref.ref[Scenario], Scenario]] = {}
