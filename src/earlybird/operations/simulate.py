@@ -319,14 +319,14 @@ class _Flight:
         if scenario.windy:
             costs = scenario.wind_costs
             self.key = int(costs.keys[u, min(round_index, scenario.rounds - 1)])
-            self.nominal = costs.member_matrices(self.key)[0]
+            self.costs = costs
             self.nominal_hover = float(costs.hover_rates(self.key)[0])
         self.calm = not np.any(wind) and gust <= 0
 
     def planned(self, p: int, q: int, hover: float) -> float:
         if self.key is None:
             return self.a * hover + self.b * float(self.scenario.legs.between(p, q))
-        return self.nominal_hover * hover + float(self.nominal[p, q])
+        return self.nominal_hover * hover + float(self.costs.member_energy(self.key, p, q, 0))
 
     def true(self, p: int, q: int, hover: float) -> float:
         """The energy really used flying p -> q and then hovering ``hover`` s."""
