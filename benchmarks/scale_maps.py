@@ -91,7 +91,8 @@ def settings(name: str, *, calm: bool = False) -> str:
 def write(name: str, folder: Path, *, calm: bool = False, zones: bool = True) -> tuple[Path, Path]:
     """Write ``name``'s map and settings into ``folder``; returns their paths."""
     folder.mkdir(parents=True, exist_ok=True)
-    tag = name + ("-calm" if calm else "") + ("" if zones else "-nozones")
+    tag = name + ("-calm" if calm else "") + ("" if zones or name != "flood-10km" else
+                                               "-nozones")
     geo, conf = folder / f"{tag}.geojson", folder / f"{tag}.toml"
     geo.write_text(json.dumps(flood_map(name, zones=zones)))
     conf.write_text(settings(name, calm=calm))

@@ -384,7 +384,9 @@ def _construct(kernels: Any, scenario: Scenario, problem: Any, tours: Any) -> An
             state.nodes[r, : len(flight)] = flight
             state.where[list(flight)] = r
     near = np.ascontiguousarray(scenario.depot_distance_m.min(axis=0))
-    kernels.build_start(state, problem, near)
+    # in wind on a large map (legs computed in the kernels) insertions are granular
+    granular = 20 if problem.matrix is not None and problem.matrix.ndim == 2 else 0
+    kernels.build_start(state, problem, near, granular)
     return state
 
 

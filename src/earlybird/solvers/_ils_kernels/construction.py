@@ -17,11 +17,13 @@ from earlybird.solvers._ils_kernels.scoring import objective
 
 
 @njit(cache=True)
-def build_start(s, p, near):
+def build_start(s, p, near, granular):
     """Polish the flights already in ``s`` (2-opt, Or-opt), insert every target
     not yet flown (most valuable first, then nearest to a depot, ``near``), and
-    return the state's (W(N), energy). One compiled entry point, so that a run
-    loads few functions from numba's cache."""
+    return the state's (W(N), energy). ``granular`` > 0: each insertion tries
+    only the flights of the target's nearest neighbours (:func:`recreate`).
+    One compiled entry point, so that a run loads few functions from numba's
+    cache."""
     nodes, length, rdist, rhover, where, edge = (
         s.nodes,
         s.length,
@@ -83,8 +85,8 @@ def build_start(s, p, near):
         rdist.copy(),
         rhover.copy(),
         np.empty_like(edge),
-        np.zeros((1, 1), np.int64),
-        0,
+        p.neighbours,
+        granular,
     )
     return objective(
         length, rdist, rhover, nodes, values, weights, n_rounds, hover_cost, distance_cost
