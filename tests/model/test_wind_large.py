@@ -289,3 +289,20 @@ def test_bounds_on_the_large_maps_relaxations_stay_above_the_windy_optimum(
     tol = 1e-6 * max(1.0, optimum)
     assert all_tours_bound(s).value >= optimum - tol
     assert route_bound(s, time_limit=30).value >= optimum - tol
+
+
+@pytest.mark.parametrize("windy", [False, True])
+def test_a_large_maps_default_start_is_never_below_the_lanes(windy, monkeypatch):
+    from earlybird.solvers import ils
+    from earlybird.solvers.gap import solve_gap
+
+    monkeypatch.setattr(ils, "LARGE_MAP", 10)  # this map counts as large
+    calls = []
+    real = ils.sweep_tours
+    monkeypatch.setattr(ils, "sweep_tours", lambda s: calls.append(1) or real(s))
+    s = _windy(targets=60) if windy else replace(_windy(targets=60), wind=None)
+    result = solve(s, "ils", seed=0, iterations=300)
+    assert calls  # the lanes' start was built beside GaP's
+    assert check_plan(s, result.plan).ok
+    lanes = compute_metrics(s, sweep_tours(s)).weighted_coverage
+    assert result.objective >= max(lanes, solve_gap(s).objective) - 1e-9

@@ -79,7 +79,7 @@ def _weights(scenario: Scenario, stops: NDArray[np.intp], nodes: NDArray[np.floa
     energy = scenario.energy
     if scenario.windy:  # a tree edge costs a leg's worst direction, round and member
         costs = scenario.wind_costs
-        matrix = costs.drone_matrix(0)[np.ix_(stops, stops)]
+        matrix = costs.drone_worst_energy(0, stops[:, None], stops[None, :])
         edge = finite_lengths(np.maximum(matrix, matrix.T), len(stops))
         return np.asarray(edge, dtype=float), costs.drone_hover_rate(0) * np.asarray(nodes, float)
     base = float(energy.tour_energy(0.0, 0.0, drone))
@@ -472,11 +472,11 @@ def _battery_pieces(scenario: Scenario, drone: int, flight: list[int], split: bo
     depot = scenario.depot_node(drone)
     legs = scenario.legs
     if scenario.windy:  # directed leg energies, hovers at the worst member (conservative)
-        matrix = scenario.wind_costs.drone_matrix(drone)
-        rate = scenario.wind_costs.drone_hover_rate(drone)
+        costs = scenario.wind_costs
+        rate = costs.drone_hover_rate(drone)
 
         def leg(a: int, b: int) -> float:
-            return float(matrix[a, b])
+            return float(costs.drone_worst_energy(drone, a, b))
 
         def energy_of(legs_total: float, hover_total: float) -> float:
             return rate * hover_total + legs_total
