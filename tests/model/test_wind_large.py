@@ -306,3 +306,23 @@ def test_a_large_maps_default_start_is_never_below_the_lanes(windy, monkeypatch)
     assert check_plan(s, result.plan).ok
     lanes = compute_metrics(s, sweep_tours(s)).weighted_coverage
     assert result.objective >= max(lanes, solve_gap(s).objective) - 1e-9
+
+
+def test_the_fills_sieve_on_a_large_map_is_exact_near_the_flight():
+    from earlybird.solvers._wind_fill import NEAREST, _NearFlight
+
+    rng = np.random.default_rng(6)
+    points = rng.uniform(0, 1000, (500, 2))
+    stops = rng.uniform(0, 1000, (5, 2))
+    exact = _NearFlight(points, dense=True).flight(stops)
+    sieve = _NearFlight(points, dense=False)
+    assert sieve.tree is not None
+    near = sieve.flight(stops)
+    assert np.all(near >= exact - 1e-9)  # never nearer than it is
+    closest = np.argsort(exact)[:NEAREST]  # the flight's nearest targets are all exact
+    np.testing.assert_allclose(near[closest], exact[closest])
+    extra = rng.uniform(0, 1000, 2)
+    sieve.add(near, extra)
+    mine = ((points - extra) ** 2).sum(axis=1)
+    assert np.all(near >= np.minimum(exact, mine) - 1e-9)
+    assert np.all(near[np.argsort(mine)[:NEAREST]] <= mine[np.argsort(mine)[:NEAREST]] + 1e-9)

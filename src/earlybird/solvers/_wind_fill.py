@@ -31,6 +31,9 @@ from earlybird.stopping import Budget
 CANDIDATES = 256
 """Targets priced per insertion: those nearest the flight (the rest cannot be cheap)."""
 
+NEAREST = 32
+"""On a large map, the targets nearest each stop the fill's sieve counts."""
+
 SHORTLIST = 32
 """Of those, the best under the nominal wind priced under every member."""
 
@@ -55,6 +58,7 @@ def fill(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]], n_rounds:
     open_ = np.ones(scenario.num_targets, dtype=bool)
     open_[scenario.unreachable_targets] = False
     points = scenario.target_xy
+    near_of = _NearFlight(points, dense=costs.dense)
     for n in range(min(n_rounds, scenario.rounds)):
         if weights[n] <= 0:
             continue
@@ -62,19 +66,51 @@ def fill(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]], n_rounds:
         for u in range(scenario.num_drones):
             if not scenario.available[u, n]:
                 continue
+            if budget is not None and budget.exhausted():
+                return out
             # each target's squared distance to the flight's nearest stop, kept up
             # to date as targets go in (the candidates' first sieve)
-            stops = np.vstack([scenario.depot_xy[u], points[out[u][n]]])
-            near = np.full(scenario.num_targets, np.inf)
-            for xy in stops:
-                np.minimum(near, ((points - xy) ** 2).sum(axis=1), out=near)
+            near = near_of.flight(np.vstack([scenario.depot_xy[u], points[out[u][n]]]))
             while budget is None or not budget.exhausted():
                 target = _insert_one(scenario, costs, out, tau, owner, released, weights, u, n,
                                      near)
                 if target < 0:
                     break
-                np.minimum(near, ((points - points[target]) ** 2).sum(axis=1), out=near)
+                near_of.add(near, points[target])
     return out
+
+
+class _NearFlight:
+    """Each target's squared distance to a flight's nearest stop (the fill's
+    first sieve). On a small map exact, target by target; on a large one
+    (wind legs computed when asked) only each stop's :data:`NEAREST` nearest
+    targets are counted, from a k-d tree (the others stay at inf): O(stops
+    log n) a flight and O(log n) a target added, not O(n) each."""
+
+    def __init__(self, points: NDArray[np.float64], dense: bool) -> None:
+        self.points = points
+        self.tree = None
+        if not dense and len(points) > NEAREST:
+            from scipy.spatial import cKDTree
+
+            self.tree = cKDTree(points)
+
+    def flight(self, stops: NDArray[np.float64]) -> NDArray[np.float64]:
+        near = np.full(len(self.points), np.inf)
+        if self.tree is None:
+            for xy in stops:
+                np.minimum(near, ((self.points - xy) ** 2).sum(axis=1), out=near)
+            return near
+        dist, idx = self.tree.query(stops, k=NEAREST)
+        np.minimum.at(near, idx.ravel(), dist.ravel() ** 2)
+        return near
+
+    def add(self, near: NDArray[np.float64], xy: NDArray[np.float64]) -> None:
+        if self.tree is None:
+            np.minimum(near, ((self.points - xy) ** 2).sum(axis=1), out=near)
+            return
+        dist, idx = self.tree.query(xy, k=NEAREST)
+        np.minimum.at(near, idx, dist ** 2)
 
 
 def _insert_one(scenario: Scenario, costs: WindCosts, out: list[list[list[int]]],
