@@ -167,3 +167,26 @@ def test_no_time_for_a_start_returns_gaps_plan_within_the_limit(monkeypatch):
     result = solve(s, "ils", time_limit=5.0)
     assert result.status.value == "time_limit"
     assert result.plan.tours == solve(s, "gap").plan.tours
+
+
+def test_route_capacity_holds_every_flight_and_a_full_route_takes_no_more(monkeypatch):
+    # a flight through k targets at least d apart flies (k - 1) d metres at least
+    # (in any uniform wind too, through the air): battery / (b d) + 1 targets at most
+    from dataclasses import replace
+
+    from earlybird.model.scenario import Drone, Scenario, Target
+    from earlybird.model.wind import RoundWind, Wind, WindVector
+    from earlybird.solvers import ils, solve
+
+    targets = tuple(Target(f"t{k}", (50.0 * (k % 10), 40.0 * (k // 10))) for k in range(100))
+    s = Scenario(drones=(Drone("u", (0.0, -40.0), 2000.0, 8.0),), targets=targets, rounds=3)
+    capacity = ils.route_capacity(s)
+    assert capacity == int(2000.0 / 40.0 + 2)
+    windy = replace(s, wind=Wind(RoundWind(WindVector(5.0, 200.0))).spread(1.0))
+    for scenario in (s, windy):
+        plan = solve(scenario, "ils", seed=0, iterations=500).plan
+        assert max(len(f) for f in plan.tours[0]) <= ils.route_capacity(scenario)
+    monkeypatch.setattr(ils, "route_capacity", lambda scenario: 3)  # routes full at 3
+    monkeypatch.setattr(ils, "_result", lambda scenario, tours, *a, **k: tours)  # the search's
+    tours = ils.solve_ils(s, seed=0, iterations=500)
+    assert 0 < max(len(f) for f in tours[0]) <= 3 < capacity

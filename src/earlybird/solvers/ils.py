@@ -51,7 +51,7 @@ from typing import Any
 import numpy as np
 
 from earlybird.engines.numba_cache import compiled
-from earlybird.model.energy import linear_form
+from earlybird.model.energy import LinearEnergy, linear_form
 from earlybird.model.plan import Result, Status
 from earlybird.model.scenario import Scenario
 from earlybird.solvers._pool import FlightPool
@@ -372,11 +372,13 @@ def _construct(kernels: Any, scenario: Scenario, problem: Any, tours: Any) -> An
     target not yet flown inserted where it earns most (valuable and near first)."""
     n, n_rounds = scenario.num_targets, problem.n_rounds
     n_routes = scenario.num_drones * n_rounds
-    state = kernels.Routes(nodes=np.zeros((n_routes, n + 1), dtype=np.int64),
+    longest = max((len(f) for rounds in tours for f in rounds[:n_rounds]), default=0)
+    most = max(route_capacity(scenario), longest)
+    state = kernels.Routes(nodes=np.zeros((n_routes, most + 1), dtype=np.int64),
                            length=np.zeros(n_routes, dtype=np.int64),
                            rdist=np.zeros(n_routes), rhover=np.zeros(n_routes),
                            where=np.full(n, -1, dtype=np.int64),
-                           edge=np.zeros((n_routes, n + 2)))
+                           edge=np.zeros((n_routes, most + 2)))
     for u, rounds in enumerate(tours):
         for k, flight in enumerate(rounds[:n_rounds]):
             r = u * n_rounds + k
@@ -388,6 +390,36 @@ def _construct(kernels: Any, scenario: Scenario, problem: Any, tours: Any) -> An
     granular = 20 if problem.matrix is not None and problem.matrix.ndim == 2 else 0
     kernels.build_start(state, problem, near, granular)
     return state
+
+
+def route_capacity(scenario: Scenario) -> int:
+    """The most targets one flight can hold: |Psi| in general, less when a
+    proof caps it, so that the search's route arrays (drones x rounds x
+    this) stay linear in the targets on a large map.
+
+    With an energy linear in metres and hover seconds (in wind: the linear
+    model), a flight through k targets at least d apart flies at least
+    (k - 1) d ground metres, and in any uniform wind at least that many
+    metres through the air (docs/wind.md, "Bounds stay valid"), so
+    k <= battery / (b d) + 1, b the energy per metre. The kernels also
+    refuse an insertion into a full route (never needed under the proof)."""
+    n = scenario.num_targets
+    if n < 2 or (scenario.windy and not isinstance(scenario.energy, LinearEnergy)):
+        return n
+    try:
+        _, b = linear_form(scenario)
+    except ValueError:
+        return n
+    if np.any(b <= 0):
+        return n
+    from earlybird.tours.neighbours import nearest_neighbours
+
+    dist, _ = nearest_neighbours(scenario.target_xy, 2)
+    closest = float(dist[:, 1].min())
+    if not closest > 0:
+        return n
+    most = float(np.max(scenario.batteries / b)) / closest + 2
+    return n if not np.isfinite(most) or most >= n else int(most)
 
 
 def _finite_mean(values: np.ndarray) -> float:

@@ -96,6 +96,8 @@ def recreate(
                 continue
             if r % n_rounds < release[i]:
                 continue  # not known yet in that round (a mission in progress)
+            if length[r] + 1 >= nodes.shape[1]:
+                continue  # full (ils.route_capacity: never, by its proof)
             u = r // n_rounds
             mr = _mat(m, route_key[r])
             if w == best_w and hover_cost[u] * hover_s[i] >= best_e:
