@@ -126,7 +126,7 @@ def _trajgenpy(scenario: Path) -> dict | None:
                                xy[:, None, 1] - s.depot_xy[None, :, 1]), axis=1)
     for u, drone in enumerate(s.drones):
         depot = shapely.Point(drone.depot)
-        cell = next(c for c in cells if c.contains(depot) or c.touches(depot))
+        cell = min(cells, key=lambda c: c.distance(depot))  # (the one holding it)
         sector = cell.intersection(area)
         path: list[tuple[float, float]] = []
         for polygon in sorted(shapely.get_parts(sector), key=lambda p: p.distance(depot)):
