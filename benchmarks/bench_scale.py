@@ -48,12 +48,27 @@ from scale_maps import write  # noqa: E402
 REPO = HERE.parent
 PEERS = REPO.parent / "shared" / "peers"
 EARLYBIRD = [sys.executable, "-m", "earlybird.cli"]
+GNU_TIME = "/usr/bin/time"
 TURN = 0.37
 """Radians the map is turned by for trajgenpy (:func:`_trajgenpy`)."""
 
 
 def _earlybird(*args: str, src: Path | None = None) -> tuple[float, float, str]:
+    """Wall seconds, peak memory (MiB) and stdout of one earlybird process.
+
+    The peak comes from GNU time where the machine has it: a child forked
+    from this process (which holds scenarios of its own) would count this
+    process's pages as its own in ``getrusage``."""
     env = None if src is None else {**os.environ, "PYTHONPATH": str(src)}
+    if env is None and Path(GNU_TIME).exists():
+        started = time.perf_counter()
+        done = subprocess.run([GNU_TIME, "-f", "%M", *EARLYBIRD, *args], capture_output=True,
+                              text=True)
+        wall = time.perf_counter() - started
+        if done.returncode != 0:
+            raise RuntimeError(f"{' '.join(args[:2])} exited {done.returncode}: "
+                               f"{done.stderr.strip()}")
+        return wall, float(done.stderr.strip().splitlines()[-1]) / 1024, done.stdout
     if env is None:
         return run_child([*EARLYBIRD, *args])
     started = time.perf_counter()
@@ -174,7 +189,8 @@ def _case(name: str, tmp: Path, limit: float, *, calm: bool = False, zones: bool
         row["plan"] = _earlybird("plan", str(scenario), "--time-limit", str(limit), "-o",
                                  str(plan))[:2]
     except RuntimeError as err:
-        row["refused"] = str(err).splitlines()[-1][-400:]
+        text = str(err).splitlines()[-1]
+        row["refused"] = text[text.find("earlybird: error:"):][:400]
         return row
     row["check"] = _earlybird("check", str(scenario), str(plan))[:2]
     row["earlybird"] = _metrics(scenario, None, plan)
@@ -251,7 +267,7 @@ def _write(rows: list[dict], small: list[tuple[str, float, float]], reference: s
               "| map | earlybird AC | sector sweep AC (ratio) | trajgenpy BCD AC (ratio) | "
               "peers' check |", "| --- | --- | --- | --- | --- |"]
     for row in rows:
-        if "refused" in row:
+        if "refused" in row or row["map"].endswith("-calm"):
             continue
         e = row["earlybird"]
         cells = []
