@@ -65,9 +65,9 @@ def _earlybird(*args: str, src: Path | None = None) -> tuple[float, float, str]:
         done = subprocess.run([GNU_TIME, "-f", "%M", *EARLYBIRD, *args], capture_output=True,
                               text=True)
         wall = time.perf_counter() - started
-        if done.returncode != 0:
-            raise RuntimeError(f"{' '.join(args[:2])} exited {done.returncode}: "
-                               f"{done.stderr.strip()}")
+        if done.returncode != 0:  # (GNU time's own line last)
+            said = "\n".join(done.stderr.strip().splitlines()[:-1])
+            raise RuntimeError(f"{' '.join(args[:2])} exited {done.returncode}: {said}")
         return wall, float(done.stderr.strip().splitlines()[-1]) / 1024, done.stdout
     if env is None:
         return run_child([*EARLYBIRD, *args])
@@ -189,7 +189,8 @@ def _case(name: str, tmp: Path, limit: float, *, calm: bool = False, zones: bool
         row["plan"] = _earlybird("plan", str(scenario), "--time-limit", str(limit), "-o",
                                  str(plan))[:2]
     except RuntimeError as err:
-        text = str(err).splitlines()[-1]
+        said = [line for line in str(err).splitlines() if "earlybird: error:" in line]
+        text = said[-1] if said else str(err).splitlines()[-1]
         row["refused"] = text[text.find("earlybird: error:"):][:400]
         return row
     row["check"] = _earlybird("check", str(scenario), str(plan))[:2]
@@ -307,6 +308,9 @@ def main() -> None:
     ap.add_argument("--reference", help="commit to time the small instances against")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", type=Path, default=REPO / "benchmarks/results/scale.md")
+    ap.add_argument("--merge", action="store_true",
+                    help="keep the other maps' rows (and the small instances) of the last "
+                         "run (the .json beside --out)")
     a = ap.parse_args()
     limits = {"flood-3km": 60.0, "flood-3km-calm": 60.0, "flood-10km": 300.0,
               "flood-10km-nozones": 300.0}
@@ -318,7 +322,19 @@ def main() -> None:
                               zones=not name.endswith("-nozones") and base == "flood-10km",
                               peers=not name.endswith("-calm")))
         small = _small(a.reference, Path(tmp), a.repeats) if a.reference else []
-    _write(rows, small, a.reference, a.out, limits)
+    store = a.out.with_suffix(".json")
+    reference = a.reference
+    if a.merge and store.exists():
+        last = json.loads(store.read_text())
+        done = {r["map"] for r in rows}
+        rows = [r if r["map"] not in done else next(x for x in rows if x["map"] == r["map"])
+                for r in last["rows"]] + [r for r in rows
+                                          if r["map"] not in {x["map"] for x in last["rows"]}]
+        if not small:
+            small, reference = [tuple(x) for x in last["small"]], last["reference"]
+    store.write_text(json.dumps({"rows": rows, "small": small, "reference": reference},
+                                indent=1))
+    _write(rows, small, reference, a.out, limits)
 
 
 if __name__ == "__main__":
