@@ -122,6 +122,11 @@ machine (200,000 targets: 9.9-10.4 s). With less time left than that, the
 search is not started and GaP's plan is returned (status time_limit)."""
 
 
+CONSTRUCT_WIND_S_PER_TARGET = 3e-4
+"""The same in wind on a large map (legs computed in the kernels): 97,844
+targets, 30 drones, 12 rounds, 9 members: 26 s a start on this machine."""
+
+
 def default_iterations(num_targets: int, string_len: int) -> int:
     """Iterations when none are given: 600 |Psi| / L, within [2,000, 100,000].
 
@@ -225,7 +230,9 @@ def solve_ils(
     starts = {}
     for name in names:
         left = budget.left()
-        if left is not None and left < CONSTRUCT_S_PER_TARGET * n:
+        if left is not None and left < (CONSTRUCT_S_PER_TARGET if problem.matrix is None
+                                         or problem.matrix.ndim != 2 else
+                                         CONSTRUCT_WIND_S_PER_TARGET) * n:
             break  # a start is one kernel call that cannot stop: it would overrun the limit
         tours = (gap.plan.tours if name == "gap" else warm if name == "warm" else
                  sweep_tours(scenario) if name == "sweep" else [])
