@@ -11,6 +11,12 @@ from numba import njit, types
 from numba.extending import overload
 
 
+@njit(cache=True, inline="always")
+def _straight(a, b, x, y):
+    """The straight leg's length between nodes a and b."""
+    return math.sqrt((x[a] - x[b]) ** 2 + (y[a] - y[b]) ** 2)
+
+
 def _dist(a, b, x, y, m):
     """Length of the leg from node a to node b (targets, then depots), by the
     type of ``m`` (chosen when numba compiles: :func:`_dist_impl`, no test
@@ -18,7 +24,7 @@ def _dist(a, b, x, y, m):
     small map), read; a vector (wind on a large map), the class's
     :meth:`WindCosts.kernel_params`, computed by :func:`wind_leg`."""
     if m is None:
-        return math.sqrt((x[a] - x[b]) ** 2 + (y[a] - y[b]) ** 2)
+        return _straight(a, b, x, y)
     if m.ndim == 2:
         return m[a, b]
     return wind_leg(x[b] - x[a], y[b] - y[a], m)
@@ -27,7 +33,7 @@ def _dist(a, b, x, y, m):
 @overload(_dist, inline="always")
 def _dist_impl(a, b, x, y, m):
     if isinstance(m, types.NoneType):
-        return lambda a, b, x, y, m: math.sqrt((x[a] - x[b]) ** 2 + (y[a] - y[b]) ** 2)
+        return lambda a, b, x, y, m: _straight(a, b, x, y)
     if m.ndim == 2:
         return lambda a, b, x, y, m: m[a, b]
     return lambda a, b, x, y, m: wind_leg(x[b] - x[a], y[b] - y[a], m)
