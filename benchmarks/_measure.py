@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import tempfile
 import time
+from collections.abc import Iterator
+from pathlib import Path
 
 
 def run_child(cmd: list[str]) -> tuple[float, float, str]:
@@ -21,3 +24,17 @@ def run_child(cmd: list[str]) -> tuple[float, float, str]:
         if proc.returncode != 0:
             raise RuntimeError(f"{' '.join(cmd)} exited {proc.returncode}: {err.read().strip()}")
         return wall, usage.ru_maxrss / 1024.0, out.read()
+
+
+@contextlib.contextmanager
+def reference_tree(repo: Path, commit: str) -> Iterator[Path]:
+    """A checkout of ``commit`` in a temporary git worktree (its root), removed after."""
+    with tempfile.TemporaryDirectory() as tmp:
+        ref = Path(tmp) / "ref"
+        subprocess.run(["git", "worktree", "add", "--detach", "-q", str(ref), commit],
+                       cwd=repo, check=True)
+        try:
+            yield ref
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(ref)], cwd=repo,
+                           check=False)

@@ -16,11 +16,12 @@ import json
 import os
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "benchmarks"))
+from _measure import reference_tree  # noqa: E402
 
 PLANS = r"""
 import json, sys
@@ -64,15 +65,8 @@ def main() -> int:
     parser.add_argument("--reference", required=True, help="the commit to compare with")
     parser.add_argument("--out", default=str(REPO / "benchmarks/results/same-plans.md"))
     args = parser.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        ref = Path(tmp) / "ref"
-        subprocess.run(["git", "worktree", "add", "--detach", "-q", str(ref), args.reference],
-                       cwd=REPO, check=True)
-        try:
-            before = _plans(ref)
-        finally:
-            subprocess.run(["git", "worktree", "remove", "--force", str(ref)], cwd=REPO,
-                           check=False)
+    with reference_tree(REPO, args.reference) as ref:
+        before = _plans(ref)
     now = _plans(REPO)
     rows, differ = [], []
     for (name, method, w_ref, tours_ref), (_, _, w_now, tours_now) in zip(before, now,

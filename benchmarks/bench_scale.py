@@ -42,7 +42,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from _measure import run_child  # noqa: E402
+from _measure import reference_tree, run_child  # noqa: E402
 from scale_maps import write  # noqa: E402
 
 REPO = HERE.parent
@@ -206,10 +206,7 @@ def _case(name: str, tmp: Path, limit: float, *, calm: bool = False, zones: bool
 def _small(reference: str, tmp: Path, repeats: int) -> list[tuple[str, float, float]]:
     """paper-650's default plan and its replan after round 1, whole processes,
     the current tree and ``reference`` alternately: (what, median now, median then)."""
-    ref = tmp / "ref"
-    subprocess.run(["git", "worktree", "add", "--detach", "-q", str(ref), reference],
-                   cwd=REPO, check=True)
-    try:
+    with reference_tree(REPO, reference) as ref:
         example = REPO / "examples" / "paper-650.json"
         events = tmp / "events.json"
         first = tmp / "first.json"
@@ -234,9 +231,6 @@ def _small(reference: str, tmp: Path, repeats: int) -> list[tuple[str, float, fl
             rows.append((what, statistics.median(now), statistics.median(then)))
             print(what, rows[-1], flush=True)
         return rows
-    finally:
-        subprocess.run(["git", "worktree", "remove", "--force", str(ref)], cwd=REPO,
-                       check=False)
 
 
 def _write(rows: list[dict], small: list[tuple[str, float, float]], reference: str | None,

@@ -31,6 +31,9 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "benchmarks"))
+from _measure import reference_tree  # noqa: E402
+
 REFERENCE = "177d164"
 
 PLAN = r"""
@@ -67,15 +70,8 @@ def main() -> None:
     parser.add_argument("--title", default="the pre-airspace reference")
     parser.add_argument("--out", default=str(REPO / "benchmarks/results/search-guard.md"))
     args = parser.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        ref = Path(tmp) / "ref"
-        subprocess.run(["git", "worktree", "add", "--detach", "-q", str(ref), args.reference],
-                       cwd=REPO, check=True)
-        try:
-            rows = _measure(Path(tmp), ref / "src", REPO / "src", args)
-        finally:
-            subprocess.run(["git", "worktree", "remove", "--force", str(ref)], cwd=REPO,
-                           check=False)
+    with tempfile.TemporaryDirectory() as tmp, reference_tree(REPO, args.reference) as ref:
+        rows = _measure(Path(tmp), ref / "src", REPO / "src", args)
     _write(rows, args.out, args.reference, args.title)
 
 
