@@ -230,9 +230,8 @@ def solve_ils(
     starts = {}
     for name in names:
         left = budget.left()
-        if left is not None and left < (CONSTRUCT_S_PER_TARGET if problem.matrix is None
-                                         or problem.matrix.ndim != 2 else
-                                         CONSTRUCT_WIND_S_PER_TARGET) * n:
+        if left is not None and left < (CONSTRUCT_WIND_S_PER_TARGET if _legs_computed(problem)
+                                         else CONSTRUCT_S_PER_TARGET) * n:
             break  # a start is one kernel call that cannot stop: it would overrun the limit
         tours = (gap.plan.tours if name == "gap" else warm if name == "warm" else
                  sweep_tours(scenario) if name == "sweep" else [])
@@ -394,9 +393,15 @@ def _construct(kernels: Any, scenario: Scenario, problem: Any, tours: Any) -> An
             state.where[list(flight)] = r
     near = np.ascontiguousarray(scenario.depot_distance_m.min(axis=0))
     # in wind on a large map (legs computed in the kernels) insertions are granular
-    granular = 20 if problem.matrix is not None and problem.matrix.ndim == 2 else 0
+    granular = 20 if _legs_computed(problem) else 0
     kernels.build_start(state, problem, near, granular)
     return state
+
+
+def _legs_computed(problem: Any) -> bool:
+    """Whether the kernels compute legs from class parameters (wind on a large
+    map: :func:`_kernel_legs`' (classes, P) matrix) rather than reading them."""
+    return problem.matrix is not None and problem.matrix.ndim == 2
 
 
 def route_capacity(scenario: Scenario) -> int:

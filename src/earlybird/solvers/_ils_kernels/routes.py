@@ -39,6 +39,23 @@ def _dist_impl(a, b, x, y, m):
     return lambda a, b, x, y, m: wind_leg(x[b] - x[a], y[b] - y[a], m)
 
 
+@njit(cache=True, inline="always")
+def _member_rate(hx, hy, p, j):
+    """Member j's energy per ground metre (over the calm rate) of a leg flown
+    at ground velocity (hx, hy) (``p``: :meth:`WindCosts.kernel_params`);
+    inf above the drone's airspeed limit."""
+    members, step, size = int(p[2]), p[3], int(p[4])
+    vx, vy = hx - p[5 + j], hy - p[5 + members + j]
+    airspeed = math.sqrt(vx * vx + vy * vy)
+    if airspeed > p[1]:
+        return np.inf
+    t = airspeed / step
+    k = min(int(t), size - 2)
+    f = t - k
+    rates = 5 + 2 * members
+    return p[rates + k] * (1.0 - f) + p[rates + k + 1] * f
+
+
 @njit(cache=True)
 def wind_leg(dx, dy, p):
     """The straight leg (dx, dy) in wind at its worst member, in the metres
@@ -48,19 +65,12 @@ def wind_leg(dx, dy, p):
     length = math.sqrt(dx * dx + dy * dy)
     if length == 0.0:
         return 0.0
-    speed, limit, members, step, size = p[0], p[1], int(p[2]), p[3], int(p[4])
-    hx, hy = speed * dx / length, speed * dy / length
-    rates = 5 + 2 * members
+    hx, hy = p[0] * dx / length, p[0] * dy / length
     worst = 0.0
-    for j in range(members):
-        vx, vy = hx - p[5 + j], hy - p[5 + members + j]
-        airspeed = math.sqrt(vx * vx + vy * vy)
-        if airspeed > limit:
+    for j in range(int(p[2])):
+        rate = _member_rate(hx, hy, p, j)
+        if rate == np.inf:
             return np.inf
-        t = airspeed / step
-        k = min(int(t), size - 2)
-        f = t - k
-        rate = p[rates + k] * (1.0 - f) + p[rates + k + 1] * f
         if rate > worst:
             worst = rate
     return worst * length
@@ -140,19 +150,10 @@ def _add_members(dx, dy, p, sums, sign):
     length = math.sqrt(dx * dx + dy * dy)
     if length == 0.0:
         return
-    speed, limit, members, step, size = p[0], p[1], int(p[2]), p[3], int(p[4])
-    hx, hy = speed * dx / length, speed * dy / length
-    rates = 5 + 2 * members
-    for j in range(members):
-        vx, vy = hx - p[5 + j], hy - p[5 + members + j]
-        airspeed = math.sqrt(vx * vx + vy * vy)
-        if airspeed > limit:
-            sums[j] += np.inf
-            continue
-        t = airspeed / step
-        k = min(int(t), size - 2)
-        f = t - k
-        sums[j] += sign * (p[rates + k] * (1.0 - f) + p[rates + k + 1] * f) * length
+    hx, hy = p[0] * dx / length, p[0] * dy / length
+    for j in range(int(p[2])):
+        rate = _member_rate(hx, hy, p, j)
+        sums[j] += np.inf if rate == np.inf else sign * rate * length
 
 
 def insertion_metres(nodes, length, r, p, i, x, y, m, dn, delta):
