@@ -37,7 +37,8 @@ def warm_kernels() -> None:
     """Every kernel variant a plan or a replan can need, loaded or compiled: in
     still air and in wind (an ensemble, a forecast per round, an airspeed
     limit; leg energies from matrices and, as on a large map, computed in
-    the kernels), with and without no-fly zones, and a replan (flown rounds, a lost
+    the kernels), with and without no-fly zones (around them too as on a
+    large map), and a replan (flown rounds, a lost
     drone, new targets, a wind event). ``make``, the wheel build and the web
     planner's workers run this, so no first plan of a kind compiles while its
     time limit runs."""
@@ -60,6 +61,17 @@ def warm_kernels() -> None:
             _plan_and_replan(0, wind)
     finally:
         wind_costs.DENSE_WIND_BYTES = dense
+    from earlybird.model import distances
+
+    most, distances.MAX_AIRSPACE_STOPS = distances.MAX_AIRSPACE_STOPS, 0
+    try:  # zones on a large map: legs bent around them in the kernels
+        for wind in winds[:2]:
+            try:
+                _plan_and_replan(1, wind)
+            except ImportError:
+                break
+    finally:
+        distances.MAX_AIRSPACE_STOPS = most
 
 
 def _plan_and_replan(no_fly: int, wind: Wind | None) -> None:

@@ -185,11 +185,11 @@ def test_zones_that_cut_a_depot_off_make_its_targets_unreachable(tmp_path, capsy
     assert "covered            4/4" in capsys.readouterr().out
 
 
-def test_too_many_stops_for_the_matrix_is_refused_early():
+def test_more_stops_than_the_matrix_holds_take_the_corner_legs():
     from earlybird.model import distances
 
     zone = Zone("z", ((1, 1), (2, 1), (2, 2)))
     targets = tuple(Target(f"t{k}", (float(k), 10.0)) for k in range(distances.MAX_AIRSPACE_STOPS))
-    with pytest.raises(ValueError, match=r"no_fly: 12001 stops .* more than the 12000"):
-        Scenario(drones=(Drone("d", (0.0, 0.0), 1e4, 10.0),), targets=targets, rounds=1,
+    s = Scenario(drones=(Drone("d", (0.0, 0.0), 1e4, 10.0),), targets=targets, rounds=1,
                  airspace=Airspace(no_fly=(zone,)))
+    assert isinstance(s.legs, distances.CornerLegs)

@@ -16,6 +16,13 @@ is one of:
     ones); so the lengths come from a visibility graph over those vertices
     (Lozano-Perez and Wesley, CACM 22(10), 1979). Every pair of stops is
     computed once, when first asked: O(S^2) memory for S stops.
+:class:`CornerLegs`
+    The same lengths on a large map (beyond :data:`MAX_AIRSPACE_STOPS`
+    stops, or in wind beyond the dense wind matrices): no (S, S) matrix.
+    Each stop keeps its lengths to the k corners (straight to those it sees,
+    shortest to all) and its clear radius (how far it is from every zone);
+    a leg is straight when shorter than either end's radius or when its
+    segment crosses no zone edge, else it bends at corners. O(S k) memory.
 
 Solvers, metrics, bounds and the checker ask :meth:`Legs.between`,
 :meth:`Legs.rows` or :meth:`Legs.along`; exports and pictures ask
@@ -36,8 +43,15 @@ from earlybird.model.airspace import Airspace, shapely_module
 from earlybird.stopping import check_stop
 
 MAX_AIRSPACE_STOPS = 12_000
-"""Most stops (targets and depots) a scenario with restricted airspace may
-have: its leg-length matrix then takes 1.2 GB."""
+"""Most stops (targets and depots) whose legs around zones are kept in one
+matrix (:class:`AirspaceLegs`: 1.2 GB at this size); beyond, they are
+computed when asked (:class:`CornerLegs`)."""
+MAX_CORNER_ROWS = MAX_AIRSPACE_STOPS ** 2
+"""Most legs :meth:`CornerLegs.rows` computes at once (a method that needs
+every leg of a large map is refused in one line instead)."""
+MAX_CORNER_BYTES = 4 * 2**30
+"""Most memory :class:`CornerLegs` may keep for the stops' lengths to the
+corners (2 x 8 bytes per stop and corner)."""
 
 _CHUNK = 100_000  # lines per shapely call
 _EDGE_RUN = 16  # ring edges per bounding box in the crossing test
@@ -47,6 +61,9 @@ class Legs:
     """Straight-line leg lengths (see the module docstring for the numbering)."""
 
     restricted = False
+    large = False
+    """Whether legs are computed when asked, with no (S, S) matrix even
+    around zones (:class:`CornerLegs`)."""
 
     def __init__(self, points: NDArray[np.float64]) -> None:
         self.points = np.ascontiguousarray(points, dtype=float)
@@ -84,6 +101,10 @@ class Legs:
         """What compiled kernels read leg lengths from: an empty matrix means
         straight lines from the coordinates."""
         return np.zeros((0, 0))
+
+    def build(self) -> None:
+        """Compute what the legs are read from (nothing for straight lines): the
+        part of :func:`earlybird.model.scenario.prepare` Ctrl-C may stop."""
 
     def path(self, a: int, b: int) -> NDArray[np.float64]:
         """The points of the leg a -> b, both ends included (straight: two)."""
@@ -401,6 +422,14 @@ class AirspaceLegs(_ZoneLegs):
         """Leg lengths between every two stops, shape (S, S), read-only."""
         return self._graph[5]
 
+    def build(self) -> None:
+        self._graph  # noqa: B018
+
+    @property
+    def corner_graph(self) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+        """(shortest corner-to-corner lengths, predecessors)."""
+        return self._graph[0], self._graph[1]
+
     def subset(self, nodes: Any) -> Legs:
         return SubsetLegs(self, np.asarray(nodes, dtype=np.intp))
 
@@ -488,6 +517,190 @@ class PairLegs(_ZoneLegs):
     def subset(self, nodes: Any) -> Legs:
         nodes = np.asarray(nodes, dtype=np.intp)
         return FixedLegs(self.points[nodes], self.rows(nodes, nodes))
+
+
+class CornerLegs(_ZoneLegs):
+    """Obstacle-aware leg lengths of a large map, with no (S, S) matrix.
+
+    The same lengths as :class:`AirspaceLegs` and :class:`PairLegs` (the
+    shorter of the two ways round a bent leg, as the matrix's minimum with
+    its transpose), kept per stop instead of per pair: the corner graph
+    (k x k), each stop's straight lengths to the corners it sees and its
+    shortest lengths to every corner (S x k each), and its clear radius, the
+    distance to the nearest edge of the free region less a margin (-1: the
+    stop is not free). A leg shorter than either end's clear radius lies in
+    a disc of free airspace, so it is straight without a test; any other leg
+    is straight when its segment is visible (:meth:`visible`, exact), and
+    else bends at the corners: min over c of via[a, c] + reach[b, c].
+    Memory O(S k + k^2); the search kernels read the same arrays
+    (:meth:`kernel_geometry`)."""
+
+    large = True
+
+    def __init__(self, points: NDArray[np.float64], airspace: Airspace,
+                 parent: tuple[CornerLegs, NDArray[np.intp]] | None = None) -> None:
+        super().__init__(points, airspace)
+        self._parent = parent
+
+    @cached_property
+    def _state(self) -> tuple[NDArray[np.float64], ...]:
+        """(corner distances, predecessors, reach (S, k), via (S, k), clear (S,))."""
+        if self._parent is not None:
+            whole, nodes = self._parent
+            dist, pred, reach, via, clear = whole._state
+            return dist, pred, reach[nodes], via[nodes], clear[nodes]
+        started = time.perf_counter()
+        s, k = self.num_nodes, len(self.corners)
+        if 16 * s * k > MAX_CORNER_BYTES:
+            raise InputError(
+                f"no_fly: {s:,} stops and {k:,} zone corners need {16 * s * k / 2**30:.1f} GiB "
+                f"of lengths to the corners, more than {MAX_CORNER_BYTES / 2**30:.0f} GiB: "
+                "zones with fewer vertices (simplified outlines), a coarser footprint_m for "
+                "the search areas, or fewer targets")
+        part = np.array([k * (k - 1) / 2, s * k], dtype=float)
+        part /= max(1.0, part.sum())
+        dist, pred = self._corner_paths((0.0, part[0]))
+        reach = np.full((s, k), np.inf)
+        via = np.full((s, k), np.inf)
+        step = max(1, 200_000 // max(1, k))  # stops per block: ~200,000 segments
+        for lo in range(0, s, step):
+            stops = np.arange(lo, min(s, lo + step))
+            reach[stops], via[stops] = self._corner_rows(
+                stops, dist, (part[0] + part[1] * lo / s, part[1] * len(stops) / s))
+        clear = self._clear_radius()
+        for array in (dist, pred, reach, via, clear):
+            array.setflags(write=False)
+        self.build_s = time.perf_counter() - started
+        return dist, pred, reach, via, clear
+
+    def _clear_radius(self) -> NDArray[np.float64]:
+        shapely = shapely_module()
+        edges = shapely.boundary(self._free)
+        far = shapely.distance(edges, shapely.points(self.points))
+        return np.where(self.free_stops, np.maximum(far - 4.0 * self._margin, 0.0), -1.0)
+
+    def build(self) -> None:
+        self._state  # noqa: B018
+
+    @cached_property
+    def free_stops(self) -> NDArray[np.bool_]:
+        if self._parent is not None:
+            whole, nodes = self._parent
+            return whole.free_stops[nodes]
+        return super().free_stops
+
+    def _straight_or_bent(self, a: NDArray[np.intp], b: NDArray[np.intp]
+                          ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """(lengths, bent) of the legs a[k] -> b[k] (flat arrays)."""
+        dist, pred, reach, via, clear = self._state
+        pa, pb = self.points[a], self.points[b]
+        length = np.hypot(pa[:, 0] - pb[:, 0], pa[:, 1] - pb[:, 1])
+        free = (clear[a] >= 0) & (clear[b] >= 0)
+        out = np.where(free & (a == b), 0.0, np.inf)
+        bent = np.zeros(len(a), dtype=bool)
+        todo = free & (a != b)
+        quick = todo & (length <= np.maximum(clear[a], clear[b]))
+        out[quick] = length[quick]
+        rest = np.flatnonzero(todo & ~quick)
+        if len(rest):
+            see = self.visible(pa[rest], pb[rest])
+            out[rest[see]] = length[rest[see]]
+            hidden = rest[~see]
+            bent[hidden] = True
+            if len(self.corners):
+                step = max(1, 1_000_000 // max(1, len(self.corners)))
+                for lo in range(0, len(hidden), step):
+                    h = hidden[lo:lo + step]
+                    i, j = a[h], b[h]
+                    out[h] = np.minimum((via[i] + reach[j]).min(axis=1),
+                                        (via[j] + reach[i]).min(axis=1))
+        return out, bent
+
+    def between(self, a: Any, b: Any) -> NDArray[np.float64]:
+        a, b = np.broadcast_arrays(np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp))
+        out, _ = self._straight_or_bent(a.ravel(), b.ravel())
+        return out.reshape(a.shape)
+
+    def rows(self, a: Any, b: Any) -> NDArray[np.float64]:
+        a, b = np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp)
+        if len(a) * len(b) > MAX_CORNER_ROWS:
+            return self.matrix  # (refused in one line)
+        return self.between(a[:, None], b[None, :])
+
+    def bends(self, a: NDArray[np.intp], b: NDArray[np.intp]
+              ) -> tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.intp],
+                         NDArray[np.intp]]:
+        """(lengths, the bent legs, their first and last corners) of the
+        directed legs a[k] -> b[k] (flat arrays): a bent leg's corners as
+        :meth:`path` chooses them (no path: infinite length, not bent)."""
+        dist, pred, reach, via, clear = self._state
+        length, bent = self._straight_or_bent(a, b)
+        idx = np.flatnonzero(bent & np.isfinite(length))
+        first = np.zeros(len(idx), dtype=np.intp)
+        last = np.zeros(len(idx), dtype=np.intp)
+        step = max(1, 1_000_000 // max(1, len(self.corners)))
+        for lo in range(0, len(idx), step):
+            h = idx[lo:lo + step]
+            last[lo:lo + step] = np.argmin(via[a[h]] + reach[b[h]], axis=1)
+            first[lo:lo + step] = np.argmin(reach[a[h]] + dist[:, last[lo:lo + step]].T,
+                                            axis=1)
+        return length, idx, first, last
+
+    @property
+    def corner_graph(self) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+        """(shortest corner-to-corner lengths, predecessors)."""
+        return self._state[0], self._state[1]
+
+    @property
+    def matrix(self) -> NDArray[np.float64]:
+        raise InputError(
+            f"no_fly: {self.num_nodes:,} stops around no-fly zones is more than the "
+            f"{MAX_AIRSPACE_STOPS:,} whose leg lengths fit in one matrix, and this method "
+            "needs every leg at once: ils or gap plan it (their legs are computed when "
+            "asked), or a coarser footprint_m for the search areas")
+
+    def kernel_matrix(self) -> NDArray[np.float64]:
+        return self.matrix
+
+    def kernel_geometry(self) -> tuple[Any, ...]:
+        """What the search kernels test and bend legs with
+        (``_ils_kernels.routes.zone_clear``): clear radii, reach, via, the
+        corner distances, the corners' x and y, the free region's edges
+        (x0, y0, x1, y1) in runs, each run's box grown by the margin, where
+        each run starts, and the orientation tolerance. A kernel counts a
+        segment it cannot decide (touching an edge) as blocked: its bent
+        length is then a real path, at least the true one."""
+        dist, pred, reach, via, clear = self._state
+        edges, boxes, starts = [], [], [0]
+        m = self._margin
+        for a, b, (x0, y0, x1, y1) in self._rings:
+            edges.append(np.hstack([a, b]))
+            boxes.append((x0 - m, y0 - m, x1 + m, y1 + m))
+            starts.append(starts[-1] + len(a))
+        corners = self.corners
+        return (clear, reach, via, np.ascontiguousarray(dist),
+                np.ascontiguousarray(corners[:, 0]), np.ascontiguousarray(corners[:, 1]),
+                np.ascontiguousarray(np.vstack(edges) if edges else np.zeros((0, 4))),
+                np.ascontiguousarray(np.array(boxes, dtype=float).reshape(-1, 4)),
+                np.array(starts, dtype=np.int64), float(self._tolerance))
+
+    def path(self, a: int, b: int) -> NDArray[np.float64]:
+        a, b = int(a), int(b)
+        length, bent = self._straight_or_bent(np.array([a]), np.array([b]))
+        if not bent[0] or not np.isfinite(length[0]):
+            return self.points[[a, b]]
+        dist, pred, reach, via, clear = self._state
+        return self._bent_path(a, b, dist, pred, reach[a], via[a], reach[b])
+
+    def subset(self, nodes: Any) -> Legs:
+        nodes = np.asarray(nodes, dtype=np.intp)
+        if self._parent is not None:
+            whole, mine = self._parent
+            return whole.subset(mine[nodes])
+        out = CornerLegs(self.points[nodes], self.airspace, (self, nodes))
+        for name in ("_free", "_rings", "_extent", "_tolerance", "_margin", "corners"):
+            out.__dict__[name] = getattr(self, name)
+        return out
 
 
 def _meets_box(a: NDArray[np.float64], b: NDArray[np.float64], box: tuple,

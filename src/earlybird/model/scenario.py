@@ -15,14 +15,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.errors import short
+from earlybird.model import distances, wind_costs
 from earlybird.model.airspace import Airspace
 from earlybird.model.areas import Area
-from earlybird.model.distances import MAX_AIRSPACE_STOPS, AirspaceLegs, Legs
+from earlybird.model.distances import AirspaceLegs, CornerLegs, Legs
 from earlybird.model.energy import EnergyModel, LinearEnergy
 from earlybird.model.fleet import Drone, Target
 from earlybird.model.limits import MAX_DRONES, MAX_ROUNDS, MAX_TARGETS
 from earlybird.model.wind import Wind
-from earlybird.model.wind_costs import WindCosts
+from earlybird.model.wind_costs import WindCosts, matrix_bytes
 from earlybird.stopping import check_stop
 from earlybird.validate import is_finite_number as _finite
 from earlybird.validate import is_lon_lat
@@ -144,12 +145,6 @@ class Scenario:
             if self.windy:
                 self.wind_costs  # noqa: B018 (checks the forecast against the drones)
         if self.airspace is not None:
-            stops = self.num_targets + self.num_drones
-            if stops > MAX_AIRSPACE_STOPS:
-                raise ValueError(
-                    f"no_fly: {stops} stops (targets and depots) with restricted airspace is "
-                    f"more than the {MAX_AIRSPACE_STOPS} whose leg lengths fit in memory "
-                    "(split the area)")
             blocked = self.airspace.blocking_zone(self.depot_xy)
             for drone, zone in zip(self.drones, blocked, strict=True):
                 if zone == "boundary":
@@ -267,6 +262,10 @@ class Scenario:
         points = np.vstack([self.target_xy, self.depot_xy])
         if self.airspace is None:
             return Legs(points)
+        stops = len(points)
+        if stops > distances.MAX_AIRSPACE_STOPS or (self.windy and matrix_bytes(
+                self.drones, self.wind, self.rounds, stops) > wind_costs.DENSE_WIND_BYTES):
+            return CornerLegs(points, self.airspace)  # a large map: no (S, S) matrix
         return AirspaceLegs(points, self.airspace)
 
     @property
@@ -422,7 +421,7 @@ def prepare(scenario: Scenario, time_limit: float | None = None) -> float:
     with preparing(time_limit):
         if scenario.legs.restricted:
             with part(0.0, legs):
-                scenario.legs.kernel_matrix()
+                scenario.legs.build()
         if scenario.windy and scenario.wind_costs.dense:  # (large maps: computed when asked)
             costs = scenario.wind_costs
             step = (wind - legs) / max(1, costs.num_keys)

@@ -72,6 +72,32 @@ class _Key:
     forecast: RoundWind
 
 
+def _classes(drones: Sequence[Drone], wind: Wind, rounds: int
+             ) -> tuple[list[_Key], NDArray[np.int64], list[int]]:
+    """(the cost classes, keys[u, n] of drone u in round n + 1, a drone of each
+    class): drones with the same speed and airspeed limit share a class per
+    forecast."""
+    classes: dict[_Key, int] = {}
+    keys = np.empty((len(drones), rounds), dtype=np.int64)
+    drone_of_key: list[int] = []
+    for u, drone in enumerate(drones):
+        for n in range(rounds):
+            key = _Key(drone.speed_mps, drone.max_airspeed_mps, wind.at(n))
+            if key not in classes:
+                classes[key] = len(classes)
+                drone_of_key.append(u)
+            keys[u, n] = classes[key]
+    return list(classes), keys, drone_of_key
+
+
+def matrix_bytes(drones: Sequence[Drone], wind: Wind | None, rounds: int, stops: int) -> int:
+    """The memory of the dense leg-energy matrices of ``stops`` stops: per
+    class one (S, S) matrix per member, their maximum and the kernels' copy."""
+    classes, _, _ = _classes(drones, wind if wind is not None else Wind(), rounds)
+    layers = sum(len(c.forecast.members) + 2 for c in classes)
+    return layers * stops * stops * 8
+
+
 class WindCosts:
     """Directed leg energies of a windy scenario (module docstring).
 
@@ -99,30 +125,19 @@ class WindCosts:
         self._member_matrices: dict[int, NDArray[np.float64]] = {}
         self._matrices: dict[int, NDArray[np.float64]] = {}
         self._chains: dict[int, NDArray[np.float64]] = {}
-        classes: dict[_Key, int] = {}
-        keys = np.empty((len(self.drones), rounds), dtype=np.int64)
-        self.drone_of_key: list[int] = []
-        for u, drone in enumerate(self.drones):
-            for n in range(rounds):
-                key = _Key(drone.speed_mps, drone.max_airspeed_mps, wind.at(n))
-                if key not in classes:
-                    classes[key] = len(classes)
-                    self.drone_of_key.append(u)
-                keys[u, n] = classes[key]
+        classes, keys, self.drone_of_key = _classes(self.drones, wind, rounds)
         keys.setflags(write=False)
         self.keys = keys
-        self._classes = list(classes)
+        self._classes = classes
         stops = self.num_targets + len(self.drones)
-        # per class: one matrix per member, their maximum, and the kernels' copy
-        layers = sum(len(c.forecast.members) + 2 for c in classes)
-        need = layers * stops * stops * 8
+        need = matrix_bytes(self.drones, wind, rounds, stops)
         self.matrix_bytes = need
-        self.dense = need <= DENSE_WIND_BYTES or legs.restricted
+        self.dense = (need <= DENSE_WIND_BYTES or legs.restricted) and not legs.large
         """Whether solvers read leg energies from (S, S) matrices (small maps,
-        and legs around zones: the fastest) or compute them when asked
-        (:meth:`worst_energy`, :meth:`kernel_params`: memory linear in the
-        stops)."""
-        if legs.restricted and need > MAX_WIND_MATRIX_BYTES:
+        and legs around zones from a matrix: the fastest) or compute them when
+        asked (:meth:`worst_energy`, :meth:`kernel_params`: memory linear in
+        the stops)."""
+        if self.dense and legs.restricted and need > MAX_WIND_MATRIX_BYTES:
             raise InputError(
                 f"wind: {len(classes)} drone speed and forecast classes over {stops:,} stops "
                 f"around no-fly zones need {need / 2**30:.1f} GiB of directed leg energies, "
@@ -194,7 +209,19 @@ class WindCosts:
         legs = self.legs
         points = legs.points
         out = self.piece_energy(key, points[b] - points[a], member)
-        if legs.restricted:
+        if legs.large:  # around zones on a large map: the bent legs at once
+            lengths, bent, first, last = legs.bends(a, b)
+            out[:, ~np.isfinite(lengths)] = np.inf
+            if len(bent):
+                corners = legs.corners
+                chain = self._corner_chains(key, legs)
+                if member is not None:
+                    chain = chain[member:member + 1]
+                out[:, bent] = (self.piece_energy(key, corners[first] - points[a[bent]], member)
+                                + chain[:, first, last]
+                                + self.piece_energy(key, points[b[bent]] - corners[last],
+                                                    member))
+        elif legs.restricted:
             lengths = legs.between(a, b)
             straight = np.hypot(*(points[b] - points[a]).T)
             bent = np.flatnonzero(~np.isclose(lengths, straight, rtol=1e-12, atol=1e-9))
@@ -300,6 +327,15 @@ class WindCosts:
                             + self.piece_energy(key, points[sb] - corners[last]))
         return out
 
+    def corner_chains(self, key: int) -> NDArray[np.float64]:
+        """(J, k, k) energies of the corner graph's shortest paths under each
+        member of class ``key`` (legs around zones bend along them)."""
+        around = _visibility(self.legs)
+        parent = self.legs if self.legs.large else None if around is None else around[0]
+        if parent is None:
+            raise ValueError("corner chains: the legs bend around no zone")
+        return self._corner_chains(key, parent)
+
     def _corner_chains(self, key: int, parent: Any) -> NDArray[np.float64]:
         """(J, k, k): the energy of the shortest corner-to-corner paths of the
         visibility graph (the chains legs bend along), flown in wind; built
@@ -307,7 +343,7 @@ class WindCosts:
         cache = self._chains
         if key in cache:
             return cache[key]
-        dist, pred = parent._graph[0], parent._graph[1]
+        dist, pred = parent.corner_graph
         corners = parent.corners
         k = len(corners)
         members = len(self.forecast(key).members)

@@ -206,8 +206,9 @@ def solve_ils(
         pick = n > LARGE_MAP
         start = "empty" if n <= LARGE_MAP and not scenario.windy else "gap"
     legs = scenario.legs  # straight lines, or a matrix of obstacle-aware lengths
-    nn_dist, neighbours = nearest_neighbours(
-        scenario.target_xy, min(40, n), scenario.distance_m if legs.restricted else None)
+    nn_dist, neighbours = nearest_neighbours(  # (a large map: nearest in straight lines)
+        scenario.target_xy, min(40, n),
+        scenario.distance_m if legs.restricted and not legs.large else None)
     matrix, route_key, hover_cost, distance_cost = _kernel_legs(
         scenario, n_rounds, hover_cost, distance_cost)
     problem = kernels.Problem(
@@ -400,8 +401,10 @@ def _construct(kernels: Any, scenario: Scenario, problem: Any, tours: Any) -> An
 
 def _legs_computed(problem: Any) -> bool:
     """Whether the kernels compute legs from class parameters (wind on a large
-    map: :func:`_kernel_legs`' (classes, P) matrix) rather than reading them."""
-    return problem.matrix is not None and problem.matrix.ndim == 2
+    map: :func:`_kernel_legs`' (classes, P) matrix; zones on a large map: a
+    tuple) rather than reading them."""
+    m = problem.matrix
+    return isinstance(m, tuple) or (m is not None and m.ndim == 2)
 
 
 def route_capacity(scenario: Scenario) -> int:
@@ -488,6 +491,8 @@ def _kernel_legs(scenario: Scenario, n_rounds: int, hover_cost: np.ndarray,
     are priced at the worst member over the drone's rounds.
     """
     routes = scenario.num_drones * n_rounds
+    if scenario.legs.large:
+        return _zone_kernel_legs(scenario, n_rounds, hover_cost, distance_cost)
     if not scenario.windy:
         if not scenario.legs.restricted:
             return None, np.zeros(routes, dtype=np.int64), hover_cost, distance_cost
@@ -510,6 +515,45 @@ def _kernel_legs(scenario: Scenario, n_rounds: int, hover_cost: np.ndarray,
     route_key = np.searchsorted(used, keys).astype(np.int64).ravel()
     hover = np.array([costs.drone_hover_rate(u) for u in range(scenario.num_drones)])
     return matrix, np.ascontiguousarray(route_key), hover, per_metre
+
+
+def _zone_kernel_legs(scenario: Scenario, n_rounds: int, hover_cost: np.ndarray,
+                      distance_cost: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_kernel_legs` around no-fly zones on a large map
+    (:class:`~earlybird.model.distances.CornerLegs`): the tuple (geometry,
+    each class's parameters P, each class's corner chains (classes, J, k, k)),
+    from which the kernels compute each leg (``routes.zone_leg``). In still
+    air one class of one calm member, whose rate is exactly 1 per metre."""
+    legs = scenario.legs
+    geometry = legs.kernel_geometry()
+    routes = scenario.num_drones * n_rounds
+    if not scenario.windy:
+        dist = np.ascontiguousarray(legs.corner_graph[0])
+        return ((geometry, calm_params()[None], dist[None, None]),
+                np.zeros(routes, dtype=np.int64), hover_cost, distance_cost)
+    costs = scenario.wind_costs
+    keys = costs.keys[:, :n_rounds]
+    used = np.unique(keys)
+    per_metre = np.where(distance_cost > 0, distance_cost, 1.0)
+    members = max(len(costs.forecast(int(key)).members) for key in used)
+    params, chains = [], []
+    for key in used:
+        metre = float(per_metre[costs.drone_of_key[int(key)]])
+        params.append(costs.kernel_params(int(key), metre, members))
+        chain = costs.corner_chains(int(key)) / metre
+        chains.append(np.concatenate([chain, np.repeat(chain[:1], members - len(chain), 0)]))
+    route_key = np.searchsorted(used, keys).astype(np.int64).ravel()
+    hover = np.array([costs.drone_hover_rate(u) for u in range(scenario.num_drones)])
+    return ((geometry, np.vstack(params), np.ascontiguousarray(np.stack(chains))),
+            np.ascontiguousarray(route_key), hover, per_metre)
+
+
+def calm_params() -> np.ndarray:
+    """The kernels' class parameters (:meth:`WindCosts.kernel_params`' layout)
+    of still air: one member, no wind, a rate of 1 at every airspeed, so a
+    leg's metres are its length (a ground speed of 2 and a table step of 1
+    put every leg's airspeed on a table entry or between two equal ones)."""
+    return np.array([2.0, np.inf, 1.0, 1.0, 4.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0])
 
 
 def repair(scenario: Scenario, tours: Any) -> list[list[list[int]]]:

@@ -1,6 +1,7 @@
-"""Route primitives: leg lengths (straight or from a matrix), a route's legs
-and metres, the cheapest insertion, inserting a target and removing a span,
-and the snapshots an iteration is undone with (:func:`_save`, :func:`_restore`)."""
+"""Route primitives: leg lengths (straight, from a matrix, computed in wind,
+or around no-fly zones on a large map), a route's legs and metres, the
+cheapest insertion, inserting a target and removing a span, and the
+snapshots an iteration is undone with (:func:`_save`, :func:`_restore`)."""
 
 from __future__ import annotations
 
@@ -22,9 +23,13 @@ def _dist(a, b, x, y, m):
     type of ``m`` (chosen when numba compiles: :func:`_dist_impl`, no test
     per leg): None, straight; a matrix (restricted airspace, or wind on a
     small map), read; a vector (wind on a large map), the class's
-    :meth:`WindCosts.kernel_params`, computed by :func:`wind_leg`."""
+    :meth:`WindCosts.kernel_params`, computed by :func:`wind_leg`; a tuple
+    (zones on a large map: geometry, parameters, corner chains), computed
+    by :func:`zone_leg`."""
     if m is None:
         return _straight(a, b, x, y)
+    if isinstance(m, tuple):
+        return zone_leg(a, b, x, y, m)
     if m.ndim == 2:
         return m[a, b]
     return wind_leg(x[b] - x[a], y[b] - y[a], m)
@@ -34,6 +39,8 @@ def _dist(a, b, x, y, m):
 def _dist_impl(a, b, x, y, m):
     if isinstance(m, types.NoneType):
         return lambda a, b, x, y, m: _straight(a, b, x, y)
+    if isinstance(m, types.BaseTuple):
+        return lambda a, b, x, y, m: zone_leg(a, b, x, y, m)
     if m.ndim == 2:
         return lambda a, b, x, y, m: m[a, b]
     return lambda a, b, x, y, m: wind_leg(x[b] - x[a], y[b] - y[a], m)
@@ -76,6 +83,102 @@ def wind_leg(dx, dy, p):
     return worst * length
 
 
+@njit(cache=True)
+def zone_clear(a, b, x, y, g):
+    """Whether the straight leg between free stops a and b surely stays in the
+    free region (``g``: :meth:`CornerLegs.kernel_geometry`): shorter than
+    either end's clear radius, or apart from every edge of the free region
+    by more than the round-off tolerance. A segment that touches an edge or
+    passes through a vertex counts as blocked (it then bends at corners: a
+    real path, at least as long)."""
+    clear, seg, box, start, tol = g[0], g[6], g[7], g[8], g[9]
+    ax, ay, bx, by = x[a], y[a], x[b], y[b]
+    dx, dy = bx - ax, by - ay
+    length = math.sqrt(dx * dx + dy * dy)
+    if length <= clear[a] or length <= clear[b]:
+        return True
+    lox, hix, loy, hiy = min(ax, bx), max(ax, bx), min(ay, by), max(ay, by)
+    for r in range(box.shape[0]):
+        if hix < box[r, 0] or lox > box[r, 2] or hiy < box[r, 1] or loy > box[r, 3]:
+            continue
+        for e in range(start[r], start[r + 1]):
+            px, py, qx, qy = seg[e, 0], seg[e, 1], seg[e, 2], seg[e, 3]
+            ex, ey = qx - px, qy - py
+            o1 = ex * (ay - py) - ey * (ax - px)
+            o2 = ex * (by - py) - ey * (bx - px)
+            if (o1 > tol and o2 > tol) or (o1 < -tol and o2 < -tol):
+                continue
+            o3 = dx * (py - ay) - dy * (px - ax)
+            o4 = dx * (qy - ay) - dy * (qx - ax)
+            if (o3 > tol and o4 > tol) or (o3 < -tol and o4 < -tol):
+                continue
+            return False
+    return True
+
+
+@njit(cache=True)
+def zone_ends(a, b, g):
+    """The first and last corners of the bent leg a -> b, chosen as
+    :meth:`CornerLegs.path` chooses them (-1, -1: no path)."""
+    reach, via, dist = g[1], g[2], g[3]
+    best, last = np.inf, -1
+    for c in range(reach.shape[1]):
+        v = via[a, c] + reach[b, c]
+        if v < best:
+            best, last = v, c
+    if last < 0:
+        return -1, -1
+    best, first = np.inf, -1
+    for c in range(reach.shape[1]):
+        v = reach[a, c] + dist[c, last]
+        if v < best:
+            best, first = v, c
+    return first, last
+
+
+@njit(cache=True)
+def _zone_add(a, b, x, y, g, p, chain, sums, sign):
+    """sums[j] += sign * member j's metres of the leg a -> b around the zones
+    (``chain``: each member's metres along the corner graph's shortest
+    paths); a leg no member can fly adds inf whatever the sign."""
+    if a == b:
+        return
+    clear = g[0]
+    if clear[a] < 0.0 or clear[b] < 0.0:
+        sums += np.inf
+        return
+    if zone_clear(a, b, x, y, g):
+        _add_members(x[b] - x[a], y[b] - y[a], p, sums, sign)
+        return
+    first, last = zone_ends(a, b, g)
+    if first < 0:
+        sums += np.inf
+        return
+    cx, cy = g[4], g[5]
+    _add_members(cx[first] - x[a], cy[first] - y[a], p, sums, sign)
+    for j in range(int(p[2])):
+        c = chain[j, first, last]
+        sums[j] += np.inf if c == np.inf else sign * c
+    _add_members(x[b] - cx[last], y[b] - cy[last], p, sums, sign)
+
+
+@njit(cache=True)
+def zone_leg(a, b, x, y, m):
+    """The leg a -> b around the zones at its worst member, in the class's
+    metres (``m``: geometry, :meth:`WindCosts.kernel_params`, corner chains)."""
+    g, p, chain = m
+    if a == b:
+        return 0.0
+    clear = g[0]
+    if clear[a] < 0.0 or clear[b] < 0.0:
+        return np.inf
+    if zone_clear(a, b, x, y, g):
+        return wind_leg(x[b] - x[a], y[b] - y[a], p)
+    sums = np.zeros(int(p[2]))
+    _zone_add(a, b, x, y, g, p, chain, sums, 1.0)
+    return sums.max()
+
+
 def _mat(m, k):
     """Route class k's leg matrix (wind: one per drone class and forecast), or
     None for straight legs (chosen when numba compiles: :func:`_mat_impl`)."""
@@ -86,7 +189,40 @@ def _mat(m, k):
 def _mat_impl(m, k):
     if isinstance(m, types.NoneType):
         return lambda m, k: None
+    if isinstance(m, types.BaseTuple):  # zones: the geometry, class k's parameters and chains
+        return lambda m, k: (m[0], m[1][k], m[2][k])
     return lambda m, k: m[k]
+
+
+def _computed(m):
+    """Whether ``m`` is a type whose legs the kernels compute per member (a
+    parameter vector, or zones on a large map)."""
+    return (isinstance(m, types.Array) and m.ndim == 1) or isinstance(m, types.BaseTuple)
+
+
+def _leg_add(a, b, x, y, m, sums, sign):
+    """sums[j] += sign * member j's metres of the leg a -> b (chosen when
+    numba compiles)."""
+
+
+@overload(_leg_add, inline="always")
+def _leg_add_impl(a, b, x, y, m, sums, sign):
+    if isinstance(m, types.BaseTuple):
+        return lambda a, b, x, y, m, sums, sign: _zone_add(a, b, x, y, m[0], m[1], m[2],
+                                                            sums, sign)
+    return lambda a, b, x, y, m, sums, sign: _add_members(x[b] - x[a], y[b] - y[a], m,
+                                                           sums, sign)
+
+
+def _members(m):
+    """The member count of a class's parameters (chosen when numba compiles)."""
+
+
+@overload(_members, inline="always")
+def _members_impl(m):
+    if isinstance(m, types.BaseTuple):
+        return lambda m: int(m[1][2])
+    return lambda m: int(m[2])
 
 
 @njit(cache=True)
@@ -123,7 +259,7 @@ def _route_total(nodes, length, r, x, y, m, dn, legs):
 
 @overload(_route_total, inline="always")
 def _route_total_impl(nodes, length, r, x, y, m, dn, legs):
-    if isinstance(m, types.Array) and m.ndim == 1:
+    if _computed(m):
         return lambda nodes, length, r, x, y, m, dn, legs: member_metres(
             nodes, length, r, x, y, m, dn)
     return lambda nodes, length, r, x, y, m, dn, legs: legs
@@ -134,12 +270,11 @@ def member_metres(nodes, length, r, x, y, p, dn):
     """Route r's metres under its worst member, each member's legs summed
     apart (``p``: :meth:`WindCosts.kernel_params`): the exact battery test's
     measure, at most the sum of the legs' own worst members."""
-    members = int(p[2])
-    sums = np.zeros(members)
+    sums = np.zeros(_members(p))
     a = dn
     for k in range(length[r] + 1):
         b = nodes[r, k] if k < length[r] else dn
-        _add_members(x[b] - x[a], y[b] - y[a], p, sums, 1.0)
+        _leg_add(a, b, x, y, p, sums, 1.0)
         a = b
     return sums.max()
 
@@ -165,14 +300,14 @@ def insertion_metres(nodes, length, r, p, i, x, y, m, dn, delta):
 
 @overload(insertion_metres, inline="always")
 def _insertion_metres_impl(nodes, length, r, p, i, x, y, m, dn, delta):
-    if isinstance(m, types.Array) and m.ndim == 1:
+    if _computed(m):
         def members(nodes, length, r, p, i, x, y, m, dn, delta):
             a = _pn(nodes, length, r, p - 1, dn)
             b = _pn(nodes, length, r, p, dn)
-            grow = np.zeros(int(m[2]))
-            _add_members(x[i] - x[a], y[i] - y[a], m, grow, 1.0)
-            _add_members(x[b] - x[i], y[b] - y[i], m, grow, 1.0)
-            _add_members(x[b] - x[a], y[b] - y[a], m, grow, -1.0)
+            grow = np.zeros(_members(m))
+            _leg_add(a, i, x, y, m, grow, 1.0)
+            _leg_add(i, b, x, y, m, grow, 1.0)
+            _leg_add(a, b, x, y, m, grow, -1.0)
             return grow.max()
         return members
     return lambda nodes, length, r, p, i, x, y, m, dn, delta: delta
@@ -186,7 +321,7 @@ def exact_metres(m):
 
 @overload(exact_metres, inline="always")
 def _exact_metres_impl(m):
-    if isinstance(m, types.Array) and m.ndim == 1:
+    if _computed(m):
         return lambda m: True
     return lambda m: False
 
