@@ -122,8 +122,10 @@ def _cheaper_direction(scenario: Scenario, drone: int, order: NDArray[np.intp]
 def _tsp_matrix(scenario: Scenario, stops: NDArray[np.intp]) -> NDArray[np.float64] | None:
     """Leg lengths among ``stops`` for the TSP when they are not straight lines
     (None: straight). Pairs no path joins get a length longer than any tour
-    (their targets are unreachable anyway)."""
-    if not scenario.legs.restricted:
+    (their targets are unreachable anyway). On a large map around zones
+    (:class:`~earlybird.model.distances.CornerLegs`: no (S, S) matrix) the
+    order is a tour in straight lines; its legs bend when flown."""
+    if not scenario.legs.restricted or scenario.legs.large:
         return None
     return finite_lengths(scenario.legs.rows(stops, stops), len(stops))
 
@@ -240,12 +242,11 @@ def window_energy(
     distance, hover = window_stats(scenario, drone, positions, start, end, prefix)
     if not scenario.windy:
         return scenario.energy.tour_energy(distance, hover, scenario.drones[drone])
-    energy, rate = _wind_pricing(scenario, drone, key)
-    along, blocked = wind_prefix if wind_prefix is not None else wind_window_prefix(
+    _, rate = _wind_pricing(scenario, drone, key)
+    along, blocked, out, back = wind_prefix if wind_prefix is not None else wind_window_prefix(
         scenario, drone, positions, key)
-    depot = scenario.depot_node(drone)
     inside = np.where(blocked[end] > blocked[start], np.inf, along[end] - along[start])
-    legs = energy(depot, positions[start]) + inside + energy(positions[end], depot)
+    legs = out[start] + inside + back[end]
     return rate * hover + legs
 
 
@@ -261,15 +262,26 @@ def _wind_pricing(scenario: Scenario, drone: int, key: int | None
 
 def wind_window_prefix(scenario: Scenario, drone: int, positions: NDArray[np.intp],
                        key: int | None = None) -> NDArray[np.float64]:
-    """(2, m) prefix sums along ``positions`` (wind): of the flyable legs'
-    directed energies, and of the legs that cannot be flown (an airspeed
+    """(4, m) along the m ``positions`` (wind): prefix sums of the flyable legs'
+    directed energies and of the legs that cannot be flown (an airspeed
     above the drone's limit), so that such a leg blocks only the windows
-    that contain it (an inf in one sum would poison every later difference)."""
+    that contain it (an inf in one sum would poison every later difference);
+    then the energies of the legs from the depot to each position and back
+    (each leg computed once: a bisection over the windows asks for them
+    again and again)."""
     energy, _ = _wind_pricing(scenario, drone, key)
     legs = energy(positions[:-1], positions[1:])
     bad = ~np.isfinite(legs)
+    depot = scenario.depot_node(drone)
+    m = len(positions)
+    half = m // 2 if m % 2 == 0 and m and np.array_equal(positions[:m // 2],
+                                                          positions[m // 2:]) else m
+    out, back = energy(depot, positions[:half]), energy(positions[:half], depot)
+    if half < m:  # a cyclic order's positions: the order twice
+        out, back = np.tile(out, 2), np.tile(back, 2)
     return np.vstack([np.concatenate(([0.0], np.cumsum(np.where(bad, 0.0, legs)))),
-                      np.concatenate(([0.0], np.cumsum(bad)))])
+                      np.concatenate(([0.0], np.cumsum(bad))),
+                      out, back])
 
 
 def longest_windows(scenario: Scenario, drone: int, order: NDArray[np.intp],
