@@ -16,6 +16,13 @@ processes (wall time and peak memory), ``check`` of the plan, and beside it
   every member as the sweep cuts them);
 - earlybird's own plan of the same map in still air (the cost of the wind).
 
+On maps with zones the plan is also exported (``export --format qgc``, a
+whole process) and every mission's path, from its planned home through its
+waypoints and back, is measured against the map's own zones (as drawn, not
+as buffered) with shapely in an azimuthal equidistant projection (pyproj):
+the least distance any mission comes to a zone, and how many segments
+enter one (must be none).
+
 Every plan is checked by ``earlybird check`` (the peers' plans carry no
 metrics: they are recomputed from the tours). Small instances must not get
 slower: ``--reference COMMIT`` plans paper-650 with the defaults and
@@ -195,12 +202,54 @@ def _case(name: str, tmp: Path, limit: float, *, calm: bool = False, zones: bool
         return row
     row["check"] = _earlybird("check", str(scenario), str(plan))[:2]
     row["earlybird"] = _metrics(scenario, None, plan)
+    if zones and name == "flood-10km":
+        missions = tmp / f"{geo.stem}-qgc"
+        row["export"] = _earlybird("export", str(scenario), str(plan), "--format", "qgc",
+                                   "-o", str(missions))[:2]
+        row["avoid"] = _missions_avoid(geo, missions)
     if peers and not zones:
         row["sweep"] = _sector_sweep(scenario, geo.with_suffix(".sweep.json"))
     if peers:
         row["trajgenpy"] = _trajgenpy(scenario)
     print(json.dumps(row), flush=True)
     return row
+
+
+def _missions_avoid(geo: Path, folder: Path) -> dict:
+    """How near the QGC missions in ``folder`` come to the zones of the map
+    ``geo`` (module docstring): missions, segments, segments entering a
+    zone, the least distance in metres."""
+    import pyproj
+    import shapely
+
+    features = json.loads(geo.read_text())["features"]
+    zones = [f["geometry"]["coordinates"][0] for f in features
+             if f["properties"].get("role") == "no-fly"]
+    lon0, lat0 = np.mean(np.vstack([np.asarray(z) for z in zones]), axis=0)
+    local = pyproj.Transformer.from_crs(
+        "EPSG:4326", f"+proj=aeqd +lon_0={lon0} +lat_0={lat0} +datum=WGS84 +units=m",
+        always_xy=True)
+    polygons = [shapely.Polygon(np.column_stack(local.transform(*np.asarray(z).T)))
+                for z in zones]
+    union = shapely.union_all(polygons)
+    missions = segments = entering = 0
+    least = float("inf")
+    for path in sorted(folder.rglob("*.plan")):
+        mission = json.loads(path.read_text())["mission"]
+        home = mission["plannedHomePosition"]
+        lonlat = [(home[1], home[0])]
+        for item in mission["items"]:
+            if item.get("command") == 16:  # MAV_CMD_NAV_WAYPOINT: params 4, 5 are lat, lon
+                lonlat.append((item["params"][5], item["params"][4]))
+        lonlat.append((home[1], home[0]))
+        xy = np.column_stack(local.transform(*np.asarray(lonlat).T))
+        lines = shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1))
+        missions += 1
+        segments += len(lines)
+        entering += int(shapely.intersects(lines, union).sum())
+        least = min(least, float(shapely.distance(lines, union).min()))
+    return {"missions": missions, "segments": segments, "entering": entering,
+            "least_m": least}
 
 
 def _small(reference: str, tmp: Path, repeats: int) -> list[tuple[str, float, float]]:
@@ -276,6 +325,15 @@ def _write(rows: list[dict], small: list[tuple[str, float, float]], reference: s
             oks.append(f"{peer} {'OK' if p['ok'] else 'FAILED ' + '; '.join(p['problems'])}")
         lines.append(f"| {row['map']} | {e['ac']:.0f} | {cells[0]} | {cells[1]} | "
                      f"{', '.join(oks)} |")
+    for row in rows:
+        avoid = row.get("avoid")
+        if avoid:
+            (es, em) = row["export"]
+            lines += ["", f"{row['map']}: `export --format qgc` {es:.1f} s / {em:.0f} MiB, "
+                      f"{avoid['missions']} missions of {avoid['segments']:,} segments; "
+                      f"{avoid['entering']} segments enter a zone, and the nearest any "
+                      f"comes to one (as drawn, before its clearance) is "
+                      f"{avoid['least_m']:.1f} m."]
     calm = {r["map"].replace("-calm", ""): r for r in rows if r["map"].endswith("-calm")
             and "earlybird" in r}
     lines += ["", "The cost of the wind (the same map planned in still air):", ""]

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.errors import InputError
-from earlybird.model.distances import AirspaceLegs, Legs, SubsetLegs
+from earlybird.model.distances import AirspaceLegs, CornerLegs, Legs, SubsetLegs
 from earlybird.model.energy import EnergyModel
 from earlybird.model.fleet import Drone
 from earlybird.model.wind import (
@@ -209,7 +209,7 @@ class WindCosts:
         legs = self.legs
         points = legs.points
         out = self.piece_energy(key, points[b] - points[a], member)
-        if legs.large:  # around zones on a large map: the bent legs at once
+        if isinstance(legs, CornerLegs):  # around zones on a large map: bent legs at once
             lengths, bent, first, last = legs.bends(a, b)
             out[:, ~np.isfinite(lengths)] = np.inf
             if len(bent):
@@ -331,7 +331,8 @@ class WindCosts:
         """(J, k, k) energies of the corner graph's shortest paths under each
         member of class ``key`` (legs around zones bend along them)."""
         around = _visibility(self.legs)
-        parent = self.legs if self.legs.large else None if around is None else around[0]
+        parent = (self.legs if isinstance(self.legs, CornerLegs) else
+                  None if around is None else around[0])
         if parent is None:
             raise ValueError("corner chains: the legs bend around no zone")
         return self._corner_chains(key, parent)
