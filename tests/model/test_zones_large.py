@@ -184,3 +184,21 @@ def test_wind_on_a_mid_sized_zoned_map_takes_the_corner_legs(monkeypatch):
     assert isinstance(s.legs, AirspaceLegs)  # still air: the matrix
     windy = replace(s, wind=Wind(RoundWind(WindVector(5.0, 250.0))).spread(1.0))
     assert isinstance(windy.legs, CornerLegs) and not windy.wind_costs.dense
+
+
+@pytest.mark.parametrize("windy", [False, True])
+def test_a_replan_on_the_large_zoned_path_passes_the_checker(monkeypatch, windy):
+    from earlybird.operations.planning import plan_mission
+    from earlybird.operations.replan import Events, replan
+
+    s = _large(monkeypatch, windy)
+    first = plan_mission(s, "ils", iterations=300)
+    events: tuple[dict, ...] = (
+        {"type": "drone_lost", "drone": s.drones[1].id},
+        {"type": "targets_added", "targets": [{"id": "new", "xy": [10.0, 10.0]}]})
+    if windy:
+        events += ({"type": "wind", "wind": {"speed_mps": 4.0, "from_deg": 180.0}},)
+    out = replan(s, first.plan, Events(after_round=1, events=events), method="ils")
+    assert isinstance(out.scenario.legs, CornerLegs)
+    report = check_plan(out.scenario, out.result.plan)
+    assert report.ok, report
