@@ -8,8 +8,10 @@ from numba import njit
 
 from earlybird.solvers._ils_kernels.routes import (
     _dist,
+    _dist_low,
     _pn,
     exact_metres,
+    prunes,
     route_edges,
 )
 
@@ -19,7 +21,9 @@ def two_opt(nodes, length, rdist, edge, r, x, y, m, dn, eps):
     """First-improvement 2-opt on route r (depot fixed at both ends); a move must
     gain more than ``eps``, so the loop ends. With a leg matrix (airspace,
     wind) legs may be directed: the reversed segment's own legs are priced
-    both ways (``inner`` and ``outer``, carried along j)."""
+    both ways (``inner`` and ``outer``, carried along j). Around zones on a
+    large map a move's two new legs are first priced as if no zone were
+    there (:func:`_dist_low`), and again exactly only when that gains."""
     n = length[r]
     before, keep = rdist[r], _kept(nodes, length, r, m)
     improved = True
@@ -33,12 +37,15 @@ def two_opt(nodes, length, rdist, edge, r, x, y, m, dn, eps):
             for j in range(i + 2, n):
                 c = _pn(nodes, length, r, j, dn)
                 e = _pn(nodes, length, r, j + 1, dn)
-                delta = _dist(a, c, x, y, m) + _dist(b, e, x, y, m) - d_ab - _dist(c, e, x, y, m)
+                d_ac, d_be = _dist_low(a, c, x, y, m), _dist_low(b, e, x, y, m)
+                delta = d_ac + d_be - d_ab - _dist(c, e, x, y, m)
                 if m is not None:
                     p = _pn(nodes, length, r, j - 1, dn)
                     fwd += _dist(p, c, x, y, m)
                     rev += _dist(c, p, x, y, m)
                     delta += rev - fwd
+                if delta < -eps and prunes(m):  # confirmed with the legs around the zones
+                    delta += _dist(a, c, x, y, m) + _dist(b, e, x, y, m) - d_ac - d_be
                 if delta < -eps:
                     lo, hi = i + 1, j
                     while lo < hi:
@@ -88,8 +95,15 @@ def or_opt(nodes, length, rdist, edge, r, x, y, m, dn, eps):
                     c = _pn(nodes, length, r, k, dn)
                     e = _pn(nodes, length, r, k + 1, dn)
                     base = _dist(c, e, x, y, m)
-                    plain = _dist(c, f, x, y, m) + _dist(la, e, x, y, m) - base - gain
-                    flip = _dist(c, la, x, y, m) + _dist(f, e, x, y, m) - base - gain + turn
+                    d_cf, d_le = _dist_low(c, f, x, y, m), _dist_low(la, e, x, y, m)
+                    d_cl, d_fe = _dist_low(c, la, x, y, m), _dist_low(f, e, x, y, m)
+                    plain = d_cf + d_le - base - gain
+                    flip = d_cl + d_fe - base - gain + turn
+                    if prunes(m):  # confirmed with the legs around the zones
+                        if plain < best:
+                            plain += _dist(c, f, x, y, m) + _dist(la, e, x, y, m) - d_cf - d_le
+                        if flip < best:
+                            flip += _dist(c, la, x, y, m) + _dist(f, e, x, y, m) - d_cl - d_fe
                     if plain < best:
                         best, best_k, best_flip = plain, k, False
                     if flip < best:

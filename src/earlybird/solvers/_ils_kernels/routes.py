@@ -83,7 +83,7 @@ def wind_leg(dx, dy, p):
     return worst * length
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def zone_clear(a, b, x, y, g):
     """Whether the straight leg between free stops a and b surely stays in the
     free region (``g``: :meth:`CornerLegs.kernel_geometry`): shorter than
@@ -162,7 +162,7 @@ def _zone_add(a, b, x, y, g, p, chain, sums, sign):
     _add_members(x[b] - cx[last], y[b] - cy[last], p, sums, sign)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def zone_leg(a, b, x, y, m):
     """The leg a -> b around the zones at its worst member, in the class's
     metres (``m``: geometry, :meth:`WindCosts.kernel_params`, corner chains)."""
@@ -177,6 +177,35 @@ def zone_leg(a, b, x, y, m):
     sums = np.zeros(int(p[2]))
     _zone_add(a, b, x, y, g, p, chain, sums, 1.0)
     return sums.max()
+
+
+def _dist_low(a, b, x, y, m):
+    """:func:`_dist`, or around zones on a large map the leg as if no zone
+    were there (its straight segment's cost, what :func:`zone_leg` returns
+    when the segment is clear): a cheap first price for a move, which the
+    operators confirm with :func:`_dist` only when it promises a gain
+    (:func:`prunes`). In still air it is a lower bound (a bent leg is
+    longer); in wind nearly one."""
+
+
+@overload(_dist_low, inline="always")
+def _dist_low_impl(a, b, x, y, m):
+    if isinstance(m, types.BaseTuple):
+        return lambda a, b, x, y, m: wind_leg(x[b] - x[a], y[b] - y[a], m[1])
+    return lambda a, b, x, y, m: _dist(a, b, x, y, m)
+
+
+def prunes(m):
+    """Whether :func:`_dist_low` differs from :func:`_dist` (zones on a large
+    map), so that a move it prices must be priced again (chosen when numba
+    compiles: elsewhere the operators' arithmetic is unchanged)."""
+
+
+@overload(prunes, inline="always")
+def _prunes_impl(m):
+    if isinstance(m, types.BaseTuple):
+        return lambda m: True
+    return lambda m: False
 
 
 def _mat(m, k):
