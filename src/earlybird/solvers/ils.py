@@ -127,6 +127,13 @@ CONSTRUCT_WIND_S_PER_TARGET = 3e-4
 targets, 30 drones, 12 rounds, 9 members: 26 s a start on this machine."""
 
 
+CONSTRUCT_ZONES_S_PER_TARGET = 6e-4
+"""The same around no-fly zones on a large map (legs tested and bent in the
+kernels): 96,976 targets, 10 zones, the same drones and wind: 52 s a start.
+A second start is built only when the time left holds twice what the
+first one took (it, and as much search)."""
+
+
 def default_iterations(num_targets: int, string_len: int) -> int:
     """Iterations when none are given: 600 |Psi| / L, within [2,000, 100,000].
 
@@ -229,14 +236,19 @@ def solve_ils(
         warm = repair(scenario, warm)
         pick = False
     starts = {}
+    per_target = (CONSTRUCT_ZONES_S_PER_TARGET if isinstance(problem.matrix, tuple) else
+                  CONSTRUCT_WIND_S_PER_TARGET if _legs_computed(problem) else
+                  CONSTRUCT_S_PER_TARGET)
+    need = per_target * n
     for name in names:
         left = budget.left()
-        if left is not None and left < (CONSTRUCT_WIND_S_PER_TARGET if _legs_computed(problem)
-                                         else CONSTRUCT_S_PER_TARGET) * n:
+        if left is not None and left < need:
             break  # a start is one kernel call that cannot stop: it would overrun the limit
         tours = (gap.plan.tours if name == "gap" else warm if name == "warm" else
                  sweep_tours(scenario) if name == "sweep" else [])
+        started = time.perf_counter()
         starts[name] = _construct(kernels, scenario, problem, tours)
+        need = 2.0 * (time.perf_counter() - started)  # the next start, and as much search
         if budget.exhausted():
             break
     if pick and len(starts) == 2:  # the better start first; restarts alternate both
