@@ -207,12 +207,34 @@ def _case(name: str, tmp: Path, limit: float, *, calm: bool = False, zones: bool
         row["export"] = _earlybird("export", str(scenario), str(plan), "--format", "qgc",
                                    "-o", str(missions))[:2]
         row["avoid"] = _missions_avoid(geo, missions)
+        row["replan"] = _replan(scenario, plan, tmp, REPLAN_LIMIT)
     if peers and not zones:
         row["sweep"] = _sector_sweep(scenario, geo.with_suffix(".sweep.json"))
     if peers:
         row["trajgenpy"] = _trajgenpy(scenario)
     print(json.dumps(row), flush=True)
     return row
+
+
+REPLAN_LIMIT = 120.0
+"""``replan --time-limit`` of the zoned 10 km map after round 1."""
+
+
+def _replan(scenario: Path, plan: Path, tmp: Path, limit: float) -> dict:
+    """``replan`` after round 1 (the first drone lost, a new wind from the
+    south-west) as a whole process, and ``check`` of its plan."""
+    data = json.loads(scenario.read_text())
+    events = {"format": "earlybird.events/1", "after_round": 1, "events": [
+        {"type": "drone_lost", "drone": data["drones"][0]["id"]},
+        {"type": "wind", "wind": {"speed_mps": 7.0, "from_deg": 230.0}}]}
+    path = tmp / "events.json"
+    path.write_text(json.dumps(events))
+    new_plan, new_scenario = tmp / "replanned.plan.json", tmp / "replanned.json"
+    run = _earlybird("replan", str(scenario), str(plan), str(path), "-o", str(new_plan),
+                     "--scenario-out", str(new_scenario), "--time-limit", str(limit))
+    checked = _earlybird("check", str(new_scenario), str(new_plan))
+    return {"s": run[0], "mib": run[1], "check_s": checked[0],
+            "ok": " OK;" in checked[2] or ": OK" in checked[2]}
 
 
 def _missions_avoid(geo: Path, folder: Path) -> dict:
@@ -334,6 +356,11 @@ def _write(rows: list[dict], small: list[tuple[str, float, float]], reference: s
                       f"{avoid['entering']} segments enter a zone, and the nearest any "
                       f"comes to one (as drawn, before its clearance) is "
                       f"{avoid['least_m']:.1f} m."]
+        again = row.get("replan")
+        if again:
+            lines += ["", f"{row['map']}: `replan --time-limit {REPLAN_LIMIT:g}` after round 1 "
+                      f"(a drone lost, a new 7 m/s wind) {again['s']:.1f} s / "
+                      f"{again['mib']:.0f} MiB, check {'OK' if again['ok'] else 'FAILED'}."]
     calm = {r["map"].replace("-calm", ""): r for r in rows if r["map"].endswith("-calm")
             and "earlybird" in r}
     lines += ["", "The cost of the wind (the same map planned in still air):", ""]

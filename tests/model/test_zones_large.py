@@ -202,3 +202,28 @@ def test_a_replan_on_the_large_zoned_path_passes_the_checker(monkeypatch, windy)
     assert isinstance(out.scenario.legs, CornerLegs)
     report = check_plan(out.scenario, out.result.plan)
     assert report.ok, report
+
+
+def test_a_second_map_of_the_same_airspace_reuses_the_rows_it_shares(mapped, monkeypatch):
+    points, airspace, _, corner = mapped
+    corner.build()
+    distances._BUILT[airspace] = corner
+    rng = np.random.default_rng(9)
+    again = np.vstack([points[rng.permutation(len(points))[:400]], [[500.5, 20.25]]])
+    computed = []
+    rows = CornerLegs._corner_rows
+
+    def counted(self, stops, *args):
+        computed.append(len(stops))
+        return rows(self, stops, *args)
+
+    monkeypatch.setattr(CornerLegs, "_corner_rows", counted)
+    reused = CornerLegs(again, airspace)
+    reused.build()
+    assert computed == [1]  # the new point's row alone
+    monkeypatch.undo()
+    distances._BUILT.pop(airspace, None)  # a fresh build, for the truth
+    fresh = CornerLegs(again, airspace)
+    fresh.build()
+    for got, want in zip(reused._state, fresh._state, strict=True):
+        assert np.array_equal(got, want)

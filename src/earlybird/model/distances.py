@@ -32,6 +32,7 @@ Solvers, metrics, bounds and the checker ask :meth:`Legs.between`,
 from __future__ import annotations
 
 import time
+import weakref
 from functools import cached_property
 from typing import Any
 
@@ -559,6 +560,13 @@ class CornerLegs(_ZoneLegs):
                 f"of lengths to the corners, more than {MAX_CORNER_BYTES / 2**30:.0f} GiB: "
                 "zones with fewer vertices (simplified outlines), a coarser footprint_m for "
                 "the search areas, or fewer targets")
+        donor = _BUILT.get(self.airspace)
+        if donor is not None and donor is not self and "_state" in donor.__dict__:
+            reused = self._reuse(donor)
+            if reused is not None:
+                self.build_s = time.perf_counter() - started
+                _BUILT[self.airspace] = self
+                return reused
         part = np.array([k * (k - 1) / 2, s * k], dtype=float)
         part /= max(1.0, part.sum())
         dist, pred = self._corner_paths((0.0, part[0]))
@@ -569,17 +577,46 @@ class CornerLegs(_ZoneLegs):
             stops = np.arange(lo, min(s, lo + step))
             reach[stops], via[stops] = self._corner_rows(
                 stops, dist, (part[0] + part[1] * lo / s, part[1] * len(stops) / s))
-        clear = self._clear_radius()
+        clear = self._clear_radius(np.arange(s))
         for array in (dist, pred, reach, via, clear):
             array.setflags(write=False)
         self.build_s = time.perf_counter() - started
+        _BUILT[self.airspace] = self
         return dist, pred, reach, via, clear
 
-    def _clear_radius(self) -> NDArray[np.float64]:
+    def _reuse(self, donor: CornerLegs) -> tuple[NDArray[np.float64], ...] | None:
+        """The state from ``donor``'s (the same airspace, built), when both
+        have the same free region: its corner graph, and the rows of every
+        stop at a point ``donor`` has too; the other stops' rows computed.
+        A replan's scenarios (events applied, a reserve, the rounds left)
+        differ in their drones and some targets, not in their airspace."""
+        shapely = shapely_module()
+        if not shapely.equals(donor._free, self._free) or len(donor.corners) != len(
+                self.corners) or not np.array_equal(donor.corners, self.corners):
+            return None
+        dist, pred, reach0, via0, clear0 = donor._state
+        old, new = _point_keys(donor.points), _point_keys(self.points)
+        order = np.argsort(old, kind="stable")
+        pos = np.minimum(np.searchsorted(old[order], new), len(old) - 1)
+        found = old[order][pos] == new
+        idx = order[pos[found]]
+        s, k = self.num_nodes, len(self.corners)
+        reach, via, clear = np.empty((s, k)), np.empty((s, k)), np.empty(s)
+        reach[found], via[found], clear[found] = reach0[idx], via0[idx], clear0[idx]
+        missing = np.flatnonzero(~found)
+        if len(missing):
+            reach[missing], via[missing] = self._corner_rows(missing, dist)
+            clear[missing] = self._clear_radius(missing)
+        for array in (reach, via, clear):
+            array.setflags(write=False)
+        return dist, pred, reach, via, clear
+
+    def _clear_radius(self, stops: NDArray[np.intp]) -> NDArray[np.float64]:
         shapely = shapely_module()
         edges = shapely.boundary(self._free)
-        far = shapely.distance(edges, shapely.points(self.points))
-        return np.where(self.free_stops, np.maximum(far - 4.0 * self._margin, 0.0), -1.0)
+        far = shapely.distance(edges, shapely.points(self.points[stops]))
+        return np.where(self.free_stops[stops], np.maximum(far - 4.0 * self._margin, 0.0),
+                        -1.0)
 
     def build(self) -> None:
         self._state  # noqa: B018
@@ -703,6 +740,17 @@ class CornerLegs(_ZoneLegs):
         for name in ("_free", "_rings", "_extent", "_tolerance", "_margin", "corners"):
             out.__dict__[name] = getattr(self, name)
         return out
+
+
+_BUILT: weakref.WeakValueDictionary[Airspace, CornerLegs] = weakref.WeakValueDictionary()
+"""The last :class:`CornerLegs` built for each airspace (while it lives):
+the scenarios a replan derives from one map reuse its rows (:meth:`CornerLegs._reuse`)."""
+
+
+def _point_keys(points: NDArray[np.float64]) -> NDArray[np.void]:
+    """One comparable value per point (its two coordinates' bytes)."""
+    xy = np.ascontiguousarray(points, dtype=float)
+    return xy.view(np.dtype((np.void, 2 * xy.itemsize))).ravel()
 
 
 def _meets_box(a: NDArray[np.float64], b: NDArray[np.float64], box: tuple,
