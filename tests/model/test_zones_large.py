@@ -227,3 +227,15 @@ def test_a_second_map_of_the_same_airspace_reuses_the_rows_it_shares(mapped, mon
     fresh.build()
     for got, want in zip(reused._state, fresh._state, strict=True):
         assert np.array_equal(got, want)
+
+
+@pytest.mark.parametrize("windy", [False, True])
+def test_bounds_of_a_large_zoned_map_need_no_leg_around_a_zone(monkeypatch, windy):
+    from earlybird.bounds.all_tours import all_tours_bound
+
+    s = _large(monkeypatch, windy)
+    plan = solve(s, "ils", iterations=300, seed=1)
+    fresh = _large(monkeypatch, windy)
+    bound = all_tours_bound(fresh, time_limit=20)
+    assert "_state" not in fresh.legs.__dict__  # the relaxation dropped the zones
+    assert bound.value >= plan.objective - 1e-6

@@ -103,7 +103,10 @@ def best_bound(scenario: Scenario, plan: Plan | None = None, time_limit: float |
 
     budget = Budget(time_limit)  # one limit for them all
     out = BestBound()
-    reachable = scenario.reachable
+    from earlybird.bounds.relaxation import calm_relaxation
+
+    # (a large map around zones: its relaxation's, which builds no leg around a zone)
+    reachable = (calm_relaxation(scenario) if scenario.legs.large else scenario).reachable
     columns = int(reachable.sum()) * scenario.effective_rounds  # the knapsack LP's, at most
     if long and int(reachable.any(axis=0).sum()) > LABELLING_LIMIT and columns > LP_COLUMNS:
         long = False  # the tour LP starts from the whole knapsack LP: no time for it

@@ -95,7 +95,8 @@ class RelaxedEnergy:
 
 def calm_relaxation(scenario: Scenario) -> Scenario:
     """The still-air scenario every bound works on when ``scenario`` is windy
-    (``scenario`` itself otherwise). For the linear model, the same map in
+    (``scenario`` itself otherwise; a large map around zones first loses
+    its zones, :func:`_zone_free`). For the linear model, the same map in
     still air (:func:`_calm`: its proof); for other models on a large map
     without zones, the map shrunk (:func:`_shrunk`); otherwise as follows.
 
@@ -109,11 +110,18 @@ def calm_relaxation(scenario: Scenario) -> Scenario:
     relaxation (each valid for every plan of a still-air scenario, with a
     metric) is a bound on the windy scenario.
     """
-    if not scenario.windy:
+    if not scenario.windy and not scenario.legs.large:
         return scenario
     held = _RELAXED.get(id(scenario))
     if held is not None and held[0]() is scenario:
         return held[1]
+    original = scenario
+    if scenario.legs.large and scenario.airspace is not None:
+        scenario = _zone_free(scenario)
+        if not scenario.windy:
+            _RELAXED[id(original)] = (weakref.ref(original), scenario)
+            weakref.finalize(original, _RELAXED.pop, id(original), None)
+            return scenario
     drones = tuple(dataclasses.replace(d, max_airspeed_mps=None) for d in scenario.drones)
     if isinstance(scenario.energy, LinearEnergy):
         relaxed = _calm(scenario, drones)
@@ -126,9 +134,24 @@ def calm_relaxation(scenario: Scenario) -> Scenario:
         relaxed = dataclasses.replace(scenario, drones=drones, energy=energy, wind=None,
                                       airspace=None)
         relaxed.__dict__["legs"] = FixedLegs(scenario.legs.points, metres)
-    _RELAXED[id(scenario)] = (weakref.ref(scenario), relaxed)
-    weakref.finalize(scenario, _RELAXED.pop, id(scenario), None)
+    _RELAXED[id(original)] = (weakref.ref(original), relaxed)
+    weakref.finalize(original, _RELAXED.pop, id(original), None)
     return relaxed
+
+
+def _zone_free(scenario: Scenario) -> Scenario:
+    """A large map around no-fly zones (:class:`~earlybird.model.distances.CornerLegs`)
+    relaxed to the same map without them, so that a bound builds nothing of
+    the zones' legs (a minute on 97,000 stops). Proof: a leg around zones
+    is a path in the plane, at least as long as the straight segment, and
+    in wind it is flown piece by piece; every flight feasible with the
+    zones is feasible without them with the same legs or shorter ones
+    (in wind: the straight segment's air metres are not its bound, so the
+    wind's relaxations below take over: the calm map for the linear model,
+    whose proof holds for any closed flight of straight pieces, the shrunk
+    map for the others, both over straight legs). A target inside a zone
+    becomes reachable: the relaxation only grows."""
+    return dataclasses.replace(scenario, airspace=None)
 
 
 def _calm(scenario: Scenario, drones: tuple[Any, ...]) -> Scenario:
