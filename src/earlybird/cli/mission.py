@@ -87,16 +87,16 @@ def _cmd_replan(args: argparse.Namespace) -> int:
     check_output(args.output, inputs)
     check_output(args.scenario_out, inputs, option="--scenario-out",
                  outputs={"-o": args.output})
+    events = read_events(args.events)  # (a bad events file: said before any work)
     scenario = _read(args.scenario, args.settings)
     plan = _load_plan(scenario, args.plan, can_force=False)
-    events = read_events(args.events)
     stable = args.stable
     if stable is not None and stable < 0:
         stable = default_stability_penalty(scenario, events.after_round)
     try:
         with graceful_interrupt():
             done = replan(scenario, plan, events, method=args.algorithm,
-                          time_limit=args.time_limit, seed=args.seed, stable=stable,
+                          time_limit=_left(args), seed=args.seed, stable=stable,
                           reserve=args.reserve, allow_unplanned=args.allow_unplanned)
     except ValueError as exc:
         message = as_flags(str(exc))
@@ -107,6 +107,18 @@ def _cmd_replan(args: argparse.Namespace) -> int:
     print(changes_text(done, events.after_round))
     print(f"wrote {args.scenario_out}, {args.output}")
     return 0
+
+
+def _left(args: argparse.Namespace) -> float | None:
+    """What is left of ``--time-limit`` for the solver, which covers the whole
+    command (as ``plan``'s: reading, the legs around zones, the old plan's
+    metrics), less a margin for writing the result."""
+    if args.time_limit is None:
+        return None
+    import time
+
+    spent = time.perf_counter() - args.started
+    return max(args.time_limit - spent - min(1.0, 0.1 * args.time_limit), 0.01)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:

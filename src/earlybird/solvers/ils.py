@@ -168,7 +168,9 @@ def solve_ils(
     k+1), for example what is left of a plan being replanned; they are
     repaired (targets not yet released and flights where the drone may not
     fly dropped, then targets from the end of any flight over its battery),
-    and the search starts there, so its plan is never worse than them.
+    and the search starts there, so its plan is never worse than them. On
+    a large map (more than :data:`LARGE_MAP` targets) they also stand in
+    for GaP's plan, which is then not computed.
 
     ``restarts`` and ``iterations`` None (the defaults): one search of the
     default length without a time limit; with a time limit, a portfolio that
@@ -186,7 +188,13 @@ def solve_ils(
     budget = Budget(time_limit)
     t0 = budget.start
     hover_cost, distance_cost = linear_form(scenario)
-    gap = solve_gap(scenario, order=order, budget=budget)
+    if warm is not None and scenario.num_targets > LARGE_MAP:
+        # A large map's replan: the plan being replanned, repaired, is the plan to beat
+        # (GaP's orders and windows would take a minute of the time at 97,000 targets).
+        gap = solver_result(scenario, repair(scenario, warm), solver="ils",
+                            status=Status.FEASIBLE, runtime_s={})
+    else:
+        gap = solve_gap(scenario, order=order, budget=budget)
     n_rounds = int(np.flatnonzero(scenario.round_weights > 0)[-1]) + 1 if (
         scenario.round_weights > 0).any() else 0
     runtime: dict[str, float] = {"start": time.perf_counter() - t0}
