@@ -19,6 +19,7 @@ from earlybird.io.formats import (
     read_plan_dict,
     read_scenario,
 )
+from earlybird.model.distances import _ZoneLegs
 from earlybird.model.plan import Plan, Result, Status
 from earlybird.model.scenario import Scenario, reach_hint
 from earlybird.report.sentences import tightest_flight_line, wind_summary
@@ -293,7 +294,7 @@ def _summary(scenario: Scenario, result: Result) -> str:
                      "flights that are not windows of the drones' orders: -a ils plans them)")
         lines.append(line)
     legs = scenario.legs
-    if legs.restricted and hasattr(legs, "corners") and scenario.airspace is not None:
+    if isinstance(legs, _ZoneLegs) and scenario.airspace is not None:
         zones = len(scenario.airspace.no_fly)
         lines.append(f"  airspace           {zones} no-fly zone{'s' if zones != 1 else ''}"
                      + (" and a boundary" if scenario.airspace.boundary else "")

@@ -546,7 +546,7 @@ class CornerLegs(_ZoneLegs):
         self._parent = parent
 
     @cached_property
-    def _state(self) -> tuple[NDArray[np.float64], ...]:
+    def _state(self) -> tuple[Any, ...]:
         """(corner distances, predecessors, reach (S, k), via (S, k), clear (S,))."""
         if self._parent is not None:
             whole, nodes = self._parent
@@ -584,7 +584,7 @@ class CornerLegs(_ZoneLegs):
         _BUILT[self.airspace] = self
         return dist, pred, reach, via, clear
 
-    def _reuse(self, donor: CornerLegs) -> tuple[NDArray[np.float64], ...] | None:
+    def _reuse(self, donor: CornerLegs) -> tuple[Any, ...] | None:
         """The state from ``donor``'s (the same airspace, built), when both
         have the same free region: its corner graph, and the rows of every
         stop at a point ``donor`` has too; the other stops' rows computed.

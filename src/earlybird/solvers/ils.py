@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 
 from earlybird.engines.numba_cache import compiled
+from earlybird.model.distances import CornerLegs
 from earlybird.model.energy import LinearEnergy, linear_form
 from earlybird.model.plan import Result, Status
 from earlybird.model.scenario import Scenario
@@ -545,6 +546,7 @@ def _zone_kernel_legs(scenario: Scenario, n_rounds: int, hover_cost: np.ndarray,
     from which the kernels compute each leg (``routes.zone_leg``). In still
     air one class of one calm member, whose rate is exactly 1 per metre."""
     legs = scenario.legs
+    assert isinstance(legs, CornerLegs)
     geometry = legs.kernel_geometry()
     routes = scenario.num_drones * n_rounds
     if not scenario.windy:
