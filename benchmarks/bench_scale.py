@@ -395,7 +395,7 @@ def main() -> None:
               "flood-10km-nozones": 300.0}
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for name in a.maps.split(","):
+        for name in filter(None, a.maps.split(",")):  # (--maps "": the small instances only)
             base = name.replace("-calm", "").replace("-nozones", "")
             rows.append(_case(base, Path(tmp), limits[name], calm=name.endswith("-calm"),
                               zones=not name.endswith("-nozones") and base == "flood-10km",

@@ -83,7 +83,7 @@ def wind_leg(dx, dy, p):
     return worst * length
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def zone_clear(a, b, x, y, g):
     """Whether the straight leg between free stops a and b surely stays in the
     free region (``g``: :meth:`CornerLegs.kernel_geometry`): shorter than
@@ -162,7 +162,7 @@ def _zone_add(a, b, x, y, g, p, chain, sums, sign):
     _add_members(x[b] - cx[last], y[b] - cy[last], p, sums, sign)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def zone_leg(a, b, x, y, m):
     """The leg a -> b around the zones at its worst member, in the class's
     metres (``m``: geometry, :meth:`WindCosts.kernel_params`, corner chains)."""
