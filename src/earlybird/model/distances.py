@@ -454,8 +454,6 @@ class PairLegs(_ZoneLegs):
     straight segment's visibility. Memory O(k^2 + m k) for k corners and the
     m stops asked about, instead of O(S^2)."""
 
-    large = True  # (nothing of size S x S, whatever the map's size)
-
     def __init__(self, points: NDArray[np.float64], airspace: Airspace) -> None:
         super().__init__(points, airspace)  # no stop limit: nothing grows with S^2
         self._reach: dict[int, NDArray[np.float64]] = {}

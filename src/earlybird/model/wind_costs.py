@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.errors import InputError
-from earlybird.model.distances import AirspaceLegs, CornerLegs, Legs, SubsetLegs
+from earlybird.model.distances import AirspaceLegs, CornerLegs, Legs, PairLegs, SubsetLegs
 from earlybird.model.energy import EnergyModel
 from earlybird.model.fleet import Drone
 from earlybird.model.wind import (
@@ -132,12 +132,14 @@ class WindCosts:
         stops = self.num_targets + len(self.drones)
         need = matrix_bytes(self.drones, wind, rounds, stops)
         self.matrix_bytes = need
-        self.dense = (need <= DENSE_WIND_BYTES or legs.restricted) and not legs.large
+        matrix_legs = legs.restricted and not legs.large and not isinstance(legs, PairLegs)
+        self.dense = (need <= DENSE_WIND_BYTES and not legs.large) or matrix_legs
         """Whether solvers read leg energies from (S, S) matrices (small maps,
         and legs around zones from a matrix: the fastest) or compute them when
         asked (:meth:`worst_energy`, :meth:`kernel_params`: memory linear in
-        the stops)."""
-        if self.dense and legs.restricted and need > MAX_WIND_MATRIX_BYTES:
+        the stops; the checker's legs leg by leg, :class:`PairLegs`, too on a
+        large map, so that it never builds what the solvers did not)."""
+        if matrix_legs and need > MAX_WIND_MATRIX_BYTES:
             raise InputError(
                 f"wind: {len(classes)} drone speed and forecast classes over {stops:,} stops "
                 f"around no-fly zones need {need / 2**30:.1f} GiB of directed leg energies, "
