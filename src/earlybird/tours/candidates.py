@@ -261,23 +261,22 @@ def _wind_pricing(scenario: Scenario, drone: int, key: int | None
 
 
 def wind_window_prefix(scenario: Scenario, drone: int, positions: NDArray[np.intp],
-                       key: int | None = None) -> NDArray[np.float64]:
+                       key: int | None = None, cyclic: bool = False) -> NDArray[np.float64]:
     """(4, m) along the m ``positions`` (wind): prefix sums of the flyable legs'
     directed energies and of the legs that cannot be flown (an airspeed
     above the drone's limit), so that such a leg blocks only the windows
     that contain it (an inf in one sum would poison every later difference);
     then the energies of the legs from the depot to each position and back
     (each leg computed once: a bisection over the windows asks for them
-    again and again)."""
+    again and again). ``cyclic``: ``positions`` are an order twice (its
+    depot legs are computed once)."""
     energy, _ = _wind_pricing(scenario, drone, key)
     legs = energy(positions[:-1], positions[1:])
     bad = ~np.isfinite(legs)
     depot = scenario.depot_node(drone)
-    m = len(positions)
-    half = m // 2 if m % 2 == 0 and m and np.array_equal(positions[:m // 2],
-                                                          positions[m // 2:]) else m
-    out, back = energy(depot, positions[:half]), energy(positions[:half], depot)
-    if half < m:  # a cyclic order's positions: the order twice
+    once = positions[:len(positions) // 2] if cyclic else positions
+    out, back = energy(depot, once), energy(once, depot)
+    if cyclic:  # the positions are the order twice
         out, back = np.tile(out, 2), np.tile(back, 2)
     return np.vstack([np.concatenate(([0.0], np.cumsum(np.where(bad, 0.0, legs)))),
                       np.concatenate(([0.0], np.cumsum(bad))),
@@ -294,7 +293,8 @@ def longest_windows(scenario: Scenario, drone: int, order: NDArray[np.intp],
     m = len(order)
     positions = np.concatenate([order, order]) if cyclic else order
     prefix = window_prefix(scenario, positions)
-    wind = wind_window_prefix(scenario, drone, positions, key) if scenario.windy else None
+    wind = (wind_window_prefix(scenario, drone, positions, key, cyclic) if scenario.windy
+            else None)
     spec = scenario.drones[drone]
     starts = np.arange(m)
     lo = starts - 1  # largest end known feasible (i - 1: the empty window)
