@@ -122,14 +122,17 @@ def test_scenario_keys_this_version_cannot_honour_or_misspelt_are_refused(tmp_pa
 
     base = scenario_to_dict(generate_scenario("fig1", targets=5, drones=2))
     cases = [
-        (lambda d: d.update(terrain={"origin": [0, 0]}), "s.json: terrain: not supported"),
+        (lambda d: d.update(terrain={"origin": [0, 0]}), "s.json: terrain.cell_m: required"),
         (lambda d: d["drones"][0].update(landing=[1.0, 2.0]),
          "s.json: drones[0].landing: not supported"),
         (lambda d: d["drones"][1].update(max_airpseed_mps=12.0),
          "drones[1].max_airpseed_mps: unknown key (did you mean 'max_airspeed_mps'?)"),
         (lambda d: d["targets"][3].update(hoverr_s=2.0),
          "targets[3].hoverr_s: unknown key (did you mean 'hover_s'?)"),
-        (lambda d: d["energy"].update(climb_cost=4.0), "energy.climb_cost: not supported"),
+        (lambda d: d["energy"].update(climb_cost=-4.0),
+         "energy.climb_cost: must be a number >= 0, got -4.0"),
+        (lambda d: d["energy"].update(climb_csot=4.0),
+         "energy.climb_csot: unknown key (did you mean 'climb_cost'?)"),
         (lambda d: d.update(reharge_s=3.0), "reharge_s: unknown key (did you mean 'recharge_s'?)"),
     ]
     for change, message in cases:

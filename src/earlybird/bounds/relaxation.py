@@ -110,12 +110,21 @@ def calm_relaxation(scenario: Scenario) -> Scenario:
     relaxation (each valid for every plan of a still-air scenario, with a
     metric) is a bound on the windy scenario.
     """
-    if not scenario.windy and not scenario.legs.large:
+    source = scenario.__dict__.get("terrain_source")
+    if source is not None:  # a solver's planning view of a scenario over terrain
+        return calm_relaxation(source)
+    if not scenario.windy and not scenario.legs.large and scenario.terrain is None:
         return scenario
     held = _RELAXED.get(id(scenario))
     if held is not None and held[0]() is scenario:
         return held[1]
     original = scenario
+    if scenario.terrain is not None:
+        scenario = _terrain_free(scenario)
+        if not scenario.windy and not scenario.legs.large:
+            _RELAXED[id(original)] = (weakref.ref(original), scenario)
+            weakref.finalize(original, _RELAXED.pop, id(original), None)
+            return scenario
     if scenario.legs.large and scenario.airspace is not None:
         scenario = _zone_free(scenario)
         if not scenario.windy:
@@ -136,6 +145,54 @@ def calm_relaxation(scenario: Scenario) -> Scenario:
         relaxed.__dict__["legs"] = FixedLegs(scenario.legs.points, metres)
     _RELAXED[id(original)] = (weakref.ref(original), relaxed)
     weakref.finalize(original, _RELAXED.pop, id(original), None)
+    return relaxed
+
+
+def _terrain_free(scenario: Scenario) -> Scenario:
+    """A scenario over terrain relaxed to flat ground with the climbs it
+    cannot avoid.
+
+    Proof. A closed flight's terrain energy is (c + d) (agl_m + V / 2),
+    V the sum of its pieces' variations (:mod:`earlybird.model.terrain`,
+    "Closed flights"). A leg's variation is at least |h(b) - h(a)|, the
+    difference of the ground at its ends (the sampled increments include
+    both ends, and the sum of their absolute values is at least their
+    total). So every flight costs at least its flat energy plus (c + d)
+    agl_m plus (c + d) / 2 times the sum over its legs of |h(b) - h(a)|.
+    The relaxation charges exactly that: batteries less (c + d) agl_m, and
+    in still air with an energy linear in metres each leg's length plus
+    r |h(b) - h(a)|, with r the least (c + d) / (2 b) over the drones (b
+    the energy per metre); otherwise (wind, other models) the flat legs
+    alone, which charge less still. Every plan feasible over terrain is
+    feasible in it with the same coverage. Its legs are a metric (a
+    metric plus r times a pseudo-metric), as the bounds' arguments need,
+    and a target with no ground height, which no plan reaches, is left
+    unreachable by a leg of infinite length (still air) or kept (the
+    relaxation only grows)."""
+    from earlybird.model.terrain import climb_costs
+
+    terrain = scenario.terrain
+    assert terrain is not None
+    rates = np.array([sum(climb_costs(scenario.energy, d)) for d in scenario.drones])
+    drones = tuple(dataclasses.replace(d, battery=max(d.battery - k * terrain.agl_m, 1e-300))
+                   for d, k in zip(scenario.drones, rates, strict=True))
+    relaxed = dataclasses.replace(scenario, terrain=None, drones=drones)
+    legs = scenario.legs
+    try:
+        _, b = linear_form(scenario)
+    except ValueError:
+        b = np.zeros(scenario.num_drones)
+    if scenario.windy or legs.large or not (b > 0).all():
+        relaxed.__dict__["legs"] = legs
+        return relaxed
+    stops = np.arange(legs.num_nodes)
+    height = terrain.ground(legs.points)
+    ratio = float((rates / (2 * b)).min())
+    lengths = legs.rows(stops, stops)
+    climbs = np.abs(height[:, None] - height[None, :])
+    matrix = np.where(np.isfinite(climbs), lengths + ratio * climbs, np.inf)
+    np.fill_diagonal(matrix, 0.0)
+    relaxed.__dict__["legs"] = FixedLegs(legs.points, matrix)
     return relaxed
 
 

@@ -19,6 +19,7 @@ from earlybird.model.areas import areas_from_dict
 from earlybird.model.energy import energy_model_from_dict
 from earlybird.model.plan import Plan, Result
 from earlybird.model.scenario import Drone, Scenario, Target
+from earlybird.model.terrain import terrain_from_dict
 from earlybird.validate import is_finite_number, is_number
 
 SCENARIO_FORMAT = "earlybird.scenario/1"
@@ -78,13 +79,11 @@ class _Reader:
 
 
 SCENARIO_KEYS = ("format", "name", "rounds", "weights", "energy", "recharge_s", "drones",
-                 "targets", "no_fly", "boundary", "wind", "areas", "geo")
+                 "targets", "no_fly", "boundary", "wind", "areas", "geo", "terrain")
 DRONE_KEYS = frozenset(("id", "depot", "battery", "speed_mps", "rounds_available",
                         "max_airspeed_mps"))
 TARGET_KEYS = frozenset(("id", "xy", "hover_s", "value", "release_round", "area", "radius_m"))
 NOT_YET = {
-    "terrain": "terrain-following flight and climb energy come in a later version: a plan "
-               "made without the ground would fly into it",
     "landing": "flights that end at a recovery point come in a later version: a plan made "
                "without it would fly the drone back to its depot",
 }
@@ -103,8 +102,8 @@ def _keys(r: _Reader, obj: Mapping[str, Any], known: Collection[str], where: str
 def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
     """Build a :class:`Scenario` from its JSON object, checking every field.
 
-    Keys formats.md defines that this version cannot honour (``terrain``,
-    ``drones[].landing``) and misspellings of known keys are refused; other
+    Keys formats.md defines that this version cannot honour
+    (``drones[].landing``) and misspellings of known keys are refused; other
     unknown keys (another tool's) are ignored with an
     :class:`~earlybird.validate.InputWarning`."""
     r = _Reader(source)
@@ -186,6 +185,12 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
             wind = wind_from_dict(forecast, rounds)
         except ValueError as exc:
             raise InputError(f"{source}: {exc}") from None
+    terrain = None
+    if "terrain" in data:
+        try:
+            terrain = terrain_from_dict(data["terrain"])
+        except ValueError as exc:
+            raise InputError(f"{source}: {exc}") from None
     try:
         return Scenario(
             drones=tuple(drones),
@@ -199,6 +204,7 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
             airspace=airspace,
             wind=wind,
             areas=areas,
+            terrain=terrain,
         )
     except ValueError as exc:
         raise InputError(f"{source}: {exc}") from None
@@ -262,7 +268,8 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         ],
     } | (scenario.airspace.to_dict() if scenario.airspace is not None else {}) | (
         {"wind": scenario.wind.to_dict()} if scenario.wind is not None else {}) | (
-        {"areas": [a.to_dict() for a in scenario.areas]} if scenario.areas else {})
+        {"areas": [a.to_dict() for a in scenario.areas]} if scenario.areas else {}) | (
+        {"terrain": scenario.terrain.to_dict()} if scenario.terrain is not None else {})
 
 
 def read_scenario(path: str | os.PathLike[str]) -> Scenario:

@@ -65,17 +65,22 @@ class LinearEnergy:
         ``a``, energy units per second of hovering at a target.
     distance_cost
         ``b``, energy units per metre flown.
+    climb_cost, descent_cost
+        Energy units per metre climbed and per metre descended over terrain
+        (``formats.md``, "Optional keys: terrain"); nothing without terrain.
     """
 
     hover_cost: float = 1.0
     distance_cost: float = 1.0
+    climb_cost: float = 0.0
+    descent_cost: float = 0.0
 
     @property
     def name(self) -> str:
         return "linear"
 
     def __post_init__(self) -> None:
-        for field in ("hover_cost", "distance_cost"):
+        for field in ("hover_cost", "distance_cost", "climb_cost", "descent_cost"):
             value = getattr(self, field)
             if not _is_number(value) or not math.isfinite(value) or value < 0:
                 raise ValueError(f"energy.{field}: must be a number >= 0, got {value!r}")
@@ -91,6 +96,10 @@ class LinearEnergy:
         """(a, b): the same for every drone."""
         return self.hover_cost, self.distance_cost
 
+    def climb_costs(self, drone: Drone) -> tuple[float, float]:
+        """(energy per metre climbed, per metre descended): the same for every drone."""
+        return self.climb_cost, self.descent_cost
+
     def hover_rate(self, wind_speed_mps: ArrayLike, drone: Drone) -> NDArray[np.float64]:
         """Energy per second of hovering in a wind of this speed: ``hover_cost``."""
         return np.full(np.shape(wind_speed_mps), self.hover_cost)
@@ -101,11 +110,13 @@ class LinearEnergy:
         return self.distance_cost * np.asarray(airspeed_mps, dtype=float) / drone.speed_mps
 
     def to_dict(self) -> dict[str, Any]:
+        climb = {key: getattr(self, key) for key in ("climb_cost", "descent_cost")
+                 if getattr(self, key)}
         return {
             "model": "linear",
             "hover_cost": self.hover_cost,
             "distance_cost": self.distance_cost,
-        }
+        } | climb
 
 
 from earlybird.validate import is_number as _is_number  # noqa: E402
@@ -114,11 +125,10 @@ from earlybird.validate import is_number as _is_number  # noqa: E402
 def _linear_from_dict(spec: Mapping[str, Any]) -> LinearEnergy:
     from earlybird.validate import check_keys
 
-    check_keys(spec, ("model", "hover_cost", "distance_cost"), "energy", strict=True,
-               unsupported={"climb_cost": "climb energy comes with terrain in a later version",
-                            "descent_cost": "climb energy comes with terrain in a later version"})
+    names = ("hover_cost", "distance_cost", "climb_cost", "descent_cost")
+    check_keys(spec, ("model", *names), "energy", strict=True)
     kwargs: dict[str, float] = {}
-    for field in ("hover_cost", "distance_cost"):
+    for field in names:
         if field in spec:
             value = spec[field]
             if not _is_number(value):
@@ -247,6 +257,18 @@ class RotaryWingEnergy:
     def _scale(self) -> float:
         """Watts over seconds to watt-hours of battery (efficiency, reserve)."""
         return 1.0 / (3600.0 * self.efficiency * (1.0 - self.reserve))
+
+    def climb_costs(self, drone: Drone) -> tuple[float, float]:
+        """(Wh per metre climbed, per metre descended) over terrain.
+
+        Climbing at vertical speed v_c takes the power m g v_c / efficiency
+        on top of the level flight's, for h / v_c seconds: m g h / efficiency
+        joules for h metres whatever the speed (the potential energy gained,
+        through the battery's efficiency), in Wh of the battery after the
+        reserve like the other terms. Descending is charged as level flight:
+        no energy is recovered. Durations stay horizontal (formats.md).
+        """
+        return self.mass_kg * 9.80665 * self._scale, 0.0
 
     def linear_coefficients(self, drone: Drone) -> tuple[float, float]:
         """(Wh per second of hover, Wh per metre at the drone's cruise speed)."""

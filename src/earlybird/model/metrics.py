@@ -79,6 +79,10 @@ def flight_stats(scenario: Scenario, drone: int, flight: Flight,
             members = ()  # flown as recorded: history stays finite
     energy = members[0] if members else float(
         scenario.energy.tour_energy(distance, hover_total, spec))
+    if scenario.terrain is not None and len(idx):
+        climb = terrain_energy(scenario, drone, nodes, legs)
+        energy += climb
+        members = tuple(e + climb for e in members)
     # Arrival at target j: legs 0..j flown and the hovers of targets 0..j-1.
     arrival = np.cumsum(legs[:-1]) / spec.speed_mps + np.concatenate(
         ([0.0], np.cumsum(hover)[:-1])
@@ -91,6 +95,28 @@ def flight_stats(scenario: Scenario, drone: int, flight: Flight,
         arrival_s=arrival,
         energy_members=members,
     )
+
+
+def terrain_energy(scenario: Scenario, drone: int, nodes: NDArray[np.intp],
+                   legs: NDArray[np.float64]) -> float:
+    """The climb term of the flight through ``nodes`` (depot first and last)
+    over the scenario's terrain, piece by piece as flown (the legs' paths,
+    around zones included): climb_cost * (agl_m + metres climbed) +
+    descent_cost * (agl_m + metres descended), take-off and landing
+    included (formats.md); inf where the path leaves the known ground, and
+    0 for a leg no path joins (``legs`` infinite: the flight is infeasible
+    anyway)."""
+    from earlybird.model.terrain import climb_costs
+
+    terrain = scenario.terrain
+    assert terrain is not None
+    if not np.isfinite(legs).all():
+        return 0.0
+    c, d = climb_costs(scenario.energy, scenario.drones[drone])
+    up, down = terrain.climb(scenario.legs.polyline(nodes))
+    if not (np.isfinite(up) and np.isfinite(down)):
+        return float("inf")
+    return c * (terrain.agl_m + up) + d * (terrain.agl_m + down)
 
 
 def flight_schedule(scenario: Scenario, tours: Tours, fixed_rounds: int = 0

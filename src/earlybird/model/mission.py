@@ -116,7 +116,7 @@ def future_problem(scenario: Scenario, history: Tours, fixed_rounds: int) -> Fut
                       weights=label, energy=scenario.energy,
                       recharge_s=scenario.recharge_s, name=scenario.name,
                       geo_origin=scenario.geo_origin, airspace=scenario.airspace,
-                      wind=_future_wind(scenario, k))
+                      wind=_future_wind(scenario, k), terrain=scenario.terrain)
     nodes = np.concatenate([targets, scenario.num_targets + np.arange(scenario.num_drones)])
     future.__dict__["legs"] = scenario.legs.subset(nodes)  # no second leg computation
     return Future(scenario=future, targets=targets, fixed_rounds=k, history=tuple(kept))

@@ -22,6 +22,7 @@ from earlybird.model.distances import AirspaceLegs, CornerLegs, Legs
 from earlybird.model.energy import EnergyModel, LinearEnergy
 from earlybird.model.fleet import Drone, Target
 from earlybird.model.limits import MAX_DRONES, MAX_ROUNDS, MAX_TARGETS
+from earlybird.model.terrain import Terrain, climb_costs
 from earlybird.model.wind import Wind
 from earlybird.model.wind_costs import WindCosts, matrix_bytes
 from earlybird.stopping import check_stop
@@ -81,6 +82,8 @@ class Scenario:
     """The forecast (:mod:`earlybird.model.wind`); None or calm: still air."""
     areas: tuple[Area, ...] = ()
     """Search areas (:mod:`earlybird.model.areas`); their points are targets."""
+    terrain: Terrain | None = None
+    """The ground flights follow (:mod:`earlybird.model.terrain`); None: flat."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "drones", tuple(self.drones))
@@ -144,6 +147,19 @@ class Scenario:
                                  f"got {len(self.wind.by_round)}")
             if self.windy:
                 self.wind_costs  # noqa: B018 (checks the forecast against the drones)
+        if self.terrain is not None:
+            if not isinstance(self.terrain, Terrain):
+                raise ValueError(f"terrain: not a Terrain, got {short(self.terrain)}")
+            for drone in self.drones:
+                climb_costs(self.energy, drone)  # (a model without a climb term: refused)
+            ground = self.terrain.ground(self.depot_xy)
+            for drone, height in zip(self.drones, ground, strict=True):
+                if np.isnan(height):
+                    x0, y0, x1, y1 = self.terrain.extent
+                    raise ValueError(
+                        f"drone {short(drone.id)}: depot {list(drone.depot)} has no ground "
+                        f"height (the terrain covers x {x0:g}..{x1:g}, y {y0:g}..{y1:g}, "
+                        "and no sample around the depot may be null)")
         if self.airspace is not None:
             blocked = self.airspace.blocking_zone(self.depot_xy)
             for drone, zone in zip(self.drones, blocked, strict=True):
@@ -327,16 +343,43 @@ class Scenario:
         message calls a target a plan reaches unreachable.
         """
         if self.windy:
-            return _frozen(self._reachable_in_wind())
+            out = self._reachable_in_wind()
+            if self.terrain is not None:
+                out &= self._terrain_reach(np.zeros_like(out, dtype=float))
+            return _frozen(out)
         out = np.empty((self.num_drones, self.num_targets), dtype=bool)
+        flat = np.empty((self.num_drones, self.num_targets))
         for u, drone in enumerate(self.drones):
             to_depot = self.depot_distance_m[u]
             finite = np.isfinite(to_depot)  # restricted airspace: no path at all
             energy = self.energy.tour_energy(
                 2.0 * np.where(finite, to_depot, 0.0), self.hover_s, drone
             )
+            flat[u] = np.where(finite, energy, np.inf)
             out[u] = finite & (energy <= drone.battery)
+        if self.terrain is not None:
+            out = self._terrain_reach(flat)
         return _frozen(out)
+
+    def _terrain_reach(self, flat: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """[u, i]: no proof over terrain that every flight of u through i
+        exceeds its battery, when ``flat[u, i]`` is a lower bound on such a
+        flight's energy on flat ground. Over terrain every flight through i
+        also pays (c + d) (agl_m + |h(i) - h(depot)|) at least: a closed
+        flight's metres climbed equal its metres descended (the increments
+        telescope), and both are at least the difference of heights between
+        the depot and i, which it visits (:mod:`earlybird.model.terrain`).
+        A target with no ground height cannot be reached."""
+        terrain = self.terrain
+        assert terrain is not None
+        ground = terrain.ground(self.target_xy)
+        home = terrain.ground(self.depot_xy)
+        out = np.zeros((self.num_drones, self.num_targets), dtype=bool)
+        for u, drone in enumerate(self.drones):
+            c, d = climb_costs(self.energy, drone)
+            climb = (c + d) * (terrain.agl_m + np.abs(ground - home[u]))
+            out[u] = np.isfinite(ground) & (flat[u] + climb <= drone.battery)
+        return out
 
     @cached_property
     def round_trip_reachable(self) -> NDArray[np.bool_]:
@@ -344,7 +387,10 @@ class Scenario:
         wind: under every member of one of its rounds). In still air this is
         :attr:`reachable`; in wind a subset of it (a longer flight may reach
         what the direct one cannot). For methods whose flights are built
-        from out-and-back trips (the tree-cover baseline)."""
+        from out-and-back trips (the tree-cover baseline). Over terrain
+        solvers read their planning view's
+        (:func:`earlybird.solvers._terrain.planning_view`), exact; this
+        scenario's own is then :attr:`reachable`'s lower-bound test."""
         if not self.windy:
             return self.reachable
         self.reachable  # noqa: B018 - (computes both)

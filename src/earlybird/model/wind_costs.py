@@ -110,8 +110,12 @@ class WindCosts:
 
     def __init__(self, legs: Legs, drones: Sequence[Drone], energy: EnergyModel,
                  wind: Wind | None, hover_s: NDArray[np.float64],
-                 available: NDArray[np.bool_]) -> None:
+                 available: NDArray[np.bool_],
+                 extra: NDArray[np.float64] | None = None) -> None:
         wind = wind if wind is not None else Wind()
+        self.extra = extra
+        """(S, S) energy added to every leg under every member (the climbs of
+        a terrain planning view: :mod:`earlybird.solvers._terrain`), or None."""
         rounds = available.shape[1]
         self.legs = legs
         self.drones = tuple(drones)
@@ -233,6 +237,8 @@ class WindCosts:
                     continue
                 path = legs.path(int(a[k]), int(b[k]))
                 out[:, k] = self.piece_energy(key, np.diff(path, axis=0), member).sum(axis=1)
+        if self.extra is not None:
+            out += self.extra[a, b]
         return out
 
     def flight_energy(self, drone: int, round_index: int, flight: Sequence[int] | NDArray[Any]
@@ -295,6 +301,8 @@ class WindCosts:
                     block = self.leg_energy(key, a, b)
                 else:
                     block = self._around(key, around, a, b)
+                    if self.extra is not None:
+                        block += self.extra[a, b]
                 out[:, rows, :] = block.reshape(-1, len(rows), stops)
             for j in range(len(out)):
                 np.fill_diagonal(out[j], 0.0)

@@ -110,8 +110,7 @@ def solve(
         raise ValueError(f"warm: only ils starts from given tours, not {method}")
     if not fixed_rounds and params.get("warm") is None:
         params.pop("warm", None)
-        time_limit = _prepared(scenario, time_limit)
-        return SOLVERS[method](scenario, time_limit=time_limit, seed=seed, **params)
+        return _run(method, scenario, time_limit, seed, params)
     return _solve_future(scenario, method, time_limit, seed, history or [], fixed_rounds,
                          params)
 
@@ -138,11 +137,10 @@ def _solve_future(scenario: Scenario, method: str, time_limit: float | None, see
         params["warm"] = future.to_future(params["warm"])
     if time_limit is not None:
         time_limit = max(time_limit - (time.perf_counter() - started), 0.01)
-    time_limit = _prepared(future.scenario, time_limit)
     from earlybird.stopping import progress_offset
 
     with progress_offset(flown):  # live progress in W(N) of the whole mission
-        sub = SOLVERS[method](future.scenario, time_limit=time_limit, seed=seed, **params)
+        sub = _run(method, future.scenario, time_limit, seed, params)
     tours = future.join(sub.plan.tours)
     runtime = {**sub.runtime_s, "total": time.perf_counter() - started}
     return solver_result(
@@ -151,6 +149,41 @@ def _solve_future(scenario: Scenario, method: str, time_limit: float | None, see
         algorithm=f"{scenario.weights_label}-{sub.solver}",
         extras={k: v for k, v in sub.plan.extras.items() if k != "unreachable"},
         fixed_rounds=fixed_rounds)
+
+
+def _run(method: str, scenario: Scenario, time_limit: float | None, seed: int,
+         params: dict[str, Any]) -> Result:
+    """``method`` on ``scenario`` after :func:`_prepared`; over terrain on its
+    planning view (:func:`earlybird.solvers._terrain.planning_view`), the
+    plan then reported on ``scenario`` itself (trimmed against the exact
+    energy where the view's legs, which have no triangle inequality, let a
+    skipped target make a flight heavier)."""
+    import time
+
+    from earlybird.solvers._result import solver_result
+    from earlybird.solvers._terrain import planning_view
+    from earlybird.stopping import preparing
+
+    started = time.perf_counter()
+    if scenario.terrain is None:
+        return SOLVERS[method](scenario, time_limit=_prepared(scenario, time_limit),
+                               seed=seed, **params)
+    with preparing(time_limit):
+        view = planning_view(scenario)
+    if time_limit is not None:
+        time_limit = max(time_limit - (time.perf_counter() - started), 0.01)
+    sub = SOLVERS[method](view, time_limit=_prepared(view, time_limit), seed=seed, **params)
+    out = solver_result(
+        scenario, sub.plan.tours, solver=sub.solver, status=sub.status,
+        runtime_s={**sub.runtime_s, "total": time.perf_counter() - started},
+        params=sub.params, bound=sub.bound, algorithm=sub.plan.algorithm,
+        extras={k: v for k, v in sub.plan.extras.items() if k != "unreachable"})
+    import dataclasses
+
+    out = dataclasses.replace(out, bounds=sub.bounds)
+    if out.status is Status.OPTIMAL and out.objective < sub.objective * (1 - 1e-9):
+        out = dataclasses.replace(out, status=Status.FEASIBLE)  # (trimmed: not proven)
+    return out
 
 
 def _prepared(scenario: Scenario, time_limit: float | None) -> float | None:

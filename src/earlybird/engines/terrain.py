@@ -1,0 +1,114 @@
+"""Compiled terrain kernels: the variation of every leg at once.
+
+The *variation* of a straight piece is the metres climbed plus the metres
+descended along it, sampled as ``formats.md`` says (n + 1 evenly spaced
+points, n = ceil(L / (cell_m / 2))): the same in both directions. The
+solvers plan from the (S, S) matrix of it (:func:`variation_matrix`); the
+metrics and the checker never read it (they sample each flight's pieces
+themselves, :meth:`earlybird.model.terrain.Terrain.climb`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit, prange
+from numpy.typing import NDArray
+
+from earlybird.engines.numba_cache import seed_user_cache
+from earlybird.stopping import check_stop
+
+seed_user_cache(__file__)
+
+
+@njit(cache=True, fastmath=False)
+def _ground(x: float, y: float, ox: float, oy: float, cell: float,
+            h: NDArray[np.float64]) -> float:
+    rows, cols = h.shape
+    fx = (x - ox) / cell
+    fy = (y - oy) / cell
+    if not (fx >= 0.0 and fx <= cols - 1 and fy >= 0.0 and fy <= rows - 1):
+        return math.nan
+    j = min(int(math.floor(fx)), cols - 2)
+    i = min(int(math.floor(fy)), rows - 2)
+    tx = fx - j
+    ty = fy - i
+    return ((h[i, j] * (1 - tx) + h[i, j + 1] * tx) * (1 - ty)
+            + (h[i + 1, j] * (1 - tx) + h[i + 1, j + 1] * tx) * ty)
+
+
+@njit(cache=True, fastmath=False)
+def _variation(px: float, py: float, qx: float, qy: float, ox: float, oy: float,
+               cell: float, h: NDArray[np.float64]) -> float:
+    dx, dy = qx - px, qy - py
+    n = int(math.ceil(math.hypot(dx, dy) / (cell / 2)))
+    if n == 0:
+        return 0.0
+    last = _ground(px, py, ox, oy, cell, h)
+    total = 0.0
+    for i in range(1, n + 1):
+        t = i / n
+        now = _ground(px + t * dx, py + t * dy, ox, oy, cell, h)
+        total += abs(now - last)
+        last = now
+    return total  # NaN when some sample has no ground
+
+
+@njit(cache=True, parallel=True)
+def _rows(points: NDArray[np.float64], lo: int, hi: int, ox: float, oy: float, cell: float,
+          h: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+    s = len(points)
+    for a in prange(lo, hi):
+        for b in range(a + 1, s):
+            out[a - lo, b] = _variation(points[a, 0], points[a, 1], points[b, 0],
+                                        points[b, 1], ox, oy, cell, h)
+
+
+@njit(cache=True, parallel=True)
+def _pieces(p: NDArray[np.float64], q: NDArray[np.float64], ox: float, oy: float,
+            cell: float, h: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+    for k in prange(len(p)):
+        out[k] = _variation(p[k, 0], p[k, 1], q[k, 0], q[k, 1], ox, oy, cell, h)
+
+
+def piece_variations(terrain: Any, p: NDArray[np.float64], q: NDArray[np.float64]
+                     ) -> NDArray[np.float64]:
+    """Variations of the straight pieces p[k] -> q[k] ((K, 2) each); inf
+    where the ground is unknown."""
+    p = np.ascontiguousarray(p, dtype=float).reshape(-1, 2)
+    q = np.ascontiguousarray(q, dtype=float).reshape(-1, 2)
+    out = np.empty(len(p))
+    ox, oy = terrain.origin
+    _pieces(p, q, ox, oy, terrain.cell_m, terrain.heights, out)
+    return np.where(np.isnan(out), np.inf, out)
+
+
+def variation_matrix(terrain: Any, points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(S, S) variations of the straight legs between every two points,
+    symmetric; inf where a leg passes where the ground is unknown. Ctrl-C
+    and a time limit stop it between blocks of rows."""
+    points = np.ascontiguousarray(points, dtype=float)
+    s = len(points)
+    out = np.zeros((s, s))
+    ox, oy = terrain.origin
+    heights = np.ascontiguousarray(terrain.heights)
+    # blocks of about the same number of legs (rows shorten down the triangle)
+    done, total = 0, s * (s - 1) / 2
+    lo = 0
+    while lo < s:
+        check_stop("computing the climbs over the terrain", done / max(total, 1.0))
+        hi, legs = lo, 0
+        while hi < s and legs < 2_000_000:
+            legs += s - hi - 1
+            hi += 1
+        block = np.zeros((hi - lo, s))
+        _rows(points, lo, hi, ox, oy, terrain.cell_m, heights, block)
+        out[lo:hi] = block
+        done += legs
+        lo = hi
+    upper = np.triu(out, 1)
+    out = upper + upper.T
+    out[np.isnan(out)] = np.inf
+    return out
