@@ -177,8 +177,9 @@ def feasible_flights(s: Scenario) -> list[list[np.ndarray]]:
     # A superset of an infeasible set is infeasible when shortcutting a stop
     # never costs more (the triangle inequality: still air, uniform wind,
     # shortest paths around zones); an airspeed limit breaks it (a shortcut
-    # may need more airspeed than the legs it replaces): then every set.
-    prune = all(d.max_airspeed_mps is None for d in s.drones)
+    # may need more airspeed than the legs it replaces), and so does terrain
+    # (a detour round a hill may climb less than the leg over it): then every set.
+    prune = all(d.max_airspeed_mps is None for d in s.drones) and s.terrain is None
     out = []
     for u in range(s.num_drones):
         per = []

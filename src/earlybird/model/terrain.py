@@ -90,7 +90,8 @@ class Terrain:
 
     @property
     def shape(self) -> tuple[int, int]:
-        return self.heights.shape  # type: ignore[return-value]
+        rows, cols = self.heights.shape
+        return rows, cols
 
     @property
     def extent(self) -> tuple[float, float, float, float]:
