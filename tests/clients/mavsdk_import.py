@@ -2,7 +2,7 @@
 
 MAVSDK's plugins need a vehicle: pymavlink plays one, sending heartbeats to
 MAVSDK over loopback UDP. Prints one JSON line per file: its name, the
-imported items' commands and their param 4 (yaw). Run as a child process,
+imported items' commands, their param 4 (yaw), frames and x, y, z. Run as a child process,
 so that a crash in the C library fails the calling test instead of pytest.
 """
 
@@ -48,7 +48,9 @@ def main(folder: str) -> None:
         items = raw.import_qgroundcontrol_mission(os.path.join(folder, name)).mission_items
         print(json.dumps({"file": name, "commands": [i.command for i in items],
                           "param4": [None if i.param4 != i.param4 else i.param4
-                                     for i in items]}), flush=True)
+                                     for i in items],
+                          "frames": [i.frame for i in items],
+                          "xyz": [[i.x, i.y, i.z] for i in items]}), flush=True)
     done.set()
 
 

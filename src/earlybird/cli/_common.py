@@ -22,7 +22,7 @@ from earlybird.io.formats import (
 from earlybird.model.distances import _ZoneLegs
 from earlybird.model.plan import Plan, Result, Status
 from earlybird.model.scenario import Scenario, reach_hint
-from earlybird.report.sentences import tightest_flight_line, wind_summary
+from earlybird.report.sentences import terrain_summary, tightest_flight_line, wind_summary
 from earlybird.validate import parse_lon_lat
 
 EXIT_BAD_INPUT = 2
@@ -302,6 +302,8 @@ def _summary(scenario: Scenario, result: Result) -> str:
                      f"{legs.build_s:.3f} s")
     if scenario.windy:
         lines.append("  wind               " + wind_summary(scenario))
+    if scenario.terrain is not None:
+        lines.append("  terrain            " + terrain_summary(scenario, plan))
     tight = tightest_flight_line(scenario, plan)
     if tight:
         lines.append("  tightest flight    " + tight)

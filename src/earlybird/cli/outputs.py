@@ -70,6 +70,13 @@ def add_commands(sub: Any) -> None:
     export.add_argument("--heading", type=float, default=None, metavar="DEG",
                         help="yaw at take-off and every waypoint, degrees clockwise from north "
                              "(default: none, the vehicle keeps its yaw mode)")
+    export.add_argument("--terrain-frame", choices=["amsl", "terrain"], default="amsl",
+                        help="over terrain: heights above mean sea level at the ground + "
+                             "agl_m, with waypoints along the ground (default), or in the "
+                             "terrain frame for autopilots that follow the ground themselves")
+    export.add_argument("--terrain-tolerance", type=float, default=5.0, metavar="M",
+                        help="over terrain (amsl): how far the line between two waypoints may "
+                             "leave agl_m above the ground (default 5 m)")
 
     report = sub.add_parser("report", help="one self-contained interactive HTML map of a plan")
     _scenario_arg(report)
@@ -143,13 +150,19 @@ def _cmd_export(args: argparse.Namespace) -> int:
     try:
         files = export_plan(scenario, plan, args.format, out, altitude_m=args.altitude,
                             firmware=args.firmware, vehicle=args.vehicle,
-                            heading_deg=args.heading)
+                            heading_deg=args.heading, terrain_frame=args.terrain_frame,
+                            terrain_tolerance_m=args.terrain_tolerance)
     except ValueError as exc:
         raise InputError(str(exc)) from None
     print(f"wrote {len(files)} file(s) to {args.output}"
           + (f" (rounds {plan.fixed_rounds + 1} on: 1..{plan.fixed_rounds} are flown)"
              if plan.fixed_rounds and args.format in ("qgc", "wpl") else ""))
-    if args.format in ("qgc", "wpl"):
+    if args.format in ("qgc", "wpl") and scenario.terrain is not None:
+        frame = ("above mean sea level, waypoints along the ground within "
+                 f"{args.terrain_tolerance:g} m" if args.terrain_frame == "amsl"
+                 else "in the terrain frame (the autopilot follows the ground)")
+        print(f"  flying height {scenario.terrain.agl_m:g} m above the ground, {frame}")
+    elif args.format in ("qgc", "wpl"):
         from earlybird.io.export import mission_altitude
 
         height = mission_altitude(scenario, args.altitude)

@@ -1,7 +1,11 @@
 """Missions for ground stations: QGroundControl plans, QGC WPL, GeoJSON, KML.
 
 Coordinates go back to lon/lat through the scenario's projection (see
-:mod:`earlybird.io.geo`). Altitudes are relative to the take-off point.
+:mod:`earlybird.io.geo`). Altitudes are relative to the take-off point, or
+over terrain (:attr:`Scenario.terrain`) above mean sea level at the ground +
+``agl_m``, with waypoints wherever the line between two would leave the
+tolerance around that height (:func:`terrain_profile`); or, on request, in
+the terrain frame, for autopilots that follow the ground themselves.
 """
 
 from __future__ import annotations
@@ -13,6 +17,8 @@ import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from earlybird.colours import DRONE_COLOURS, UNINSPECTED, kml_colour
 from earlybird.io.files import atomic_write, check_output_folder, inside, safe_names
@@ -33,6 +39,15 @@ MAV_CMD_IMAGE_START_CAPTURE = 2000
 MAV_FRAME_MISSION = 2
 MAV_FRAME_GLOBAL = 0
 MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
+MAV_FRAME_GLOBAL_TERRAIN_ALT = 10
+TERRAIN_FRAMES = ("amsl", "terrain")
+"""How missions over terrain give heights: above mean sea level (MAV_FRAME_GLOBAL,
+with waypoints along the ground) or above the terrain (MAV_FRAME_GLOBAL_TERRAIN_ALT)."""
+DEFAULT_TERRAIN_TOLERANCE_M = 5.0
+"""How far a mission over terrain may leave ``agl_m`` between two waypoints (AMSL)."""
+QGC_ALTITUDE_MODE = {MAV_FRAME_GLOBAL_RELATIVE_ALT: 1, MAV_FRAME_GLOBAL: 2,
+                     MAV_FRAME_GLOBAL_TERRAIN_ALT: 4}
+"""QGroundControl's AltitudeMode of each frame (relative, AMSL, terrain frame)."""
 KML_NS = "http://www.opengis.net/kml/2.2"
 """The namespace of KML 2.2 documents."""
 FIRMWARE = {"px4": 12, "ardupilot": 3, "generic": 0}
@@ -76,7 +91,9 @@ def mission_altitude(scenario: Scenario, altitude_m: float | None = None) -> flo
 
 def export_plan(scenario: Scenario, plan: Plan, fmt: str, directory: str | os.PathLike[str],
                 altitude_m: float | None = None, firmware: str = "px4",
-                vehicle: str = "multirotor", heading_deg: float | None = None) -> list[Path]:
+                vehicle: str = "multirotor", heading_deg: float | None = None,
+                terrain_frame: str = "amsl",
+                terrain_tolerance_m: float = DEFAULT_TERRAIN_TOLERANCE_M) -> list[Path]:
     """Write the plan in ``fmt`` under ``directory``; returns the files written.
 
     ``altitude_m``: the flying height (:func:`mission_altitude` when None). A
@@ -109,6 +126,12 @@ def export_plan(scenario: Scenario, plan: Plan, fmt: str, directory: str | os.Pa
         A key of :data:`VEHICLE`: ``multirotor``, ``fixed-wing`` or ``vtol`` (QGC files).
     heading_deg
         The yaw of take-off and waypoints (None: the vehicle's yaw mode).
+    terrain_frame
+        Over terrain: ``amsl`` (heights above mean sea level, waypoints along
+        the ground) or ``terrain`` (MAV_FRAME_GLOBAL_TERRAIN_ALT at ``agl_m``).
+    terrain_tolerance_m
+        Over terrain, in ``amsl``: how far the line between two waypoints may
+        leave ``agl_m`` above the ground (> 0, less than ``agl_m``).
 
     Returns
     -------
@@ -117,6 +140,18 @@ def export_plan(scenario: Scenario, plan: Plan, fmt: str, directory: str | os.Pa
     """
     if fmt not in EXPORT_FORMATS:
         raise ValueError(f"unknown format {fmt!r} (known: {', '.join(EXPORT_FORMATS)})")
+    terrain = scenario.terrain
+    if terrain is not None:
+        if altitude_m is not None and abs(altitude_m - terrain.agl_m) > 1e-9 * terrain.agl_m:
+            raise ValueError(f"--altitude: {altitude_m:g} m, but over terrain every flight is "
+                             f"planned at agl_m {terrain.agl_m:g} m above the ground")
+        altitude_m = terrain.agl_m
+        if terrain_frame not in TERRAIN_FRAMES:
+            raise ValueError(f"--terrain-frame: expected one of {', '.join(TERRAIN_FRAMES)}, "
+                             f"got {terrain_frame!r}")
+        if not (math.isfinite(terrain_tolerance_m) and 0 < terrain_tolerance_m < altitude_m):
+            raise ValueError(f"--terrain-tolerance: must be > 0 and below agl_m "
+                             f"{altitude_m:g}, got {terrain_tolerance_m:g}")
     altitude_m = mission_altitude(scenario, altitude_m)
     if not (math.isfinite(altitude_m) and altitude_m > 0):
         raise ValueError(f"--altitude: must be > 0, got {altitude_m}")
@@ -133,15 +168,21 @@ def export_plan(scenario: Scenario, plan: Plan, fmt: str, directory: str | os.Pa
         for u, k, flight in plan.flights():
             if k < plan.fixed_rounds:
                 continue  # flown already (a mission in progress): no mission to fly
-            items = _mission_items(scenario, u, flight, depots, targets, altitude_m, yaw)
+            if terrain is None:
+                items = _mission_items(scenario, u, flight, depots, targets, altitude_m, yaw)
+                home = 0.0
+            else:
+                items = terrain_mission_items(scenario, u, flight, yaw, terrain_frame,
+                                              terrain_tolerance_m)
+                home = float(terrain.ground(scenario.depot_xy[u]))
             if fmt == "qgc":
                 path = inside(out, next(names))
                 text = json.dumps(_qgc_plan(scenario, u, depots, items, FIRMWARE[firmware],
-                                            VEHICLE[vehicle], fences), indent=1,
+                                            VEHICLE[vehicle], fences, home), indent=1,
                                   allow_nan=False)
             else:
                 path = inside(out, next(names))
-                text = _wpl(depots[u], items)
+                text = _wpl(depots[u], items, home)
             atomic_write(path, text)
             written.append(path)
     elif fmt == "geojson":
@@ -206,6 +247,105 @@ def _mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...], depo
     return items
 
 
+def terrain_mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...], yaw: float,
+                          frame: str = "amsl",
+                          tolerance_m: float = DEFAULT_TERRAIN_TOLERANCE_M
+                          ) -> list[tuple[int, int, list[float]]]:
+    """:func:`_mission_items` over terrain: every height at the ground +
+    ``agl_m``.
+
+    In ``amsl`` (MAV_FRAME_GLOBAL) each straight piece of the path (corners
+    around zones included) gets waypoints where the line between two would
+    leave ``agl_m`` +- ``tolerance_m`` above the ground
+    (:func:`terrain_profile`); in ``terrain`` (MAV_FRAME_GLOBAL_TERRAIN_ALT)
+    heights are ``agl_m`` and the autopilot follows the ground itself. The
+    return leg is flown the same way to a waypoint over the depot, and only
+    then MAV_CMD_NAV_RETURN_TO_LAUNCH, which descends there: a return at the
+    autopilot's RTL height relative to home could meet a ridge on the way.
+    """
+    terrain = scenario.terrain
+    assert terrain is not None
+    agl = terrain.agl_m
+    amsl = frame == "amsl"
+    mav_frame = MAV_FRAME_GLOBAL if amsl else MAV_FRAME_GLOBAL_TERRAIN_ALT
+    depot = scenario.depot_node(drone)
+    stops = [depot, *flight, depot]
+    # (planar point, hold s, capture) of every waypoint after the take-off
+    points: list[Any] = [scenario.depot_xy[drone]]
+    holds: list[float | None] = [None]  # None: the take-off
+    captures = [False]
+    for leg, (a, b) in enumerate(zip(stops[:-1], stops[1:], strict=True)):
+        path = scenario.legs.path(a, b)
+        last = leg == len(stops) - 2
+        for piece in range(len(path) - 1):
+            p, q = path[piece], path[piece + 1]
+            if amsl:
+                for x in terrain_profile(terrain, p, q, tolerance_m)[1:-1]:
+                    points.append(x)
+                    holds.append(0.0)
+                    captures.append(False)
+            points.append(q)
+            end = piece == len(path) - 2
+            holds.append(float(scenario.targets[b].hover_s) if end and not last else 0.0)
+            captures.append(bool(end and not last and scenario.targets[b].area is not None))
+    xy = np.asarray(points, dtype=float)
+    ground = terrain.ground(xy)
+    heights = ground + agl if amsl else np.full(len(xy), agl)
+    lonlat = to_lonlat(scenario, xy)
+    speed = float(scenario.drones[drone].speed_mps)
+    items: list[tuple[int, int, list[float]]] = []
+    for (lon, lat), height, hold, capture in zip(lonlat, heights, holds, captures,
+                                                 strict=True):
+        if hold is None:
+            items.append((MAV_CMD_NAV_TAKEOFF, mav_frame,
+                          [0.0, 0.0, 0.0, yaw, float(lat), float(lon), float(height)]))
+            items.append((MAV_CMD_DO_CHANGE_SPEED, MAV_FRAME_MISSION,
+                          [SPEED_TYPE_GROUND, speed, -1.0, 0.0, 0.0, 0.0, 0.0]))
+            continue
+        items.append((MAV_CMD_NAV_WAYPOINT, mav_frame,
+                      [hold, 0.0, 0.0, yaw, float(lat), float(lon), float(height)]))
+        if capture:
+            items.append((MAV_CMD_IMAGE_START_CAPTURE, MAV_FRAME_MISSION,
+                          [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0]))
+    items.append((MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                  [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    return items
+
+
+def terrain_profile(terrain: Any, p: Any, q: Any, tolerance_m: float) -> Any:
+    """The points (K, 2) from ``p`` to ``q`` (both included) at which a
+    mission over ``terrain`` needs a waypoint so that the straight line
+    between two consecutive ones, at the ground + ``agl_m`` at each, stays
+    within ``tolerance_m`` of the ground + ``agl_m`` everywhere on the way.
+
+    The ground is sampled every cell_m / 8 along the piece (it is bilinear
+    between samples: curved within a cell, so a finer sampling than the
+    spec's); from each waypoint the next is the farthest sample to which the
+    line stays within 0.9 ``tolerance_m`` at every sample between (greedy:
+    the fewest waypoints along a profile that a line may not leave). The
+    tenth kept back covers the ground's bend between two samples (within a
+    cell at most a 512th of its twist, h00 - h01 - h10 + h11)."""
+    p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
+    length = float(np.hypot(*(q - p)))
+    n = max(1, int(math.ceil(length / (terrain.cell_m / 8))))
+    t = np.arange(n + 1) / n
+    xy = p[None, :] + t[:, None] * (q - p)[None, :]
+    h = terrain.ground(xy)
+    keep = [0]
+    i = 0
+    while i < n:
+        j = i + 1
+        while j < n:
+            k = np.arange(i + 1, j + 2)
+            chord = h[i] + (h[j + 1] - h[i]) * (k - i) / (j + 1 - i)
+            if np.abs(chord - h[k]).max() > 0.9 * tolerance_m:
+                break
+            j += 1
+        keep.append(j)
+        i = j
+    return xy[keep]
+
+
 def geofence_polygons(scenario: Scenario) -> list[dict[str, Any]]:
     """QGroundControl's ``geoFence.polygons``: every no-fly zone as an exclusion
     fence, the boundary as an inclusion fence, vertices as [lat, lon].
@@ -229,7 +369,8 @@ def geofence_polygons(scenario: Scenario) -> list[dict[str, Any]]:
 
 def _qgc_plan(scenario: Scenario, drone: int, depots: Any,
               items: list[tuple[int, int, list[float]]], firmware: int,
-              vehicle: int, fences: list[dict[str, Any]] | None = None) -> dict[str, Any]:
+              vehicle: int, fences: list[dict[str, Any]] | None = None,
+              home_amsl_m: float = 0.0) -> dict[str, Any]:
     lon, lat = depots[drone]
     speed = scenario.drones[drone].speed_mps
     simple = []
@@ -242,23 +383,28 @@ def _qgc_plan(scenario: Scenario, drone: int, depots: Any,
                        "frame": frame, "params": p, "type": "SimpleItem",
                        "AMSLAltAboveTerrain": None,
                        "Altitude": p[6] if command != MAV_CMD_NAV_RETURN_TO_LAUNCH else 0,
-                       "AltitudeMode": 1})
+                       "AltitudeMode": QGC_ALTITUDE_MODE.get(frame, 1)})
+    frames = {frame for command, frame, _ in items
+              if command in (MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_TAKEOFF)}
+    mode = QGC_ALTITUDE_MODE[frames.pop()] if len(frames) == 1 else 0  # 0: mixed
     return {
         "fileType": "Plan", "version": 1, "groundStation": "earlybird",
         "mission": {"version": 2, "firmwareType": firmware, "vehicleType": vehicle,
                     "cruiseSpeed": speed, "hoverSpeed": speed,
-                    "globalPlanAltitudeMode": 1,
-                    "plannedHomePosition": [float(lat), float(lon), 0.0], "items": simple},
+                    "globalPlanAltitudeMode": mode,
+                    "plannedHomePosition": [float(lat), float(lon), float(home_amsl_m)],
+                    "items": simple},
         "geoFence": {"version": 2, "circles": [], "polygons": fences or []},
         "rallyPoints": {"version": 2, "points": []},
     }
 
 
-def _wpl(depot: Any, items: list[tuple[int, int, list[float]]]) -> str:
+def _wpl(depot: Any, items: list[tuple[int, int, list[float]]], home_amsl_m: float = 0.0
+         ) -> str:
     lon, lat = depot
     lines = ["QGC WPL 110",
              f"0\t1\t{MAV_FRAME_GLOBAL}\t{MAV_CMD_NAV_WAYPOINT}\t0\t0\t0\t0\t"
-             f"{lat:.8f}\t{lon:.8f}\t0.000000\t1"]
+             f"{lat:.8f}\t{lon:.8f}\t{home_amsl_m:.6f}\t1"]
     for k, (command, frame, p) in enumerate(items, start=1):
         # NaN prints as "nan", which QGC and pymavlink read back as NaN.
         lines.append(f"{k}\t0\t{frame}\t{command}\t{p[0]:g}\t{p[1]:g}\t{p[2]:g}\t{p[3]:g}\t"

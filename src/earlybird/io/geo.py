@@ -91,7 +91,8 @@ def to_lonlat(scenario: Scenario, xy: Any) -> np.ndarray:
 
 SETTINGS_KEYS = ("rounds", "weights", "energy", "recharge_s", "hover_s", "profiles", "name",
                  "clearance_m", "footprint_m", "altitude_m", "sensor_width_mm",
-                 "focal_length_mm", "image_width_px", "max_gsd_cm", "wind")
+                 "focal_length_mm", "image_width_px", "max_gsd_cm", "wind", "terrain",
+                 "agl_m", "terrain_cell_m")
 """The settings a GeoJSON scenario reads (module docstring); any other key is refused."""
 PROFILE_KEYS = ("battery", "speed_mps", "max_airspeed_mps")
 WIND_SETTINGS_KEYS = ("speed_mps", "from_deg", "ensemble", "by_round", "error_mps", "gust_mps")
@@ -110,9 +111,7 @@ def check_settings(conf: Mapping[str, Any], source: str) -> None:
     from earlybird.validate import check_keys
 
     try:
-        check_keys(conf, SETTINGS_KEYS, "settings", strict=True,
-                   unsupported={"terrain": "terrain-following flight comes in a later version",
-                                "agl_m": "terrain-following flight comes in a later version"})
+        check_keys(conf, SETTINGS_KEYS, "settings", strict=True)
         profiles = conf.get("profiles", {})
         if isinstance(profiles, Mapping):
             for name, profile in profiles.items():
@@ -150,7 +149,7 @@ def read_geojson(path: str | os.PathLike[str], settings: Mapping[str, Any] | Non
 
 
 def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | None = None,
-                          **overrides: Any) -> Scenario:
+                          *, files: bool = True, **overrides: Any) -> Scenario:
     """A scenario from a GeoJSON FeatureCollection in lon/lat (``formats.md``,
     "GeoJSON"): points with role target or depot, polygons with role no-fly,
     boundary or area, projected to metres around the centre of the data.
@@ -164,6 +163,10 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
     settings
         What the features do not say (rounds, weights, energy, drones'
         batteries and speeds...): a settings file's table.
+    files
+        Whether settings may name files to read (``terrain``: a DEM, relative
+        to the file that names it). The server passes False: a path in an
+        upload is never opened.
     **overrides
         Settings given on the command line; they win over ``settings`` and
         over those embedded in the document.
@@ -183,6 +186,15 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
     origin.update({key: getattr(settings, "source", source) for key in settings or {}})
     conf.update({k: v for k, v in overrides.items() if v is not None})
     origin.update({k: source for k, v in overrides.items() if v is not None})
+    if "terrain" in conf:
+        where = origin.get("terrain", source)
+        if not files:
+            raise InputError(f"{where}: settings: terrain: a file name is not read here "
+                             "(upload the DEM instead)")
+        if not isinstance(conf["terrain"], str) or not conf["terrain"]:
+            raise InputError(f"{where}: settings: terrain: expected the DEM's file name, got "
+                             f"{short(conf['terrain'])}")
+        conf["terrain"] = os.path.join(os.path.dirname(where), conf["terrain"])
     try:
         return _from_geojson(data, source, conf)
     except InputError as exc:  # a bad setting: name the file it came from
@@ -325,8 +337,15 @@ def _from_geojson(data: Any, source: str, conf: dict[str, Any]) -> Scenario:
     if not is_finite_number(clearance) or clearance < 0:  # (checked with zones or without)
         raise InputError(f"{source}: settings: clearance_m: expected a number >= 0, got "
                          f"{short(clearance)}")
+    agl = _flying_height(source, conf)
     airspace = _airspace(source, areas, forward, conf) if areas else None
     search_areas = _search_areas(source, search, forward, conf) if search else ()
+    if agl is not None:
+        for area in search_areas:
+            if area.altitude_m is not None and abs(area.altitude_m - agl) > 1e-9 * agl:
+                raise InputError(f"{source}: area {short(area.id)}: altitude_m "
+                                 f"{area.altitude_m:g} differs from agl_m {agl:g}: over "
+                                 "terrain every flight is flown at agl_m above the ground")
     wind = None
     if "wind" in conf:  # degrees from grid north of the local projection: true north
         from earlybird.io.wind import wind_from_dict  # at its centre
@@ -344,6 +363,20 @@ def _from_geojson(data: Any, source: str, conf: dict[str, Any]) -> Scenario:
             wind = wind.spread(error, gust_mps=conf["wind"].get("gust_mps", 0.0))
         except (ValueError, TypeError) as exc:
             raise InputError(f"{source}: settings.wind.{exc}") from None
+    terrain = None
+    if agl is not None:
+        from earlybird.io.dem import map_extent, terrain_from_raster
+
+        cell = conf.get("terrain_cell_m")
+        if cell is not None and (not is_finite_number(cell) or cell <= 0):
+            raise InputError(f"{source}: settings: terrain_cell_m: expected a number > 0, got "
+                             f"{short(cell)}")
+        spread = [np.column_stack([x, y])]
+        if airspace is not None:  # (legs bend round the zones' corners)
+            spread += [np.asarray(zone.polygon, dtype=float) for zone in airspace.no_fly]
+        spread += [np.asarray(area.polygon, dtype=float) for area in search_areas]
+        terrain = terrain_from_raster(conf["terrain"], (lon_0, lat_0),
+                                      map_extent(np.vstack(spread)), agl, cell)
     try:
         energy = energy_model_from_dict(conf.get("energy"))
         return Scenario(drones=tuple(drones), targets=tuple(targets), rounds=conf["rounds"],
@@ -351,9 +384,39 @@ def _from_geojson(data: Any, source: str, conf: dict[str, Any]) -> Scenario:
                         recharge_s=float(conf.get("recharge_s", 0.0)),
                         name=str(conf.get("name", Path(source).stem)),
                         geo_origin=(lon_0, lat_0), airspace=airspace, wind=wind,
-                        areas=search_areas)
+                        areas=search_areas, terrain=terrain)
     except (ValueError, TypeError) as exc:
         raise InputError(f"{source}: {exc}") from None
+
+
+def _flying_height(source: str, conf: dict[str, Any]) -> float | None:
+    """Over terrain (the ``terrain`` setting), the height above the ground
+    every flight follows: ``agl_m``, or the camera's ``altitude_m`` when only
+    that is given (the same height: the camera looks down from the drone,
+    ``agl_m`` above the ground); given both, they must agree. ``altitude_m``
+    then follows from ``agl_m`` for the footprints (set in ``conf``). None
+    without terrain; ``agl_m`` without terrain is refused."""
+    if "terrain" not in conf:
+        for key in ("agl_m", "terrain_cell_m"):
+            if key in conf:
+                raise InputError(f"{source}: settings: {key} needs terrain (the DEM's file "
+                                 "name): over flat ground the flying height is altitude_m")
+        return None
+    agl, altitude = conf.get("agl_m"), conf.get("altitude_m")
+    if agl is None and altitude is None:
+        raise InputError(f"{source}: settings: terrain needs agl_m, the height above the "
+                         "ground flights follow (or the camera's altitude_m, the same height)")
+    for key, value in (("agl_m", agl), ("altitude_m", altitude)):
+        if value is not None and (not is_finite_number(value) or value <= 0):
+            raise InputError(f"{source}: settings: {key}: expected a number > 0, got "
+                             f"{short(value)}")
+    if agl is not None and altitude is not None and abs(agl - altitude) > 1e-9 * agl:
+        raise InputError(f"{source}: settings: agl_m {agl:g} and altitude_m {altitude:g} "
+                         "differ: over terrain the camera flies at agl_m above the ground "
+                         "(give one of them)")
+    height = float(agl) if agl is not None else float(altitude)  # type: ignore[arg-type]
+    conf["altitude_m"] = height
+    return height
 
 
 def footprint_from_settings(conf: Mapping[str, Any], source: str

@@ -3,6 +3,8 @@ the drones it grounds, its tightest flight."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from earlybird.model.metrics import tightest_flight
 from earlybird.model.plan import Plan
 from earlybird.model.scenario import Scenario
@@ -31,6 +33,33 @@ def wind_summary(scenario: Scenario) -> str:
             + (", by round" if wind.by_round is not None else "")
             + "; every flight fits its battery under each member")
     return text + "".join(f"; {g}" for g in grounded_by_wind(scenario))
+
+
+def terrain_summary(scenario: Scenario, plan: Plan | None = None) -> str:
+    """One line about the ground the flights follow, and with ``plan`` the
+    share of its energy spent climbing (take-offs and landings included)."""
+    terrain = scenario.terrain
+    if terrain is None:
+        return "flat ground"
+    rows, cols = terrain.shape
+    text = (f"{terrain.relief_m:.0f} m of relief ({rows} x {cols} samples every "
+            f"{terrain.cell_m:.3g} m), flown {terrain.agl_m:g} m above the ground")
+    if plan is not None:
+        from earlybird.model.metrics import flight_stats, terrain_energy
+
+        climbs = total = 0.0
+        for u, rounds in enumerate(plan.tours):
+            for k, flight in enumerate(rounds):
+                if not len(flight):
+                    continue
+                depot = scenario.depot_node(u)
+                nodes = np.concatenate(([depot], np.asarray(flight, dtype=np.intp), [depot]))
+                legs = scenario.legs.along(nodes)
+                climbs += terrain_energy(scenario, u, nodes, legs)
+                total += flight_stats(scenario, u, flight, round_index=k).energy
+        if total > 0:
+            text += f"; climbing is {100 * climbs / total:.1f} % of the energy"
+    return text
 
 
 def grounded_by_wind(scenario: Scenario) -> list[str]:

@@ -159,7 +159,7 @@ def _parse_scenario(request: dict[str, Any], max_targets: int
             check_settings(conf, "settings_toml")
         if settings:
             check_settings(settings, "settings")
-        scenario = scenario_from_geojson(data, "scenario", conf | (settings or {}))
+        scenario = scenario_from_geojson(data, "scenario", conf | (settings or {}), files=False)
         embedded = data.get("earlybird") if isinstance(data.get("earlybird"), dict) else {}
         for layer in (embedded, conf, settings or {}):  # the later replaces the earlier
             if isinstance(layer.get("wind"), dict):
