@@ -266,3 +266,23 @@ def test_a_replan_over_terrain_keeps_the_flown_rounds_and_passes_the_checker():
     again = solve(s, "ils", history=history, fixed_rounds=1, iterations=500, time_limit=20)
     assert [tuple(r[:1]) for r in again.plan.tours] == history
     assert check_plan(s, again.plan).ok
+
+
+def test_a_mission_flown_without_faults_over_terrain_comes_back_as_planned():
+    from earlybird.operations.simulate import Faults, simulate_mission
+
+    s = _hilly(5, targets=30, battery=1600.0)
+    plan = solve(s, "gap")
+    outcome = simulate_mission(s, Faults(), "static", method="gap")
+    assert outcome.crashes == 0 and outcome.aborted == 0
+    assert outcome.weighted_coverage == pytest.approx(plan.objective)
+    # the simulator's own leg-by-leg energy is the flight's exact energy
+    from earlybird.operations.simulate import _Flight
+
+    for u, k, flight in plan.plan.flights():
+        fly = _Flight(s, u, k, 1.0, 1.0, np.zeros(2), np.random.default_rng(0), 0.0)
+        stops = [s.depot_node(u), *flight, s.depot_node(u)]
+        used = fly.lift[0] + fly.lift[1] + sum(
+            fly.true(p, q, float(s.hover_s[q]) if q < s.num_targets else 0.0)
+            for p, q in zip(stops[:-1], stops[1:], strict=True))
+        assert used == pytest.approx(flight_stats(s, u, flight, round_index=k).energy)

@@ -132,21 +132,23 @@ class Terrain:
         """(metres climbed, metres descended) along consecutive straight pieces
         given as the points of a path (P, 2), by the spec's sampling of each
         piece; NaN where the path passes where the ground is unknown."""
-        pieces = np.asarray(pieces, dtype=float)
-        up = down = 0.0
-        for p, q in zip(pieces[:-1], pieces[1:], strict=True):
-            length = float(math.hypot(q[0] - p[0], q[1] - p[1]))
-            n = self.samples(length)
-            if n == 0:
-                continue
-            t = np.arange(n + 1) / n
-            points = p[None, :] + t[:, None] * (q - p)[None, :]
-            steps = np.diff(self.ground(points))
-            if np.isnan(steps).any():
-                return math.nan, math.nan
-            up += float(steps[steps > 0].sum())
-            down -= float(steps[steps < 0].sum())
-        return up, down
+        pieces = np.asarray(pieces, dtype=float).reshape(-1, 2)
+        if len(pieces) < 2:
+            return 0.0, 0.0
+        p, q = pieces[:-1], pieces[1:]
+        lengths = np.hypot(q[:, 0] - p[:, 0], q[:, 1] - p[:, 1])
+        n = np.ceil(lengths / (self.cell_m / 2)).astype(np.intp)
+        # every piece's samples i / n, i = 0..n, one after the other
+        piece = np.repeat(np.arange(len(n)), n + 1)
+        start = np.concatenate(([0], np.cumsum(n + 1)[:-1]))
+        i = np.arange(len(piece)) - start[piece]
+        t = i / np.maximum(n[piece], 1)
+        points = p[piece] + t[:, None] * (q - p)[piece]
+        steps = np.diff(self.ground(points))
+        steps = steps[piece[1:] == piece[:-1]]  # within a piece only
+        if np.isnan(steps).any():
+            return math.nan, math.nan
+        return float(steps[steps > 0].sum()), float(-steps[steps < 0].sum())
 
     def to_dict(self) -> dict[str, Any]:
         """The scenario's ``terrain`` object."""

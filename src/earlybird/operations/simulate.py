@@ -214,12 +214,14 @@ def simulate_mission(scenario: Scenario, faults: Faults, policy: str, seed: int 
             turned_back = crashed = False
             fly = _Flight(current, u, n - 1, a[u], b[u], true_wind,
                           np.random.default_rng([seed, 5, n, _key(drone.id)]), faults.gust_mps)
+            used = factor * fly.lift[0]  # the take-off's climb (over terrain)
             for j, t in enumerate(planned):
                 if j >= prefix:
                     break  # lost on the way
                 out = float(legs.between(position, t))
                 hover = float(current.hover_s[t])
-                planned_need = fly.planned(position, t, hover) + fly.planned(t, depot, 0.0)
+                planned_need = (fly.planned(position, t, hover) + fly.planned(t, depot, 0.0)
+                                + fly.lift[1])
                 if used + planned_need > budget + 1e-9:
                     turned_back = True
                     break
@@ -237,7 +239,7 @@ def simulate_mission(scenario: Scenario, faults: Faults, policy: str, seed: int 
                 position = t
             if not crashed and not (lose and prefix < len(planned)):
                 back = float(legs.between(position, depot))
-                used += factor * fly.true(position, depot, 0.0)
+                used += factor * (fly.true(position, depot, 0.0) + fly.lift[1])
                 seconds += back / drone.speed_mps
                 crashed = bool(used > drone.battery)
             lost_now = crashed or (lose and prefix < len(planned))
@@ -322,14 +324,36 @@ class _Flight:
             self.costs = costs
             self.nominal_hover = float(costs.hover_rates(self.key)[0])
         self.calm = not np.any(wind) and gust <= 0
+        self.lift = (0.0, 0.0)
+        """Over terrain: the take-off's and the landing's climb energy."""
+        self.rates = (0.0, 0.0)
+        if scenario.terrain is not None:
+            from earlybird.model.terrain import climb_costs
+
+            self.rates = climb_costs(scenario.energy, scenario.drones[u])
+            agl = scenario.terrain.agl_m
+            self.lift = (self.rates[0] * agl, self.rates[1] * agl)
+
+    def _climb(self, p: int, q: int) -> float:
+        """Over terrain, the climb energy of the leg p -> q as flown."""
+        terrain = self.scenario.terrain
+        if terrain is None:
+            return 0.0
+        up, down = terrain.climb(self.scenario.legs.path(p, q))
+        return self.rates[0] * up + self.rates[1] * down
 
     def planned(self, p: int, q: int, hover: float) -> float:
         if self.key is None:
-            return self.a * hover + self.b * float(self.scenario.legs.between(p, q))
-        return self.nominal_hover * hover + float(self.costs.member_energy(self.key, p, q, 0))
+            return (self.a * hover + self.b * float(self.scenario.legs.between(p, q))
+                    + self._climb(p, q))
+        return (self.nominal_hover * hover + float(self.costs.member_energy(self.key, p, q, 0))
+                + self._climb(p, q))
 
     def true(self, p: int, q: int, hover: float) -> float:
         """The energy really used flying p -> q and then hovering ``hover`` s."""
+        return self._true(p, q, hover) + self._climb(p, q)
+
+    def _true(self, p: int, q: int, hover: float) -> float:
         if self.calm:
             return self.a * hover + self.b * float(self.scenario.legs.between(p, q))
         w = self.wind
