@@ -198,7 +198,8 @@ def main() -> None:
                 times["flat"].append(plan(flat_path, work / f"{name}-flat-plan.json"))
             terrain_plan = json.loads((work / f"{name}-plan.json").read_text())
             flat_plan = json.loads((work / f"{name}-flat-plan.json").read_text())
-            check = subprocess.run([*EARLYBIRD, "check", str(path), str(work / f"{name}-plan.json")],
+            check = subprocess.run([*EARLYBIRD, "check", str(path),
+                                    str(work / f"{name}-plan.json")],
                                    capture_output=True, text=True)
             blind = subprocess.run([*EARLYBIRD, "check", str(path),
                                     str(work / f"{name}-flat-plan.json")],

@@ -6,6 +6,11 @@ points, n = ceil(L / (cell_m / 2))): the same in both directions. The
 solvers plan from the (S, S) matrix of it (:func:`variation_matrix`); the
 metrics and the checker never read it (they sample each flight's pieces
 themselves, :meth:`earlybird.model.terrain.Terrain.climb`).
+
+The kernels are serial on purpose: a parallel kernel starts numba's
+threading layer, whose idle workers then slowed the search that follows (the
+serial ils kernels) by half on a 2-core machine (the example's plan took
+5.9 s instead of 3.5 s), for a matrix that takes 0.4 s to compute serially.
 """
 
 from __future__ import annotations
@@ -14,7 +19,7 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 from numpy.typing import NDArray
 
 from earlybird.engines.numba_cache import seed_user_cache
@@ -56,20 +61,20 @@ def _variation(px: float, py: float, qx: float, qy: float, ox: float, oy: float,
     return total  # NaN when some sample has no ground
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _rows(points: NDArray[np.float64], lo: int, hi: int, ox: float, oy: float, cell: float,
           h: NDArray[np.float64], out: NDArray[np.float64]) -> None:
     s = len(points)
-    for a in prange(lo, hi):
+    for a in range(lo, hi):
         for b in range(a + 1, s):
             out[a - lo, b] = _variation(points[a, 0], points[a, 1], points[b, 0],
                                         points[b, 1], ox, oy, cell, h)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _pieces(p: NDArray[np.float64], q: NDArray[np.float64], ox: float, oy: float,
             cell: float, h: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-    for k in prange(len(p)):
+    for k in range(len(p)):
         out[k] = _variation(p[k, 0], p[k, 1], q[k, 0], q[k, 1], ox, oy, cell, h)
 
 

@@ -170,12 +170,14 @@ def _run(method: str, scenario: Scenario, time_limit: float | None, seed: int,
                                seed=seed, **params)
     with preparing(time_limit):
         view = planning_view(scenario)
+    climbs_s = time.perf_counter() - started
     if time_limit is not None:
         time_limit = max(time_limit - (time.perf_counter() - started), 0.01)
     sub = SOLVERS[method](view, time_limit=_prepared(view, time_limit), seed=seed, **params)
     out = solver_result(
         scenario, sub.plan.tours, solver=sub.solver, status=sub.status,
-        runtime_s={**sub.runtime_s, "total": time.perf_counter() - started},
+        runtime_s={"terrain": climbs_s, **sub.runtime_s,
+                   "total": time.perf_counter() - started},
         params=sub.params, bound=sub.bound, algorithm=sub.plan.algorithm,
         extras={k: v for k, v in sub.plan.extras.items() if k != "unreachable"})
     import dataclasses
