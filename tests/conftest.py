@@ -224,3 +224,40 @@ def exhaustive_optimum(s: Scenario) -> float:
     if key not in _OPTIMA:
         _OPTIMA[key] = solve_opt(s, flights=feasible_flights(s)).objective
     return _OPTIMA[key]
+
+
+def write_mbtiles(path: Path, lon0: float, lat0: float, lon1: float, lat1: float,
+                  zooms: tuple[int, ...] = (12, 13), fmt: str = "png") -> None:
+    """A raster MBTiles archive over the lon/lat box: each tile a flat colour
+    from its (x, y), with a blue line across its middle (what a test can find
+    in the warped picture)."""
+    import io
+    import math
+    import sqlite3
+
+    from PIL import Image, ImageDraw
+
+    def tile(lon: float, lat: float, z: int) -> tuple[float, float]:
+        n = 2 ** z
+        y = (1 - math.log(math.tan(math.radians(lat)) + 1 / math.cos(math.radians(lat)))
+             / math.pi) / 2 * n
+        return (lon + 180) / 360 * n, y
+
+    con = sqlite3.connect(path)
+    con.execute("CREATE TABLE metadata (name text, value text)")
+    con.execute("CREATE TABLE tiles (zoom_level integer, tile_column integer, "
+                "tile_row integer, tile_data blob)")
+    con.executemany("INSERT INTO metadata VALUES (?, ?)", [("name", "test"), ("format", fmt)])
+    for z in zooms:
+        xa, ya = tile(lon0, lat1, z)
+        xb, yb = tile(lon1, lat0, z)
+        for x in range(int(xa), int(xb) + 1):
+            for y in range(int(ya), int(yb) + 1):
+                im = Image.new("RGB", (256, 256), ((x * 53) % 200 + 40, (y * 97) % 200 + 40, 180))
+                ImageDraw.Draw(im).line([(0, 128), (256, 128)], fill=(0, 0, 255), width=8)
+                data = io.BytesIO()
+                im.save(data, format="PNG")
+                con.execute("INSERT INTO tiles VALUES (?, ?, ?, ?)",
+                            (z, x, 2 ** z - 1 - y, data.getvalue()))
+    con.commit()
+    con.close()

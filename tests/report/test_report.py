@@ -134,3 +134,65 @@ def test_zones_render_in_chromium_and_hostile_zone_ids_stay_text(tmp_path):
                  for m in re.findall(r"<polyline[^>]*>", dom))
     stops = sum(len(f) + 2 for _, _, f in plan.flights())
     assert points > stops  # corners drawn
+
+
+@pytest.mark.browser
+def test_over_terrain_the_report_shades_the_relief_draws_profiles_and_a_basemap(tmp_path):
+    import base64
+    import io
+    from dataclasses import replace
+
+    import numpy as np
+    from PIL import Image
+
+    from earlybird.io.formats import write_plan, write_scenario
+    from earlybird.report.html import view_extent
+    from earlybird.report.relief import basemap_png, flight_profile
+    from tests.conftest import write_mbtiles
+    from tests.model.test_terrain import hills
+
+    s = replace(generate_scenario("fig1", seed=5, targets=40, battery=1500.0),
+                terrain=hills(), geo_origin=(-97.445, 32.7655))
+    plan = solve(s, "gap").plan
+    # the profile follows the flight: it starts and ends on the depot's ground,
+    # and flies agl_m above the ground in between
+    u, k, flight = plan.flights()[0]
+    p = flight_profile(s, u, flight)
+    home = float(s.terrain.ground(s.depot_xy[u]))
+    assert p["height"][0] == pytest.approx(home, abs=0.01)
+    assert p["height"][-1] == pytest.approx(home, abs=0.01)
+    inner = np.array(p["height"][1:-1]) - np.array(p["ground"][1:-1])
+    assert np.allclose(inner, s.terrain.agl_m, atol=0.02)
+    assert p["distance"][-1] == pytest.approx(
+        s.legs.along([s.depot_node(u), *flight, s.depot_node(u)]).sum(), abs=0.1)
+    # a basemap from an MBTiles archive, warped onto the plane: its blue lines show
+    tiles = tmp_path / "t.mbtiles"  # (zoom 17: about a metre a pixel, finer than the picture's)
+    write_mbtiles(tiles, -97.452, 32.76, -97.438, 32.772, zooms=(15, 17))
+    png = basemap_png(s, tiles, view_extent(s), 400)
+    picture = np.asarray(Image.open(io.BytesIO(png)).convert("RGBA"))
+    assert picture.shape[1] == 400 and (picture[..., 3] > 0).mean() > 0.9
+    blue = (picture[..., 2] > 200) & (picture[..., 0] < 40) & (picture[..., 1] < 40)
+    assert blue.any(axis=1).sum() >= 2  # tile middles: horizontal lines, north up
+    vector = tmp_path / "v.mbtiles"
+    write_mbtiles(vector, -97.46, 32.75, -97.43, 32.78, zooms=(12,), fmt="pbf")
+    from earlybird.errors import InputError
+
+    with pytest.raises(InputError, match="vector tiles"):
+        basemap_png(s, vector, view_extent(s))
+    scn, plan_path, page = tmp_path / "s.json", tmp_path / "p.json", tmp_path / "plan.html"
+    write_scenario(s, scn)
+    write_plan(plan, s, plan_path)
+    assert main(["report", str(scn), str(plan_path), "-o", str(page), "--basemap",
+                 str(tiles)]) == 0
+    text = page.read_text()
+    assert not re.search(r"(src|href)=\"https?://", text)
+    relief = re.search(r'"relief":\{"png":"data:image/png;base64,([^"]+)"', text)
+    assert relief and Image.open(io.BytesIO(base64.b64decode(relief.group(1)))).size[0] > 0
+    proc = subprocess.run(
+        [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+         "--disable-background-networking", f"--user-data-dir={tmp_path / 'profile'}",
+         "--dump-dom", page.as_uri()], capture_output=True, text=True, timeout=120)
+    dom = proc.stdout
+    assert 'class="basemap"' in dom and 'class="relief"' in dom, proc.stderr[-2000:]
+    assert 'class="ground"' in dom and 'class="drone-height"' in dom
+    assert "flown 50 m above it" in dom

@@ -82,6 +82,9 @@ def add_commands(sub: Any) -> None:
     _scenario_arg(report)
     report.add_argument("plan")
     report.add_argument("-o", "--output", required=True, metavar="HTML")
+    report.add_argument("--basemap", metavar="MBTILES",
+                        help="an offline raster tile archive (MBTiles: png, jpg or webp) drawn "
+                             "under the plan; no network")
     _force_arg(report)
 
     timeline = sub.add_parser("timeline", help="take-off, landing and inspection times")
@@ -183,11 +186,12 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from earlybird.report import write_plan_report
 
-    check_output(args.output, [p for p in (args.scenario, args.settings, args.plan) if p])
+    check_output(args.output, [p for p in (args.scenario, args.settings, args.plan,
+                                           args.basemap) if p])
     scenario = _read(args.scenario, args.settings)
     problems: list[str] = []
     plan = _load_plan(scenario, args.plan, args.force, problems=problems)
-    write_plan_report(scenario, plan, args.output, problems)
+    write_plan_report(scenario, plan, args.output, problems, basemap=args.basemap)
     print(f"wrote {args.output}")
     return 0
 

@@ -35,6 +35,9 @@ def add_commands(sub: Any) -> None:
     srv.add_argument("--max-targets", type=int, default=100_000, metavar="N",
                      help="the most targets a scenario may have, search-area points "
                           "included (default 100,000: a 10 km x 10 km area at 40 m)")
+    srv.add_argument("--basemap", metavar="MBTILES", default=None,
+                     help="an offline raster tile archive (MBTiles) the page draws under "
+                          "the plan; no network")
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
@@ -43,7 +46,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     serve(host=args.host, port=args.port, data=args.data, workers=args.workers,
           max_upload_mb=args.max_upload_mb, token=True if args.token else None,
           allowed=args.allowed_host, max_time_limit=args.max_time_limit,
-          max_targets=args.max_targets)
+          max_targets=args.max_targets, basemap=args.basemap)
     return 0
 
 

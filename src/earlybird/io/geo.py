@@ -149,7 +149,8 @@ def read_geojson(path: str | os.PathLike[str], settings: Mapping[str, Any] | Non
 
 
 def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | None = None,
-                          *, files: bool = True, **overrides: Any) -> Scenario:
+                          *, files: bool = True, terrain_file: str | None = None,
+                          terrain_label: str | None = None, **overrides: Any) -> Scenario:
     """A scenario from a GeoJSON FeatureCollection in lon/lat (``formats.md``,
     "GeoJSON"): points with role target or depot, polygons with role no-fly,
     boundary or area, projected to metres around the centre of the data.
@@ -167,6 +168,9 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
         Whether settings may name files to read (``terrain``: a DEM, relative
         to the file that names it). The server passes False: a path in an
         upload is never opened.
+    terrain_file, terrain_label
+        A DEM the caller wrote (the server's upload), and its name for the
+        messages: the terrain, whatever ``files`` says.
     **overrides
         Settings given on the command line; they win over ``settings`` and
         over those embedded in the document.
@@ -186,7 +190,9 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
     origin.update({key: getattr(settings, "source", source) for key in settings or {}})
     conf.update({k: v for k, v in overrides.items() if v is not None})
     origin.update({k: source for k, v in overrides.items() if v is not None})
-    if "terrain" in conf:
+    if terrain_file is not None:  # (the caller's DEM stands for a name in the settings)
+        conf["terrain"] = terrain_file
+    elif "terrain" in conf:
         where = origin.get("terrain", source)
         if not files:
             raise InputError(f"{where}: settings: terrain: a file name is not read here "
@@ -196,7 +202,7 @@ def scenario_from_geojson(data: Any, source: str, settings: Mapping[str, Any] | 
                              f"{short(conf['terrain'])}")
         conf["terrain"] = os.path.join(os.path.dirname(where), conf["terrain"])
     try:
-        return _from_geojson(data, source, conf)
+        return _from_geojson(data, source, conf, terrain_label)
     except InputError as exc:  # a bad setting: name the file it came from
         raise InputError(_settings_source(str(exc), source, origin)) from None
 
@@ -215,7 +221,8 @@ def _settings_source(message: str, source: str, origin: Mapping[str, str]) -> st
     return message if where in (None, source) else where + message[len(source):]
 
 
-def _from_geojson(data: Any, source: str, conf: dict[str, Any]) -> Scenario:
+def _from_geojson(data: Any, source: str, conf: dict[str, Any],
+                  terrain_label: str | None = None) -> Scenario:
     if not isinstance(data, dict) or data.get("type") != "FeatureCollection":
         raise InputError(f"{source}: not valid GeoJSON: expected a FeatureCollection, got "
                          f"{_short(data)}")
@@ -376,7 +383,7 @@ def _from_geojson(data: Any, source: str, conf: dict[str, Any]) -> Scenario:
             spread += [np.asarray(zone.polygon, dtype=float) for zone in airspace.no_fly]
         spread += [np.asarray(area.polygon, dtype=float) for area in search_areas]
         terrain = terrain_from_raster(conf["terrain"], (lon_0, lat_0),
-                                      map_extent(np.vstack(spread)), agl, cell)
+                                      map_extent(np.vstack(spread)), agl, cell, terrain_label)
     try:
         energy = energy_model_from_dict(conf.get("energy"))
         return Scenario(drones=tuple(drones), targets=tuple(targets), rounds=conf["rounds"],

@@ -1,9 +1,13 @@
 """One self-contained HTML file that shows a plan on a map, round by round.
 
-No network, no CDN, no tiles: the data is embedded as JSON and drawn as SVG
-by a few lines of inline JavaScript. A round selector shows one round or
-all; targets have tooltips with their round, drone and inspection time.
-``#round=K`` in the address selects round K on load.
+No network, no CDN: the data is embedded as JSON and drawn as SVG by a few
+lines of inline JavaScript. A round selector shows one round or all;
+targets have tooltips with their round, drone and inspection time.
+``#round=K`` in the address selects round K on load. Over terrain the map
+shows the relief shaded and the side a profile of the flight picked (the
+drone's height and the ground's along its path); with ``basemap`` (an
+MBTiles archive the user gives) its tiles are drawn under everything,
+warped onto the plan's planar frame (:mod:`earlybird.report.relief`).
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from earlybird.model.areas import shading
 from earlybird.model.plan import Plan
 from earlybird.model.scenario import Scenario
 from earlybird.model.timeline import clock_text, flight_times
-from earlybird.report.sentences import tightest_flight_line, wind_summary
+from earlybird.report.sentences import terrain_summary, tightest_flight_line, wind_summary
 
 _TEMPLATE = """<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>__TITLE__</title>
@@ -35,6 +39,9 @@ table{border-collapse:collapse;width:100%}td{padding:2px 4px;border-bottom:1px s
 <div id="side"><h3>__TITLE__</h3>__WARNING__
 <label>Round <select id="round"></select></label>
 <p id="status"></p><table id="metrics"></table><h4>Drones</h4><div class="legend" id="legend"></div>
+<div id="terrain" hidden><h4>Terrain profile</h4><select id="profile"></select>
+<svg id="profile-chart" viewBox="0 0 300 160" style="width:100%;height:160px;background:#fff"></svg>
+<p id="profile-text"></p></div>
 </div><div id="map"><svg id="svg" xmlns="http://www.w3.org/2000/svg"></svg></div>
 <script id="data" type="application/json">__DATA__</script>
 <script>
@@ -54,6 +61,13 @@ function el(tag, attrs, parent, title) {
   (parent || svg).appendChild(e); return e;
 }
 const ringPath = rings => rings.map(r => 'M' + r.map(p => `${p[0]},${-p[1]}`).join('L') + 'Z').join('');
+function picture(p, cls) {
+  const [x0, y0, x1, y1] = p.extent;
+  el('image', {href: p.png, x: x0, y: -y1, width: x1 - x0, height: y1 - y0,
+    preserveAspectRatio: 'none', class: cls});
+}
+if (D.basemap) picture(D.basemap, 'basemap');
+if (D.relief) picture(D.relief, 'relief');
 if (D.boundary) el('path', {d: ringPath([D.boundary]), fill: 'none', stroke: '#333',
   'stroke-width': 1.2 * unit, 'stroke-dasharray': `${6 * unit} ${4 * unit}`, class: 'boundary'},
   null, 'operating boundary');
@@ -63,11 +77,38 @@ if (D.boundary) el('path', {d: ringPath([D.boundary]), fill: 'none', stroke: '#3
 D.zones.forEach(z => el('path', {d: ringPath(z.rings), 'fill-rule': 'evenodd', fill: '#d62728',
   'fill-opacity': 0.18, stroke: '#d62728', 'stroke-width': unit, class: 'zone'}, null,
   `no-fly zone ${z.id}`));
-const flights = D.flights.map(f => el('polyline', {
+const flights = D.flights.map((f, k) => el('polyline', {
   points: f.path.map(p => `${p[0]},${-p[1]}`).join(' '), fill: 'none',
   stroke: D.colours[f.drone % D.colours.length], 'stroke-width': 1.6 * unit,
   'data-round': f.round, class: 'flight'}, null,
   `${D.depots[f.drone].id}, round ${f.round}: ${f.count} targets, take-off ${f.takeoff}, landing ${f.landing}`));
+const psel = document.getElementById('profile'), chart = document.getElementById('profile-chart');
+function profile(k) {
+  k = Number(k); psel.value = String(k); chart.replaceChildren();
+  const p = D.profiles[k], f = D.flights[k];
+  const dmax = Math.max(...p.distance, 1);
+  const lo = Math.min(...p.ground), hi = Math.max(...p.height), span = Math.max(hi - lo, 1);
+  const X = d => 30 + 265 * d / dmax, Y = z => 150 - 135 * (z - lo) / span;
+  const line = (zs, attrs) => el('polyline', Object.assign({points: p.distance.map((d, i) =>
+    `${X(d)},${Y(zs[i])}`).join(' '), fill: 'none'}, attrs), chart);
+  el('polygon', {points: `${X(0)},150 ` + p.distance.map((d, i) => `${X(d)},${Y(p.ground[i])}`)
+    .join(' ') + ` ${X(dmax)},150`, fill: '#c9b79c', class: 'ground'}, chart, 'the ground');
+  line(p.height, {stroke: D.colours[f.drone % D.colours.length], 'stroke-width': 1.5,
+    class: 'drone-height'});
+  for (const [z, text] of [[lo, `${lo.toFixed(0)} m`], [hi, `${hi.toFixed(0)} m`]]) {
+    const t = el('text', {x: 2, y: Y(z) + 4, 'font-size': 10}, chart); t.textContent = text;
+  }
+  document.getElementById('profile-text').textContent = `${D.depots[f.drone].id}, round ` +
+    `${f.round}: ${(dmax / 1000).toFixed(2)} km, ground ${lo.toFixed(0)}-` +
+    `${Math.max(...p.ground).toFixed(0)} m, flown ${D.agl} m above it`;
+}
+if (D.profiles) {
+  document.getElementById('terrain').hidden = false;
+  D.flights.forEach((f, k) => psel.appendChild(new Option(`${D.depots[f.drone].id}, round ${f.round}`, String(k))));
+  psel.addEventListener('change', () => profile(psel.value));
+  flights.forEach((line, k) => line.addEventListener('click', () => profile(k)));
+  if (D.flights.length) profile(0);
+}
 const dots = D.targets.map(t => el('circle', {cx: t.xy[0], cy: -t.xy[1], r: 3 * unit,
   fill: t.round ? D.colours[t.drone % D.colours.length] : '#999', 'data-round': t.round || 0,
   class: 'target'}, null,
@@ -101,9 +142,11 @@ show(h ? h[1] : 0);
 """
 
 
-def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = ()) -> str:
+def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = (),
+                     basemap: str | os.PathLike[str] | None = None) -> str:
     """The report as one HTML string; ``problems``: what the checker found
-    wrong with the plan (a report made with ``--force``), shown at the top."""
+    wrong with the plan (a report made with ``--force``), shown at the top;
+    ``basemap``: an MBTiles archive drawn under the plan."""
     times = flight_times(scenario, plan)
     first: dict[int, tuple[int, int, float]] = {}
     flights = []
@@ -139,6 +182,8 @@ def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = (
         metrics.append(("tightest flight", tight))
     if scenario.windy:
         metrics.append(("wind", wind_summary(scenario)))
+    if scenario.terrain is not None:
+        metrics.append(("terrain", terrain_summary(scenario, plan)))
     data = {"rounds": max((f.round for f in times), default=0), "flights": flights,
             "targets": targets, "colours": list(DRONE_COLOURS),
             "depots": [{"id": d.id, "xy": list(d.depot)} for d in scenario.drones],
@@ -147,6 +192,18 @@ def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = (
                        "rings": [list(map(list, r)) for r in (a.polygon, *a.holes)]}
                       for a, opacity in zip(scenario.areas, shading(scenario.areas),
                                             strict=True)]}
+    if scenario.terrain is not None:
+        from earlybird.report.relief import flight_profile, hillshade_png
+
+        png, extent = hillshade_png(scenario)
+        data["relief"] = {"png": _data_uri(png), "extent": list(extent)}
+        data["profiles"] = [flight_profile(scenario, f.drone, f.targets) for f in times]
+        data["agl"] = scenario.terrain.agl_m
+    if basemap is not None:
+        from earlybird.report.relief import basemap_png
+
+        data["basemap"] = {"png": _data_uri(basemap_png(scenario, basemap, view_extent(
+            scenario))), "extent": list(view_extent(scenario))}
     if scenario.airspace is not None:
         data["zones"] = [{"id": z.id, "rings": [list(map(list, r)) for r in (z.polygon, *z.holes)]}
                          for z in scenario.airspace.no_fly]
@@ -170,6 +227,24 @@ def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = (
 
 
 def write_plan_report(scenario: Scenario, plan: Plan, path: str | os.PathLike[str],
-                      problems: Sequence[str] = ()) -> None:
+                      problems: Sequence[str] = (),
+                      basemap: str | os.PathLike[str] | None = None) -> None:
     """Write :func:`plan_report_html` of ``plan`` to ``path``, atomically."""
-    atomic_write(path, plan_report_html(scenario, plan, problems))
+    atomic_write(path, plan_report_html(scenario, plan, problems, basemap))
+
+
+def view_extent(scenario: Scenario) -> tuple[float, float, float, float]:
+    """(x0, y0, x1, y1): what the report's map shows (the stops, padded as
+    its script pads them)."""
+    import numpy as np
+
+    pts = np.vstack([scenario.target_xy, scenario.depot_xy])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = 0.05 * max(float(hi[0] - lo[0]), float(hi[1] - lo[1]), 1.0)
+    return (float(lo[0]) - pad, float(lo[1]) - pad, float(hi[0]) + pad, float(hi[1]) + pad)
+
+
+def _data_uri(png: bytes) -> str:
+    import base64
+
+    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")

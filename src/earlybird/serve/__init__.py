@@ -99,7 +99,7 @@ def tighten_folder(folder: Path) -> str | None:
 def serve(host: str = "127.0.0.1", port: int = 8765, data: str | Path | None = None,
           workers: int = 1, max_upload_mb: float = 20.0, token: bool | None = None,
           allowed: Iterable[str] = (), max_time_limit: float = 3600.0,
-          max_targets: int = 100_000) -> None:
+          max_targets: int = 100_000, basemap: str | Path | None = None) -> None:
     """Run the web planner until Ctrl-C (the ``earlybird serve`` command)."""
     try:
         import uvicorn
@@ -127,6 +127,14 @@ def serve(host: str = "127.0.0.1", port: int = 8765, data: str | Path | None = N
 
     if not 1 <= max_targets <= MAX_TARGETS:
         raise InputError(f"--max-targets: must be in 1..{MAX_TARGETS:,}, got {max_targets}")
+    if basemap is not None:
+        import sqlite3
+
+        try:
+            with sqlite3.connect(f"file:{os.fspath(basemap)}?mode=ro", uri=True) as con:
+                con.execute("SELECT zoom_level FROM tiles LIMIT 1").fetchall()
+        except sqlite3.Error as exc:
+            raise InputError(f"--basemap: {basemap}: not an MBTiles archive ({exc})") from None
     hosts = allowed_hosts(host, port, allowed)
     folder = Path(data) if data is not None else default_data_folder()
     if folder.exists() and not folder.is_dir():
@@ -170,7 +178,8 @@ def serve(host: str = "127.0.0.1", port: int = 8765, data: str | Path | None = N
 
     app = make(folder, workers=workers, token=secret,
                max_upload_bytes=int(max_upload_mb * 1024 * 1024), allowed_hosts=hosts,
-               max_time_limit=max_time_limit, max_targets=max_targets)
+               max_time_limit=max_time_limit, max_targets=max_targets,
+               basemap=None if basemap is None else str(basemap))
     print(f"earlybird: starting {workers} planning worker" + ("s" if workers != 1 else "")
           + " (loading the compiled kernels)...", flush=True)
     class Server(uvicorn.Server):

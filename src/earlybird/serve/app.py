@@ -83,7 +83,8 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
                allowed_hosts: Iterable[str] = LOOPBACK_HOSTS,
                max_time_limit: float = MAX_TIME_LIMIT_S,
                max_targets: int = MAX_SERVED_TARGETS,
-               on_ready: Callable[[], None] | None = None) -> FastAPI:
+               on_ready: Callable[[], None] | None = None,
+               basemap: str | None = None) -> FastAPI:
     """The application, storing under ``data``.
 
     ``token``: required on every request when given; ``executor``: the job
@@ -94,7 +95,8 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
     ``max_targets``: the most targets (search-area points included, counted
     from the areas before any is made) a scenario may have on this server;
     ``on_ready``: called once the workers are warm (the kernels loaded), as
-    the server starts answering.
+    the server starts answering; ``basemap``: an MBTiles archive the page
+    draws under the plan (the operator's file: no upload names one).
     """
     store = Store(data)
     hosts = HostCheck(allowed_hosts)
@@ -164,7 +166,7 @@ def create_app(data: str | Path, *, workers: int = 1, token: str | None = None,
 
     app.mount("/static", StaticFiles(directory=str(STATIC)), name="static")
 
-    app.state.served = Served(store, planners, max_time_limit, max_targets)
+    app.state.served = Served(store, planners, max_time_limit, max_targets, basemap=basemap)
     app.include_router(router)
 
     return app

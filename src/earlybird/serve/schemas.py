@@ -12,6 +12,14 @@ from earlybird.operations.from_logs import MAX_RADIUS_M
 from earlybird.solvers.params import MAX_SEED
 
 
+class DemIn(BaseModel):
+    """An uploaded DEM (GeoJSON input's terrain)."""
+
+    name: str = Field(max_length=255, description="the file's name: .tif/.tiff (GeoTIFF, any "
+                                                  "CRS) or an SRTM tile such as N32W098.hgt")
+    data: str = Field(max_length=96 * 2**20, description="the raster's bytes, base64")
+
+
 class ScenarioIn(BaseModel):
     """POST /api/scenarios: a scenario file, or GeoJSON with its settings."""
 
@@ -27,6 +35,9 @@ class ScenarioIn(BaseModel):
     origin: tuple[float, float] | None = Field(
         None, description="(lon, lat) of the planar origin, for map exports of a scenario "
                           "in metres without one")
+    dem: DemIn | None = Field(
+        None, description="GeoJSON input: the terrain's DEM (the settings give agl_m, the "
+                          "height above the ground flights follow)")
 
 
 class JobIn(BaseModel):

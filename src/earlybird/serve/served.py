@@ -5,6 +5,7 @@ the helpers that turn requests into jobs and files."""
 from __future__ import annotations
 
 import math
+import tempfile
 from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -61,6 +62,28 @@ def _written_logs(logs: list[LogIn], folder: str) -> tuple[list[str], dict[str, 
         paths.append(path)
         shown[path] = f"logs[{k}] ({printable(item.name, 60)})"
     return paths, shown
+
+
+def _written_dem(dem: dict[str, Any], folder: str) -> str:
+    """An uploaded DEM written into ``folder`` (a name never becomes a path:
+    ``dem.tif``, or an SRTM tile's own name, which GDAL reads its place from)."""
+    import base64
+    import binascii
+    import re
+
+    name = str(dem.get("name", ""))
+    tile = re.fullmatch(r"[NSns]\d{2}[EWew]\d{3}\.hgt", Path(name).name)
+    suffix = Path(name).suffix.lower()
+    if tile is None and suffix not in (".tif", ".tiff"):
+        raise ApiError(400, f"dem.name: {short(name)} is not a GeoTIFF (.tif, .tiff) or an "
+                            "SRTM tile (like N32W098.hgt)")
+    try:
+        raw = base64.b64decode(str(dem.get("data", "")), validate=True)
+    except (binascii.Error, ValueError):
+        raise ApiError(400, "dem.data: not base64") from None
+    path = Path(folder) / (Path(name).name.upper().replace(".HGT", ".hgt") if tile else "dem.tif")
+    path.write_bytes(raw)
+    return str(path)
 
 
 def _shown(exc: Exception, shown: dict[str, str]) -> str:
@@ -159,7 +182,17 @@ def _parse_scenario(request: dict[str, Any], max_targets: int
             check_settings(conf, "settings_toml")
         if settings:
             check_settings(settings, "settings")
-        scenario = scenario_from_geojson(data, "scenario", conf | (settings or {}), files=False)
+        dem = request.get("dem")
+        with tempfile.TemporaryDirectory() as folder:
+            terrain_file = _written_dem(dem, folder) if dem else None
+            try:
+                scenario = scenario_from_geojson(
+                    data, "scenario", conf | (settings or {}), files=False,
+                    terrain_file=terrain_file,
+                    terrain_label=f"dem ({printable(dem['name'], 60)})" if dem else None)
+            except InputError as exc:
+                raise InputError(_shown(exc, {terrain_file: "dem"} if terrain_file else {})
+                                 ) from None
         embedded = data.get("earlybird") if isinstance(data.get("earlybird"), dict) else {}
         for layer in (embedded, conf, settings or {}):  # the later replaces the earlier
             if isinstance(layer.get("wind"), dict):
@@ -224,6 +257,8 @@ class Served:
     max_time_limit: float = MAX_TIME_LIMIT_S
     max_targets: int = MAX_SERVED_TARGETS
     scenarios: OrderedDict[str, Any] = field(default_factory=OrderedDict)
+    basemap: str | None = None
+    """The operator's MBTiles archive (``serve --basemap``), or None."""
 
     def scenario_obj(self, sid: str) -> Any:
         """The stored scenario ``sid``, parsed (404 when there is none)."""

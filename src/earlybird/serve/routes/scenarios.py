@@ -8,6 +8,7 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from fastapi import APIRouter
+from fastapi.responses import Response
 
 from earlybird import __version__
 from earlybird.errors import InputError, short
@@ -29,13 +30,43 @@ router = APIRouter()
 
 
 @router.get("/api/health", tags=["server"])
-def health() -> dict[str, Any]:
-    """The server is up; its version and the solvers it offers."""
+def health(s: ServedDep) -> dict[str, Any]:
+    """The server is up; its version, the solvers it offers, and whether it
+    draws a basemap (``serve --basemap``)."""
     from earlybird.colours import DRONE_COLOURS
     from earlybird.solvers import SOLVERS
 
     return {"ok": True, "version": __version__, "solvers": sorted(SOLVERS),
-            "colours": list(DRONE_COLOURS)}
+            "colours": list(DRONE_COLOURS), "basemap": s.basemap is not None}
+
+
+@router.get("/api/scenarios/{scenario_id}/basemap.png", tags=["scenarios"],
+            response_class=Response)
+async def basemap_picture(s: ServedDep, scenario_id: str, x0: float, y0: float, x1: float,
+                          y1: float, width: int = 1200) -> Response:
+    """The server's basemap (``serve --basemap``, an MBTiles archive) over the
+    planar rectangle x0..x1, y0..y1 of the stored scenario (which needs its map
+    origin), as a PNG ``width`` pixels wide, north up: the page lays it under
+    the plan. No network: the tiles come from the archive."""
+    import math
+
+    if s.basemap is None:
+        raise ApiError(404, "no basemap: the server was started without --basemap")
+    values = (x0, y0, x1, y1)
+    if not all(math.isfinite(v) for v in values) or not (x0 < x1 and y0 < y1):
+        raise ApiError(400, f"x0, y0, x1, y1: a rectangle of finite numbers, got {values}")
+    if max(x1 - x0, y1 - y0) > 400_000:
+        raise ApiError(400, "x0, y0, x1, y1: at most 400 km across")
+    if not 16 <= width <= 1600:
+        raise ApiError(400, f"width: in 16..1600, got {width}")
+    scenario = s.scenario_obj(scenario_id)
+    from earlybird.report.relief import basemap_png
+
+    try:
+        png = await asyncio.to_thread(basemap_png, scenario, s.basemap, values, width)
+    except InputError as exc:
+        raise ApiError(400, str(exc).replace(s.basemap, "the basemap")) from None
+    return Response(png, media_type="image/png")
 
 @router.post("/api/scenarios", status_code=201, tags=["scenarios"])
 async def create_scenario(s: ServedDep, body: ScenarioIn) -> dict[str, Any]:

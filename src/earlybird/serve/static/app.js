@@ -16,6 +16,7 @@ import './results.js';
 // ---------------------------------------------------------------- start
 api('GET', '/api/health').then((h) => {
   state.colours = h.colours || state.colours;
+  state.basemap = Boolean(h.basemap);
   $('server').textContent = `v${h.version}`;
   for (const opt of $('method').options) opt.disabled = !h.solvers.includes(opt.value);
   refreshJobs();

@@ -34,6 +34,10 @@ export async function loadText(text, fileName) {
                        hover_s: embedded.hover_s ?? Number($('g-hover').value),
                        name: fileName.replace(/\.[^.]*$/, '')};
     }
+    if (state.dem) {  // the DEM chosen: the terrain, flown at the height given (or the settings')
+      body.dem = state.dem;
+      if (!file) body.settings.agl_m = Number($('g-agl').value);
+    }
     state.lastGeo = {text, fileName};
   }
   const origin = parseOrigin();
@@ -75,6 +79,17 @@ $('settings-file').addEventListener('change', async () => {
     state.settingsFile = {name: file.name, toml: text};
   }
   $('settings-note').textContent = `${file.name} gives the settings (the fields below are not used)`;
+  if (state.lastGeo) await loadText(state.lastGeo.text, state.lastGeo.fileName);
+});
+
+$('dem-file').addEventListener('change', async () => {
+  const file = $('dem-file').files[0];
+  if (!file) { state.dem = null; $('dem-note').textContent = 'Without a DEM the ground is flat.'; return; }
+  const bytes = new Uint8Array(await file.arrayBuffer());
+  let text = '';
+  for (let k = 0; k < bytes.length; k += 0x8000) text += String.fromCharCode(...bytes.subarray(k, k + 0x8000));
+  state.dem = {name: file.name, data: btoa(text)};
+  $('dem-note').textContent = `${file.name}: the ground of the next GeoJSON loaded`;
   if (state.lastGeo) await loadText(state.lastGeo.text, state.lastGeo.fileName);
 });
 

@@ -2,6 +2,7 @@
 // and what it draws: zones, the boundary, flights, targets, depots.
 import {$, clock, el} from './dom.js';
 import {colour, state} from './state.js';
+import {drawGround, setup as setupGround, showProfile} from './terrain.js';
 
 /* global L */
 export const hooks = {edited: () => {}};  // the editor's: a zone corner was dragged
@@ -16,6 +17,7 @@ export const layers = {
 };
 export const ll = ([x, y]) => [y, x];
 L.control.scale({imperial: false, metric: true}).addTo(map);  // CRS.Simple: units are metres
+setupGround(map);
 window.addEventListener('resize', () => map.invalidateSize());
 
 // The nominal wind as an arrow in a corner: it points where the air goes
@@ -84,6 +86,7 @@ export function draw() {
   const s = state.scenario;
   for (const g of Object.values(layers)) g.clearLayers();
   drawWind(nextWind());
+  drawGround(map, ll);
   if (!s) return;
   for (const z of s.no_fly || []) {
     L.polygon(z.polygon.map(ll), {color: '#8b0000', weight: 2, fillOpacity: 0.25, dashArray: '4 3'})
@@ -107,6 +110,7 @@ export function draw() {
     L.polyline(f.polyline.map(ll), {color: colour(k), weight: 2, opacity: 0.85})
       .bindTooltip(tooltip([`${f.drone}, round ${f.round}`, `${f.targets.length} targets, ` +
                             `${clock(f.takeoff_s)} to ${clock(f.landing_s)}`]))
+      .on('click', () => showProfile(f))
       .addTo(layers.flights);
   }
   for (const t of state.newTargets) {

@@ -11,6 +11,8 @@ export const state = {
   calibration: null,   // the last energy profile fitted from flight logs
   settingsFile: null,  // the GeoJSON settings file chosen: {name, toml} or {name, json}
   lastGeo: null,       // the last GeoJSON loaded ({text, fileName}), loaded again with new settings
+  dem: null,           // the DEM chosen for GeoJSON input ({name, data: base64})
+  basemap: false,      // whether the server draws a basemap (serve --basemap)
   logWind: null,       // the wind the last round's logs measured ({round, speed_mps, from_deg, ...})
   errorMembers: new Set(),  // the ensemble members the forecast error input made (memberKey)
   windTicket: 0,  // the latest wind edit: an earlier one whose members come back later is dropped
