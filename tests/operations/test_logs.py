@@ -553,3 +553,81 @@ def test_a_folder_or_a_file_of_zeros_is_one_line(tmp_path, capsys):
     (tmp_path / "zeros.tlog").write_bytes(bytes(2_000_000))
     assert main(["calibrate", str(tmp_path / "zeros.tlog")]) == 2
     assert "zeros.tlog: no MAVLink frame" in capsys.readouterr().err
+
+
+def test_calibrate_fits_climb_and_descent_costs_from_logs_that_climb(tmp_path, capsys):
+    """Legs that climb and descend (terrain), power linear in hover seconds,
+    metres, metres climbed and metres descended: each cost comes back."""
+    a_w, b, c, d = 180.0, 25.0, 60.0, 8.0  # W hovering; J per metre, climbed, descended
+    rng = np.random.default_rng(7)
+    hz = 5
+    t, xy, v, z, air = [0.0], [np.zeros(2)], [np.zeros(2)], [0.0], [False]
+
+    def add(seconds, vel, climb=0.0, armed=True):
+        for _ in range(int(seconds * hz)):
+            t.append(t[-1] + 1 / hz)
+            xy.append(xy[-1] + np.asarray(vel) / hz)
+            v.append(np.asarray(vel, float))
+            z.append(z[-1] + climb / hz)
+            air.append(armed)
+
+    add(10, (0, 0), armed=False)
+    add(20, (0, 0), climb=3.0)  # the take-off: 60 m up
+    while t[-1] < 20 * 60:
+        heading, speed = rng.uniform(0, 2 * np.pi), rng.uniform(4, 14)
+        climb = float(np.clip(rng.normal(0, 1.5), -2.5, 2.5)) if z[-1] > 20 else 1.5
+        add(rng.uniform(15, 40), (speed * np.cos(heading), speed * np.sin(heading)), climb)
+        add(rng.uniform(5, 20), (0, 0))
+    add(z[-1] / 3.0, (0, 0), climb=-3.0)  # landing
+    add(10, (0, 0), armed=False)
+    t, xy, v, z, air = (np.array(x) for x in (t, xy, v, z, air))
+    rate = np.gradient(z, t)
+    speed = np.hypot(*v.T)
+    power = np.where(air, np.where(speed < 1, a_w, b * speed) + c * np.maximum(rate, 0)
+                     + d * np.maximum(-rate, 0), 0.0)
+    write_tlog(tmp_path / "hills.tlog", t, xy, v, power_w=power, armed=air, altitude=z)
+    out = tmp_path / "profile.json"
+    assert main(["calibrate", str(tmp_path / "hills.tlog"), "--units", "J", "-o",
+                 str(out)]) == 0
+    linear = json.loads(out.read_text())["linear"]
+    assert linear["climb_cost"] == pytest.approx(c, rel=0.1)
+    assert linear["descent_cost"] == pytest.approx(d, rel=0.25)
+    assert linear["distance_cost"] == pytest.approx(b, rel=0.05)
+    assert "climb_cost" in capsys.readouterr().out
+    from earlybird.model.energy import energy_model_from_dict
+
+    assert energy_model_from_dict(linear).climb_cost == pytest.approx(c, rel=0.1)
+    # the same flight at one height: too little climbing, said, no climb terms
+    write_tlog(tmp_path / "flat.tlog", t, xy, v, power_w=np.where(
+        air, np.where(speed < 1, a_w, b * speed), 0.0), armed=air)
+    from earlybird.operations.calibrate import calibrate
+
+    flat = calibrate([read_log(tmp_path / "flat.tlog")])
+    assert "climb_cost" not in flat.linear
+    assert any("too little to fit climb_cost" in n for n in flat.notes)
+
+
+def test_calibrate_fits_the_rotary_wing_climb_term_from_flights_over_terrain(tmp_path):
+
+    from earlybird.io.flightlogs import simulate_flight
+    from earlybird.operations.calibrate import calibrate
+    from earlybird.solvers import solve
+    from tests.model.test_terrain import _hilly
+
+    truth = RotaryWingEnergy(efficiency=0.6)
+    s = _hilly(6, targets=40, battery=2500.0)
+    plan = solve(s, "gap").plan
+    logs = []
+    for k, (u, _, flight) in enumerate(plan.flights()[:3]):
+        flown = simulate_flight(s, u, flight, hz=2.0, airframe=truth)
+        write_tlog(tmp_path / f"f{k}.tlog", flown["t"], flown["xy"], flown["velocity"],
+                   power_w=flown["power_w"], armed=flown["armed"], wind=flown["wind"],
+                   altitude=flown["altitude"])
+        logs.append(read_log(tmp_path / f"f{k}.tlog"))
+    cal = calibrate(logs)
+    assert cal.rotary_wing is not None
+    assert cal.rotary_wing["climb_efficiency"] == pytest.approx(0.6, rel=0.1)
+    fitted = RotaryWingEnergy(**{k: v for k, v in cal.rotary_wing.items()
+                                 if k not in ("model", "fitted_power_w")})
+    assert fitted.climb_costs(s.drones[0])[0] == pytest.approx(
+        truth.climb_costs(s.drones[0])[0], rel=0.1)

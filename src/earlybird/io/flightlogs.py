@@ -605,15 +605,16 @@ def write_tlog(path: str | os.PathLike[str], t: Any, xy: Any, velocity: Any, *,
                power_w: Any = None, voltage_v: float = 22.2, wind: Any = None,
                armed: Any = None, system_id: int = 1, start_us: int = 1_700_000_000_000_000,
                lonlat: Any = None, battery: bool = True, position: bool = True,
-               home: Any = None) -> None:
+               home: Any = None, altitude: Any = None) -> None:
     """Write a MAVLink telemetry log (``.tlog``: each message after its 8-byte
     big-endian microsecond time) with pymavlink's own encoder, as a ground
     station records one: HEARTBEAT (armed), SYS_STATUS (voltage, current),
     BATTERY_STATUS (energy consumed), LOCAL_POSITION_NED, optionally
     GLOBAL_POSITION_INT (``lonlat``) and WIND. ``xy`` and ``velocity`` are
     (east, north); ``wind`` the air's velocity (east, north); ``home`` (east,
-    north) a HOME_POSITION in the local frame. ``battery`` and ``position``
-    False leave those messages out. For tests and benchmarks:
+    north) a HOME_POSITION in the local frame; ``altitude`` the height above
+    the take-off point (default 10 m while armed). ``battery`` and
+    ``position`` False leave those messages out. For tests and benchmarks:
     flights whose energy model is known."""
     import struct
 
@@ -624,6 +625,8 @@ def write_tlog(path: str | os.PathLike[str], t: Any, xy: Any, velocity: Any, *,
     n = len(t)
     power = np.zeros(n) if power_w is None else np.asarray(power_w, dtype=float)
     armed = np.ones(n, dtype=bool) if armed is None else np.asarray(armed, dtype=bool)
+    height = (np.where(armed, 10.0, 0.0) if altitude is None
+              else np.asarray(altitude, dtype=float))
     mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=1)
     used_j = np.concatenate(([0.0], np.cumsum(np.diff(t) * 0.5 * (power[1:] + power[:-1]))))
     with open(path, "wb") as out:
@@ -650,12 +653,12 @@ def write_tlog(path: str | os.PathLike[str], t: Any, xy: Any, velocity: Any, *,
                     int(used_j[k] / 100.0), -1))
             if position:
                 put(k, mavlink.MAVLink_local_position_ned_message(
-                    ms, float(xy[k, 1]), float(xy[k, 0]), -10.0 if armed[k] else 0.0,
+                    ms, float(xy[k, 1]), float(xy[k, 0]), -float(height[k]),
                     float(velocity[k, 1]), float(velocity[k, 0]), 0.0))
             if lonlat is not None:
                 put(k, mavlink.MAVLink_global_position_int_message(
                     ms, int(round(lonlat[k][1] * 1e7)), int(round(lonlat[k][0] * 1e7)), 10_000,
-                    10_000 if armed[k] else 0, int(velocity[k, 1] * 100),
+                    int(round(height[k] * 1000)), int(velocity[k, 1] * 100),
                     int(velocity[k, 0] * 100), 0, 0))
             if wind is not None:
                 we, wn = (float(v) for v in np.asarray(wind, dtype=float).reshape(-1, 2)[
@@ -678,7 +681,11 @@ def simulate_flight(scenario: Any, drone: int, flight: Any, *, hz: float = 1.0,
     (``stop_after`` targets: an aborted flight turns back there). Its battery
     power is the rotary-wing model's at the airspeed in ``wind`` (the air's
     (east, north) velocity; the scenario's nominal wind of round 1 when
-    None). For sample logs and tests: flights whose truth is known.
+    None). Over terrain it climbs ``agl_m`` at 2 m/s after the take-off,
+    follows the ground at ``agl_m`` and descends before landing, climbing
+    with the power m g v_z / efficiency on top (``altitude``: its height
+    above the take-off point). For sample logs and tests: flights whose
+    truth is known.
     """
     from earlybird.model.energy import RotaryWingEnergy
 
@@ -702,6 +709,11 @@ def simulate_flight(scenario: Any, drone: int, flight: Any, *, hz: float = 1.0,
             air.append(armed)
 
     stay(10.0, False)
+    terrain = scenario.terrain
+    vertical = 0  # samples of the take-off climb (over terrain)
+    if terrain is not None:
+        vertical = max(1, int(round(terrain.agl_m / 2.0 * hz)))
+        stay(vertical / hz, True)
     for a, b in zip(nodes[:-1], nodes[1:], strict=True):
         path = scenario.legs.path(a, b)
         for p, q in zip(path[:-1], path[1:], strict=True):
@@ -714,10 +726,28 @@ def simulate_flight(scenario: Any, drone: int, flight: Any, *, hz: float = 1.0,
                 air.append(True)
         if b != depot:
             stay(float(scenario.hover_s[b]) + 1.0, True)
+    landing = len(t)
+    if terrain is not None:
+        stay(vertical / hz, True)
     stay(10.0, False)
     velocity = np.array(v)
-    airspeed = np.hypot(*(velocity - np.where(np.array(air)[:, None], wind, 0.0)).T)
-    power = np.where(air, frame.power_w(airspeed) / frame.efficiency, 0.0)
-    return {"t": np.array(t), "xy": np.array(xy) - np.asarray(spec.depot, float),
-            "velocity": velocity, "power_w": power, "armed": np.array(air),
-            "wind": np.tile(wind, (len(t), 1))}
+    armed = np.array(air)
+    airspeed = np.hypot(*(velocity - np.where(armed[:, None], wind, 0.0)).T)
+    power = np.where(armed, frame.power_w(airspeed) / frame.efficiency, 0.0)
+    out = {"t": np.array(t), "xy": np.array(xy) - np.asarray(spec.depot, float),
+           "velocity": velocity, "power_w": power, "armed": armed,
+           "wind": np.tile(wind, (len(t), 1))}
+    if terrain is not None:
+        home = float(terrain.ground(np.asarray(spec.depot, float)))
+        height = terrain.ground(np.array(xy)) + terrain.agl_m - home
+        start = 11  # the first sample in the air (after 10 s on the ground)
+        ramp = np.arange(1, vertical + 1) / vertical
+        height[:start] = 0.0
+        height[start:start + vertical] = ramp * height[start + vertical]
+        height[landing:landing + vertical] = ramp[::-1] * height[landing - 1]
+        height[landing + vertical:] = 0.0
+        climb_rate = np.maximum(np.gradient(height, np.array(t)), 0.0)
+        out["power_w"] = power + np.where(armed, frame.mass_kg * 9.80665 * climb_rate
+                                          / frame.efficiency, 0.0)
+        out["altitude"] = height
+    return out

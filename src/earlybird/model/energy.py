@@ -201,18 +201,23 @@ class RotaryWingEnergy:
     air_density: float = 1.225
     efficiency: float = 0.5
     reserve: float = 0.2
+    climb_efficiency: float | None = None
+    """The efficiency of climbing (battery to potential energy), when it was
+    fitted apart (``earlybird calibrate`` on logs that climb); None: ``efficiency``."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "climb_efficiency" and value is None:
+                continue
             if not _is_number(value) or not math.isfinite(value):
                 raise ValueError(f"energy.{f.name}: must be a number, got {value!r}")
             if f.name == "reserve":
                 if not 0 <= value < 1:
                     raise ValueError(f"energy.reserve: must be in [0, 1), got {value!r}")
-            elif f.name == "efficiency":
+            elif f.name in ("efficiency", "climb_efficiency"):
                 if not 0 < value <= 1:
-                    raise ValueError(f"energy.efficiency: must be in (0, 1], got {value!r}")
+                    raise ValueError(f"energy.{f.name}: must be in (0, 1], got {value!r}")
             elif f.name == "fuselage_drag_ratio":
                 if value < 0:
                     raise ValueError(f"energy.{f.name}: must be >= 0, got {value!r}")
@@ -264,11 +269,13 @@ class RotaryWingEnergy:
         Climbing at vertical speed v_c takes the power m g v_c / efficiency
         on top of the level flight's, for h / v_c seconds: m g h / efficiency
         joules for h metres whatever the speed (the potential energy gained,
-        through the battery's efficiency), in Wh of the battery after the
-        reserve like the other terms. Descending is charged as level flight:
-        no energy is recovered. Durations stay horizontal (formats.md).
+        through the battery's efficiency, or ``climb_efficiency`` when one
+        was fitted), in Wh of the battery after the reserve like the other
+        terms. Descending is charged as level flight: no energy is
+        recovered. Durations stay horizontal (formats.md).
         """
-        return self.mass_kg * 9.80665 * self._scale, 0.0
+        efficiency = self.climb_efficiency or self.efficiency
+        return self.mass_kg * 9.80665 / (3600.0 * efficiency * (1.0 - self.reserve)), 0.0
 
     def linear_coefficients(self, drone: Drone) -> tuple[float, float]:
         """(Wh per second of hover, Wh per metre at the drone's cruise speed)."""
@@ -281,7 +288,8 @@ class RotaryWingEnergy:
         return a * np.asarray(hover_s, dtype=float) + b * np.asarray(distance_m, dtype=float)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"model": "rotary-wing", **{f.name: getattr(self, f.name) for f in fields(self)}}
+        return {"model": "rotary-wing", **{f.name: getattr(self, f.name) for f in fields(self)
+                                           if getattr(self, f.name) is not None}}
 
 
 ROTARY_WING_PRESETS: dict[str, dict[str, float]] = {

@@ -18,6 +18,15 @@ counter, or the integral of V * I) is what both models must explain:
   and mapped back to the model's ``profile_drag``, ``induced_correction``
   and ``fuselage_drag_ratio``.
 
+Climbing (terrain, formats.md): each window's metres climbed and descended,
+from the logged height with a deadband of :data:`CLIMB_DEADBAND_M` (jitter
+is no climb). With enough of them (:data:`MIN_CLIMB_M` in all, in at least
+three windows) the linear model gains ``climb_cost`` and ``descent_cost``
+(two more columns of the same least squares) and the rotary-wing model its
+climb term, m g / efficiency per metre climbed, fitted as a fourth column
+and reported as its ``climb_efficiency``; with too little, both are left
+out and the notes say so.
+
 Quality: R^2 and the RMS residual over the windows, and each flight's energy
 predicted by a fit that left it out, against what it used (percent error);
 with a single flight, its two halves stand in for flights.
@@ -41,6 +50,12 @@ MIN_FLIGHT_S = 30.0
 HOVER_BELOW_MPS = 1.0
 """Ground speeds below this count as hovering for the linear model."""
 UNITS = {"Wh": 1.0, "J": 3600.0, "kJ": 3.6}
+MIN_CLIMB_M = 50.0
+"""The metres climbed the logs must hold (in at least three windows of
+:data:`MIN_WINDOW_CLIMB_M`) for the climb terms to be fitted."""
+MIN_WINDOW_CLIMB_M = 5.0
+CLIMB_DEADBAND_M = 0.5
+"""A change of height smaller than this, from the last turn, is not counted."""
 MAX_WINDOWS = 100_000
 """Most windows a calibration cuts its logs into (the work and memory grow with them)."""
 """Energy units the linear profile can be written in (per Wh)."""
@@ -60,6 +75,9 @@ class Window:
     metres: float
     features: NDArray[np.float64]
     """The rotary-wing model's three features integrated over the window (Wh units)."""
+    climbed: float = 0.0
+    """Metres climbed in the window (the logged height, deadband: module docstring)."""
+    descended: float = 0.0
 
 
 @dataclass
@@ -67,7 +85,8 @@ class Calibration:
     """What :func:`calibrate` fitted, and how well."""
 
     linear: dict[str, float]
-    """``hover_cost`` (Wh/s) and ``distance_cost`` (Wh/m)."""
+    """``hover_cost`` (Wh/s) and ``distance_cost`` (Wh/m); with climbing in the
+    logs ``climb_cost`` and ``descent_cost`` (Wh per metre)."""
     rotary_wing: dict[str, Any] | None
     fit: dict[str, dict[str, float]]
     validation: list[dict[str, Any]]
@@ -84,8 +103,8 @@ class Calibration:
         return {
             "format": "earlybird.energy-profile/1",
             "units": units,
-            "linear": {"model": "linear", "hover_cost": self.linear["hover_cost"] * scale,
-                       "distance_cost": self.linear["distance_cost"] * scale},
+            "linear": {"model": "linear",
+                       **{key: value * scale for key, value in self.linear.items()}},
             "distance_per": f"{self.distance_basis}_metre",
             "rotary_wing": self.rotary_wing,
             "fit": self.fit,
@@ -160,20 +179,52 @@ def calibrate(logs: list[FlightLog], *, window_s: float = 10.0,
                      "estimate: their metres are taken in still air")
     if lin_x[:, 0].max() <= 0:
         notes.append("no hover in the logs: hover_cost is fitted from nothing (0)")
-    a, b = _nnls(lin_x, used)
+    climbs = np.array([[w.climbed, w.descended] for w in windows])
+    climbing = (climbs[:, 0].sum() >= MIN_CLIMB_M
+                and int((climbs[:, 0] >= MIN_WINDOW_CLIMB_M).sum()) >= 3)
+    if not climbing:
+        notes.append(f"the logs climb {climbs[:, 0].sum():.0f} m in all, in "
+                     f"{int((climbs[:, 0] >= MIN_WINDOW_CLIMB_M).sum())} windows of "
+                     f"{MIN_WINDOW_CLIMB_M:g} m or more: too little to fit climb_cost (at least "
+                     f"{MIN_CLIMB_M:g} m in 3 such windows, as flights over terrain hold): "
+                     "no climb terms")
+        lin_x_full = lin_x
+    else:
+        lin_x_full = np.column_stack([lin_x, climbs])
+    linear_coef = _nnls(lin_x_full, used)
     rot_x = np.array([w.features for w in windows])
-    coeffs = _nnls(rot_x, used)
+    climb_per_m = 0.0
+    if climbing:  # the climb term first, the power curve on what is left
+        climb_per_m = float(_nnls(np.column_stack([rot_x, climbs[:, 0]]), used)[3])
+    rest = used - climb_per_m * climbs[:, 0]
+    coeffs = _nnls(rot_x, rest)
     if coeffs[0] <= 0 or coeffs[1] <= 0:
-        coeffs = _held_ratio(frame, rot_x, used, windows, notes)
+        coeffs = _held_ratio(frame, rot_x, rest, windows, notes)
     rotary = _rotary_profile(frame, coeffs, notes)
-    fit = {"linear": _quality(lin_x @ np.array([a, b]), used),
-           "rotary_wing": _quality(rot_x @ coeffs, used)}
-    validation = _validate(windows, lin_x, rot_x, used, flights)
+    rot_full, coeffs_full = rot_x, coeffs
+    if climbing:
+        rot_full = np.column_stack([rot_x, climbs[:, 0]])
+        coeffs_full = np.append(coeffs, climb_per_m)
+        if rotary is not None and climb_per_m > 0:
+            efficiency = frame.mass_kg * 9.80665 / (3600.0 * climb_per_m)
+            rotary["climb_efficiency"] = min(float(efficiency), 1.0)
+            if efficiency > 1:
+                notes.append(f"rotary-wing: the climbs cost less than the potential energy "
+                             f"they gain (an efficiency of {efficiency:.2f}): "
+                             "climb_efficiency held at 1; check mass_kg")
+        elif rotary is not None:
+            notes.append("rotary-wing: the climbs cost nothing the power curve does not "
+                         "explain: no climb term fitted")
+    fit = {"linear": _quality(lin_x_full @ linear_coef, used),
+           "rotary_wing": _quality(rot_full @ coeffs_full, used)}
+    validation = _validate(windows, lin_x_full, rot_full, used, flights)
     for f in flights:
         f["duration_s"] = f["end_s"] - f["start_s"]
-    return Calibration(linear={"hover_cost": float(a), "distance_cost": float(b)},
-                       rotary_wing=rotary, fit=fit, validation=validation, flights=flights,
-                       windows=windows, notes=notes, distance_basis=basis)
+    linear = {"hover_cost": float(linear_coef[0]), "distance_cost": float(linear_coef[1])}
+    if climbing:
+        linear.update(climb_cost=float(linear_coef[2]), descent_cost=float(linear_coef[3]))
+    return Calibration(linear=linear, rotary_wing=rotary, fit=fit, validation=validation,
+                       flights=flights, windows=windows, notes=notes, distance_basis=basis)
 
 
 def _flights(log: FlightLog) -> list[tuple[int, int]]:
@@ -222,10 +273,37 @@ def _windows(log: FlightLog, lo: int, hi: int, flight: int, window_s: float,
     hover_s = total(np.where(hovering, dt, 0.0))
     metres = total(np.where(hovering, 0.0, mid_air * dt))
     features = np.column_stack([total(mid_feat[:, j] * dt) for j in range(3)]) / 3600.0
+    up, down = _climbs(log.altitude[lo:hi + 1])
+    climbed, descended = total(up), total(down)
     return [Window(flight=flight, start_s=float(t[a]), end_s=float(t[b + 1]),
                    used_wh=float(used[b + 1] - used[a]), hover_s=float(h), metres=float(m),
-                   features=f)
-            for a, b, h, m, f in zip(k0, k1, hover_s, metres, features, strict=True)]
+                   features=f, climbed=float(c), descended=float(d))
+            for a, b, h, m, f, c, d in zip(k0, k1, hover_s, metres, features, climbed,
+                                           descended, strict=True)]
+
+
+def _climbs(height: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Metres climbed and descended in each sample interval (n - 1 of each):
+    the height's moves of more than :data:`CLIMB_DEADBAND_M` from the last
+    turn, counted in the interval that completes them; 0 where the log has
+    no height."""
+    n = len(height)
+    up, down = np.zeros(max(n - 1, 0)), np.zeros(max(n - 1, 0))
+    finite = np.isfinite(height)
+    if n < 2 or not finite.any():
+        return up, down
+    level = float(height[np.argmax(finite)])
+    for k in range(1, n):
+        h = height[k]
+        if not np.isfinite(h):
+            continue
+        if h - level > CLIMB_DEADBAND_M:
+            up[k - 1] = h - level
+            level = h
+        elif level - h > CLIMB_DEADBAND_M:
+            down[k - 1] = level - h
+            level = h
+    return up, down
 
 
 def _features(frame: RotaryWingEnergy, airspeed: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -356,12 +434,18 @@ def report(cal: Calibration, units: str = "Wh") -> str:
              f"distance_cost {lin['distance_cost'] * scale:.6g} {units}/m "
              f"({'through the air' if cal.distance_basis == 'air' else 'over the ground'}) "
              f"(R^2 {fit['linear']['r2']:.3f}, RMS {fit['linear']['rms_wh']:.3g} Wh a window)"]
+    if "climb_cost" in lin:
+        lines.append(f"climbing           climb_cost {lin['climb_cost'] * scale:.6g} {units}/m, "
+                     f"descent_cost {lin['descent_cost'] * scale:.6g} {units}/m (from "
+                     f"{sum(w.climbed for w in cal.windows):.0f} m climbed)")
     if cal.rotary_wing is not None:
         rw = cal.rotary_wing
         lines.append(f"rotary-wing        profile_drag {rw['profile_drag']:.4g}, "
                      f"induced_correction {rw['induced_correction']:.4g}, "
-                     f"fuselage_drag_ratio {rw['fuselage_drag_ratio']:.4g} (Wh; R^2 "
-                     f"{fit['rotary_wing']['r2']:.3f})")
+                     f"fuselage_drag_ratio {rw['fuselage_drag_ratio']:.4g}"
+                     + (f", climb_efficiency {rw['climb_efficiency']:.3g}"
+                        if "climb_efficiency" in rw else "")
+                     + f" (Wh; R^2 {fit['rotary_wing']['r2']:.3f})")
     for row in cal.validation:
         lines.append(f"left out: {row['left_out']}: used {row['used_wh']:.3g} Wh, predicted "
                      f"{row['linear_wh']:.3g} (linear, {row['linear_error_pct']:+.1f} %), "
