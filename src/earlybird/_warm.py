@@ -38,7 +38,7 @@ def warm_kernels() -> None:
     still air and in wind (an ensemble, a forecast per round, an airspeed
     limit; leg energies from matrices and, as on a large map, computed in
     the kernels), with and without no-fly zones (around them too as on a
-    large map), and a replan (flown rounds, a lost
+    large map), over terrain, and a replan (flown rounds, a lost
     drone, new targets, a wind event). ``make``, the wheel build and the web
     planner's workers run this, so no first plan of a kind compiles while its
     time limit runs."""
@@ -72,9 +72,14 @@ def warm_kernels() -> None:
                 break
     finally:
         distances.MAX_AIRSPACE_STOPS = most
+    for no_fly, wind in ((0, None), (1, winds[1])):  # over terrain (its own kernels too)
+        try:
+            _plan_and_replan(no_fly, wind, terrain=True)
+        except ImportError:
+            break
 
 
-def _plan_and_replan(no_fly: int, wind: Wind | None) -> None:
+def _plan_and_replan(no_fly: int, wind: Wind | None, terrain: bool = False) -> None:
     """One kind of plan, and a replan of it (:func:`warm_kernels`)."""
     from dataclasses import replace
 
@@ -87,6 +92,16 @@ def _plan_and_replan(no_fly: int, wind: Wind | None) -> None:
     if wind is not None:
         scenario = replace(scenario, wind=wind, drones=tuple(
             replace(d, max_airspeed_mps=20.0) for d in scenario.drones))
+    if terrain:
+        import numpy as np
+
+        from earlybird.model.energy import LinearEnergy
+        from earlybird.model.terrain import Terrain
+
+        x = np.arange(-300.0, 1000.0, 50.0)
+        hills = 200.0 + 30.0 * np.sin(x[None, :] / 150.0) * np.cos(x[:, None] / 200.0)
+        scenario = replace(scenario, energy=LinearEnergy(climb_cost=2.0),
+                           terrain=Terrain((-300.0, -300.0), 50.0, hills, 40.0))
     first = plan_mission(scenario, "ils", iterations=300)
     events: tuple[dict, ...] = (
         {"type": "drone_lost", "drone": scenario.drones[1].id},

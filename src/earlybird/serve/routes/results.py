@@ -24,13 +24,17 @@ router = APIRouter()
 def job_flights(s: ServedDep, job_id: str) -> dict[str, Any]:
     """Each flight of the job's plan: drone, round, targets, the polyline
     it flies in scenario metres (corners around no-fly zones included),
-    take-off and landing times and energy; for the map and the timeline."""
+    take-off and landing times and energy, and over terrain its ``profile``
+    (``distance``, ``ground`` and ``height`` along its path, metres); for the
+    map, the timeline and the terrain profile."""
     from earlybird.io.formats import plan_from_dict
     from earlybird.model.timeline import flight_times
 
     job, sid, scenario = s.with_plan(job_id)
     plan = plan_from_dict(job["plan"], scenario, source="plan")
     flights = []
+    if scenario.terrain is not None:
+        from earlybird.report.relief import flight_profile
     for f in flight_times(scenario, plan):
         depot = scenario.depot_node(f.drone)
         line = scenario.legs.polyline([depot, *f.targets, depot])
@@ -40,6 +44,8 @@ def job_flights(s: ServedDep, job_id: str) -> dict[str, Any]:
                         "energy": f.energy, "arrival_s": list(f.arrival_s),
                         "polyline": [[round(float(x), 2), round(float(y), 2)]
                                      for x, y in line]})
+        if scenario.terrain is not None:
+            flights[-1]["profile"] = flight_profile(scenario, f.drone, f.targets)
     return {"scenario_id": sid, "fixed_rounds": plan.fixed_rounds, "flights": flights}
 
 @router.get("/api/jobs/{job_id}/download/{name}", tags=["results"])

@@ -40,6 +40,20 @@ def health(s: ServedDep) -> dict[str, Any]:
             "colours": list(DRONE_COLOURS), "basemap": s.basemap is not None}
 
 
+@router.get("/api/scenarios/{scenario_id}/relief.png", tags=["scenarios"],
+            response_class=Response)
+async def relief_picture(s: ServedDep, scenario_id: str) -> Response:
+    """The stored scenario's terrain, shaded (light from the north-west), as a
+    PNG over the terrain's grid (x0..x1, y0..y1 of its samples, north up)."""
+    scenario = s.scenario_obj(scenario_id)
+    if scenario.terrain is None:
+        raise ApiError(404, f"scenario {short(scenario_id)} has no terrain")
+    from earlybird.report.relief import hillshade_png
+
+    png, _ = await asyncio.to_thread(hillshade_png, scenario)
+    return Response(png, media_type="image/png")
+
+
 @router.get("/api/scenarios/{scenario_id}/basemap.png", tags=["scenarios"],
             response_class=Response)
 async def basemap_picture(s: ServedDep, scenario_id: str, x0: float, y0: float, x1: float,

@@ -2,7 +2,7 @@
 // and what it draws: zones, the boundary, flights, targets, depots.
 import {$, clock, el} from './dom.js';
 import {colour, state} from './state.js';
-import {drawGround, setup as setupGround, showProfile} from './terrain.js';
+import {drawGround, setupGround, showProfile} from './terrain.js';
 
 /* global L */
 export const hooks = {edited: () => {}};  // the editor's: a zone corner was dragged
