@@ -186,3 +186,35 @@ def test_corrupted_leg_lengths_around_zones_of_a_solver_are_caught():
     pairs = np.array([[a, b] for a in range(0, 32, 3) for b in range(1, 32, 4)])
     assert np.allclose(referee(s).legs.between(pairs[:, 0], pairs[:, 1]),
                        truth[pairs[:, 0], pairs[:, 1]], rtol=1e-9, atol=1e-6)
+
+
+@pytest.mark.parametrize("method", ["ils", "gap"])
+def test_a_wrong_terrain_view_of_a_solver_is_caught(method):
+    """Over terrain the solvers plan on a flat view of the scenario (its legs
+    carry the climbs). With that view's climbs left out (a terrain-blind
+    solver), the flights planned on it fly over their batteries: the checker,
+    which prices every flight over the ground itself, says so; and ``solve``
+    never reports such a plan, because it measures every flight over the
+    ground before reporting it (trimming what does not fit)."""
+    from dataclasses import replace
+
+    from earlybird.model.distances import FixedLegs
+    from earlybird.model.plan import Plan
+    from earlybird.solvers import SOLVERS
+    from earlybird.solvers._terrain import planning_view
+    from tests.model.test_terrain import _hilly
+
+    s = _hilly(3, targets=40, battery=1800.0)
+    view = planning_view(s)
+    flat = replace(s, terrain=None)
+    stops = range(s.legs.num_nodes)
+    blind = FixedLegs(s.legs.points, flat.legs.rows(stops, stops))
+    assert (blind.matrix < view.legs.matrix - 1e-6).any()  # the climbs were there
+    view.__dict__["legs"] = blind
+    for cached in ("reachable", "depot_distance_m", "distance_m"):
+        view.__dict__.pop(cached, None)
+    extra = {"iterations": 1000} if method == "ils" else {}
+    tours = SOLVERS[method](view, seed=0, time_limit=20, **extra).plan.tours
+    report = check_plan(s, Plan.from_tours(s, tours, "blind"))
+    assert Kind.BATTERY in report.kinds()
+    assert check_plan(s, solve(s, method, seed=0, time_limit=20, **extra).plan).ok

@@ -34,3 +34,27 @@ def test_flights_are_drawn_on_the_given_ax():
 
 def test_labels_keep_dollar_signs_literal():
     assert label("$x$") == r"\$x\$"
+
+
+def test_over_terrain_the_flights_are_drawn_on_the_shaded_relief():
+    from dataclasses import replace
+
+    from earlybird.model.generate import generate_scenario
+    from earlybird.plotting.flights import plot_flights
+    from earlybird.solvers import solve
+    from tests.model.test_terrain import hills
+
+    s = replace(generate_scenario("fig1", seed=2, targets=20), terrain=hills())
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    plot_flights(s, solve(s, "gap").plan, ax=ax)
+    (image,) = ax.get_images()
+    shade = image.get_array()
+    assert shade.shape == s.terrain.heights.shape and 0 <= shade.min() < shade.max() <= 1
+    # the axes show the plan, not the terrain's wider grid
+    assert ax.get_xlim()[0] > s.terrain.extent[0]
+    plt.close(fig)

@@ -128,6 +128,11 @@ def _cmd_convert(args: argparse.Namespace) -> int:
         write_json(scenario_to_geojson(scenario), args.output)
         print(f"wrote {args.output}: {scenario.num_targets} targets, "
               f"{scenario.num_drones} depots")
+        if scenario.terrain is not None:
+            print(f"earlybird: warning: {args.input}: its terrain (a grid of heights, not "
+                  "features) is not carried into GeoJSON: convert it back with the DEM "
+                  f"(settings terrain = \"DEM\" and agl_m = {scenario.terrain.agl_m:g})",
+                  file=sys.stderr)
         return 0
     write_scenario(scenario, args.output)
     print(f"wrote {args.output}: {scenario.num_targets} targets, {scenario.num_drones} drones, "

@@ -19,12 +19,19 @@ def plot_flights(scenario: Scenario, plan: Plan, ax: Any = None,
     """Draw the flights on ``ax``: one colour per drone, one line style per round.
 
     Depots are squares, inspected targets dots in their drone's colour,
-    uncovered targets grey crosses. ``rounds`` (1-based) limits the rounds drawn.
+    uncovered targets grey crosses. ``rounds`` (1-based) limits the rounds
+    drawn. Over terrain the relief is shaded underneath.
     """
     if ax is None:
         import matplotlib.pyplot as plt
 
         _, ax = plt.subplots(figsize=(7, 7))
+    if scenario.terrain is not None:
+        from earlybird.report.relief import hillshade
+
+        x0, y0, x1, y1 = scenario.terrain.extent
+        ax.imshow(hillshade(scenario), cmap="gray", vmin=0.0, vmax=1.0, alpha=0.45,
+                  extent=(x0, x1, y0, y1), origin="upper", zorder=0, interpolation="bilinear")
     _draw_airspace(scenario, ax)
     covered = np.zeros(scenario.num_targets, dtype=bool)
     for u, k, flight in plan.flights():
@@ -49,6 +56,11 @@ def plot_flights(scenario: Scenario, plan: Plan, ax: Any = None,
     for u, drone in enumerate(scenario.drones):
         ax.scatter(*drone.depot, marker="s", s=60, color=drone_colour(u),
                    edgecolor="black", zorder=4, label=label(f"{drone.id} depot"))
+    if scenario.terrain is not None:  # the plan's extent, not the terrain's
+        pts = np.vstack([scenario.target_xy, scenario.depot_xy])
+        pad = 0.04 * float(np.ptp(pts, axis=0).max() or 1.0)
+        ax.set_xlim(pts[:, 0].min() - pad, pts[:, 0].max() + pad)
+        ax.set_ylim(pts[:, 1].min() - pad, pts[:, 1].max() + pad)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")

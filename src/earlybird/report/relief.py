@@ -44,6 +44,18 @@ def hillshade_png(scenario: Scenario) -> tuple[bytes, tuple[float, float, float,
     terrain's extent (samples at the pixel centres' corners: the picture
     spans the grid's samples). Light from azimuth 315, 45 degrees up;
     unknown ground is transparent."""
+    shade = hillshade(scenario)
+    known = np.isfinite(shade)
+    grey = (255 * np.where(known, shade, 0.0)).astype(np.uint8)
+    alpha = np.where(known, 140, 0).astype(np.uint8)
+    assert scenario.terrain is not None
+    return _png(np.dstack([grey, grey, grey, alpha])), scenario.terrain.extent
+
+
+def hillshade(scenario: Scenario) -> NDArray[np.float64]:
+    """The relief's shading in [0, 1], rows from north to south (a picture
+    over the terrain's extent, at most :data:`MAX_PICTURE_PX` a side); NaN
+    where the ground is unknown."""
     terrain = scenario.terrain
     if terrain is None:
         raise ValueError("hillshade: the scenario has no terrain")
@@ -58,11 +70,7 @@ def hillshade_png(scenario: Scenario) -> tuple[bytes, tuple[float, float, float,
     light = (math.sin(azimuth) * math.cos(altitude), math.cos(azimuth) * math.cos(altitude),
              math.sin(altitude))
     shade = (-east * light[0] - north * light[1] + light[2]) / np.sqrt(east**2 + north**2 + 1)
-    shade = np.clip(shade, 0, 1)
-    grey = (255 * shade).astype(np.uint8)
-    alpha = np.where(np.isnan(h), 0, 140).astype(np.uint8)
-    rgba = np.dstack([grey, grey, grey, alpha])
-    return _png(rgba), terrain.extent
+    return np.where(np.isnan(h), np.nan, np.clip(shade, 0, 1))
 
 
 def flight_profile(scenario: Scenario, drone: int, flight: Any, points: int = 240
