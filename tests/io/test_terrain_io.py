@@ -41,11 +41,14 @@ def _write_plane_dem(path: Path, crs: str, bounds, a: float, bx: float, by: floa
         dst.write(heights.astype("float32"), 1)
 
 
-def _map(tmp_path: Path, settings: dict) -> tuple[Path, Path]:
+def _map(tmp_path: Path, settings: dict, at: tuple[float, float] = (9.0, 45.0)
+         ) -> tuple[Path, Path]:
+    lon0, lat0 = at
     feats = [{"type": "Feature", "properties": {"role": "depot", "id": "d", "battery": 9000,
                                                 "speed_mps": 10},
-              "geometry": {"type": "Point", "coordinates": [9.000, 45.000]}}]
-    for k, (lon, lat) in enumerate([(9.01, 45.005), (8.995, 45.01), (9.005, 44.996)]):
+              "geometry": {"type": "Point", "coordinates": [lon0, lat0]}}]
+    for k, (dlon, dlat) in enumerate([(0.01, 0.005), (-0.005, 0.01), (0.005, -0.004)]):
+        lon, lat = lon0 + dlon, lat0 + dlat
         feats.append({"type": "Feature", "properties": {"role": "target", "id": f"t{k}"},
                       "geometry": {"type": "Point", "coordinates": [lon, lat]}})
     geo = tmp_path / "map.geojson"
@@ -71,6 +74,23 @@ def test_a_dem_in_another_crs_is_resampled_onto_the_scenario_grid(tmp_path):
     e, n = to_utm.transform(lonlat[:, 0], lonlat[:, 1])
     truth = 100.0 + 0.01 * np.asarray(e) - 0.02 * np.asarray(n)
     assert np.allclose(s.terrain.ground(pts), truth, atol=0.05)
+
+
+def test_an_srtm_tile_is_read_by_its_name(tmp_path):
+    """SRTM .hgt (3 arc-seconds: 1201 x 1201 big-endian int16, the tile's
+    place in its name), as GDAL reads it."""
+    lat = np.linspace(46.0, 45.0, 1201)[:, None]  # rows from the north
+    lon = np.linspace(9.0, 10.0, 1201)[None, :]
+    heights = (300.0 + 400.0 * (lon - 9.0) + 100.0 * (lat - 45.0)).astype(">i2")
+    heights.tofile(tmp_path / "N45E009.hgt")
+    geo, conf = _map(tmp_path, {"terrain": "N45E009.hgt", "agl_m": 30}, at=(9.5, 45.5))
+    from earlybird.io.geo import load_settings
+
+    s = read_geojson(geo, load_settings(conf))
+    lonlat = to_lonlat(s, s.target_xy)
+    truth = 300.0 + 400.0 * (lonlat[:, 0] - 9.0) + 100.0 * (lonlat[:, 1] - 45.0)
+    assert np.allclose(s.terrain.ground(s.target_xy), truth, atol=1.0)  # whole metres
+    assert 80.0 < s.terrain.cell_m < 95.0  # the tile's own resolution, in metres
 
 
 def test_dem_settings_and_bad_rasters_are_one_line_errors(tmp_path):

@@ -29,34 +29,32 @@ seed_user_cache(__file__)
 
 
 @njit(cache=True, fastmath=False)
-def _ground(x: float, y: float, ox: float, oy: float, cell: float,
-            h: NDArray[np.float64]) -> float:
-    rows, cols = h.shape
-    fx = (x - ox) / cell
-    fy = (y - oy) / cell
-    if not (fx >= 0.0 and fx <= cols - 1 and fy >= 0.0 and fy <= rows - 1):
-        return math.nan
-    j = min(int(math.floor(fx)), cols - 2)
-    i = min(int(math.floor(fy)), rows - 2)
-    tx = fx - j
-    ty = fy - i
-    return ((h[i, j] * (1 - tx) + h[i, j + 1] * tx) * (1 - ty)
-            + (h[i + 1, j] * (1 - tx) + h[i + 1, j + 1] * tx) * ty)
-
-
-@njit(cache=True, fastmath=False)
 def _variation(px: float, py: float, qx: float, qy: float, ox: float, oy: float,
                cell: float, h: NDArray[np.float64]) -> float:
     dx, dy = qx - px, qy - py
     n = int(math.ceil(math.hypot(dx, dy) / (cell / 2)))
     if n == 0:
         return 0.0
-    last = _ground(px, py, ox, oy, cell, h)
+    rows, cols = h.shape
+    # in grid units: sample i at (fx0 + i sx, fy0 + i sy)
+    fx0, fy0 = (px - ox) / cell, (py - oy) / cell
+    sx, sy = dx / cell / n, dy / cell / n
+    last = 0.0
     total = 0.0
-    for i in range(1, n + 1):
-        t = i / n
-        now = _ground(px + t * dx, py + t * dy, ox, oy, cell, h)
-        total += abs(now - last)
+    for i in range(n + 1):
+        fx = fx0 + i * sx
+        fy = fy0 + i * sy
+        if not (fx >= 0.0 and fx <= cols - 1 and fy >= 0.0 and fy <= rows - 1):
+            return math.nan
+        j = min(int(fx), cols - 2)
+        k = min(int(fy), rows - 2)
+        tx = fx - j
+        ty = fy - k
+        a = h[k, j] + (h[k, j + 1] - h[k, j]) * tx
+        b = h[k + 1, j] + (h[k + 1, j + 1] - h[k + 1, j]) * tx
+        now = a + (b - a) * ty
+        if i:
+            total += abs(now - last)
         last = now
     return total  # NaN when some sample has no ground
 
