@@ -53,7 +53,8 @@ class Kind(enum.Enum):
     """A flight after the fixed rounds outside its drone's ``rounds_available``,
     or a target inspected before its ``release_round``."""
     AIRSPACE = "airspace"
-    """A stop inside a no-fly zone or outside the boundary, or a leg no path joins."""
+    """A stop inside a no-fly zone or outside the boundary, a leg no path joins,
+    or a path over ground the terrain gives no height."""
     WIND = "wind"
     """A leg that needs an airspeed above the drone's ``max_airspeed_mps``."""
     MISSING_METRICS = "missing_metrics"
@@ -105,6 +106,16 @@ class CheckReport:
     def foreign(self) -> bool:
         """Whether the plan is not about this scenario (unknown ids, another name)."""
         return bool(self.kinds() & {Kind.UNKNOWN_ID, Kind.OTHER_SCENARIO})
+
+
+def _off_ground(scenario: Scenario, drone: int, flight: list[int]) -> bool:
+    """Whether the flight's path (depot to depot, as flown) leaves the known
+    ground of the scenario's terrain (False without terrain)."""
+    if scenario.terrain is None:
+        return False
+    depot = scenario.depot_node(drone)
+    up, _ = scenario.terrain.climb(scenario.legs.polyline([depot, *flight, depot]))
+    return not np.isfinite(up)
 
 
 def referee(scenario: Scenario) -> Scenario:
@@ -235,7 +246,11 @@ def check_plan(scenario: Scenario, plan: Plan | Mapping[str, Any],
                                          "stops")
                     continue
                 battery = scenario.drones[u].battery
-                if not np.isfinite(stats.worst_energy):
+                if not np.isfinite(stats.worst_energy) and _off_ground(scenario, u, known):
+                    found(Kind.AIRSPACE, f"{where}: its path passes where the terrain has no "
+                                         "ground height (outside its grid, or next to a null "
+                                         "sample)")
+                elif not np.isfinite(stats.worst_energy):
                     found(Kind.WIND, f"{where}: a leg needs an airspeed above max_airspeed_mps "
                                      f"{scenario.drones[u].max_airspeed_mps:g} in "
                                      f"{_members(stats, lambda e: not np.isfinite(e))}")
@@ -349,9 +364,9 @@ def _compare(reported: Any, metrics: Metrics) -> list[str]:
         if isinstance(true, list):
             same = isinstance(value, list) and [*value] == true
         else:
-            same = is_finite_number(value) and math.isclose(
+            same = value == true or (is_finite_number(value) and math.isclose(
                 value, float(true),  # type: ignore[arg-type]
-                rel_tol=METRIC_RTOL, abs_tol=1e-6)
+                rel_tol=METRIC_RTOL, abs_tol=1e-6))
         if not same:
             out.append(f"metrics.{key}: reported {short(value)}, recomputed {short(true)}")
     return out

@@ -286,3 +286,22 @@ def test_a_mission_flown_without_faults_over_terrain_comes_back_as_planned():
             fly.true(p, q, float(s.hover_s[q]) if q < s.num_targets else 0.0)
             for p, q in zip(stops[:-1], stops[1:], strict=True))
         assert used == pytest.approx(flight_stats(s, u, flight, round_index=k).energy)
+
+
+def test_a_path_over_unknown_ground_is_named_by_the_checker_and_avoided_by_solvers():
+    h = np.full((6, 6), 50.0)
+    h[2, 3] = np.nan  # a hole in the DEM between the depot and target a
+    t = Terrain((0.0, 0.0), 100.0, h, 30.0)
+    s = Scenario(drones=(Drone("u", (50.0, 50.0), 50_000.0, 10.0),),
+                 targets=(Target("a", (450.0, 250.0)), Target("b", (50.0, 450.0))), rounds=1,
+                 terrain=t, energy=LinearEnergy(climb_cost=1.0))
+    from earlybird.check import Kind
+    from earlybird.model.plan import Plan
+
+    report = check_plan(s, Plan.from_tours(s, [[[0, 1]]], "by hand"))
+    assert report.kinds() == {Kind.AIRSPACE}
+    assert "passes where the terrain has no ground height" in report.problems[0].message
+    for method in ("gap", "ils", "tctpa", "opt"):
+        result = solve(s, method, **({"iterations": 100} if method == "ils" else {}))
+        assert [list(f) for f in result.plan.tours[0] if len(f)] == [[1]], method
+        assert check_plan(s, result.plan).ok
