@@ -73,7 +73,7 @@ def test_report_renders_and_the_round_selector_works_in_chromium(tmp_path, round
     where = f" of round {round_shown}" if round_shown else " of all rounds"
     assert f"showing {expected} flight(s){where}" in dom
     assert dom.count("<polyline") == len(plan.flights())
-    svg_tag = re.search(r"<svg[^>]*>", dom).group(0)
+    svg_tag = re.search(r'<svg id="svg"[^>]*>', dom).group(0)  # the map (not the profile)
     assert f'data-round="{round_shown}"' in svg_tag
 
 
