@@ -305,3 +305,25 @@ def test_a_path_over_unknown_ground_is_named_by_the_checker_and_avoided_by_solve
         result = solve(s, method, **({"iterations": 100} if method == "ils" else {}))
         assert [list(f) for f in result.plan.tours[0] if len(f)] == [[1]], method
         assert check_plan(s, result.plan).ok
+
+
+def test_generated_relief_is_seeded_scaled_and_leaves_the_targets_where_they_were(tmp_path):
+    flat = generate_scenario("paper", seed=4, targets=50)
+    hilly = generate_scenario("paper", seed=4, targets=50, relief_m=150.0, climb_cost=2.0)
+    assert hilly.terrain is not None and flat.terrain is None
+    assert hilly.terrain.relief_m == pytest.approx(150.0, abs=0.02)
+    assert np.array_equal(hilly.target_xy, flat.target_xy)
+    assert hilly.energy.climb_cost == 2.0
+    again = generate_scenario("paper", seed=4, targets=50, relief_m=150.0, climb_cost=2.0)
+    assert np.array_equal(again.terrain.heights, hilly.terrain.heights)
+    other = generate_scenario("paper", seed=5, targets=50, relief_m=150.0)
+    assert not np.array_equal(other.terrain.heights, hilly.terrain.heights)
+    assert np.isfinite(hilly.terrain.ground(np.vstack([hilly.target_xy, hilly.depot_xy]))).all()
+    from earlybird.cli import main
+
+    assert main(["generate", "--preset", "fig1", "--relief", "80", "--climb-cost", "3",
+                 "-o", str(tmp_path / "g.json")]) == 0
+    data = json.loads((tmp_path / "g.json").read_text())
+    assert data["energy"]["climb_cost"] == 3.0 and data["terrain"]["agl_m"] == 60.0
+    with pytest.raises(ValueError, match="relief_m: must be in"):
+        generate_scenario("fig1", relief_m=-1.0)

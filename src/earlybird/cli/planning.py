@@ -154,7 +154,9 @@ def _cmd_generate(args: argparse.Namespace) -> int:
           + (f", wind {scenario.wind.nominal.nominal.speed_mps:g} m/s from "
              f"{scenario.wind.nominal.nominal.from_deg:g} deg" if scenario.wind else "")
           + (f" and {len(scenario.wind.nominal.ensemble)} ensemble members"
-             if scenario.wind and scenario.wind.nominal.ensemble else ""))
+             if scenario.wind and scenario.wind.nominal.ensemble else "")
+          + (f", {scenario.terrain.relief_m:.0f} m of relief flown "
+             f"{scenario.terrain.agl_m:g} m above it" if scenario.terrain else ""))
     return 0
 
 

@@ -10,6 +10,7 @@ import numpy as np
 from earlybird.model.airspace import Airspace, Zone
 from earlybird.model.energy import LinearEnergy
 from earlybird.model.scenario import Drone, Scenario, Target
+from earlybird.model.terrain import Terrain
 from earlybird.model.wind import RoundWind, Wind, WindVector
 
 
@@ -47,6 +48,15 @@ class ScenarioParams:
     (:meth:`RoundWind.spread`); needs ``wind``."""
     wind_gust_mps: float = 0.0
     """Gusts on top of the error: the members cover error + gust (:meth:`RoundWind.spread`)."""
+    relief_m: float = 0.0
+    """Synthetic hills and hollows (from their own random stream) this high
+    from the lowest ground to the highest, flown ``agl_m`` above; 0: flat."""
+    agl_m: float = 60.0
+    """Over ``relief_m``: the height above the ground flights follow."""
+    climb_cost: float = 0.0
+    """Energy per metre climbed (the linear model's ``climb_cost``)."""
+    descent_cost: float = 0.0
+    """Energy per metre descended."""
 
 
 PRESETS: dict[str, ScenarioParams] = {
@@ -98,6 +108,8 @@ def generate_scenario(preset: str = "paper", seed: int = 0, **overrides: Any) ->
         raise ValueError(f"targets and drones must be >= 1, got {p.targets}, {p.drones}")
     if not p.side_m > 0:
         raise ValueError(f"side_m: must be > 0, got {p.side_m}")
+    if not (np.isfinite(p.relief_m) and 0 <= p.relief_m <= 9000):
+        raise ValueError(f"relief_m: must be in [0, 9000] m, got {p.relief_m}")
     if p.no_fly < 0:
         raise ValueError(f"no_fly: must be >= 0, got {p.no_fly}")
     for name in ("wind_error_mps", "wind_gust_mps"):
@@ -136,14 +148,37 @@ def generate_scenario(preset: str = "paper", seed: int = 0, **overrides: Any) ->
         rounds=int(p.rounds),
         weights=p.weights,
         energy=LinearEnergy(hover_cost=float(p.hover_cost),
-                            distance_cost=float(p.distance_cost)),
+                            distance_cost=float(p.distance_cost),
+                            climb_cost=float(p.climb_cost), descent_cost=float(p.descent_cost)),
         recharge_s=float(p.recharge_s),
         name=f"{preset}-{p.targets}-seed{seed}" + (f"-nofly{p.no_fly}" if p.no_fly else "")
-        + (f"-wind{p.wind[0]:g}" if p.wind else ""),
+        + (f"-wind{p.wind[0]:g}" if p.wind else "")
+        + (f"-relief{p.relief_m:g}" if p.relief_m else ""),
         airspace=airspace,
+        terrain=_hills(p, seed) if p.relief_m else None,
         wind=None if p.wind is None else _spread(_nominal(p.wind), p.wind_error_mps,
                                                   p.wind_gust_mps),
     )
+
+
+def _hills(p: ScenarioParams, seed: int) -> Terrain:
+    """Ground over the square and its depots (a margin of a tenth of the side
+    around them): 300 m above sea level plus eight Gaussian hills and
+    hollows from their own random stream, scaled to ``p.relief_m`` from the
+    lowest sample to the highest; samples every side / 100 (at least 10 m)."""
+    rng = np.random.default_rng([seed, 11])
+    margin = max(0.1 * p.side_m, 2.0 * p.depot_offset_m)
+    cell = max(10.0, p.side_m / 100.0)
+    n = int(np.ceil((p.side_m + 2 * margin) / cell)) + 1
+    x = -margin + np.arange(n) * cell
+    xx, yy = np.meshgrid(x, x)
+    h = np.zeros_like(xx)
+    for _ in range(8):
+        cx, cy = rng.uniform(0.0, p.side_m, size=2)
+        r = rng.uniform(p.side_m / 12, p.side_m / 4)
+        h += rng.uniform(-1.0, 1.0) * np.exp(-((xx - cx) ** 2 + (yy - cy) ** 2) / (2 * r * r))
+    h = 300.0 + p.relief_m * (h - h.min()) / max(float(np.ptp(h)), 1e-12)
+    return Terrain(origin=(-margin, -margin), cell_m=cell, heights=h.round(2), agl_m=p.agl_m)
 
 
 def _nominal(wind: tuple[float, float]) -> Wind:
