@@ -223,3 +223,28 @@ def test_terrain_missions_import_in_mavsdk_and_pymavlink(tmp_path, hills):
         assert {w.frame for w in flown} == {10}
         assert all(w.z == pytest.approx(s.terrain.agl_m) for w in flown)
         assert wps[0].z == pytest.approx(float(s.terrain.ground(s.depot_xy[0])), abs=50)
+
+
+def test_kml_and_geojson_fly_their_lines_above_sea_level_along_the_ground(tmp_path, hills):
+    import xml.etree.ElementTree as ET
+
+    from earlybird.io.geo import _projection
+
+    s, plan = hills
+    forward, _ = _projection(*s.geo_origin)
+    (kml,) = export_plan(s, plan, "kml", tmp_path)
+    ns = {"k": "http://www.opengis.net/kml/2.2"}
+    lines = list(ET.parse(kml).getroot().iter("{http://www.opengis.net/kml/2.2}LineString"))
+    assert len(lines) == len(plan.flights())
+    for line in lines:
+        assert line.find("k:altitudeMode", ns).text == "absolute"
+        pts = np.array([[float(v) for v in c.split(",")]
+                        for c in line.find("k:coordinates", ns).text.split()])
+        x, y = forward.transform(pts[1:-1, 0], pts[1:-1, 1])
+        ground = s.terrain.ground(np.column_stack([x, y]))
+        assert np.allclose(pts[1:-1, 2] - ground, s.terrain.agl_m, atol=0.02)
+        assert pts[0, 2] == pytest.approx(pts[1, 2] - s.terrain.agl_m, abs=0.02)  # take-off
+    (geo,) = export_plan(s, plan, "geojson", tmp_path / "g")
+    flights = [f for f in json.loads(geo.read_text())["features"]
+               if f["geometry"]["type"] == "LineString"]
+    assert all(len(c) == 3 for f in flights for c in f["geometry"]["coordinates"])

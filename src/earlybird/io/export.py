@@ -430,7 +430,8 @@ def plan_geojson(scenario: Scenario, plan: Plan) -> dict[str, Any]:
                 _closed_lonlat(scenario, ring) for ring in (area.polygon, *area.holes)]}})
     for f in flight_times(scenario, plan):
         drone = scenario.drones[f.drone]
-        coords = flown_lonlat(scenario, f.drone, f.targets).tolist()
+        coords = (flown_lonlat(scenario, f.drone, f.targets) if scenario.terrain is None
+                  else flown_lonlat_alt(scenario, f.drone, f.targets).round(2)).tolist()
         features.append({"type": "Feature",
                          "geometry": {"type": "LineString", "coordinates": coords},
                          "properties": {"drone": drone.id, "round": f.round,
@@ -494,6 +495,26 @@ def flown_lonlat(scenario: Scenario, drone: int, flight: Any) -> Any:
     return to_lonlat(scenario, scenario.legs.polyline([depot, *flight, depot]))
 
 
+def flown_lonlat_alt(scenario: Scenario, drone: int, flight: Any,
+                     tolerance_m: float = DEFAULT_TERRAIN_TOLERANCE_M) -> Any:
+    """Over terrain: the flight as (lon, lat, metres above sea level), from the
+    depot's ground up to ``agl_m``, along the ground (the points the missions
+    fly, :func:`terrain_profile`) and down again at the depot."""
+    terrain = scenario.terrain
+    assert terrain is not None
+    depot = scenario.depot_node(drone)
+    line = scenario.legs.polyline([depot, *[int(v) for v in flight], depot])
+    points = [line[0]]
+    for p, q in zip(line[:-1], line[1:], strict=True):
+        points.extend(terrain_profile(terrain, p, q, tolerance_m)[1:])
+    xy = np.asarray(points, dtype=float)
+    height = terrain.ground(xy) + terrain.agl_m
+    home = float(terrain.ground(xy[:1])[0])
+    lonlat = to_lonlat(scenario, xy)
+    out = np.column_stack([lonlat, height])
+    return np.vstack([[*lonlat[0], home], out, [*lonlat[-1], home]])
+
+
 _XML_INVALID = re.compile("[^\u0009\u000a\u000d\u0020-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
 
 
@@ -532,7 +553,8 @@ def plan_kml(scenario: Scenario, plan: Plan) -> str:
                 sub(poly_style, "fill", "0")
 
     def coordinates(points: Any) -> str:
-        return " ".join(f"{x:.8f},{y:.8f},0" for x, y in points)
+        return " ".join(f"{p[0]:.8f},{p[1]:.8f},{p[2] if len(p) > 2 else 0:.2f}"
+                        for p in points)
 
     def placemark(name: str, style_id: str, description: str | None = None) -> Any:
         mark = sub(doc, "Placemark")
@@ -572,8 +594,14 @@ def plan_kml(scenario: Scenario, plan: Plan) -> str:
                 (area.polygon, *area.holes))
     for f in flights:
         mark = placemark(f"{scenario.drones[f.drone].id} round {f.round}", f"d{f.drone}")
-        sub(sub(mark, "LineString"), "coordinates",
-            coordinates(flown_lonlat(scenario, f.drone, f.targets)))
+        if scenario.terrain is None:
+            sub(sub(mark, "LineString"), "coordinates",
+                coordinates(flown_lonlat(scenario, f.drone, f.targets)))
+        else:  # above sea level, along the ground: Google Earth draws it over the hills
+            line = sub(mark, "LineString")
+            sub(line, "altitudeMode", "absolute")
+            sub(line, "coordinates",
+                coordinates(flown_lonlat_alt(scenario, f.drone, f.targets)))
     seen: set[int] = set()
     for f in flights:
         for t, when in zip(f.targets, f.arrival_s, strict=True):
