@@ -130,7 +130,8 @@ def referee(scenario: Scenario) -> Scenario:
     fresh = object.__new__(Scenario)
     for f in dataclasses.fields(Scenario):
         object.__setattr__(fresh, f.name, getattr(scenario, f.name))
-    points = np.vstack([fresh.target_xy, fresh.depot_xy])
+    points = np.vstack([fresh.target_xy, fresh.depot_xy]
+                       + ([fresh.landing_xy] if fresh.has_landing else []))
     fresh.__dict__["legs"] = (Legs(points) if fresh.airspace is None
                               else PairLegs(points, fresh.airspace))
     return fresh

@@ -113,12 +113,18 @@ def calm_relaxation(scenario: Scenario) -> Scenario:
     source = scenario.__dict__.get("terrain_source")
     if source is not None:  # a solver's planning view of a scenario over terrain
         return calm_relaxation(source)
-    if not scenario.windy and not scenario.legs.large and scenario.terrain is None:
+    if (not scenario.windy and not scenario.legs.large and scenario.terrain is None
+            and not scenario.has_landing):
         return scenario
     held = _RELAXED.get(id(scenario))
     if held is not None and held[0]() is scenario:
         return held[1]
     original = scenario
+    if scenario.has_landing:  # (wind and terrain with landing points are refused)
+        relaxed = _landing_free(scenario)
+        _RELAXED[id(original)] = (weakref.ref(original), relaxed)
+        weakref.finalize(original, _RELAXED.pop, id(original), None)
+        return relaxed
     if scenario.terrain is not None:
         scenario = _terrain_free(scenario)
         if not scenario.windy and not scenario.legs.large:
@@ -145,6 +151,34 @@ def calm_relaxation(scenario: Scenario) -> Scenario:
         relaxed.__dict__["legs"] = FixedLegs(scenario.legs.points, metres)
     _RELAXED[id(original)] = (weakref.ref(original), relaxed)
     weakref.finalize(original, _RELAXED.pop, id(original), None)
+    return relaxed
+
+
+def _landing_free(scenario: Scenario) -> Scenario:
+    """A scenario whose flights end at landing points relaxed to flights that
+    come home, on batteries larger by the way home from the landing point.
+
+    Proof. Legs are a metric (straight lines, or shortest paths around
+    zones). An open flight d -> t1 -> ... -> tk -> l of length L has its
+    closed counterpart d -> t1 -> ... -> tk -> d, of length at most
+    L + |l d| (the triangle inequality on its last leg), hovering the same.
+    With energy a hover + b metres, the closed flight costs at most the open
+    one plus b |l d|: every plan feasible with the landing points is
+    feasible in the relaxation (batteries + b |l d|) with the same coverage,
+    so a bound on the relaxation bounds the scenario. Its legs are the
+    scenario's own (a metric), as the bounds' arguments need."""
+    _, b = linear_form(scenario)
+    legs = scenario.legs
+    home = legs.between([scenario.end_node(u) for u in range(scenario.num_drones)],
+                        [scenario.depot_node(u) for u in range(scenario.num_drones)])
+    if not np.isfinite(home).all():
+        k = int(np.flatnonzero(~np.isfinite(home))[0])
+        raise ValueError(f"drone {scenario.drones[k].id!r}: no path joins its landing point "
+                         "to its depot around the no-fly zones, which this relaxation needs")
+    drones = tuple(dataclasses.replace(d, landing=None, battery=d.battery + float(b[k] * home[k]))
+                   for k, d in enumerate(scenario.drones))
+    relaxed = dataclasses.replace(scenario, drones=drones)
+    relaxed.__dict__["legs"] = legs.subset(np.arange(scenario.num_targets + scenario.num_drones))
     return relaxed
 
 

@@ -33,6 +33,7 @@ EXPORT_FORMATS = ("qgc", "wpl", "geojson", "kml")
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
 MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_NAV_LAND = 21
 MAV_CMD_DO_CHANGE_SPEED = 178
 SPEED_TYPE_GROUND = 1.0
 MAV_CMD_IMAGE_START_CAPTURE = 2000
@@ -207,6 +208,9 @@ def _mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...], depo
     and a vehicle would otherwise fly its own default (PX4's MPC_XY_CRUISE,
     ArduCopter's WPNAV_SPEED).
 
+    A drone with a ``landing`` point ends with MAV_CMD_NAV_LAND there instead
+    of returning to launch.
+
     Param 4 of TAKEOFF and WAYPOINT is the yaw: NaN unless a heading is given
     (MAVLink reads 0 as "face north", NaN as "keep the current yaw mode").
     With restricted airspace, every leg that bends around a zone gets a plain
@@ -224,8 +228,7 @@ def _mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...], depo
               [0.0, 0.0, 0.0, yaw, float(lat), float(lon), altitude]),
              (MAV_CMD_DO_CHANGE_SPEED, MAV_FRAME_MISSION,
               [SPEED_TYPE_GROUND, speed, -1.0, 0.0, 0.0, 0.0, 0.0])]
-    depot = scenario.depot_node(drone)
-    stops = [depot, *flight, depot]
+    stops = [int(v) for v in scenario.flight_nodes(drone, flight)]
     for leg, (a, b) in enumerate(zip(stops[:-1], stops[1:], strict=True)):
         corners = scenario.legs.path(a, b)[1:-1]
         if len(corners):
@@ -233,7 +236,7 @@ def _mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...], depo
                 items.append((MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL_RELATIVE_ALT,
                               [0.0, 0.0, 0.0, yaw, float(ct), float(cl), altitude]))
         if leg == len(stops) - 2:
-            break  # the depot: return to launch
+            break  # the depot: return to launch (or land at the landing point)
         tl, tt = targets[b]
         hold = float(scenario.targets[b].hover_s)
         items.append((MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL_RELATIVE_ALT,
@@ -242,6 +245,11 @@ def _mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...], depo
         if scenario.targets[b].area is not None:  # a search area's point: one picture
             items.append((MAV_CMD_IMAGE_START_CAPTURE, MAV_FRAME_MISSION,
                           [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0]))
+    if scenario.drones[drone].landing is not None:  # land there, not back at launch
+        (ll, lt), = to_lonlat(scenario, scenario.landing_xy[drone:drone + 1])
+        items.append((MAV_CMD_NAV_LAND, MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                      [0.0, 0.0, 0.0, yaw, float(lt), float(ll), 0.0]))
+        return items
     items.append((MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_FRAME_GLOBAL_RELATIVE_ALT,
                   [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
     return items
@@ -491,8 +499,7 @@ def _closed_lonlat(scenario: Scenario, ring: Any) -> list[list[float]]:
 
 def flown_lonlat(scenario: Scenario, drone: int, flight: Any) -> Any:
     """The polyline a flight flies, corner points included, as lon/lat."""
-    depot = scenario.depot_node(drone)
-    return to_lonlat(scenario, scenario.legs.polyline([depot, *flight, depot]))
+    return to_lonlat(scenario, scenario.legs.polyline(scenario.flight_nodes(drone, flight)))
 
 
 def flown_lonlat_alt(scenario: Scenario, drone: int, flight: Any,

@@ -697,7 +697,7 @@ def simulate_flight(scenario: Any, drone: int, flight: Any, *, hz: float = 1.0,
     wind = np.asarray(wind, dtype=float)
     depot = scenario.depot_node(drone)
     stops = [int(i) for i in list(flight)[:stop_after]]
-    nodes = [depot, *stops, depot]
+    nodes = [depot, *stops, scenario.end_node(drone)]
     step = 1.0 / hz
     t, xy, v, air = [0.0], [np.asarray(spec.depot, float)], [np.zeros(2)], [False]
 

@@ -81,12 +81,9 @@ class _Reader:
 SCENARIO_KEYS = ("format", "name", "rounds", "weights", "energy", "recharge_s", "drones",
                  "targets", "no_fly", "boundary", "wind", "areas", "geo", "terrain")
 DRONE_KEYS = frozenset(("id", "depot", "battery", "speed_mps", "rounds_available",
-                        "max_airspeed_mps"))
+                        "max_airspeed_mps", "landing"))
 TARGET_KEYS = frozenset(("id", "xy", "hover_s", "value", "release_round", "area", "radius_m"))
-NOT_YET = {
-    "landing": "flights that end at a recovery point come in a later version: a plan made "
-               "without it would fly the drone back to its depot",
-}
+NOT_YET: dict[str, str] = {}
 """Keys of formats.md this version cannot honour: refused, never dropped."""
 
 
@@ -102,8 +99,8 @@ def _keys(r: _Reader, obj: Mapping[str, Any], known: Collection[str], where: str
 def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
     """Build a :class:`Scenario` from its JSON object, checking every field.
 
-    Keys formats.md defines that this version cannot honour
-    (``drones[].landing``) and misspellings of known keys are refused; other
+    Keys formats.md defines that this version cannot honour (none now) and
+    misspellings of known keys are refused; other
     unknown keys (another tool's) are ignored with an
     :class:`~earlybird.validate.InputWarning`."""
     r = _Reader(source)
@@ -134,6 +131,8 @@ def scenario_from_dict(data: Any, source: str = "<scenario>") -> Scenario:
             rounds_available=_window(r, item, where),
             max_airspeed_mps=(r.number(item["max_airspeed_mps"], f"{where}.max_airspeed_mps")
                               if "max_airspeed_mps" in item else None),
+            landing=(r.point(item["landing"], f"{where}.landing") if "landing" in item
+                     else None),
         )))
     targets = []
     extra: dict[str, int] = {}  # an unknown target key, where it first appears
@@ -257,6 +256,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
             | ({"rounds_available": list(d.rounds_available)} if d.rounds_available else {})
             | ({"max_airspeed_mps": d.max_airspeed_mps} if d.max_airspeed_mps is not None
                else {})
+            | ({"landing": list(d.landing)} if d.landing is not None else {})
             for d in scenario.drones
         ],
         "targets": [

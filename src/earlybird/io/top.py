@@ -1,9 +1,11 @@
 """Team Orienteering Problem instances (Chao, Golden and Wasil 1996 format).
 
-File: ``n N``, ``m M``, ``tmax T``, then N lines ``x y score``; the first and
-the last point are the depot (start and end). As a scenario: one round,
-weights ``tc``, target values = scores, hover 0, energy = metres flown
-(hover_cost 0, distance_cost 1), M drones at the depot with battery T.
+File: ``n N``, ``m M``, ``tmax T``, then N lines ``x y score``; the first
+point is the start, the last the end (the same point in sets 1-3 and 7,
+different ones in sets 4-6). As a scenario: one round, weights ``tc``,
+target values = scores, hover 0, energy = metres flown (hover_cost 0,
+distance_cost 1), M drones at the start with battery T, landing at the end
+when it differs (``drones[].landing``).
 """
 
 from __future__ import annotations
@@ -45,13 +47,11 @@ def read_top(path: str | os.PathLike[str]) -> Scenario:
         points.append(tuple(_number(source, k, name, v) for name, v in zip("xys", row,
                                                                             strict=True)))
     start, end = points[0][:2], points[-1][:2]
-    if start != end:
-        raise InputError(f"{source}: line 4: start {start} and end {end} differ; earlybird "
-                         "flights return to their depot")
+    landing = None if start == end else (float(end[0]), float(end[1]))
     try:
         return Scenario(
             drones=tuple(Drone(f"v{j + 1}", (float(start[0]), float(start[1])), float(tmax),
-                               1.0) for j in range(m)),
+                               1.0, landing=landing) for j in range(m)),
             targets=tuple(Target(f"c{i}", (float(x), float(y)), 0.0, float(score))
                           for i, (x, y, score) in enumerate(points[1:-1], start=1)),
             rounds=1,

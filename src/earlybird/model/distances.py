@@ -159,12 +159,16 @@ class _MatrixLegs(Legs):
 
 class FixedLegs(_MatrixLegs):
     """Leg lengths given as a matrix (the bounds' calm relaxation of wind:
-    :func:`earlybird.bounds.relaxation.calm_relaxation`)."""
+    :func:`earlybird.bounds.relaxation.calm_relaxation`; the solvers' planning
+    views: :mod:`earlybird.solvers._terrain`). ``directed``: the matrix is not
+    symmetric (legs into a depot end at its drone's landing point)."""
 
-    def __init__(self, points: NDArray[np.float64], matrix: NDArray[np.float64]) -> None:
+    def __init__(self, points: NDArray[np.float64], matrix: NDArray[np.float64],
+                 directed: bool = False) -> None:
         super().__init__(points)
         self._matrix = np.ascontiguousarray(matrix, dtype=float)
         self._matrix.setflags(write=False)
+        self.directed = directed
 
     @property
     def matrix(self) -> NDArray[np.float64]:
@@ -172,7 +176,7 @@ class FixedLegs(_MatrixLegs):
 
     def subset(self, nodes: Any) -> Legs:
         nodes = np.asarray(nodes, dtype=np.intp)
-        return FixedLegs(self.points[nodes], self._matrix[np.ix_(nodes, nodes)])
+        return FixedLegs(self.points[nodes], self._matrix[np.ix_(nodes, nodes)], self.directed)
 
 
 class _ZoneLegs(_MatrixLegs):

@@ -6,6 +6,7 @@ cycle through :mod:`earlybird.model.scenario`, which re-exports both)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from earlybird.errors import short
 from earlybird.validate import MAX_COORDINATE_M
@@ -35,6 +36,10 @@ class Drone:
     first = k); None: every round. first = last + 1: no round at all."""
     max_airspeed_mps: float | None = None
     """The fastest it can fly through the air (wind); None: no limit."""
+    landing: tuple[float, float] | None = None
+    """Where each of its flights ends (a recovery point, formats.md "landing
+    elsewhere"); the drone is carried back to its depot between flights.
+    None: the depot."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.id, str) or not self.id:
@@ -46,6 +51,13 @@ class Drone:
             raise ValueError(f"{owner}: max_airspeed_mps must be a number >= speed_mps "
                              f"({short(self.speed_mps)}), got {short(limit)}")
         _check_point(owner, "depot", self.depot)
+        if self.landing is not None:
+            if not isinstance(self.landing, (tuple, list)):
+                raise ValueError(f"{owner}: landing must be [x, y], got {short(self.landing)}")
+            point: Any = tuple(self.landing)
+            _check_point(owner, "landing", point)
+            object.__setattr__(self, "landing", (float(self.landing[0]),
+                                                 float(self.landing[1])))
         window = self.rounds_available
         if window is not None:
             if (not isinstance(window, (tuple, list)) or len(window) != 2

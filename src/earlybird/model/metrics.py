@@ -62,8 +62,7 @@ def flight_stats(scenario: Scenario, drone: int, flight: Flight,
     """
     spec = scenario.drones[drone]
     idx = np.asarray(flight, dtype=np.intp)
-    depot = scenario.depot_node(drone)
-    nodes = np.concatenate(([depot], idx, [depot]))
+    nodes = scenario.flight_nodes(drone, idx)
     legs = scenario.legs.along(nodes)
     if flown and not np.isfinite(legs).all():
         straight = Legs(scenario.legs.points).along(nodes)

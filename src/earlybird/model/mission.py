@@ -117,7 +117,10 @@ def future_problem(scenario: Scenario, history: Tours, fixed_rounds: int) -> Fut
                       recharge_s=scenario.recharge_s, name=scenario.name,
                       geo_origin=scenario.geo_origin, airspace=scenario.airspace,
                       wind=_future_wind(scenario, k), terrain=scenario.terrain)
-    nodes = np.concatenate([targets, scenario.num_targets + np.arange(scenario.num_drones)])
+    ends = (scenario.num_targets + scenario.num_drones + np.arange(scenario.num_drones)
+            if scenario.has_landing else np.zeros(0, dtype=np.intp))
+    nodes = np.concatenate([targets, scenario.num_targets + np.arange(scenario.num_drones),
+                            ends]).astype(np.intp)
     future.__dict__["legs"] = scenario.legs.subset(nodes)  # no second leg computation
     return Future(scenario=future, targets=targets, fixed_rounds=k, history=tuple(kept))
 

@@ -160,6 +160,22 @@ class Scenario:
                         f"drone {short(drone.id)}: depot {list(drone.depot)} has no ground "
                         f"height (the terrain covers x {x0:g}..{x1:g}, y {y0:g}..{y1:g}, "
                         "and no sample around the depot may be null)")
+        if self.has_landing:
+            if self.windy:
+                raise ValueError("drones[].landing: flights that end away from the depot in "
+                                 "wind come in a later version (planned without the wind, "
+                                 "they could not come back against it)")
+            if self.terrain is not None:
+                raise ValueError("drones[].landing: flights that end away from the depot "
+                                 "over terrain come in a later version")
+            if self.airspace is not None:
+                for drone, zone in zip(self.drones, self.airspace.blocking_zone(
+                        self.landing_xy), strict=True):
+                    if zone is not None and drone.landing is not None:
+                        where = ("outside the boundary" if zone == "boundary"
+                                 else f"inside no-fly zone {zone!r}")
+                        raise ValueError(f"drone {short(drone.id)}: landing "
+                                         f"{list(drone.landing)} is {where}")
         if self.airspace is not None:
             blocked = self.airspace.blocking_zone(self.depot_xy)
             for drone, zone in zip(self.drones, blocked, strict=True):
@@ -271,11 +287,48 @@ class Scenario:
         """w(1), ..., w(N) (Eq. 1)."""
         return _frozen(round_weights(self.weights, self.rounds))
 
+    @property
+    def has_landing(self) -> bool:
+        """Whether some drone's flights end away from its depot (``landing``)."""
+        return any(d.landing is not None for d in self.drones)
+
+    @cached_property
+    def landing_xy(self) -> NDArray[np.float64]:
+        """(|U|, 2): where each drone's flights end (its depot without ``landing``)."""
+        return _frozen(np.array([d.landing if d.landing is not None else d.depot
+                                 for d in self.drones], dtype=float).reshape(-1, 2))
+
+    def end_node(self, drone: int) -> int:
+        """The node of :attr:`legs` where drone ``drone``'s flights end: its
+        landing point's (|Psi| + |U| + u) when some drone lands elsewhere, else
+        its depot's."""
+        return self.num_targets + (self.num_drones if self.has_landing else 0) + int(drone)
+
+    def flight_nodes(self, drone: int, flight: Sequence[int] | NDArray[np.intp]
+                     ) -> NDArray[np.intp]:
+        """The nodes a flight passes: its depot, its targets, where it ends."""
+        return np.concatenate(([self.depot_node(drone)], np.asarray(flight, dtype=np.intp),
+                               [self.end_node(drone)])).astype(np.intp)
+
+    @cached_property
+    def return_distance_m(self) -> NDArray[np.float64]:
+        """Leg length from each target to where each drone's flights end, shape
+        (|U|, |Psi|): :attr:`depot_distance_m` when every flight comes home on
+        symmetric legs."""
+        if not self.has_landing and not getattr(self.legs, "directed", False):
+            return self.depot_distance_m
+        ends = [self.end_node(u) for u in range(self.num_drones)]
+        return _frozen(np.ascontiguousarray(self.legs.rows(
+            np.arange(self.num_targets), ends).T))
+
     @cached_property
     def legs(self) -> Legs:
         """Leg lengths between stops (:mod:`earlybird.model.distances`): nodes are the
-        targets, then the depots (drone u's depot is node |Psi| + u)."""
-        points = np.vstack([self.target_xy, self.depot_xy])
+        targets, then the depots (drone u's depot is node |Psi| + u), then, when
+        some drone lands elsewhere, every drone's landing point (node |Psi| +
+        |U| + u, its depot's place when it has none)."""
+        points = np.vstack([self.target_xy, self.depot_xy]
+                           + ([self.landing_xy] if self.has_landing else []))
         if self.airspace is None:
             return Legs(points)
         stops = len(points)
@@ -332,13 +385,14 @@ class Scenario:
         """reachable[u, i]: no proof that every flight of drone u through target i
         exceeds its battery.
 
-        In still air this is exact: depot -> i -> depot is the cheapest flight
-        through i (legs are shortest paths, the energy model is monotone), so i
-        is reachable iff that flight fits. In wind (:meth:`_reachable_in_wind`)
-        a longer flight may fit where the direct one does not (a leg that needs
-        an airspeed above the limit, a power curve that is not convex), so a
-        target is left out only when some member of each of u's rounds prices
-        every flight through it above the battery. Bounds need this side: a
+        In still air this is exact: depot -> i -> depot (or its landing point)
+        is the cheapest flight through i (legs are shortest paths, the energy
+        model is monotone), so i is reachable iff that flight fits.
+        In wind (:meth:`_reachable_in_wind`) a longer flight may fit where the
+        direct one does not (a leg that needs an airspeed above the limit, a
+        power curve that is not convex), so a target is left out only when
+        some member of each of u's rounds prices every flight through it
+        above the battery. Bounds need this side: a
         target a plan may reach is never dropped from a relaxation, and no
         message calls a target a plan reaches unreachable.
         """
@@ -350,10 +404,10 @@ class Scenario:
         out = np.empty((self.num_drones, self.num_targets), dtype=bool)
         flat = np.empty((self.num_drones, self.num_targets))
         for u, drone in enumerate(self.drones):
-            to_depot = self.depot_distance_m[u]
+            to_depot = self.depot_distance_m[u] + self.return_distance_m[u]
             finite = np.isfinite(to_depot)  # restricted airspace: no path at all
             energy = self.energy.tour_energy(
-                2.0 * np.where(finite, to_depot, 0.0), self.hover_s, drone
+                np.where(finite, to_depot, 0.0), self.hover_s, drone
             )
             flat[u] = np.where(finite, energy, np.inf)
             out[u] = finite & (energy <= drone.battery)

@@ -123,7 +123,7 @@ class WindCosts:
         self.rounds = rounds
         self.hover_s = hover_s
         self.available = available
-        self.num_targets = legs.num_nodes - len(self.drones)
+        self.num_targets = len(hover_s)
         self.wind = wind
         # per class, computed when first asked: member matrices, their maximum, corner chains
         self._member_matrices: dict[int, NDArray[np.float64]] = {}

@@ -209,6 +209,7 @@ def simulate_mission(scenario: Scenario, faults: Faults, policy: str, seed: int 
             prefix = int(rng.integers(0, len(planned))) if lose else len(planned)
             factor = math.exp(faults.energy_sigma * rng.standard_normal())
             depot = current.depot_node(u)
+            end = current.end_node(u)  # (the landing point, or the depot)
             budget = drone.battery * (1.0 - faults.reserve)
             used, position, seconds, done = 0.0, depot, 0.0, []
             turned_back = crashed = False
@@ -220,7 +221,7 @@ def simulate_mission(scenario: Scenario, faults: Faults, policy: str, seed: int 
                     break  # lost on the way
                 out = float(legs.between(position, t))
                 hover = float(current.hover_s[t])
-                planned_need = (fly.planned(position, t, hover) + fly.planned(t, depot, 0.0)
+                planned_need = (fly.planned(position, t, hover) + fly.planned(t, end, 0.0)
                                 + fly.lift[1])
                 if used + planned_need > budget + 1e-9:
                     turned_back = True
@@ -238,8 +239,8 @@ def simulate_mission(scenario: Scenario, faults: Faults, policy: str, seed: int 
                     done.append(t)
                 position = t
             if not crashed and not (lose and prefix < len(planned)):
-                back = float(legs.between(position, depot))
-                used += factor * (fly.true(position, depot, 0.0) + fly.lift[1])
+                back = float(legs.between(position, end))
+                used += factor * (fly.true(position, end, 0.0) + fly.lift[1])
                 seconds += back / drone.speed_mps
                 crashed = bool(used > drone.battery)
             lost_now = crashed or (lose and prefix < len(planned))

@@ -41,8 +41,7 @@ def plot_flights(scenario: Scenario, plan: Plan, ax: Any = None,
         colour = drone_colour(u)
         pts = np.vstack([scenario.depot_xy[u], scenario.target_xy[list(flight)],
                          scenario.depot_xy[u]])
-        depot = scenario.depot_node(u)
-        line = scenario.legs.polyline([depot, *flight, depot])  # corner points included
+        line = scenario.legs.polyline(scenario.flight_nodes(u, flight))  # corners included
         ax.plot(line[:, 0], line[:, 1], _ROUND_STYLES[k % 4], color=colour,
                 lw=1.4 if k == 0 else 1.0, alpha=max(0.35, 1.0 - 0.12 * k))
         ax.scatter(*scenario.target_xy[list(flight)].T, s=10, color=colour, zorder=3)

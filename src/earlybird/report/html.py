@@ -151,8 +151,7 @@ def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = (
     first: dict[int, tuple[int, int, float]] = {}
     flights = []
     for f in times:
-        depot = scenario.depot_node(f.drone)  # corner points included
-        path = scenario.legs.polyline([depot, *f.targets, depot]).tolist()
+        path = scenario.legs.polyline(scenario.flight_nodes(f.drone, f.targets)).tolist()
         flights.append({"drone": f.drone, "round": f.round, "path": path,
                         "count": len(f.targets), "takeoff": clock_text(f.takeoff_s),
                         "landing": clock_text(f.landing_s)})

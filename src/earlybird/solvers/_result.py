@@ -39,7 +39,7 @@ def solver_result(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]], 
             if seen[idx].any() or len(np.unique(idx)) != len(idx):
                 raise RuntimeError(f"{solver}: a target in two flights ({list(flight)})")
             seen[idx] = True
-    if scenario.windy or scenario.terrain is not None:
+    if scenario.windy or scenario.terrain is not None or scenario.has_landing:
         tours = _fit_in_wind(scenario, tours, fixed_rounds)
     keys: dict[str, Any] = dict(extras or {})
     unreachable = scenario.unreachable_targets
@@ -55,7 +55,8 @@ def _fit_in_wind(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]],
                  fixed_rounds: int) -> list[list[list[int]]]:
     """In wind, targets dropped from the end of any planned flight that the
     exact evaluation (every member of its round's forecast) finds over its
-    battery (over terrain too). Solvers plan conservatively, so this only
+    battery (over terrain and to landing points too). Solvers plan
+    conservatively, so this only
     acts where removing a target made a flight heavier (no triangle
     inequality: airspace with wind, a power curve that is not convex, a
     detour that climbs less than the straight leg) or on round-off."""

@@ -16,7 +16,15 @@ without terrain in which every flight costs what it costs over terrain:
   variation (:class:`~earlybird.model.wind_costs.WindCosts`' ``extra``).
 
 Every solver, the candidate tours and the reachable targets then need no
-change. A view's legs do not obey the triangle inequality (a detour round a
+change.
+
+**Landing elsewhere** (``drones[].landing``, still air): the view has no
+landing points and a directed matrix of lengths in which every leg into
+drone u's depot is the leg into its landing point instead (depot nodes are
+never passed through, only left and returned to): each closed flight of
+the view is the open flight of the scenario, at the same energy.
+
+A terrain view's legs do not obey the triangle inequality (a detour round a
 hill can climb less than the straight leg over it), so skipping a target
 may make a flight heavier: :func:`earlybird.solvers._result.solver_result`
 trims such flights against the exact energy, as in wind, and reports the
@@ -55,12 +63,12 @@ def planning_view(scenario: Scenario) -> Scenario:
         On a map too large for the variation matrix, or an energy model with
         no form the view can carry.
     """
-    if scenario.terrain is None:
+    if scenario.terrain is None and not scenario.has_landing:
         return scenario
     held = scenario.__dict__.get("_planning_view")
     if held is not None:
         return held
-    view = _view(scenario)
+    view = _landing_view(scenario) if scenario.terrain is None else _view(scenario)
     view.__dict__["terrain_source"] = scenario  # (bounds relax the scenario itself)
     scenario.__dict__["_planning_view"] = view
     return view
@@ -126,6 +134,23 @@ def _corner_chains(terrain: Any, corners: NDArray[np.float64], dist: NDArray[np.
         out[r, jj] = out[r, pp] + step[pp, jj]
         out[rows[~ok], j[~ok]] = np.inf
     return out
+
+
+def _landing_view(scenario: Scenario) -> Scenario:
+    """The view of a scenario whose flights end at landing points (module
+    docstring; wind and terrain with landing points are refused when the
+    scenario is made)."""
+    legs = scenario.legs
+    n, u = scenario.num_targets, scenario.num_drones
+    stops = np.arange(n + u)
+    matrix = np.array(legs.rows(stops, stops))
+    ends = [scenario.end_node(k) for k in range(u)]
+    matrix[:, n:n + u] = legs.rows(stops, ends)  # into depot k: into k's landing point
+    np.fill_diagonal(matrix, 0.0)
+    drones = tuple(dataclasses.replace(d, landing=None) for d in scenario.drones)
+    view = dataclasses.replace(scenario, drones=drones)
+    view.__dict__["legs"] = FixedLegs(legs.points[:n + u], matrix, directed=True)
+    return view
 
 
 def _view(scenario: Scenario) -> Scenario:

@@ -80,9 +80,9 @@ def drone_orders(scenario: Scenario, method: str = "2opt",
     edge = scenario.legs.between(cycle, nxt)
     orders = []
     for u in range(scenario.num_drones):
-        to_depot = scenario.depot_distance_m[u]
-        with np.errstate(invalid="ignore"):
-            insertion = to_depot[cycle] + to_depot[nxt] - edge
+        out, back = scenario.depot_distance_m[u], scenario.return_distance_m[u]
+        with np.errstate(invalid="ignore"):  # (a landing point: the flight ends there)
+            insertion = back[cycle] + out[nxt] - edge
         insertion = np.where(np.isfinite(insertion), insertion, np.inf)
         cut = int(np.argmin(insertion))  # depot goes between cycle[cut] and cycle[cut+1]
         orders.append(np.roll(cycle, -(cut + 1)))
@@ -210,8 +210,9 @@ def window_stats(
     for many windows of the same order.
     """
     along, hover = prefix if prefix is not None else window_prefix(scenario, positions)
-    to_depot = scenario.depot_distance_m[drone][positions]
-    distance = to_depot[start] + along[end] - along[start] + to_depot[end]
+    out = scenario.depot_distance_m[drone][positions]
+    back = scenario.return_distance_m[drone][positions]  # (to its landing point)
+    distance = out[start] + along[end] - along[start] + back[end]
     return distance, hover[end + 1] - hover[start]
 
 

@@ -36,8 +36,7 @@ def job_flights(s: ServedDep, job_id: str) -> dict[str, Any]:
     if scenario.terrain is not None:
         from earlybird.report.relief import flight_profile
     for f in flight_times(scenario, plan):
-        depot = scenario.depot_node(f.drone)
-        line = scenario.legs.polyline([depot, *f.targets, depot])
+        line = scenario.legs.polyline(scenario.flight_nodes(f.drone, f.targets))
         flights.append({"drone": scenario.drones[f.drone].id, "round": f.round,
                         "targets": [scenario.targets[i].id for i in f.targets],
                         "takeoff_s": f.takeoff_s, "landing_s": f.landing_s,

@@ -1,0 +1,129 @@
+"""Landing elsewhere (formats.md, "Optional keys: landing elsewhere"): flights
+that end at a recovery point, in the metrics, every solver, the bounds, the
+checker, replans, the simulator, files and missions."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import pytest
+
+from earlybird.check import check_plan
+from earlybird.io.formats import scenario_from_dict, scenario_to_dict
+from earlybird.model.generate import generate_scenario
+from earlybird.model.metrics import flight_stats
+from earlybird.model.scenario import Drone, Scenario, Target
+from earlybird.solvers import solve
+from tests.conftest import exhaustive_optimum
+
+
+def _landing(seed: int = 0, targets: int = 30, zones: int = 0, **kw) -> Scenario:
+    s = generate_scenario("fig1", seed=seed, targets=targets, drones=2, rounds=2,
+                          battery=kw.pop("battery", 1500.0), no_fly=zones, **kw)
+    side = 600.0
+    drones = tuple(replace(d, landing=(side - d.depot[0], side + 40.0)) for d in s.drones)
+    return replace(s, drones=drones)
+
+
+def test_a_flight_ends_at_its_landing_point_in_every_metric():
+    s = Scenario(drones=(Drone("u", (0.0, 0.0), 1000.0, 10.0, landing=(300.0, 0.0)),),
+                 targets=(Target("t", (0.0, 100.0), hover_s=5.0),), rounds=1)
+    stats = flight_stats(s, 0, [0])
+    assert stats.distance_m == pytest.approx(100.0 + math.hypot(300.0, 100.0))
+    assert stats.duration_s == pytest.approx(stats.distance_m / 10.0 + 5.0)
+    assert stats.energy == pytest.approx(5.0 + stats.distance_m)
+    # depot -> t -> landing is the cheapest flight through t: reachable iff it fits
+    short = replace(s, drones=(replace(s.drones[0], battery=stats.energy - 1.0),))
+    assert not short.reachable.any() and s.reachable.all()
+    assert s.end_node(0) == 2 and list(s.flight_nodes(0, [0])) == [1, 0, 2]
+
+
+@pytest.mark.parametrize("method", ["ils", "gap", "opt", "tctpa"])
+@pytest.mark.parametrize("zones", [0, 2])
+def test_every_solver_plans_what_the_checker_accepts_with_landing_points(method, zones):
+    s = _landing(1, targets=16, zones=zones)
+    extra = {"iterations": 1500} if method == "ils" else {}
+    result = solve(s, method, seed=0, time_limit=20, **extra)
+    report = check_plan(s, result.plan)
+    assert report.ok, report.problems
+    assert result.objective > 0
+    # and they fly to the landing point: a plan made as if flights came home
+    # would have other energies (the checker recomputes them)
+    home = replace(s, drones=tuple(replace(d, landing=None) for d in s.drones))
+    assert result.plan.metrics.energy_total != pytest.approx(
+        check_plan(home, result.plan).metrics.energy_total)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_bounds_stay_above_the_exhaustive_optimum_with_landing_points(seed):
+    from earlybird.bounds.all_tours import all_tours_bound
+    from earlybird.bounds.route import route_bound
+    from earlybird.bounds.tour_lp import tour_lp_bound
+
+    s = _landing(seed, targets=6, battery=1300.0, side_m=400.0)
+    optimum = exhaustive_optimum(s)
+    assert optimum > 0
+    tol = 1e-6 * max(1.0, optimum)
+    assert all_tours_bound(s).value >= optimum - tol
+    assert route_bound(s, time_limit=30).value >= optimum - tol
+    assert tour_lp_bound(s, time_limit=30).value >= optimum - tol
+    # and the planners reach the optimum on instances this small
+    assert solve(s, "ils", seed=0, iterations=2000).objective == pytest.approx(optimum)
+
+
+def test_landing_points_are_read_written_and_refused_where_they_cannot_be():
+    s = _landing(0, targets=5)
+    data = json.loads(json.dumps(scenario_to_dict(s)))
+    assert data["drones"][0]["landing"] == list(s.drones[0].landing)
+    back = scenario_from_dict(data, "s.json")
+    assert back.drones == s.drones
+    from earlybird.errors import InputError
+
+    bad = json.loads(json.dumps(data))
+    bad["drones"][1]["landing"] = [1.0]
+    with pytest.raises(InputError, match=r"s.json: drones\[1\].landing: expected \[x, y\]"):
+        scenario_from_dict(bad, "s.json")
+    windy = json.loads(json.dumps(data))
+    windy["wind"] = {"speed_mps": 4.0, "from_deg": 90.0}
+    with pytest.raises(InputError, match="landing: flights that end away from the depot in "
+                                         "wind come in a later version"):
+        scenario_from_dict(windy, "s.json")
+    zoned = _landing(0, targets=5, zones=1)
+    zone = zoned.airspace.no_fly[0]
+    inside = tuple(sum(c) / len(zone.polygon) for c in zip(*zone.polygon, strict=True))
+    with pytest.raises(ValueError, match=r"drone 'u1': landing \[.*\] is inside no-fly zone"):
+        replace(zoned, drones=(replace(zoned.drones[0], landing=inside), *zoned.drones[1:]))
+
+
+def test_chao_sets_4_to_6_format_reads_the_end_point_as_landing(tmp_path):
+    from earlybird.io.top import read_top
+
+    text = "n 5\nm 2\ntmax 30\n0 0 0\n5 5 10\n10 0 20\n5 -5 15\n20 0 0\n"
+    (tmp_path / "p4.2.x.txt").write_text(text)
+    s = read_top(tmp_path / "p4.2.x.txt")
+    assert [d.landing for d in s.drones] == [(20.0, 0.0)] * 2
+    assert s.num_targets == 3
+    result = solve(s, "ils", iterations=500)
+    assert check_plan(s, result.plan).ok
+    assert result.objective == pytest.approx(exhaustive_optimum(s))
+
+
+def test_a_replan_with_landing_points_keeps_the_flown_round_and_passes_the_checker():
+    s = _landing(3, targets=30)
+    first = solve(s, "gap")
+    history = [tuple(r[:1]) for r in first.plan.tours]
+    again = solve(s, "ils", history=history, fixed_rounds=1, iterations=500, time_limit=20)
+    assert [tuple(r[:1]) for r in again.plan.tours] == history
+    assert check_plan(s, again.plan).ok
+
+
+def test_a_mission_flown_without_faults_lands_where_planned():
+    from earlybird.operations.simulate import Faults, simulate_mission
+
+    s = _landing(4, targets=30)
+    plan = solve(s, "gap")
+    outcome = simulate_mission(s, Faults(), "static", method="gap")
+    assert outcome.crashes == 0 and outcome.aborted == 0
+    assert outcome.weighted_coverage == pytest.approx(plan.objective)
