@@ -127,3 +127,58 @@ def test_a_mission_flown_without_faults_lands_where_planned():
     outcome = simulate_mission(s, Faults(), "static", method="gap")
     assert outcome.crashes == 0 and outcome.aborted == 0
     assert outcome.weighted_coverage == pytest.approx(plan.objective)
+
+
+def test_missions_land_at_the_landing_point_and_import_in_mavsdk_and_pymavlink(tmp_path):
+    pytest.importorskip("pyproj")
+    pytest.importorskip("mavsdk")
+    from pymavlink import mavwp
+
+    from earlybird.io.export import MAV_CMD_NAV_LAND, export_plan
+    from earlybird.io.geo import read_geojson, scenario_to_geojson, to_lonlat
+    from tests.conftest import mavsdk_import
+
+    s = replace(_landing(5, targets=20), geo_origin=(8.54, 47.37))
+    plan = solve(s, "ils", iterations=500).plan
+    files = export_plan(s, plan, "qgc", tmp_path / "qgc")
+    ends = to_lonlat(s, s.landing_xy)
+    for path, (u, _, _) in zip(files, plan.flights(), strict=True):
+        items = json.loads(path.read_text())["mission"]["items"]
+        last = items[-1]
+        assert last["command"] == MAV_CMD_NAV_LAND
+        assert last["params"][4:6] == pytest.approx([ends[u][1], ends[u][0]], abs=1e-9)
+    imported = mavsdk_import(tmp_path / "qgc")
+    assert all(r["commands"][-1] == MAV_CMD_NAV_LAND for r in imported)
+    for path in export_plan(s, plan, "wpl", tmp_path / "wpl"):
+        loader = mavwp.MAVWPLoader()
+        count = loader.load(str(path))
+        assert loader.wp(count - 1).command == MAV_CMD_NAV_LAND
+    # GeoJSON: a Point with role landing and its depot's id, both ways
+    geo = scenario_to_geojson(s)
+    points = [f for f in geo["features"] if f["properties"].get("role") == "landing"]
+    assert [p["properties"]["depot"] for p in points] == [d.id for d in s.drones]
+    (tmp_path / "m.geojson").write_text(json.dumps(geo))
+    back = read_geojson(tmp_path / "m.geojson")
+    for a, b in zip(back.drones, s.drones, strict=True):
+        assert (back.landing_xy - back.depot_xy[:1])[0] == pytest.approx(
+            (s.landing_xy - s.depot_xy[:1])[0], abs=0.05)
+        assert a.landing is not None and b.landing is not None
+    geo["features"].append({"type": "Feature", "properties": {"role": "landing",
+                                                              "depot": "nobody"},
+                            "geometry": {"type": "Point", "coordinates": [8.54, 47.37]}})
+    (tmp_path / "bad.geojson").write_text(json.dumps(geo))
+    from earlybird.errors import InputError
+
+    with pytest.raises(InputError, match="depot 'nobody' is not a depot of the map"):
+        read_geojson(tmp_path / "bad.geojson")
+
+
+def test_the_report_and_kml_draw_the_landing_points(tmp_path):
+    from earlybird.io.export import plan_kml
+    from earlybird.report import plan_report_html
+
+    s = replace(_landing(6, targets=15), geo_origin=(8.54, 47.37))
+    plan = solve(s, "gap").plan
+    page = plan_report_html(s, plan)
+    assert '"landing":[' in page and "class: 'landing'" in page
+    assert plan_kml(s, plan).count("landing point of") == s.num_drones

@@ -609,6 +609,13 @@ def plan_kml(scenario: Scenario, plan: Plan) -> str:
             sub(line, "altitudeMode", "absolute")
             sub(line, "coordinates",
                 coordinates(flown_lonlat_alt(scenario, f.drone, f.targets)))
+    if scenario.has_landing:
+        ends = to_lonlat(scenario, scenario.landing_xy)
+        for u, d in enumerate(scenario.drones):
+            if d.landing is not None:
+                mark = placemark(f"landing point of {d.id}", f"d{u}",
+                                 "its flights end here (a recovery point)")
+                sub(sub(mark, "Point"), "coordinates", coordinates([ends[u]]))
     seen: set[int] = set()
     for f in flights:
         for t, when in zip(f.targets, f.arrival_s, strict=True):

@@ -255,9 +255,9 @@ def _from_geojson(data: Any, source: str, conf: dict[str, Any],
             areas.append((where, role, properties,
                           _polygons(source, f"{where} ({name})", feature.get("geometry"))))
             continue
-        if role not in ("target", "depot"):
+        if role not in ("target", "depot", "landing"):
             raise InputError(f"{source}: {where} ({name}): role must be 'target', 'depot', "
-                             f"'no-fly', 'boundary' or 'area', got {short(role)}")
+                             f"'landing', 'no-fly', 'boundary' or 'area', got {short(role)}")
         geometry = feature.get("geometry")
         if not isinstance(geometry, dict) or geometry.get("type") != "Point":
             raise InputError(f"{source}: {where} ({name}): geometry must be a Point, got "
@@ -303,8 +303,12 @@ def _from_geojson(data: Any, source: str, conf: dict[str, Any],
         given.add(f"{prefix}{k}")
         return f"{prefix}{k}"
 
+    landings: list[tuple[str, dict[str, Any], tuple[float, float]]] = []
     for k, ((where, p), role) in enumerate(zip(props, roles, strict=True)):
         xy = (float(x[k]), float(y[k]))
+        if role == "landing":  # a recovery point: its depot's flights end there
+            landings.append((where, p, xy))
+            continue
         if role == "depot":
             spec = dict(profiles.get(p["profile"], {})) if "profile" in p else {}
             if "profile" in p and p["profile"] not in profiles:
@@ -338,6 +342,7 @@ def _from_geojson(data: Any, source: str, conf: dict[str, Any],
                                                 if p.get("radius_m") is not None else None)))
             except ValueError as exc:
                 raise InputError(f"{source}: {where}: {exc}") from None
+    drones = _with_landings(source, drones, landings)
     if "rounds" not in conf:
         raise InputError(f"{source}: settings: missing 'rounds' (a settings file or --rounds)")
     clearance = conf.get("clearance_m", DEFAULT_CLEARANCE_M)
@@ -394,6 +399,33 @@ def _from_geojson(data: Any, source: str, conf: dict[str, Any],
                         areas=search_areas, terrain=terrain)
     except (ValueError, TypeError) as exc:
         raise InputError(f"{source}: {exc}") from None
+
+
+def _with_landings(source: str, drones: list[Drone],
+                   landings: list[tuple[str, dict[str, Any], tuple[float, float]]]
+                   ) -> list[Drone]:
+    """The drones with the landing points (Points with role ``landing`` and
+    the ``depot`` id whose flights end there; one per depot at most)."""
+    from dataclasses import replace
+
+    index = {d.id: k for k, d in enumerate(drones)}
+    seen: dict[str, str] = {}
+    out = list(drones)
+    for where, p, xy in landings:
+        depot = p.get("depot")
+        if depot is None:
+            raise InputError(f"{source}: {where}: a landing point needs 'depot', the id of the "
+                             "depot whose flights end there")
+        key = str(depot)
+        if key not in index:
+            raise InputError(f"{source}: {where}: depot {short(depot)} is not a depot of the "
+                             f"map (depots: {', '.join(sorted(index)) or 'none'})")
+        if key in seen:
+            raise InputError(f"{source}: {where}: depot {short(depot)} has a landing point "
+                             f"already ({seen[key]})")
+        seen[key] = where
+        out[index[key]] = replace(out[index[key]], landing=xy)
+    return out
 
 
 def _flying_height(source: str, conf: dict[str, Any]) -> float | None:
@@ -625,6 +657,10 @@ def scenario_to_geojson(scenario: Scenario) -> dict[str, Any]:
                         | ({"max_airspeed_mps": d.max_airspeed_mps}
                            if d.max_airspeed_mps is not None else {}))
                 for u, d in enumerate(scenario.drones)]
+    if scenario.has_landing:
+        ends = to_lonlat(scenario, scenario.landing_xy)
+        features += [_point(ends[u], {"role": "landing", "depot": d.id})
+                     for u, d in enumerate(scenario.drones) if d.landing is not None]
     features += [_point(targets[i], {"role": "target", "id": t.id, "hover_s": t.hover_s,
                                      "value": t.value}
                         | ({"area": t.area} if t.area is not None else {})

@@ -48,7 +48,8 @@ table{border-collapse:collapse;width:100%}td{padding:2px 4px;border-bottom:1px s
 const D = JSON.parse(document.getElementById('data').textContent);
 const svg = document.getElementById('svg'), sel = document.getElementById('round');
 const NS = 'http://www.w3.org/2000/svg';
-const pts = D.targets.map(t => t.xy).concat(D.depots.map(d => d.xy));
+const pts = D.targets.map(t => t.xy).concat(D.depots.map(d => d.xy),
+  D.depots.filter(d => d.landing).map(d => d.landing));
 const xs = pts.map(p => p[0]), ys = pts.map(p => p[1]);
 const minX = Math.min(...xs), maxX = Math.max(...xs), minY = Math.min(...ys), maxY = Math.max(...ys);
 const pad = 0.05 * Math.max(maxX - minX, maxY - minY, 1);
@@ -117,6 +118,11 @@ const dots = D.targets.map(t => el('circle', {cx: t.xy[0], cy: -t.xy[1], r: 3 * 
 D.depots.forEach((d, u) => el('rect', {x: d.xy[0] - 5 * unit, y: -d.xy[1] - 5 * unit,
   width: 10 * unit, height: 10 * unit, fill: D.colours[u % D.colours.length], stroke: '#000',
   'stroke-width': unit}, null, `depot of ${d.id}`));
+D.depots.forEach((d, u) => { if (!d.landing) return;
+  const [x, y] = [d.landing[0], -d.landing[1]];
+  el('path', {d: `M${x},${y - 7 * unit}L${x + 6 * unit},${y + 5 * unit}L${x - 6 * unit},${y + 5 * unit}Z`,
+    fill: D.colours[u % D.colours.length], stroke: '#000', 'stroke-width': unit, class: 'landing'},
+    null, `landing point of ${d.id}: its flights end here`); });
 sel.appendChild(new Option('all rounds', '0'));
 for (let k = 1; k <= D.rounds; k++) sel.appendChild(new Option(`round ${k}`, String(k)));
 function show(k) {
@@ -185,7 +191,9 @@ def plan_report_html(scenario: Scenario, plan: Plan, problems: Sequence[str] = (
         metrics.append(("terrain", terrain_summary(scenario, plan)))
     data = {"rounds": max((f.round for f in times), default=0), "flights": flights,
             "targets": targets, "colours": list(DRONE_COLOURS),
-            "depots": [{"id": d.id, "xy": list(d.depot)} for d in scenario.drones],
+            "depots": [{"id": d.id, "xy": list(d.depot)}
+                       | ({"landing": list(d.landing)} if d.landing is not None else {})
+                       for d in scenario.drones],
             "metrics": metrics, "zones": [], "boundary": None,
             "areas": [{"id": a.id, "value": a.value, "opacity": round(opacity, 3),
                        "rings": [list(map(list, r)) for r in (a.polygon, *a.holes)]}
@@ -237,7 +245,8 @@ def view_extent(scenario: Scenario) -> tuple[float, float, float, float]:
     its script pads them)."""
     import numpy as np
 
-    pts = np.vstack([scenario.target_xy, scenario.depot_xy])
+    pts = np.vstack([scenario.target_xy, scenario.depot_xy]
+                    + ([scenario.landing_xy] if scenario.has_landing else []))
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     pad = 0.05 * max(float(hi[0] - lo[0]), float(hi[1] - lo[1]), 1.0)
     return (float(lo[0]) - pad, float(lo[1]) - pad, float(hi[0]) + pad, float(hi[1]) + pad)
