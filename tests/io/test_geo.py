@@ -88,8 +88,8 @@ def _feature(role="target", coords=(LON0, LAT0), **props):
 @pytest.mark.parametrize(("data", "message"), [
     ({"type": "Feature"}, "expected a FeatureCollection"),
     (_collection(2, extra=[_feature(role="hangar", id="h1")]),
-     "features[3] (h1): role must be 'target', 'depot', 'no-fly', 'boundary' or 'area', got "
-     "'hangar'"),
+     "features[3] (h1): role must be 'target', 'depot', 'landing', 'no-fly', 'boundary' or "
+     "'area', got 'hangar'"),
     (_collection(2, extra=[{"type": "Feature", "properties": {"role": "target", "id": "x"},
                             "geometry": {"type": "Point"}}]),
      "features[3] (x): coordinates must be [lon, lat], got None"),

@@ -123,8 +123,8 @@ def test_scenario_keys_this_version_cannot_honour_or_misspelt_are_refused(tmp_pa
     base = scenario_to_dict(generate_scenario("fig1", targets=5, drones=2))
     cases = [
         (lambda d: d.update(terrain={"origin": [0, 0]}), "s.json: terrain.cell_m: required"),
-        (lambda d: d["drones"][0].update(landing=[1.0, 2.0]),
-         "s.json: drones[0].landing: not supported"),
+        (lambda d: d["drones"][0].update(landing="dock"),
+         "s.json: drones[0].landing: expected [x, y], got 'dock'"),
         (lambda d: d["drones"][1].update(max_airpseed_mps=12.0),
          "drones[1].max_airpseed_mps: unknown key (did you mean 'max_airspeed_mps'?)"),
         (lambda d: d["targets"][3].update(hoverr_s=2.0),
