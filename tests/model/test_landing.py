@@ -182,3 +182,17 @@ def test_the_report_and_kml_draw_the_landing_points(tmp_path):
     page = plan_report_html(s, plan)
     assert '"landing":[' in page and "class: 'landing'" in page
     assert plan_kml(s, plan).count("landing point of") == s.num_drones
+
+
+@pytest.mark.parametrize("method", ["ils", "gap", "opt"])
+def test_solvers_plan_open_flights_not_round_trips_cut_short(method):
+    """Targets strung along the way from the depot to a landing point 900 m
+    off, on a battery of 1000 m: every one fits in one open flight, while a
+    round trip reaches only those within 500 m (a solver planning round
+    trips and cutting them at the battery would miss the far half)."""
+    targets = tuple(Target(f"t{k}", (100.0 * k, 20.0 * (-1) ** k)) for k in range(1, 9))
+    s = Scenario(drones=(Drone("u", (0.0, 0.0), 1000.0, 10.0, landing=(900.0, 0.0)),),
+                 targets=targets, rounds=1, weights="tc")
+    result = solve(s, method, seed=0, **({"iterations": 500} if method == "ils" else {}))
+    assert result.objective == pytest.approx(8.0)
+    assert check_plan(s, result.plan).ok

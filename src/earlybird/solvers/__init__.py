@@ -153,10 +153,11 @@ def _solve_future(scenario: Scenario, method: str, time_limit: float | None, see
 
 def _run(method: str, scenario: Scenario, time_limit: float | None, seed: int,
          params: dict[str, Any]) -> Result:
-    """``method`` on ``scenario`` after :func:`_prepared`; over terrain on its
-    planning view (:func:`earlybird.solvers._terrain.planning_view`), the
-    plan then reported on ``scenario`` itself (trimmed against the exact
-    energy where the view's legs, which have no triangle inequality, let a
+    """``method`` on ``scenario`` after :func:`_prepared`; over terrain or with
+    landing points on its planning view
+    (:func:`earlybird.solvers._terrain.planning_view`), the plan then
+    reported on ``scenario`` itself (trimmed against the exact energy where
+    the view's legs, which have no triangle inequality over terrain, let a
     skipped target make a flight heavier)."""
     import time
 
@@ -165,18 +166,19 @@ def _run(method: str, scenario: Scenario, time_limit: float | None, seed: int,
     from earlybird.stopping import preparing
 
     started = time.perf_counter()
-    if scenario.terrain is None:
+    if scenario.terrain is None and not scenario.has_landing:
         return SOLVERS[method](scenario, time_limit=_prepared(scenario, time_limit),
                                seed=seed, **params)
     with preparing(time_limit):
         view = planning_view(scenario)
-    climbs_s = time.perf_counter() - started
+    view_s = time.perf_counter() - started
     if time_limit is not None:
         time_limit = max(time_limit - (time.perf_counter() - started), 0.01)
     sub = SOLVERS[method](view, time_limit=_prepared(view, time_limit), seed=seed, **params)
     out = solver_result(
         scenario, sub.plan.tours, solver=sub.solver, status=sub.status,
-        runtime_s={"terrain": climbs_s, **sub.runtime_s,
+        runtime_s={("terrain" if scenario.terrain is not None else "view"): view_s,
+                   **sub.runtime_s,
                    "total": time.perf_counter() - started},
         params=sub.params, bound=sub.bound, algorithm=sub.plan.algorithm,
         extras={k: v for k, v in sub.plan.extras.items() if k != "unreachable"})

@@ -75,6 +75,8 @@ def drone_orders(scenario: Scenario, method: str = "2opt",
             order = _read_from(cycle, n + u)
             orders.append(order[order < n])
         return _reachable_only(scenario, orders)
+    if getattr(scenario.legs, "directed", False):  # flights that end at a landing point
+        return _reachable_only(scenario, _open_orders(scenario, budget))
     cycle = cyclic_tour(xy, "2opt", budget, matrix=_tsp_matrix(scenario, targets))
     nxt = np.roll(cycle, -1)
     edge = scenario.legs.between(cycle, nxt)
@@ -87,6 +89,41 @@ def drone_orders(scenario: Scenario, method: str = "2opt",
         cut = int(np.argmin(insertion))  # depot goes between cycle[cut] and cycle[cut+1]
         orders.append(np.roll(cycle, -(cut + 1)))
     return _reachable_only(scenario, orders)
+
+
+def _open_orders(scenario: Scenario, budget: Budget | None) -> list[NDArray[np.intp]]:
+    """Orders for flights from a depot to a landing point (a planning view's
+    directed legs: into the depot node is into the landing point): per
+    distinct (depot, landing) pair, a 2-opt cycle over the targets, the
+    depot D and the landing point L with the leg D-L free, read from D away
+    from L: a path from the depot through every target to the landing point
+    (a cycle through the targets alone, cut at the depot, would fly out and
+    back along the way to the landing point)."""
+    n = scenario.num_targets
+    targets = np.arange(n)
+    out: list[NDArray[np.intp]] = []
+    made: dict[tuple[object, ...], NDArray[np.intp]] = {}
+    for u in range(scenario.num_drones):
+        d = scenario.depot_node(u)
+        away, back = scenario.depot_distance_m[u], scenario.return_distance_m[u]
+        key = (*scenario.legs.points[d], away.tobytes(), back.tobytes())
+        if key not in made:
+            size = n + 2
+            matrix = np.zeros((size, size))
+            matrix[:n, :n] = scenario.legs.rows(targets, targets)
+            matrix[:n, n] = matrix[n, :n] = away  # D
+            matrix[:n, n + 1] = matrix[n + 1, :n] = back  # L (D-L: 0)
+            matrix = finite_lengths(np.minimum(matrix, matrix.T), size)
+            xy = np.vstack([scenario.target_xy, scenario.legs.points[[d, d]]])
+            cycle = cyclic_tour(xy, "2opt", budget, matrix=matrix)
+            at = int(np.flatnonzero(cycle == n)[0])
+            if cycle[(at - 1) % size] != n + 1:  # L after D: read the other way
+                cycle = cycle[::-1]
+                at = size - 1 - at
+            order = np.concatenate([cycle[at + 1:], cycle[:at]])
+            made[key] = order[order < n]
+        out.append(made[key])
+    return out
 
 
 def _reachable_only(scenario: Scenario, orders: list[NDArray[np.intp]]
