@@ -261,3 +261,34 @@ def write_mbtiles(path: Path, lon0: float, lat0: float, lon1: float, lat1: float
                             (z, x, 2 ** z - 1 - y, data.getvalue()))
     con.commit()
     con.close()
+
+
+def serve_process(data: Path, *extra: str):
+    """``earlybird serve`` in its own process on a free port, storing under
+    ``data`` (``extra``: more options): a generator yielding its URL once it
+    answers, stopping it after (for module fixtures)."""
+    import socket
+    import time
+    import urllib.request
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "earlybird.cli", "serve", "--port", str(port),
+                             "--data", str(data), *extra], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    url = f"http://127.0.0.1:{port}"
+    ends = time.monotonic() + 60
+    while time.monotonic() < ends:
+        try:
+            with urllib.request.urlopen(f"{url}/api/health", timeout=1) as r:
+                if json.load(r)["ok"]:
+                    break
+        except OSError:
+            time.sleep(0.2)
+    else:
+        proc.kill()
+        raise AssertionError(f"earlybird serve did not start: {proc.stdout.read()}")
+    yield url
+    proc.terminate()
+    proc.wait(timeout=20)

@@ -7,9 +7,6 @@ from __future__ import annotations
 
 import io
 import json
-import socket
-import subprocess
-import sys
 import time
 import urllib.request
 import zipfile
@@ -17,7 +14,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from tests.conftest import CHROMIUM, REPO
+from tests.conftest import CHROMIUM, REPO, serve_process
 
 try:
     import playwright.sync_api as pw
@@ -29,34 +26,9 @@ ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-f
         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    data = tmp_path_factory.mktemp("serve-data")
-    port = _free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "earlybird.cli", "serve", "--port", str(port),
-                             "--data", str(data)], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    url = f"http://127.0.0.1:{port}"
-    ends = time.monotonic() + 60
-    while time.monotonic() < ends:
-        try:
-            with urllib.request.urlopen(f"{url}/api/health", timeout=1) as r:
-                if json.load(r)["ok"]:
-                    break
-        except OSError:
-            time.sleep(0.2)
-    else:
-        proc.kill()
-        raise AssertionError(f"earlybird serve did not start: {proc.stdout.read()}")
-    yield url
-    proc.terminate()
-    proc.wait(timeout=20)
+    yield from serve_process(tmp_path_factory.mktemp("serve-data"))
 
 
 @pytest.fixture(scope="module")

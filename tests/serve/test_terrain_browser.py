@@ -4,16 +4,11 @@ server's basemap (serve --basemap) under it, and the profile of a flight."""
 
 from __future__ import annotations
 
-import json
-import socket
-import subprocess
-import sys
 import time
-import urllib.request
 
 import pytest
 
-from tests.conftest import CHROMIUM, REPO, write_mbtiles
+from tests.conftest import CHROMIUM, REPO, serve_process, write_mbtiles
 
 try:
     import playwright.sync_api as pw
@@ -31,27 +26,7 @@ def server(tmp_path_factory):
     folder = tmp_path_factory.mktemp("terrain-serve")
     tiles = folder / "tiles.mbtiles"
     write_mbtiles(tiles, -97.50, 32.71, -97.39, 32.82)
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    proc = subprocess.Popen([sys.executable, "-m", "earlybird.cli", "serve", "--port", str(port),
-                             "--data", str(folder / "data"), "--basemap", str(tiles)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    url = f"http://127.0.0.1:{port}"
-    ends = time.monotonic() + 60
-    while time.monotonic() < ends:
-        try:
-            with urllib.request.urlopen(f"{url}/api/health", timeout=1) as r:
-                if json.load(r)["ok"]:
-                    break
-        except OSError:
-            time.sleep(0.2)
-    else:
-        proc.kill()
-        raise AssertionError(f"earlybird serve did not start: {proc.stdout.read()}")
-    yield url
-    proc.terminate()
-    proc.wait(timeout=20)
+    yield from serve_process(folder / "data", "--basemap", str(tiles))
 
 
 def test_a_dem_upload_shows_relief_a_basemap_and_flight_profiles(server):

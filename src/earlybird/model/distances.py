@@ -127,6 +127,28 @@ class Legs:
 StraightLegs = Legs
 
 
+def chain_sums(step: NDArray[np.float64], dist: NDArray[np.float64],
+               pred: NDArray[np.intp]) -> NDArray[np.float64]:
+    """(..., k, k): a per-piece cost ``step`` (..., k, k) summed along the
+    corner graph's shortest paths (``dist`` and predecessors ``pred`` of
+    :attr:`AirspaceLegs.corner_graph`), the chains legs around zones bend
+    along: built along each source's shortest-path tree in order of
+    distance; inf where no path joins two corners. The leading axes (wind
+    members) are carried along."""
+    k = len(dist)
+    out = np.zeros(step.shape)
+    order = np.argsort(dist, axis=1, kind="stable")
+    rows = np.arange(k)
+    for rank in range(1, k):
+        j = order[:, rank]
+        p = pred[rows, j]
+        ok = p >= 0
+        r, jj, pp = rows[ok], j[ok], p[ok]
+        out[..., r, jj] = out[..., r, pp] + step[..., pp, jj]
+        out[..., rows[~ok], j[~ok]] = np.inf
+    return out
+
+
 def finite_lengths(matrix: NDArray[np.float64], stops: int) -> NDArray[np.float64]:
     """``matrix`` with every infinite length (no path: restricted airspace)
     replaced by one longer than any tour over ``stops`` stops, for methods

@@ -32,7 +32,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from earlybird.errors import InputError
-from earlybird.model.distances import AirspaceLegs, CornerLegs, Legs, PairLegs, SubsetLegs
+from earlybird.model.distances import (
+    AirspaceLegs,
+    CornerLegs,
+    Legs,
+    PairLegs,
+    SubsetLegs,
+    chain_sums,
+)
 from earlybird.model.energy import EnergyModel
 from earlybird.model.fleet import Drone
 from earlybird.model.wind import (
@@ -356,19 +363,8 @@ class WindCosts:
             return cache[key]
         dist, pred = parent.corner_graph
         corners = parent.corners
-        k = len(corners)
-        members = len(self.forecast(key).members)
         step = self.piece_energy(key, corners[None, :, :] - corners[:, None, :])  # (J, k, k)
-        out = np.zeros((members, k, k))
-        order = np.argsort(dist, axis=1, kind="stable")
-        rows = np.arange(k)
-        for rank in range(1, k):
-            j = order[:, rank]
-            p = pred[rows, j]
-            ok = p >= 0
-            r, jj, pp = rows[ok], j[ok], p[ok]
-            out[:, r, jj] = out[:, r, pp] + step[:, pp, jj]
-            out[:, rows[~ok], j[~ok]] = np.inf
+        out = chain_sums(step, dist, pred)
         cache[key] = out
         return out
 

@@ -119,21 +119,12 @@ def _corner_chains(terrain: Any, corners: NDArray[np.float64], dist: NDArray[np.
     """(k, k) variations along the corner graph's shortest paths (the chains
     bent legs follow), built along each source's tree in order of distance."""
     from earlybird.engines.terrain import piece_variations
+    from earlybird.model.distances import chain_sums
 
     k = len(corners)
     ia, ib = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
     step = piece_variations(terrain, corners[ia.ravel()], corners[ib.ravel()]).reshape(k, k)
-    out = np.zeros((k, k))
-    order = np.argsort(dist, axis=1, kind="stable")
-    rows = np.arange(k)
-    for rank in range(1, k):
-        j = order[:, rank]
-        p = pred[rows, j]
-        ok = p >= 0
-        r, jj, pp = rows[ok], j[ok], p[ok]
-        out[r, jj] = out[r, pp] + step[pp, jj]
-        out[rows[~ok], j[~ok]] = np.inf
-    return out
+    return chain_sums(step, dist, pred)
 
 
 def _landing_view(scenario: Scenario) -> Scenario:
