@@ -48,9 +48,10 @@ from earlybird.model.terrain import climb_costs
 from earlybird.model.wind_costs import WindCosts, _visibility
 
 MAX_TERRAIN_STOPS = 8_000
-"""Above this many stops (targets and depots) terrain is refused: the
-variations of every leg (an (S, S) matrix, 512 MB at the limit) are what
-the solvers plan with."""
+"""Above this many stops (targets and depots) terrain and landing points are
+refused: the variations of every leg, or the directed leg lengths of the
+landing view (an (S, S) matrix, 512 MB at the limit), are what the solvers
+plan with."""
 
 
 def planning_view(scenario: Scenario) -> Scenario:
@@ -133,6 +134,12 @@ def _landing_view(scenario: Scenario) -> Scenario:
     scenario is made)."""
     legs = scenario.legs
     n, u = scenario.num_targets, scenario.num_drones
+    if legs.large or n + u > MAX_TERRAIN_STOPS:
+        raise InputError(
+            f"drones[].landing: {n + u:,} stops (targets and depots) is more than the "
+            f"{MAX_TERRAIN_STOPS:,} whose flights to a landing point are planned from a matrix "
+            f"({(n + u) ** 2 * 8 / 2**30:.1f} GiB of leg lengths): a coarser footprint_m for "
+            "the search areas, or fewer targets")
     stops = np.arange(n + u)
     matrix = np.array(legs.rows(stops, stops))
     ends = [scenario.end_node(k) for k in range(u)]

@@ -103,23 +103,22 @@ def _open_orders(scenario: Scenario, budget: Budget | None) -> list[NDArray[np.i
     targets = np.arange(n)
     out: list[NDArray[np.intp]] = []
     made: dict[tuple[object, ...], NDArray[np.intp]] = {}
+    matrix = np.zeros((n + 2, n + 2))  # the targets' block once, D and L per drone
+    matrix[:n, :n] = finite_lengths(scenario.legs.rows(targets, targets), n + 2)
+    far = float(matrix.max(initial=1.0)) * 4.0 * (n + 2)  # (no path: never worth a leg)
     for u in range(scenario.num_drones):
         d = scenario.depot_node(u)
         away, back = scenario.depot_distance_m[u], scenario.return_distance_m[u]
         key = (*scenario.legs.points[d], away.tobytes(), back.tobytes())
         if key not in made:
-            size = n + 2
-            matrix = np.zeros((size, size))
-            matrix[:n, :n] = scenario.legs.rows(targets, targets)
-            matrix[:n, n] = matrix[n, :n] = away  # D
-            matrix[:n, n + 1] = matrix[n + 1, :n] = back  # L (D-L: 0)
-            matrix = finite_lengths(np.minimum(matrix, matrix.T), size)
+            matrix[:n, n] = matrix[n, :n] = np.where(np.isfinite(away), away, far)  # D
+            matrix[:n, n + 1] = matrix[n + 1, :n] = np.where(np.isfinite(back), back, far)
             xy = np.vstack([scenario.target_xy, scenario.legs.points[[d, d]]])
-            cycle = cyclic_tour(xy, "2opt", budget, matrix=matrix)
+            cycle = cyclic_tour(xy, "2opt", budget, matrix=matrix)  # (L, D-L free)
             at = int(np.flatnonzero(cycle == n)[0])
-            if cycle[(at - 1) % size] != n + 1:  # L after D: read the other way
+            if cycle[(at - 1) % (n + 2)] != n + 1:  # L after D: read the other way
                 cycle = cycle[::-1]
-                at = size - 1 - at
+                at = n + 1 - at
             order = np.concatenate([cycle[at + 1:], cycle[:at]])
             made[key] = order[order < n]
         out.append(made[key])
