@@ -248,3 +248,18 @@ def test_kml_and_geojson_fly_their_lines_above_sea_level_along_the_ground(tmp_pa
     flights = [f for f in json.loads(geo.read_text())["features"]
                if f["geometry"]["type"] == "LineString"]
     assert all(len(c) == 3 for f in flights for c in f["geometry"]["coordinates"])
+
+
+def test_convert_with_bad_terrain_settings_exits_2_in_one_line(tmp_path, capsys):
+    from earlybird.cli import main
+
+    _write_plane_dem(tmp_path / "dem.tif", "EPSG:4326", (8.97, 44.97, 9.03, 45.03), 200.0,
+                     0.0, 0.0)
+    for settings, message in (({"terrain": "dem.tif"}, "terrain needs agl_m"),
+                              ({"terrain": "nope.tif", "agl_m": 40}, "nope.tif: cannot read")):
+        geo, conf = _map(tmp_path, settings)
+        assert main(["convert", "--from", "geojson", str(geo), "--settings", str(conf), "-o",
+                     str(tmp_path / "out.json")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and message in err, err
+    assert not (tmp_path / "out.json").exists()

@@ -196,3 +196,28 @@ def test_solvers_plan_open_flights_not_round_trips_cut_short(method):
     result = solve(s, method, seed=0, **({"iterations": 500} if method == "ils" else {}))
     assert result.objective == pytest.approx(8.0)
     assert check_plan(s, result.plan).ok
+
+
+def test_bad_landing_inputs_are_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
+    from earlybird.cli import main
+    from earlybird.io.formats import write_scenario
+    from earlybird.solvers import _terrain
+
+    s = _landing(0, targets=12)
+    data = scenario_to_dict(s)
+    cases = {"wind": lambda d: d.update(wind={"speed_mps": 4.0, "from_deg": 90.0}),
+             "point": lambda d: d["drones"][0].update(landing=[1.0, "x"])}
+    for name, change in cases.items():
+        bad = json.loads(json.dumps(data))
+        change(bad)
+        (tmp_path / f"{name}.json").write_text(json.dumps(bad))
+        assert main(["plan", str(tmp_path / f"{name}.json"), "-o", str(tmp_path / "p.json")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and f"{name}.json" in err and "landing" in err, err
+    # too many stops for the landing view: refused at once, with the size
+    write_scenario(s, tmp_path / "s.json")
+    monkeypatch.setattr(_terrain, "MAX_TERRAIN_STOPS", 10)
+    assert main(["plan", str(tmp_path / "s.json"), "-o", str(tmp_path / "p.json")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "drones[].landing: 14 stops" in err and "GiB of leg lengths" in err
+    assert not (tmp_path / "p.json").exists()
