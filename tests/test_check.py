@@ -201,7 +201,7 @@ def test_a_wrong_terrain_view_of_a_solver_is_caught(method):
     from earlybird.model.distances import FixedLegs
     from earlybird.model.plan import Plan
     from earlybird.solvers import SOLVERS
-    from earlybird.solvers._terrain import planning_view
+    from earlybird.solvers._view import planning_view
     from tests.model.test_terrain import _hilly
 
     s = _hilly(3, targets=40, battery=1800.0)

@@ -201,7 +201,7 @@ def test_solvers_plan_open_flights_not_round_trips_cut_short(method):
 def test_bad_landing_inputs_are_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
     from earlybird.cli import main
     from earlybird.io.formats import write_scenario
-    from earlybird.solvers import _terrain
+    from earlybird.solvers import _view
 
     s = _landing(0, targets=12)
     data = scenario_to_dict(s)
@@ -216,7 +216,7 @@ def test_bad_landing_inputs_are_one_line_and_exit_2(tmp_path, capsys, monkeypatc
         assert err.count("\n") == 0 and f"{name}.json" in err and "landing" in err, err
     # too many stops for the landing view: refused at once, with the size
     write_scenario(s, tmp_path / "s.json")
-    monkeypatch.setattr(_terrain, "MAX_TERRAIN_STOPS", 10)
+    monkeypatch.setattr(_view, "MAX_VIEW_STOPS", 10)
     assert main(["plan", str(tmp_path / "s.json"), "-o", str(tmp_path / "p.json")]) == 2
     err = capsys.readouterr().err.strip()
     assert "drones[].landing: 14 stops" in err and "GiB of leg lengths" in err

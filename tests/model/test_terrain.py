@@ -125,7 +125,7 @@ def test_the_solvers_variation_matrix_agrees_with_the_checkers_own_sampling():
 
 @pytest.mark.parametrize("case", ["calm", "wind", "zones", "wind-zones"])
 def test_a_closed_flight_costs_in_the_planning_view_what_it_costs_over_terrain(case):
-    from earlybird.solvers._terrain import planning_view
+    from earlybird.solvers._view import planning_view
 
     s = _hilly(1, targets=30, wind="wind" in case, zones=3 if "zones" in case else 0)
     view = planning_view(s)

@@ -65,6 +65,9 @@ class Legs:
     large = False
     """Whether legs are computed when asked, with no (S, S) matrix even
     around zones (:class:`CornerLegs`)."""
+    directed = False
+    """Whether a -> b and b -> a may differ (a landing view's
+    :class:`FixedLegs`: legs into a depot end at its landing point)."""
 
     def __init__(self, points: NDArray[np.float64]) -> None:
         self.points = np.ascontiguousarray(points, dtype=float)
@@ -182,7 +185,7 @@ class _MatrixLegs(Legs):
 class FixedLegs(_MatrixLegs):
     """Leg lengths given as a matrix (the bounds' calm relaxation of wind:
     :func:`earlybird.bounds.relaxation.calm_relaxation`; the solvers' planning
-    views: :mod:`earlybird.solvers._terrain`). ``directed``: the matrix is not
+    views: :mod:`earlybird.solvers._view`). ``directed``: the matrix is not
     symmetric (legs into a depot end at its drone's landing point)."""
 
     def __init__(self, points: NDArray[np.float64], matrix: NDArray[np.float64],

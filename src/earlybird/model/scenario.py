@@ -315,7 +315,7 @@ class Scenario:
         """Leg length from each target to where each drone's flights end, shape
         (|U|, |Psi|): :attr:`depot_distance_m` when every flight comes home on
         symmetric legs."""
-        if not self.has_landing and not getattr(self.legs, "directed", False):
+        if not self.has_landing and not self.legs.directed:
             return self.depot_distance_m
         ends = [self.end_node(u) for u in range(self.num_drones)]
         return _frozen(np.ascontiguousarray(self.legs.rows(
@@ -443,7 +443,7 @@ class Scenario:
         what the direct one cannot). For methods whose flights are built
         from out-and-back trips (the tree-cover baseline). Over terrain
         solvers read their planning view's
-        (:func:`earlybird.solvers._terrain.planning_view`), exact; this
+        (:func:`earlybird.solvers._view.planning_view`), exact; this
         scenario's own is then :attr:`reachable`'s lower-bound test."""
         if not self.windy:
             return self.reachable

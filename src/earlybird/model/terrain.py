@@ -20,7 +20,7 @@ the pieces' *variations* (climbed + descended along each piece, the same in
 both directions). With climb cost c and descent cost d, the flight's
 terrain energy is therefore (c + d) (agl_m + sum of variations / 2): a
 symmetric cost per leg and a constant per flight, which is how the solvers
-plan with it (:func:`earlybird.solvers._terrain.planning_view`).
+plan with it (:func:`earlybird.solvers._view.planning_view`).
 """
 
 from __future__ import annotations

@@ -122,7 +122,7 @@ class WindCosts:
         wind = wind if wind is not None else Wind()
         self.extra = extra
         """(S, S) energy added to every leg under every member (the climbs of
-        a terrain planning view: :mod:`earlybird.solvers._terrain`), or None."""
+        a terrain planning view: :mod:`earlybird.solvers._view`), or None."""
         rounds = available.shape[1]
         self.legs = legs
         self.drones = tuple(drones)

@@ -155,14 +155,14 @@ def _run(method: str, scenario: Scenario, time_limit: float | None, seed: int,
          params: dict[str, Any]) -> Result:
     """``method`` on ``scenario`` after :func:`_prepared`; over terrain or with
     landing points on its planning view
-    (:func:`earlybird.solvers._terrain.planning_view`), the plan then
+    (:func:`earlybird.solvers._view.planning_view`), the plan then
     reported on ``scenario`` itself (trimmed against the exact energy where
     the view's legs, which have no triangle inequality over terrain, let a
     skipped target make a flight heavier)."""
     import time
 
     from earlybird.solvers._result import solver_result
-    from earlybird.solvers._terrain import planning_view
+    from earlybird.solvers._view import planning_view
     from earlybird.stopping import preparing
 
     started = time.perf_counter()

@@ -40,7 +40,7 @@ def solver_result(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]], 
                 raise RuntimeError(f"{solver}: a target in two flights ({list(flight)})")
             seen[idx] = True
     if scenario.windy or scenario.terrain is not None or scenario.has_landing:
-        tours = _fit_in_wind(scenario, tours, fixed_rounds)
+        tours = _fit_exactly(scenario, tours, fixed_rounds)
     keys: dict[str, Any] = dict(extras or {})
     unreachable = scenario.unreachable_targets
     if len(unreachable):
@@ -51,7 +51,7 @@ def solver_result(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]], 
                   solver=solver, params=dict(params or {}), bound=bound)
 
 
-def _fit_in_wind(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]],
+def _fit_exactly(scenario: Scenario, tours: Sequence[Sequence[Sequence[int]]],
                  fixed_rounds: int) -> list[list[list[int]]]:
     """In wind, targets dropped from the end of any planned flight that the
     exact evaluation (every member of its round's forecast) finds over its

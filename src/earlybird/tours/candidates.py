@@ -75,7 +75,7 @@ def drone_orders(scenario: Scenario, method: str = "2opt",
             order = _read_from(cycle, n + u)
             orders.append(order[order < n])
         return _reachable_only(scenario, orders)
-    if getattr(scenario.legs, "directed", False):  # flights that end at a landing point
+    if scenario.legs.directed:  # flights that end at a landing point
         return _reachable_only(scenario, _open_orders(scenario, budget))
     cycle = cyclic_tour(xy, "2opt", budget, matrix=_tsp_matrix(scenario, targets))
     nxt = np.roll(cycle, -1)

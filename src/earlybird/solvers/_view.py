@@ -1,4 +1,4 @@
-"""What solvers plan with over terrain: a flat scenario with the same flights.
+"""What solvers plan with over terrain or to landing points: a flat scenario with the same flights.
 
 A closed flight's terrain energy is (c + d) (agl_m + V / 2), where V is the
 sum of its pieces' variations (metres climbed + metres descended along
@@ -47,7 +47,7 @@ from earlybird.model.scenario import Scenario
 from earlybird.model.terrain import climb_costs
 from earlybird.model.wind_costs import WindCosts, _visibility
 
-MAX_TERRAIN_STOPS = 8_000
+MAX_VIEW_STOPS = 8_000
 """Above this many stops (targets and depots) terrain and landing points are
 refused: the variations of every leg, or the directed leg lengths of the
 landing view (an (S, S) matrix, 512 MB at the limit), are what the solvers
@@ -84,10 +84,10 @@ def leg_variations(scenario: Scenario) -> NDArray[np.float64]:
     assert terrain is not None
     legs = scenario.legs
     stops = legs.num_nodes
-    if legs.large or stops > MAX_TERRAIN_STOPS:
+    if legs.large or stops > MAX_VIEW_STOPS:
         raise InputError(
             f"terrain: {stops:,} stops (targets and depots) is more than the "
-            f"{MAX_TERRAIN_STOPS:,} whose climbs over the terrain are planned from a matrix: "
+            f"{MAX_VIEW_STOPS:,} whose climbs over the terrain are planned from a matrix: "
             "a coarser footprint_m for the search areas, or fewer targets")
     legs.build()
     out = variation_matrix(terrain, legs.points)
@@ -134,10 +134,10 @@ def _landing_view(scenario: Scenario) -> Scenario:
     scenario is made)."""
     legs = scenario.legs
     n, u = scenario.num_targets, scenario.num_drones
-    if legs.large or n + u > MAX_TERRAIN_STOPS:
+    if legs.large or n + u > MAX_VIEW_STOPS:
         raise InputError(
             f"drones[].landing: {n + u:,} stops (targets and depots) is more than the "
-            f"{MAX_TERRAIN_STOPS:,} whose flights to a landing point are planned from a matrix "
+            f"{MAX_VIEW_STOPS:,} whose flights to a landing point are planned from a matrix "
             f"({(n + u) ** 2 * 8 / 2**30:.1f} GiB of leg lengths): a coarser footprint_m for "
             "the search areas, or fewer targets")
     stops = np.arange(n + u)
