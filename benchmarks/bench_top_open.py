@@ -6,8 +6,16 @@ Every instance of ``benchmarks/data/top-sets-4-6`` with a best known score
 (154 of 180; the others have no reachable customer) is converted
 (``earlybird convert --from top``: drones land at the end point), planned
 with ``plan --time-limit 10`` as a whole process, and checked
-(``earlybird check``); its score is compared with the best known. Optionally
-(``--own``) the tuning instances first: set 7 with its end point moved.
+(``earlybird check``); its score is compared with the best known.
+
+``--own`` runs the tuning instances instead (what the planner may be tuned
+on, sets 4-6 being held out): Chao's set 7 (``../shared/benchmarks/top-set7``)
+with its end point moved to a seeded point of the customers' bounding box at
+least a third of its diagonal from the start (:func:`own_instances`). They
+have no best known score: ``--own --reference`` records the best of longer
+runs with several seeds (``--time-limit 60 --seeds 3``) in
+``benchmarks/results/top-own-reference.json``, against which ``--own``
+compares the defaults.
 
 Results go to ``benchmarks/results/top-open.md`` (and ``top-open.json``).
 """
@@ -17,11 +25,14 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 import platform
+import random
 import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -29,28 +40,108 @@ sys.path.insert(0, str(HERE))
 from _measure import run_child  # noqa: E402
 
 DATA = HERE / "data" / "top-sets-4-6"
+SET7 = HERE.parent.parent / "shared" / "benchmarks" / "top-set7"
+OWN_REFERENCE = HERE / "results" / "top-own-reference.json"
+OWN_SEED = 36
 EARLYBIRD = [sys.executable, "-m", "earlybird.cli"]
 
 
-def run(tmp: Path, source: Path, limit: float) -> tuple[float, float, bool]:
+def own_instances(folder: Path, set7: Path = SET7, seed: int = OWN_SEED) -> list[Path]:
+    """Set 7 with its end point moved, written to ``folder`` as ``o7.*.txt``:
+    for each instance (in name order, one random stream), the end is drawn
+    uniformly in the customers' bounding box until it lies at least a third
+    of the box's diagonal from the start."""
+    rng = random.Random(seed)
+    out = []
+    for source in sorted(set7.glob("p7.*.txt")):
+        lines = source.read_text().split("\n")
+        head = lines[:3]
+        rows = [ln.split() for ln in lines[3:] if ln.strip()]
+        xs = [float(r[0]) for r in rows[1:-1]]
+        ys = [float(r[1]) for r in rows[1:-1]]
+        sx, sy = float(rows[0][0]), float(rows[0][1])
+        diag = math.hypot(max(xs) - min(xs), max(ys) - min(ys))
+        while True:
+            ex, ey = rng.uniform(min(xs), max(xs)), rng.uniform(min(ys), max(ys))
+            if math.hypot(ex - sx, ey - sy) >= diag / 3:
+                break
+        rows[-1] = [f"{ex:.3f}", f"{ey:.3f}", "0"]
+        path = folder / source.name.replace("p7.", "o7.")
+        path.write_text("\n".join([*head, *("\t".join(r) for r in rows)]) + "\n")
+        out.append(path)
+    return out
+
+
+def run(tmp: Path, source: Path, limit: float, seed: int = 0) -> tuple[float, float, bool]:
     """(score, whole-process seconds, check OK) of the default plan."""
     scn = tmp / f"{source.stem}.json"
     subprocess.run([*EARLYBIRD, "convert", "--from", "top", str(source), "-o", str(scn)],
                    check=True, stdout=subprocess.DEVNULL)
     out = tmp / f"{source.stem}-plan.json"
     wall, _, _ = run_child([*EARLYBIRD, "plan", str(scn), "--time-limit", f"{limit:g}",
-                            "-o", str(out)])
+                            "--seed", str(seed), "-o", str(out)])
     score = float(json.loads(out.read_text())["metrics"]["weighted_coverage"])
     ok = subprocess.run([*EARLYBIRD, "check", str(scn), str(out)],
                         capture_output=True).returncode == 0
     return score, wall, ok
 
 
+def own(args: argparse.Namespace) -> None:
+    """The tuning instances: their reference (``--reference``) or the defaults
+    against it."""
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        sources = [p for p in own_instances(tmp) if p.stem.startswith(args.only or "o7")]
+        if args.reference:
+            jobs = [(src, seed) for src in sources for seed in range(args.seeds)]
+            for seed in range(args.seeds):
+                (tmp / f"s{seed}").mkdir()
+
+            def score(job: tuple[Path, int]) -> tuple[str, float]:
+                src, seed = job
+                return src.stem, run(tmp / f"s{seed}", src, args.time_limit, seed)[0]
+
+            with ThreadPoolExecutor(args.jobs) as pool:
+                found = list(pool.map(score, jobs))
+            best: dict[str, float] = {}
+            for name, value in found:
+                best[name] = max(best.get(name, 0.0), value)
+            old = json.loads(OWN_REFERENCE.read_text()) if OWN_REFERENCE.exists() else {}
+            scores = old.get("scores", {})
+            for name, value in best.items():
+                scores[name] = max(scores.get(name, 0.0), value)
+            OWN_REFERENCE.write_text(json.dumps({
+                "recorded": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                "how": f"best of plan --time-limit {args.time_limit:g} over seeds "
+                       f"0..{args.seeds - 1} (and of earlier references)",
+                "scores": dict(sorted(scores.items()))}, indent=1) + "\n")
+            print(f"{len(best)} references in {OWN_REFERENCE}")
+            return
+        reference = json.loads(OWN_REFERENCE.read_text())["scores"]
+        reached, total = 0, 0
+        for src in sources:
+            score, wall, ok = run(tmp, src, args.time_limit)
+            ref = reference.get(src.stem)
+            total += 1
+            reached += ref is not None and score >= ref - 1e-9
+            print(f"{src.stem}: {score:.0f} / {ref} {'' if ok else 'CHECK FAILED'} "
+                  f"{wall:.1f} s", flush=True)
+        print(f"reference reached on {reached} of {total}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--time-limit", type=float, default=10.0)
     ap.add_argument("--only", default="", help="a prefix of the instances (p4, p5.3...)")
+    ap.add_argument("--own", action="store_true", help="the tuning instances (set 7, end moved)")
+    ap.add_argument("--reference", action="store_true",
+                    help="with --own: record the best of --seeds runs as their reference")
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--jobs", type=int, default=1, help="with --reference: runs at once")
     args = ap.parse_args()
+    if args.own:
+        own(args)
+        return
     best = {r["instance"]: float(r["best_known"])
             for r in csv.DictReader((DATA / "best_known.csv").open())}
     names = [n for n in sorted(best) if n.startswith(args.only)]
@@ -89,6 +180,8 @@ def main() -> None:
         lines.append(f"| {r['instance']} | {r['best_known']:.0f} | {r['score']:.0f} | "
                      f"{gap:.2f} | {r['wall_s']:.1f} | {'OK' if r['check'] else 'FAIL'} |")
     (HERE / "results" / f"top-open{suffix}.md").write_text("\n".join(lines) + "\n")
+
+
 
 
 if __name__ == "__main__":

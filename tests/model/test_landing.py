@@ -184,6 +184,30 @@ def test_the_report_and_kml_draw_the_landing_points(tmp_path):
     assert plan_kml(s, plan).count("landing point of") == s.num_drones
 
 
+def test_the_plan_geojson_has_launch_and_landing_points_and_flights_end_there():
+    shapely = pytest.importorskip("shapely.geometry")
+    from earlybird.io.export import plan_geojson
+    from earlybird.io.geo import to_lonlat
+
+    s = replace(_landing(6, targets=15), geo_origin=(8.54, 47.37))
+    plan = solve(s, "gap").plan
+    features = plan_geojson(s, plan)["features"]
+    by_role = {}
+    for f in features:
+        by_role.setdefault(f["properties"].get("role"), []).append(f)
+    assert [f["properties"]["id"] for f in by_role["depot"]] == [d.id for d in s.drones]
+    ends = to_lonlat(s, s.landing_xy)
+    assert [f["properties"]["depot"] for f in by_role["landing"]] == [d.id for d in s.drones]
+    for u, f in enumerate(by_role["landing"]):
+        assert shapely.shape(f["geometry"]).distance(shapely.Point(ends[u])) < 1e-9
+    lines = [f for f in features if f["geometry"]["type"] == "LineString"]
+    assert lines
+    for f in lines:
+        u = next(k for k, d in enumerate(s.drones) if d.id == f["properties"]["drone"])
+        assert shapely.Point(f["geometry"]["coordinates"][-1]).distance(
+            shapely.Point(ends[u])) < 1e-9
+
+
 @pytest.mark.parametrize("method", ["ils", "gap", "opt"])
 def test_solvers_plan_open_flights_not_round_trips_cut_short(method):
     """Targets strung along the way from the depot to a landing point 900 m

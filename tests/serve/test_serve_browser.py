@@ -437,3 +437,87 @@ def test_a_search_area_drawn_on_the_map_is_planned_as_points(server, browser, tm
     flown = {t for d in plan["tours"] for f in d["rounds"] for t in f}
     assert {t["id"] for t in points} & flown
     page.close()
+
+
+def test_a_landing_point_placed_on_the_map_ends_the_flights_and_missions_land_there(
+        server, browser, tmp_path):
+    """Issue 36 on the page: "Elsewhere" for a drone, a click on the map puts
+    the landing point of every drone launched there; it is drawn (a mark, a
+    dashed link to the launch point), dragged in "Move corners", and the plan's
+    flights end there; the missions land there (MAV_CMD_NAV_LAND, which
+    pymavlink's WPL reader takes) and the GeoJSON carries a landing Point
+    naming its depot; "Home" takes it away again."""
+    from pymavlink import mavwp
+
+    from earlybird.io.formats import scenario_to_dict
+    from earlybird.model.generate import generate_scenario
+
+    scenario = scenario_to_dict(generate_scenario("fig1", seed=5, targets=30))
+    scenario["geo"] = {"projection": "aeqd", "lon_0": 8.54, "lat_0": 47.37}
+    path = tmp_path / "away.json"
+    path.write_text(json.dumps(scenario))
+    page = _open(browser, server, path, "30 targets", downloads=True)
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    first = page.evaluate("state.scenario.drones[0]")
+    shared = page.evaluate(f"state.scenario.drones.filter(d => String(d.depot) === "
+                           f"'{','.join(map(str, first['depot']))}').map(d => d.id)")
+    page.click(f"[aria-label='place the landing point of {first['id']}']")
+    pw.expect(page.locator("#landing-note")).to_contain_text(first["id"])
+    box = page.locator("#map").bounding_box()
+    page.mouse.click(box["x"] + box["width"] * 0.8, box["y"] + box["height"] * 0.2)
+    landings = page.evaluate("state.scenario.drones.map(d => d.landing || null)")
+    ids = page.evaluate("state.scenario.drones.map(d => d.id)")
+    placed = [d for d, xy in zip(ids, landings) if xy is not None]
+    assert placed == shared  # the drones launched there, no other
+    spot = landings[ids.index(first["id"])]
+    assert spot != first["depot"]
+    pw.expect(page.locator(".landing-mark")).to_have_count(1)
+    pw.expect(page.locator("#landing-note")).to_have_text("")
+    # dragged in "Move corners": it moves, right and up
+    page.click("[data-tool=edit]")
+    mark = page.locator(".landing-mark").bounding_box()
+    page.mouse.move(mark["x"] + 7, mark["y"] + 7)
+    page.mouse.down()
+    page.mouse.move(mark["x"] + 27, mark["y"] - 13, steps=5)
+    page.mouse.up()
+    moved = page.evaluate(f"state.scenario.drones[{ids.index(first['id'])}].landing")
+    assert moved[0] > spot[0] and moved[1] > spot[1]
+    page.click("[data-tool=pan]")
+    page.click("#plan")
+    pw.expect(page.locator("#result")).to_be_visible(timeout=60_000)
+    pw.expect(page.locator("#progress")).to_contain_text("done")
+    job = _api(server, f"/api/jobs/{page.evaluate('state.job.id')}")
+    assert job["summary"]["check"] == "OK"
+    flights = _api(server, f"/api/jobs/{job['id']}/flights")["flights"]
+    away = [f for f in flights if f["drone"] in placed]
+    assert away and all(np.allclose(f["polyline"][-1], moved, atol=0.01) for f in away)
+    assert all(np.allclose(f["polyline"][0], first["depot"], atol=0.01) for f in away)
+    with page.expect_download() as download:
+        page.click("#dl-missions")
+    saved = tmp_path / "m.zip"
+    download.value.save_as(saved)
+    archive = zipfile.ZipFile(saved)
+    lands = 0
+    for name in archive.namelist():
+        if not name.endswith(".waypoints") or not any(f"{d}" in name for d in placed):
+            continue
+        (tmp_path / "one.waypoints").write_bytes(archive.read(name))
+        loader = mavwp.MAVWPLoader()
+        loader.load(str(tmp_path / "one.waypoints"))
+        last = loader.wp(loader.count() - 1)
+        assert last.command == 21  # MAV_CMD_NAV_LAND
+        lands += 1
+    assert lands == len(away)
+    geo = json.loads(next(archive.read(n) for n in archive.namelist()
+                          if n.endswith(".geojson")))
+    points = [f["properties"] for f in geo["features"]
+              if f["properties"].get("role") == "landing"]
+    assert points and {p["depot"] for p in points} <= {
+        f["properties"]["id"] for f in geo["features"] if f["properties"].get("role") == "depot"}
+    # "Home": they land at their launch point again
+    page.click(f"[aria-label='{first['id']} lands at its launch point']")
+    assert page.evaluate("state.scenario.drones.every(d => !d.landing)")
+    pw.expect(page.locator(".landing-mark")).to_have_count(0)
+    assert errors == []
+    page.close()

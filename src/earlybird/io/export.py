@@ -421,9 +421,21 @@ def _wpl(depot: Any, items: list[tuple[int, int, list[float]]], home_amsl_m: flo
 
 
 def plan_geojson(scenario: Scenario, plan: Plan) -> dict[str, Any]:
-    """One LineString per flight, one Point per target with its round and time."""
+    """One LineString per flight, one Point per target with its round and time,
+    one per drone's launch point (``role`` ``depot``) and one per landing
+    point elsewhere (``role`` ``landing``, its drone's id as ``depot``, as the
+    GeoJSON input names it)."""
     targets = to_lonlat(scenario, scenario.target_xy)
+    depots = to_lonlat(scenario, scenario.depot_xy)
     features: list[dict[str, Any]] = []
+    for u, drone in enumerate(scenario.drones):
+        features.append({"type": "Feature", "properties": {"id": drone.id, "role": "depot"},
+                         "geometry": {"type": "Point", "coordinates": depots[u].tolist()}})
+    if scenario.has_landing:
+        ends = to_lonlat(scenario, scenario.landing_xy)
+        features += [{"type": "Feature", "properties": {"role": "landing", "depot": drone.id},
+                      "geometry": {"type": "Point", "coordinates": ends[u].tolist()}}
+                     for u, drone in enumerate(scenario.drones) if drone.landing is not None]
     seen: dict[int, tuple[str, int, float]] = {}
     for ring_role, ring_id, rings in airspace_rings(scenario):
         features.append({"type": "Feature", "properties": {"id": ring_id, "role": ring_role},

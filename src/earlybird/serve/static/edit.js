@@ -1,5 +1,5 @@
-// Editing the scenario on the map: targets, depots, no-fly zones, the
-// boundary, search areas, rounds, weights and the wind (with the forecast
+// Editing the scenario on the map: targets, depots, landing points, no-fly
+// zones, the boundary, search areas, rounds, weights and the wind (with the forecast
 // error's members from the server).
 import {$, say} from './dom.js';
 import {api} from './api.js';
@@ -13,6 +13,7 @@ map.on('click', (e) => {
   if (!state.scenario) return;
   const xy = [Math.round(e.latlng.lng * 10) / 10, Math.round(e.latlng.lat * 10) / 10];
   if (state.tool === 'target') addTarget(xy);
+  else if (state.tool === 'landing') setLanding(xy);
   else if (state.tool === 'no_fly' || state.tool === 'boundary' || state.tool === 'area') {
     state.shape.push(xy);
     draw();
@@ -35,11 +36,45 @@ export function setTool(tool) {
   }
   $('shape-tools').hidden = !(tool === 'no_fly' || tool === 'boundary' || tool === 'area');
   $('area-tools').hidden = tool !== 'area';
+  if (tool !== 'landing') state.landingFor = null;
+  showLandingNote();
   state.shape = [];
   map.getContainer().style.cursor = tool === 'pan' || tool === 'edit' ? '' : 'crosshair';
   draw();
 }
 for (const b of document.querySelectorAll('[data-tool]')) b.addEventListener('click', () => setTool(b.dataset.tool));
+
+// Landing elsewhere (formats.md, drones[].landing): the drones launched where
+// the chosen drone is land where the map is clicked next, as a GeoJSON
+// landing Point names its launch point (its depot).
+export function placeLanding(drone) {
+  setTool('landing');
+  state.landingFor = drone.depot;
+  showLandingNote();
+}
+
+export function setLanding(xy) {
+  const s = state.scenario;
+  if (!state.landingFor) return;
+  const key = String(state.landingFor);
+  for (const d of s.drones) if (String(d.depot) === key) d.landing = xy;
+  setTool('pan');
+  edited();
+}
+
+export function landAtHome(drone) {
+  const key = String(drone.depot);
+  for (const d of state.scenario.drones) if (String(d.depot) === key) delete d.landing;
+  edited();
+}
+
+function showLandingNote() {
+  const s = state.scenario;
+  const from = state.landingFor && s ? s.drones.filter((d) => String(d.depot) === String(state.landingFor)) : [];
+  $('landing-note').textContent = from.length
+    ? `click the map where ${from.map((d) => d.id).join(', ')} should land (they launch from ${state.landingFor.join(', ')})`
+    : '';
+}
 
 export function freshId(prefix, taken) {
   let k = 1;

@@ -5,7 +5,7 @@ import {api} from './api.js';
 import {base64} from './replan.js';
 import {colour, state} from './state.js';
 import {draw} from './map.js';
-import {edited, showWind} from './edit.js';
+import {edited, landAtHome, placeLanding, showWind} from './edit.js';
 
 // ---------------------------------------------------------------- energy
 // The scenario's energy model (formats.md: linear by default, hover_cost and
@@ -101,7 +101,14 @@ export function showScenario() {
     const name = el('td', {class: 'nowrap'});
     name.append(el('span', {class: 'swatch'}), document.createTextNode(d.id));
     name.firstChild.style.background = colour(k);
-    body.append(el('tr', {}, name, el('td', {}, num('battery', '100')), el('td', {}, num('speed_mps', '0.5'))));
+    const lands = el('td', {class: 'nowrap'}, el('span', {text: d.landing ? `${d.landing[0]}, ${d.landing[1]} ` : 'launch point '}),
+      el('button', {type: 'button', text: d.landing ? 'Move' : 'Elsewhere', 'aria-label': `place the landing point of ${d.id}`,
+                    onclick: () => placeLanding(d)}));
+    if (d.landing) {
+      lands.append(el('button', {type: 'button', text: 'Home', 'aria-label': `${d.id} lands at its launch point`,
+                                 onclick: () => landAtHome(d)}));
+    }
+    body.append(el('tr', {}, name, el('td', {}, num('battery', '100')), el('td', {}, num('speed_mps', '0.5')), lands));
   });
   const zones = $('zones');
   zones.replaceChildren();

@@ -1,5 +1,6 @@
 // earlybird web planner: the map (Leaflet, planar metres in CRS.Simple)
-// and what it draws: zones, the boundary, flights, targets, depots.
+// and what it draws: zones, the boundary, flights, targets, depots and
+// landing points.
 import {$, clock, el} from './dom.js';
 import {colour, state} from './state.js';
 import {drawGround, setupGround, showProfile} from './terrain.js';
@@ -48,7 +49,8 @@ export function drawWind(wind) {
 export function fit() {
   const s = state.scenario;
   if (!s) return;
-  const pts = [...s.targets.map((t) => t.xy), ...s.drones.map((d) => d.depot)];
+  const pts = [...s.targets.map((t) => t.xy), ...s.drones.map((d) => d.depot),
+               ...s.drones.filter((d) => d.landing).map((d) => d.landing)];
   if (s.boundary) pts.push(...s.boundary);
   if (!pts.length) return;
   map.fitBounds(L.latLngBounds(pts.map(ll)).pad(0.05));
@@ -75,6 +77,19 @@ export function inspections() {
 
 // The wind of the next round to fly: after a replan (rounds 1..k flown) the
 // forecast of round k + 1 (by_round), which a wind event may have changed.
+// The drones that land away from their launch point, grouped by launch and
+// landing point: [{depot, landing, drones}].
+export function landingGroups(s) {
+  const groups = new Map();
+  for (const d of s.drones) {
+    if (!d.landing) continue;
+    const key = `${d.depot}|${d.landing}`;
+    if (!groups.has(key)) groups.set(key, {depot: d.depot, landing: d.landing, drones: []});
+    groups.get(key).drones.push(d);
+  }
+  return [...groups.values()];
+}
+
 export function nextWind() {
   const w = state.scenario && state.scenario.wind;
   if (!w || !w.by_round) return w;
@@ -134,6 +149,24 @@ export function draw() {
       .bindTooltip(tooltip([`depot of ${d.id}`, `battery ${d.battery} J, ${d.speed_mps} m/s`]))
       .addTo(layers.depots);
   });
+  for (const group of landingGroups(s)) {  // one mark per landing point, linked to its launch point
+    const k = s.drones.indexOf(group.drones[0]);
+    const names = group.drones.map((d) => d.id).join(', ');
+    L.polyline([ll(group.depot), ll(group.landing)], {color: colour(k), weight: 1.5, dashArray: '2 6', opacity: 0.9})
+      .bindTooltip(tooltip([`${names}: carried back to the launch point`])).addTo(layers.depots);
+    const mark = L.marker(ll(group.landing), {draggable: state.tool === 'edit', keyboard: false,
+      title: `landing point of ${names}`,
+      icon: L.divIcon({className: 'landing-mark', iconSize: [14, 14], html: ''})});
+    mark.bindTooltip(tooltip([`landing point of ${names}`, 'their flights end here']));
+    mark.on('add', () => { mark.getElement().style.borderColor = colour(k); });
+    mark.on('dragend', () => {
+      const at = mark.getLatLng();
+      const xy = [Math.round(at.lng * 10) / 10, Math.round(at.lat * 10) / 10];
+      for (const d of group.drones) d.landing = xy;
+      hooks.edited();
+    });
+    mark.addTo(layers.depots);
+  }
   if (state.tool === 'edit') {  // a draggable handle on every corner of every zone
     const rings = [...(s.no_fly || []).map((z) => z.polygon), ...(s.boundary ? [s.boundary] : [])];
     for (const ring of rings) {

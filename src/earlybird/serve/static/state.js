@@ -7,6 +7,7 @@ export const state = {
   flights: [],         // that job's flights (from /api/jobs/{id}/flights)
   tool: 'pan',
   shape: [],           // points of the polygon being drawn, [x, y]
+  landingFor: null,    // the launch point whose landing point the next click places
   newTargets: [],      // targets added since the shown plan (for a replan)
   calibration: null,   // the last energy profile fitted from flight logs
   settingsFile: null,  // the GeoJSON settings file chosen: {name, toml} or {name, json}
