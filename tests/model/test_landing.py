@@ -73,6 +73,37 @@ def test_bounds_stay_above_the_exhaustive_optimum_with_landing_points(seed):
     assert solve(s, "ils", seed=0, iterations=2000).objective == pytest.approx(optimum)
 
 
+def test_bounds_price_open_flights_not_round_trips_on_larger_batteries():
+    """The all-tours and route bounds price the flights as they end (at the
+    landing point: shares and ends of all_tours' "Landing elsewhere", the
+    route bound's legs into the landing point), which is tighter than the
+    relaxation to round trips on batteries larger by the way home
+    (relaxation._landing_free) and still above the exhaustive optimum. An
+    open flight's target set is a round trip's of the relaxation (the
+    triangle inequality), so the route bound's LP over open flights is at
+    most the relaxation's."""
+    from earlybird.bounds.all_tours import all_tours_bound
+    from earlybird.bounds.relaxation import _landing_free
+    from earlybird.bounds.route import route_bound
+
+    tighter = 0
+    for seed in range(4):
+        s = generate_scenario("fig1", seed=seed, targets=8, drones=2, rounds=1,
+                              battery=600.0, side_m=400.0)
+        s = replace(s, drones=tuple(replace(d, landing=(400.0 - d.depot[0], 440.0))
+                                    for d in s.drones))
+        closed = _landing_free(s)
+        optimum = exhaustive_optimum(s)
+        open_route, closed_route = route_bound(s, time_limit=30), route_bound(closed,
+                                                                               time_limit=30)
+        assert open_route.proven and closed_route.proven
+        assert optimum - 1e-6 <= open_route.value <= closed_route.value + 1e-6
+        at = all_tours_bound(s).value
+        assert optimum - 1e-6 <= at
+        tighter += open_route.value < closed_route.value - 1e-6
+    assert tighter >= 2  # (seeds 0, 1 and 3: the open bound is the optimum, 7, 6, 7 < 8)
+
+
 def test_landing_points_are_read_written_and_refused_where_they_cannot_be():
     s = _landing(0, targets=5)
     data = json.loads(json.dumps(scenario_to_dict(s)))

@@ -40,17 +40,29 @@ It is loose where the flights to and from the targets dominate the
 battery (far depots, small batteries): the shares count only the legs near
 each target.
 
+Landing elsewhere
+-----------------
+A flight that ends at u's landing point l_u is a path d_u -> v_1 -> ... ->
+v_k -> l_u; the same halving holds. Target i's two legs go to two points of
+M_u(i) = (Psi minus i) plus {d_u, l_u} (the one-target flight flies d_u -> i
+-> l_u), and the two ends hold at least sigma_u = (min_i |d_u i| + min_i
+|i l_u|) / 2, which is the depot's nearest target again when l_u = d_u
+(:func:`end_metres`). A target is within reach when a * hover_i + b (|d_u i|
++ |i l_u|) <= b_u. The LP above holds as it is, with these shares and
+sigma_u.
+
 A spanning-tree row per round (how many targets one round can hold)
 --------------------------------------------------------------------
 The shares see each target alone; together the flights of a round must
 also connect every target they inspect. Let S be the targets that the
 drones flying in round n inspect (A_n: those drones). Contract their depots
-into one root; the union of their tours then connects S and the root, so
-it holds a spanning tree of S + root: a forest of |S| edges in the graph G
-over the reachable targets and the root (a target-target edge weighs the
-straight-line distance, at most the leg; a target-root edge the nearest
-depot of A_n). In a matroid the greedy's first k elements are a lightest
-independent set of k elements, so any forest of k edges in G weighs at
+and landing points into one root; the union of their tours then connects S
+and the root, so it holds a spanning tree of S + root: a forest of |S|
+edges in the graph G over the reachable targets and the root (a
+target-target edge weighs the straight-line distance, at most the leg; a
+target-root edge the nearest depot or landing point of A_n). In a matroid
+the greedy's first k elements are a lightest independent set of k
+elements, so any forest of k edges in G weighs at
 least F_k, the sum of the k lightest edges of G's minimum spanning tree.
 Each flight has b_u L_u + a_u H_u <= B_u (L_u its metres, H_u its hover
 seconds), so L_u <= B_u / b_u - r H_u with r = min_{A_n} a_u / b_u, and the
@@ -94,7 +106,11 @@ class Bound:
 
 
 def target_shares(scenario: Scenario) -> np.ndarray:
-    """s_u(i): half the two smallest distances from i to M_u(i), shape (|U|, |Psi|)."""
+    """s_u(i): half the two smallest distances from i to M_u(i), shape (|U|, |Psi|).
+
+    M_u(i) holds the other targets, u's depot and where u's flights end: its
+    depot again, or its landing point (module docstring, "Landing
+    elsewhere")."""
     xy = scenario.target_xy
     n = len(xy)
     k = min(3, n)
@@ -105,11 +121,20 @@ def target_shares(scenario: Scenario) -> np.ndarray:
     others[:, : k - 1] = dist[:, 1:k]
     shares = np.empty((scenario.num_drones, n))
     for u in range(scenario.num_drones):
-        depot = scenario.depot_distance_m[u]
-        candidates = np.column_stack([others, depot, depot])  # the depot counts twice
+        depot, end = scenario.depot_distance_m[u], scenario.return_distance_m[u]
+        candidates = np.column_stack([others, depot, end])  # (closed: the depot twice)
         two = np.sort(candidates, axis=1)[:, :2]
         shares[u] = two.sum(axis=1) / 2.0
     return shares
+
+
+def end_metres(scenario: Scenario) -> np.ndarray:
+    """sigma_u, (|U|,): what the ends of any flight of drone u hold of its
+    length, half of its depot's nearest target and half of its end's (its
+    landing point, or its depot again): the smallest distance from the depot
+    to a target when flights come home (module docstring)."""
+    return (scenario.depot_distance_m.min(axis=1)
+            + scenario.return_distance_m.min(axis=1)) / 2.0
 
 
 @dataclass(frozen=True)
@@ -145,7 +170,7 @@ def knapsack_lp(scenario: Scenario) -> KnapsackLP | None:
         return None
     n_drones, n_targets = scenario.num_drones, scenario.num_targets
     cost = a[:, None] * scenario.hover_s[None, :] + b[:, None] * target_shares(scenario)
-    capacity = scenario.batteries - b * scenario.depot_distance_m.min(axis=1)
+    capacity = scenario.batteries - b * end_metres(scenario)
     reach = scenario.reachable & (capacity[:, None] >= cost - 1e-12)
     pair_u, pair_i = np.nonzero(reach)  # admissible (drone, target) pairs
     n_pairs = len(pair_u)
@@ -279,7 +304,7 @@ class _KnapsackDual:
         if n_rounds == 0:
             return None
         cost = a[:, None] * scenario.hover_s[None, :] + b[:, None] * target_shares(scenario)
-        capacity = scenario.batteries - b * scenario.depot_distance_m.min(axis=1)
+        capacity = scenario.batteries - b * end_metres(scenario)
         reach = scenario.reachable & (capacity[:, None] >= cost - 1e-12)
         if not reach.any():
             return None
@@ -400,7 +425,9 @@ def round_capacity(scenario: Scenario, targets: np.ndarray, flying: list[int],
         return m  # a drone that flies for free: no cap on metres
     budget = float(np.sum(scenario.batteries[flying] / b[flying]))
     rate = float(np.min(a[flying] / b[flying]))
-    root = scenario.depot_distance_m[flying][:, targets].min(axis=0)  # (m,)
+    # the root: the depots and landing points of the drones flying, contracted
+    root = np.minimum(scenario.depot_distance_m[flying][:, targets],
+                      scenario.return_distance_m[flying][:, targets]).min(axis=0)  # (m,)
     xy = scenario.target_xy[targets]
     rows, cols = _tree_edges(xy)
     weight = np.hypot(*(xy[rows] - xy[cols]).T)

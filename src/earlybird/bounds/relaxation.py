@@ -113,18 +113,14 @@ def calm_relaxation(scenario: Scenario) -> Scenario:
     source = scenario.__dict__.get("terrain_source")
     if source is not None:  # a solver's planning view of a scenario over terrain
         return calm_relaxation(source)
-    if (not scenario.windy and not scenario.legs.large and scenario.terrain is None
-            and not scenario.has_landing):
-        return scenario
+    if not scenario.windy and not scenario.legs.large and scenario.terrain is None:
+        return scenario  # (landing points too: the bounds price open flights)
+    if scenario.has_landing:  # a large map (wind and terrain with landing points are
+        return closed_relaxation(scenario)  # refused): flights that come home
     held = _RELAXED.get(id(scenario))
     if held is not None and held[0]() is scenario:
         return held[1]
     original = scenario
-    if scenario.has_landing:  # (wind and terrain with landing points are refused)
-        relaxed = _landing_free(scenario)
-        _RELAXED[id(original)] = (weakref.ref(original), relaxed)
-        weakref.finalize(original, _RELAXED.pop, id(original), None)
-        return relaxed
     if scenario.terrain is not None:
         scenario = _terrain_free(scenario)
         if not scenario.windy and not scenario.legs.large:
@@ -151,6 +147,21 @@ def calm_relaxation(scenario: Scenario) -> Scenario:
         relaxed.__dict__["legs"] = FixedLegs(scenario.legs.points, metres)
     _RELAXED[id(original)] = (weakref.ref(original), relaxed)
     weakref.finalize(original, _RELAXED.pop, id(original), None)
+    return relaxed
+
+
+def closed_relaxation(scenario: Scenario) -> Scenario:
+    """:func:`calm_relaxation`, and then, when some flight ends at a landing
+    point, flights that come home (:func:`_landing_free`): for a bound whose
+    argument needs closed flights (the tour LP's 2-matching)."""
+    if not scenario.has_landing:
+        return calm_relaxation(scenario)
+    held = _RELAXED.get(id(scenario))
+    if held is not None and held[0]() is scenario:
+        return held[1]
+    relaxed = _landing_free(scenario)
+    _RELAXED[id(scenario)] = (weakref.ref(scenario), relaxed)
+    weakref.finalize(scenario, _RELAXED.pop, id(scenario), None)
     return relaxed
 
 

@@ -92,7 +92,8 @@ def _classes(scenario: Scenario, rounds: int) -> tuple[list[list[int]], np.ndarr
     a, b = linear_form(scenario)
     groups: dict[tuple, list[int]] = {}
     for u, drone in enumerate(scenario.drones):
-        key = (tuple(drone.depot), float(drone.battery), float(a[u]), float(b[u]))
+        key = (tuple(drone.depot), drone.landing, float(drone.battery), float(a[u]),
+               float(b[u]))
         groups.setdefault(key, []).append(u)
     classes = list(groups.values())
     m = np.array([[scenario.available[members, n].sum() for n in range(rounds)]
@@ -142,7 +143,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     scenario = calm_relaxation(scenario)  # wind: a relaxation, valid (its docstring)
 
     from earlybird.bounds._labelling import best_ng_route, ng_neighbourhoods
-    from earlybird.bounds.all_tours import target_shares
+    from earlybird.bounds.all_tours import end_metres, target_shares
     from earlybird.engines.numba_cache import compiled
 
     if not compiled(best_ng_route):
@@ -166,18 +167,22 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
     local = {int(t): j for j, t in enumerate(reach)}
     values = scenario.values[reach]
     release = scenario.release[reach]
-    shares = target_shares(scenario)[:, reach]
-    # per class: leg lengths over the reachable targets and its depot (last)
+    shares = target_shares(scenario)[:, reach]  # (landing points: module docstring)
+    fixed = end_metres(scenario)
+    # per class: leg lengths over the reachable targets and its depot (last);
+    # a leg into the depot is the leg into its landing point, if it has one
     data = []
     for members in classes:
         u = members[0]
         nodes = np.append(reach, scenario.depot_node(u))
-        dist = np.ascontiguousarray(scenario.legs.rows(nodes, nodes), dtype=float)
+        dist = np.array(scenario.legs.rows(nodes, nodes), dtype=float)
+        dist[:n, n] = scenario.return_distance_m[u, reach]
+        dist[n, n] = 0.0  # the empty flight (the labelling never flies it)
         dist[~np.isfinite(dist)] = 1e30
         hover = np.ascontiguousarray(a[u] * scenario.hover_s[reach], dtype=float)
         ok = scenario.reachable[u, reach]
         ng_nodes, ng_pos = ng_neighbourhoods(dist[:n, :n], ng_sizes[0])
-        cap = scenario.batteries[u] - b[u] * float(scenario.depot_distance_m[u].min())
+        cap = scenario.batteries[u] - b[u] * float(fixed[u])
         cost = hover + b[u] * shares[u]
         # bidirectional labelling (half the battery each way) needs legs of
         # the same length both ways, and target sets in two 64-bit words

@@ -75,7 +75,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from earlybird.bounds.all_tours import knapsack_lp
-from earlybird.bounds.relaxation import calm_relaxation
+from earlybird.bounds.relaxation import closed_relaxation
 from earlybird.model.energy import linear_form
 from earlybird.model.scenario import Scenario
 from earlybird.stopping import Budget, interrupted
@@ -122,7 +122,8 @@ def tour_lp_bound(scenario: Scenario, time_limit: float | None = 60.0, *,
     """
     from earlybird.engines.highs import new_highs, pass_model, run_interruptible
 
-    scenario = calm_relaxation(scenario)  # wind: a relaxation, valid (its docstring)
+    # wind: a relaxation; landing points: flights that come home (valid: docstrings)
+    scenario = closed_relaxation(scenario)
     started = time.perf_counter()
     budget = Budget(time_limit)
     lp = knapsack_lp(scenario)  # the all-tours LP's columns and rows
