@@ -101,20 +101,19 @@ def own(args: argparse.Namespace) -> None:
                 src, seed = job
                 return src.stem, run(tmp / f"s{seed}", src, args.time_limit, seed)[0]
 
-            with ThreadPoolExecutor(args.jobs) as pool:
-                found = list(pool.map(score, jobs))
-            best: dict[str, float] = {}
-            for name, value in found:
-                best[name] = max(best.get(name, 0.0), value)
             old = json.loads(OWN_REFERENCE.read_text()) if OWN_REFERENCE.exists() else {}
             scores = old.get("scores", {})
-            for name, value in best.items():
-                scores[name] = max(scores.get(name, 0.0), value)
-            OWN_REFERENCE.write_text(json.dumps({
-                "recorded": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-                "how": f"best of plan --time-limit {args.time_limit:g} over seeds "
-                       f"0..{args.seeds - 1} (and of earlier references)",
-                "scores": dict(sorted(scores.items()))}, indent=1) + "\n")
+            how = (f"best of plan --time-limit {args.time_limit:g} over seeds "
+                   f"0..{args.seeds - 1} (and of earlier references)")
+            best: dict[str, float] = {}
+            with ThreadPoolExecutor(args.jobs) as pool:  # recorded as they come: an
+                for name, value in pool.map(score, jobs):  # interrupted run keeps them
+                    best[name] = max(best.get(name, 0.0), value)
+                    scores[name] = max(scores.get(name, 0.0), value)
+                    OWN_REFERENCE.write_text(json.dumps({
+                        "recorded": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                        "how": how, "scores": dict(sorted(scores.items()))}, indent=1) + "\n")
+                    print(f"{name}: {value:.0f}", flush=True)
             print(f"{len(best)} references in {OWN_REFERENCE}")
             return
         reference = json.loads(OWN_REFERENCE.read_text())["scores"]

@@ -107,7 +107,7 @@ def test_member_metres_are_the_exact_tests_and_at_most_the_legs_worst_sum():
         nodes = np.zeros((1, n + 1), dtype=np.int64)
         nodes[0, : len(route)] = route
         length = np.array([len(route)])
-        exact = K.routes.member_metres(nodes, length, 0, xy[:, 0], xy[:, 1], params, n)
+        exact = K.routes.member_metres(nodes, length, 0, xy[:, 0], xy[:, 1], params, (n, n))
         legs = flight_stats(s, 0, list(route))
         hover = s.energy.hover_cost * float(s.hover_s[route].sum())
         assert exact + hover == pytest.approx(legs.worst_energy, rel=1e-9)
@@ -128,13 +128,13 @@ def test_granular_positions_with_every_target_marked_are_the_full_scan():
         nodes[0, :15] = route
         length = np.array([15])
         edge = np.zeros((1, n + 2))
-        K.route_edges(nodes, length, edge, 0, xy[:, 0], xy[:, 1], params, n)
-        full = K.best_position(nodes, length, edge, 0, i, xy[:, 0], xy[:, 1], params, n)
+        K.route_edges(nodes, length, edge, 0, xy[:, 0], xy[:, 1], params, (n, n))
+        full = K.best_position(nodes, length, edge, 0, i, xy[:, 0], xy[:, 1], params, (n, n))
         marked = K.routes.best_position_near(nodes, length, edge, 0, i, xy[:, 0], xy[:, 1],
-                                             params, n, np.full(n, 7), 7)
+                                             params, (n, n), np.full(n, 7), 7)
         assert marked == pytest.approx(full)
         none = K.routes.best_position_near(nodes, length, edge, 0, i, xy[:, 0], xy[:, 1],
-                                           params, n, np.zeros(n, dtype=np.int64), 7)
+                                           params, (n, n), np.zeros(n, dtype=np.int64), 7)
         def leg(a, b):
             return K.routes.wind_leg(xy[b, 0] - xy[a, 0], xy[b, 1] - xy[a, 1], params)
 
@@ -157,14 +157,15 @@ def test_a_polish_never_raises_the_worst_members_metres():
         nodes[0, :20] = route
         length = np.array([20])
         edge = np.zeros((1, n + 2))
-        rdist = np.array([K.route_edges(nodes, length, edge, 0, xy[:, 0], xy[:, 1], params, n)])
+        rdist = np.array([K.route_edges(nodes, length, edge, 0, xy[:, 0], xy[:, 1], params,
+                                        (n, n))])
         before = rdist[0]
-        K.two_opt(nodes, length, rdist, edge, 0, xy[:, 0], xy[:, 1], params, n, 1e-9)
+        K.two_opt(nodes, length, rdist, edge, 0, xy[:, 0], xy[:, 1], params, (n, n), 1e-9)
         assert sorted(nodes[0, :20]) == sorted(route)
-        after = K.routes.member_metres(nodes, length, 0, xy[:, 0], xy[:, 1], params, n)
+        after = K.routes.member_metres(nodes, length, 0, xy[:, 0], xy[:, 1], params, (n, n))
         assert rdist[0] == pytest.approx(after) and after <= before + 1e-9
-        K.or_opt(nodes, length, rdist, edge, 0, xy[:, 0], xy[:, 1], params, n, 1e-9)
-        assert K.routes.member_metres(nodes, length, 0, xy[:, 0], xy[:, 1], params, n) <= (
+        K.or_opt(nodes, length, rdist, edge, 0, xy[:, 0], xy[:, 1], params, (n, n), 1e-9)
+        assert K.routes.member_metres(nodes, length, 0, xy[:, 0], xy[:, 1], params, (n, n)) <= (
             after + 1e-9)
 
 

@@ -468,7 +468,7 @@ def test_a_landing_point_placed_on_the_map_ends_the_flights_and_missions_land_th
     page.mouse.click(box["x"] + box["width"] * 0.8, box["y"] + box["height"] * 0.2)
     landings = page.evaluate("state.scenario.drones.map(d => d.landing || null)")
     ids = page.evaluate("state.scenario.drones.map(d => d.id)")
-    placed = [d for d, xy in zip(ids, landings) if xy is not None]
+    placed = [d for d, xy in zip(ids, landings, strict=True) if xy is not None]
     assert placed == shared  # the drones launched there, no other
     spot = landings[ids.index(first["id"])]
     assert spot != first["depot"]

@@ -1,7 +1,8 @@
 """The ils kernels' route operators, each against a brute-force oracle: the
 same targets afterwards, the route's metres and legs what they recompute to,
 and no improving move of the operator's own neighbourhood left (straight legs
-and a directed matrix, as in wind)."""
+and a directed matrix, as in wind; routes that come home and routes that end
+at a landing point)."""
 
 from __future__ import annotations
 
@@ -15,19 +16,23 @@ from earlybird.solvers import _ils_kernels as K
 EPS = 1e-9
 
 
-def _instance(seed: int, n: int, directed: bool):
-    """n targets and one depot (node n); a directed matrix, or None (straight)."""
+def _instance(seed: int, n: int, directed: bool, open_end: bool = False):
+    """n targets, one depot (node n) and, ``open_end``, a landing point (node
+    n + 1); a directed matrix, or None (straight). Returns (x, y, m, n, dn):
+    dn is the route's (start, end) nodes."""
     rng = np.random.default_rng(seed)
-    x, y = rng.uniform(0, 100, n + 1), rng.uniform(0, 100, n + 1)
+    x, y = rng.uniform(0, 100, n + 2), rng.uniform(0, 100, n + 2)
     m = None
     if directed:  # a wind-like asymmetry: legs eastwards cost more
         straight = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :])
         m = straight * (1.0 + 0.3 * np.sign(x[None, :] - x[:, None]))
-    return x, y, m, n
+    return x, y, m, n, (n, n + 1 if open_end else n)
 
 
 def _length(route, x, y, m, dn):
-    nodes = [dn, *route, dn]
+    if not route:
+        return 0.0  # not flown
+    nodes = [dn[0], *route, dn[1]]
     legs = list(itertools.pairwise(nodes))
     if m is None:
         return sum(float(np.hypot(x[a] - x[b], y[a] - y[b])) for a, b in legs)
@@ -54,12 +59,13 @@ def _consistent(nodes, length, rdist, edge, x, y, m, dn):
     return route
 
 
+@pytest.mark.parametrize("open_end", [False, True])
 @pytest.mark.parametrize("directed", [False, True])
 @pytest.mark.parametrize("seed", range(4))
-def test_two_opt_leaves_no_improving_reversal(seed, directed):
-    x, y, m, dn = _instance(seed, 12, directed)
-    start = list(np.random.default_rng(seed + 10).permutation(dn))
-    nodes, length, rdist, rhover, where, edge = _state(start, dn)
+def test_two_opt_leaves_no_improving_reversal(seed, directed, open_end):
+    x, y, m, n, dn = _instance(seed, 12, directed, open_end)
+    start = list(np.random.default_rng(seed + 10).permutation(n))
+    nodes, length, rdist, rhover, where, edge = _state(start, n)
     K.two_opt(nodes, length, rdist, edge, 0, x, y, m, dn, EPS)
     route = _consistent(nodes, length, rdist, edge, x, y, m, dn)
     assert sorted(route) == sorted(start)
@@ -69,12 +75,13 @@ def test_two_opt_leaves_no_improving_reversal(seed, directed):
         assert _length(other, x, y, m, dn) >= rdist[0] - 1e-6, (i, j)
 
 
+@pytest.mark.parametrize("open_end", [False, True])
 @pytest.mark.parametrize("directed", [False, True])
 @pytest.mark.parametrize("seed", range(4))
-def test_or_opt_leaves_no_improving_segment_move(seed, directed):
-    x, y, m, dn = _instance(seed, 11, directed)
-    start = list(np.random.default_rng(seed + 20).permutation(dn))
-    nodes, length, rdist, rhover, where, edge = _state(start, dn)
+def test_or_opt_leaves_no_improving_segment_move(seed, directed, open_end):
+    x, y, m, n, dn = _instance(seed, 11, directed, open_end)
+    start = list(np.random.default_rng(seed + 20).permutation(n))
+    nodes, length, rdist, rhover, where, edge = _state(start, n)
     K.or_opt(nodes, length, rdist, edge, 0, x, y, m, dn, EPS)
     route = _consistent(nodes, length, rdist, edge, x, y, m, dn)
     assert sorted(route) == sorted(start)
@@ -89,12 +96,13 @@ def test_or_opt_leaves_no_improving_segment_move(seed, directed):
                     assert _length(other, x, y, m, dn) >= rdist[0] - 1e-6, (seg, p, at)
 
 
+@pytest.mark.parametrize("open_end", [False, True])
 @pytest.mark.parametrize("directed", [False, True])
-def test_best_position_and_insert_at_add_the_cheapest_detour(directed):
-    x, y, m, dn = _instance(5, 9, directed)
+def test_best_position_and_insert_at_add_the_cheapest_detour(directed, open_end):
+    x, y, m, n, dn = _instance(5, 9, directed, open_end)
     route = [3, 0, 7, 5, 1]
-    hover = np.arange(dn, dtype=float) + 1.0
-    nodes, length, rdist, rhover, where, edge = _state(route, dn)
+    hover = np.arange(n, dtype=float) + 1.0
+    nodes, length, rdist, rhover, where, edge = _state(route, n)
     rdist[0] = K.route_edges(nodes, length, edge, 0, x, y, m, dn)
     rhover[0] = hover[route].sum()
     for i in (2, 8):
@@ -110,13 +118,14 @@ def test_best_position_and_insert_at_add_the_cheapest_detour(directed):
         assert rhover[0] == pytest.approx(hover[after].sum())
 
 
+@pytest.mark.parametrize("open_end", [False, True])
 @pytest.mark.parametrize("directed", [False, True])
 @pytest.mark.parametrize(("p", "q"), [(0, 1), (0, 3), (2, 4), (4, 6), (0, 6)])
-def test_remove_span_shortcuts_the_removed_targets(directed, p, q):
-    x, y, m, dn = _instance(7, 8, directed)
+def test_remove_span_shortcuts_the_removed_targets(directed, p, q, open_end):
+    x, y, m, n, dn = _instance(7, 8, directed, open_end)
     route = [4, 1, 6, 0, 2, 7]
-    hover = np.linspace(1.0, 2.0, dn)
-    nodes, length, rdist, rhover, where, edge = _state(route, dn)
+    hover = np.linspace(1.0, 2.0, n)
+    nodes, length, rdist, rhover, where, edge = _state(route, n)
     rdist[0] = K.route_edges(nodes, length, edge, 0, x, y, m, dn)
     rhover[0] = hover[route].sum()
     K.remove_span(nodes, length, rdist, rhover, where, edge, 0, p, q, x, y, m, dn, hover)
@@ -138,3 +147,19 @@ def test_objective_counts_weighted_values_and_linear_energy():
                                   np.array([1.0, 10.0]), np.array([0.5, 2.0]))
     assert covered == (1 + 2) * 2 + 4 * 1 + 8 * 1
     assert energy == pytest.approx((1 + 0.5 * 10) + (2 + 0.5 * 20) + (30 + 2 * 5))
+
+
+@pytest.mark.parametrize("directed", [False, True])
+def test_an_open_route_s_first_target_costs_the_way_out_and_on_to_the_landing_point(directed):
+    """An empty route is not flown (0 metres); its first target costs the leg
+    out and the leg on to where the route ends; emptied again, 0."""
+    x, y, m, n, dn = _instance(3, 6, directed, open_end=True)
+    hover = np.ones(n)
+    nodes, length, rdist, rhover, where, edge = _state([], n)
+    assert K.route_edges(nodes, length, edge, 0, x, y, m, dn) == 0.0
+    delta, p = K.best_position(nodes, length, edge, 0, 4, x, y, m, dn)
+    assert p == 0 and delta == pytest.approx(_length([4], x, y, m, dn))
+    K.insert_at(nodes, length, rdist, rhover, where, edge, 0, p, 4, delta, hover, x, y, m, dn)
+    _consistent(nodes, length, rdist, edge, x, y, m, dn)
+    K.remove_span(nodes, length, rdist, rhover, where, edge, 0, 0, 1, x, y, m, dn, hover)
+    assert length[0] == 0 and rdist[0] == pytest.approx(0.0, abs=1e-12)

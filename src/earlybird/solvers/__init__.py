@@ -166,7 +166,8 @@ def _run(method: str, scenario: Scenario, time_limit: float | None, seed: int,
     from earlybird.stopping import preparing
 
     started = time.perf_counter()
-    if scenario.terrain is None and not scenario.has_landing:
+    if scenario.terrain is None and (not scenario.has_landing or method == "ils"):
+        # (ils flies to landing points itself: its kernels end each route there)
         return SOLVERS[method](scenario, time_limit=_prepared(scenario, time_limit),
                                seed=seed, **params)
     with preparing(time_limit):

@@ -194,6 +194,12 @@ def solve_ils(
         # (GaP's orders and windows would take a minute of the time at 97,000 targets).
         gap = solver_result(scenario, repair(scenario, warm), solver="ils",
                             status=Status.FEASIBLE, runtime_s={})
+    elif scenario.has_landing:  # GaP's open orders are planned on the landing view
+        from earlybird.solvers._view import planning_view
+
+        found = solve_gap(planning_view(scenario), order=order, budget=budget)
+        gap = solver_result(scenario, found.plan.tours, solver="gap", status=found.status,
+                            runtime_s=found.runtime_s)
     else:
         gap = solve_gap(scenario, order=order, budget=budget)
     n_rounds = int(np.flatnonzero(scenario.round_weights > 0)[-1]) + 1 if (
@@ -230,6 +236,7 @@ def solve_ils(
     problem = kernels.Problem(
         x=np.ascontiguousarray(legs.points[:, 0]), y=np.ascontiguousarray(legs.points[:, 1]),
         matrix=matrix, route_key=route_key, depot0=n,
+        end0=n + n_drones if scenario.has_landing else n,  # (legs.points: landing points last)
         hover_s=np.ascontiguousarray(scenario.hover_s, dtype=float), values=values,
         hover_cost=hover_cost, distance_cost=distance_cost,
         route_cap=np.ascontiguousarray(np.where(

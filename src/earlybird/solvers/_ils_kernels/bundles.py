@@ -17,6 +17,7 @@ Problem = namedtuple(
         "matrix",
         "route_key",
         "depot0",
+        "end0",
         "hover_s",
         "values",
         "hover_cost",

@@ -12,6 +12,7 @@ from earlybird.solvers._ils_kernels.repair import recreate
 from earlybird.solvers._ils_kernels.routes import (
     _mat,
     route_edges,
+    route_ends,
 )
 from earlybird.solvers._ils_kernels.scoring import objective
 
@@ -32,7 +33,7 @@ def build_start(s, p, near, granular):
         s.where,
         s.edge,
     )
-    x, y, m, route_key, d0 = p.x, p.y, p.matrix, p.route_key, p.depot0
+    x, y, m, route_key, d0, e0 = p.x, p.y, p.matrix, p.route_key, p.depot0, p.end0
     hover_s, values, hover_cost, distance_cost = p.hover_s, p.values, p.hover_cost, p.distance_cost
     route_cap, release, n_rounds = p.route_cap, p.release, p.n_rounds
     weights, eps = p.weights, p.eps
@@ -40,16 +41,17 @@ def build_start(s, p, near, granular):
     for r in range(n_routes):
         u = r // n_rounds
         mr = _mat(m, route_key[r])
-        rdist[r] = route_edges(nodes, length, edge, r, x, y, mr, d0 + u)
+        dn = route_ends(d0, e0, u)
+        rdist[r] = route_edges(nodes, length, edge, r, x, y, mr, dn)
         total = 0.0
         for k in range(length[r]):
             total += hover_s[nodes[r, k]]
         rhover[r] = total
         if length[r] > 2:
-            two_opt(nodes, length, rdist, edge, r, x, y, mr, d0 + u, eps)
+            two_opt(nodes, length, rdist, edge, r, x, y, mr, dn, eps)
             if length[r] <= OR_OPT_MAX:  # O(L^2) a move: minutes on 450-target flights
                 or_opt(
-                    nodes, length, rdist, edge, r, x, y, mr, d0 + u, eps
+                    nodes, length, rdist, edge, r, x, y, mr, dn, eps
                 )
     left = np.flatnonzero(where < 0)
     by_near = left[np.argsort(near[left], kind="mergesort")]
@@ -68,6 +70,7 @@ def build_start(s, p, near, granular):
         m,
         route_key,
         d0,
+        e0,
         hover_s,
         hover_cost,
         distance_cost,

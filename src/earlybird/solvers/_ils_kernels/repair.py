@@ -15,6 +15,7 @@ from earlybird.solvers._ils_kernels.routes import (
     insert_at,
     insertion_metres,
     route_edges,
+    route_ends,
 )
 
 
@@ -32,6 +33,7 @@ def recreate(
     m,
     route_key,
     d0,
+    e0,
     hover_s,
     hover_cost,
     distance_cost,
@@ -110,17 +112,20 @@ def recreate(
             if slack < 0.0 and not exact_metres(mr):
                 continue  # no room for the hover alone
             if exact_metres(mr) and granular > 0:
-                delta, p = best_position_near(nodes, length, edge, r, i, x, y, mr, d0 + u,
+                delta, p = best_position_near(nodes, length, edge, r, i, x, y, mr,
+                                              route_ends(d0, e0, u),
                                               mark, idx + 1)
             else:
-                delta, p = best_position(nodes, length, edge, r, i, x, y, mr, d0 + u)
-            grow = insertion_metres(nodes, length, r, p, i, x, y, mr, d0 + u, delta)
+                delta, p = best_position(nodes, length, edge, r, i, x, y, mr, route_ends(d0, e0, u))
+            grow = insertion_metres(nodes, length, r, p, i, x, y, mr, route_ends(d0, e0, u),
+                                    delta)
             if distance_cost[u] * grow > slack:
                 if not exact_metres(mr) or counted[r]:
                     continue
                 # wind on a large map: the route's metres are an upper bound
                 # that insertions loosen; count them again before giving up
-                rdist[r] = route_edges(nodes, length, edge, r, x, y, mr, d0 + u)
+                rdist[r] = route_edges(nodes, length, edge, r, x, y, mr,
+                                       route_ends(d0, e0, u))
                 counted[r] = True
                 slack = (route_cap[r] - hover_cost[u] * (rhover[r] + hover_s[i])
                          - distance_cost[u] * rdist[r])
@@ -162,7 +167,7 @@ def recreate(
                 x,
                 y,
                 _mat(m, route_key[best_r]),
-                d0 + u,
+                route_ends(d0, e0, u),
             )
             touched[best_r] = True
             counted[best_r] = False

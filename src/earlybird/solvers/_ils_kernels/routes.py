@@ -254,29 +254,43 @@ def _members_impl(m):
     return lambda m: int(m[2])
 
 
+@njit(cache=True, inline="always")
+def route_ends(d0, e0, u):
+    """``dn`` of drone u's routes, (start, end): its depot's node d0 + u and
+    the node its flights end at, e0 + u (its depot again when e0 = d0, or
+    its landing point)."""
+    return (d0 + u, e0 + u)
+
+
 @njit(cache=True)
 def _pn(nodes, length, r, k, dn):
-    """Node at position k of route r (-1 and length: its depot, node dn)."""
-    if k < 0 or k >= length[r]:
-        return dn
+    """Node at position k of route r (-1: its depot, node dn[0]; length: where
+    it ends, node dn[1])."""
+    if k < 0:
+        return dn[0]
+    if k >= length[r]:
+        return dn[1]
     return nodes[r, k]
 
 
 @njit(cache=True)
 def route_edges(nodes, length, edge, r, x, y, m, dn):
-    """Recompute edge[r, k] (the leg into position k; k = length: back to the
-    depot) and return the route's length: the sum of its legs, or in wind on
+    """Recompute edge[r, k] (the leg into position k; k = length: to where it
+    ends) and return the route's length (0 for an empty route): the sum of its legs, or in wind on
     a large map (``m`` a parameter vector) its worst member's metres
     (:func:`member_metres`), which the legs' sum bounds from above."""
+    if length[r] == 0:  # not flown (also when it would end elsewhere)
+        edge[r, 0] = 0.0
+        return 0.0
     total = 0.0
-    a = dn
+    a = dn[0]
     for k in range(length[r]):
         t = nodes[r, k]
         e = _dist(a, t, x, y, m)
         edge[r, k] = e
         total += e
         a = t
-    e = _dist(a, dn, x, y, m)
+    e = _dist(a, dn[1], x, y, m)
     edge[r, length[r]] = e
     return _route_total(nodes, length, r, x, y, m, dn, total + e)
 
@@ -299,10 +313,12 @@ def member_metres(nodes, length, r, x, y, p, dn):
     """Route r's metres under its worst member, each member's legs summed
     apart (``p``: :meth:`WindCosts.kernel_params`): the exact battery test's
     measure, at most the sum of the legs' own worst members."""
+    if length[r] == 0:
+        return 0.0
     sums = np.zeros(_members(p))
-    a = dn
+    a = dn[0]
     for k in range(length[r] + 1):
-        b = nodes[r, k] if k < length[r] else dn
+        b = nodes[r, k] if k < length[r] else dn[1]
         _leg_add(a, b, x, y, p, sums, 1.0)
         a = b
     return sums.max()
@@ -365,9 +381,9 @@ def best_position(nodes, length, edge, r, i, x, y, m, dn):
     twenty arguments on the stack, made the search 20 % slower (issue 27,
     ``benchmarks/bench_search_guard.py``)."""
     best, best_p = np.inf, -1
-    d_prev = _dist(dn, i, x, y, m)  # carried over: each node's distance to i once
+    d_prev = _dist(dn[0], i, x, y, m)  # carried over: each node's distance to i once
     for p in range(length[r] + 1):
-        b = nodes[r, p] if p < length[r] else dn
+        b = nodes[r, p] if p < length[r] else dn[1]
         d_next = _dist(i, b, x, y, m)
         delta = d_prev + d_next - edge[r, p]
         if delta < best:
@@ -430,10 +446,10 @@ def remove_span(nodes, length, rdist, rhover, where, edge, r, p, q, x, y, m, dn,
         t = nodes[r, k]
         rhover[r] -= hover_s[t]
         where[t] = -1
-    bridge = _dist(a, b, x, y, m)
-    rdist[r] += bridge - removed
     n = length[r]
     width = q - p
+    bridge = _dist(a, b, x, y, m) if width < n else 0.0  # (emptied: not flown)
+    rdist[r] += bridge - removed
     for k in range(p, n - width):
         nodes[r, k] = nodes[r, k + width]
     edge[r, p] = bridge

@@ -15,6 +15,7 @@ from earlybird.solvers._ils_kernels.routes import (
     _restore,
     _save,
     remove_span,
+    route_ends,
 )
 from earlybird.solvers._ils_kernels.scoring import objective
 
@@ -48,6 +49,7 @@ def search(s, best, p, q, best_w, best_e):
         p.matrix,
         p.route_key,
         p.depot0,
+        p.end0,
         p.hover_s,
         p.values,
         p.hover_cost,
@@ -92,6 +94,7 @@ def _search(
     m,
     route_key,
     d0,
+    e0,
     hover_s,
     values,
     hover_cost,
@@ -203,7 +206,7 @@ def _search(
                 x,
                 y,
                 _mat(m, route_key[r]),
-                d0 + u,
+                route_ends(d0, e0, u),
                 hover_s,
             )
         # recreate: the removed targets and the seed's unvisited neighbours
@@ -234,6 +237,7 @@ def _search(
             m,
             route_key,
             d0,
+            e0,
             hover_s,
             hover_cost,
             distance_cost,
@@ -273,7 +277,7 @@ def _search(
                         x,
                         y,
                         _mat(m, route_key[r]),
-                        d0 + u,
+                        route_ends(d0, e0, u),
                         eps,
                     )
                     if polish:
@@ -286,7 +290,7 @@ def _search(
                             x,
                             y,
                             _mat(m, route_key[r]),
-                            d0 + u,
+                            route_ends(d0, e0, u),
                             eps,
                         )
             cand_w, cand_e = objective(
