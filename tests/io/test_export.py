@@ -68,9 +68,11 @@ def test_geojson_and_kml_exports(tmp_path, planned):
     (geo,) = export_plan(s, plan, "geojson", tmp_path)
     features = json.loads(geo.read_text())["features"]
     lines = [f for f in features if f["geometry"]["type"] == "LineString"]
-    points = [f for f in features if f["geometry"]["type"] == "Point"]
+    points = [f for f in features if f["properties"].get("role") == "target"]
     assert len(lines) == len(plan.flights()) and len(points) == s.num_targets
     assert all(p["properties"]["round"] is not None for p in points)
+    depots = [f for f in features if f["properties"].get("role") == "depot"]
+    assert [f["properties"]["id"] for f in depots] == [d.id for d in s.drones]
     (kml,) = export_plan(s, plan, "kml", tmp_path)
     root = ET.parse(kml).getroot()
     assert len(root.findall(".//{http://www.opengis.net/kml/2.2}LineString")) == len(lines)
@@ -272,7 +274,7 @@ def test_kml_reads_back_with_fastkml_and_geojson_with_shapely(tmp_path):
     lines = [g for g in shapes if g.geom_type == "LineString"]
     assert len(lines) == len(plan.flights())
     assert all(line.coords[0] == line.coords[-1] for line in lines)  # back at the depot
-    assert sum(g.geom_type == "Point" for g in shapes) == s.num_targets
+    assert sum(g.geom_type == "Point" for g in shapes) == s.num_targets + s.num_drones
 
 
 def test_export_never_overwrites_an_input(tmp_path, capsys):

@@ -8,6 +8,7 @@ import json
 import math
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from earlybird.check import check_plan
@@ -276,3 +277,100 @@ def test_bad_landing_inputs_are_one_line_and_exit_2(tmp_path, capsys, monkeypatc
     err = capsys.readouterr().err.strip()
     assert "drones[].landing: 14 stops" in err and "GiB of leg lengths" in err
     assert not (tmp_path / "p.json").exists()
+
+
+def _hilly_landing(seed: int, targets: int, **kw) -> Scenario:
+    """Landing points over hills, one higher and one lower than its depot."""
+    from earlybird.model.energy import LinearEnergy
+    from tests.model.test_terrain import hills
+
+    side = kw.pop("side_m", 600.0)
+    s = generate_scenario("fig1", seed=seed, targets=targets, drones=2, rounds=2,
+                          battery=kw.pop("battery", 1500.0), side_m=side, **kw)
+    drones = tuple(replace(d, landing=(side - d.depot[0], side - 40.0)) for d in s.drones)
+    return replace(s, drones=drones, terrain=hills(side=side, relief=80.0, seed=seed),
+                   energy=LinearEnergy(1.0, 1.0, climb_cost=4.0, descent_cost=1.0))
+
+
+def test_an_open_flight_costs_in_the_planning_view_what_it_costs_over_terrain():
+    """Open flights over terrain: climbed - descended is the rise from the depot
+    to the landing point, so the view's batteries pay (c + d) agl + (c - d)
+    rise / 2 and its legs the variations as for closed flights (model.terrain,
+    "Open flights"): each flight's energy is the same in both."""
+    from earlybird.solvers._view import planning_view
+
+    s = _hilly_landing(1, 30)
+    rise = s.terrain.ground(s.landing_xy) - s.terrain.ground(s.depot_xy)
+    assert abs(rise).min() > 1.0  # (the landing points are not at the depots' height)
+    view = planning_view(s)
+    assert view.terrain is None and not view.has_landing
+    rng = np.random.default_rng(4)
+    reachable = np.flatnonzero(s.reachable.any(axis=0))
+    for _ in range(25):
+        flight = rng.choice(reachable, size=rng.integers(1, 7), replace=False)
+        u = int(rng.integers(2))
+        exact = flight_stats(s, u, flight)
+        planned = flight_stats(view, u, flight)
+        lift = s.drones[u].battery - view.drones[u].battery
+        assert planned.worst_energy + lift == pytest.approx(exact.worst_energy, rel=1e-9)
+
+
+@pytest.mark.parametrize("method", ["ils", "gap", "opt", "tctpa"])
+def test_every_solver_plans_over_terrain_to_landing_points_what_the_checker_accepts(method):
+    s = _hilly_landing(2, 14)
+    extra = {"iterations": 2000} if method == "ils" else {}
+    result = solve(s, method, seed=0, time_limit=20, **extra)
+    report = check_plan(s, result.plan)
+    assert report.ok, report.problems
+    assert result.objective > 0
+    assert result.plan.metrics.energy_total == pytest.approx(report.metrics.energy_total)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_bounds_stay_above_the_exhaustive_optimum_over_terrain_with_landing_points(seed):
+    from earlybird.bounds.all_tours import all_tours_bound
+    from earlybird.bounds.route import route_bound
+    from earlybird.bounds.tour_lp import tour_lp_bound
+
+    s = _hilly_landing(seed, 6, battery=1300.0, side_m=400.0)
+    optimum = exhaustive_optimum(s)
+    assert optimum > 0
+    tol = 1e-6 * max(1.0, optimum)
+    assert all_tours_bound(s).value >= optimum - tol
+    assert route_bound(s, time_limit=30).value >= optimum - tol
+    assert tour_lp_bound(s, time_limit=30).value >= optimum - tol
+    assert solve(s, "ils", seed=0, iterations=2000).objective == pytest.approx(optimum)
+
+
+def test_missions_over_terrain_fly_to_the_landing_point_above_the_ground_and_land(tmp_path):
+    """QGC missions over terrain to a landing point: every waypoint at the ground
+    + agl_m (AMSL), the last one over the landing point, then NAV_LAND there
+    at the ground's height; MAVSDK and pymavlink import them."""
+    pytest.importorskip("pyproj")
+    pytest.importorskip("mavsdk")
+    from pymavlink import mavwp
+
+    from earlybird.io.export import MAV_CMD_NAV_LAND, MAV_CMD_NAV_WAYPOINT, export_plan
+    from earlybird.io.geo import to_lonlat
+    from tests.conftest import mavsdk_import
+
+    s = replace(_hilly_landing(2, 14), geo_origin=(8.54, 47.37))
+    plan = solve(s, "ils", iterations=1000).plan
+    assert check_plan(s, plan).ok
+    files = export_plan(s, plan, "qgc", tmp_path / "qgc")
+    ends = to_lonlat(s, s.landing_xy)
+    ground = s.terrain.ground(s.landing_xy)
+    for path, (u, _, _) in zip(files, plan.flights(), strict=True):
+        items = json.loads(path.read_text())["mission"]["items"]
+        last, over = items[-1], [i for i in items if i["command"] == MAV_CMD_NAV_WAYPOINT][-1]
+        assert last["command"] == MAV_CMD_NAV_LAND
+        assert last["params"][4:6] == pytest.approx([ends[u][1], ends[u][0]], abs=1e-9)
+        assert last["params"][6] == pytest.approx(ground[u], abs=1e-6)
+        assert over["params"][4:6] == pytest.approx(last["params"][4:6], abs=1e-9)
+        assert over["params"][6] == pytest.approx(ground[u] + s.terrain.agl_m, abs=1e-6)
+    imported = mavsdk_import(tmp_path / "qgc")
+    assert all(r["commands"][-1] == MAV_CMD_NAV_LAND for r in imported)
+    for path in export_plan(s, plan, "wpl", tmp_path / "wpl"):
+        loader = mavwp.MAVWPLoader()
+        count = loader.load(str(path))
+        assert loader.wp(count - 1).command == MAV_CMD_NAV_LAND

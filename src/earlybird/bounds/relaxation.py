@@ -115,8 +115,14 @@ def calm_relaxation(scenario: Scenario) -> Scenario:
         return calm_relaxation(source)
     if not scenario.windy and not scenario.legs.large and scenario.terrain is None:
         return scenario  # (landing points too: the bounds price open flights)
-    if scenario.has_landing:  # a large map (wind and terrain with landing points are
-        return closed_relaxation(scenario)  # refused): flights that come home
+    if scenario.has_landing and scenario.terrain is None:  # a large map (wind with
+        held = _RELAXED.get(id(scenario))  # landing points is refused): flights that
+        if held is not None and held[0]() is scenario:  # come home
+            return held[1]
+        relaxed = _landing_free(scenario)
+        _RELAXED[id(scenario)] = (weakref.ref(scenario), relaxed)
+        weakref.finalize(scenario, _RELAXED.pop, id(scenario), None)
+        return relaxed
     held = _RELAXED.get(id(scenario))
     if held is not None and held[0]() is scenario:
         return held[1]
@@ -154,15 +160,16 @@ def closed_relaxation(scenario: Scenario) -> Scenario:
     """:func:`calm_relaxation`, and then, when some flight ends at a landing
     point, flights that come home (:func:`_landing_free`): for a bound whose
     argument needs closed flights (the tour LP's 2-matching)."""
-    if not scenario.has_landing:
-        return calm_relaxation(scenario)
-    held = _RELAXED.get(id(scenario))
-    if held is not None and held[0]() is scenario:
+    relaxed = calm_relaxation(scenario)
+    if not relaxed.has_landing:
+        return relaxed
+    held = _CLOSED.get(id(relaxed))
+    if held is not None and held[0]() is relaxed:
         return held[1]
-    relaxed = _landing_free(scenario)
-    _RELAXED[id(scenario)] = (weakref.ref(scenario), relaxed)
-    weakref.finalize(scenario, _RELAXED.pop, id(scenario), None)
-    return relaxed
+    closed = _landing_free(relaxed)
+    _CLOSED[id(relaxed)] = (weakref.ref(relaxed), closed)
+    weakref.finalize(relaxed, _CLOSED.pop, id(relaxed), None)
+    return closed
 
 
 def _landing_free(scenario: Scenario) -> Scenario:
@@ -203,8 +210,10 @@ def _terrain_free(scenario: Scenario) -> Scenario:
     difference of the ground at its ends (the sampled increments include
     both ends, and the sum of their absolute values is at least their
     total). So every flight costs at least its flat energy plus (c + d)
-    agl_m plus (c + d) / 2 times the sum over its legs of |h(b) - h(a)|.
-    The relaxation charges exactly that: batteries less (c + d) agl_m, and
+    agl_m plus (c + d) / 2 times the sum over its legs of |h(b) - h(a)|
+    (an open flight, to a landing point: plus (c - d) (h(l) - h(d)) / 2,
+    :mod:`earlybird.model.terrain`, "Open flights").
+    The relaxation charges exactly that: batteries less that constant, and
     in still air with an energy linear in metres each leg's length plus
     r |h(b) - h(a)|, with r the least (c + d) / (2 b) over the drones (b
     the energy per metre); otherwise (wind, other models) the flat legs
@@ -214,13 +223,14 @@ def _terrain_free(scenario: Scenario) -> Scenario:
     and a target with no ground height, which no plan reaches, is left
     unreachable by a leg of infinite length (still air) or kept (the
     relaxation only grows)."""
-    from earlybird.model.terrain import climb_costs
+    from earlybird.model.terrain import climb_costs, fixed_climb_energy
 
     terrain = scenario.terrain
     assert terrain is not None
     rates = np.array([sum(climb_costs(scenario.energy, d)) for d in scenario.drones])
-    drones = tuple(dataclasses.replace(d, battery=max(d.battery - k * terrain.agl_m, 1e-300))
-                   for d, k in zip(scenario.drones, rates, strict=True))
+    fixed = fixed_climb_energy(scenario)  # (c + d) agl, and the rise to a landing point
+    drones = tuple(dataclasses.replace(d, battery=max(d.battery - k, 1e-300))
+                   for d, k in zip(scenario.drones, fixed, strict=True))
     relaxed = dataclasses.replace(scenario, terrain=None, drones=drones)
     legs = scenario.legs
     try:
@@ -322,3 +332,6 @@ far less for any power curve with a bounded slope)."""
 _RELAXED: dict[int, tuple[weakref.ref[Scenario], Scenario]] = {}
 """The relaxation of each live windy scenario, computed once (the bounds
 share it); a scenario's entry goes with it."""
+
+_CLOSED: dict[int, tuple[weakref.ref[Scenario], Scenario]] = {}
+""":func:`closed_relaxation`'s flights that come home, per live relaxation."""

@@ -270,14 +270,16 @@ def terrain_mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...
     return leg is flown the same way to a waypoint over the depot, and only
     then MAV_CMD_NAV_RETURN_TO_LAUNCH, which descends there: a return at the
     autopilot's RTL height relative to home could meet a ridge on the way.
+    A flight to a landing point flies there the same way and ends with
+    MAV_CMD_NAV_LAND at it (its altitude the ground there in ``amsl``, 0 above
+    the terrain otherwise).
     """
     terrain = scenario.terrain
     assert terrain is not None
     agl = terrain.agl_m
     amsl = frame == "amsl"
     mav_frame = MAV_FRAME_GLOBAL if amsl else MAV_FRAME_GLOBAL_TERRAIN_ALT
-    depot = scenario.depot_node(drone)
-    stops = [depot, *flight, depot]
+    stops = [int(v) for v in scenario.flight_nodes(drone, flight)]  # (to a landing point)
     # (planar point, hold s, capture) of every waypoint after the take-off
     points: list[Any] = [scenario.depot_xy[drone]]
     holds: list[float | None] = [None]  # None: the take-off
@@ -315,6 +317,12 @@ def terrain_mission_items(scenario: Scenario, drone: int, flight: tuple[int, ...
         if capture:
             items.append((MAV_CMD_IMAGE_START_CAPTURE, MAV_FRAME_MISSION,
                           [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0]))
+    if scenario.drones[drone].landing is not None:  # over it at agl_m, then land there
+        (ll, lt), = lonlat[-1:]
+        items.append((MAV_CMD_NAV_LAND, mav_frame,
+                      [0.0, 0.0, 0.0, yaw, float(lt), float(ll),
+                       float(ground[-1]) if amsl else 0.0]))
+        return items
     items.append((MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_FRAME_GLOBAL_RELATIVE_ALT,
                   [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
     return items

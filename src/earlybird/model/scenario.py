@@ -166,8 +166,14 @@ class Scenario:
                                  "wind come in a later version (planned without the wind, "
                                  "they could not come back against it)")
             if self.terrain is not None:
-                raise ValueError("drones[].landing: flights that end away from the depot "
-                                 "over terrain come in a later version")
+                ground = self.terrain.ground(self.landing_xy)
+                for drone, height in zip(self.drones, ground, strict=True):
+                    if drone.landing is not None and np.isnan(height):
+                        x0, y0, x1, y1 = self.terrain.extent
+                        raise ValueError(
+                            f"drone {short(drone.id)}: landing {list(drone.landing)} has no "
+                            f"ground height (the terrain covers x {x0:g}..{x1:g}, y "
+                            f"{y0:g}..{y1:g}, and no sample around it may be null)")
             if self.airspace is not None:
                 for drone, zone in zip(self.drones, self.airspace.blocking_zone(
                         self.landing_xy), strict=True):

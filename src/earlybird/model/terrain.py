@@ -21,6 +21,14 @@ both directions). With climb cost c and descent cost d, the flight's
 terrain energy is therefore (c + d) (agl_m + sum of variations / 2): a
 symmetric cost per leg and a constant per flight, which is how the solvers
 plan with it (:func:`earlybird.solvers._view.planning_view`).
+
+**Open flights** (a landing point elsewhere, ``drones[].landing``). The
+increments telescope to the ground at the landing point less the ground at
+the depot, Delta = h(l) - h(d): climbed - descended = Delta, climbed +
+descended = 2 agl_m + the sum of variations V. So the terrain energy is
+(c + d) (agl_m + V / 2) + (c - d) Delta / 2: the same cost per leg, and a
+constant per drone (:func:`fixed_climb_energy`), negative in part when the
+landing point lies below the depot and descending costs less than climbing.
 """
 
 from __future__ import annotations
@@ -214,3 +222,18 @@ def climb_costs(energy: Any, drone: Any) -> tuple[float, float]:
                          "which a scenario with terrain needs")
     c, d = rates(drone)
     return float(c), float(d)
+
+
+def fixed_climb_energy(scenario: Any) -> NDArray[np.float64]:
+    """(|U|,): the part of each drone's terrain energy that every flight of it
+    pays whatever its path (module docstring, "Closed flights" and "Open
+    flights"): (c + d) agl_m + (c - d) (h(l) - h(d)) / 2, with h the ground at
+    its depot d and where its flights end, l (its depot again, or its
+    landing point)."""
+    terrain = scenario.terrain
+    assert terrain is not None
+    rates = np.array([climb_costs(scenario.energy, d) for d in scenario.drones],
+                     dtype=float).reshape(-1, 2)
+    rise = terrain.ground(scenario.landing_xy) - terrain.ground(scenario.depot_xy)
+    return (rates.sum(axis=1) * terrain.agl_m
+            + (rates[:, 0] - rates[:, 1]) * np.where(np.isfinite(rise), rise, 0.0) / 2.0)

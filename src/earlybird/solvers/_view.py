@@ -22,7 +22,10 @@ change.
 landing points and a directed matrix of lengths in which every leg into
 drone u's depot is the leg into its landing point instead (depot nodes are
 never passed through, only left and returned to): each closed flight of
-the view is the open flight of the scenario, at the same energy.
+the view is the open flight of the scenario, at the same energy. Over
+terrain it is made from the flat view above, whose batteries also pay the
+rise to the landing point, (c - d) (h(l) - h(d)) / 2
+(:func:`~earlybird.model.terrain.fixed_climb_energy`).
 
 A terrain view's legs do not obey the triangle inequality (a detour round a
 hill can climb less than the straight leg over it), so skipping a target
@@ -44,7 +47,7 @@ from earlybird.errors import InputError
 from earlybird.model.distances import FixedLegs
 from earlybird.model.energy import LinearEnergy, linear_form
 from earlybird.model.scenario import Scenario
-from earlybird.model.terrain import climb_costs
+from earlybird.model.terrain import climb_costs, fixed_climb_energy
 from earlybird.model.wind_costs import WindCosts, _visibility
 
 MAX_VIEW_STOPS = 8_000
@@ -69,7 +72,9 @@ def planning_view(scenario: Scenario) -> Scenario:
     held = scenario.__dict__.get("_planning_view")
     if held is not None:
         return held
-    view = _landing_view(scenario) if scenario.terrain is None else _view(scenario)
+    view = scenario if scenario.terrain is None else _view(scenario)
+    if scenario.has_landing:  # (over terrain: the flat view's legs, to the landing points)
+        view = _landing_view(view)
     view.__dict__["terrain_source"] = scenario  # (bounds relax the scenario itself)
     scenario.__dict__["_planning_view"] = view
     return view
@@ -130,8 +135,8 @@ def _corner_chains(terrain: Any, corners: NDArray[np.float64], dist: NDArray[np.
 
 def _landing_view(scenario: Scenario) -> Scenario:
     """The view of a scenario whose flights end at landing points (module
-    docstring; wind and terrain with landing points are refused when the
-    scenario is made)."""
+    docstring; over terrain, of its flat view; wind with landing points is
+    refused when the scenario is made)."""
     legs = scenario.legs
     n, u = scenario.num_targets, scenario.num_drones
     if legs.large or n + u > MAX_VIEW_STOPS:
@@ -155,8 +160,9 @@ def _view(scenario: Scenario) -> Scenario:
     terrain = scenario.terrain
     assert terrain is not None
     rates = np.array([sum(climb_costs(scenario.energy, d)) for d in scenario.drones])
-    drones = tuple(dataclasses.replace(d, battery=max(d.battery - k * terrain.agl_m, 1e-300))
-                   for d, k in zip(scenario.drones, rates, strict=True))
+    fixed = fixed_climb_energy(scenario)  # (c + d) agl, and the rise to a landing point
+    drones = tuple(dataclasses.replace(d, battery=max(d.battery - k, 1e-300))
+                   for d, k in zip(scenario.drones, fixed, strict=True))
     variation = leg_variations(scenario)
     view = dataclasses.replace(scenario, terrain=None, drones=drones)
     if scenario.windy:
