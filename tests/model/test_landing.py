@@ -374,3 +374,24 @@ def test_missions_over_terrain_fly_to_the_landing_point_above_the_ground_and_lan
         loader = mavwp.MAVWPLoader()
         count = loader.load(str(path))
         assert loader.wp(count - 1).command == MAV_CMD_NAV_LAND
+
+
+def test_drones_of_one_depot_landing_apart_never_swap_flights_in_the_recombination():
+    """ils's pool of flights (one round: recombination on) keys a flight by its
+    start and its end: two drones launched together that land at opposite
+    ends of the map fly different flights, and the recombined plan passes
+    check."""
+    s = generate_scenario("fig1", seed=4, targets=40, drones=2, rounds=1, battery=1400.0)
+    depot = (300.0, 0.0)
+    drones = (replace(s.drones[0], depot=depot, landing=(-100.0, 500.0)),
+              replace(s.drones[1], depot=depot, landing=(700.0, 500.0)))
+    s = replace(s, drones=drones)
+    from earlybird.solvers._pool import FlightPool
+
+    assert FlightPool(s, 1).depot_of == [0, 1]  # not one class: their flights differ
+    assert FlightPool(replace(s, drones=tuple(replace(d, landing=(-100.0, 500.0))
+                                              for d in drones)), 1).depot_of == [0, 0]
+    for seed in range(3):
+        result = solve(s, "ils", seed=seed, restarts=4, iterations=3000)
+        report = check_plan(s, result.plan)
+        assert report.ok, report.problems

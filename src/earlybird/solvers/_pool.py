@@ -17,9 +17,9 @@ in [0, 1] says target i counts in round n. Then
          sum over n of y[i,n] <= 1
          sum over f of x[f,c,n] <= number of drones of class c
 
-A drone class is the drones with the same depot, battery and energy form, so
-identical drones are one class (no symmetric copies); a flight is offered to
-every class at its depot whose battery it fits. Flights may overlap: a target
+A drone class is the drones with the same depot and landing point, battery
+and energy form, so identical drones are one class (no symmetric copies); a
+flight is offered to every class with its ends whose battery it fits. Flights may overlap: a target
 chosen twice is kept in its earliest flight and dropped from the others, which
 never makes a flight longer (triangle inequality) or heavier. ``eps`` makes
 energy a tie-breaker only. HiGHS (through scipy) solves it with a node limit,
@@ -41,8 +41,11 @@ class FlightPool:
 
     def __init__(self, scenario: Scenario, n_rounds: int) -> None:
         self.n_rounds = n_rounds
-        depots = [tuple(map(float, xy)) for xy in scenario.depot_xy]
-        self.depot_of = [depots.index(xy) for xy in depots]  # first drone at each depot
+        # a flight's metres depend on where it starts and where it ends (its depot
+        # again, or a landing point): drones that share both share flights
+        ends = [(*map(float, d), *map(float, e))
+                for d, e in zip(scenario.depot_xy, scenario.landing_xy, strict=True)]
+        self.depot_of = [ends.index(xy) for xy in ends]  # first drone with those ends
         self.flights: dict[tuple[int, frozenset[int]], tuple[float, float, np.ndarray]] = {}
 
     def add(self, nodes: np.ndarray, length: np.ndarray, rdist: np.ndarray,
