@@ -192,6 +192,12 @@ class Budget:
     def elapsed(self) -> float:
         return time.perf_counter() - self.start
 
+    def elapsed_share(self) -> float:
+        """The share of the time limit gone, in [0, 1] (0 without a limit)."""
+        if self.deadline is None or self.deadline <= self.start:
+            return 0.0
+        return min(1.0, self.elapsed() / (self.deadline - self.start))
+
     def stop_status(self) -> Status:
         """The status of a run this budget stopped: INTERRUPTED or TIME_LIMIT."""
         return Status.INTERRUPTED if interrupted() else Status.TIME_LIMIT

@@ -161,6 +161,7 @@ def solve_ils(
     recombine: bool | None = None,
     temperature: tuple[float, float] | None = None,
     wind_fill: bool = True,
+    intensify: bool = False,
     warm: Any = None,
 ) -> Result:
     """Ruin-and-recreate search for weighted coverage (module docstring).
@@ -183,7 +184,8 @@ def solve_ils(
     IlsParams(iterations=iterations, restarts=restarts, energy_price=energy_price,
               recombine=recombine, order=order, polish=polish, max_strings=max_strings,
               max_string_len=max_string_len, start=start, granular=granular,
-              temperature=temperature, wind_fill=wind_fill)  # raises ValueError naming a bad value
+              temperature=temperature, wind_fill=wind_fill,
+              intensify=intensify)  # raises ValueError naming a bad value
     kernels = _kernels()
     misses = compile_misses(kernels)
     budget = Budget(time_limit)
@@ -325,8 +327,26 @@ def solve_ils(
     # schedules) by pairs of restarts; the best kept.
     lengths = [string_len, 10, 2 * string_len]
     try:
+        elite_from = None  # the restart from which the restarts start from the elite plan
         for restart in range(max(1, restarts)):
-            origin = starts[names[restart % len(names)]]
+            if (intensify and elite_from is None and pool is not None and restart > 0
+                    and search_budget.elapsed_share() >= 0.5):
+                # half the time gone: the best recombination of the pool so far (or
+                # the best plan) becomes the start of every later restart
+                elite_from = restart
+                pool.add(*best_state[:4])
+                tours = pool.recombine(scenario, values, weights, hover_cost, distance_cost,
+                                       time_limit=min(1.0, search_budget.left() or 1.0))
+                if tours is not None:
+                    state = _construct(kernels, scenario, problem, tours)
+                    w, e = _objective(state, values, weights, n_rounds, hover_cost,
+                                      distance_cost)
+                    if _better(w, e, best_w, best_e):
+                        best_w, best_e, best_state = w, e, state
+                # (made again from its tours: a search's best keeps no legs, ``edge``)
+                starts["elite"] = _construct(kernels, scenario, problem,
+                                             _tours(best_state, n_rounds, n_drones))
+            origin = starts["elite" if elite_from is not None else names[restart % len(names)]]
             t_start, t_end = schedules[(restart // 2) % len(schedules)]
             state, run_best = _copy(origin), _copy(origin)
             run_w, run_e = _objective(origin, values, weights, n_rounds, hover_cost,
@@ -384,12 +404,17 @@ def solve_ils(
                 best_w, best_e, best_state = w, e, state
         runtime["recombine"] = (time.perf_counter() - t0 - runtime["start"]
                                 - runtime["construct"] - runtime["search"])
-    b_nodes, b_length = best_state[0], best_state[1]
-    tours = [[b_nodes[u * n_rounds + k, : b_length[u * n_rounds + k]].tolist()
-              for k in range(n_rounds)] for u in range(n_drones)]
+    tours = _tours(best_state, n_rounds, n_drones)
     _say_compiled(misses, time_limit, time.perf_counter() - t0)
     return _result(scenario, tours, gap, runtime, t0, status, done, seed,
                    budget if wind_fill else None)
+
+
+def _tours(state: Any, n_rounds: int, n_drones: int) -> list[list[list[int]]]:
+    """A search state's flights as tours (``tours[u][k]``: drone u, round k + 1)."""
+    nodes, length = state[0], state[1]
+    return [[nodes[u * n_rounds + k, : length[u * n_rounds + k]].tolist()
+             for k in range(n_rounds)] for u in range(n_drones)]
 
 
 def _better(w: float, e: float, best_w: float, best_e: float) -> bool:

@@ -73,6 +73,10 @@ class IlsParams:
     """Reinsertion tries the flights of this many nearest neighbours (0: all)."""
     temperature: tuple[float, float] | None = None
     """(start, end) of the annealing, times the value scale (default: by instance)."""
+    intensify: bool = False
+    """A portfolio with recombination (one round, a time limit): at half the
+    search time, the best recombination of the flights so far starts every
+    later restart."""
     wind_fill: bool = True
     """In wind, after the search, fill flights with the exact battery test (every
     member's sum, not each leg at its worst member): :mod:`earlybird.solvers._wind_fill`."""
