@@ -28,6 +28,19 @@ def _landing(seed: int = 0, targets: int = 30, zones: int = 0, **kw) -> Scenario
     return replace(s, drones=drones)
 
 
+def _hilly_landing(seed: int, targets: int, **kw) -> Scenario:
+    """Landing points over hills, one higher and one lower than its depot."""
+    from earlybird.model.energy import LinearEnergy
+    from tests.model.test_terrain import hills
+
+    side = kw.pop("side_m", 600.0)
+    s = generate_scenario("fig1", seed=seed, targets=targets, drones=2, rounds=2,
+                          battery=kw.pop("battery", 1500.0), side_m=side, **kw)
+    drones = tuple(replace(d, landing=(side - d.depot[0], side - 40.0)) for d in s.drones)
+    return replace(s, drones=drones, terrain=hills(side=side, relief=80.0, seed=seed),
+                   energy=LinearEnergy(1.0, 1.0, climb_cost=4.0, descent_cost=1.0))
+
+
 def test_a_flight_ends_at_its_landing_point_in_every_metric():
     s = Scenario(drones=(Drone("u", (0.0, 0.0), 1000.0, 10.0, landing=(300.0, 0.0)),),
                  targets=(Target("t", (0.0, 100.0), hover_s=5.0),), rounds=1)
@@ -42,14 +55,16 @@ def test_a_flight_ends_at_its_landing_point_in_every_metric():
 
 
 @pytest.mark.parametrize("method", ["ils", "gap", "opt", "tctpa"])
-@pytest.mark.parametrize("zones", [0, 2])
-def test_every_solver_plans_what_the_checker_accepts_with_landing_points(method, zones):
-    s = _landing(1, targets=16, zones=zones)
+@pytest.mark.parametrize("case", ["flat", "zones", "terrain"])
+def test_every_solver_plans_what_the_checker_accepts_with_landing_points(method, case):
+    s = (_hilly_landing(2, 14) if case == "terrain" else
+         _landing(1, targets=16, zones=2 if case == "zones" else 0))
     extra = {"iterations": 1500} if method == "ils" else {}
     result = solve(s, method, seed=0, time_limit=20, **extra)
     report = check_plan(s, result.plan)
     assert report.ok, report.problems
     assert result.objective > 0
+    assert result.plan.metrics.energy_total == pytest.approx(report.metrics.energy_total)
     # and they fly to the landing point: a plan made as if flights came home
     # would have other energies (the checker recomputes them)
     home = replace(s, drones=tuple(replace(d, landing=None) for d in s.drones))
@@ -57,13 +72,15 @@ def test_every_solver_plans_what_the_checker_accepts_with_landing_points(method,
         check_plan(home, result.plan).metrics.energy_total)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_bounds_stay_above_the_exhaustive_optimum_with_landing_points(seed):
+@pytest.mark.parametrize(("seed", "terrain"), [(0, False), (1, False), (2, False),
+                                             (0, True), (1, True)])
+def test_bounds_stay_above_the_exhaustive_optimum_with_landing_points(seed, terrain):
     from earlybird.bounds.all_tours import all_tours_bound
     from earlybird.bounds.route import route_bound
     from earlybird.bounds.tour_lp import tour_lp_bound
 
-    s = _landing(seed, targets=6, battery=1300.0, side_m=400.0)
+    s = (_hilly_landing(seed, 6, battery=1300.0, side_m=400.0) if terrain else
+         _landing(seed, targets=6, battery=1300.0, side_m=400.0))
     optimum = exhaustive_optimum(s)
     assert optimum > 0
     tol = 1e-6 * max(1.0, optimum)
@@ -270,26 +287,22 @@ def test_bad_landing_inputs_are_one_line_and_exit_2(tmp_path, capsys, monkeypatc
         assert main(["plan", str(tmp_path / f"{name}.json"), "-o", str(tmp_path / "p.json")]) == 2
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and f"{name}.json" in err and "landing" in err, err
-    # too many stops for the landing view: refused at once, with the size
+    # too many stops for the landing view: gap refuses at once, with the size
     write_scenario(s, tmp_path / "s.json")
     monkeypatch.setattr(_view, "MAX_VIEW_STOPS", 10)
-    assert main(["plan", str(tmp_path / "s.json"), "-o", str(tmp_path / "p.json")]) == 2
+    assert main(["plan", str(tmp_path / "s.json"), "--algorithm", "gap",
+                 "-o", str(tmp_path / "p.json")]) == 2
     err = capsys.readouterr().err.strip()
     assert "drones[].landing: 14 stops" in err and "GiB of leg lengths" in err
     assert not (tmp_path / "p.json").exists()
-
-
-def _hilly_landing(seed: int, targets: int, **kw) -> Scenario:
-    """Landing points over hills, one higher and one lower than its depot."""
-    from earlybird.model.energy import LinearEnergy
-    from tests.model.test_terrain import hills
-
-    side = kw.pop("side_m", 600.0)
-    s = generate_scenario("fig1", seed=seed, targets=targets, drones=2, rounds=2,
-                          battery=kw.pop("battery", 1500.0), side_m=side, **kw)
-    drones = tuple(replace(d, landing=(side - d.depot[0], side - 40.0)) for d in s.drones)
-    return replace(s, drones=drones, terrain=hills(side=side, relief=80.0, seed=seed),
-                   energy=LinearEnergy(1.0, 1.0, climb_cost=4.0, descent_cost=1.0))
+    # ils (the default) ends its routes at the landing points itself: no view, no
+    # GaP start (the lanes' and insertion's), a plan the checker accepts
+    assert main(["plan", str(tmp_path / "s.json"), "--iterations", "500",
+                 "-o", str(tmp_path / "p.json")]) == 0
+    capsys.readouterr()
+    assert main(["check", str(tmp_path / "s.json"), str(tmp_path / "p.json")]) == 0
+    plan = json.loads((tmp_path / "p.json").read_text())
+    assert plan["metrics"]["weighted_coverage"] > 0
 
 
 def test_an_open_flight_costs_in_the_planning_view_what_it_costs_over_terrain():
@@ -313,33 +326,6 @@ def test_an_open_flight_costs_in_the_planning_view_what_it_costs_over_terrain():
         planned = flight_stats(view, u, flight)
         lift = s.drones[u].battery - view.drones[u].battery
         assert planned.worst_energy + lift == pytest.approx(exact.worst_energy, rel=1e-9)
-
-
-@pytest.mark.parametrize("method", ["ils", "gap", "opt", "tctpa"])
-def test_every_solver_plans_over_terrain_to_landing_points_what_the_checker_accepts(method):
-    s = _hilly_landing(2, 14)
-    extra = {"iterations": 2000} if method == "ils" else {}
-    result = solve(s, method, seed=0, time_limit=20, **extra)
-    report = check_plan(s, result.plan)
-    assert report.ok, report.problems
-    assert result.objective > 0
-    assert result.plan.metrics.energy_total == pytest.approx(report.metrics.energy_total)
-
-
-@pytest.mark.parametrize("seed", [0, 1])
-def test_bounds_stay_above_the_exhaustive_optimum_over_terrain_with_landing_points(seed):
-    from earlybird.bounds.all_tours import all_tours_bound
-    from earlybird.bounds.route import route_bound
-    from earlybird.bounds.tour_lp import tour_lp_bound
-
-    s = _hilly_landing(seed, 6, battery=1300.0, side_m=400.0)
-    optimum = exhaustive_optimum(s)
-    assert optimum > 0
-    tol = 1e-6 * max(1.0, optimum)
-    assert all_tours_bound(s).value >= optimum - tol
-    assert route_bound(s, time_limit=30).value >= optimum - tol
-    assert tour_lp_bound(s, time_limit=30).value >= optimum - tol
-    assert solve(s, "ils", seed=0, iterations=2000).objective == pytest.approx(optimum)
 
 
 def test_missions_over_terrain_fly_to_the_landing_point_above_the_ground_and_land(tmp_path):

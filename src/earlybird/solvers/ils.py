@@ -116,6 +116,13 @@ PORTFOLIO_RESTART = 50_000
 if longer): the length of the tuned TOP runs, 12 x 50,000."""
 
 
+DENSE_STRAIGHT_STOPS = 500
+"""Up to this many stops the kernels read straight legs from a matrix rather
+than compute them: on Team Orienteering instances (102-104 stops) 20-25 %
+more iterations a second on this machine (p7.3.m: 403,584 against 323,296
+in 4.5 s); none measured at 655 stops (paper-650)."""
+
+
 CONSTRUCT_S_PER_TARGET = 5e-5
 """Seconds a start (a kernel call that cannot stop midway: 2-opt, Or-opt and
 insertion of every flight) takes per target, measured on this 2-core
@@ -196,6 +203,12 @@ def solve_ils(
         # (GaP's orders and windows would take a minute of the time at 97,000 targets).
         gap = solver_result(scenario, repair(scenario, warm), solver="ils",
                             status=Status.FEASIBLE, runtime_s={})
+    elif scenario.has_landing and not _landing_view_fits(scenario):
+        # GaP's open orders need the landing view's matrix: too large here; the
+        # lanes' start (and insertion from scratch) stand in for GaP's plan
+        gap = solver_result(scenario, [[[] for _ in range(scenario.rounds)]
+                                       for _ in range(scenario.num_drones)],
+                            solver="ils", status=Status.FEASIBLE, runtime_s={})
     elif scenario.has_landing:  # GaP's open orders are planned on the landing view
         from earlybird.solvers._view import planning_view
 
@@ -249,6 +262,10 @@ def solve_ils(
     names = [start, "gap" if start == "empty" else "empty"][: max(1, min(restarts, 2))]
     if pick:
         names = ["gap", "sweep"]
+    if scenario.has_landing and not _landing_view_fits(scenario):  # (no GaP plan)
+        pick = n > LARGE_MAP
+        names = ["sweep", "empty"] if pick else ["empty", "sweep"][: max(1, min(restarts, 2))]
+        start = names[0]
     if warm is not None:  # the plan being replanned comes first (and alone
         start, names = "warm", ["warm", *names[:1]][: max(1, min(restarts, 2))]  # if 1 run)
         warm = repair(scenario, warm)
@@ -410,6 +427,14 @@ def solve_ils(
                    budget if wind_fill else None)
 
 
+def _landing_view_fits(scenario: Scenario) -> bool:
+    """Whether the landing view (GaP's open orders) can be made for ``scenario``."""
+    from earlybird.solvers._view import MAX_VIEW_STOPS
+
+    return (not scenario.legs.large
+            and scenario.num_targets + scenario.num_drones <= MAX_VIEW_STOPS)
+
+
 def _tours(state: Any, n_rounds: int, n_drones: int) -> list[list[list[int]]]:
     """A search state's flights as tours (``tours[u][k]``: drone u, round k + 1)."""
     nodes, length = state[0], state[1]
@@ -532,7 +557,8 @@ def _result(scenario: Scenario, tours: Any, gap: Result, runtime: dict[str, floa
 def _kernel_legs(scenario: Scenario, n_rounds: int, hover_cost: np.ndarray,
                  distance_cost: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray]:
     """What the kernels price legs with: (matrix (classes, S, S) or None for
-    straight lines, each route's class, hover and distance coefficients).
+    straight lines on more than :data:`DENSE_STRAIGHT_STOPS` stops, each
+    route's class, hover and distance coefficients).
     On a large windy map (:attr:`WindCosts.dense` false) the matrix is
     (classes, P): each class's :meth:`WindCosts.kernel_params`, from which
     the kernels compute each leg when they need it.
@@ -547,8 +573,12 @@ def _kernel_legs(scenario: Scenario, n_rounds: int, hover_cost: np.ndarray,
     if scenario.legs.large:
         return _zone_kernel_legs(scenario, n_rounds, hover_cost, distance_cost)
     if not scenario.windy:
-        if not scenario.legs.restricted:
-            return None, np.zeros(routes, dtype=np.int64), hover_cost, distance_cost
+        if not scenario.legs.restricted:  # straight legs: computed, or read (few stops)
+            if scenario.legs.num_nodes > DENSE_STRAIGHT_STOPS:
+                return None, np.zeros(routes, dtype=np.int64), hover_cost, distance_cost
+            stops = np.arange(scenario.legs.num_nodes)
+            matrix = np.ascontiguousarray(scenario.legs.rows(stops, stops), dtype=float)[None]
+            return matrix, np.zeros(routes, dtype=np.int64), hover_cost, distance_cost
         matrix = np.ascontiguousarray(scenario.legs.kernel_matrix(), dtype=float)[None]
         return matrix, np.zeros(routes, dtype=np.int64), hover_cost, distance_cost
     costs = scenario.wind_costs

@@ -138,8 +138,9 @@ def _cut(scenario: Scenario, u: int, order: NDArray[np.intp], rounds: list[list[
 def _one_flight(scenario: Scenario, u: int, k: int, order: NDArray[np.intp],
                 battery: float) -> NDArray[np.intp]:
     """Positions of ``order`` drone u flies in round k + 1: greedily, the next
-    target while the flight (through those taken, back to the depot) fits."""
-    depot = scenario.depot_node(u)
+    target while the flight (through those taken, back to the depot or on to
+    its landing point) fits."""
+    depot, end = scenario.depot_node(u), scenario.end_node(u)
     costs = scenario.wind_costs if scenario.windy else None
     key = int(costs.keys[u, k]) if costs is not None else 0
     chosen: list[int] = []
@@ -153,11 +154,11 @@ def _one_flight(scenario: Scenario, u: int, k: int, order: NDArray[np.intp],
         prev = np.concatenate(([last], nxt[:-1]))
         if costs is not None:
             legs = costs.member_energy(key, prev, nxt)  # (J, b)
-            back = costs.member_energy(key, nxt, np.full(len(nxt), depot))
+            back = costs.member_energy(key, nxt, np.full(len(nxt), end))
             rates = costs.hover_rates(key)[:, None]
         else:
             legs = scenario.legs.between(prev, nxt)[None]
-            back = scenario.legs.between(nxt, np.full(len(nxt), depot))[None]
+            back = scenario.legs.between(nxt, np.full(len(nxt), end))[None]
             rates = None
         hovers = hover + np.cumsum(scenario.hover_s[nxt])
         base = np.zeros((len(legs), 1)) if spent is None else spent[:, None]
