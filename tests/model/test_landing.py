@@ -287,6 +287,14 @@ def test_bad_landing_inputs_are_one_line_and_exit_2(tmp_path, capsys, monkeypatc
         assert main(["plan", str(tmp_path / f"{name}.json"), "-o", str(tmp_path / "p.json")]) == 2
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and f"{name}.json" in err and "landing" in err, err
+    # over terrain, a landing point with no ground under it
+    off = scenario_to_dict(_hilly_landing(2, 10))
+    off["drones"][0]["landing"] = [5000.0, 5000.0]
+    (tmp_path / "off.json").write_text(json.dumps(off))
+    assert main(["plan", str(tmp_path / "off.json"), "-o", str(tmp_path / "p.json")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "off.json" in err and "landing [5000.0, 5000.0] has no " \
+        "ground height" in err, err
     # too many stops for the landing view: gap refuses at once, with the size
     write_scenario(s, tmp_path / "s.json")
     monkeypatch.setattr(_view, "MAX_VIEW_STOPS", 10)
