@@ -157,7 +157,7 @@ def test_an_edited_callee_in_another_kernel_file_is_recompiled(tmp_path):
             "x = np.array([0., 3., 1., 2., 0.]); y = np.array([0., 0., 1., 0., 2.]);"
             "nodes = np.zeros((1, 5), np.int64); nodes[0, :4] = [1, 2, 3, 0];"
             "length = np.array([4]); edge = np.zeros((1, 6)); rdist = np.zeros(1);"
-            "K.two_opt(nodes, length, rdist, edge, 0, x, y, None, 4, 1e-9);"
+            "K.two_opt(nodes, length, rdist, edge, 0, x, y, None, (4, 4), 1e-9);"
             "print(float(rdist[0]), sum(K.two_opt.stats.cache_misses.values()))")
     env = {**os.environ, "PYTHONPATH": str(src)}
     env.pop("NUMBA_CACHE_DIR", None)
