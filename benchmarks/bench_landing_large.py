@@ -74,7 +74,11 @@ def main() -> None:
         lines.append(f"| {name} | {r['W']:.0f} | {r['covered']} | {r['wall_s']:.1f} | "
                      f"{r['rss_mib']:.0f} | {'OK' if r['check'] else 'FAIL'} |")
     lines += ["", f"Landing points / home: wall {a['wall_s'] / h['wall_s']:.2f}x, peak "
-              f"memory {a['rss_mib'] / h['rss_mib']:.2f}x.", "",
+              f"memory {a['rss_mib'] / h['rss_mib']:.2f}x. W(N) is lower with the landing "
+              "points by construction: every flight crosses the map to land beyond its far "
+              "side, which costs battery that a flight coming home near its depot spends "
+              "on targets. What is measured is that such a map is planned and checked at "
+              "all, at the same time and memory as coming home.", "",
               f"`plan -a gap` on the landing map: exit {gap.returncode}, "
               f"`{gap.stderr.strip()}`"]
     (HERE / "results" / "landing-large.md").write_text("\n".join(lines) + "\n")
