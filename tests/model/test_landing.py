@@ -178,14 +178,28 @@ def test_a_mission_flown_without_faults_lands_where_planned():
     assert outcome.weighted_coverage == pytest.approx(plan.objective)
 
 
-def test_missions_land_at_the_landing_point_and_import_in_mavsdk_and_pymavlink(tmp_path):
-    pytest.importorskip("pyproj")
-    pytest.importorskip("mavsdk")
+def _real_clients_land(s: Scenario, plan, tmp_path) -> None:
+    """MAVSDK imports the QGC missions written to ``tmp_path / "qgc"`` and
+    pymavlink the WPL ones, each ending with MAV_CMD_NAV_LAND."""
     from pymavlink import mavwp
 
     from earlybird.io.export import MAV_CMD_NAV_LAND, export_plan
-    from earlybird.io.geo import read_geojson, scenario_to_geojson, to_lonlat
     from tests.conftest import mavsdk_import
+
+    imported = mavsdk_import(tmp_path / "qgc")
+    assert all(r["commands"][-1] == MAV_CMD_NAV_LAND for r in imported)
+    for path in export_plan(s, plan, "wpl", tmp_path / "wpl"):
+        loader = mavwp.MAVWPLoader()
+        count = loader.load(str(path))
+        assert loader.wp(count - 1).command == MAV_CMD_NAV_LAND
+
+
+def test_missions_land_at_the_landing_point_and_import_in_mavsdk_and_pymavlink(tmp_path):
+    pytest.importorskip("pyproj")
+    pytest.importorskip("mavsdk")
+
+    from earlybird.io.export import MAV_CMD_NAV_LAND, export_plan
+    from earlybird.io.geo import read_geojson, scenario_to_geojson, to_lonlat
 
     s = replace(_landing(5, targets=20), geo_origin=(8.54, 47.37))
     plan = solve(s, "ils", iterations=500).plan
@@ -196,12 +210,7 @@ def test_missions_land_at_the_landing_point_and_import_in_mavsdk_and_pymavlink(t
         last = items[-1]
         assert last["command"] == MAV_CMD_NAV_LAND
         assert last["params"][4:6] == pytest.approx([ends[u][1], ends[u][0]], abs=1e-9)
-    imported = mavsdk_import(tmp_path / "qgc")
-    assert all(r["commands"][-1] == MAV_CMD_NAV_LAND for r in imported)
-    for path in export_plan(s, plan, "wpl", tmp_path / "wpl"):
-        loader = mavwp.MAVWPLoader()
-        count = loader.load(str(path))
-        assert loader.wp(count - 1).command == MAV_CMD_NAV_LAND
+    _real_clients_land(s, plan, tmp_path)
     # GeoJSON: a Point with role landing and its depot's id, both ways
     geo = scenario_to_geojson(s)
     points = [f for f in geo["features"] if f["properties"].get("role") == "landing"]
@@ -342,11 +351,9 @@ def test_missions_over_terrain_fly_to_the_landing_point_above_the_ground_and_lan
     at the ground's height; MAVSDK and pymavlink import them."""
     pytest.importorskip("pyproj")
     pytest.importorskip("mavsdk")
-    from pymavlink import mavwp
 
     from earlybird.io.export import MAV_CMD_NAV_LAND, MAV_CMD_NAV_WAYPOINT, export_plan
     from earlybird.io.geo import to_lonlat
-    from tests.conftest import mavsdk_import
 
     s = replace(_hilly_landing(2, 14), geo_origin=(8.54, 47.37))
     plan = solve(s, "ils", iterations=1000).plan
@@ -362,12 +369,7 @@ def test_missions_over_terrain_fly_to_the_landing_point_above_the_ground_and_lan
         assert last["params"][6] == pytest.approx(ground[u], abs=1e-6)
         assert over["params"][4:6] == pytest.approx(last["params"][4:6], abs=1e-9)
         assert over["params"][6] == pytest.approx(ground[u] + s.terrain.agl_m, abs=1e-6)
-    imported = mavsdk_import(tmp_path / "qgc")
-    assert all(r["commands"][-1] == MAV_CMD_NAV_LAND for r in imported)
-    for path in export_plan(s, plan, "wpl", tmp_path / "wpl"):
-        loader = mavwp.MAVWPLoader()
-        count = loader.load(str(path))
-        assert loader.wp(count - 1).command == MAV_CMD_NAV_LAND
+    _real_clients_land(s, plan, tmp_path)
 
 
 def test_drones_of_one_depot_landing_apart_never_swap_flights_in_the_recombination():

@@ -223,14 +223,12 @@ def _terrain_free(scenario: Scenario) -> Scenario:
     and a target with no ground height, which no plan reaches, is left
     unreachable by a leg of infinite length (still air) or kept (the
     relaxation only grows)."""
-    from earlybird.model.terrain import climb_costs, fixed_climb_energy
+    from earlybird.model.terrain import climb_costs, flat_drones
 
     terrain = scenario.terrain
     assert terrain is not None
     rates = np.array([sum(climb_costs(scenario.energy, d)) for d in scenario.drones])
-    fixed = fixed_climb_energy(scenario)  # (c + d) agl, and the rise to a landing point
-    drones = tuple(dataclasses.replace(d, battery=max(d.battery - k, 1e-300))
-                   for d, k in zip(scenario.drones, fixed, strict=True))
+    drones = flat_drones(scenario)  # (c + d) agl, and the rise to a landing point
     relaxed = dataclasses.replace(scenario, terrain=None, drones=drones)
     legs = scenario.legs
     try:

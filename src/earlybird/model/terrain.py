@@ -237,3 +237,12 @@ def fixed_climb_energy(scenario: Any) -> NDArray[np.float64]:
     rise = terrain.ground(scenario.landing_xy) - terrain.ground(scenario.depot_xy)
     return (rates.sum(axis=1) * terrain.agl_m
             + (rates[:, 0] - rates[:, 1]) * np.where(np.isfinite(rise), rise, 0.0) / 2.0)
+
+
+def flat_drones(scenario: Any) -> tuple[Any, ...]:
+    """The drones with each battery less :func:`fixed_climb_energy` (what the
+    flat view and the bounds' flat relaxation plan with; at least 1e-300)."""
+    import dataclasses
+
+    return tuple(dataclasses.replace(d, battery=max(d.battery - k, 1e-300))
+                 for d, k in zip(scenario.drones, fixed_climb_energy(scenario), strict=True))

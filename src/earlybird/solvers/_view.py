@@ -47,7 +47,7 @@ from earlybird.errors import InputError
 from earlybird.model.distances import FixedLegs
 from earlybird.model.energy import LinearEnergy, linear_form
 from earlybird.model.scenario import Scenario
-from earlybird.model.terrain import climb_costs, fixed_climb_energy
+from earlybird.model.terrain import climb_costs, flat_drones
 from earlybird.model.wind_costs import WindCosts, _visibility
 
 MAX_VIEW_STOPS = 8_000
@@ -160,9 +160,7 @@ def _view(scenario: Scenario) -> Scenario:
     terrain = scenario.terrain
     assert terrain is not None
     rates = np.array([sum(climb_costs(scenario.energy, d)) for d in scenario.drones])
-    fixed = fixed_climb_energy(scenario)  # (c + d) agl, and the rise to a landing point
-    drones = tuple(dataclasses.replace(d, battery=max(d.battery - k, 1e-300))
-                   for d, k in zip(scenario.drones, fixed, strict=True))
+    drones = flat_drones(scenario)  # (c + d) agl, and the rise to a landing point
     variation = leg_variations(scenario)
     view = dataclasses.replace(scenario, terrain=None, drones=drones)
     if scenario.windy:

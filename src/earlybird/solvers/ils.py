@@ -576,8 +576,8 @@ def _kernel_legs(scenario: Scenario, n_rounds: int, hover_cost: np.ndarray,
         if not scenario.legs.restricted:  # straight legs: computed, or read (few stops)
             if scenario.legs.num_nodes > DENSE_STRAIGHT_STOPS:
                 return None, np.zeros(routes, dtype=np.int64), hover_cost, distance_cost
-            stops = np.arange(scenario.legs.num_nodes)
-            matrix = np.ascontiguousarray(scenario.legs.rows(stops, stops), dtype=float)[None]
+            every = np.arange(scenario.legs.num_nodes)
+            matrix = np.ascontiguousarray(scenario.legs.rows(every, every), dtype=float)[None]
             return matrix, np.zeros(routes, dtype=np.int64), hover_cost, distance_cost
         matrix = np.ascontiguousarray(scenario.legs.kernel_matrix(), dtype=float)[None]
         return matrix, np.zeros(routes, dtype=np.int64), hover_cost, distance_cost
