@@ -91,10 +91,12 @@ def own(args: argparse.Namespace) -> None:
     against it."""
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
-        sources = [p for p in own_instances(tmp) if p.stem.startswith(args.only or "o7")]
+        prefixes = tuple(args.only.split(",")) if args.only else ("o7",)
+        sources = [p for p in own_instances(tmp) if p.stem.startswith(prefixes)]
+        seeds = range(args.first_seed, args.first_seed + args.seeds)
         if args.reference:
-            jobs = [(src, seed) for src in sources for seed in range(args.seeds)]
-            for seed in range(args.seeds):
+            jobs = [(src, seed) for src in sources for seed in seeds]
+            for seed in seeds:
                 (tmp / f"s{seed}").mkdir()
 
             def score(job: tuple[Path, int]) -> tuple[str, float]:
@@ -103,8 +105,9 @@ def own(args: argparse.Namespace) -> None:
 
             old = json.loads(OWN_REFERENCE.read_text()) if OWN_REFERENCE.exists() else {}
             scores = old.get("scores", {})
-            how = (f"best of plan --time-limit {args.time_limit:g} over seeds "
-                   f"0..{args.seeds - 1} (and of earlier references)")
+            how = "; ".join([*([old["how"]] if "how" in old else []),
+                             f"best of plan --time-limit {args.time_limit:g} over seeds "
+                             f"{seeds[0]}..{seeds[-1]} on {len(sources)} instances"])
             best: dict[str, float] = {}
             with ThreadPoolExecutor(args.jobs) as pool:  # recorded as they come: an
                 for name, value in pool.map(score, jobs):  # interrupted run keeps them
@@ -117,33 +120,48 @@ def own(args: argparse.Namespace) -> None:
             print(f"{len(best)} references in {OWN_REFERENCE}")
             return
         reference = json.loads(OWN_REFERENCE.read_text())["scores"]
-        reached, total = 0, 0
-        for src in sources:
-            score, wall, ok = run(tmp, src, args.time_limit)
-            ref = reference.get(src.stem)
-            total += 1
-            reached += ref is not None and score >= ref - 1e-9
-            print(f"{src.stem}: {score:.0f} / {ref} {'' if ok else 'CHECK FAILED'} "
-                  f"{wall:.1f} s", flush=True)
+        for seed in seeds:
+            (tmp / f"s{seed}").mkdir()
+
+        def compare(job: tuple[Path, int]) -> tuple[str, int, float, float, bool]:
+            src, seed = job
+            return (src.stem, seed, *run(tmp / f"s{seed}", src, args.time_limit, seed))
+
+        reached, total, rows = 0, 0, []
+        with ThreadPoolExecutor(args.jobs) as pool:
+            for name, seed, score, wall, ok in pool.map(
+                    compare, [(src, seed) for seed in seeds for src in sources]):
+                ref = reference.get(name)
+                total += 1
+                reached += ref is not None and score >= ref - 1e-9
+                rows.append({"instance": name, "seed": seed, "score": score,
+                             "reference": ref, "wall_s": wall, "check": ok})
+                print(f"{name} seed {seed}: {score:.0f} / {ref} "
+                      f"{'' if ok else 'CHECK FAILED'} {wall:.1f} s", flush=True)
         print(f"reference reached on {reached} of {total}")
+        if args.out:
+            Path(args.out).write_text(json.dumps(rows, indent=1) + "\n")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--time-limit", type=float, default=10.0)
-    ap.add_argument("--only", default="", help="a prefix of the instances (p4, p5.3...)")
+    ap.add_argument("--only", default="",
+                    help="prefixes of the instances, comma-separated (p4, p5.3,p6...)")
     ap.add_argument("--own", action="store_true", help="the tuning instances (set 7, end moved)")
     ap.add_argument("--reference", action="store_true",
                     help="with --own: record the best of --seeds runs as their reference")
-    ap.add_argument("--seeds", type=int, default=3)
-    ap.add_argument("--jobs", type=int, default=1, help="with --reference: runs at once")
+    ap.add_argument("--seeds", type=int, default=1, help="with --own: seeds per instance")
+    ap.add_argument("--first-seed", type=int, default=0, help="with --own: seeds from")
+    ap.add_argument("--jobs", type=int, default=1, help="with --own: runs at once")
+    ap.add_argument("--out", default="", help="with --own: the runs as JSON to this file")
     args = ap.parse_args()
     if args.own:
         own(args)
         return
     best = {r["instance"]: float(r["best_known"])
             for r in csv.DictReader((DATA / "best_known.csv").open())}
-    names = [n for n in sorted(best) if n.startswith(args.only)]
+    names = [n for n in sorted(best) if n.startswith(tuple(args.only.split(",")))]
     rows = []
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
