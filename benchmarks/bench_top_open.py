@@ -11,11 +11,12 @@ with ``plan --time-limit 10`` as a whole process, and checked
 ``--own`` runs the tuning instances instead (what the planner may be tuned
 on, sets 4-6 being held out): Chao's set 7 (``../shared/benchmarks/top-set7``)
 with its end point moved to a seeded point of the customers' bounding box at
-least a third of its diagonal from the start (:func:`own_instances`). They
-have no best known score: ``--own --reference`` records the best of longer
-runs with several seeds (``--time-limit 60 --seeds 3``) in
+least a third of its diagonal from the start (:func:`own_instances`), and
+random maps of the shape of set 4 (:func:`generated_instances`). They have
+no best known score: ``--own --reference`` records the best of longer runs
+with several seeds (``--time-limit 45 --first-seed 1 --seeds 2``) in
 ``benchmarks/results/top-own-reference.json``, against which ``--own``
-compares the defaults.
+compares the defaults (``--seeds 3 --jobs 2 --out runs.json``: the runs).
 
 Results go to ``benchmarks/results/top-open.md`` (and ``top-open.json``).
 """
@@ -72,6 +73,33 @@ def own_instances(folder: Path, set7: Path = SET7, seed: int = OWN_SEED) -> list
     return out
 
 
+GENERATED = [(2, tmax) for tmax in (40, 50, 60, 70, 80, 90, 100, 110)] + [
+    (3, tmax) for tmax in (40, 50, 60, 70, 80)] + [(4, tmax) for tmax in (30, 40, 50, 60)]
+"""(drones, Tmax) of the generated instances."""
+
+
+def generated_instances(folder: Path, seed: int = OWN_SEED) -> list[Path]:
+    """Random open instances written to ``folder`` as ``g.M.K.txt`` (one
+    random stream): 98 customers uniform in a 30 x 30 square with integer
+    scores uniform in 1..40, a start and an end uniform in the square at
+    least a third of its diagonal apart, with the drones and Tmax of
+    :data:`GENERATED` (a new map for each)."""
+    rng = random.Random(seed + 1)
+    out = []
+    for k, (drones, tmax) in enumerate(GENERATED):
+        while True:
+            (sx, sy), (ex, ey) = [(rng.uniform(0, 30), rng.uniform(0, 30)) for _ in range(2)]
+            if math.hypot(ex - sx, ey - sy) >= math.hypot(30, 30) / 3:
+                break
+        rows = [[sx, sy, 0]] + [[rng.uniform(0, 30), rng.uniform(0, 30), rng.randint(1, 40)]
+                                for _ in range(98)] + [[ex, ey, 0]]
+        path = folder / f"g.{drones}.{chr(ord('a') + k)}.txt"
+        path.write_text("\n".join([f"n {len(rows)}", f"m {drones}", f"tmax {tmax}",
+                                   *(f"{x:.3f}\t{y:.3f}\t{v}" for x, y, v in rows)]) + "\n")
+        out.append(path)
+    return out
+
+
 def run(tmp: Path, source: Path, limit: float, seed: int = 0) -> tuple[float, float, bool]:
     """(score, whole-process seconds, check OK) of the default plan."""
     scn = tmp / f"{source.stem}.json"
@@ -91,8 +119,9 @@ def own(args: argparse.Namespace) -> None:
     against it."""
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
-        prefixes = tuple(args.only.split(",")) if args.only else ("o7",)
-        sources = [p for p in own_instances(tmp) if p.stem.startswith(prefixes)]
+        prefixes = tuple(args.only.split(",")) if args.only else ("o7", "g.")
+        sources = [p for p in [*own_instances(tmp), *generated_instances(tmp)]
+                   if p.stem.startswith(prefixes)]
         seeds = range(args.first_seed, args.first_seed + args.seeds)
         if args.reference:
             jobs = [(src, seed) for src in sources for seed in seeds]

@@ -391,9 +391,11 @@ def solve_ils(
                     report_progress(max(best_w, run_w))
                     if pool is not None:
                         pool.add(*state[:4])
-            finally:  # whatever stopped the run, its best counts
+            finally:  # whatever stopped the run, its best counts (and its flights)
                 run_w, run_e = _objective(run_best, values, weights, n_rounds, hover_cost,
                                           distance_cost)
+                if pool is not None:
+                    pool.add(*run_best[:4])
                 if _better(run_w, run_e, best_w, best_e):
                     best_w, best_e, best_state = run_w, run_e, run_best
             if status is not Status.FEASIBLE:
