@@ -64,3 +64,17 @@ def test_entry_points_document_every_parameter(name):
             documented |= {n.strip().lstrip("*") for n in line.split(":")[0].split(",")}
     wanted = set(inspect.signature(func).parameters)
     assert wanted <= documented, (name, sorted(wanted - documented))
+
+
+def test_every_benchmark_script_is_listed_with_its_results():
+    """benchmarks/README.md has a row for each ``bench_*.py``, and every
+    results file a row names exists (a script added without its row, or a
+    row naming a file never recorded, fails here)."""
+    readme = (REPO / "benchmarks" / "README.md").read_text()
+    scripts = sorted(p.name for p in (REPO / "benchmarks").glob("bench_*.py"))
+    assert scripts
+    unlisted = [name for name in scripts if f"`{name}" not in readme]
+    assert not unlisted, f"not in benchmarks/README.md: {unlisted}"
+    named = set(re.findall(r"`results/([\w.-]+)`", readme))
+    missing = sorted(n for n in named if not (REPO / "benchmarks" / "results" / n).exists())
+    assert not missing, f"named in benchmarks/README.md, not recorded: {missing}"
