@@ -22,7 +22,7 @@ demo: $(STAMP)
 	$(BIN)/earlybird check examples/paper-650.json out/paper-650-plan.json
 	$(BIN)/earlybird report examples/paper-650.json out/paper-650-plan.json -o out/paper-650.html
 
-test: $(STAMP) browser
+test: $(STAMP) browser lint
 	EARLYBIRD_REQUIRE_BROWSER=1 $(BIN)/python -m pytest
 
 # Debian's Chromium for the browser tests (installed when missing and root). Another
@@ -52,7 +52,7 @@ serve: $(STAMP)
 	$(BIN)/earlybird serve
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks examples
 	$(BIN)/mypy
 	cd src && ../$(BIN)/lint-imports ../pyproject.toml
 
