@@ -172,6 +172,32 @@ def own(args: argparse.Namespace) -> None:
             Path(args.out).write_text(json.dumps(rows, indent=1) + "\n")
 
 
+def compare(paths: list[str]) -> list[str]:
+    """Lines comparing runs of ``--own --out`` (variants of the code, each run
+    from its own worktree): per file, the runs at the best score seen on
+    their instance (over every file and the reference), the mean % below it,
+    and against the first file the pairs (instance, seed) better and worse."""
+    runs = {path: json.loads(Path(path).read_text()) for path in paths}
+    best: dict[str, float] = {}
+    for rows in runs.values():
+        for r in rows:
+            best[r["instance"]] = max(best.get(r["instance"], 0.0), r["score"],
+                                      r["reference"] or 0.0)
+    first = {(r["instance"], r["seed"]): r["score"] for r in runs[paths[0]]}
+    lines = ["| runs | at the best seen | mean % below | better / worse than the first "
+             "| checks failed |", "| --- | --- | --- | --- | --- |"]
+    for path, rows in runs.items():
+        hit = sum(r["score"] >= best[r["instance"]] - 1e-9 for r in rows)
+        below = sum(100 * (best[r["instance"]] - r["score"]) / best[r["instance"]]
+                    for r in rows if best[r["instance"]] > 0) / max(len(rows), 1)
+        pairs = [(r["score"], first[(r["instance"], r["seed"])]) for r in rows
+                 if (r["instance"], r["seed"]) in first]
+        lines.append(f"| {Path(path).name} ({len(rows)}) | {hit} | {below:.3f} | "
+                     f"{sum(a > b for a, b in pairs)} / {sum(a < b for a, b in pairs)} | "
+                     f"{sum(not r['check'] for r in rows)} |")
+    return lines
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--time-limit", type=float, default=10.0)
@@ -184,7 +210,12 @@ def main() -> None:
     ap.add_argument("--first-seed", type=int, default=0, help="with --own: seeds from")
     ap.add_argument("--jobs", type=int, default=1, help="with --own: runs at once")
     ap.add_argument("--out", default="", help="with --own: the runs as JSON to this file")
+    ap.add_argument("--compare", nargs="+", metavar="RUNS.json",
+                    help="compare files written by --own --out (the first is the baseline)")
     args = ap.parse_args()
+    if args.compare:
+        print("\n".join(compare(args.compare)))
+        return
     if args.own:
         own(args)
         return
