@@ -39,7 +39,8 @@ def warm_kernels() -> None:
     limit; leg energies from matrices and, as on a large map, computed in
     the kernels), with and without no-fly zones (around them too as on a
     large map), over terrain, and a replan (flown rounds, a lost
-    drone, new targets, a wind event). ``make``, the wheel build and the web
+    drone, new targets, a wind event), with straight legs read from a
+    matrix (few stops) and computed. ``make``, the wheel build and the web
     planner's workers run this, so no first plan of a kind compiles while its
     time limit runs."""
     from earlybird.model.wind import RoundWind, Wind, WindVector
@@ -77,6 +78,16 @@ def warm_kernels() -> None:
             _plan_and_replan(no_fly, wind, terrain=True)
         except ImportError:
             break
+    from earlybird.solvers import ils
+
+    few, ils.DENSE_STRAIGHT_STOPS = ils.DENSE_STRAIGHT_STOPS, 0
+    try:  # straight legs computed in the kernels, as beyond DENSE_STRAIGHT_STOPS stops
+        _plan_and_replan(0, None)
+        _plan_and_replan(0, None, terrain=True)
+    except ImportError:
+        pass
+    finally:
+        ils.DENSE_STRAIGHT_STOPS = few
 
 
 def _plan_and_replan(no_fly: int, wind: Wind | None, terrain: bool = False) -> None:
