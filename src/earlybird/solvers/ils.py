@@ -12,8 +12,9 @@ SISR-style ruin and recreate (Christiaens and Vanden Berghe, "Slack
 induction by string removals for vehicle routing problems", Transportation
 Science 54(2), 2020, DOI 10.1287/trsc.2019.0914): remove short strings of
 consecutive targets from the flights near a random target, reinsert them
-and that target's uninspected neighbours greedily (random, most-valuable
-or nearest-first order, with blinks), 2-opt the flights touched, and accept
+and that target's uninspected neighbours greedily (random, most-valuable,
+nearest-first or most-value-per-detour order, with blinks), 2-opt the
+flights touched, and accept
 by simulated annealing on W(N) - price * energy; the best plan by W(N),
 then by least energy, is kept. Targets move between drones and rounds
 freely, so late targets migrate into earlier flights that have battery
@@ -168,7 +169,7 @@ def solve_ils(
     recombine: bool | None = None,
     temperature: tuple[float, float] | None = None,
     wind_fill: bool = True,
-    intensify: bool = False,
+    intensify: bool = True,
     warm: Any = None,
 ) -> Result:
     """Ruin-and-recreate search for weighted coverage (module docstring).

@@ -73,10 +73,11 @@ class IlsParams:
     """Reinsertion tries the flights of this many nearest neighbours (0: all)."""
     temperature: tuple[float, float] | None = None
     """(start, end) of the annealing, times the value scale (default: by instance)."""
-    intensify: bool = False
+    intensify: bool = True
     """A portfolio with recombination (one round, a time limit): at half the
     search time, the best recombination of the flights so far starts every
-    later restart."""
+    later restart (docs/ils.md: with the most-value-per-detour order, it
+    lifted generated open TOP maps)."""
     wind_fill: bool = True
     """In wind, after the search, fill flights with the exact battery test (every
     member's sum, not each leg at its worst member): :mod:`earlybird.solvers._wind_fill`."""

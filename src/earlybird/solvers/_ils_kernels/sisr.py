@@ -26,9 +26,10 @@ def search(s, best, p, q, best_w, best_e):
 
     SISR-style (Christiaens and Vanden Berghe, Transportation Science 54(2),
     2020): remove strings of consecutive targets from routes near a random
-    seed, reinsert them and the seed's unvisited neighbours greedily (with
-    blinks), 2-opt the routes touched, accept by simulated annealing on
-    W(N) - energy_price * energy, cooling over ``q.period`` iterations. ``s``
+    seed, reinsert them and the seed's unvisited neighbours greedily (in one
+    of four orders, with blinks), 2-opt the routes touched, accept by
+    simulated annealing on W(N) - energy_price * energy, cooling over
+    ``q.period`` iterations. ``s``
     (:class:`Routes`) is modified in place; ``best`` holds the best state, best
     by W(N) and then by least energy. Returns the best (W, energy).
     """
@@ -217,11 +218,25 @@ def _search(
                 removed[n_removed + extra] = t
                 extra += 1
         order = removed[: n_removed + extra].copy()
-        mode = np.random.randint(3)
+        mode = np.random.randint(4)
         if mode == 0:
             np.random.shuffle(order)
         elif mode == 1:  # most valuable first
             keys = -values[order] + 1e-9 * np.random.random(order.shape[0])
+            order = order[np.argsort(keys)]
+        elif mode == 3:  # most value per energy of a detour to the nearest target flown
+            # (drone 0's energy coefficients: an order, not a price)
+            keys = np.empty(order.shape[0])
+            for k in range(order.shape[0]):
+                t = order[k]
+                near = math.hypot(x[t] - x[d0], y[t] - y[d0])
+                for j in range(neighbours.shape[1]):
+                    v = neighbours[t, j]
+                    if where[v] >= 0:
+                        near = math.hypot(x[t] - x[v], y[t] - y[v])
+                        break
+                cost = hover_cost[0] * hover_s[t] + distance_cost[0] * 2.0 * near
+                keys[k] = -values[t] / max(cost, 1e-12) + 1e-9 * np.random.random()
             order = order[np.argsort(keys)]
         # mode 2: the seed's neighbour order (closest first) as collected
         n_saved = recreate(
