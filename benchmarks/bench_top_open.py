@@ -208,7 +208,7 @@ def main() -> None:
                     help="with --own: record the best of --seeds runs as their reference")
     ap.add_argument("--seeds", type=int, default=1, help="with --own: seeds per instance")
     ap.add_argument("--first-seed", type=int, default=0, help="with --own: seeds from")
-    ap.add_argument("--jobs", type=int, default=1, help="with --own: runs at once")
+    ap.add_argument("--jobs", type=int, default=1, help="runs at once (2 on 2 cores)")
     ap.add_argument("--out", default="", help="with --own: the runs as JSON to this file")
     ap.add_argument("--compare", nargs="+", metavar="RUNS.json",
                     help="compare files written by --own --out (the first is the baseline)")
@@ -225,10 +225,12 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
-        for name in names:
-            score, wall, ok = run(tmp, DATA / f"{name}.txt", args.time_limit)
-            rows.append({"instance": name, "best_known": best[name], "score": score,
-                         "wall_s": wall, "check": ok})
+        with ThreadPoolExecutor(args.jobs) as pool:
+            done = pool.map(lambda name: run(tmp, DATA / f"{name}.txt", args.time_limit),
+                            names)
+            for name, (score, wall, ok) in zip(names, done, strict=True):
+                rows.append({"instance": name, "best_known": best[name], "score": score,
+                             "wall_s": wall, "check": ok})
             gap = 100 * (best[name] - score) / best[name]
             print(f"{name}: {score:.0f} / {best[name]:.0f} ({gap:.2f} % below), {wall:.1f} s, "
                   f"{'OK' if ok else 'CHECK FAILED'}", flush=True)
@@ -245,7 +247,8 @@ def main() -> None:
     lines = ["# Team Orienteering sets 4-6 (start and end differ; held out)", "",
              f"Recorded {out['recorded']} by `benchmarks/bench_top_open.py`: `convert --from "
              f"top`, `plan --time-limit {args.time_limit:g}` (the defaults) as a whole process, "
-             "`check`. Best known: `benchmarks/data/top-sets-4-6/best_known.csv`.", "",
+             f"`check`; {args.jobs} at once. Best known: "
+             "`benchmarks/data/top-sets-4-6/best_known.csv`.", "",
              f"**Best known reached on {reached} of {len(rows)} instances "
              f"({100 * reached / max(len(rows), 1):.1f} %); the worst is {worst:.2f} % below; "
              f"{checked} of {len(rows)} plans pass `earlybird check`; slowest "
