@@ -231,9 +231,9 @@ def main() -> None:
             for name, (score, wall, ok) in zip(names, done, strict=True):
                 rows.append({"instance": name, "best_known": best[name], "score": score,
                              "wall_s": wall, "check": ok})
-            gap = 100 * (best[name] - score) / best[name]
-            print(f"{name}: {score:.0f} / {best[name]:.0f} ({gap:.2f} % below), {wall:.1f} s, "
-                  f"{'OK' if ok else 'CHECK FAILED'}", flush=True)
+                gap = 100 * (best[name] - score) / best[name]
+                print(f"{name}: {score:.0f} / {best[name]:.0f} ({gap:.2f} % below), "
+                      f"{wall:.1f} s, {'OK' if ok else 'CHECK FAILED'}", flush=True)
     reached = sum(r["score"] >= r["best_known"] - 1e-9 for r in rows)
     worst = max((100 * (r["best_known"] - r["score"]) / r["best_known"] for r in rows),
                 default=0.0)
