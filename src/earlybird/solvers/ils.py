@@ -348,7 +348,7 @@ def solve_ils(
         elite_from = None  # the restart from which the restarts start from the elite plan
         for restart in range(max(1, restarts)):
             if (intensify and elite_from is None and pool is not None and restart > 0
-                    and search_budget.elapsed_share() >= 0.5):
+                    and n <= LARGE_MAP and search_budget.elapsed_share() >= 0.5):
                 # half the time gone: the best recombination of the pool so far (or
                 # the best plan) becomes the start of every later restart
                 elite_from = restart

@@ -77,7 +77,9 @@ class IlsParams:
     """A portfolio with recombination (one round, a time limit): at half the
     search time, the best recombination of the flights so far starts every
     later restart (docs/ils.md: with the most-value-per-detour order, it
-    lifted generated open TOP maps)."""
+    lifted generated open TOP maps). Up to ``LARGE_MAP`` targets: beyond, a
+    recombination in mid-search (HiGHS on thousands of targets) can outlast
+    the time it is given."""
     wind_fill: bool = True
     """In wind, after the search, fill flights with the exact battery test (every
     member's sum, not each leg at its worst member): :mod:`earlybird.solvers._wind_fill`."""
