@@ -6,7 +6,7 @@ import pytest
 
 from earlybird.cli import main
 from earlybird.solvers import SOLVERS, solve
-from earlybird.solvers.params import PARAMS, IlsParams, solver_params
+from earlybird.solvers.params import PARAMS, IlsParams, kernel_seed, restart_seed, solver_params
 from tests.conftest import random_scenario
 
 
@@ -58,3 +58,20 @@ def test_cli_flags_are_the_parameter_fields(tmp_path, capsys):
 def test_solver_params_reads_keywords_into_the_class():
     p = solver_params("ils", iterations=10, restarts=2)
     assert isinstance(p, IlsParams) and (p.iterations, p.restarts) == (10, 2)
+
+
+def test_restarts_of_different_seeds_draw_different_streams():
+    # each kernel call of a restart reseeds with the restart's seed plus the
+    # iteration it starts at (a multiple of 256, below 100,000 in a
+    # portfolio's restart): two restarts replay each other's draws when their
+    # seeds differ by such a number. Were a restart's seed (seed + restart) * c,
+    # restart 1 of seed 0 would be restart 0 of seed 1.
+    seeds = [restart_seed(seed, r) % 2**32 for seed in range(20) for r in range(40)]
+    assert len(set(seeds)) == len(seeds)
+    for i, a in enumerate(seeds):
+        for b in seeds[i + 1:]:
+            d = abs(a - b)
+            assert d % 256 or d >= 100_000, (a, b)
+    big = 2**63 - 1
+    assert restart_seed(big, 0) == kernel_seed(big) * 1_000_003  # (a search without restarts)
+    assert all(0 <= restart_seed(big, r) < 2**32 for r in range(1, 40))

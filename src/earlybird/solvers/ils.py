@@ -59,7 +59,7 @@ from earlybird.model.scenario import Scenario
 from earlybird.solvers._pool import FlightPool
 from earlybird.solvers._result import solver_result
 from earlybird.solvers.gap import solve_gap
-from earlybird.solvers.params import IlsParams, kernel_seed
+from earlybird.solvers.params import IlsParams, restart_seed
 from earlybird.stopping import Budget, interrupted, report_progress
 from earlybird.tours.neighbours import nearest_neighbours
 from earlybird.tours.sweep import sweep_tours
@@ -378,7 +378,7 @@ def solve_ils(
                     stop = min(total, it + 256)
                     params = kernels.SearchParams(
                         it_from=it, it_to=stop, period=period,
-                        seed=(kernel_seed(seed) + restart) * 1_000_003,
+                        seed=restart_seed(seed, restart),
                         energy_price=float(energy_price if prices is None
                                            else prices[(restart // 4) % 2]),
                         t_start=t_start * scale,

@@ -196,3 +196,23 @@ def seed_ok(seed: Any, name: str = "seed") -> int:
 def kernel_seed(seed: int) -> int:
     """The seed as the compiled kernels take it: ``seed mod 2**32``."""
     return int(seed) % 2**32
+
+
+def restart_seed(seed: int, restart: int) -> int:
+    """The kernels' seed for restart ``restart`` of a search with ``seed``.
+
+    Restart 0 (the only one of a search without a time limit, as every
+    multi-round plan's) takes ``kernel_seed(seed) * 1,000,003``. Later
+    restarts take a splitmix64 hash of (seed, restart), below 2**32: were
+    they ``seed + restart`` too, restart r + 1 of one seed would replay
+    restart r of the next, and runs over seeds 0, 1, 2, ... would share
+    most of their searches (not the independent samples a user takes them
+    for)."""
+    base = kernel_seed(seed)
+    if restart == 0:
+        return base * 1_000_003
+    mask = 2**64 - 1
+    z = (base * 0x9E3779B97F4A7C15 + restart * 0xD1B54A32D192ED03) & mask
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & mask
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & mask
+    return (z ^ (z >> 31)) % 2**32
