@@ -190,3 +190,37 @@ def test_route_capacity_holds_every_flight_and_a_full_route_takes_no_more(monkey
     monkeypatch.setattr(ils, "_result", lambda scenario, tours, *a, **k: tours)  # the search's
     tours = ils.solve_ils(s, seed=0, iterations=500)
     assert 0 < max(len(f) for f in tours[0]) <= 3 < capacity
+
+
+def test_a_one_round_portfolio_runs_its_restarts_in_every_worker(monkeypatch):
+    # The kernels release the GIL: both threads search (each calls the kernel),
+    # and the plan, made of what both found, passes the checker.
+    import threading
+
+    from earlybird.solvers import _ils_kernels
+
+    kernel, names = _ils_kernels.search, set()
+
+    def spy(*args):
+        names.add(threading.current_thread().name)
+        return kernel(*args)
+
+    monkeypatch.setattr(_ils_kernels, "search", spy)
+    s = read_top(TOP / "p7.3.h.txt")
+    result = solve_ils(s, time_limit=2.0, workers=2)
+    assert len(names) == 2
+    assert result.status is Status.FEASIBLE and check_plan(s, result.plan).ok
+    names.clear()
+    solve_ils(s, time_limit=1.0, workers=1)
+    assert names == {threading.main_thread().name}
+
+
+def test_workers_leave_a_search_of_given_length_as_it_is():
+    # without a time limit (or with restarts or iterations given) restarts run
+    # one after the other: the same plan with any number of workers
+    s = read_top(TOP / "p7.2.e.txt")
+    one = solve_ils(s, iterations=3000, restarts=3, workers=1)
+    four = solve_ils(s, iterations=3000, restarts=3, workers=4)
+    assert one.plan.tours == four.plan.tours
+    with pytest.raises(ValueError, match="workers"):
+        solve_ils(s, iterations=10, workers=0)

@@ -22,15 +22,18 @@ SHUTDOWN_GRACE_S = 10.0
 plans (status interrupted) before it ends the workers."""
 
 
-def _spawned_pool(warm: bool) -> tuple[ProcessPoolExecutor, Future[Any] | None]:
-    """A pool of one spawned process (and the future of its warm-up)."""
+def _spawned_pool(warm: bool, slots: int = 1) -> tuple[ProcessPoolExecutor, Future[Any] | None]:
+    """A pool of one spawned process (and the future of its warm-up), one of
+    ``slots``: its plans take that share of the cores (``ils``'s workers)."""
     import multiprocessing
     import os
 
     from earlybird.serve.worker import init_worker, warm_up
+    from earlybird.solvers.params import resolve_workers
 
+    threads = max(1, resolve_workers(None) // max(1, slots))
     pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=init_worker, initargs=(os.getpid(),))
+                               initializer=init_worker, initargs=(os.getpid(), threads))
     return pool, pool.submit(warm_up) if warm else None
 
 
@@ -55,7 +58,7 @@ class Workers:
         self._queue: deque[str] = deque()  # jobs waiting for a free slot
 
     def _new_pool(self) -> Executor:
-        pool, warm = _spawned_pool(warm=True)
+        pool, warm = _spawned_pool(warm=True, slots=self.slots)
         if warm is not None:
             self.warm.append(warm)
         return pool

@@ -22,13 +22,18 @@ PROGRESS_EVERY_S = 0.25
 WATCH_PARENT_EVERY_S = 0.5
 
 
-def init_worker(server_pid: int) -> None:
+def init_worker(server_pid: int, threads: int = 1) -> None:
     """A worker process starts: it leaves Ctrl-C to the server (which stops
     its jobs as on SIGTERM, keeping their best plans) and ends itself as soon
     as the server is gone (killed with -9: no orphan goes on running jobs or
-    writing to the store a restarted server uses)."""
+    writing to the store a restarted server uses). Its plans run ``ils`` in
+    ``threads`` threads by default (its share of the cores)."""
     import os
     import signal
+
+    from earlybird.solvers import params
+
+    params.DEFAULT_WORKERS = max(1, int(threads))
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 

@@ -46,6 +46,7 @@ Complexity per iteration: O(|X| (|Psi| + N |U|) + L^2) for the reinsertion of
 
 from __future__ import annotations
 
+import threading
 import time
 from typing import Any
 
@@ -59,7 +60,7 @@ from earlybird.model.scenario import Scenario
 from earlybird.solvers._pool import FlightPool
 from earlybird.solvers._result import solver_result
 from earlybird.solvers.gap import solve_gap
-from earlybird.solvers.params import IlsParams, restart_seed
+from earlybird.solvers.params import IlsParams, resolve_workers, restart_seed
 from earlybird.stopping import Budget, interrupted, report_progress
 from earlybird.tours.neighbours import nearest_neighbours
 from earlybird.tours.sweep import sweep_tours
@@ -170,6 +171,7 @@ def solve_ils(
     temperature: tuple[float, float] | None = None,
     wind_fill: bool = True,
     intensify: bool = True,
+    workers: int | None = None,
     warm: Any = None,
 ) -> Result:
     """Ruin-and-recreate search for weighted coverage (module docstring).
@@ -188,12 +190,19 @@ def solve_ils(
     schedules) until the deadline when one round counts, one search extended
     by cooling cycles otherwise (status FEASIBLE: nothing was cut short). Given
     ``iterations`` or ``restarts``, the time limit is a safety net only.
+
+    ``workers``: threads running a one-round portfolio's restarts at once
+    (None: the processor cores this process may use, at most
+    :data:`~earlybird.solvers.params.MAX_DEFAULT_WORKERS`); other searches
+    run in one thread. A portfolio's plan depends on the machine's speed
+    already; with more than one worker also on how the threads were
+    scheduled.
     """
     IlsParams(iterations=iterations, restarts=restarts, energy_price=energy_price,
               recombine=recombine, order=order, polish=polish, max_strings=max_strings,
               max_string_len=max_string_len, start=start, granular=granular,
               temperature=temperature, wind_fill=wind_fill,
-              intensify=intensify)  # raises ValueError naming a bad value
+              intensify=intensify, workers=workers)  # raises ValueError naming a bad value
     kernels = _kernels()
     misses = compile_misses(kernels)
     budget = Budget(time_limit)
@@ -340,71 +349,118 @@ def solve_ils(
     filling = wind_fill and scenario.windy
     search_budget = budget if not portfolio or (pool is None and not filling) else Budget(
         (0.9 if pool is not None else 0.95) * (budget.left() or 0.0))
-    # Restarts: independent searches (seeds seed, seed+1, ...), alternating
-    # the two starts, string lengths cycling auto, 10, 2 * auto (and the
-    # schedules) by pairs of restarts; the best kept.
+    # Restarts: independent searches (seeds from seed: params.restart_seed),
+    # alternating the two starts, string lengths cycling auto, 10, 2 * auto (and
+    # the schedules) by pairs of restarts; the best kept. A one-round portfolio
+    # runs them in ``workers`` threads (the kernels release the GIL).
     lengths = [string_len, 10, 2 * string_len]
-    try:
-        elite_from = None  # the restart from which the restarts start from the elite plan
-        for restart in range(max(1, restarts)):
-            if (intensify and elite_from is None and pool is not None and restart > 0
-                    and n <= LARGE_MAP and search_budget.elapsed_share() >= 0.5):
-                # half the time gone: the best recombination of the pool so far (or
-                # the best plan) becomes the start of every later restart
-                elite_from = restart
-                pool.add(*best_state[:4])
-                tours = pool.recombine(scenario, values, weights, hover_cost, distance_cost,
-                                       time_limit=min(1.0, search_budget.left() or 1.0))
-                if tours is not None:
-                    state = _construct(kernels, scenario, problem, tours)
-                    w, e = _objective(state, values, weights, n_rounds, hover_cost,
-                                      distance_cost)
-                    if _better(w, e, best_w, best_e):
-                        best_w, best_e, best_state = w, e, state
-                # (made again from its tours: a search's best keeps no legs, ``edge``)
-                starts["elite"] = _construct(kernels, scenario, problem,
-                                             _tours(best_state, n_rounds, n_drones))
-            origin = starts["elite" if elite_from is not None else names[restart % len(names)]]
-            t_start, t_end = schedules[(restart // 2) % len(schedules)]
+    n_workers = resolve_workers(workers) if portfolio and one_round else 1
+    lock, stop = threading.Lock(), threading.Event()
+    next_restart = 0
+    elite_from = None  # the restart from which the restarts start from the elite plan
+
+    def origin_of(restart: int) -> Any:
+        """The start of ``restart`` (under ``lock``): after half the time the
+        best recombination of the pool so far (or the best plan), built once."""
+        nonlocal elite_from, best_w, best_e, best_state
+        if (intensify and elite_from is None and pool is not None and restart > 0
+                and n <= LARGE_MAP and search_budget.elapsed_share() >= 0.5):
+            elite_from = restart
+            pool.add(*best_state[:4])
+            tours = pool.recombine(scenario, values, weights, hover_cost, distance_cost,
+                                   time_limit=min(1.0, search_budget.left() or 1.0))
+            if tours is not None:
+                state = _construct(kernels, scenario, problem, tours)
+                w, e = _objective(state, values, weights, n_rounds, hover_cost,
+                                  distance_cost)
+                if _better(w, e, best_w, best_e):
+                    best_w, best_e, best_state = w, e, state
+            # (made again from its tours: a search's best keeps no legs, ``edge``)
+            starts["elite"] = _construct(kernels, scenario, problem,
+                                         _tours(best_state, n_rounds, n_drones))
+        return starts["elite" if elite_from is not None else names[restart % len(names)]]
+
+    def run(restart: int) -> bool:
+        """One restart to its end; False when the search must stop."""
+        nonlocal best_w, best_e, best_state, status, done
+        with lock:
+            origin = origin_of(restart)
             state, run_best = _copy(origin), _copy(origin)
-            run_w, run_e = _objective(origin, values, weights, n_rounds, hover_cost,
-                                      distance_cost)
-            it = 0
-            try:
-                while it < total:
-                    if search_budget.exhausted():
-                        status = search_budget.stop_status()
-                        break
-                    stop = min(total, it + 256)
-                    params = kernels.SearchParams(
-                        it_from=it, it_to=stop, period=period,
-                        seed=restart_seed(seed, restart),
-                        energy_price=float(energy_price if prices is None
-                                           else prices[(restart // 4) % 2]),
-                        t_start=t_start * scale,
-                        t_end=t_end * scale, max_strings=int(max_strings),
-                        max_string_len=int(lengths[(restart // 2) % 3]), polish=bool(polish),
-                        granular=int(granular))
-                    run_w, run_e = kernels.search(state, run_best, problem, params, run_w,
-                                                  run_e)
-                    done += stop - it
-                    it = stop
-                    report_progress(max(best_w, run_w))
-                    if pool is not None:
+        t_start, t_end = schedules[(restart // 2) % len(schedules)]
+        run_w, run_e = _objective(origin, values, weights, n_rounds, hover_cost,
+                                  distance_cost)
+        it = 0
+        try:
+            while it < total:
+                if search_budget.exhausted() or stop.is_set():
+                    with lock:
+                        status = (Status.INTERRUPTED if stop.is_set() and
+                                  not search_budget.exhausted() else search_budget.stop_status())
+                    return False
+                end = min(total, it + 256)
+                params = kernels.SearchParams(
+                    it_from=it, it_to=end, period=period, seed=restart_seed(seed, restart),
+                    energy_price=float(energy_price if prices is None
+                                       else prices[(restart // 4) % 2]),
+                    t_start=t_start * scale,
+                    t_end=t_end * scale, max_strings=int(max_strings),
+                    max_string_len=int(lengths[(restart // 2) % 3]), polish=bool(polish),
+                    granular=int(granular))
+                run_w, run_e = kernels.search(state, run_best, problem, params, run_w, run_e)
+                with lock:
+                    done += end - it
+                    if pool is not None and (it // 256) % n_workers == 0:
+                        # (as many samples a second as one worker takes: the
+                        # recombination's programme grows with the pool)
                         pool.add(*state[:4])
-            finally:  # whatever stopped the run, its best counts (and its flights)
-                run_w, run_e = _objective(run_best, values, weights, n_rounds, hover_cost,
-                                          distance_cost)
+                    report_progress(max(best_w, run_w))
+                it = end
+        finally:  # whatever stopped the run, its best counts (and its flights)
+            run_w, run_e = _objective(run_best, values, weights, n_rounds, hover_cost,
+                                      distance_cost)
+            with lock:
                 if pool is not None:
                     pool.add(*run_best[:4])
                 if _better(run_w, run_e, best_w, best_e):
                     best_w, best_e, best_state = run_w, run_e, run_best
-            if status is not Status.FEASIBLE:
-                break
+        return True
+
+    def worker() -> None:
+        nonlocal next_restart
+        while not stop.is_set():
+            with lock:
+                restart, next_restart = next_restart, next_restart + 1
+            if restart >= max(1, restarts) or not run(restart):
+                return
+
+    failures: list[BaseException] = []
+
+    def thread_worker() -> None:
+        try:
+            worker()
+        except BaseException as exc:  # (re-raised by the caller's thread)
+            failures.append(exc)
+            stop.set()
+
+    threads = [threading.Thread(target=thread_worker, name=f"earlybird-ils-{k}", daemon=True)
+               for k in range(1, n_workers)]
+    try:
+        for thread in threads:
+            thread.start()
+        worker()  # this thread is the first worker
+        for thread in threads:
+            thread.join()
     except KeyboardInterrupt:  # a library caller without graceful_interrupt()
+        stop.set()
+        for thread in threads:
+            thread.join()
         if interrupted():
             raise  # the second Ctrl-C: the user will not wait
         status = Status.INTERRUPTED
+    finally:
+        stop.set()
+    if failures:
+        raise failures[0]
     if portfolio and status is Status.TIME_LIMIT and not interrupted():
         status = Status.FEASIBLE  # the portfolio used its time as asked: nothing was cut
     runtime["search"] = time.perf_counter() - t0 - runtime["start"] - runtime["construct"]

@@ -83,6 +83,10 @@ class IlsParams:
     wind_fill: bool = True
     """In wind, after the search, fill flights with the exact battery test (every
     member's sum, not each leg at its worst member): :mod:`earlybird.solvers._wind_fill`."""
+    workers: int | None = field(default=None, metadata={
+        "flag": "--workers", "metavar": "W", "type": int,
+        "help": "threads for the restarts of a one-round plan with --time-limit "
+                "(default: the cores this process may use, at most 4)"})
 
     def __post_init__(self) -> None:
         GapParams(order=self.order)
@@ -90,7 +94,7 @@ class IlsParams:
             value = getattr(self, name)
             _check(value is None or (isinstance(value, int) and value >= 0), name,
                    "an integer >= 0", value)
-        for name in ("restarts", "max_strings"):
+        for name in ("restarts", "max_strings", "workers"):
             value = getattr(self, name)
             _check(value is None or (isinstance(value, int) and value >= 1), name,
                    "an integer >= 1", value)
@@ -216,3 +220,29 @@ def restart_seed(seed: int, restart: int) -> int:
     z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & mask
     z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & mask
     return (z ^ (z >> 31)) % 2**32
+
+
+MAX_DEFAULT_WORKERS = 4
+"""The most threads ``ils`` takes by default (``workers`` None)."""
+
+
+DEFAULT_WORKERS: int | None = None
+"""Set, the default ``workers`` of this process (a web planner's worker: its
+share of the cores); None, by the cores (:func:`resolve_workers`)."""
+
+
+def resolve_workers(workers: int | None) -> int:
+    """``workers``, or by default :data:`DEFAULT_WORKERS` or the processor
+    cores this process may use (its affinity: a container's or a
+    ``taskset``'s share), at most :data:`MAX_DEFAULT_WORKERS`."""
+    if workers is not None:
+        return int(workers)
+    if DEFAULT_WORKERS is not None:
+        return DEFAULT_WORKERS
+    import os
+
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # (not on every platform)
+        cores = os.cpu_count() or 1
+    return max(1, min(MAX_DEFAULT_WORKERS, cores))

@@ -20,7 +20,7 @@ from earlybird.solvers._ils_kernels.routes import (
 from earlybird.solvers._ils_kernels.scoring import objective
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # (restarts run in threads: ils.solve_ils's workers)
 def search(s, best, p, q, best_w, best_e):
     """Iterations ``q.it_from .. q.it_to - 1`` of ruin and recreate.
 
@@ -77,7 +77,7 @@ def search(s, best, p, q, best_w, best_e):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _search(
     nodes,
     length,
