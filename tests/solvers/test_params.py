@@ -75,3 +75,15 @@ def test_restarts_of_different_seeds_draw_different_streams():
     big = 2**63 - 1
     assert restart_seed(big, 0) == kernel_seed(big) * 1_000_003  # (a search without restarts)
     assert all(0 <= restart_seed(big, r) < 2**32 for r in range(1, 40))
+
+
+def test_default_workers_are_the_cores_or_a_servers_share(monkeypatch):
+    import os
+
+    from earlybird.solvers import params
+
+    cores = len(os.sched_getaffinity(0))
+    assert params.resolve_workers(None) == max(1, min(params.MAX_DEFAULT_WORKERS, cores))
+    assert params.resolve_workers(3) == 3
+    monkeypatch.setattr(params, "DEFAULT_WORKERS", 1)  # (a web planner's process)
+    assert params.resolve_workers(None) == 1
