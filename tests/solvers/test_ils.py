@@ -215,6 +215,41 @@ def test_a_one_round_portfolio_runs_its_restarts_in_every_worker(monkeypatch):
     assert names == {threading.main_thread().name}
 
 
+def test_the_other_workers_search_on_while_the_pool_is_recombined(monkeypatch):
+    # The last recombination runs in the caller's thread; the other workers
+    # search until its time is up instead of idling, and what they find counts.
+    import threading
+    import time
+
+    from earlybird.solvers import _ils_kernels
+    from earlybird.solvers._pool import FlightPool
+
+    kernel, recombine = _ils_kernels.search, FlightPool.recombine
+    calls: list[tuple[str, float]] = []
+    spans: list[tuple[float, float]] = []
+
+    def spy(*args):
+        calls.append((threading.current_thread().name, time.perf_counter()))
+        return kernel(*args)
+
+    def slow(self, *args, **kwargs):  # a programme that takes HiGHS a while
+        start = time.perf_counter()
+        time.sleep(0.3)
+        tours = recombine(self, *args, **kwargs)
+        spans.append((start, time.perf_counter()))
+        return tours
+
+    monkeypatch.setattr(_ils_kernels, "search", spy)
+    monkeypatch.setattr(FlightPool, "recombine", slow)
+    s = read_top(TOP / "p7.3.h.txt")
+    result = solve_ils(s, time_limit=3.0, workers=2)
+    start, end = spans[-1]  # the last: the plan's
+    main = threading.main_thread().name
+    assert any(name != main and start < t < end for name, t in calls)
+    assert not any(name == main and start < t < end for name, t in calls)
+    assert result.status is Status.FEASIBLE and check_plan(s, result.plan).ok
+
+
 def test_workers_leave_a_search_of_given_length_as_it_is():
     # without a time limit (or with restarts or iterations given) restarts run
     # one after the other: the same plan with any number of workers

@@ -48,6 +48,13 @@ class FlightPool:
         self.depot_of = [ends.index(xy) for xy in ends]  # first drone with those ends
         self.flights: dict[tuple[int, frozenset[int]], tuple[float, float, np.ndarray]] = {}
 
+    def copy(self) -> FlightPool:
+        """A pool with the same flights (to recombine while searches add more)."""
+        other = FlightPool.__new__(FlightPool)
+        other.n_rounds, other.depot_of = self.n_rounds, self.depot_of
+        other.flights = dict(self.flights)
+        return other
+
     def add(self, nodes: np.ndarray, length: np.ndarray, rdist: np.ndarray,
             rhover: np.ndarray) -> None:
         """Add every non-empty flight of a search state (route r = u * N + n)."""

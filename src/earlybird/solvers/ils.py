@@ -360,17 +360,22 @@ def solve_ils(
     elite_from = None  # the restart from which the restarts start from the elite plan
 
     def origin_of(restart: int) -> Any:
-        """The start of ``restart`` (under ``lock``): after half the time the
-        best recombination of the pool so far (or the best plan), built once."""
+        """The start of ``restart``: after half the time the best recombination
+        of the pool so far (or the best plan), built once (by the first restart
+        to ask; the others go on meanwhile, from the usual starts)."""
         nonlocal elite_from, best_w, best_e, best_state
-        if (intensify and elite_from is None and pool is not None and restart > 0
-                and n <= LARGE_MAP and search_budget.elapsed_share() >= 0.5):
+        with lock:
+            if (not intensify or elite_from is not None or pool is None or restart == 0
+                    or n > LARGE_MAP or search_budget.elapsed_share() < 0.5):
+                return starts["elite" if "elite" in starts else names[restart % len(names)]]
             elite_from = restart
             pool.add(*best_state[:4])
-            tours = pool.recombine(scenario, values, weights, hover_cost, distance_cost,
-                                   time_limit=min(1.0, search_budget.left() or 1.0))
-            if tours is not None:
-                state = _construct(kernels, scenario, problem, tours)
+            frozen = pool.copy()
+        tours = frozen.recombine(scenario, values, weights, hover_cost, distance_cost,
+                                 time_limit=min(1.0, search_budget.left() or 1.0))
+        state = None if tours is None else _construct(kernels, scenario, problem, tours)
+        with lock:
+            if state is not None:
                 w, e = _objective(state, values, weights, n_rounds, hover_cost,
                                   distance_cost)
                 if _better(w, e, best_w, best_e):
@@ -378,13 +383,13 @@ def solve_ils(
             # (made again from its tours: a search's best keeps no legs, ``edge``)
             starts["elite"] = _construct(kernels, scenario, problem,
                                          _tours(best_state, n_rounds, n_drones))
-        return starts["elite" if elite_from is not None else names[restart % len(names)]]
+            return starts["elite"]
 
-    def run(restart: int) -> bool:
-        """One restart to its end; False when the search must stop."""
+    def run(restart: int, until: Budget) -> bool:
+        """One restart to its end (or ``until``'s); False when the search must stop."""
         nonlocal best_w, best_e, best_state, status, done
+        origin = origin_of(restart)
         with lock:
-            origin = origin_of(restart)
             state, run_best = _copy(origin), _copy(origin)
         t_start, t_end = schedules[(restart // 2) % len(schedules)]
         run_w, run_e = _objective(origin, values, weights, n_rounds, hover_cost,
@@ -392,10 +397,10 @@ def solve_ils(
         it = 0
         try:
             while it < total:
-                if search_budget.exhausted() or stop.is_set():
+                if until.exhausted() or stop.is_set():
                     with lock:
                         status = (Status.INTERRUPTED if stop.is_set() and
-                                  not search_budget.exhausted() else search_budget.stop_status())
+                                  not until.exhausted() else until.stop_status())
                     return False
                 end = min(total, it + 256)
                 params = kernels.SearchParams(
@@ -425,29 +430,55 @@ def solve_ils(
                     best_w, best_e, best_state = run_w, run_e, run_best
         return True
 
-    def worker() -> None:
+    def worker(until: Budget) -> None:
         nonlocal next_restart
         while not stop.is_set():
             with lock:
                 restart, next_restart = next_restart, next_restart + 1
-            if restart >= max(1, restarts) or not run(restart):
+            if restart >= max(1, restarts) or not run(restart, until):
                 return
 
     failures: list[BaseException] = []
 
+    # While this thread recombines the pool at the end, the other workers search
+    # on until the recombination's own time is up (they would idle otherwise).
+    tail = None
+    if pool is not None and search_budget is not budget and budget.deadline is not None:
+        tail = Budget()
+        tail.deadline = budget.deadline - 0.05
+
     def thread_worker() -> None:
         try:
-            worker()
+            worker(tail or search_budget)
         except BaseException as exc:  # (re-raised by the caller's thread)
             failures.append(exc)
             stop.set()
 
     threads = [threading.Thread(target=thread_worker, name=f"earlybird-ils-{k}", daemon=True)
                for k in range(1, n_workers)]
+    recombined = None
     try:
         for thread in threads:
             thread.start()
-        worker()  # this thread is the first worker
+        worker(search_budget)  # this thread is the first worker
+        runtime["search"] = time.perf_counter() - t0 - runtime["start"] - runtime["construct"]
+        if (pool is not None and not failures and status is not Status.INTERRUPTED
+                and not budget.expired()):
+            with lock:
+                pool.add(*best_state[:4])
+                frozen = pool.copy()
+            try:
+                tours = frozen.recombine(scenario, values, weights, hover_cost, distance_cost,
+                                         time_limit=budget.left())
+            except KeyboardInterrupt:
+                if interrupted():
+                    raise
+                status, tours = Status.INTERRUPTED, None
+                stop.set()
+            if tours is not None:
+                recombined = _construct(kernels, scenario, problem, tours)
+            runtime["recombine"] = (time.perf_counter() - t0 - runtime["start"]
+                                    - runtime["construct"] - runtime["search"])
         for thread in threads:
             thread.join()
     except KeyboardInterrupt:  # a library caller without graceful_interrupt()
@@ -463,23 +494,10 @@ def solve_ils(
         raise failures[0]
     if portfolio and status is Status.TIME_LIMIT and not interrupted():
         status = Status.FEASIBLE  # the portfolio used its time as asked: nothing was cut
-    runtime["search"] = time.perf_counter() - t0 - runtime["start"] - runtime["construct"]
-    if pool is not None and status is not Status.INTERRUPTED and not budget.expired():
-        pool.add(*best_state[:4])
-        try:
-            tours = pool.recombine(scenario, values, weights, hover_cost, distance_cost,
-                                   time_limit=budget.left())
-        except KeyboardInterrupt:
-            if interrupted():
-                raise
-            status, tours = Status.INTERRUPTED, None
-        if tours is not None:
-            state = _construct(kernels, scenario, problem, tours)
-            w, e = _objective(state, values, weights, n_rounds, hover_cost, distance_cost)
-            if _better(w, e, best_w, best_e):
-                best_w, best_e, best_state = w, e, state
-        runtime["recombine"] = (time.perf_counter() - t0 - runtime["start"]
-                                - runtime["construct"] - runtime["search"])
+    if recombined is not None:
+        w, e = _objective(recombined, values, weights, n_rounds, hover_cost, distance_cost)
+        if _better(w, e, best_w, best_e):
+            best_w, best_e, best_state = w, e, recombined
     tours = _tours(best_state, n_rounds, n_drones)
     _say_compiled(misses, time_limit, time.perf_counter() - t0)
     return _result(scenario, tours, gap, runtime, t0, status, done, seed,
