@@ -442,10 +442,9 @@ def solve_ils(
 
     # While this thread recombines the pool at the end, the other workers search
     # on until the recombination's own time is up (they would idle otherwise).
-    tail = None
-    if pool is not None and search_budget is not budget and budget.deadline is not None:
-        tail = Budget()
-        tail.deadline = budget.deadline - 0.05
+    left = budget.left()
+    tail = (Budget(max(0.0, left - 0.05))
+            if pool is not None and search_budget is not budget and left is not None else None)
 
     def thread_worker() -> None:
         try:
@@ -467,14 +466,9 @@ def solve_ils(
             with lock:
                 pool.add(*best_state[:4])
                 frozen = pool.copy()
-            try:
-                tours = frozen.recombine(scenario, values, weights, hover_cost, distance_cost,
-                                         time_limit=budget.left())
-            except KeyboardInterrupt:
-                if interrupted():
-                    raise
-                status, tours = Status.INTERRUPTED, None
-                stop.set()
+            # (Ctrl-C there, in a library caller: the except below, as in the search)
+            tours = frozen.recombine(scenario, values, weights, hover_cost, distance_cost,
+                                     time_limit=budget.left())
             if tours is not None:
                 recombined = _construct(kernels, scenario, problem, tours)
             runtime["recombine"] = (time.perf_counter() - t0 - runtime["start"]
