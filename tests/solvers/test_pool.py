@@ -127,3 +127,42 @@ def test_time_limit_holds_with_recombination():
     assert result.status is Status.TIME_LIMIT
     assert "recombine" not in result.plan.runtime_s
     assert check_plan(s, result.plan).ok
+
+
+def _undominated_by_brute_force(sets):
+    return [not any(a < b for b in sets) for a in sets]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_flights_inside_other_flights_are_found(seed):
+    from earlybird.solvers._pool import _undominated
+
+    rng = np.random.default_rng(seed)
+    base = [frozenset(rng.choice(30, size=rng.integers(1, 12), replace=False).tolist())
+            for _ in range(40)]
+    halves = [frozenset(sorted(s)[: len(s) // 2]) for s in base[:15] if len(s) > 1]
+    sets = list(dict.fromkeys(base + halves))  # distinct, as the pool keeps them
+    assert _undominated(sets).tolist() == _undominated_by_brute_force(sets)
+    assert not _undominated(sets).all()  # the halves are inside their flights
+    # beyond its work limit, everything is kept (never a wrong drop)
+    assert _undominated(sets, work=1.0).all()
+
+
+def test_a_cut_recombination_hands_back_at_least_its_start():
+    # A pool too large to solve in a millisecond: the start (the search's best
+    # plan) comes back, or better; without it HiGHS had no plan to hand back.
+    s = random_scenario(12, targets=80, drones=3, rounds=1, weights="tc", values=True)
+    result = solve_ils(s, seed=1, iterations=4000, restarts=3, recombine=False)
+    pool = FlightPool(s, 1)
+    best = result.plan.tours
+    pool.add(*_state(s, best, 1))
+    rng = np.random.default_rng(0)
+    for _ in range(300):  # many random flights besides the best plan's
+        flights = [[int(t) for t in rng.permutation(80)[: rng.integers(1, 6)]] for _ in range(3)]
+        pool.add(*_state(s, [[f if flight_stats(s, u, f).energy <= s.drones[u].battery else []]
+                             for u, f in enumerate(flights)], 1))
+    a, b = linear_form(s)
+    got = pool.recombine(s, s.values.astype(float), s.round_weights[:1].astype(float), a, b,
+                         time_limit=0.0, start=best)
+    assert got is not None and check_plan(s, _plan(s, got)).ok
+    assert compute_metrics(s, got).weighted_coverage >= result.objective - 1e-9

@@ -370,9 +370,10 @@ def solve_ils(
                 return starts["elite" if "elite" in starts else names[restart % len(names)]]
             elite_from = restart
             pool.add(*best_state[:4])
-            frozen = pool.copy()
+            frozen, incumbent = pool.copy(), _tours(best_state, n_rounds, n_drones)
         tours = frozen.recombine(scenario, values, weights, hover_cost, distance_cost,
-                                 time_limit=min(1.0, search_budget.left() or 1.0))
+                                 time_limit=min(1.0, search_budget.left() or 1.0),
+                                 start=incumbent, seed=seed)
         state = None if tours is None else _construct(kernels, scenario, problem, tours)
         with lock:
             if state is not None:
@@ -465,10 +466,10 @@ def solve_ils(
                 and not budget.expired()):
             with lock:
                 pool.add(*best_state[:4])
-                frozen = pool.copy()
+                frozen, incumbent = pool.copy(), _tours(best_state, n_rounds, n_drones)
             # (Ctrl-C there, in a library caller: the except below, as in the search)
             tours = frozen.recombine(scenario, values, weights, hover_cost, distance_cost,
-                                     time_limit=budget.left())
+                                     time_limit=budget.left(), start=incumbent, seed=seed)
             if tours is not None:
                 recombined = _construct(kernels, scenario, problem, tours)
             runtime["recombine"] = (time.perf_counter() - t0 - runtime["start"]
