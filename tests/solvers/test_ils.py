@@ -250,6 +250,36 @@ def test_the_other_workers_search_on_while_the_pool_is_recombined(monkeypatch):
     assert result.status is Status.FEASIBLE and check_plan(s, result.plan).ok
 
 
+def test_the_callers_thread_searches_on_when_the_recombination_ends_early(monkeypatch):
+    # A recombination done before the deadline (here: at once) leaves its
+    # time to the search: the caller's thread joins the other workers.
+    import threading
+    import time
+
+    from earlybird.solvers import _ils_kernels
+    from earlybird.solvers._pool import FlightPool
+
+    kernel = _ils_kernels.search
+    calls: list[tuple[str, float]] = []
+    ends: list[float] = []
+
+    def spy(*args):
+        calls.append((threading.current_thread().name, time.perf_counter()))
+        return kernel(*args)
+
+    def instant(self, *args, **kwargs):
+        ends.append(time.perf_counter())
+        return None
+
+    monkeypatch.setattr(_ils_kernels, "search", spy)
+    monkeypatch.setattr(FlightPool, "recombine", instant)
+    s = read_top(TOP / "p7.3.h.txt")
+    result = solve_ils(s, time_limit=3.0, workers=2)
+    main = threading.main_thread().name
+    assert any(name == main and t > ends[-1] for name, t in calls)
+    assert result.status is Status.FEASIBLE and check_plan(s, result.plan).ok
+
+
 def test_workers_leave_a_search_of_given_length_as_it_is():
     # without a time limit (or with restarts or iterations given) restarts run
     # one after the other: the same plan with any number of workers

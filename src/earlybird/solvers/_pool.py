@@ -85,7 +85,7 @@ class FlightPool:
         """
         from scipy.sparse import coo_matrix
 
-        from earlybird.engines.highs import new_highs, pass_model, run_until
+        from earlybird.engines.highs import import_highspy, new_highs, pass_model, run_until
         from earlybird.stopping import Budget
 
         budget = Budget(time_limit)  # (the model's making counts)
@@ -130,8 +130,8 @@ class FlightPool:
                 if key not in undominated:
                     undominated[key] = _undominated([sets[f] for f in group])
                 kept = undominated[key].copy()
-                for f in {f for f, cc, kk in started if (cc, kk) == (c, k)}:
-                    kept[np.searchsorted(group, f)] = True
+                mine = np.array([f for f, cc, kk in started if (cc, kk) == (c, k)], dtype=np.int64)
+                kept[np.isin(group, mine)] = True
                 chosen_f = group[kept]
                 col_flight.extend(chosen_f.tolist())
                 col_class.extend([c] * len(chosen_f))
@@ -166,23 +166,28 @@ class FlightPool:
         matrix = coo_matrix((vals, (rows, cols)), shape=(n_rows, m + n_y)).tocsr()
         h = new_highs(budget.left(), seed=seed)
         h.setOptionValue("mip_max_nodes", int(node_limit))
+        # HiGHS's presolve took 0.97 s of a 0.96 s limit on a 2,061-column pool of
+        # flights 40 targets long; without it such pools are solved 2-3 times sooner
+        # (3 drones and more: a little slower to the optimum, the same when cut)
+        h.setOptionValue("presolve", "off")
         integer = np.concatenate([np.ones(m, dtype=bool), np.zeros(n_y, dtype=bool)])
         pass_model(h, cost, np.zeros(m + n_y), np.ones(m + n_y), matrix,
                    np.full(n_rows, -np.inf), upper, integer)
         column = {key: j for j, key in enumerate(zip(col_flight, col_class, col_round,
                                                      strict=True))}
+        started = [key for key in started if key in column]  # (a start beyond a battery)
         if started:
-            import highspy
-
             x0 = np.zeros(m + n_y)
             for key in started:
                 x0[column[key]] = 1.0
                 f, _, k = key
                 x0[m + flights[f][1][2] * n_active + slot[k]] = 1.0
-            solution = highspy.HighsSolution()
+            solution = import_highspy().HighsSolution()
             solution.col_value = x0
             h.setSolution(solution)
-        outcome = run_until(h, Budget(None if time_limit is None else budget.left() + 0.5))
+        # (HiGHS looks at its clock only now and then: 0.2 s late seen; the
+        # budget asks it to stop at the deadline, through its callbacks)
+        outcome = run_until(h, budget, grace_s=0.2)
         candidates = [] if outcome.solution is None else [outcome.solution]
         if outcome.finished and h.getInfo().primal_solution_status != 0:
             candidates.append(np.asarray(h.getSolution().col_value))

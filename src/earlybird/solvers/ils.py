@@ -456,7 +456,6 @@ def solve_ils(
 
     threads = [threading.Thread(target=thread_worker, name=f"earlybird-ils-{k}", daemon=True)
                for k in range(1, n_workers)]
-    recombined = None
     try:
         for thread in threads:
             thread.start()
@@ -471,9 +470,15 @@ def solve_ils(
             tours = frozen.recombine(scenario, values, weights, hover_cost, distance_cost,
                                      time_limit=budget.left(), start=incumbent, seed=seed)
             if tours is not None:
-                recombined = _construct(kernels, scenario, problem, tours)
+                state = _construct(kernels, scenario, problem, tours)
+                w, e = _objective(state, values, weights, n_rounds, hover_cost, distance_cost)
+                with lock:
+                    if _better(w, e, best_w, best_e):
+                        best_w, best_e, best_state = w, e, state
             runtime["recombine"] = (time.perf_counter() - t0 - runtime["start"]
                                     - runtime["construct"] - runtime["search"])
+            if tail is not None and not failures:  # done early: search on beside the others
+                worker(tail)
         for thread in threads:
             thread.join()
     except KeyboardInterrupt:  # a library caller without graceful_interrupt()
@@ -489,10 +494,6 @@ def solve_ils(
         raise failures[0]
     if portfolio and status is Status.TIME_LIMIT and not interrupted():
         status = Status.FEASIBLE  # the portfolio used its time as asked: nothing was cut
-    if recombined is not None:
-        w, e = _objective(recombined, values, weights, n_rounds, hover_cost, distance_cost)
-        if _better(w, e, best_w, best_e):
-            best_w, best_e, best_state = w, e, recombined
     tours = _tours(best_state, n_rounds, n_drones)
     _say_compiled(misses, time_limit, time.perf_counter() - t0)
     return _result(scenario, tours, gap, runtime, t0, status, done, seed,
