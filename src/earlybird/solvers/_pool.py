@@ -34,8 +34,6 @@ hands back that plan or better (with scipy's ``milp``, which takes no start,
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from earlybird.model.scenario import Scenario
@@ -104,8 +102,8 @@ class FlightPool:
         rounds = [k for k in range(n_rounds) if weights[k] > 0]
         # the start's columns (flight, class, round), kept whatever dominates them
         started: list[tuple[int, int, int]] = []
-        for u, tours in enumerate(start or []):
-            for k, flight in enumerate(tours[:n_rounds]):
+        for u, drone_tours in enumerate(start or []):
+            for k, flight in enumerate(drone_tours[:n_rounds]):
                 f = index.get((self.depot_of[u], frozenset(flight)))
                 if flight and f is not None and k in rounds:
                     started.append((f, class_of[u], k))
@@ -126,10 +124,10 @@ class FlightPool:
                 if not scenario.available[u, k]:
                     continue
                 group = np.flatnonzero(fits & (known_from <= k))
-                key = group.tobytes()
-                if key not in undominated:
-                    undominated[key] = _undominated([sets[f] for f in group])
-                kept = undominated[key].copy()
+                group_key = group.tobytes()
+                if group_key not in undominated:
+                    undominated[group_key] = _undominated([sets[f] for f in group])
+                kept = undominated[group_key].copy()
                 mine = np.array([f for f, cc, kk in started if (cc, kk) == (c, k)], dtype=np.int64)
                 kept[np.isin(group, mine)] = True
                 chosen_f = group[kept]
