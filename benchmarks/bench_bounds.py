@@ -15,7 +15,11 @@ best valid bound. Families:
 - ``paper``: the paper preset, 650 targets (goal: below the trivial 13000
   when round 1 cannot hold every target);
 - ``area``: 8,888 points (a 3 km x 3 km area at 40 m), 10 drones, N = 20
-  (issue #32, item 13: ``--time-limit 10`` honoured, a valid bound printed).
+  (issue #32, item 13: ``--time-limit 10`` honoured, a valid bound printed);
+- ``open``: flights that land elsewhere (issue #36), the tuning instances of
+  ``bench_top_open.py --own``: set 7 with its end point moved (``o7.*``) and
+  the generated maps (``g.*``); the bound at ``--top-limit``. Sets 4-6 stay
+  held out.
 
 Results go to ``benchmarks/results/bounds.md``; rows are printed as they
 come, and ``--resume`` keeps the rows of an interrupted run (read back from
@@ -81,7 +85,7 @@ def _plan(scn: Path, out: Path, limit: float) -> None:
                     "-o", str(out)], check=True, stdout=subprocess.DEVNULL)
 
 
-def _instances(families: list[str], seeds: int):
+def _instances(families: list[str], seeds: int, tmp: Path):
     if "top" in families:
         names = sorted(r["instance"] for r in csv.DictReader((TOP / "chao1996.csv").open()))
         for name in names:
@@ -94,6 +98,11 @@ def _instances(families: list[str], seeds: int):
     if "paper" in families:
         for seed in range(1, seeds + 1):
             yield "paper", f"seed {seed}", ["generate", "--seed", str(seed)]
+    if "open" in families:
+        from bench_top_open import generated_instances, own_instances
+
+        for path in own_instances(tmp) + generated_instances(tmp):
+            yield "open", path.stem, ["convert", "--from", "top", str(path)]
     if "area" in families:
         for seed in range(1, seeds + 1):
             yield "area", f"seed {seed}", ["generate", "--seed", str(seed), "--targets", "8888",
@@ -151,7 +160,7 @@ def main() -> None:
                 if line.startswith("| ") and not line.startswith(("| family", "| ---"))]
     done = {tuple(_cells(row)[:2]) for row in rows}
     limits = {"top": args.top_limit, "tight": args.tight_limit, "paper": args.paper_limit,
-              "area": args.area_limit}
+              "area": args.area_limit, "open": args.top_limit}
     started = time.time()
 
     def write() -> None:
@@ -160,7 +169,8 @@ def main() -> None:
                  f"`benchmarks/bench_bounds.py` on {platform.machine()}, {os.cpu_count()} "
                  f"cores, Python {platform.python_version()}. Plan: `plan -a ils "
                  f"--time-limit {args.plan_limit:g}`; bound: `earlybird bound SCENARIO PLAN "
-                 f"--json --time-limit S` as a whole process (S = {args.top_limit:g} s on TOP, "
+                 f"--json --time-limit S` as a whole process (S = {args.top_limit:g} s on TOP "
+                 f"and open, "
                  f"{args.tight_limit:g} s on tight, {args.paper_limit:g} s on paper, "
                  f"{args.area_limit:g} s on area), which "
                  "computes every bound in one run; the certified gap is that of the best "
@@ -170,7 +180,7 @@ def main() -> None:
 
     with TemporaryDirectory() as name:
         tmp = Path(name)
-        for family, inst, make in _instances(args.families.split(","), args.seeds):
+        for family, inst, make in _instances(args.families.split(","), args.seeds, tmp):
             wanted = args.instances.split(",")
             if (family, inst) in done or not any(w in inst for w in wanted):
                 continue

@@ -308,3 +308,68 @@ def test_never_below_the_optimum_with_zones_windows_and_releases(seed):
     bound = route_bound(s)
     assert bound.proven and bound.value >= best - 1e-6
     assert route_bound(s, time_limit=1e-9).value >= best - 1e-6
+
+
+def _open_flight(dist, route, hover, battery, prize):
+    """An open route as a flight: depot (row n) -> route -> landing point (column n)."""
+    n = len(prize)
+    if not route:
+        return True, 0.0
+    legs = (dist[n, route[0]] + sum(dist[a, b] for a, b in zip(route, route[1:], strict=False))
+            + dist[route[-1], n])
+    energy = legs + sum(hover[j] for j in route)
+    return len(set(route)) == len(route) and energy <= battery + 1e-6, sum(prize[j] for j in route)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000))
+def test_open_flights_are_labelled_from_both_ends(seed):
+    """Flights from a depot to a landing point elsewhere: labels from the
+    depot joined with labels from the landing point (``open_end``) give the
+    best elementary flight found by DP, complete or cut short (with the
+    frontier then), and every route they return is such a flight."""
+    import numpy as np
+
+    from earlybird.bounds._labelling import best_ng_route, ng_neighbourhoods
+
+    rng = np.random.default_rng(seed)
+    n = 8
+    xy = rng.uniform(0, 100, (n, 2))
+    depot, landing = rng.uniform(0, 100, 2), rng.uniform(0, 100, 2)
+    dist = np.zeros((n + 1, n + 1))
+    dist[:n, :n] = np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1))
+    dist[n, :n] = np.hypot(*(xy - depot).T)  # from the depot
+    dist[:n, n] = np.hypot(*(xy - landing).T)  # into the landing point
+    prize = np.ascontiguousarray(rng.uniform(0.0, 1.0, n))
+    hover = np.full(n, 2.0)
+    battery = float(rng.uniform(150.0, 320.0))
+    elementary = _best_elementary(dist, prize, hover, battery)
+    ng_nodes, ng_pos = ng_neighbourhoods(dist[:n, :n], 4)
+    others = np.sort(dist[:n, :n] + np.diag(np.full(n, np.inf)), axis=1)[:, :2]
+    ends = np.minimum(dist[n, :n], dist[:n, n])[:, None]
+    completion = np.ascontiguousarray(hover + np.minimum(others, ends).sum(axis=1) / 2)
+    one_way = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, 10**6,
+                            0.0, 5, completion, 0.0, np.inf, False, np.inf, -1, True)
+    assert one_way[2] and one_way[0] >= elementary - 1e-9
+    for half in (battery / 2, battery / 3, 0.6 * battery):
+        both = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, 10**6,
+                             0.0, 5, completion, 0.0, half, False, np.inf, -1, True)
+        assert both[2] and both[0] >= elementary - 1e-9
+        ok, got = _open_flight(dist, [int(j) for j in both[4]], hover, battery, prize)
+        # (the best elementary one is a flight, not always the best: the join
+        # stops at the first pair that fits, elementary or not)
+        assert ok and got == pytest.approx(both[3]) and both[3] <= elementary + 1e-9
+        for row in both[5]:
+            assert _open_flight(dist, [int(j) for j in row if j >= 0], hover, battery, prize)[0]
+        for cap in (1, 3, 10, 30):
+            cut = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, cap,
+                                0.0, 5, completion, 0.0, half, False, np.inf, -1, True)
+            assert max(cut[0], cut[6]) >= elementary - 1e-9
+        for cap, work in ((10**6, 0), (30, 0)):  # a join stopped early: the frontier
+            cut = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, cap,
+                                0.0, 5, completion, 0.0, half, False, np.inf, work, True)
+            assert max(cut[0], cut[6]) >= elementary - 1e-9
+        relaxed = best_ng_route(dist, n, prize, hover, 1.0, battery, ng_nodes, ng_pos, 10**6,
+                                0.0, 5, None, 0.0, half, True, np.inf, -1, True)
+        ok, got = _open_flight(dist, [int(j) for j in relaxed[4]], hover, battery, prize)
+        assert ok and got == pytest.approx(relaxed[3]) and relaxed[3] <= elementary + 1e-9

@@ -29,6 +29,24 @@ the rest read backwards uses less than B - half <= half (a label); labels
 that dominate those two fit the battery together, collect no less, and
 remember subsets of the two parts, which are disjoint. The labelling needs
 far fewer labels: a flight of 40 targets is two of 20.
+
+Open flights (``open_end``: the flight ends at a landing point l, not at
+its depot d; the legs between targets the same both ways, those at the two
+ends not): a label read backwards is no longer a flight's end, as its last
+leg would be into d. So the labelling keeps two kinds of labels, compared
+for dominance only with their own kind: forward ones from d (first leg
+d -> j, energy checked with the leg j -> l) and backward ones from l
+(first leg j -> l read backwards, checked with the leg d -> j), both
+extended while within ``half``; every label of either kind is a flight
+(its prize counts for the best). The join takes a forward label L at i and
+a backward label M at j, as above. Validity as above: cut an elementary
+flight d -> v_1 .. v_k -> l at the first v_p where its energy from d
+passes ``half``; the part d .. v_p is a forward label, and v_{p+1} .. v_k
+-> l read backwards is a backward label (energy below B - half <= half),
+so a join of labels that dominate them, of the same kinds, is at least the
+flight. The completion bound of a backward label bounds every flight that
+ends with it, as a forward label's bounds every flight that starts with it
+(the target shares, ``all_tours``, count the two ends).
 """
 
 from __future__ import annotations
@@ -57,7 +75,8 @@ but not compared: fewer are pruned, none is lost)."""
 @njit(cache=True)
 def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes, ng_pos,
                   max_labels, threshold=np.inf, k_max=0, share_cost=None, incumbent=0.0,
-                  half=np.inf, relaxed=False, deadline=np.inf, join_work=-1):
+                  half=np.inf, relaxed=False, deadline=np.inf, join_work=-1,
+                  open_end=False):
     """(best prize, its route, complete, best elementary prize, its route,
     more routes, frontier, labels made) over ng-routes from ``depot`` and back within
     ``battery``; targets with prize
@@ -96,6 +115,12 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
     and compared without their memories, which makes the labelling a
     heuristic (its routes are flights, its prizes not bounds).
 
+    ``open_end``: the flight ends elsewhere (a landing point): ``dist[j,
+    depot]`` is then the leg from j to the landing point and ``dist[depot,
+    j]`` the leg from the depot; bidirectional, the backward labels start
+    at the landing point (module docstring, "Open flights"). The legs
+    between targets must still be the same both ways.
+
     ``deadline`` (a ``time.perf_counter()`` time): past it, or at the user's
     Ctrl-C (``earlybird.stopping``), the labelling stops as if cut short by
     the label cap. The join then tries at most
@@ -125,19 +150,25 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
     lab_v0 = np.zeros(cap, np.int64)  # targets visited (bits 0-63, 64-127)
     lab_v1 = np.zeros(cap, np.int64)
     lab_elem = np.zeros(cap, np.bool_)
+    lab_dir = np.zeros(cap, np.int64)  # 1: a backward label (open, bidirectional)
     track = n <= 128
     best_elem, best_elem_label = 0.0, -1
-    # per target: the labels there (indices), for dominance
-    per_node = np.full((n, PER_NODE), -1, np.int64)
-    per_count = np.zeros(n, np.int64)
+    two_ends = open_end and half < battery and track
+    n_dir = 2 if two_ends else 1
+    # per target and direction (at dr * n + j): the labels there, for dominance
+    per_node = np.full((n_dir * n, PER_NODE), -1, np.int64)
+    per_count = np.zeros(n_dir * n, np.int64)
     count = 0
     best, best_label = incumbent, -1  # a known flight's prize (its route empty)
     complete = True
-    for j in range(n):  # first legs from the depot
+    for at in range(n_dir * n):  # first legs from the depot (and into the landing point)
+        dr, j = at // n, at % n
         if prize[j] <= 0:
             continue
-        e = per_metre * dist[depot, j] + hover_energy[j]
-        if e + per_metre * dist[j, depot] > battery + 1e-9:
+        first, last = (dist[depot, j], dist[j, depot]) if dr == 0 else (dist[j, depot],
+                                                                       dist[depot, j])
+        e = per_metre * first + hover_energy[j]
+        if e + per_metre * last > battery + 1e-9:
             continue
         if count >= cap:
             complete = False
@@ -147,6 +178,7 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
         lab_parent[count] = -1
         lab_alive[count] = True
         lab_elem[count] = True
+        lab_dir[count] = dr
         if track:
             if j < 64:
                 lab_v0[count] = np.int64(1) << j
@@ -154,9 +186,9 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
                 lab_v1[count] = np.int64(1) << (j - 64)
         if prize[j] > best_elem:
             best_elem, best_elem_label = prize[j], count
-        if per_count[j] < PER_NODE:
-            per_node[j, per_count[j]] = count
-            per_count[j] += 1
+        if per_count[at] < PER_NODE:
+            per_node[at, per_count[at]] = count
+            per_count[at] += 1
         if prize[j] > best:
             best, best_label = prize[j], count
         count += 1
@@ -170,6 +202,7 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
             head += 1
             continue
         i = lab_node[head]
+        dr = lab_dir[head]
         if lab_energy[head] > half:  # bidirectional: a forward label only
             head += 1
             continue
@@ -188,10 +221,14 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
             if relaxed and track and ((lab_v1[head] >> (j - 64)) & 1 if j >= 64
                                       else (lab_v0[head] >> j) & 1):
                 continue  # the heuristic: elementary flights only
-            e = lab_energy[head] + per_metre * dist[i, j] + hover_energy[j]
-            if e + per_metre * dist[j, depot] > battery + 1e-9:
+            # (a backward label flies j -> i, then on to the landing point)
+            leg, last = (dist[i, j], dist[j, depot]) if dr == 0 else (dist[j, i],
+                                                                     dist[depot, j])
+            e = lab_energy[head] + per_metre * leg + hover_energy[j]
+            if e + per_metre * last > battery + 1e-9:
                 continue
             value = lab_prize[head] + prize[j]
+            at = dr * n + j
             # memory at j: the members of N(j) remembered at i, and j itself
             mem = 1 << ng_pos[j, j]
             for q in range(ng_nodes.shape[1]):
@@ -203,8 +240,8 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
                     mem |= 1 << q
             # dominance against the labels at j
             dominated = False
-            for t in range(per_count[j]):
-                other = per_node[j, t]
+            for t in range(per_count[at]):
+                other = per_node[at, t]
                 if other < 0 or not lab_alive[other]:
                     continue
                 if (lab_energy[other] <= e + 1e-12 and lab_prize[other] >= value - 1e-12
@@ -216,16 +253,17 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
             if count >= cap:  # before the new label retires any: none is lost
                 complete = False
                 break
-            for t in range(per_count[j]):  # the new label may dominate old ones
-                other = per_node[j, t]
+            for t in range(per_count[at]):  # the new label may dominate old ones
+                other = per_node[at, t]
                 if other < 0 or not lab_alive[other]:
                     continue
                 if (e <= lab_energy[other] + 1e-12 and value >= lab_prize[other] - 1e-12
                         and (relaxed or (mem & lab_mem[other]) == mem)):
                     lab_alive[other] = False
-                    per_node[j, t] = -1
+                    per_node[at, t] = -1
             lab_node[count], lab_energy[count], lab_prize[count] = j, e, value
             lab_mem[count], lab_parent[count], lab_alive[count] = mem, head, True
+            lab_dir[count] = dr
             if track:
                 if j < 64:
                     seen = (lab_v0[head] >> j) & 1
@@ -239,15 +277,15 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
                 if lab_elem[count] and value > best_elem:
                     best_elem, best_elem_label = value, count
             slot = -1
-            for t in range(per_count[j]):
-                if per_node[j, t] < 0:
+            for t in range(per_count[at]):
+                if per_node[at, t] < 0:
                     slot = t
                     break
-            if slot < 0 and per_count[j] < PER_NODE:
-                slot = per_count[j]
-                per_count[j] += 1
+            if slot < 0 and per_count[at] < PER_NODE:
+                slot = per_count[at]
+                per_count[at] += 1
             if slot >= 0:
-                per_node[j, slot] = count
+                per_node[at, slot] = count
             if value > best:
                 best, best_label = value, count
             count += 1
@@ -292,15 +330,16 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
         # backward labels per target, by prize (most first)
         order = np.argsort(-lab_prize[:count])
         start = np.zeros(n + 1, np.int64)
+        backward = 1 if two_ends else 0  # (closed: every label serves both ways)
         for q in order:
-            if lab_alive[q] and lab_energy[q] <= half:
+            if lab_alive[q] and lab_energy[q] <= half and lab_dir[q] == backward:
                 start[lab_node[q] + 1] += 1
         for j in range(n):
             start[j + 1] += start[j]
         back = np.empty(start[n], np.int64)
         fill = start[:n].copy()
         for q in order:
-            if lab_alive[q] and lab_energy[q] <= half:
+            if lab_alive[q] and lab_energy[q] <= half and lab_dir[q] == backward:
                 j = lab_node[q]
                 back[fill[j]] = q
                 fill[j] += 1
@@ -331,7 +370,7 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
             if work > budget or (a % 1024 == 0 and _stop(deadline)):
                 join_cut = True
                 break
-            if not lab_alive[a]:
+            if not lab_alive[a] or lab_dir[a] != 0:
                 continue
             i = lab_node[a]
             left_a = battery - lab_energy[a]
@@ -410,11 +449,11 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
     if pair_a >= 0:
         route = _joined(pair_a, pair_c, lab_node, lab_parent)
     else:
-        route = _route(best_label, lab_node, lab_parent)
+        route = _flown(best_label, lab_node, lab_parent, lab_dir)
     if elem_a >= 0:
         elementary = _joined(elem_a, elem_c, lab_node, lab_parent)
     else:
-        elementary = _route(best_elem_label, lab_node, lab_parent)
+        elementary = _flown(best_elem_label, lab_node, lab_parent, lab_dir)
     more = np.full((0, 1), -1, np.int64)
     if k_max > 0 and track:
         # the best elementary label ending at each target (diverse columns,
@@ -428,11 +467,12 @@ def best_ng_route(dist, depot, prize, hover_energy, per_metre, battery, ng_nodes
         order = np.argsort(-end_val[picks])[:k_max]
         width = 1
         for q in order:
-            width = max(width, len(_joined(end_a[picks[q]], end_c[picks[q]], lab_node,
-                                           lab_parent)))
+            width = max(width, len(_joined_flown(end_a[picks[q]], end_c[picks[q]], lab_node,
+                                                 lab_parent, lab_dir)))
         more = np.full((len(order), width), -1, np.int64)
         for r in range(len(order)):
-            path = _joined(end_a[picks[order[r]]], end_c[picks[order[r]]], lab_node, lab_parent)
+            path = _joined_flown(end_a[picks[order[r]]], end_c[picks[order[r]]], lab_node,
+                                 lab_parent, lab_dir)
             more[r, : len(path)] = path
     return best, route, complete, best_elem, elementary, more, frontier, count
 
@@ -478,6 +518,23 @@ def _joined(a, c, lab_node, lab_parent):
         return first
     second = _route(c, lab_node, lab_parent)[::-1]
     return np.concatenate((first, second))
+
+
+@njit(cache=True)
+def _flown(label, lab_node, lab_parent, lab_dir):
+    """A label's route in the order flown (a backward label's reversed)."""
+    route = _route(label, lab_node, lab_parent)
+    if label >= 0 and lab_dir[label] == 1:
+        return route[::-1].copy()
+    return route
+
+
+@njit(cache=True)
+def _joined_flown(a, c, lab_node, lab_parent, lab_dir):
+    """:func:`_joined`, or a lone label's route in the order flown (c < 0)."""
+    if c < 0:
+        return _flown(a, lab_node, lab_parent, lab_dir)
+    return _joined(a, c, lab_node, lab_parent)
 
 
 @njit(cache=True)

@@ -184,12 +184,15 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
         ng_nodes, ng_pos = ng_neighbourhoods(dist[:n, :n], ng_sizes[0])
         cap = scenario.batteries[u] - b[u] * float(fixed[u])
         cost = hover + b[u] * shares[u]
-        # bidirectional labelling (half the battery each way) needs legs of
-        # the same length both ways, and target sets in two 64-bit words
+        # bidirectional labelling (half the battery each way) needs legs
+        # between targets of the same length both ways, and target sets in
+        # two 64-bit words; an open flight's backward labels start at its
+        # landing point (``_labelling``: "Open flights")
+        open_end = not np.array_equal(dist[n, :n], dist[:n, n])
         half = (float(scenario.batteries[u]) / 2 if bidirectional and n <= 128
-                and np.array_equal(dist, dist.T) else np.inf)
+                and np.array_equal(dist[:n, :n], dist[:n, :n].T) else np.inf)
         data.append([u, dist, hover, ok, ng_nodes, ng_pos, cap, cost,
-                     np.ascontiguousarray(cost * (1 - 1e-9), dtype=float), half])
+                     np.ascontiguousarray(cost * (1 - 1e-9), dtype=float), half, open_end])
     phase = 0  # index into ng_sizes
     # a labelling cut short (flights too long to label at this size) makes
     # the generation go on at ng_fallback, then grow again: a complete
@@ -263,7 +266,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                 added = True
 
         for c, (u, dist, hover, ok, ng_nodes, ng_pos, cap, cost, completion,
-                half) in enumerate(data):
+                half, open_end) in enumerate(data):
             mine = [k for k, (owner, _) in enumerate(columns) if owner == c]
             for nn in range(rounds):
                 if m[c, nn] == 0:
@@ -296,7 +299,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                             dist, n, np.ascontiguousarray(prize), hover, float(b[u]),
                             float(scenario.batteries[u]), ng_nodes, ng_pos, label_cap,
                             float(mu[c, nn]), _MORE, completion, found, half, True,
-                            deadline)
+                            deadline, open_end=open_end)
                         if made > 1_000:
                             pace[1] = made / max(time.perf_counter() - clock, 1e-6)
                         for row in more:
@@ -310,7 +313,7 @@ def route_bound(scenario: Scenario, *, time_limit: float | None = 30.0,
                         best_ng_route(dist, n, np.ascontiguousarray(prize), hover,
                                       float(b[u]), float(scenario.batteries[u]), ng_nodes,
                                       ng_pos, label_cap, float(mu[c, nn]), _MORE, completion, found,
-                                      half, False, deadline))
+                                      half, False, deadline, open_end=open_end))
                     _log.debug("labelling class %d round %d: %d labels (cap %d), %s, %.2f s, "
                                "best %.4g, mu %.4g, frontier %.4g", c, nn, made, label_cap,
                                "complete" if complete else "cut short",
