@@ -280,6 +280,42 @@ def test_the_callers_thread_searches_on_when_the_recombination_ends_early(monkey
     assert result.status is Status.FEASIBLE and check_plan(s, result.plan).ok
 
 
+def test_after_the_recombination_the_callers_thread_polishes_the_best_plan(monkeypatch):
+    # The recombined plan (here: the best plan handed back as it is) is the
+    # start of the caller's next search, at the cold POLISH_SCHEDULE.
+    import threading
+    import time
+
+    from earlybird.solvers import _ils_kernels
+    from earlybird.solvers._pool import FlightPool
+    from earlybird.solvers.ils import POLISH_SCHEDULE
+
+    kernel = _ils_kernels.search
+    calls: list[tuple[str, float, float, list]] = []
+    ends: list[tuple[float, list]] = []
+
+    def spy(state, run_best, problem, params, *rest):
+        tours = [list(state[0][u, : state[1][u]]) for u in range(state[1].shape[0])]
+        calls.append((threading.current_thread().name, time.perf_counter(),
+                      params.t_start / params.t_end, tours))
+        return kernel(state, run_best, problem, params, *rest)
+
+    def as_started(self, *args, start=None, **kwargs):
+        ends.append((time.perf_counter(), start))
+        return start
+
+    monkeypatch.setattr(_ils_kernels, "search", spy)
+    monkeypatch.setattr(FlightPool, "recombine", as_started)
+    s = read_top(TOP / "p7.3.h.txt")
+    result = solve_ils(s, time_limit=3.0, workers=2)
+    main = threading.main_thread().name
+    end, best = ends[-1]
+    after = [(ratio, tours) for name, t, ratio, tours in calls if name == main and t > end]
+    assert after and after[0][0] == pytest.approx(POLISH_SCHEDULE[0] / POLISH_SCHEDULE[1])
+    assert after[0][1] == [[int(t) for t in drone[0]] for drone in best]
+    assert result.status is Status.FEASIBLE and check_plan(s, result.plan).ok
+
+
 def test_workers_leave_a_search_of_given_length_as_it_is():
     # without a time limit (or with restarts or iterations given) restarts run
     # one after the other: the same plan with any number of workers

@@ -118,6 +118,11 @@ PORTFOLIO_RESTART = 50_000
 if longer): the length of the tuned TOP runs, 12 x 50,000."""
 
 
+POLISH_SCHEDULE = (0.05, 0.005)
+"""Annealing (times the value scale) of the search from the best plan that
+follows the final recombination: cold, as it has well under a cooling
+cycle (the time the recombination leaves, about 0.6 s of 10)."""
+
 DENSE_STRAIGHT_STOPS = 500
 """Up to this many stops the kernels read straight legs from a matrix rather
 than compute them: on Team Orienteering instances (102-104 stops) 20-25 %
@@ -386,13 +391,16 @@ def solve_ils(
                                          _tours(best_state, n_rounds, n_drones))
             return starts["elite"]
 
-    def run(restart: int, until: Budget) -> bool:
-        """One restart to its end (or ``until``'s); False when the search must stop."""
+    def run(restart: int, until: Budget, origin: Any = None,
+            schedule: tuple[float, float] | None = None) -> bool:
+        """One restart to its end (or ``until``'s); False when the search must stop.
+        From ``origin`` with ``schedule`` when given (else by the restart's number)."""
         nonlocal best_w, best_e, best_state, status, done
-        origin = origin_of(restart)
+        if origin is None:
+            origin = origin_of(restart)
         with lock:
             state, run_best = _copy(origin), _copy(origin)
-        t_start, t_end = schedules[(restart // 2) % len(schedules)]
+        t_start, t_end = schedule or schedules[(restart // 2) % len(schedules)]
         run_w, run_e = _objective(origin, values, weights, n_rounds, hover_cost,
                                   distance_cost)
         it = 0
@@ -478,7 +486,14 @@ def solve_ils(
             runtime["recombine"] = (time.perf_counter() - t0 - runtime["start"]
                                     - runtime["construct"] - runtime["search"])
             if tail is not None and not failures:  # done early: search on beside the others
-                worker(tail)
+                # first from the best plan (the recombination's, its flights
+                # trimmed where they overlap), cold (POLISH_SCHEDULE)
+                with lock:
+                    restart, next_restart = next_restart, next_restart + 1
+                    polish_from = _construct(kernels, scenario, problem,
+                                             _tours(best_state, n_rounds, n_drones))
+                if run(restart, tail, polish_from, POLISH_SCHEDULE):
+                    worker(tail)
         for thread in threads:
             thread.join()
     except KeyboardInterrupt:  # a library caller without graceful_interrupt()
