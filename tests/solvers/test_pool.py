@@ -129,6 +129,37 @@ def test_time_limit_holds_with_recombination():
     assert check_plan(s, result.plan).ok
 
 
+def test_highs_is_asked_to_stop_its_grace_before_the_deadline(monkeypatch):
+    # HiGHS may take GRACE_S to stop once asked: asked that long before the
+    # recombination's deadline (here on a map of GRACE_TARGETS), it is done (or
+    # left) by the deadline.
+    import earlybird.engines.highs as highs
+    import earlybird.solvers._pool as pool_module
+    from earlybird.solvers._pool import GRACE_S
+
+    monkeypatch.setattr(pool_module, "GRACE_TARGETS", 30)
+
+    real, asked = highs.run_until, []
+
+    def spy(h, budget, grace_s=1.0, **kwargs):
+        asked.append((budget.left(), grace_s))
+        return real(h, budget, grace_s=grace_s, **kwargs)
+
+    monkeypatch.setattr(highs, "run_until", spy)
+    s = random_scenario(3, targets=30, drones=2, rounds=1, weights="tc", values=True)
+    plans = [solve_ils(s, iterations=2000, seed=seed).plan.tours for seed in range(3)]
+    pool = FlightPool(s, 1)
+    for tours in plans:
+        pool.add(*_state(s, tours, 1))
+    a, b = linear_form(s)
+    for limit in (0.1, 0.6):
+        tours = pool.recombine(s, s.values.astype(float), s.round_weights[:1].astype(float),
+                               a, b, time_limit=limit)
+        left, grace = asked[-1]
+        assert grace == GRACE_S and left <= max(0.0, limit - GRACE_S) + 1e-9
+        assert tours is None or check_plan(s, _plan(s, tours)).ok
+
+
 def _undominated_by_brute_force(sets):
     return [not any(a < b for b in sets) for a in sets]
 

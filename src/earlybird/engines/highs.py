@@ -7,11 +7,21 @@ the budget is exhausted (time limit or Ctrl-C) it asks HiGHS to stop, waits
 ``grace_s`` seconds, and if HiGHS has not stopped, returns what the
 callbacks recorded so far (the best solution and the dual bound) and leaves
 the solver thread to end with the process.
+
+highspy (1.16) runs one solve at a time in a process: the lock that tells
+whether a solve is running belongs to its ``Highs`` class, not to each
+instance, so a second ``startSolve`` while another instance solves (in
+another thread, or one left running) raises "Solver is already running",
+and ``wait`` answers for whichever solve holds the lock. :func:`_start`
+therefore starts a solve only when no other is running, waiting for it
+within the caller's budget (ils recombines in several threads).
 """
 
 from __future__ import annotations
 
 import math
+import threading
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -158,6 +168,25 @@ class RunOutcome:
     """The last MIP dual bound the callbacks saw (NaN: none yet)."""
 
 
+_STARTING = threading.Lock()
+"""Held while a solve starts (module docstring): no two start at once."""
+
+
+def _start(h: Any, budget: Budget | None, poll_s: float = 0.01) -> Any:
+    """``h.startSolve()`` once no other HiGHS solve runs in this process (its
+    thread), or None when ``budget`` is exhausted (or, without one, Ctrl-C
+    comes) first."""
+    from earlybird.stopping import interrupted
+
+    while True:
+        with _STARTING:
+            if not h.is_solver_running():  # (the class's lock: any instance's solve)
+                return h.startSolve()
+        if budget.exhausted() if budget is not None else interrupted():
+            return None
+        time.sleep(poll_s)
+
+
 def run_interruptible(h: Any, grace_s: float = 1.0, poll_s: float = 0.05) -> bool:
     """``h.run()`` that Ctrl-C (the :mod:`earlybird.stopping` flag) cancels
     within ``poll_s``; for the LPs of the bounds, whose time limit HiGHS
@@ -165,7 +194,9 @@ def run_interruptible(h: Any, grace_s: float = 1.0, poll_s: float = 0.05) -> boo
     stop is left running and kept alive until the process ends)."""
     from earlybird.stopping import interrupted
 
-    thread = h.startSolve()
+    thread = _start(h, None)
+    if thread is None:
+        return False
     try:
         while True:
             done, _ = h.wait(poll_s)
@@ -206,7 +237,9 @@ def run_until(h: Any, budget: Budget, grace_s: float = 1.0, poll_s: float = 0.05
     h.cbMipInterrupt.subscribe(progress)
     h.cbSimplexInterrupt.subscribe(stopper)
     h.cbIpmInterrupt.subscribe(stopper)
-    thread = h.startSolve()
+    thread = _start(h, budget)
+    if thread is None:  # another solve ran to the end of the budget
+        return RunOutcome(False, None, math.nan)
     try:
         while True:
             done, _ = h.wait(poll_s)

@@ -38,6 +38,13 @@ import numpy as np
 
 from earlybird.model.scenario import Scenario
 
+GRACE_S = 0.2
+"""Seconds HiGHS may take to stop once asked: on maps of ``GRACE_TARGETS``
+targets and more, the recombination asks it that long before its deadline
+(on smaller ones that share of it)."""
+
+GRACE_TARGETS = 2000
+
 
 class FlightPool:
     """Distinct flights per depot: target set -> (metres, hover seconds, order),
@@ -183,9 +190,16 @@ class FlightPool:
             solution = import_highspy().HighsSolution()
             solution.col_value = x0
             h.setSolution(solution)
-        # (HiGHS looks at its clock only now and then: 0.2 s late seen; the
-        # budget asks it to stop at the deadline, through its callbacks)
-        outcome = run_until(h, budget, grace_s=0.2)
+        # HiGHS looks at its clock and callbacks only now and then, the less
+        # often the larger the map: on 5,000-20,000 targets it ran 0.25-0.4 s
+        # past a deadline it was told of; on 100 it stops at once, and there
+        # the recombination's last 0.2 s are worth having (results/top-own.md).
+        # So it is asked to stop (through its callbacks) up to GRACE_S before
+        # the deadline, by the map's size, and left a grace later.
+        left = budget.left()
+        early = GRACE_S * min(1.0, n / GRACE_TARGETS)
+        outcome = run_until(h, Budget(None if left is None else max(0.0, left - early)),
+                            grace_s=GRACE_S)
         candidates = [] if outcome.solution is None else [outcome.solution]
         if outcome.finished and h.getInfo().primal_solution_status != 0:
             candidates.append(np.asarray(h.getSolution().col_value))

@@ -364,7 +364,7 @@ def solve_ils(
     next_restart = 0
     elite_from = None  # the restart from which the restarts start from the elite plan
 
-    def origin_of(restart: int) -> Any:
+    def origin_of(restart: int, until: Budget) -> Any:
         """The start of ``restart``: after half the time the best recombination
         of the pool so far (or the best plan), built once (by the first restart
         to ask; the others go on meanwhile, from the usual starts)."""
@@ -376,8 +376,12 @@ def solve_ils(
             elite_from = restart
             pool.add(*best_state[:4])
             frozen, incumbent = pool.copy(), _tours(best_state, n_rounds, n_drones)
+        # (a restart that begins late, beside the final recombination, has
+        # only its own budget's time: ``search_budget.left() or 1.0`` once gave
+        # it 1 s there, past the deadline)
+        left = until.left()
         tours = frozen.recombine(scenario, values, weights, hover_cost, distance_cost,
-                                 time_limit=min(1.0, search_budget.left() or 1.0),
+                                 time_limit=1.0 if left is None else min(1.0, left),
                                  start=incumbent, seed=seed)
         state = None if tours is None else _construct(kernels, scenario, problem, tours)
         with lock:
@@ -397,7 +401,7 @@ def solve_ils(
         From ``origin`` with ``schedule`` when given (else by the restart's number)."""
         nonlocal best_w, best_e, best_state, status, done
         if origin is None:
-            origin = origin_of(restart)
+            origin = origin_of(restart, until)
         with lock:
             state, run_best = _copy(origin), _copy(origin)
         t_start, t_end = schedule or schedules[(restart // 2) % len(schedules)]
