@@ -316,6 +316,57 @@ def test_after_the_recombination_the_callers_thread_polishes_the_best_plan(monke
     assert result.status is Status.FEASIBLE and check_plan(s, result.plan).ok
 
 
+def test_the_time_limit_counts_from_before_the_kernels_load(monkeypatch):
+    # importing numba and loading its kernels took 0.4 s outside the clock: a
+    # 5 s plan of 2,500 targets took 5.2 s (results/one-round-limit.md)
+    from earlybird.solvers import ils
+
+    order: list[str] = []
+
+    class Clock(ils.Budget):
+        def __init__(self, *args, **kwargs):
+            order.append("clock")
+            super().__init__(*args, **kwargs)
+
+    kernels = ils._kernels
+    monkeypatch.setattr(ils, "Budget", Clock)
+    monkeypatch.setattr(ils, "_kernels", lambda: order.append("kernels") or kernels())
+    s = read_top(TOP / "p7.2.e.txt")
+    assert solve_ils(s, time_limit=1.0, workers=1).status is Status.FEASIBLE
+    assert order[:2] == ["clock", "kernels"]
+
+
+def test_the_final_recombination_keeps_time_to_build_its_plan(monkeypatch):
+    # On a large map a start takes a while to build (here 0.2 s, made so), and
+    # so does the recombined plan after the programme: the search leaves
+    # FINAL_BUILDS times that, not a tenth of the time (0.2 s here), and the
+    # programme is told to stop 1.5 times that before the deadline.
+    import time
+
+    from earlybird.solvers import ils
+    from earlybird.solvers._pool import FlightPool
+
+    construct = ils._construct
+    limits: list[float | None] = []
+
+    def slow(*args, **kwargs):
+        time.sleep(0.2)
+        return construct(*args, **kwargs)
+
+    def as_started(self, *args, start=None, time_limit=None, **kwargs):
+        limits.append(time_limit)
+        return start
+
+    monkeypatch.setattr(ils, "_construct", slow)
+    monkeypatch.setattr(FlightPool, "recombine", as_started)
+    s = read_top(TOP / "p7.2.e.txt")
+    result = solve_ils(s, time_limit=3.0, workers=1, intensify=False)
+    assert len(limits) == 1 and limits[0] is not None
+    # left: at least FINAL_BUILDS * 0.2 = 0.8 s; given: that less 1.5 * 0.2
+    assert limits[0] > 0.3
+    assert result.status is Status.FEASIBLE and check_plan(s, result.plan).ok
+
+
 def test_workers_leave_a_search_of_given_length_as_it_is():
     # without a time limit (or with restarts or iterations given) restarts run
     # one after the other: the same plan with any number of workers

@@ -403,3 +403,14 @@ def _origin(text: str) -> tuple[float, float]:
         raise InputError(f"--origin: {exc}") from None
 
 
+FINISH_S = 0.6
+"""Seconds of ``--time-limit`` kept for what the planner's own clock does not
+see: the imports before the command starts (0.2 s), and checking and writing
+the plan. (Up to 2026-12-24 it was 1 s, which also hid the 0.4 s ``ils``
+took to import numba before its clock started: a 5 s limit then took 5.2 s.)"""
+
+
+def finish_reserve(time_limit: float) -> float:
+    """The seconds of ``time_limit`` not given to the planner: :data:`FINISH_S`,
+    or a tenth of a shorter limit."""
+    return min(FINISH_S, 0.1 * time_limit)

@@ -15,6 +15,7 @@ from earlybird.cli._common import (
     _seed,
     _summary,
     as_flags,
+    finish_reserve,
 )
 from earlybird.errors import InputError
 from earlybird.io.files import check_output
@@ -118,7 +119,7 @@ def _left(args: argparse.Namespace) -> float | None:
     import time
 
     spent = time.perf_counter() - args.started
-    return max(args.time_limit - spent - min(1.0, 0.1 * args.time_limit), 0.01)
+    return max(args.time_limit - spent - finish_reserve(args.time_limit), 0.01)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:

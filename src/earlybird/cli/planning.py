@@ -27,6 +27,7 @@ from earlybird.cli._common import (
     _summary,
     _weights,
     as_flags,
+    finish_reserve,
 )
 from earlybird.errors import InputError, printable
 from earlybird.io.files import check_output
@@ -188,7 +189,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     # and checking and writing the plan need a moment at the end.
     time_limit = (None if args.time_limit is None
                   else max(args.time_limit - (time.perf_counter() - args.started)
-                           - min(1.0, 0.1 * args.time_limit), 0.01))
+                           - finish_reserve(args.time_limit), 0.01))
     first = FIRST_PLAN_S_PER_TARGET.get(args.algorithm, 0.0) * scenario.num_targets
     if time_limit is not None and first > time_limit + 1.0:
         spent = time.perf_counter() - args.started
@@ -245,7 +246,7 @@ def _with_all_tours_bound(scenario: Scenario, result: Any, args: argparse.Namesp
     from earlybird.bounds.all_tours import all_tours_bound
 
     left = 10.0 if args.time_limit is None else (
-        args.time_limit - (time.perf_counter() - args.started) - min(1.0, 0.1 * args.time_limit))
+        args.time_limit - (time.perf_counter() - args.started) - finish_reserve(args.time_limit))
     if left <= 0.05 or interrupted() or result.status is Status.INTERRUPTED:
         return result  # (after Ctrl-C: the plan, at once)
     try:

@@ -123,6 +123,12 @@ POLISH_SCHEDULE = (0.05, 0.005)
 follows the final recombination: cold, as it has well under a cooling
 cycle (the time the recombination leaves, about 0.6 s of 10)."""
 
+FINAL_BUILDS = 4.0
+"""The final recombination of a one-round portfolio keeps at least this many
+times what a start took to build (and at least a tenth of the time): its
+programme is made in Python and its plan built as a start is, both growing
+with the map (2,500 targets, 5 s: 0.17 s each, and 10 % was 0.28 s)."""
+
 DENSE_STRAIGHT_STOPS = 500
 """Up to this many stops the kernels read straight legs from a matrix rather
 than compute them: on Team Orienteering instances (102-104 stops) 20-25 %
@@ -208,9 +214,9 @@ def solve_ils(
               max_string_len=max_string_len, start=start, granular=granular,
               temperature=temperature, wind_fill=wind_fill,
               intensify=intensify, workers=workers)  # raises ValueError naming a bad value
+    budget = Budget(time_limit)  # (importing numba and loading its kernels count: 0.4 s)
     kernels = _kernels()
     misses = compile_misses(kernels)
-    budget = Budget(time_limit)
     t0 = budget.start
     hover_cost, distance_cost = linear_form(scenario)
     if warm is not None and scenario.num_targets > LARGE_MAP:
@@ -290,6 +296,7 @@ def solve_ils(
                   CONSTRUCT_WIND_S_PER_TARGET if _legs_computed(problem) else
                   CONSTRUCT_S_PER_TARGET)
     need = per_target * n
+    build_s = per_target * n  # what one start took (the last built: the first loads kernels)
     for name in names:
         left = budget.left()
         if left is not None and left < need:
@@ -298,7 +305,8 @@ def solve_ils(
                  sweep_tours(scenario) if name == "sweep" else [])
         started = time.perf_counter()
         starts[name] = _construct(kernels, scenario, problem, tours)
-        need = 2.0 * (time.perf_counter() - started)  # the next start, and as much search
+        build_s = time.perf_counter() - started
+        need = 2.0 * build_s  # the next start, and as much search
         if budget.exhausted():
             break
     if pick and len(starts) == 2:  # the better start first; restarts alternate both
@@ -352,8 +360,9 @@ def solve_ils(
     # Recombination needs a little time of its own at the end of a portfolio.
     # So does the exact fill in wind (_wind_fill: about 0.1-0.3 ms a target).
     filling = wind_fill and scenario.windy
+    left = budget.left() or 0.0
     search_budget = budget if not portfolio or (pool is None and not filling) else Budget(
-        (0.9 if pool is not None else 0.95) * (budget.left() or 0.0))
+        left - max(0.1 * left, FINAL_BUILDS * build_s) if pool is not None else 0.95 * left)
     # Restarts: independent searches (seeds from seed: params.restart_seed),
     # alternating the two starts, string lengths cycling auto, 10, 2 * auto (and
     # the schedules) by pairs of restarts; the best kept. A one-round portfolio
@@ -479,8 +488,13 @@ def solve_ils(
                 pool.add(*best_state[:4])
                 frozen, incumbent = pool.copy(), _tours(best_state, n_rounds, n_drones)
             # (Ctrl-C there, in a library caller: the except below, as in the search)
-            tours = frozen.recombine(scenario, values, weights, hover_cost, distance_cost,
-                                     time_limit=budget.left(), start=incumbent, seed=seed)
+            # Its plan is then built as a start is (one kernel call that cannot stop):
+            # on 2,500 targets that took 0.25 s past a deadline the programme had kept.
+            left = budget.left()
+            tours = None if left is not None and left <= 1.5 * build_s else frozen.recombine(
+                scenario, values, weights, hover_cost, distance_cost,
+                time_limit=None if left is None else left - 1.5 * build_s, start=incumbent,
+                seed=seed)
             if tours is not None:
                 state = _construct(kernels, scenario, problem, tours)
                 w, e = _objective(state, values, weights, n_rounds, hover_cost, distance_cost)
@@ -489,13 +503,14 @@ def solve_ils(
                         best_w, best_e, best_state = w, e, state
             runtime["recombine"] = (time.perf_counter() - t0 - runtime["start"]
                                     - runtime["construct"] - runtime["search"])
-            if tail is not None and not failures:  # done early: search on beside the others
+            if (tail is not None and not failures  # done early: search on beside the others
+                    and (tail.left() or 0.0) > 2.0 * build_s):  # (a start, and as much search)
                 # first from the best plan (the recombination's, its flights
                 # trimmed where they overlap), cold (POLISH_SCHEDULE)
                 with lock:
                     restart, next_restart = next_restart, next_restart + 1
-                    polish_from = _construct(kernels, scenario, problem,
-                                             _tours(best_state, n_rounds, n_drones))
+                    polish_tours = _tours(best_state, n_rounds, n_drones)
+                polish_from = _construct(kernels, scenario, problem, polish_tours)
                 if run(restart, tail, polish_from, POLISH_SCHEDULE):
                     worker(tail)
         for thread in threads:
