@@ -291,14 +291,14 @@ def solve_ils(
         start, names = "warm", ["warm", *names[:1]][: max(1, min(restarts, 2))]  # if 1 run)
         warm = repair(scenario, warm)
         pick = False
-    starts = {}
+    starts: dict[str, Any] = {}
     per_target = (CONSTRUCT_ZONES_S_PER_TARGET if isinstance(problem.matrix, tuple) else
                   CONSTRUCT_WIND_S_PER_TARGET if _legs_computed(problem) else
                   CONSTRUCT_S_PER_TARGET)
-    need = per_target * n
     build_s = per_target * n  # what one start took (the last built: the first loads kernels)
     for name in names:
         left = budget.left()
+        need = 2.0 * build_s if starts else build_s  # (after one: the next, and as much search)
         if left is not None and left < need:
             break  # a start is one kernel call that cannot stop: it would overrun the limit
         tours = (gap.plan.tours if name == "gap" else warm if name == "warm" else
@@ -306,7 +306,6 @@ def solve_ils(
         started = time.perf_counter()
         starts[name] = _construct(kernels, scenario, problem, tours)
         build_s = time.perf_counter() - started
-        need = 2.0 * build_s  # the next start, and as much search
         if budget.exhausted():
             break
     if pick and len(starts) == 2:  # the better start first; restarts alternate both
@@ -490,10 +489,10 @@ def solve_ils(
             # (Ctrl-C there, in a library caller: the except below, as in the search)
             # Its plan is then built as a start is (one kernel call that cannot stop):
             # on 2,500 targets that took 0.25 s past a deadline the programme had kept.
-            left = budget.left()
-            tours = None if left is not None and left <= 1.5 * build_s else frozen.recombine(
+            left, building = budget.left(), 1.5 * build_s
+            tours = None if left is not None and left <= building else frozen.recombine(
                 scenario, values, weights, hover_cost, distance_cost,
-                time_limit=None if left is None else left - 1.5 * build_s, start=incumbent,
+                time_limit=None if left is None else left - building, start=incumbent,
                 seed=seed)
             if tours is not None:
                 state = _construct(kernels, scenario, problem, tours)
